@@ -1,0 +1,58 @@
+//! From task-space velocities to tendon rates: damped pseudo-inverses (eq. 11.14) and limits.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+use crate::kinematics::Robot;
+
+/// Below this smallest singular value of J the pseudo-inverse is damped.
+pub const DAMPING_ONSET: f64 = 0.05;
+
+/// `J^+ v` with `J^+ = J^T (J J^T + lambda^2 I)^-1`, J row-major 3 x n, written into `out` (n).
+/// lambda rises smoothly from 0 (sigma_min >= [`DAMPING_ONSET`]) to `damping` (sigma_min = 0), so
+/// away from singularities this is exactly the chapter's `J^T (J J^T)^-1`.
+pub fn damped_pinv_apply(jac: &[f64], n: usize, v: &Vector3<f64>, damping: f64, out: &mut [f64]) {
+    let mut jjt = Matrix3::zeros();
+    for r in 0..3 {
+        for c in r..3 {
+            let s: f64 = (0..n).map(|k| jac[r * n + k] * jac[c * n + k]).sum();
+            jjt[(r, c)] = s;
+            jjt[(c, r)] = s;
+        }
+    }
+    let smin2 = SymmetricEigen::new(jjt).eigenvalues.min().max(0.0);
+    let onset2 = DAMPING_ONSET * DAMPING_ONSET;
+    let lambda2 = if smin2 < onset2 { (1.0 - smin2 / onset2) * damping * damping } else { 0.0 };
+    // With no damping at an exact singularity, fall back to a tiny ridge rather than divide by 0.
+    let a = jjt + Matrix3::identity() * lambda2.max(1e-14 * jjt.trace().max(1e-300));
+    let w = match a.cholesky() {
+        Some(ch) => ch.solve(v),
+        None => Vector3::zeros(),
+    };
+    for k in 0..n {
+        out[k] = jac[k] * w[0] + jac[n + k] * w[1] + jac[2 * n + k] * w[2];
+    }
+}
+
+/// Applies the tendon rate and length limits to `u` (in place) for state `q` over one tick `dt`:
+/// first a uniform scaling so no rate exceeds its limit (keeps the direction), then each rate is
+/// clipped so that `q + dt*u` stays within the deviation limits.
+pub fn limit_rates(robot: &Robot, q: &[f64], dt: f64, u: &mut [f64]) {
+    let mut scale: f64 = 1.0;
+    for (i, seg) in robot.segments().iter().enumerate() {
+        for v in &u[3 * i..3 * i + 3] {
+            let a = v.abs();
+            if a > seg.rate_max {
+                scale = scale.min(seg.rate_max / a);
+            }
+        }
+    }
+    for (i, seg) in robot.segments().iter().enumerate() {
+        for j in 3 * i..3 * i + 3 {
+            let v = u[j] * scale;
+            let lo = (seg.tendon_min - q[j]) / dt;
+            let hi = (seg.tendon_max - q[j]) / dt;
+            // A state outside its limits may still move back inside.
+            u[j] = v.clamp(lo.min(0.0), hi.max(0.0));
+        }
+    }
+}

@@ -1,0 +1,335 @@
+//! The state-space model (eqs. 11.4-11.9) and the multistage extended Kalman filter of
+//! Algorithm 1: x = q, x_{k+1} = x_k + dt u_k (A = I), y = tip positions of the active segments
+//! (C = their stacked analytic Jacobians). Segment n+1 joins once the tip error of the first n is
+//! below the threshold delta; a joining segment starts on the single arc through its measured tip.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use crate::error::{check_finite, check_len, invalid, Error, Result};
+use crate::kinematics::Robot;
+use crate::scenario::InitState;
+
+/// Settings of the multistage EKF.
+#[derive(Debug, Clone)]
+pub struct EkfSettings {
+    pub dt: f64,
+    /// Process noise covariance Q (3N x 3N) [m^2].
+    pub process_noise: DMatrix<f64>,
+    /// Measurement noise covariance R (3N x 3N; tip i occupies rows 3i..3i+3) [m^2].
+    pub measurement_noise: DMatrix<f64>,
+    /// Threshold delta on the smoothed tip error [m].
+    pub threshold: f64,
+    /// Initial variance of a joining segment's tendon states [m^2].
+    pub initial_covariance: f64,
+    pub init_state: InitState,
+    /// Chi-square gate on each sensor's normalised innovation squared (3 dof); 0 disables.
+    pub outlier_gate: f64,
+    /// Weight of the previous value in the exponentially smoothed tip residuals.
+    pub error_smoothing: f64,
+    /// Start with every segment active (the plain EKF).
+    pub all_segments: bool,
+    /// Keep the estimate within the tendon limits.
+    pub clamp: bool,
+}
+
+impl EkfSettings {
+    /// Scalar-variance settings with the defaults of DESIGN.md.
+    pub fn new(n_tendons: usize, dt: f64, q: f64, r: f64, threshold: f64) -> Self {
+        EkfSettings {
+            dt,
+            process_noise: DMatrix::identity(n_tendons, n_tendons) * q,
+            measurement_noise: DMatrix::identity(n_tendons, n_tendons) * r,
+            threshold,
+            initial_covariance: 1e-4,
+            init_state: InitState::Arc,
+            outlier_gate: 30.0,
+            error_smoothing: 0.95,
+            all_segments: false,
+            clamp: true,
+        }
+    }
+}
+
+fn check_spd(name: &str, m: &DMatrix<f64>, n: usize) -> Result<()> {
+    if m.nrows() != n || m.ncols() != n {
+        return Err(invalid(name, format!("a scalar, {n} diagonal values or a {n}x{n} matrix"), format!("{}x{}", m.nrows(), m.ncols())));
+    }
+    check_finite(name, m.as_slice())?;
+    if (m - m.transpose()).amax() > 1e-12 * m.amax().max(1e-300) {
+        return Err(invalid(name, "a symmetric matrix", "an asymmetric one"));
+    }
+    if m.clone().cholesky().is_none() {
+        return Err(invalid(name, "a positive definite covariance", "a matrix that is not"));
+    }
+    Ok(())
+}
+
+/// The multistage EKF.
+#[derive(Debug, Clone)]
+pub struct MultistageEkf {
+    robot: Robot,
+    settings: EkfSettings,
+    x: Vec<f64>,
+    p: DMatrix<f64>,
+    n_active: usize,
+    smoothed: Vec<Option<Vector3<f64>>>,
+    error: f64,
+    ready: bool,
+    steps: usize,
+    stage_start: usize,
+    join_steps: Vec<usize>,
+    ready_step: Option<usize>,
+    rejected: usize,
+    min_dwell: usize,
+}
+
+impl MultistageEkf {
+    /// A filter starting from the estimate `x0` (3N; zeros = straight).
+    pub fn new(robot: Robot, settings: EkfSettings, x0: &[f64]) -> Result<Self> {
+        let n3 = robot.n_tendons();
+        if !(settings.dt.is_finite() && settings.dt > 0.0) {
+            return Err(invalid("dt", "a positive finite tick length [s]", settings.dt));
+        }
+        check_spd("process_noise", &settings.process_noise, n3)?;
+        check_spd("measurement_noise", &settings.measurement_noise, n3)?;
+        for (name, v) in [("threshold", settings.threshold), ("initial_covariance", settings.initial_covariance)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(name, "a positive finite number", v));
+            }
+        }
+        if !(settings.outlier_gate.is_finite() && settings.outlier_gate >= 0.0) {
+            return Err(invalid("outlier_gate", "a non-negative finite number (0 disables)", settings.outlier_gate));
+        }
+        if !(settings.error_smoothing.is_finite() && (0.0..1.0).contains(&settings.error_smoothing)) {
+            return Err(invalid("error_smoothing", "a number in [0, 1)", settings.error_smoothing));
+        }
+        robot.check_q("x0", x0)?;
+        let n = robot.n_segments();
+        let n_active = if settings.all_segments { n } else { 1 };
+        let mut p = DMatrix::zeros(n3, n3);
+        for k in 0..3 * n_active {
+            p[(k, k)] = settings.initial_covariance;
+        }
+        let min_dwell = (1.0 / (1.0 - settings.error_smoothing)).ceil() as usize;
+        let mut x = x0.to_vec();
+        if settings.clamp {
+            robot.clamp_to_limits(&mut x);
+        }
+        Ok(MultistageEkf {
+            robot,
+            settings,
+            x,
+            p,
+            n_active,
+            smoothed: vec![None; n],
+            error: f64::INFINITY,
+            ready: false,
+            steps: 0,
+            stage_start: 0,
+            join_steps: vec![0; n_active],
+            ready_step: None,
+            rejected: 0,
+            min_dwell,
+        })
+    }
+
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+    pub fn settings(&self) -> &EkfSettings {
+        &self.settings
+    }
+    /// The estimate of all 3N tendon deviations (inactive segments: their initial value
+    /// integrated open loop).
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+    /// The full 3N x 3N covariance (zero outside the active block).
+    pub fn covariance(&self) -> &DMatrix<f64> {
+        &self.p
+    }
+    pub fn active_segments(&self) -> usize {
+        self.n_active
+    }
+    /// All segments in and the smoothed tip error below the threshold (latched).
+    pub fn ready(&self) -> bool {
+        self.ready
+    }
+    /// Max over active tips of the smoothed residual norm [m].
+    pub fn error(&self) -> f64 {
+        self.error
+    }
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+    /// Step counts at which each segment joined (index i: segment i).
+    pub fn join_steps(&self) -> &[usize] {
+        &self.join_steps
+    }
+    pub fn ready_step(&self) -> Option<usize> {
+        self.ready_step
+    }
+    /// Readings rejected by the outlier gate so far.
+    pub fn rejected(&self) -> usize {
+        self.rejected
+    }
+
+    /// Replaces the estimate (e.g. from an external initialisation); clamped to the limits.
+    pub fn set_state(&mut self, x: &[f64]) -> Result<()> {
+        self.robot.check_q("state", x)?;
+        self.x.copy_from_slice(x);
+        if self.settings.clamp {
+            self.robot.clamp_to_limits(&mut self.x);
+        }
+        Ok(())
+    }
+
+    /// One tick of Algorithm 1: predict with the rate `u` (3N) applied over the last tick, update
+    /// with the tip readings `y` (3N, tip i at 3i..3i+3; a row with any NaN is a missing reading),
+    /// then maybe let the next segment join. On error the filter is unchanged.
+    pub fn step(&mut self, u: &[f64], y: &[f64]) -> Result<&[f64]> {
+        let n3 = self.robot.n_tendons();
+        check_len("u", u, n3)?;
+        check_finite("u", u)?;
+        check_len("y", y, n3)?;
+        if let Some(i) = y.iter().position(|v| v.is_infinite()) {
+            return Err(invalid("y", "finite readings or NaN rows for missing ones", format!("{} at index {i}", y[i])));
+        }
+        let dt = self.settings.dt;
+        let na = 3 * self.n_active;
+
+        // Predict: A = I, B = dt I.
+        let mut x: Vec<f64> = self.x.iter().zip(u).map(|(x, u)| x + dt * u).collect();
+        if self.robot.check_q("state", &x).is_err() {
+            return Err(invalid("u", "rates that keep every arc length positive", "rates that do not"));
+        }
+        let mut p = self.p.clone();
+        for r in 0..na {
+            for c in 0..na {
+                p[(r, c)] += self.settings.process_noise[(r, c)];
+            }
+        }
+
+        // Update with the available, plausible readings of the active tips.
+        let frames = self.robot.frames(&x, true);
+        let mut jac = vec![0.0; 3 * n3];
+        let mut rows: Vec<usize> = Vec::with_capacity(self.n_active);
+        let mut c_all = DMatrix::zeros(3 * self.n_active, na);
+        let mut nu_all = DVector::zeros(3 * self.n_active);
+        for i in 0..self.n_active {
+            let yi = &y[3 * i..3 * i + 3];
+            if yi.iter().any(|v| v.is_nan()) {
+                continue;
+            }
+            let pose = self.robot.pose_jacobian_at(&frames, (i + 1) as f64, &mut jac);
+            let k = rows.len();
+            for r in 0..3 {
+                nu_all[3 * k + r] = yi[r] - pose.p[r];
+                for c in 0..na {
+                    c_all[(3 * k + r, c)] = jac[r * n3 + c];
+                }
+            }
+            if self.settings.outlier_gate > 0.0 {
+                let ci = c_all.rows(3 * k, 3).into_owned();
+                let ri = self.settings.measurement_noise.view((3 * i, 3 * i), (3, 3));
+                let si = &ci * p.view((0, 0), (na, na)) * ci.transpose() + ri;
+                let nui = nu_all.rows(3 * k, 3).into_owned();
+                let nis = match si.cholesky() {
+                    Some(ch) => nui.dot(&ch.solve(&nui)),
+                    None => f64::INFINITY,
+                };
+                if nis > self.settings.outlier_gate {
+                    self.rejected += 1;
+                    continue;
+                }
+            }
+            rows.push(i);
+        }
+        if !rows.is_empty() {
+            let m = 3 * rows.len();
+            let c = c_all.rows(0, m).into_owned();
+            let nu = nu_all.rows(0, m).into_owned();
+            let mut r = DMatrix::zeros(m, m);
+            for (a, &ia) in rows.iter().enumerate() {
+                for (b, &ib) in rows.iter().enumerate() {
+                    r.view_mut((3 * a, 3 * b), (3, 3)).copy_from(&self.settings.measurement_noise.view((3 * ia, 3 * ib), (3, 3)));
+                }
+            }
+            let pa = p.view((0, 0), (na, na)).into_owned();
+            let pct = &pa * c.transpose();
+            let s = &c * &pct + &r;
+            let ch = s.cholesky().ok_or_else(|| Error::Numerical("innovation covariance".into()))?;
+            // K = P C^T S^-1  <=>  S K^T = C P.
+            let k = ch.solve(&pct.transpose()).transpose();
+            let dx = &k * nu;
+            let ikc = DMatrix::identity(na, na) - &k * &c;
+            let mut pn = &ikc * pa * ikc.transpose() + &k * r * k.transpose();
+            pn = (&pn + pn.transpose()) * 0.5;
+            if dx.iter().any(|v| !v.is_finite()) || pn.iter().any(|v| !v.is_finite()) {
+                return Err(Error::Numerical("EKF update".into()));
+            }
+            for j in 0..na {
+                x[j] += dx[j];
+            }
+            p.view_mut((0, 0), (na, na)).copy_from(&pn);
+        }
+        if self.settings.clamp {
+            self.robot.clamp_to_limits(&mut x);
+        }
+        if self.robot.check_q("state", &x).is_err() {
+            return Err(Error::Numerical("EKF update left a non-positive arc length".into()));
+        }
+
+        // DetermineError on the posterior: smoothed residual of each measured active tip.
+        let post = self.robot.frames(&x, false);
+        let tips = self.robot.tips_from(&post);
+        let a = self.settings.error_smoothing;
+        for i in 0..self.n_active {
+            let yi = &y[3 * i..3 * i + 3];
+            if yi.iter().any(|v| v.is_nan()) {
+                continue;
+            }
+            let e = Vector3::new(yi[0], yi[1], yi[2]) - tips[i];
+            self.smoothed[i] = Some(match self.smoothed[i] {
+                Some(s) => s * a + e * (1.0 - a),
+                None => e,
+            });
+        }
+        self.error = (0..self.n_active)
+            .map(|i| self.smoothed[i].map_or(f64::INFINITY, |s| s.norm()))
+            .fold(0.0, f64::max);
+        self.x = x;
+        self.p = p;
+        self.steps += 1;
+
+        let dwelt = self.steps - self.stage_start >= self.min_dwell;
+        let n = self.robot.n_segments();
+        if self.error < self.settings.threshold && dwelt {
+            if self.n_active < n {
+                self.join(y);
+            } else if !self.ready {
+                self.ready = true;
+                self.ready_step = Some(self.steps);
+            }
+        }
+        Ok(&self.x)
+    }
+
+    /// Adds segment n+1 to the estimate (InitState + Initialize of Algorithm 1).
+    fn join(&mut self, y: &[f64]) {
+        let i = self.n_active;
+        let yi = &y[3 * i..3 * i + 3];
+        if self.settings.init_state == InitState::Arc && yi.iter().all(|v| v.is_finite()) {
+            let frames = self.robot.frames(&self.x, false);
+            let q = self.robot.arc_through(frames.base(i), i, &Vector3::new(yi[0], yi[1], yi[2]));
+            self.x[3 * i..3 * i + 3].copy_from_slice(&q);
+        }
+        for k in 3 * i..3 * i + 3 {
+            self.p[(k, k)] = self.settings.initial_covariance;
+        }
+        self.n_active += 1;
+        self.smoothed[i] = None;
+        self.stage_start = self.steps;
+        self.join_steps.push(self.steps);
+    }
+}

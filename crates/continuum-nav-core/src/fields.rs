@@ -1,0 +1,101 @@
+//! The artificial vector fields of section 11.3: attraction at the tip (eq. 11.11), electric
+//! repulsion on points subjected to potentials (eq. 11.12) and the magnetic force of a backbone
+//! current on its shadow current (eqs. 11.18, 11.20, 11.26).
+
+use nalgebra::Vector3;
+
+/// Scales `v` down to at most `max` in norm.
+pub fn saturate(v: Vector3<f64>, max: f64) -> Vector3<f64> {
+    let n = v.norm();
+    if n > max && n > 0.0 {
+        v * (max / n)
+    } else {
+        v
+    }
+}
+
+/// Attractive tip velocity `-k (p - p_goal)` (eq. 11.11), plus an optional feed-forward of the
+/// goal's own velocity, saturated at `max_speed`.
+pub fn attractive(p_tip: &Vector3<f64>, goal: &Vector3<f64>, goal_velocity: &Vector3<f64>, k: f64, max_speed: f64) -> Vector3<f64> {
+    saturate(-(p_tip - goal) * k + goal_velocity, max_speed)
+}
+
+/// Clearances below this are treated as this (the fields diverge at contact).
+pub const MIN_DISTANCE: f64 = 1e-4;
+
+/// Electric repulsion magnitude `eta (1/rho - 1/rho0) / rho^2` of eq. 11.12 (0 beyond rho0).
+pub fn electric_magnitude(rho: f64, eta: f64, rho0: f64) -> f64 {
+    let rho = rho.max(MIN_DISTANCE);
+    if rho < rho0 {
+        eta * (1.0 / rho - 1.0 / rho0) / (rho * rho)
+    } else {
+        0.0
+    }
+}
+
+/// Electric repulsive velocity of eq. 11.12 at a PSP whose clearance is `rho`, pushing along
+/// `away` (the unit gradient of rho, pointing from the obstacle to the point).
+pub fn electric(rho: f64, away: &Vector3<f64>, eta: f64, rho0: f64, max_speed: f64) -> Vector3<f64> {
+    saturate(away * electric_magnitude(rho, eta, rho0), max_speed)
+}
+
+/// Influence function of eq. 11.26: `(1/|r| - 1/r_b) / |r|^2` inside r_b, else 0.
+pub fn magnetic_influence(r: f64, rb: f64) -> f64 {
+    let r = r.max(MIN_DISTANCE);
+    if r < rb {
+        (1.0 / r - 1.0 / rb) / (r * r)
+    } else {
+        0.0
+    }
+}
+
+/// The magnetic force of eq. 11.18, `F = c l_a x (r_o x l_o) f(|r_o|)`, with the shadow current
+/// `l_o = -l_a` (eq. 11.20), i.e. `F = -c f (I - l_a l_a^T) r_o`. `r_o` is the obstacle's position
+/// relative to the robot point and `l_a` the (unit) backbone tangent there.
+///
+/// When `r_o` is (within `collinear_tol`, the sine of the angle) along `l_a`, that force vanishes
+/// (Lemma 2); the chapter's special case then takes for `l_o` a 90-degree rotation of `l_a`. We
+/// rotate toward `prefer` (projected normal to `l_a`; any normal when degenerate) so the choice is
+/// deterministic: the force is then `c f |r_o| (l_a . r_o/|r_o|) l_o`-like, normal to `l_a`.
+pub fn magnetic(r_o: &Vector3<f64>, l_a: &Vector3<f64>, c: f64, rb: f64, collinear_tol: f64, prefer: &Vector3<f64>) -> Vector3<f64> {
+    let r = r_o.norm();
+    let f = magnetic_influence(r, rb);
+    if f == 0.0 || r == 0.0 {
+        return Vector3::zeros();
+    }
+    let sin_angle = l_a.cross(r_o).norm() / r;
+    let l_o = if sin_angle < collinear_tol { perpendicular(l_a, prefer) } else { -l_a };
+    l_a.cross(&r_o.cross(&l_o)) * (c * f)
+}
+
+/// A unit vector normal to `l`, as close as possible to `prefer`.
+pub fn perpendicular(l: &Vector3<f64>, prefer: &Vector3<f64>) -> Vector3<f64> {
+    let project = |v: &Vector3<f64>| v - l * l.dot(v);
+    let mut p = project(prefer);
+    if p.norm() < 1e-9 {
+        let axis = if l.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        p = project(&axis);
+    }
+    p.normalize()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn magnetic_matches_projection_form() {
+        let l = Vector3::new(0.2, -0.3, 0.9).normalize();
+        let r = Vector3::new(0.01, 0.02, 0.005);
+        let f = magnetic(&r, &l, 2.0, 0.05, 0.0, &Vector3::x());
+        let expect = -(r - l * l.dot(&r)) * (2.0 * magnetic_influence(r.norm(), 0.05));
+        assert!((f - expect).norm() < 1e-12 * expect.norm());
+    }
+
+    #[test]
+    fn fields_vanish_beyond_influence() {
+        assert_eq!(electric_magnitude(0.05, 1.0, 0.04), 0.0);
+        assert_eq!(magnetic_influence(0.05, 0.04), 0.0);
+        assert!(electric_magnitude(0.01, 1.0, 0.04) > electric_magnitude(0.02, 1.0, 0.04));
+    }
+}

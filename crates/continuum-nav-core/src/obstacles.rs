@@ -1,0 +1,143 @@
+//! Obstacles as the navigator sees them: spheres and point clouds, mixed freely, and the closest
+//! body point to each.
+
+use nalgebra::Vector3;
+
+use crate::error::{check_finite, invalid, Result};
+use crate::kinematics::{Frames, Robot};
+
+/// A sphere obstacle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sphere {
+    pub center: Vector3<f64>,
+    pub radius: f64,
+}
+
+/// What the navigator is handed in one tick: spheres and/or points (each point an obstacle of
+/// zero radius).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Obstacles {
+    pub spheres: Vec<Sphere>,
+    pub points: Vec<Vector3<f64>>,
+}
+
+/// Closest approach between the body and one obstacle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    /// Body coordinate of the closest backbone point.
+    pub sigma: f64,
+    /// That backbone point [m].
+    pub body: Vector3<f64>,
+    /// Closest point of the obstacle's surface [m].
+    pub surface: Vector3<f64>,
+    /// Clearance: distance from the body surface to the obstacle surface [m] (negative inside).
+    pub clearance: f64,
+}
+
+impl Obstacles {
+    /// From (K, 4) rows `x, y, z, r` and (M, 3) rows of points, row-major.
+    pub fn from_rows(spheres: &[f64], points: &[f64]) -> Result<Self> {
+        if spheres.len() % 4 != 0 {
+            return Err(invalid("spheres", "rows of 4 values (x, y, z, r)", format!("{} values", spheres.len())));
+        }
+        if points.len() % 3 != 0 {
+            return Err(invalid("points", "rows of 3 values (x, y, z)", format!("{} values", points.len())));
+        }
+        check_finite("spheres", spheres)?;
+        check_finite("points", points)?;
+        let spheres = spheres
+            .chunks_exact(4)
+            .enumerate()
+            .map(|(k, c)| {
+                if c[3] > 0.0 {
+                    Ok(Sphere { center: Vector3::new(c[0], c[1], c[2]), radius: c[3] })
+                } else {
+                    Err(invalid(&format!("spheres[{k}] radius"), "a positive radius", c[3]))
+                }
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let points = points.chunks_exact(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect();
+        Ok(Obstacles { spheres, points })
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.spheres.is_empty() && self.points.is_empty()
+    }
+
+    /// Number of separate obstacles (each sphere, and the point cloud as one).
+    pub fn groups(&self) -> usize {
+        self.spheres.len() + usize::from(!self.points.is_empty())
+    }
+
+    /// Distance from `p` to the surface of obstacle group `g` and the closest surface point.
+    pub fn surface_distance(&self, g: usize, p: &Vector3<f64>) -> (f64, Vector3<f64>) {
+        if g < self.spheres.len() {
+            let s = &self.spheres[g];
+            let d = p - s.center;
+            let n = d.norm();
+            let dir = if n > 1e-12 { d / n } else { Vector3::z() };
+            (n - s.radius, s.center + dir * s.radius)
+        } else {
+            let mut best = (f64::INFINITY, Vector3::zeros());
+            for x in &self.points {
+                let n = (p - x).norm();
+                if n < best.0 {
+                    best = (n, *x);
+                }
+            }
+            best
+        }
+    }
+}
+
+/// Finds the closest approach of the body to obstacle group `g`: samples `sigmas`, then refines
+/// around the best sample by golden-section search on the continuous backbone.
+pub fn closest_contact(robot: &Robot, frames: &Frames, obstacles: &Obstacles, g: usize, sigmas: &[f64], refine: bool) -> Contact {
+    let eval = |sigma: f64| {
+        let p = robot.pose_at(frames, sigma).p;
+        let (d, surface) = obstacles.surface_distance(g, &p);
+        (d - robot.radius_at(sigma), p, surface)
+    };
+    let mut best_k = 0;
+    let mut best = (f64::INFINITY, Vector3::zeros(), Vector3::zeros());
+    for (k, &s) in sigmas.iter().enumerate() {
+        let e = eval(s);
+        if e.0 < best.0 {
+            best = e;
+            best_k = k;
+        }
+    }
+    let mut sigma = sigmas[best_k];
+    if refine && sigmas.len() > 1 {
+        let lo = sigmas[best_k.saturating_sub(1)];
+        let hi = sigmas[(best_k + 1).min(sigmas.len() - 1)];
+        let (mut a, mut b) = (lo, hi);
+        const G: f64 = 0.618_033_988_749_894_8;
+        let mut x1 = b - G * (b - a);
+        let mut x2 = a + G * (b - a);
+        let mut f1 = eval(x1).0;
+        let mut f2 = eval(x2).0;
+        for _ in 0..24 {
+            if f1 < f2 {
+                b = x2;
+                x2 = x1;
+                f2 = f1;
+                x1 = b - G * (b - a);
+                f1 = eval(x1).0;
+            } else {
+                a = x1;
+                x1 = x2;
+                f1 = f2;
+                x2 = a + G * (b - a);
+                f2 = eval(x2).0;
+            }
+        }
+        let s = 0.5 * (a + b);
+        let e = eval(s);
+        if e.0 < best.0 {
+            best = e;
+            sigma = s;
+        }
+    }
+    Contact { sigma, body: best.1, surface: best.2, clearance: best.0 }
+}

@@ -1,0 +1,123 @@
+//! Simulated sensors: 3-DOF tip position trackers (eq. 11.9 plus Gaussian noise, with missing
+//! readings and outliers for fault injection) and a range-limited obstacle sensor (the
+//! environment is unknown: the navigator only gets what this sensor reports).
+
+use nalgebra::Vector3;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::kinematics::Robot;
+use crate::obstacles::{Obstacles, Sphere};
+use crate::scenario::{ObstacleModel, SensorSpec};
+
+/// Tip position sensors with seeded noise.
+#[derive(Debug, Clone)]
+pub struct TipSensor {
+    pub noise: f64,
+    pub dropout: f64,
+    pub outlier_rate: f64,
+    pub outlier_scale: f64,
+}
+
+impl TipSensor {
+    pub fn from_spec(s: &SensorSpec) -> Self {
+        TipSensor { noise: s.noise, dropout: s.dropout, outlier_rate: s.outlier_rate, outlier_scale: s.outlier_scale }
+    }
+
+    /// Readings of the true tips (3N values; a missing reading is a NaN row).
+    pub fn read(&self, tips: &[Vector3<f64>], rng: &mut ChaCha8Rng, out: &mut [f64]) {
+        for (i, tip) in tips.iter().enumerate() {
+            // Always draw the same number of variates per tip so that enabling faults does not
+            // reshuffle the noise of the other readings.
+            let drop: f64 = rng.random();
+            let outl: f64 = rng.random();
+            let mut e = [0.0; 3];
+            let mut o = [0.0; 3];
+            for k in 0..3 {
+                e[k] = StandardNormal.sample(rng);
+                o[k] = StandardNormal.sample(rng);
+            }
+            for k in 0..3 {
+                out[3 * i + k] = if drop < self.dropout {
+                    f64::NAN
+                } else {
+                    let big = if outl < self.outlier_rate { o[k] * self.outlier_scale } else { 0.0 };
+                    tip[k] + e[k] * self.noise + big
+                };
+            }
+        }
+    }
+}
+
+/// Points evenly spread on the unit sphere (Fibonacci lattice).
+pub fn fibonacci_sphere(n: usize) -> Vec<Vector3<f64>> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|k| {
+            let z = 1.0 - 2.0 * (k as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let a = golden * k as f64;
+            Vector3::new(r * a.cos(), r * a.sin(), z)
+        })
+        .collect()
+}
+
+/// Range-limited obstacle sensor on the robot's body.
+#[derive(Debug, Clone)]
+pub struct ObstacleSensor {
+    pub range: f64,
+    pub model: ObstacleModel,
+    pub noise: f64,
+    unit: Vec<Vector3<f64>>,
+    sigmas: Vec<f64>,
+}
+
+impl ObstacleSensor {
+    pub fn from_spec(robot: &Robot, s: &SensorSpec) -> Self {
+        ObstacleSensor {
+            range: s.obstacle_range,
+            model: s.obstacle_model,
+            noise: s.obstacle_noise,
+            unit: fibonacci_sphere(s.points_per_obstacle),
+            sigmas: robot.backbone_sigmas(10),
+        }
+    }
+
+    /// Body coordinates at which the sensor looks from the body.
+    pub fn sigmas(&self) -> &[f64] {
+        &self.sigmas
+    }
+
+    /// What the sensor reports of the true `spheres`, seen from the true body points `body`
+    /// (backbone point and body radius at each of [`ObstacleSensor::sigmas`]).
+    pub fn sense(&self, body: &[(Vector3<f64>, f64)], spheres: &[Sphere], rng: &mut ChaCha8Rng) -> Obstacles {
+        let mut seen = Obstacles::default();
+        let clearance = |x: &Vector3<f64>| body.iter().map(|(p, r)| (p - x).norm() - r).fold(f64::INFINITY, f64::min);
+        for s in spheres {
+            if clearance(&s.center) - s.radius > self.range {
+                continue;
+            }
+            let mut jitter = || -> Vector3<f64> {
+                if self.noise > 0.0 {
+                    Vector3::new(StandardNormal.sample(rng), StandardNormal.sample(rng), StandardNormal.sample(rng)) * self.noise
+                } else {
+                    Vector3::zeros()
+                }
+            };
+            match self.model {
+                ObstacleModel::Spheres => seen.spheres.push(Sphere { center: s.center + jitter(), radius: s.radius }),
+                ObstacleModel::Points => {
+                    for u in &self.unit {
+                        let x = s.center + u * s.radius;
+                        // Only the part of the surface within range of the body is seen.
+                        if clearance(&x) <= self.range {
+                            seen.points.push(x + jitter());
+                        }
+                    }
+                }
+            }
+        }
+        seen
+    }
+}

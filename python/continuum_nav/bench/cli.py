@@ -1,0 +1,108 @@
+"""The ``continuum-nav bench`` command: generate a family of cases, sweep methods, write a report.
+
+:func:`bench_command` is a plain typer command function; the package CLI registers it
+(``app.command("bench")(bench_command)``). Run standalone with ``python -m continuum_nav.bench.cli``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from .families import FAMILIES, GenerationError, generate
+from .runner import METHODS, timed_run
+from .summary import rich_table, summarize, write_outputs
+
+
+def _fail(message: str, code: int = 2) -> typer.Exit:
+    """Prints one line on stderr and returns the exit (code 2: bad usage) to raise."""
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(code)
+
+
+def parse_families(family: str) -> list[str]:
+    """``all``, one family or a comma-separated list -> family names (ValueError when unknown)."""
+    names = [f.strip() for f in family.split(",") if f.strip()]
+    if names == ["all"]:
+        return list(FAMILIES)
+    bad = [f for f in names if f not in FAMILIES]
+    if bad or not names:
+        raise ValueError(f"unknown family {', '.join(map(repr, bad)) or repr(family)}; expected 'all' or one of {', '.join(FAMILIES)}")
+    return names
+
+
+def parse_methods(methods: str) -> list[str]:
+    """Comma-separated method names -> list (ValueError when unknown or empty)."""
+    names = [m.strip() for m in methods.split(",") if m.strip()]
+    bad = [m for m in names if m not in METHODS]
+    if bad or not names:
+        raise ValueError(f"unknown method {', '.join(map(repr, bad)) or repr(methods)}; expected a comma-separated list of {', '.join(METHODS)}")
+    return list(dict.fromkeys(names))
+
+
+def bench_command(
+    family: str = typer.Option(
+        ..., "--family", "-f", help=f"Scenario family: 'all' or one of {', '.join(FAMILIES)} (comma-separated for several)."
+    ),
+    n: int = typer.Option(100, "--n", "-n", min=1, help="Cases per family."),
+    methods: str = typer.Option("electric,magnetic", "--methods", "-m", help="Comma-separated navigation methods (electric, magnetic, none)."),
+    workers: int = typer.Option(1, "--workers", "-w", min=1, help="Local worker processes (1: in this process)."),
+    scheduler: Optional[str] = typer.Option(
+        None, "--scheduler", help="Dask distributed scheduler address, e.g. tcp://127.0.0.1:8786 (overrides --workers)."
+    ),
+    out: Path = typer.Option(Path("continuum-nav-out/bench"), "--out", "-o", help="Output folder for cases.parquet, summary.md/json and plots."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Base seed: case i of a family depends only on (family, seed, i)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no table; print only where the files went."),
+) -> None:
+    """Benchmark navigation methods on seeded families of random scenarios."""
+    try:
+        families = parse_families(family)
+        method_list = parse_methods(methods)
+    except ValueError as e:
+        raise _fail(str(e)) from None
+
+    from rich.console import Console
+
+    console = Console()
+    err_console = Console(stderr=True)
+    cases = []
+    try:
+        for f in families:
+            if not quiet:
+                err_console.print(f"generating {n} {f} cases (seed {seed})")
+            cases += generate(f, n, seed)
+    except GenerationError as e:
+        raise _fail(str(e), code=1) from None
+
+    rows, throughput = timed_run(cases, method_list, workers=workers, scheduler=scheduler, progress=not quiet)
+    meta = {"families": ",".join(families), "n": n, "seed": seed, "methods": ",".join(method_list)}
+    paths = write_outputs(rows, out, throughput=throughput, meta=meta)
+    if not quiet:
+        console.print(rich_table(summarize(rows), width=console.width))
+        console.print(
+            f"{throughput['cases']} cases, {throughput['runs']} runs in {throughput['wall_s']:.1f} s "
+            f"({throughput['cases_per_s']:.2f} cases/s, {throughput['executor']})"
+        )
+    n_err = sum(r["error"] is not None for r in rows)
+    if n_err:
+        err_console.print(f"[yellow]{n_err} run(s) failed; see summary.md[/yellow]")
+    console.print(f"wrote {', '.join(str(p) for p in paths.values())}")
+
+
+def main(argv: Optional[list[str]] = None) -> None:
+    """Standalone entry point: ``python -m continuum_nav.bench.cli --family all -n 10``."""
+    app = typer.Typer(add_completion=False)
+    app.command("bench")(bench_command)
+
+    @app.callback()
+    def _root() -> None:  # keep "bench" as an explicit subcommand
+        pass
+
+    app(args=argv if argv is not None else ["bench", *sys.argv[1:]], prog_name="continuum-nav")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,556 @@
+"""Seeded scenario families for the benchmark suite.
+
+Every case is a plain scenario dict (the keys of the TOML scenario files) that
+:meth:`continuum_nav.Scenario.from_dict` accepts, checked valid before it is returned:
+
+* the goal is reachable without obstacles: it is the tip position ``robot.tips(q_goal)[-1]`` of a
+  random tendon state ``q_goal`` inside the tendon limits;
+* the start configuration (straight, ``q = 0``) and the goal configuration ``q_goal`` are free of
+  every sphere by a margin (body clearance on ``robot.backbone`` minus the body radius): the start
+  against the spheres' positions during the first seconds (while the estimator converges and the
+  robot does not move yet), the goal against the spheres' final positions.
+
+Case ``i`` of ``generate(family, n, seed)`` draws from its own ``numpy.random.Generator(PCG64(...))``
+seeded by ``(seed, family, i)``, so it is the same whatever ``n``. Units are SI (m, s).
+
+Families (see :data:`FAMILIES`):
+
+``static-clutter``
+    1-6 static spheres near the straight tip path from start to goal or near the body along the
+    tendon-space interpolation from start to goal (some sit in the way of the naive path).
+``moving``
+    1-2 spheres crossing near the body at 0.5-3 cm/s (``waypoints`` + ``speed``), timed to pass
+    where the body is expected to be.
+``head-on``
+    one sphere driven straight at a body point (1-3 cm/s) and on through it.
+``narrow-passage``
+    two static spheres on either side of the body's path, leaving a surface gap of the body
+    diameter plus 4-20 mm that the body must pass through.
+``trap``
+    the goal behind a sphere that sits on the straight line from the start tip to the goal:
+    the local-minimum case of potential fields.
+``point-cloud``
+    as ``static-clutter``, but the obstacle sensor reports only sampled surface points
+    (``sensor.obstacle_model = "points"``).
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+#: The family names, in the order ``--family all`` runs them.
+FAMILIES: tuple[str, ...] = (
+    "static-clutter",
+    "moving",
+    "head-on",
+    "narrow-passage",
+    "trap",
+    "point-cloud",
+)
+
+#: The robot of every case: the chapter's default (3 segments of 0.1 m, d = 10 mm, body radius 12 mm).
+ROBOT_SPEC: dict[str, Any] = {"segments": 3, "length": 0.1, "tendon_offset": 0.01, "radius": 0.012}
+
+DT = 0.01  #: tick length [s]
+GOAL_TOLERANCE = 0.005  #: tip distance that counts as reached [m]
+RADIUS_RANGE = (0.015, 0.04)  #: obstacle radii [m]
+START_MARGIN = 0.01  #: least start-configuration clearance [m]
+GOAL_MARGIN = 0.008  #: least goal-configuration clearance [m]
+SETTLE_TIME = 2.0  #: the start configuration must stay clear of moving spheres this long [s]
+TIP_SPEED = 0.03  #: the navigator's default largest attractive tip speed [m/s] (for timing)
+MAX_ATTEMPTS = 400  #: rejection-sampling attempts per case before giving up
+POINTS_PER_SEGMENT = 20  #: backbone sampling for the clearance checks
+
+
+class GenerationError(RuntimeError):
+    """A family could not produce a valid case within :data:`MAX_ATTEMPTS` attempts."""
+
+
+@dataclass(frozen=True)
+class Case:
+    """One generated case.
+
+    Attributes:
+        family: the family name.
+        index: ``i`` of ``generate(family, n, seed)``.
+        scenario: the plain scenario dict (what :func:`generate` returns).
+        q_goal: (3N,) the tendon state [m] whose tip position is the goal (within the limits).
+        q_start: (3N,) the initial true tendon state [m].
+    """
+
+    family: str
+    index: int
+    scenario: dict[str, Any]
+    q_goal: np.ndarray = field(repr=False)
+    q_start: np.ndarray = field(repr=False)
+
+
+# ----------------------------------------------------------------------------------- geometry
+
+
+def _robot():
+    import continuum_nav as cn
+
+    return cn.Robot.uniform(**ROBOT_SPEC)
+
+
+class _Body:
+    """Backbone sampling and clearance of one robot (cached per generate() call)."""
+
+    def __init__(self, robot) -> None:
+        self.robot = robot
+        self.n = int(robot.n_segments)
+        self.pps = POINTS_PER_SEGMENT
+        lim = np.asarray(robot.tendon_limits, dtype=float)
+        self.lo, self.hi = lim[:, 0], lim[:, 1]
+        radii = np.asarray(robot.radii, dtype=float)
+        sigma = np.arange(self.n * self.pps + 1) / self.pps
+        seg = np.minimum(np.floor(sigma).astype(int), self.n - 1)
+        #: (M,) body radius at each backbone point [m]
+        self.point_radius = radii[seg]
+        self.body_radius = float(radii.max())
+
+    def backbone(self, q: np.ndarray) -> np.ndarray:
+        """(M, 3) for q (3N,) or (T, M, 3) for q (T, 3N)."""
+        return np.asarray(self.robot.backbone(np.asarray(q, dtype=float), points_per_segment=self.pps), dtype=float)
+
+    def tip(self, q: np.ndarray) -> np.ndarray:
+        """(3,) end-effector position [m]."""
+        return np.asarray(self.robot.tips(np.asarray(q, dtype=float)), dtype=float)[-1]
+
+    def point(self, q: np.ndarray, sigma: float) -> np.ndarray:
+        """(3,) backbone position at body coordinate sigma [m]."""
+        return np.asarray(self.robot.position(np.asarray(q, dtype=float), float(sigma)), dtype=float)
+
+    def clearance(self, q: np.ndarray, spheres: np.ndarray) -> float:
+        """Least body clearance [m] of configuration q against spheres (K, 4) rows (x, y, z, r)."""
+        spheres = np.asarray(spheres, dtype=float).reshape(-1, 4)
+        if spheres.shape[0] == 0:
+            return float("inf")
+        pts = self.backbone(q)  # (M, 3)
+        dist = np.linalg.norm(pts[:, None, :] - spheres[None, :, :3], axis=-1)  # (M, K)
+        return float(np.min(dist - spheres[None, :, 3] - self.point_radius[:, None]))
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 1e-12 else v
+
+
+def _random_unit(rng: np.random.Generator) -> np.ndarray:
+    while True:
+        v = rng.normal(size=3)
+        n = float(np.linalg.norm(v))
+        if n > 1e-6:
+            return v / n
+
+
+def _perpendicular(rng: np.random.Generator, axis: np.ndarray) -> np.ndarray:
+    """A random unit vector perpendicular to ``axis``."""
+    a = _unit(axis)
+    while True:
+        v = _random_unit(rng)
+        w = v - a * float(a @ v)
+        if np.linalg.norm(w) > 1e-3:
+            return _unit(w)
+
+
+def _tangent(body: _Body, q: np.ndarray, sigma: float) -> np.ndarray:
+    """Unit backbone tangent at sigma (central finite difference of positions)."""
+    h = 1e-3
+    s0, s1 = max(0.0, sigma - h), min(float(body.n), sigma + h)
+    return _unit(body.point(q, s1) - body.point(q, s0))
+
+
+# ------------------------------------------------------------------------------ case helpers
+
+
+@dataclass
+class _Draft:
+    """What a family builder produces before validation."""
+
+    q_start: np.ndarray
+    q_goal: np.ndarray
+    goal: np.ndarray
+    obstacles: list[dict[str, Any]]
+    duration: float
+    description: str
+    sensor: dict[str, Any] = field(default_factory=dict)
+
+
+def _sample_goal(
+    rng: np.random.Generator,
+    body: _Body,
+    q_start: np.ndarray,
+    frac: float = 0.6,
+    dist: tuple[float, float] = (0.05, 0.14),
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """A tendon state within ``frac`` of the limits whose tip is ``dist`` [m] from the start tip.
+
+    Returns (q_goal (3N,), goal (3,), distance [m]).
+    """
+    tip0 = body.tip(q_start)
+    for _ in range(200):
+        q = rng.uniform(body.lo * frac, body.hi * frac)
+        g = body.tip(q)
+        d = float(np.linalg.norm(g - tip0))
+        if dist[0] <= d <= dist[1] and g[2] > 0.08:
+            return q, g, d
+    raise GenerationError(f"no goal tendon state with tip distance in {dist} m from the start")
+
+
+def _travel_time(distance: float) -> float:
+    """Rough time [s] for the tip to travel ``distance`` [m]: estimator convergence + approach."""
+    return 1.5 + distance / TIP_SPEED + 1.5
+
+
+def _duration(distance: float, extra: float = 0.0) -> float:
+    """Simulated time [s], 8-15 s, from the start-goal tip distance [m]."""
+    return float(np.clip(round(5.0 + 1.5 * distance / TIP_SPEED + extra), 8.0, 15.0))
+
+
+def _radius(rng: np.random.Generator) -> float:
+    return float(rng.uniform(*RADIUS_RANGE))
+
+
+def _interp(q0: np.ndarray, q1: np.ndarray, u: float) -> np.ndarray:
+    return (1.0 - u) * q0 + u * q1
+
+
+def _moving_positions(ob: dict[str, Any], times: np.ndarray) -> np.ndarray:
+    """(len(times), 3) centre of a waypoint obstacle (path "once") at the given times [s]."""
+    pts = [np.asarray(ob["center"], dtype=float)] + [np.asarray(w, dtype=float) for w in ob.get("waypoints", [])]
+    if len(pts) == 1 or "speed" not in ob:
+        return np.repeat(pts[0][None, :], len(times), axis=0)
+    seg_len = np.array([np.linalg.norm(b - a) for a, b in zip(pts[:-1], pts[1:])])
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    out = np.empty((len(times), 3))
+    for k, t in enumerate(times):
+        s = float(np.clip((t - float(ob.get("start", 0.0))) * float(ob["speed"]), 0.0, cum[-1]))
+        j = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg_len) - 1))
+        f = 0.0 if seg_len[j] <= 0 else (s - cum[j]) / seg_len[j]
+        out[k] = pts[j] + f * (pts[j + 1] - pts[j])
+    return out
+
+
+def _spheres_at(obstacles: list[dict[str, Any]], t: float) -> np.ndarray:
+    """(K, 4) spheres (x, y, z, r) at time t [s]."""
+    rows = [np.append(_moving_positions(o, np.array([t]))[0], o["radius"]) for o in obstacles]
+    return np.array(rows).reshape(-1, 4)
+
+
+def _start_clear(body: _Body, q_start: np.ndarray, obstacles: list[dict[str, Any]], margin: float = START_MARGIN) -> bool:
+    for t in np.linspace(0.0, SETTLE_TIME, 9):
+        if body.clearance(q_start, _spheres_at(obstacles, float(t))) < margin:
+            return False
+    return True
+
+
+def _goal_clear(body: _Body, q_goal: np.ndarray, obstacles: list[dict[str, Any]], t_end: float) -> bool:
+    return body.clearance(q_goal, _spheres_at(obstacles, t_end)) >= GOAL_MARGIN
+
+
+def _fits(body: _Body, draft_q0: np.ndarray, q_goal: np.ndarray, obstacles: list[dict[str, Any]], t_end: float) -> bool:
+    return _start_clear(body, draft_q0, obstacles) and _goal_clear(body, q_goal, obstacles, t_end)
+
+
+def _vec(v: np.ndarray) -> list[float]:
+    return [round(float(x), 6) for x in v]
+
+
+def _static(center: np.ndarray, r: float) -> dict[str, Any]:
+    return {"center": _vec(center), "radius": round(float(r), 6)}
+
+
+# ----------------------------------------------------------------------------------- families
+
+
+def _clutter_sphere(rng: np.random.Generator, body: _Body, q0: np.ndarray, qg: np.ndarray) -> dict[str, Any]:
+    """One sphere near the straight tip path or near the body along the interpolated path."""
+    r = _radius(rng)
+    u = float(rng.uniform(0.15, 0.85))
+    gap = float(rng.uniform(-0.015, 0.02))  # negative: in the way of the naive path
+    if rng.random() < 0.5:
+        a, b = body.tip(q0), body.tip(qg)
+        p = _interp(a, b, u)
+        n = _perpendicular(rng, b - a)
+    else:
+        q = _interp(q0, qg, u)
+        sigma = float(rng.uniform(1.0, body.n))
+        p = body.point(q, sigma)
+        n = _perpendicular(rng, _tangent(body, q, sigma))
+    return _static(p + n * (r + body.body_radius + gap), r)
+
+
+def _build_clutter(rng: np.random.Generator, body: _Body, points: bool) -> _Draft:
+    q0 = np.zeros(body.lo.shape)
+    qg, goal, dist = _sample_goal(rng, body, q0)
+    k = int(rng.integers(1, 7))
+    duration = _duration(dist, extra=1.0 + 0.5 * k)
+    obstacles: list[dict[str, Any]] = []
+    for _ in range(k):
+        for _attempt in range(60):
+            ob = _clutter_sphere(rng, body, q0, qg)
+            if _fits(body, q0, qg, obstacles + [ob], duration):
+                obstacles.append(ob)
+                break
+    if not obstacles:
+        raise _Retry
+    k = len(obstacles)
+    text = f"{k} static sphere{'s' if k > 1 else ''}" + (" seen as sampled surface points" if points else "")
+    sensor = {"obstacle_model": "points", "points_per_obstacle": 64} if points else {}
+    return _Draft(q0, qg, goal, obstacles, duration, text, sensor)
+
+
+def _crossing(
+    rng: np.random.Generator,
+    body: _Body,
+    q0: np.ndarray,
+    qg: np.ndarray,
+    dist: float,
+    duration: float,
+    speed: tuple[float, float],
+    miss: bool,
+) -> dict[str, Any]:
+    """A sphere moving in a straight line that passes a predicted body point at time t_c."""
+    r = _radius(rng)
+    v = float(rng.uniform(*speed))
+    t_c = float(rng.uniform(2.5, max(3.0, 0.7 * duration)))
+    u = float(np.clip((t_c - 1.5) / max(_travel_time(dist) - 1.5, 1e-6), 0.0, 1.0))
+    q = _interp(q0, qg, u)
+    sigma = float(rng.uniform(1.5, body.n))
+    p = body.point(q, sigma)
+    tangent = _tangent(body, q, sigma)
+    d = _perpendicular(rng, tangent)
+    if miss:  # pass beside the body point, up to a little beyond touching
+        off = _perpendicular(rng, d)
+        off = _unit(off - d * float(d @ off))
+        p = p + off * float(rng.uniform(0.0, r + body.body_radius + 0.01))
+    approach = float(rng.uniform(0.05, 0.1))  # distance travelled before the crossing [m]
+    approach = min(approach, v * t_c)
+    start = t_c - approach / v  # waits still until then
+    center = p - d * approach
+    end = p + d * max(v * (duration - t_c) + 0.02, 0.05)
+    return {
+        "center": _vec(center),
+        "radius": round(r, 6),
+        "waypoints": [_vec(end)],
+        "speed": round(v, 6),
+        "path": "once",
+        "start": round(max(0.0, start), 6),
+    }
+
+
+def _build_moving(rng: np.random.Generator, body: _Body) -> _Draft:
+    q0 = np.zeros(body.lo.shape)
+    qg, goal, dist = _sample_goal(rng, body, q0)
+    duration = _duration(dist, extra=2.0)
+    k = int(rng.integers(1, 3))
+    obstacles: list[dict[str, Any]] = []
+    for _ in range(k):
+        for _attempt in range(60):
+            ob = _crossing(rng, body, q0, qg, dist, duration, (0.005, 0.03), miss=True)
+            if _fits(body, q0, qg, obstacles + [ob], duration):
+                obstacles.append(ob)
+                break
+    if not obstacles:
+        raise _Retry
+    speeds = ", ".join(f"{100 * o['speed']:.1f}" for o in obstacles)
+    return _Draft(q0, qg, goal, obstacles, duration, f"{len(obstacles)} sphere(s) crossing near the body at {speeds} cm/s")
+
+
+def _build_head_on(rng: np.random.Generator, body: _Body) -> _Draft:
+    q0 = np.zeros(body.lo.shape)
+    qg, goal, dist = _sample_goal(rng, body, q0)
+    duration = _duration(dist, extra=3.0)
+    for _attempt in range(60):
+        ob = _crossing(rng, body, q0, qg, dist, duration, (0.01, 0.03), miss=False)
+        if _fits(body, q0, qg, [ob], duration):
+            return _Draft(q0, qg, goal, [ob], duration, f"a sphere driven at the body at {100 * ob['speed']:.1f} cm/s")
+    raise _Retry
+
+
+def _build_narrow(rng: np.random.Generator, body: _Body) -> _Draft:
+    q0 = np.zeros(body.lo.shape)
+    qg, goal, dist = _sample_goal(rng, body, q0, dist=(0.07, 0.15))
+    duration = _duration(dist, extra=3.0)
+    for _attempt in range(60):
+        u = float(rng.uniform(0.3, 0.7))
+        sigma = float(rng.uniform(1.5, body.n - 0.2))
+        q = _interp(q0, qg, u)
+        p = body.point(q, sigma)
+        motion = body.point(_interp(q0, qg, u + 0.02), sigma) - body.point(_interp(q0, qg, u - 0.02), sigma)
+        tangent = _tangent(body, q, sigma)
+        w = np.cross(motion, tangent)
+        if np.linalg.norm(motion) < 1e-4 or np.linalg.norm(w) < 1e-6:
+            continue
+        w = _unit(w)
+        # tilt the gap axis a little about the motion direction
+        ang = float(rng.uniform(-0.25, 0.25))
+        m = _unit(motion)
+        w = _unit(w * np.cos(ang) + np.cross(m, w) * np.sin(ang))
+        extra = float(rng.uniform(0.004, 0.02))  # gap beyond the body diameter [m]
+        half = body.body_radius + extra / 2.0
+        r1, r2 = _radius(rng), _radius(rng)
+        obs = [_static(p + w * (r1 + half), r1), _static(p - w * (r2 + half), r2)]
+        if _fits(body, q0, qg, obs, duration):
+            gap_mm = 1000 * (2 * body.body_radius + extra)
+            return _Draft(q0, qg, goal, obs, duration, f"two spheres with a {gap_mm:.0f} mm gap on the body's path")
+    raise _Retry
+
+
+def _build_trap(rng: np.random.Generator, body: _Body) -> _Draft:
+    q0 = np.zeros(body.lo.shape)
+    qg, goal, dist = _sample_goal(rng, body, q0, dist=(0.09, 0.16))
+    duration = _duration(dist, extra=4.0)
+    tip0 = body.tip(q0)
+    back = _unit(tip0 - goal)
+    for _attempt in range(60):
+        r = float(rng.uniform(0.025, RADIUS_RANGE[1]))
+        off = r + body.body_radius + float(rng.uniform(0.008, 0.02))
+        if off + r + body.body_radius + START_MARGIN > dist:
+            continue
+        c = goal + back * off
+        ob = _static(c, r)
+        if _fits(body, q0, qg, [ob], duration):
+            return _Draft(q0, qg, goal, [ob], duration, "goal behind a sphere on the straight tip path (local minimum)")
+    raise _Retry
+
+
+class _Retry(Exception):
+    """Internal: this draft failed validation, draw again."""
+
+
+_BUILDERS: dict[str, Callable[[np.random.Generator, _Body], _Draft]] = {
+    "static-clutter": lambda rng, body: _build_clutter(rng, body, points=False),
+    "moving": _build_moving,
+    "head-on": _build_head_on,
+    "narrow-passage": _build_narrow,
+    "trap": _build_trap,
+    "point-cloud": lambda rng, body: _build_clutter(rng, body, points=True),
+}
+
+
+# --------------------------------------------------------------------------------- public API
+
+
+def case_rng(family: str, seed: int, i: int) -> np.random.Generator:
+    """The generator of case ``i``: PCG64 seeded by (seed, crc32(family), i); independent of n."""
+    fam = zlib.crc32(family.encode("utf-8"))
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), fam, int(i)])))
+
+
+def _check_args(family: str, n: int, seed: int) -> None:
+    if family not in _BUILDERS:
+        raise ValueError(f"unknown family {family!r}; expected one of {', '.join(FAMILIES)}")
+    if int(n) < 0:
+        raise ValueError(f"n: expected a non-negative number of cases, got {n}")
+    if int(seed) < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed}")
+
+
+def make_case(family: str, seed: int, i: int, *, robot=None, duration: float | None = None) -> Case:
+    """Generates and validates case ``i`` of ``family`` for ``seed``.
+
+    Args:
+        family: one of :data:`FAMILIES`.
+        seed: non-negative base seed.
+        i: case index.
+        robot: a ``continuum_nav.Robot`` matching :data:`ROBOT_SPEC` (built when None).
+        duration: overrides the simulated time [s] (for quick tests); the obstacles' timing is
+            still planned for the family's own duration.
+
+    Raises:
+        GenerationError: when no valid case was found within :data:`MAX_ATTEMPTS` draws.
+    """
+    _check_args(family, 1, seed)
+    body = _Body(robot if robot is not None else _robot())
+    rng = case_rng(family, seed, i)
+    builder = _BUILDERS[family]
+    last = "no attempt"
+    for _attempt in range(MAX_ATTEMPTS):
+        try:
+            draft = builder(rng, body)
+        except (_Retry, GenerationError) as e:
+            last = str(e) or "validation failed"
+            continue
+        case = _finish(family, seed, i, rng, body, draft, duration)
+        if case is not None:
+            return case
+        last = "rounded case failed validation"
+    raise GenerationError(
+        f"family {family!r}, seed {seed}, case {i}: no valid case after {MAX_ATTEMPTS} attempts ({last})"
+    )
+
+
+def _finish(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body, draft: _Draft, duration: float | None):
+    """Builds the scenario dict, re-validating after rounding to micrometres."""
+    q_goal = np.asarray(draft.q_goal, dtype=float)
+    goal = body.tip(q_goal)
+    t_end = draft.duration if duration is None else float(duration)
+    if not (np.all(q_goal >= body.lo) and np.all(q_goal <= body.hi)):
+        return None
+    if not _fits(body, draft.q_start, q_goal, draft.obstacles, draft.duration):
+        return None
+    sensor = {"noise": 1e-3, "obstacle_range": 0.08, "obstacle_model": "spheres", "points_per_obstacle": 64}
+    sensor.update(draft.sensor)
+    scenario: dict[str, Any] = {
+        "name": f"{family}-{seed}-{i:04d}",
+        "description": f"bench {family}: {draft.description}",
+        "dt": DT,
+        "duration": float(t_end),
+        "seed": int(rng.integers(0, 2**31 - 1)),
+        "goal_tolerance": GOAL_TOLERANCE,
+        "stop_at_goal": True,
+        "robot": dict(ROBOT_SPEC),
+        "initial": {"q": _vec(draft.q_start)},
+        "sensor": sensor,
+        "navigator": {"method": "magnetic"},
+        "goals": [{"position": _vec(goal)}],
+        "obstacles": draft.obstacles,
+    }
+    return Case(family=family, index=i, scenario=scenario, q_goal=q_goal, q_start=np.asarray(draft.q_start, dtype=float))
+
+
+def generate_cases(family: str, n: int, seed: int = 0, *, robot=None, duration: float | None = None) -> list[Case]:
+    """``n`` validated :class:`Case` objects (scenario dict plus the goal tendon state).
+
+    Deterministic: the same (family, seed, i) gives the same case whatever ``n``.
+    """
+    _check_args(family, n, seed)
+    robot = robot if robot is not None else _robot()
+    return [make_case(family, seed, i, robot=robot, duration=duration) for i in range(int(n))]
+
+
+def generate(family: str, n: int, seed: int = 0, *, duration: float | None = None) -> list[dict[str, Any]]:
+    """``n`` scenario dicts of ``family``, named ``f"{family}-{seed}-{i:04d}"``.
+
+    Args:
+        family: one of :data:`FAMILIES`.
+        n: number of cases.
+        seed: non-negative base seed; case i depends only on (family, seed, i).
+        duration: overrides every case's simulated time [s] (quick tests).
+
+    Returns:
+        plain dicts accepted by ``continuum_nav.Scenario.from_dict`` (start straight, one goal,
+        ``stop_at_goal = true``, dt = 0.01 s, duration 8-15 s).
+    """
+    return [c.scenario for c in generate_cases(family, n, seed, duration=duration)]
+
+
+def family_of(case: dict[str, Any]) -> str:
+    """The family of a generated case (from its name), or its name for any other scenario."""
+    name = str(case.get("name", ""))
+    for f in sorted(FAMILIES, key=len, reverse=True):
+        if name.startswith(f + "-"):
+            return f
+    return name or "custom"
+
+
+def clearance(robot, q: np.ndarray, spheres: np.ndarray) -> float:
+    """Least body clearance [m] of tendon state q (3N,) against spheres (K, 4) rows (x, y, z, r)."""
+    return _Body(robot).clearance(q, spheres)

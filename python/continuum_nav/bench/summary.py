@@ -1,0 +1,446 @@
+"""Aggregates benchmark rows per family and method and writes the outputs.
+
+:func:`summarize` gives one record per (family, method) and, when there are several families, one
+per method over all of them (family "all"). Rates are percentages of the runs that completed
+(no error); ``errors`` counts the others. Clearances, lengths and path lengths are in m, times in s,
+``us_per_tick`` in microseconds per tick.
+
+:func:`write_outputs` writes, into one folder: ``cases.parquet`` (or ``cases.csv`` without
+pyarrow), ``summary.md``, ``summary.json``, ``success_collision.png`` and ``clearance.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+import math
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from .runner import ROW_COLUMNS
+
+#: Keys of a summary record, in table order.
+SUMMARY_COLUMNS: tuple[str, ...] = (
+    "family",
+    "method",
+    "n",
+    "errors",
+    "success_pct",
+    "collision_pct",
+    "reached_pct",
+    "clearance_p5",
+    "clearance_p50",
+    "time_to_goal_mean",
+    "time_to_goal_median",
+    "path_length_mean",
+    "max_length_change_mean",
+    "us_per_tick_mean",
+)
+
+_ROW_TYPES = {
+    "family": "string",
+    "case": "string",
+    "method": "string",
+    "seed": "int64",
+    "success": "bool",
+    "reached": "bool",
+    "collided": "bool",
+    "ticks": "int64",
+    "error": "string",
+}
+
+
+def _finite(values: Iterable[Any]) -> np.ndarray:
+    a = np.array([float(v) for v in values if v is not None], dtype=float)
+    return a[np.isfinite(a)]
+
+
+def _mean(values: Iterable[Any]) -> float | None:
+    a = _finite(values)
+    return float(a.mean()) if a.size else None
+
+
+def _median(values: Iterable[Any]) -> float | None:
+    a = _finite(values)
+    return float(np.median(a)) if a.size else None
+
+
+def _pct(values: Iterable[Any], q: float) -> float | None:
+    a = _finite(values)
+    return float(np.percentile(a, q)) if a.size else None
+
+
+def _rate(flags: Sequence[Any]) -> float | None:
+    return 100.0 * sum(bool(f) for f in flags) / len(flags) if flags else None
+
+
+def _record(family: str, method: str, rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    ok = [r for r in rows if r.get("error") is None]
+    reached = [r for r in ok if r.get("reached")]
+    return {
+        "family": family,
+        "method": method,
+        "n": len(rows),
+        "errors": len(rows) - len(ok),
+        "success_pct": _rate([r["success"] for r in ok]),
+        "collision_pct": _rate([r["collided"] for r in ok]),
+        "reached_pct": _rate([r["reached"] for r in ok]),
+        "clearance_p5": _pct([r["min_clearance"] for r in ok], 5),
+        "clearance_p50": _pct([r["min_clearance"] for r in ok], 50),
+        "time_to_goal_mean": _mean([r["time_to_goal"] for r in reached]),
+        "time_to_goal_median": _median([r["time_to_goal"] for r in reached]),
+        "path_length_mean": _mean([r["path_length"] for r in ok]),
+        "max_length_change_mean": _mean([r["max_length_change"] for r in ok]),
+        "us_per_tick_mean": _mean([r["us_per_tick"] for r in ok]),
+    }
+
+
+def _ordered(values: Iterable[str]) -> list[str]:
+    seen: dict[str, None] = {}
+    for v in values:
+        seen.setdefault(v, None)
+    return list(seen)
+
+
+def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One record per (family, method) (in first-seen order), plus per-method "all" records when
+    there is more than one family. See :data:`SUMMARY_COLUMNS`."""
+    families = _ordered(r["family"] for r in rows)
+    methods = _ordered(r["method"] for r in rows)
+    out = []
+    for f in families:
+        for m in methods:
+            group = [r for r in rows if r["family"] == f and r["method"] == m]
+            if group:
+                out.append(_record(f, m, group))
+    if len(families) > 1:
+        for m in methods:
+            out.append(_record("all", m, [r for r in rows if r["method"] == m]))
+    return out
+
+
+# ------------------------------------------------------------------------------------ tables
+
+_HEADERS = {
+    "family": "family",
+    "method": "method",
+    "n": "n",
+    "errors": "errors",
+    "success_pct": "success %",
+    "collision_pct": "collision %",
+    "reached_pct": "reached %",
+    "clearance_p5": "clearance p5 [mm]",
+    "clearance_p50": "clearance p50 [mm]",
+    "time_to_goal_mean": "mean t goal [s]",
+    "time_to_goal_median": "median t goal [s]",
+    "path_length_mean": "path [mm]",
+    "max_length_change_mean": "max ds [mm]",
+    "us_per_tick_mean": "us/tick",
+}
+
+_MM = {"clearance_p5", "clearance_p50", "path_length_mean", "max_length_change_mean"}
+
+
+def format_cell(key: str, value: Any) -> str:
+    """Text of one summary value (lengths shown in mm)."""
+    if value is None:
+        return "-"
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        return str(int(value))
+    v = float(value)
+    if not math.isfinite(v):
+        return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
+    if key in _MM:
+        return f"{1000 * v:.1f}"
+    if key.endswith("_pct"):
+        return f"{v:.0f}"
+    if key == "us_per_tick_mean":
+        return f"{v:.1f}"
+    return f"{v:.2f}"
+
+
+def table_rows(summary: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    """(headers, rows of text) of a summary."""
+    headers = [_HEADERS[k] for k in SUMMARY_COLUMNS]
+    body = [[format_cell(k, rec.get(k)) for k in SUMMARY_COLUMNS] for rec in summary]
+    return headers, body
+
+
+def markdown_table(summary: Sequence[dict[str, Any]]) -> str:
+    """The summary as a GitHub Markdown table."""
+    headers, body = table_rows(summary)
+    align = ["---" if k in ("family", "method") else "--:" for k in SUMMARY_COLUMNS]
+    lines = ["| " + " | ".join(headers) + " |", "| " + " | ".join(align) + " |"]
+    lines += ["| " + " | ".join(r) + " |" for r in body]
+    return "\n".join(lines) + "\n"
+
+
+_RICH_HEADERS = {
+    "family": "family",
+    "method": "method",
+    "n": "n",
+    "errors": "err",
+    "success_pct": "succ\n%",
+    "collision_pct": "coll\n%",
+    "reached_pct": "reach\n%",
+    "clearance_p5": "clr p5\n[mm]",
+    "clearance_p50": "clr p50\n[mm]",
+    "time_to_goal_mean": "t goal\nmean [s]",
+    "time_to_goal_median": "t goal\nmed [s]",
+    "path_length_mean": "path\n[mm]",
+    "max_length_change_mean": "max ds\n[mm]",
+    "us_per_tick_mean": "us/\ntick",
+}
+
+
+#: Columns the terminal table drops first when it does not fit (least important first).
+_DROP_ORDER = (
+    "time_to_goal_median",
+    "reached_pct",
+    "path_length_mean",
+    "errors",
+    "clearance_p50",
+    "us_per_tick_mean",
+    "max_length_change_mean",
+)
+
+
+def rich_table(summary: Sequence[dict[str, Any]], title: str | None = "continuum-nav bench", width: int | None = None):
+    """The summary as a compact ``rich.table.Table`` (lengths in mm).
+
+    Args:
+        width: the console width [characters]; when the table would be wider, the columns of
+            :data:`_DROP_ORDER` are left out, in that order (summary.md always has them all).
+    """
+    from rich import box
+    from rich.table import Table
+    from rich.text import Text
+
+    _, body = table_rows(summary)
+    cols = list(SUMMARY_COLUMNS)
+
+    def need(cs: list[str]) -> int:
+        total = 0
+        for k in cs:
+            j = SUMMARY_COLUMNS.index(k)
+            w = max([len(x) for x in _RICH_HEADERS[k].split("\n")] + [len(r[j]) for r in body])
+            total += w + 3
+        return total
+
+    if width is not None:
+        for k in _DROP_ORDER:
+            if need(cols) <= width:
+                break
+            cols.remove(k)
+    table = Table(title=title, box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False, padding=(0, 1))
+    for k in cols:
+        left = k in ("family", "method")
+        table.add_column(Text(_RICH_HEADERS[k]), justify="left" if left else "right", no_wrap=True)
+    for rec, r in zip(summary, body):
+        style = "bold" if rec["family"] == "all" else None
+        table.add_row(*[Text(r[SUMMARY_COLUMNS.index(k)]) for k in cols], style=style)
+    return table
+
+
+# ------------------------------------------------------------------------------------ outputs
+
+
+def _json_safe(v: Any) -> Any:
+    """Plain JSON values: non-finite floats -> None, numpy scalars -> Python."""
+    if isinstance(v, dict):
+        return {str(k): _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    if isinstance(v, Path):
+        return str(v)
+    return v
+
+
+def _write_cases(rows: Sequence[dict[str, Any]], out: Path) -> Path:
+    columns = list(ROW_COLUMNS) + sorted({k for r in rows for k in r} - set(ROW_COLUMNS))
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        pa = None
+    if pa is not None:
+        fields = []
+        for c in columns:
+            t = _ROW_TYPES.get(c, "float64")
+            fields.append(pa.field(c, {"string": pa.string(), "int64": pa.int64(), "bool": pa.bool_()}.get(t, pa.float64())))
+        data = {c: [r.get(c) for r in rows] for c in columns}
+        table = pa.table(data, schema=pa.schema(fields))
+        path = out / "cases.parquet"
+        pq.write_table(table, path)
+        return path
+    path = out / "cases.csv"
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=columns)
+        w.writeheader()
+        for r in rows:
+            w.writerow({c: ("" if r.get(c) is None else r.get(c)) for c in columns})
+    return path
+
+
+def _plot_rates(summary: Sequence[dict[str, Any]], path: Path) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    recs = [r for r in summary if r["family"] != "all"]
+    families = _ordered(r["family"] for r in recs)
+    methods = _ordered(r["method"] for r in recs)
+    fig = Figure(figsize=(max(6.0, 1.4 * len(families) + 2), 6.0), constrained_layout=True)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 1, sharex=True)
+    width = 0.8 / max(1, len(methods))
+    x = np.arange(len(families))
+    for ax, key, label in ((axes[0], "success_pct", "success [%]"), (axes[1], "collision_pct", "collision [%]")):
+        for j, m in enumerate(methods):
+            vals = []
+            for f in families:
+                rec = next((r for r in recs if r["family"] == f and r["method"] == m), None)
+                v = rec.get(key) if rec else None
+                vals.append(np.nan if v is None else v)
+            ax.bar(x + (j - (len(methods) - 1) / 2) * width, vals, width, label=m)
+        ax.set_ylabel(label)
+        ax.set_ylim(0, 105)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(title="method", loc="upper right", fontsize="small")
+    axes[0].set_title("success (reached, no collision) and collision rate by family")
+    axes[1].set_xticks(x)
+    axes[1].set_xticklabels(families, rotation=20, ha="right")
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def _plot_clearance(rows: Sequence[dict[str, Any]], path: Path) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    ok = [r for r in rows if r.get("error") is None]
+    families = _ordered(r["family"] for r in ok) or ["-"]
+    methods = _ordered(r["method"] for r in ok) or ["-"]
+    fig = Figure(figsize=(max(6.0, 1.4 * len(families) + 2), 4.5), constrained_layout=True)
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    width = 0.8 / max(1, len(methods))
+    colors = [f"C{j}" for j in range(len(methods))]
+    for j, m in enumerate(methods):
+        data, pos = [], []
+        for i, f in enumerate(families):
+            vals = 1000 * _finite(r["min_clearance"] for r in ok if r["family"] == f and r["method"] == m)
+            if vals.size:
+                data.append(vals)
+                pos.append(i + (j - (len(methods) - 1) / 2) * width)
+        if data:
+            bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True, manage_ticks=False)
+            for box in bp["boxes"]:
+                box.set_facecolor(colors[j])
+                box.set_alpha(0.6)
+        ax.plot([], [], color=colors[j], lw=6, alpha=0.6, label=m)
+    ax.axhline(0.0, color="k", lw=0.8, ls="--")
+    ax.set_xticks(np.arange(len(families)))
+    ax.set_xticklabels(families, rotation=20, ha="right")
+    ax.set_ylabel("min clearance [mm]")
+    ax.set_title("minimum body clearance per case (below 0: collision)")
+    ax.legend(title="method", fontsize="small")
+    ax.grid(axis="y", alpha=0.3)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def write_outputs(
+    rows: Sequence[dict[str, Any]],
+    out_dir: str | Path,
+    *,
+    throughput: dict[str, Any] | None = None,
+    meta: dict[str, Any] | None = None,
+    plots: bool = True,
+) -> dict[str, Path]:
+    """Writes the case table, the summaries and the plots into ``out_dir`` (created).
+
+    Args:
+        rows: rows of :func:`continuum_nav.bench.run_cases`.
+        out_dir: output folder.
+        throughput: e.g. from :func:`continuum_nav.bench.runner.timed_run` (cases_per_s, ...),
+            stored in summary.json and shown in summary.md.
+        meta: anything else worth recording (families, n, seed, methods, ...).
+        plots: write the two PNG plots.
+
+    Returns:
+        {"cases": path, "summary_md": path, "summary_json": path, "plot_rates": path,
+        "plot_clearance": path} (the plot keys only when ``plots``).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summarize(rows)
+    paths: dict[str, Path] = {"cases": _write_cases(rows, out)}
+
+    doc = {
+        "generated": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "meta": meta or {},
+        "throughput": throughput or {},
+        "units": {
+            "clearance_p5": "m",
+            "clearance_p50": "m",
+            "time_to_goal_mean": "s",
+            "time_to_goal_median": "s",
+            "path_length_mean": "m",
+            "max_length_change_mean": "m",
+            "us_per_tick_mean": "us",
+            "rates": "percent of completed runs",
+        },
+        "summary": summary,
+        "errors": [{"case": r["case"], "method": r["method"], "error": r["error"]} for r in rows if r.get("error")],
+    }
+    p = out / "summary.json"
+    p.write_text(json.dumps(_json_safe(doc), indent=2) + "\n")
+    paths["summary_json"] = p
+
+    lines = ["# continuum-nav benchmark", ""]
+    if meta:
+        lines.append("  ".join(f"**{k}**: {v}" for k, v in meta.items()) + "\n")
+    lines.append(markdown_table(summary))
+    lines.append(
+        "Rates are percentages of the runs that completed; success = reached the goal without collision. "
+        "Clearance p5/p50: percentiles over cases of the minimum body clearance. Times to goal are over "
+        "the runs that reached it; max ds is the largest segment length change. us/tick: estimator + navigator.\n"
+    )
+    if throughput:
+        cps = throughput.get("cases_per_s")
+        rps = throughput.get("runs_per_s")
+        lines.append(
+            f"Throughput: {throughput.get('cases')} cases, {throughput.get('runs')} runs in "
+            f"{throughput.get('wall_s', float('nan')):.1f} s "
+            f"({cps if cps is None else f'{cps:.2f}'} cases/s, {rps if rps is None else f'{rps:.2f}'} runs/s; "
+            f"{throughput.get('executor')}"
+            + (f", {throughput.get('workers')} workers" if throughput.get("workers") else "")
+            + ").\n"
+        )
+    errs = doc["errors"]
+    if errs:
+        lines.append(f"## Errors ({len(errs)})\n")
+        lines += [f"- `{e['case']}` / {e['method']}: {e['error']}" for e in errs[:50]]
+        if len(errs) > 50:
+            lines.append(f"- ... and {len(errs) - 50} more (see summary.json)")
+        lines.append("")
+    p = out / "summary.md"
+    p.write_text("\n".join(lines))
+    paths["summary_md"] = p
+
+    if plots:
+        paths["plot_rates"] = _plot_rates(summary, out / "success_collision.png")
+        paths["plot_clearance"] = _plot_clearance(rows, out / "clearance.png")
+    return paths

@@ -1,0 +1,402 @@
+"""The ``continuum-nav`` command line.
+
+Commands:
+
+``continuum-nav list``
+    the built-in scenarios with their one-line descriptions.
+``continuum-nav run NAME|FILE [--method electric|magnetic|none] [--seed N] [--out DIR] [--animate] [--no-mcap] [--quiet]``
+    simulate a built-in scenario (by name) or a scenario file (.toml) and write its outputs
+    (:func:`continuum_nav.outputs.write_run`) into DIR, by default
+    ``./continuum-nav-out/<scenario name>[-<method>]``.
+``continuum-nav demo [--out DIR] [--quiet]``
+    the chapter's magnetic-field scenarios (``paper-fig11-10``, ``paper-fig11-11``), end to end
+    with animations, into ``DIR/<name>`` (default ``./continuum-nav-out/<name>``).
+``continuum-nav validate FILE``
+    parse and validate a scenario file; prints ``OK`` and a summary.
+``continuum-nav bench ...``
+    the benchmark suite (when :mod:`continuum_nav.bench` is available).
+
+Exit status: 0 on success; 2 for a bad scenario file, scenario name or option (one line on
+stderr naming the file, the key and what was expected; no traceback); 1 when a run or an output
+writer fails.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator, Optional, Sequence
+
+import typer
+from typer.core import TyperGroup
+
+# Usage errors and aborts: typer >= 0.20 vendors click (typer._click), older versions use click.
+_USAGE_ERRORS: tuple[type[BaseException], ...] = (typer.TyperException,) if hasattr(typer, "TyperException") else ()
+_ABORTS: tuple[type[BaseException], ...] = (typer.Abort,)
+try:
+    import click as _click
+
+    _USAGE_ERRORS += (_click.ClickException,)
+    _ABORTS += (_click.exceptions.Abort,)
+except ImportError:  # pragma: no cover
+    pass
+
+__all__ = ["app", "main"]
+
+PROG = "continuum-nav"
+DEFAULT_OUT = Path("continuum-nav-out")
+DEMO_SCENARIOS = ("paper-fig11-10", "paper-fig11-11")
+METHODS = ("electric", "magnetic", "none")
+
+
+class _OneLineErrors(TyperGroup):
+    """A group whose usage errors (unknown option, missing argument, bad value) are printed as a
+    single ``continuum-nav: error: ...`` line on stderr, exit status 2."""
+
+    def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
+             complete_var: str | None = None, standalone_mode: bool = True, **extra: Any) -> Any:
+        try:
+            rv = super().main(args=args, prog_name=prog_name or PROG, complete_var=complete_var,
+                              standalone_mode=False, **extra)
+        except _USAGE_ERRORS as e:
+            if not standalone_mode:
+                raise
+            code = int(getattr(e, "exit_code", 2))
+            message = e.format_message() if hasattr(e, "format_message") else str(e)
+            if type(e).__name__ == "NoArgsIsHelpError":  # bare `continuum-nav`: the help text
+                typer.echo(message, err=True)
+            else:
+                typer.echo(f"{PROG}: error: {_one_line(message)}", err=True)
+            sys.exit(code)
+        except _ABORTS:
+            if not standalone_mode:
+                raise
+            typer.echo(f"{PROG}: aborted", err=True)
+            sys.exit(1)
+        if standalone_mode:
+            sys.exit(rv if isinstance(rv, int) else 0)
+        return rv
+
+
+app = typer.Typer(
+    cls=_OneLineErrors,
+    name=PROG,
+    help="Reactive navigation of a multi-segment tendon-driven continuum robot among obstacles.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+
+
+class _Fail(Exception):
+    """An expected failure: one line for stderr and an exit status."""
+
+    def __init__(self, message: str, code: int = 2):
+        super().__init__(message)
+        self.code = code
+
+
+def _one_line(message: str) -> str:
+    """Collapse a (possibly multi-line) error message to one line."""
+    import re
+
+    snippet = re.compile(r"^\s*\d*\s*\|")  # source excerpts of parser errors ("3 | radius = 0")
+    lines = [ln.strip() for ln in str(message).splitlines() if ln.strip() and not snippet.match(ln)]
+    return " ".join(lines) or " ".join(str(message).split())
+
+
+def _core_message(exc: BaseException) -> str:
+    msg = _one_line(str(exc))
+    return msg[len("scenario: "):] if msg.startswith("scenario: ") else msg
+
+
+@contextmanager
+def _errors() -> Iterator[None]:
+    """Turn expected failures into one stderr line and an exit status."""
+    try:
+        yield
+    except _Fail as e:
+        typer.echo(f"{PROG}: error: {e}", err=True)
+        raise typer.Exit(e.code)
+    except KeyboardInterrupt:
+        typer.echo(f"{PROG}: interrupted", err=True)
+        raise typer.Exit(130)
+
+
+def _cn() -> Any:
+    try:
+        import continuum_nav as cn
+    except ImportError as e:  # the compiled core is missing
+        raise _Fail(f"cannot import continuum_nav: {e}", code=1)
+    return cn
+
+
+def _looks_like_file(spec: str) -> bool:
+    p = Path(spec)
+    return p.suffix.lower() == ".toml" or os.sep in spec or (os.altsep or "\0") in spec or p.is_file()
+
+
+def load_scenario(spec: str, file: bool | None = None) -> tuple[Any, str]:
+    """A built-in scenario name or a path to a .toml file -> (Scenario, label for messages).
+
+    ``file`` forces (True) or forbids (False) reading ``spec`` as a path; by default a spec is a
+    file when it ends in .toml, contains a path separator or names an existing file.
+
+    Raises:
+        _Fail: (status 2) unreadable file, invalid scenario (message prefixed with the file name),
+            or unknown name (listing the known ones).
+    """
+    cn = _cn()
+    if file or (file is None and _looks_like_file(spec)):
+        path = Path(spec)
+        try:
+            text = path.read_text()
+        except FileNotFoundError:
+            raise _Fail(f"{spec}: no such scenario file")
+        except (OSError, UnicodeDecodeError) as e:
+            raise _Fail(f"{spec}: cannot read the scenario file ({getattr(e, 'strerror', None) or e})")
+        try:
+            return cn.Scenario.from_toml(text), spec
+        except ValueError as e:
+            raise _Fail(f"{spec}: {_core_message(e)}")
+    names = list(cn.scenarios.names())
+    if spec not in names:
+        raise _Fail(f"unknown scenario {spec!r}; known scenarios: {', '.join(names)} (or give a path to a .toml file)")
+    return cn.scenarios.get(spec), spec
+
+
+def _check_method(method: Optional[str]) -> Optional[str]:
+    if method is None:
+        return None
+    m = method.strip().lower()
+    if m not in METHODS:
+        raise _Fail(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
+    return m
+
+
+def _safe_name(name: str) -> str:
+    keep = "".join(c if (c.isalnum() or c in "-_.") else "-" for c in name.strip())
+    return keep.strip(".") or "run"
+
+
+def _fmt(v: Any, scale: float = 1.0, unit: str = "", digits: int = 3) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool) or type(v).__name__ in ("bool_", "bool"):
+        return "yes" if v else "no"
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    if f != f:
+        return "-"
+    if f in (float("inf"), float("-inf")):
+        return "never" if unit == "s" else ("inf" if f > 0 else "-inf")
+    s = f"{f * scale:.{digits}g}"
+    return f"{s} {unit}".strip()
+
+
+_SUMMARY_ROWS = (
+    ("collided", "collided", 1.0, "", 3),
+    ("min_clearance", "min clearance", 1e3, "mm", 3),
+    ("reached", "reached goal", 1.0, "", 3),
+    ("time_to_goal", "time to goal", 1.0, "s", 4),
+    ("final_tip_error", "final tip error", 1e3, "mm", 3),
+    ("tip_rmse", "tip RMSE (estimate)", 1e3, "mm", 3),
+    ("backbone_rmse", "backbone RMSE (estimate)", 1e3, "mm", 3),
+    ("max_length_change", "max length change", 1e3, "mm", 3),
+    ("path_length", "tip path length", 1e3, "mm", 4),
+    ("ready_time", "estimator ready at", 1.0, "s", 3),
+    ("us_per_tick", "compute per tick", 1.0, "us", 3),
+    ("ticks", "ticks", 1.0, "", 10),
+)
+
+
+class _Reporter:
+    """Console output (stdout) and a progress bar (stderr), all silent with ``quiet``."""
+
+    def __init__(self, quiet: bool):
+        from rich.console import Console
+
+        self.quiet = quiet
+        self.out = Console(highlight=False, quiet=quiet)
+        self.err = Console(stderr=True, highlight=False, quiet=quiet)
+
+    @contextmanager
+    def progress(self, total: int) -> Iterator[Any]:
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+        prog = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                        TimeElapsedColumn(), console=self.err, transient=True, disable=self.quiet)
+        with prog:
+            yield _Steps(prog, prog.add_task("starting", total=total))
+
+    def summary(self, result: Any, label: str, files: dict[str, Path], out_dir: Path) -> None:
+        if self.quiet:
+            return
+        from rich.table import Table
+
+        m = dict(result.metrics)
+        from rich.text import Text
+
+        self.out.print(Text.assemble((label, "bold"), f": method {result.method}, seed {result.seed}"), soft_wrap=True)
+        table = Table(show_header=False, box=None, pad_edge=False)
+        table.add_column("metric", style="bold")
+        table.add_column("value")
+        for key, text, scale, unit, digits in _SUMMARY_ROWS:
+            if key in m:
+                table.add_row(text, _fmt(m[key], scale, unit, digits))
+        self.out.print(table)
+        self.out.print(f"outputs in {out_dir}:", markup=False, soft_wrap=True)
+        for path in files.values():
+            self.out.print(f"  {path.name}", markup=False, soft_wrap=True)
+
+
+class _Steps:
+    """Advances a rich progress task; also the ``progress`` callback of write_run."""
+
+    def __init__(self, prog: Any, task: Any):
+        self.prog, self.task, self.base = prog, task, 0
+
+    def start(self, description: str) -> None:
+        self.prog.update(self.task, description=description)
+
+    def advance(self) -> None:
+        self.base += 1
+        self.prog.update(self.task, completed=self.base)
+
+    def __call__(self, description: str, done: int, total: int) -> None:  # write_run's progress
+        self.prog.update(self.task, description=description, completed=self.base + done)
+
+
+def _run_one(scenario: Any, label: str, method: Optional[str], seed: Optional[int], out_dir: Path,
+             animate: bool, mcap: bool, rep: _Reporter) -> None:
+    cn = _cn()
+    from .outputs import planned_outputs, write_run
+
+    names = planned_outputs(animate=animate, mcap=mcap)
+    with rep.progress(1 + len(names)) as steps:
+        steps.start(f"simulating {label}")
+        try:
+            kwargs: dict[str, Any] = {"method": method}
+            if seed is not None:
+                kwargs["seed"] = seed
+            else:
+                kwargs["seed"] = int(scenario.to_dict().get("seed", 0) or 0)
+            result = cn.simulate(scenario, **kwargs)
+        except ValueError as e:
+            raise _Fail(f"{label}: {_core_message(e)}")
+        except Exception as e:  # a failure of the run itself
+            raise _Fail(f"{label}: simulation failed: {_one_line(str(e)) or type(e).__name__}", code=1)
+        steps.advance()
+        try:
+            files = write_run(result, out_dir, animate=animate, mcap=mcap, progress=steps)
+        except Exception as e:
+            raise _Fail(f"{out_dir}: writing the outputs failed ({type(e).__name__}: {_one_line(str(e))}); "
+                        "nothing was written there", code=1)
+    rep.summary(result, label, files, out_dir)
+
+
+# --------------------------------------------------------------------------------------------
+# commands
+# --------------------------------------------------------------------------------------------
+
+
+@app.command("list")
+def list_command() -> None:
+    """List the built-in scenarios."""
+    with _errors():
+        cn = _cn()
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table(title="built-in scenarios", title_justify="left")
+        table.add_column("name", style="bold", no_wrap=True)
+        table.add_column("description")
+        for name in cn.scenarios.names():
+            desc = (cn.scenarios.get(name).description or "").strip().splitlines()
+            table.add_row(name, desc[0] if desc else "")
+        Console(highlight=False).print(table)
+
+
+@app.command("run")
+def run_command(
+    scenario: str = typer.Argument(..., metavar="NAME|FILE", help="A built-in scenario name (see `list`) or a .toml file."),
+    method: Optional[str] = typer.Option(None, "--method", "-m", metavar="electric|magnetic",
+                                         help="Repulsion method (default: the scenario's; also 'none')."),
+    seed: Optional[int] = typer.Option(None, "--seed", "-s", min=0, help="Noise seed (default: the scenario's)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder [default: ./continuum-nav-out/<name>[-<method>]]."),
+    animate: bool = typer.Option(False, "--animate", help="Also write animation.gif."),
+    no_mcap: bool = typer.Option(False, "--no-mcap", help="Skip run.mcap."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+) -> None:
+    """Simulate a scenario and write its metrics, trajectory, figures and recordings."""
+    with _errors():
+        m = _check_method(method)
+        sc, label = load_scenario(scenario)
+        if out is None:
+            base = sc.name or Path(scenario).stem
+            out = DEFAULT_OUT / (_safe_name(base) + (f"-{m}" if m else ""))
+        _run_one(sc, label, m, seed, out, animate, not no_mcap, _Reporter(quiet))
+
+
+@app.command("demo")
+def demo_command(
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Parent folder [default: ./continuum-nav-out]."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+) -> None:
+    """Run the chapter's magnetic-field scenarios (Figs 11.10, 11.11) end to end, with animations."""
+    with _errors():
+        rep = _Reporter(quiet)
+        parent = out if out is not None else DEFAULT_OUT
+        for name in DEMO_SCENARIOS:
+            sc, label = load_scenario(name)
+            _run_one(sc, label, None, None, parent / name, True, True, rep)
+
+
+@app.command("validate")
+def validate_command(
+    file: Path = typer.Argument(..., metavar="FILE", help="Scenario file (.toml)."),
+) -> None:
+    """Parse and validate a scenario file."""
+    with _errors():
+        spec = str(file)
+        if not file.is_file():
+            raise _Fail(f"{spec}: no such scenario file")
+        sc, _ = load_scenario(spec, file=True)
+        try:
+            robot = sc.robot()
+        except ValueError as e:
+            raise _Fail(f"{spec}: {_core_message(e)}")
+        d = sc.to_dict()
+        n_obs = len(d.get("obstacles") or [])
+        n_goals = len(d.get("goals") or [])
+        method = (d.get("navigator") or {}).get("method", "magnetic")
+        ticks = int(round(float(sc.duration) / float(sc.dt)))
+        typer.echo(f"OK {spec}: scenario {sc.name!r}" + (f" - {sc.description.strip().splitlines()[0]}" if sc.description.strip() else ""))
+        typer.echo(f"   {robot.n_segments} segments, {n_obs} obstacle{'s' * (n_obs != 1)}, {n_goals} goal{'s' * (n_goals != 1)}, "
+                   f"method {method}, dt {sc.dt:g} s, duration {sc.duration:g} s ({ticks} ticks)")
+
+
+try:  # the benchmark command lives in its own subpackage
+    from .bench.cli import bench_command
+except ImportError:  # pragma: no cover - optional
+    bench_command = None
+else:
+    app.command("bench")(bench_command)
+
+
+def main() -> None:
+    """Entry point of the ``continuum-nav`` console script."""
+    app(prog_name=PROG)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,273 @@
+"""Outputs of a run: trajectory table, figures, GIF, MCAP and the crash-safe output folder."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import continuum_nav as cn
+from continuum_nav import animation, mcaplog, outputs, plots, trajectory
+
+#: A short run (100 ticks) with a static and a moving sphere and tip readings that go missing.
+TINY = """
+name = "tiny"
+description = "a short test run"
+dt = 0.01
+duration = 1.0
+seed = 7
+
+[sensor]
+dropout = 0.2
+
+[[goals]]
+position = [0.05, 0.0, 0.25]
+
+[[obstacles]]
+center = [0.07, 0.0, 0.15]
+radius = 0.015
+
+[[obstacles]]
+center = [-0.06, 0.03, 0.2]
+radius = 0.01
+sinusoid = { amplitude = [0.0, 0.01, 0.0], period = 0.5 }
+"""
+
+SEED = 3
+#: Metrics that measure the machine, not the run.
+TIMING_METRICS = {"us_per_tick"}
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return cn.Scenario.from_toml(TINY)
+
+
+@pytest.fixture(scope="module")
+def result(scenario):
+    return cn.simulate(scenario, seed=SEED)
+
+
+def _expected_columns(n: int, k: int) -> list[str]:
+    cols = ["t"]
+    for p in ("q_true", "q_est", "u"):
+        cols += [f"{p}_{j}" for j in range(3 * n)]
+    for p in ("tip_true", "tip_est", "meas"):
+        cols += [f"{p}_{i}_{a}" for i in range(n) for a in "xyz"]
+    cols += [f"goal_{a}" for a in "xyz"]
+    cols += [f"sphere_{s}_{a}" for s in range(k) for a in "xyzr"]
+    return cols + ["clearance", "tip_error", "ready", "active_segments"]
+
+
+def _normalised(metrics: dict) -> dict:
+    return json.loads(json.dumps(outputs.json_safe(metrics), allow_nan=False))
+
+
+def test_fixture_run_has_what_the_tests_need(result):
+    assert 90 <= result.n_ticks <= 101
+    assert result.spheres.shape[1] == 2
+    assert np.isnan(result.measurements).any(), "the tests want some missing tip readings"
+
+
+# ------------------------------------------------------------------------------- trajectory
+
+
+@pytest.mark.parametrize("suffix", ["parquet", "csv"])
+def test_trajectory_columns_and_rows_round_trip(result, tmp_path, suffix):
+    path = trajectory.write_trajectory(result, tmp_path / f"trajectory.{suffix}")
+    cols = trajectory.read_trajectory(path)
+    n, k, T = result.robot.n_segments, result.spheres.shape[1], result.n_ticks
+    assert list(cols) == _expected_columns(n, k)
+    assert all(len(v) == T for v in cols.values())
+    exact = suffix == "parquet"
+    check = np.testing.assert_array_equal if exact else (lambda a, b: np.testing.assert_allclose(a, b, rtol=1e-12, atol=0))
+    check(cols["t"], result.t)
+    check(np.stack([cols[f"q_true_{j}"] for j in range(3 * n)], axis=1), result.q_true)
+    check(np.stack([cols[f"q_est_{j}"] for j in range(3 * n)], axis=1), result.q_est)
+    check(np.stack([cols[f"u_{j}"] for j in range(3 * n)], axis=1), result.commands)
+    for i in range(n):
+        for c, a in enumerate("xyz"):
+            check(cols[f"tip_true_{i}_{a}"], result.tips_true[:, i, c])
+            check(cols[f"tip_est_{i}_{a}"], result.tips_est[:, i, c])
+            check(cols[f"meas_{i}_{a}"], result.measurements[:, i, c])  # NaN where missing
+    for s in range(k):
+        for c, a in enumerate("xyzr"):
+            check(cols[f"sphere_{s}_{a}"], result.spheres[:, s, c])
+    check(np.stack([cols[f"goal_{a}"] for a in "xyz"], axis=1), result.goals)
+    check(cols["clearance"], result.clearance)
+    check(cols["tip_error"], result.tip_error)
+    assert cols["ready"].dtype == bool
+    np.testing.assert_array_equal(cols["ready"], result.ready)
+    np.testing.assert_array_equal(cols["active_segments"], result.active_segments)
+    # the moving sphere really moves in the table
+    assert np.ptp(cols["sphere_1_y"]) > 1e-3
+
+
+def test_trajectory_metadata(result, tmp_path):
+    path = trajectory.write_trajectory(result, tmp_path / "t.parquet")
+    meta = trajectory.read_trajectory_metadata(path)
+    assert meta["scenario"] == "tiny" and meta["seed"] == SEED and meta["method"] == result.method
+    assert meta["n_segments"] == result.robot.n_segments and meta["n_spheres"] == 2
+    assert cn.Scenario.from_toml(meta["scenario_toml"]).to_dict() == result.scenario.to_dict()
+
+
+# -------------------------------------------------------------------------------------- MCAP
+
+
+@pytest.mark.parametrize("every", [1, 3])
+def test_mcap_round_trips_with_topics_and_counts(result, tmp_path, every):
+    path = tmp_path / "run.mcap"
+    counts = mcaplog.write_mcap(result, path, every=every)
+    n, T = result.robot.n_segments, result.n_ticks
+    sel = np.arange(0, T, every)
+    per_tick = math.ceil(T / every)
+    main_topics = ["/backbone/true", "/backbone/estimated", "/obstacles", "/goal",
+                   "/tendons/true", "/tendons/estimated", "/tendons/command"]
+    present = np.all(np.isfinite(result.measurements[sel]), axis=2)  # (len(sel), N)
+    expected = {topic: per_tick for topic in main_topics}
+    expected.update({f"/tip_sensor/seg{i}": int(present[:, i].sum()) for i in range(n)})
+    assert counts == expected
+    assert any(v < per_tick for k, v in expected.items() if k.startswith("/tip_sensor"))
+
+    summary = mcaplog.read_mcap_summary(path)
+    assert summary["profile"] == "ros2"
+    assert {k: v for k, v in summary["counts"].items() if v} == {k: v for k, v in expected.items() if v}
+    assert summary["schemas"]["/backbone/true"] == "visualization_msgs/msg/MarkerArray"
+    assert summary["schemas"]["/tendons/command"] == "sensor_msgs/msg/JointState"
+    assert summary["schemas"]["/tip_sensor/seg0"] == "geometry_msgs/msg/PointStamped"
+    assert summary["start_time"] == 0
+    assert summary["end_time"] == round(result.t[sel[-1]] * 1e9)
+
+    first = summary["first"]
+    true_bb = first["/backbone/true"].markers
+    assert len(true_bb) == n
+    assert all(m.type == 4 and m.header.frame_id == "world" for m in true_bb)  # LINE_STRIP
+    pts = np.array([[p.x, p.y, p.z] for m in true_bb for p in m.points])
+    pps = plots.POINTS_PER_SEGMENT
+    bb = np.asarray(result.robot.backbone(result.q_true[0], points_per_segment=pps))
+    expected_pts = np.concatenate([bb[i * pps:(i + 1) * pps + 1] for i in range(n)])
+    np.testing.assert_allclose(pts, expected_pts, atol=1e-12)
+    obstacles = first["/obstacles"].markers
+    assert len(obstacles) == 2 and all(m.type == 2 for m in obstacles)  # SPHERE
+    np.testing.assert_allclose([obstacles[0].pose.position.x, obstacles[0].scale.x],
+                               [result.spheres[0, 0, 0], 2 * result.spheres[0, 0, 3]])
+    goal = first["/goal"].markers[0]
+    np.testing.assert_allclose([goal.pose.position.x, goal.pose.position.y, goal.pose.position.z], result.goals[0])
+    js = first["/tendons/true"]
+    assert js.name == [f"seg{i}_tendon{j}" for i in range(n) for j in range(3)]
+    np.testing.assert_allclose(js.position, result.q_true[0])
+    np.testing.assert_allclose(first["/tendons/estimated"].position, result.q_est[0])
+    np.testing.assert_allclose(first["/tendons/command"].velocity, result.commands[0])
+    k0 = int(sel[np.argmax(present[:, 0])])
+    p0 = first["/tip_sensor/seg0"]
+    np.testing.assert_allclose([p0.point.x, p0.point.y, p0.point.z], result.measurements[k0, 0])
+    assert p0.header.stamp.sec * 10**9 + p0.header.stamp.nanosec == round(result.t[k0] * 1e9)
+
+
+def test_mcap_schema_text_is_the_concatenated_ros2_format():
+    text = mcaplog.SCHEMAS["visualization_msgs/msg/MarkerArray"]
+    assert text.startswith("Marker[] markers\n")
+    for dep in ("visualization_msgs/Marker", "std_msgs/Header", "geometry_msgs/Pose", "std_msgs/ColorRGBA",
+                "builtin_interfaces/Duration", "sensor_msgs/CompressedImage", "visualization_msgs/MeshFile"):
+        assert f"{'=' * 80}\nMSG: {dep}\n" in text
+    assert "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec" in mcaplog.SCHEMAS["sensor_msgs/msg/JointState"]
+
+
+# ------------------------------------------------------------------------ figures and GIF
+
+
+def test_figures_draw_and_save(result, tmp_path):
+    fig = plots.snapshot_figure(result, path=tmp_path / "s.png")
+    assert sum(ax.name == "3d" for ax in fig.axes) == 4
+    fig = plots.snapshot_figure(result, times=[0.0, 0.5])
+    assert sum(ax.name == "3d" for ax in fig.axes) == 2
+    plots.clearance_figure(result, path=tmp_path / "c.png")
+    plots.estimation_figure(result, path=tmp_path / "e.png")
+    for name in ("s", "c", "e"):
+        with Image.open(tmp_path / f"{name}.png") as im:
+            assert im.format == "PNG" and im.size[0] > 200
+
+
+def test_animation_frame_count(result, tmp_path):
+    n = animation.animate(result, tmp_path / "a.gif", fps=10, max_frames=12)
+    assert n == 12
+    with Image.open(tmp_path / "a.gif") as im:
+        assert im.format == "GIF" and im.n_frames == 12
+        assert im.info["duration"] == 100
+
+
+def test_frame_indices_spread_evenly():
+    idx = animation.frame_indices(100, 12)
+    assert idx[0] == 0 and idx[-1] == 99 and len(idx) == 12 and np.all(np.diff(idx) > 0)
+    np.testing.assert_array_equal(animation.frame_indices(5, 100), np.arange(5))
+
+
+# ------------------------------------------------------------------------------ write_run
+
+
+def test_write_run_writes_everything_and_metrics_match_a_fresh_run(scenario, result, tmp_path):
+    out = tmp_path / "runs" / "tiny"
+    steps = []
+    files = outputs.write_run(result, out, animate=True, progress=lambda d, i, n: steps.append((i, n)))
+    assert set(files) == set(outputs.OUTPUT_FILES)
+    assert sorted(p.name for p in out.iterdir()) == sorted(outputs.OUTPUT_FILES.values())
+    assert all(files[k] == out.absolute() / v for k, v in outputs.OUTPUT_FILES.items())
+    assert steps[-1] == (len(files), len(files))
+    assert sorted(p.name for p in out.parent.iterdir()) == ["tiny"]  # no partial folders left
+
+    written = json.loads((out / "metrics.json").read_text())
+    fresh = _normalised(cn.simulate(scenario, seed=SEED).metrics)
+    assert set(written) == set(fresh)
+    assert {k: v for k, v in written.items() if k not in TIMING_METRICS} == {
+        k: v for k, v in fresh.items() if k not in TIMING_METRICS}
+    assert written == _normalised(result.metrics)
+
+    back = cn.Scenario.from_toml((out / "scenario.toml").read_text())
+    assert back.to_dict() == result.scenario.to_dict()
+    assert len(trajectory.read_trajectory(out / "trajectory.parquet")["t"]) == result.n_ticks
+    with Image.open(out / "animation.gif") as im:
+        assert im.n_frames == min(100, result.n_ticks)
+    assert mcaplog.read_mcap_summary(out / "run.mcap")["counts"]["/goal"] == result.n_ticks
+
+
+def test_write_run_options_and_replacing_an_old_folder(result, tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "stale.txt").write_text("from an older run")
+    files = outputs.write_run(result, out, animate=False, mcap=False)
+    assert "animation" not in files and "mcap" not in files
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(v for k, v in outputs.OUTPUT_FILES.items() if k not in ("animation", "mcap"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
+
+
+def test_a_failing_writer_leaves_no_output_folder(result, tmp_path, monkeypatch):
+    def boom(*args, **kwargs):
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(plots, "estimation_figure", boom)
+    out = tmp_path / "fails"
+    with pytest.raises(RuntimeError, match="disk on fire"):
+        outputs.write_run(result, out)
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+    # an existing complete output survives a failed rewrite untouched
+    monkeypatch.undo()
+    outputs.write_run(result, out, mcap=False)
+    before = sorted(p.name for p in out.iterdir())
+    monkeypatch.setattr(mcaplog, "write_mcap", boom)
+    with pytest.raises(RuntimeError):
+        outputs.write_run(result, out)
+    assert sorted(p.name for p in out.iterdir()) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fails"]
+
+
+def test_json_safe():
+    data = {"a": np.float64(1.5), "b": np.int64(3), "c": np.bool_(True), "d": math.inf, "e": [np.nan, 2.0],
+            "f": np.array([1, 2]), 3: None}
+    assert outputs.json_safe(data) == {"a": 1.5, "b": 3, "c": True, "d": None, "e": [None, 2.0], "f": [1, 2], "3": None}
+    json.dumps(outputs.json_safe(data), allow_nan=False)
