@@ -116,8 +116,8 @@ def test_run_file_quiet_prints_nothing_and_writes_outputs(short_file, tmp_path):
     fresh = cn.simulate(cn.Scenario.from_toml(SHORT), seed=5)
     written = json.loads((out / "metrics.json").read_text())
     expect = json.loads(json.dumps(outputs.json_safe(fresh.metrics)))
-    assert {k: v for k, v in written.items() if k != "us_per_tick"} == {
-        k: v for k, v in expect.items() if k != "us_per_tick"}
+    assert {k: v for k, v in written.items() if not k.endswith("us_per_tick")} == {
+        k: v for k, v in expect.items() if not k.endswith("us_per_tick")}
 
 
 def test_run_prints_summary_and_where_files_went(short_file, tmp_path):

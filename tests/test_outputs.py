@@ -38,7 +38,7 @@ sinusoid = { amplitude = [0.0, 0.01, 0.0], period = 0.5 }
 
 SEED = 3
 #: Metrics that measure the machine, not the run.
-TIMING_METRICS = {"us_per_tick"}
+TIMING_METRICS = {"us_per_tick", "estimator_us_per_tick", "navigator_us_per_tick"}
 
 
 @pytest.fixture(scope="module")

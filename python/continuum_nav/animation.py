@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from .plots import (
     POINTS_PER_SEGMENT,
@@ -86,6 +87,7 @@ def animate(
                                                 sphere_extent_points(spheres[idx]), np.zeros((1, 3))]))
 
     fig = new_figure(size, dpi=dpi)
+    canvas = FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1, projection="3d")
     set_equal_3d(ax, center, half)
     ax.tick_params(labelsize=7)
@@ -126,9 +128,9 @@ def animate(
         if f == 0 or not static:
             draw_spheres(k)
         label.set_text(f"t = {t[k]:.{decimals}f} s")
-        fig.canvas.draw()
-        rgba = np.asarray(fig.canvas.buffer_rgba())
-        frames.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=128, dither=Image.Dither.NONE))
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
+        frames.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=255, dither=Image.Dither.NONE))
 
     duration_ms = max(10, int(round(1000.0 / fps / 10.0)) * 10)
     frames[0].save(path, format="GIF", save_all=True, append_images=frames[1:], duration=duration_ms,

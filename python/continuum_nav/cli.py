@@ -27,7 +27,7 @@ import os
 import sys
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Optional, Sequence
+from typing import Any, Callable, Iterator, Optional, Sequence
 
 import typer
 from typer.core import TyperGroup
@@ -56,10 +56,11 @@ class _OneLineErrors(TyperGroup):
     single ``continuum-nav: error: ...`` line on stderr, exit status 2."""
 
     def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
-             complete_var: str | None = None, standalone_mode: bool = True, **extra: Any) -> Any:
+             complete_var: str | None = None, standalone_mode: bool = True,
+             windows_expand_args: bool = True, **extra: Any) -> Any:
         try:
             rv = super().main(args=args, prog_name=prog_name or PROG, complete_var=complete_var,
-                              standalone_mode=False, **extra)
+                              standalone_mode=False, windows_expand_args=windows_expand_args, **extra)
         except _USAGE_ERRORS as e:
             if not standalone_mode:
                 raise
@@ -234,7 +235,8 @@ class _Reporter:
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
         prog = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), console=self.err, transient=True, disable=self.quiet)
+                        TimeElapsedColumn(), console=self.err, transient=True,
+                        disable=self.quiet or not self.err.is_terminal)
         with prog:
             yield _Steps(prog, prog.add_task("starting", total=total))
 
@@ -379,18 +381,19 @@ def validate_command(
         n_obs = len(d.get("obstacles") or [])
         n_goals = len(d.get("goals") or [])
         method = (d.get("navigator") or {}).get("method", "magnetic")
-        ticks = int(round(float(sc.duration) / float(sc.dt)))
         typer.echo(f"OK {spec}: scenario {sc.name!r}" + (f" - {sc.description.strip().splitlines()[0]}" if sc.description.strip() else ""))
         typer.echo(f"   {robot.n_segments} segments, {n_obs} obstacle{'s' * (n_obs != 1)}, {n_goals} goal{'s' * (n_goals != 1)}, "
-                   f"method {method}, dt {sc.dt:g} s, duration {sc.duration:g} s ({ticks} ticks)")
+                   f"method {method}, dt {sc.dt:g} s, duration {sc.duration:g} s")
 
 
+bench_command: Optional[Callable[..., Any]]
 try:  # the benchmark command lives in its own subpackage
-    from .bench.cli import bench_command
+    from .bench.cli import bench_command as _bench
 except ImportError:  # pragma: no cover - optional
     bench_command = None
 else:
-    app.command("bench")(bench_command)
+    bench_command = _bench
+    app.command("bench")(_bench)
 
 
 def main() -> None:

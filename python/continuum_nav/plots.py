@@ -153,13 +153,13 @@ def _save(fig: Figure, path: str | Path | None) -> None:
 
 def _nearest_ticks(t: np.ndarray, times: Sequence[float]) -> np.ndarray:
     t = np.asarray(t, dtype=np.float64)
-    times = np.asarray(times, dtype=np.float64)
-    i = np.clip(np.searchsorted(t, times), 1, max(len(t) - 1, 1))
+    want = np.asarray(times, dtype=np.float64)
     if len(t) == 1:
-        return np.zeros(len(times), dtype=int)
+        return np.zeros(len(want), dtype=int)
+    i = np.clip(np.searchsorted(t, want), 1, max(len(t) - 1, 1))
     left = t[i - 1]
     right = t[i]
-    return np.where(np.abs(times - left) <= np.abs(right - times), i - 1, i).astype(int)
+    return np.where(np.abs(want - left) <= np.abs(right - want), i - 1, i).astype(int)
 
 
 # --------------------------------------------------------------------------------------------
@@ -230,9 +230,8 @@ def snapshot_figure(
         The Figure: one 3D axes per instant, equal aspect, shared limits.
     """
     t = np.asarray(result.t, dtype=np.float64)
-    if times is None:
-        times = np.linspace(t[0], t[-1], 4) if len(t) else []
-    idx = _nearest_ticks(t, list(times))
+    want = list(np.linspace(t[0], t[-1], 4)) if times is None else list(times)
+    idx = _nearest_ticks(t, want)
     n = int(np.asarray(result.tips_true).shape[1])
     colors = segment_colors(n)
     bt, be = backbones(result, idx)
@@ -317,7 +316,7 @@ def estimation_figure(result: Result, path: str | Path | None = None) -> Figure:
     estimated blue dashed (shown from the tick the segment joins the estimate; the join is
     marked by a dotted line).
     (b) bottom row: the end effector's measured tip (red dots; missing readings absent) vs its
-    estimate (blue dashed) and truth (thin black), per axis [mm]; and all segment tips in 3D.
+    estimate (blue) and truth (thin black), per axis [mm]; and all segment tips in 3D.
     """
     t = np.asarray(result.t, dtype=np.float64)
     T = len(t)
@@ -330,7 +329,8 @@ def estimation_figure(result: Result, path: str | Path | None = None) -> Figure:
     tips_true = np.asarray(result.tips_true, dtype=np.float64).reshape(T, n, 3)
 
     fig = new_figure((max(12.0, 3.6 * n), 8.0))
-    top, bottom = fig.subfigures(2, 1, height_ratios=[1.0, 1.1])
+    subfigs: Any = fig.subfigures(2, 1, height_ratios=[1.0, 1.1])
+    top, bottom = subfigs[0], subfigs[1]
     top.suptitle("(a) tendon states: true (red, solid) vs estimated (blue, dashed)", fontsize=10)
     axs = np.atleast_1d(top.subplots(1, n, sharey=True))
     for i, ax in enumerate(axs):
@@ -355,8 +355,8 @@ def estimation_figure(result: Result, path: str | Path | None = None) -> Figure:
         ax = bottom.add_subplot(gs[0, c])
         _shade_not_ready(ax, result, label=c == 0)
         ax.plot(t, meas[:, -1, c] * 1e3, ".", color=_TRUE_RED, ms=2.0, label="measured")
-        ax.plot(t, tips_true[:, -1, c] * 1e3, color="k", lw=0.6, label="true")
-        ax.plot(t, tips_est[:, -1, c] * 1e3, color=_EST_BLUE, lw=1.2, ls="--", label="estimated")
+        ax.plot(t, tips_est[:, -1, c] * 1e3, color=_EST_BLUE, lw=0.9, label="estimated")
+        ax.plot(t, tips_true[:, -1, c] * 1e3, color="k", lw=0.7, label="true", zorder=5)
         ax.set_ylabel(f"{name} [mm]")
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)

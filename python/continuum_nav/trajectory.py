@@ -69,9 +69,9 @@ def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
     cols: dict[str, np.ndarray] = {"t": np.asarray(result.t, dtype=np.float64)}
     for prefix, arr in (("q_true", q_true), ("q_est", q_est), ("u", u)):
         cols.update({f"{prefix}_{j}": arr[:, j] for j in range(arr.shape[1])})
-    for prefix, arr in (("tip_true", tips_true), ("tip_est", tips_est), ("meas", meas)):
-        for i in range(arr.shape[1]):
-            cols.update({f"{prefix}_{i}_{a}": arr[:, i, c] for c, a in enumerate(_XYZ)})
+    for prefix, arr3 in (("tip_true", tips_true), ("tip_est", tips_est), ("meas", meas)):
+        for i in range(arr3.shape[1]):
+            cols.update({f"{prefix}_{i}_{a}": arr3[:, i, c] for c, a in enumerate(_XYZ)})
     cols.update({f"goal_{a}": goals[:, c] for c, a in enumerate(_XYZ)})
     for k in range(spheres.shape[1]):
         cols.update({f"sphere_{k}_{a}": spheres[:, k, c] for c, a in enumerate(("x", "y", "z", "r"))})

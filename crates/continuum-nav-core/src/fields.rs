@@ -54,9 +54,10 @@ pub fn magnetic_influence(r: f64, rb: f64) -> f64 {
 /// relative to the robot point and `l_a` the (unit) backbone tangent there.
 ///
 /// When `r_o` is (within `collinear_tol`, the sine of the angle) along `l_a`, that force vanishes
-/// (Lemma 2); the chapter's special case then takes for `l_o` a 90-degree rotation of `l_a`. We
-/// rotate toward `prefer` (projected normal to `l_a`; any normal when degenerate) so the choice is
-/// deterministic: the force is then `c f |r_o| (l_a . r_o/|r_o|) l_o`-like, normal to `l_a`.
+/// (Lemma 2); the chapter's special case then takes for `l_o` a 90-degree rotation of `l_a`: we
+/// rotate toward the side `r_o` leans to (toward `prefer`, projected normal to `l_a`, when exactly
+/// collinear), so the force is normal to `l_a`, pushes the body sideways away from the obstacle,
+/// and still satisfies `F . r_o <= 0`.
 pub fn magnetic(r_o: &Vector3<f64>, l_a: &Vector3<f64>, c: f64, rb: f64, collinear_tol: f64, prefer: &Vector3<f64>) -> Vector3<f64> {
     let r = r_o.norm();
     let f = magnetic_influence(r, rb);
@@ -64,7 +65,20 @@ pub fn magnetic(r_o: &Vector3<f64>, l_a: &Vector3<f64>, c: f64, rb: f64, colline
         return Vector3::zeros();
     }
     let sin_angle = l_a.cross(r_o).norm() / r;
-    let l_o = if sin_angle < collinear_tol { perpendicular(l_a, prefer) } else { -l_a };
+    let l_o = if sin_angle < collinear_tol {
+        // F = -(l_a . r_o) c f l_o here, so F . r_o <= 0 (Lemma 2) needs (l_a . r_o)(l_o . r_o)
+        // >= 0: rotate toward the side r_o leans to, or toward `prefer` when exactly collinear.
+        let along = l_a.dot(r_o);
+        let lean = r_o - l_a * along;
+        let l_o = if lean.norm() > 1e-9 * r { lean.normalize() } else { perpendicular(l_a, prefer) };
+        if along < 0.0 {
+            -l_o
+        } else {
+            l_o
+        }
+    } else {
+        -l_a
+    };
     l_a.cross(&r_o.cross(&l_o)) * (c * f)
 }
 

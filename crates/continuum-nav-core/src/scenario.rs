@@ -209,7 +209,7 @@ pub struct EstimatorSpec {
 
 impl EstimatorSpec {
     fn default_q() -> f64 {
-        1e-8
+        1e-10
     }
     fn default_threshold() -> f64 {
         2e-3

@@ -400,6 +400,9 @@ impl PyRobot {
 }
 
 fn noise_matrix(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<DMatrix<f64>> {
+    if let Ok(v) = obj.extract::<f64>() {
+        return Ok(DMatrix::identity(n, n) * v);
+    }
     let a = arr(obj, name)?;
     let expected = format!("a scalar variance, ({n},) diagonal or ({n}, {n}) matrix");
     let m = match a.shape.as_slice() {
@@ -438,7 +441,7 @@ impl PyEkf {
     ) -> PyResult<Self> {
         let r = robot.inner.clone();
         let n3 = r.n_tendons();
-        let mut s = core::EkfSettings::new(n3, dt, 1e-8, 1e-6, threshold);
+        let mut s = core::EkfSettings::new(n3, dt, 1e-10, 1e-6, threshold);
         if let Some(q) = process_noise {
             s.process_noise = noise_matrix(q, "process_noise", n3)?;
         }

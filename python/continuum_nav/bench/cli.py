@@ -89,7 +89,7 @@ def bench_command(
     n_err = sum(r["error"] is not None for r in rows)
     if n_err:
         err_console.print(f"[yellow]{n_err} run(s) failed; see summary.md[/yellow]")
-    console.print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    console.print(f"wrote {Path(out)}/: {', '.join(p.name for p in paths.values())}", soft_wrap=True)
 
 
 def main(argv: Optional[list[str]] = None) -> None:

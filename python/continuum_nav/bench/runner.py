@@ -55,6 +55,17 @@ def _float(v: Any) -> float | None:
     return float(v)
 
 
+def _percentile(values, q: float) -> float | None:
+    """q-th percentile of a (T,) clearance series [m]; +inf stays +inf (no obstacles)."""
+    import numpy as np
+
+    if values.size == 0:
+        return None
+    with np.errstate(invalid="ignore"):  # interpolating between inf values gives nan
+        v = float(np.percentile(values, q))
+    return float("inf") if math.isnan(v) else v
+
+
 def _row(case: dict[str, Any], method: str) -> dict[str, Any]:
     row: dict[str, Any] = {c: None for c in ROW_COLUMNS}
     row["family"] = family_of(case) if isinstance(case, dict) else "custom"
@@ -98,8 +109,8 @@ def run_case(case: dict[str, Any], method: str) -> dict[str, Any]:
             reached=reached,
             collided=collided,
             min_clearance=_float(m["min_clearance"]),
-            clearance_p5=float(np.percentile(clearance, 5)) if clearance.size else None,
-            clearance_p50=float(np.percentile(clearance, 50)) if clearance.size else None,
+            clearance_p5=_percentile(clearance, 5),
+            clearance_p50=_percentile(clearance, 50),
             time_to_goal=_float(m.get("time_to_goal")),
             path_length=_float(m.get("path_length")),
             max_length_change=_float(m.get("max_length_change")),
@@ -108,9 +119,6 @@ def run_case(case: dict[str, Any], method: str) -> dict[str, Any]:
             ticks=int(m["ticks"]) if m.get("ticks") is not None else int(clearance.size),
             us_per_tick=_float(m.get("us_per_tick")),
         )
-        for k in ("clearance_p5", "clearance_p50"):  # percentiles between inf values give nan
-            if row[k] is not None and math.isnan(row[k]):
-                row[k] = float("inf")
     except BaseException as e:  # noqa: BLE001 - a failing case is a result, not a crash
         if isinstance(e, (KeyboardInterrupt, SystemExit)):
             raise
@@ -175,14 +183,17 @@ def _mp_context():
     return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
 
 
-def _run_local(tasks, workers: int, advance) -> list[dict[str, Any]]:
+Task = tuple[dict[str, Any], str]
+
+
+def _run_local(tasks: list[Task], workers: int, advance) -> list[dict[str, Any]]:
     if workers <= 1:
-        rows = []
+        done = []
         for case, method in tasks:
             row = run_case(case, method)
             advance(1, row["error"] is not None)
-            rows.append(row)
-        return rows
+            done.append(row)
+        return done
     rows: list[dict[str, Any] | None] = [None] * len(tasks)
     with ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context()) as pool:
         futures = {pool.submit(run_case, case, method): k for k, (case, method) in enumerate(tasks)}
@@ -191,7 +202,7 @@ def _run_local(tasks, workers: int, advance) -> list[dict[str, Any]]:
             try:
                 row = fut.result()
             except Exception as e:  # a worker died (BrokenProcessPool, pickling, ...)
-                row = _error_row(*tasks[k], e)
+                row = _error_row(tasks[k][0], tasks[k][1], e)
             rows[k] = row
             advance(1, row["error"] is not None)
     return [r for r in rows if r is not None]
@@ -212,7 +223,7 @@ def _dask_client(scheduler: Any) -> Iterator[Any]:
         client.close()
 
 
-def _run_dask(tasks, scheduler: Any, advance) -> list[dict[str, Any]]:
+def _run_dask(tasks: list[Task], scheduler: Any, advance) -> list[dict[str, Any]]:
     from distributed import as_completed as dask_as_completed
 
     with _dask_client(scheduler) as client:
@@ -231,14 +242,14 @@ def _run_dask(tasks, scheduler: Any, advance) -> list[dict[str, Any]]:
             try:
                 row = fut.result()
             except Exception as e:  # the worker was lost, or the task could not be deserialised
-                row = _error_row(*tasks[ks[0]], e)
+                row = _error_row(tasks[ks[0]][0], tasks[ks[0]][1], e)
             for k in ks:
                 rows[k] = dict(row)
             advance(len(ks), row["error"] is not None)
     return [r for r in rows if r is not None]
 
 
-def make_tasks(cases: Sequence[dict[str, Any]], methods: Sequence[str]) -> list[tuple[dict[str, Any], str]]:
+def make_tasks(cases: Sequence[dict[str, Any]], methods: Sequence[str]) -> list[Task]:
     """Every (case, method) pair, case-major."""
     return [(case, m) for case in cases for m in methods]
 

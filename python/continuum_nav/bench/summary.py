@@ -429,7 +429,7 @@ def write_outputs(
             + (f", {throughput.get('workers')} workers" if throughput.get("workers") else "")
             + ").\n"
         )
-    errs = doc["errors"]
+    errs = [e for e in doc["errors"] if isinstance(e, dict)]
     if errs:
         lines.append(f"## Errors ({len(errs)})\n")
         lines += [f"- `{e['case']}` / {e['method']}: {e['error']}" for e in errs[:50]]

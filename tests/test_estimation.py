@@ -1,0 +1,169 @@
+"""The multistage EKF (Algorithm 1) through the Python API."""
+
+import numpy as np
+import pytest
+from filterpy.kalman import ExtendedKalmanFilter
+
+import continuum_nav as cn
+
+ROBOT = cn.Robot.uniform(segments=3, length=0.1, tendon_offset=0.01, radius=0.012)
+BENT = np.array([-0.006, 0.003, 0.003, 0.002, -0.004, 0.002, 0.003, 0.001, -0.004])
+
+
+def test_matches_filterpy_with_all_segments_active():
+    """Every segment active from step 1, no gate: the same EKF as filterpy's, to ~1e-9."""
+    dt, q_var, r_var, p0 = 0.01, 1e-9, 1e-6, 1e-4
+    rng = np.random.default_rng(0)
+    ekf = cn.MultistageEKF(ROBOT, dt=dt, process_noise=q_var, measurement_noise=r_var, initial_covariance=p0, all_segments=True, outlier_gate=0.0, clamp=False)
+    ref = ExtendedKalmanFilter(dim_x=9, dim_z=9, dim_u=9)
+    ref.x = np.zeros((9, 1))
+    ref.P = np.eye(9) * p0
+    ref.Q = np.eye(9) * q_var
+    ref.R = np.eye(9) * r_var
+    ref.F = np.eye(9)
+    ref.B = np.eye(9) * dt
+    q = BENT.copy()
+    for k in range(300):
+        u = 0.004 * np.array([np.sin(0.02 * k + j) for j in range(9)])
+        q = q + dt * u
+        y = ROBOT.tips(q) + rng.normal(0, 1e-3, (3, 3))
+        x = ekf.step(u, y)
+        ref.predict(u.reshape(9, 1))
+        ref.update(
+            y.reshape(9, 1),
+            HJacobian=lambda x: ROBOT.jacobian(x.ravel(), np.array([1.0, 2.0, 3.0])).reshape(9, 9),
+            Hx=lambda x: ROBOT.tips(x.ravel()).reshape(9, 1),
+        )
+        np.testing.assert_allclose(x, ref.x.ravel(), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(ekf.covariance, ref.P, rtol=1e-7, atol=1e-18)
+
+
+def run_static(ekf, q, steps, rng, noise=1e-3, dropout=None):
+    history = []
+    for k in range(steps):
+        y = ROBOT.tips(q) + rng.normal(0, noise, (3, 3))
+        if dropout is not None and dropout(k):
+            y[dropout(k) - 1] = np.nan
+        ekf.step(np.zeros(9), y)
+        history.append(ekf.active_segments)
+    return history
+
+
+def test_multistage_switching():
+    ekf = cn.MultistageEKF(ROBOT, dt=0.01, process_noise=1e-10, measurement_noise=1e-6, threshold=2e-3)
+    assert ekf.active_segments == 1 and not ekf.ready
+    hist = run_static(ekf, BENT, 300, np.random.default_rng(1))
+    assert sorted(set(hist)) == [1, 2, 3] and hist == sorted(hist)
+    assert ekf.ready and len(ekf.join_steps) == 3
+    err = np.linalg.norm(ROBOT.tips(ekf.state) - ROBOT.tips(BENT), axis=1)
+    assert err.max() < 1e-3
+    P = ekf.covariance
+    np.testing.assert_array_equal(P, P.T)
+    assert np.linalg.eigvalsh(P).min() > 0
+
+
+def test_segment_waits_until_threshold():
+    # A threshold the noise can never meet: the second segment never joins.
+    ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6, threshold=1e-6)
+    run_static(ekf, BENT, 100, np.random.default_rng(2))
+    assert ekf.active_segments == 1 and not ekf.ready
+
+
+def test_missing_readings_predict_only_and_no_nan():
+    ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6)
+    u = np.full(9, 1e-3)
+    x = ekf.step(u, np.full((3, 3), np.nan))
+    np.testing.assert_allclose(x, 1e-5, rtol=1e-12)
+    rng = np.random.default_rng(3)
+    run_static(ekf, BENT, 400, rng, dropout=lambda k: 1 + k % 3 if k % 2 else None)
+    assert ekf.ready
+    assert np.isfinite(ekf.state).all()
+    assert np.linalg.norm(ROBOT.tips(ekf.state) - ROBOT.tips(BENT), axis=1).max() < 1.5e-3
+
+
+def test_multistage_avoids_the_plain_ekf_failure():
+    """From a straight estimate of a bent robot, the all-at-once EKF ends in a wrong, limit-bound
+    state; the multistage filter converges (the reason for Algorithm 1)."""
+    errs = {}
+    for plain in (True, False):
+        ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6, all_segments=plain)
+        run_static(ekf, BENT, 400, np.random.default_rng(7))
+        errs[plain] = np.linalg.norm(ROBOT.tips(ekf.state) - ROBOT.tips(BENT), axis=1).max()
+    assert errs[False] < 1e-3 < 10e-3 < errs[True]
+
+
+def test_outliers_rejected():
+    ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6, all_segments=True, x0=BENT)
+    rng = np.random.default_rng(4)
+    for k in range(200):
+        y = ROBOT.tips(BENT) + rng.normal(0, 1e-3, (3, 3))
+        if k % 7 == 3:
+            y[2] += [0.04, -0.03, 0.02]
+        ekf.step(np.zeros(9), y)
+    assert ekf.rejected == len([k for k in range(200) if k % 7 == 3])
+    assert np.linalg.norm(ROBOT.tips(ekf.state)[2] - ROBOT.tips(BENT)[2]) < 1e-3
+
+
+def test_state_stays_within_limits():
+    wide = cn.Robot.uniform(segments=3, tendon_min=-0.04, tendon_max=0.04)
+    q_far = np.array([-0.03, 0.015, 0.015, 0, 0, 0, 0, 0, 0])
+    ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6)
+    rng = np.random.default_rng(5)
+    lim = ROBOT.tendon_limits
+    for _ in range(100):
+        ekf.step(np.zeros(9), wide.tips(q_far) + rng.normal(0, 1e-3, (3, 3)))
+        assert (ekf.state >= lim[:, 0]).all() and (ekf.state <= lim[:, 1]).all()
+
+
+def test_noise_forms_are_equivalent():
+    rng = np.random.default_rng(6)
+    ys = [ROBOT.tips(BENT) + rng.normal(0, 1e-3, (3, 3)) for _ in range(30)]
+    outs = []
+    for q, r in [(1e-9, 1e-6), (np.full(9, 1e-9), np.full(9, 1e-6)), (np.eye(9) * 1e-9, np.eye(9) * 1e-6)]:
+        ekf = cn.MultistageEKF(ROBOT, dt=0.01, process_noise=q, measurement_noise=r)
+        for y in ys:
+            ekf.step(np.zeros(9), y)
+        outs.append(ekf.state)
+    np.testing.assert_array_equal(outs[0], outs[1])
+    np.testing.assert_array_equal(outs[0], outs[2])
+
+
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        ((np.full(9, np.nan), np.zeros((3, 3))), r"^u: expected finite"),
+        ((np.zeros(8), np.zeros((3, 3))), r"^u: expected shape \(9,\)"),
+        ((np.zeros(9), np.zeros((2, 3))), r"^y: expected shape \(3, 3\)"),
+        ((np.zeros(9), np.full((3, 3), np.inf)), r"^y: expected finite readings"),
+    ],
+)
+def test_bad_step_input(args, match):
+    ekf = cn.MultistageEKF(ROBOT)
+    before = ekf.state.copy()
+    with pytest.raises(ValueError, match=match):
+        ekf.step(*args)
+    np.testing.assert_array_equal(ekf.state, before)
+    assert ekf.steps == 0
+
+
+def test_bad_constructor_input():
+    with pytest.raises(ValueError, match=r"^measurement_noise: expected a scalar variance, \(9,\) diagonal or \(9, 9\) matrix"):
+        cn.MultistageEKF(ROBOT, measurement_noise=np.ones(4))
+    with pytest.raises(ValueError, match=r"^process_noise: expected a positive definite"):
+        cn.MultistageEKF(ROBOT, process_noise=-1.0)
+    with pytest.raises(ValueError, match=r"^init_state:"):
+        cn.MultistageEKF(ROBOT, init_state="mirror")
+
+
+def test_fig11_7_accuracy():
+    """Circle at the tip, 1 mm sensor noise, straight initial estimate of a bent robot."""
+    res = cn.simulate(cn.scenarios.get("paper-fig11-7"))
+    m = res.metrics
+    assert m["tip_rmse"] <= 0.5e-3 and m["backbone_rmse"] <= 1e-3
+    assert m["ready_time"] is not None and m["ready_time"] < 2.0
+    assert len(m["stage_times"]) == 3 and m["stage_times"] == sorted(m["stage_times"])
+    assert res.active_segments[0] == 1 and res.active_segments[-1] == 3
+    # The estimate starts straight while the truth is bent: the first end-effector estimate is
+    # centimetres off, the converged one sub-millimetre.
+    assert np.linalg.norm(res.tips_est[0, 2] - res.tips_true[0, 2]) > 5e-3
+    assert np.linalg.norm(res.tips_est[-1, 2] - res.tips_true[-1, 2]) < 1e-3
