@@ -1,1 +1,65 @@
-fn main(){}
+//! Criterion benchmarks of the hot path: poses + Jacobians, one EKF step, one navigator
+//! command, and a whole closed-loop tick.
+
+use continuum_nav_core::estimation::{EkfSettings, MultistageEkf};
+use continuum_nav_core::obstacles::{Obstacles, Sphere};
+use continuum_nav_core::scenario::{Method, NavigatorSpec, Scenario};
+use continuum_nav_core::{simulate, Navigator, Robot};
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+use nalgebra::Vector3;
+
+const Q: [f64; 9] = [0.004, -0.002, -0.001, -0.003, 0.001, 0.002, 0.001, 0.002, -0.003];
+
+fn kinematics(c: &mut Criterion) {
+    let r = Robot::default_robot();
+    let sigmas: Vec<f64> = (0..16).map(|k| 3.0 * k as f64 / 15.0).collect();
+    let mut jac = vec![0.0; 27];
+    c.bench_function("pose+jacobian, 3 segments, 16 points", |b| {
+        b.iter(|| {
+            let f = r.frames(black_box(&Q), true);
+            let mut acc = 0.0;
+            for &s in &sigmas {
+                acc += r.pose_jacobian_at(&f, s, &mut jac).p[0] + jac[4];
+            }
+            acc
+        })
+    });
+}
+
+fn ekf(c: &mut Criterion) {
+    let r = Robot::default_robot();
+    let mut s = EkfSettings::new(9, 0.01, 1e-10, 1e-6, 2e-3);
+    s.all_segments = true;
+    let mut f = MultistageEkf::new(r.clone(), s, &Q).unwrap();
+    let y: Vec<f64> = r.tips(&Q).unwrap().iter().flat_map(|p| p.iter().copied().collect::<Vec<_>>()).collect();
+    let u = [1e-4; 9];
+    c.bench_function("EKF step, 3 segments active", |b| b.iter(|| f.step(black_box(&u), black_box(&y)).map(|x| x[0]).unwrap()));
+}
+
+fn navigator(c: &mut Criterion) {
+    let r = Robot::default_robot();
+    let obs = Obstacles { spheres: vec![Sphere { center: Vector3::new(0.04, 0.0, 0.15), radius: 0.02 }], points: vec![] };
+    let mut u = vec![0.0; 9];
+    for m in [Method::Electric, Method::Magnetic] {
+        let spec = NavigatorSpec { method: m, ..Default::default() };
+        let nav = Navigator::new(r.clone(), spec, Vector3::new(0.05, 0.0, 0.25), 0.01).unwrap();
+        c.bench_function(&format!("navigator command, {}, 15 PSPs, 1 sphere", m.name()), |b| {
+            b.iter(|| nav.command(black_box(&Q), &obs, &mut u).map(|i| i.v_goal[0]).unwrap())
+        });
+    }
+}
+
+fn closed_loop(c: &mut Criterion) {
+    let text = "duration = 1.0\n[[goals]]\nposition = [0.05, 0.0, 0.26]\n[[obstacles]]\ncenter = [0.05, 0.0, 0.15]\nradius = 0.02\n";
+    let sc = Scenario::from_toml(text).unwrap();
+    let mut g = c.benchmark_group("simulate 101 ticks (plant, sensors, EKF, navigator, metrics)");
+    g.sample_size(20);
+    for m in [Method::Electric, Method::Magnetic] {
+        g.bench_function(m.name(), |b| b.iter(|| simulate(&sc, Some(m), Some(0)).unwrap().metrics.ticks));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, kinematics, ekf, navigator, closed_loop);
+criterion_main!(benches);

@@ -9,7 +9,7 @@ use crate::error::{check_finite, check_len, invalid, Result};
 use crate::fields;
 use crate::kinematics::Robot;
 use crate::obstacles::{closest_contact, Contact, Obstacles};
-use crate::scenario::{Method, NavigatorSpec};
+use crate::scenario::{Method, NavigatorSpec, Priority};
 
 /// What one command did, for logging and tests.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,10 +76,11 @@ impl Navigator {
 
         // Attraction at the end effector (eqs. 11.10-11.11).
         let n = self.robot.n_segments() as f64;
-        let tip = self.robot.pose_jacobian_at(&frames, n, &mut jac);
+        let mut jac_e = vec![0.0; 3 * n3];
+        let tip = self.robot.pose_jacobian_at(&frames, n, &mut jac_e);
         let ff = if spec.feedforward { self.goal_velocity } else { Vector3::zeros() };
         let v_goal = fields::attractive(&tip.p, &self.goal, &ff, spec.gain, spec.max_tip_speed);
-        damped_pinv_apply(&jac, n3, &v_goal, spec.damping, out);
+        damped_pinv_apply(&jac_e, n3, &v_goal, spec.damping, out);
 
         // Contacts: for the field, the closest pair over all obstacles; for the safety filter,
         // the closest point to each obstacle on the continuous backbone.
@@ -115,6 +116,18 @@ impl Navigator {
             };
             if v_obs.norm() > 0.0 {
                 damped_pinv_apply(&jac, n3, &v_obs, spec.damping, &mut tmp);
+                if spec.priority == Priority::Nullspace {
+                    // tmp <- (I - J_e^+ J_e) tmp
+                    let mut je_u = Vector3::zeros();
+                    for r in 0..3 {
+                        je_u[r] = (0..n3).map(|k| jac_e[r * n3 + k] * tmp[k]).sum();
+                    }
+                    let mut back = vec![0.0; n3];
+                    damped_pinv_apply(&jac_e, n3, &je_u, spec.damping, &mut back);
+                    for (t, b) in tmp.iter_mut().zip(&back) {
+                        *t -= b;
+                    }
+                }
                 for (o, t) in out.iter_mut().zip(&tmp) {
                     *o += t;
                 }
@@ -123,32 +136,55 @@ impl Navigator {
             info.contact = Some(c);
         }
 
-        // Safety filter: bound the approach speed of each closest body point.
+        // Safety filter: bound the approach speed of each obstacle's closest body point,
+        // a_i . u <= b_i with a_i = J_i^T n_i. Cyclic projections onto the half-spaces until all
+        // hold together (one projection per obstacle can undo another's).
         if spec.barrier_distance > 0.0 && spec.method != Method::None {
+            let mut rows: Vec<(Vec<f64>, f64, f64)> = Vec::new();
             for c in &contacts {
                 if c.clearance >= spec.barrier_distance {
                     continue;
                 }
-                self.robot.pose_jacobian_at(&frames, c.sigma, &mut jac);
                 let dir = c.surface - c.body;
                 if dir.norm() < 1e-12 {
                     continue;
                 }
                 let nrm = dir.normalize();
-                // a = J^T n: the approach speed is a . u.
-                for k in 0..n3 {
-                    tmp[k] = jac[k] * nrm[0] + jac[n3 + k] * nrm[1] + jac[2 * n3 + k] * nrm[2];
+                self.robot.pose_jacobian_at(&frames, c.sigma, &mut jac);
+                let a: Vec<f64> = (0..n3).map(|k| jac[k] * nrm[0] + jac[n3 + k] * nrm[1] + jac[2 * n3 + k] * nrm[2]).collect();
+                let aa: f64 = a.iter().map(|v| v * v).sum();
+                if aa > 1e-18 {
+                    rows.push((a, spec.barrier_rate * (c.clearance - spec.barrier_margin), aa));
                 }
-                let approach: f64 = tmp.iter().zip(out.iter()).map(|(a, u)| a * u).sum();
-                let bound = spec.barrier_rate * (c.clearance - spec.barrier_margin);
-                let aa: f64 = tmp.iter().map(|a| a * a).sum();
-                if approach > bound && aa > 1e-18 {
-                    let k = (approach - bound) / aa;
-                    for (o, a) in out.iter_mut().zip(&tmp) {
-                        *o -= k * a;
+            }
+            for _ in 0..100 {
+                let mut worst: f64 = 0.0;
+                for (a, bound, aa) in &rows {
+                    let approach: f64 = a.iter().zip(out.iter()).map(|(a, u)| a * u).sum();
+                    if approach > *bound {
+                        worst = worst.max(approach - bound);
+                        let k = (approach - bound) / aa;
+                        for (o, a) in out.iter_mut().zip(a) {
+                            *o -= k * a;
+                        }
+                        info.filtered = true;
                     }
-                    info.filtered = true;
                 }
+                if worst <= 1e-12 {
+                    break;
+                }
+            }
+            // Projections converge slowly when constraints are nearly opposed; u = 0 satisfies
+            // every constraint with a non-negative bound, so shrink toward it if still violated.
+            let mut scale: f64 = 1.0;
+            for (a, bound, _) in &rows {
+                let approach: f64 = a.iter().zip(out.iter()).map(|(a, u)| a * u).sum();
+                if approach > *bound + 1e-12 && *bound >= 0.0 {
+                    scale = scale.min(bound / approach);
+                }
+            }
+            if scale < 1.0 {
+                out.iter_mut().for_each(|v| *v *= scale);
             }
         }
         limit_rates(&self.robot, q, self.dt, out);

@@ -271,11 +271,25 @@ impl Method {
     }
 }
 
+/// How the repulsive tendon rates combine with the attractive ones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Priority {
+    /// The chapter's eq. 11.14: `u = J_e^+ v_goal + J_a^+ v_obs`.
+    #[default]
+    Sum,
+    /// Repulsion projected into the null space of the tip task,
+    /// `u = J_e^+ v_goal + (I - J_e^+ J_e) J_a^+ v_obs`: the body dodges with its redundancy while
+    /// the tip keeps heading for the goal (the safety filter still bounds the approach).
+    Nullspace,
+}
+
 /// `[navigator]`: the gains of section 11.3, tuned for the default robot at dt = 0.01 s.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NavigatorSpec {
     pub method: Method,
+    pub priority: Priority,
     /// Attractive gain k of eq. 11.11 [1/s].
     pub gain: f64,
     /// Largest attractive tip speed [m/s].
@@ -309,6 +323,7 @@ impl Default for NavigatorSpec {
     fn default() -> Self {
         NavigatorSpec {
             method: Method::Magnetic,
+            priority: Priority::Sum,
             gain: 1.0,
             max_tip_speed: 0.03,
             eta: 2e-6,
