@@ -1,0 +1,12 @@
+"""The `_core.pyi` stub matches the compiled module (mypy stubtest)."""
+
+import subprocess
+import sys
+
+import pytest
+
+
+def test_stub_matches_runtime():
+    pytest.importorskip("mypy")
+    out = subprocess.run([sys.executable, "-m", "mypy.stubtest", "continuum_nav._core"], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout + out.stderr
