@@ -103,10 +103,9 @@ fn estimate_respects_tendon_limits() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     // Readings of an impossible, over-bent pose: the estimate must stay within limits.
     let q = vec![-0.03, 0.015, 0.015, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-    let big = Robot::uniform(3, 0.1, 0.01, 0.012).unwrap();
-    let _ = big;
+    let wide = Robot::new(vec![continuum_nav_core::Segment { tendon_min: -0.05, tendon_max: 0.05, ..r.segments()[0] }; 3]).unwrap();
     for _ in 0..200 {
-        let y = readings(&Robot::new(vec![continuum_nav_core::Segment { tendon_min: -0.05, tendon_max: 0.05, ..r.segments()[0] }; 3]).unwrap(), &q, 1e-3, &mut rng);
+        let y = readings(&wide, &q, 1e-3, &mut rng);
         ekf.step(&[0.0; 9], &y).unwrap();
         for (v, seg) in ekf.state().chunks(3).zip(r.segments()) {
             assert!(v.iter().all(|x| *x >= seg.tendon_min && *x <= seg.tendon_max));
