@@ -17,8 +17,10 @@ def test_lemma2_and_lemma3(l, r, tol):
     assume(np.linalg.norm(l) > 1e-3 and np.linalg.norm(r) > 1e-5)
     l = l / np.linalg.norm(l)
     f = cn.fields.magnetic_force(r, l, c=1.0, rb=0.05, collinear_tol=tol)
-    assert f @ r <= 1e-12 * np.linalg.norm(f) * np.linalg.norm(r)  # Lemma 2: never attracts
-    assert abs(l @ f) <= 1e-12 * max(np.linalg.norm(f), 1e-300)  # Lemma 3: no tangential part
+    # Scales by max-abs, not norms: tiny forces would underflow when squared.
+    f_scale = np.abs(f).max()
+    assert f @ r <= 1e-12 * f_scale * np.abs(r).max()  # Lemma 2: never attracts
+    assert abs(l @ f) <= 1e-12 * f_scale  # Lemma 3: no tangential part
 
 
 @settings(max_examples=100, deadline=None)
