@@ -146,3 +146,52 @@ def test_result_shapes_and_unknown_environment():
     d["sensor"]["obstacle_range"] = 0.0
     blind = cn.simulate(cn.Scenario.from_dict(d), seed=3)
     assert blind.metrics["min_clearance"] < res.metrics["min_clearance"]
+
+
+def approach_speed(q, u, contact):
+    n = contact["surface"] - contact["body"]
+    n = n / np.linalg.norm(n)
+    return float(n @ ROBOT.jacobian(q, contact["sigma"]) @ u)
+
+
+def test_safety_filter_bounds_the_approach_of_every_obstacle():
+    """Goal straight through two spheres: the command may not close in faster than
+    barrier_rate * (clearance - margin) on either, and stays within the tendon limits."""
+    q = np.zeros(9)
+    spheres = [[0.035, 0.0, 0.2, 0.015], [-0.035, 0.0, 0.28, 0.015]]
+    nav = cn.Navigator(ROBOT, method="magnetic", goal=(0.2, 0.0, 0.2), barrier_distance=0.02, barrier_margin=0.004, barrier_rate=2.0)
+    u = nav.command(q, cn.Spheres(spheres))
+    assert (np.abs(u) <= ROBOT.rate_limits + 1e-12).all()
+    for s in spheres:
+        _, info = nav.command_info(q, cn.Spheres([s]))
+        c = info["contact"]
+        bound = 2.0 * (c["clearance"] - 0.004)
+        assert approach_speed(q, u, c) <= bound + 1e-9
+    # Without the filter the same goal drives the body into the first sphere.
+    raw = cn.Navigator(ROBOT, method="magnetic", goal=(0.2, 0.0, 0.2), barrier_distance=0.0)
+    _, info = raw.command_info(q, cn.Spheres(spheres[:1]))
+    assert approach_speed(q, raw.command(q, cn.Spheres(spheres)), info["contact"]) > 2.0 * (info["contact"]["clearance"] - 0.004)
+
+
+def test_known_obstacle_velocity_makes_the_body_retreat():
+    q = np.zeros(9)
+    nav = cn.Navigator(ROBOT, method="magnetic", goal=ROBOT.tips(q)[-1])
+    ball = [[0.04, 0.0, 0.15, 0.015]]
+    still = cn.Spheres(ball)
+    coming = cn.Spheres(ball, velocities=[[-0.05, 0.0, 0.0]])
+    np.testing.assert_array_equal(coming.velocities, [[-0.05, 0.0, 0.0]])
+    _, info = nav.command_info(q, still)
+    v_still = approach_speed(q, nav.command(q, still), info["contact"])
+    v_coming = approach_speed(q, nav.command(q, coming), info["contact"])
+    assert v_coming < v_still and v_coming < 0
+    with pytest.raises(ValueError, match=r"^velocities: expected shape \(1, 3\)"):
+        cn.Spheres(ball, velocities=[[1.0, 2.0]])
+
+
+def test_point_cloud_barrier_keeps_clear_of_the_unseen_surface():
+    """A sparsely sampled sphere: the filter keeps the true surface clear, not just the samples."""
+    d = cn.scenarios.get("paper-fig11-11").to_dict()
+    d["sensor"]["obstacle_model"] = "points"
+    d["sensor"]["points_per_obstacle"] = 24
+    res = cn.simulate(cn.Scenario.from_dict(d))
+    assert not res.metrics["collided"] and res.metrics["min_clearance"] > 0

@@ -39,7 +39,7 @@ fn ekf(c: &mut Criterion) {
 
 fn navigator(c: &mut Criterion) {
     let r = Robot::default_robot();
-    let obs = Obstacles { spheres: vec![Sphere { center: Vector3::new(0.04, 0.0, 0.15), radius: 0.02 }], points: vec![] };
+    let obs = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.04, 0.0, 0.15), 0.02)], points: vec![] };
     let mut u = vec![0.0; 9];
     for m in [Method::Electric, Method::Magnetic] {
         let spec = NavigatorSpec { method: m, ..Default::default() };

@@ -33,9 +33,24 @@ pub fn damped_pinv_apply(jac: &[f64], n: usize, v: &Vector3<f64>, damping: f64, 
     }
 }
 
+/// Per-tendon interval of admissible rates for state `q` over one tick `dt`: within the rate
+/// limit, and keeping `q + dt*u` within the deviation limits (a state already outside its limits
+/// may still move back inside). Always contains 0.
+pub fn rate_box(robot: &Robot, q: &[f64], dt: f64) -> Vec<(f64, f64)> {
+    let mut b = Vec::with_capacity(robot.n_tendons());
+    for (i, seg) in robot.segments().iter().enumerate() {
+        for j in 3 * i..3 * i + 3 {
+            let lo = ((seg.tendon_min - q[j]) / dt).max(-seg.rate_max).min(0.0);
+            let hi = ((seg.tendon_max - q[j]) / dt).min(seg.rate_max).max(0.0);
+            b.push((lo, hi));
+        }
+    }
+    b
+}
+
 /// Applies the tendon rate and length limits to `u` (in place) for state `q` over one tick `dt`:
 /// first a uniform scaling so no rate exceeds its limit (keeps the direction), then each rate is
-/// clipped so that `q + dt*u` stays within the deviation limits.
+/// clipped into its [`rate_box`].
 pub fn limit_rates(robot: &Robot, q: &[f64], dt: f64, u: &mut [f64]) {
     let mut scale: f64 = 1.0;
     for (i, seg) in robot.segments().iter().enumerate() {
@@ -46,13 +61,7 @@ pub fn limit_rates(robot: &Robot, q: &[f64], dt: f64, u: &mut [f64]) {
             }
         }
     }
-    for (i, seg) in robot.segments().iter().enumerate() {
-        for j in 3 * i..3 * i + 3 {
-            let v = u[j] * scale;
-            let lo = (seg.tendon_min - q[j]) / dt;
-            let hi = (seg.tendon_max - q[j]) / dt;
-            // A state outside its limits may still move back inside.
-            u[j] = v.clamp(lo.min(0.0), hi.max(0.0));
-        }
+    for (v, (lo, hi)) in u.iter_mut().zip(rate_box(robot, q, dt)) {
+        *v = (*v * scale).clamp(lo, hi);
     }
 }

@@ -4,7 +4,7 @@
 
 use nalgebra::Vector3;
 
-use crate::control::{damped_pinv_apply, limit_rates};
+use crate::control::{damped_pinv_apply, limit_rates, rate_box};
 use crate::error::{check_finite, check_len, invalid, Result};
 use crate::fields;
 use crate::kinematics::Robot;
@@ -141,23 +141,50 @@ impl Navigator {
         // hold together (one projection per obstacle can undo another's).
         if spec.barrier_distance > 0.0 && spec.method != Method::None {
             let mut rows: Vec<(Vec<f64>, f64, f64)> = Vec::new();
-            for c in &contacts {
-                if c.clearance >= spec.barrier_distance {
+            for (g, c) in contacts.iter().enumerate() {
+                // An obstacle closing in at speed v needs the filter that much earlier.
+                let closing = obstacles.velocity(g);
+                let spacing = if g >= obstacles.spheres.len() { obstacles.point_spacing(&c.surface) } else { 0.0 };
+                // Between samples of spacing h the unseen surface can be up to h/sqrt(3) closer to
+                // the body than the nearest sample (the circumcentre of a lattice triangle).
+                let hidden = spacing / 3f64.sqrt();
+                if c.clearance >= spec.barrier_distance + hidden + closing.norm() / spec.barrier_rate.max(1e-9) {
                     continue;
                 }
-                let dir = c.surface - c.body;
-                if dir.norm() < 1e-12 {
-                    continue;
-                }
-                let nrm = dir.normalize();
                 self.robot.pose_jacobian_at(&frames, c.sigma, &mut jac);
-                let a: Vec<f64> = (0..n3).map(|k| jac[k] * nrm[0] + jac[n3 + k] * nrm[1] + jac[2 * n3 + k] * nrm[2]).collect();
-                let aa: f64 = a.iter().map(|v| v * v).sum();
-                if aa > 1e-18 {
-                    rows.push((a, spec.barrier_rate * (c.clearance - spec.barrier_margin), aa));
+                // One half-space toward the closest surface point; for a point cloud, toward each
+                // of the nearest samples, since the sampled surface between them is unseen.
+                let targets: Vec<(Vector3<f64>, f64)> = if g >= obstacles.spheres.len() {
+                    let rb = self.robot.radius_at(c.sigma);
+                    let mut near: Vec<(f64, Vector3<f64>)> = obstacles.points.iter().map(|p| ((p - c.body).norm(), *p)).collect();
+                    let k = near.len().min(4);
+                    near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+                    near[..k].iter().map(|(d, p)| (*p, d - rb)).collect()
+                } else {
+                    vec![(c.surface, c.clearance)]
+                };
+                for (surface, clearance) in targets {
+                    let dir = surface - c.body;
+                    if dir.norm() < 1e-12 {
+                        continue;
+                    }
+                    let nrm = dir.normalize();
+                    let a: Vec<f64> = (0..n3).map(|k| jac[k] * nrm[0] + jac[n3 + k] * nrm[1] + jac[2 * n3 + k] * nrm[2]).collect();
+                    let aa: f64 = a.iter().map(|v| v * v).sum();
+                    if aa > 1e-18 {
+                        // d(clearance)/dt = n . v_obstacle - n . J u >= -rate (clearance - margin)
+                        let margin = spec.barrier_margin + hidden;
+                        let bound = spec.barrier_rate * (clearance - margin) + nrm.dot(&closing);
+                        rows.push((a, bound, aa));
+                    }
                 }
             }
-            for _ in 0..100 {
+            // Start from the limited nominal command; project cyclically onto every barrier
+            // half-space and the box of admissible rates (tendon rate and length limits), so
+            // that the limits cannot undo the filter afterwards.
+            limit_rates(&self.robot, q, self.dt, out);
+            let bx = rate_box(&self.robot, q, self.dt);
+            for _ in 0..200 {
                 let mut worst: f64 = 0.0;
                 for (a, bound, aa) in &rows {
                     let approach: f64 = a.iter().zip(out.iter()).map(|(a, u)| a * u).sum();
@@ -170,12 +197,16 @@ impl Navigator {
                         info.filtered = true;
                     }
                 }
+                for (o, (lo, hi)) in out.iter_mut().zip(&bx) {
+                    *o = o.clamp(*lo, *hi);
+                }
                 if worst <= 1e-12 {
                     break;
                 }
             }
             // Projections converge slowly when constraints are nearly opposed; u = 0 satisfies
-            // every constraint with a non-negative bound, so shrink toward it if still violated.
+            // every constraint with a non-negative bound and the box, so shrink toward it if a
+            // constraint still fails.
             let mut scale: f64 = 1.0;
             for (a, bound, _) in &rows {
                 let approach: f64 = a.iter().zip(out.iter()).map(|(a, u)| a * u).sum();

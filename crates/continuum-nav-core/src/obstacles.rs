@@ -11,6 +11,15 @@ use crate::kinematics::{Frames, Robot};
 pub struct Sphere {
     pub center: Vector3<f64>,
     pub radius: f64,
+    /// Velocity of the centre [m/s] as far as it is known (zero: static or unknown). Only the
+    /// safety filter uses it, to keep clear of obstacles that close in.
+    pub velocity: Vector3<f64>,
+}
+
+impl Sphere {
+    pub fn new(center: Vector3<f64>, radius: f64) -> Self {
+        Sphere { center, radius, velocity: Vector3::zeros() }
+    }
 }
 
 /// What the navigator is handed in one tick: spheres and/or points (each point an obstacle of
@@ -50,7 +59,7 @@ impl Obstacles {
             .enumerate()
             .map(|(k, c)| {
                 if c[3] > 0.0 {
-                    Ok(Sphere { center: Vector3::new(c[0], c[1], c[2]), radius: c[3] })
+                    Ok(Sphere::new(Vector3::new(c[0], c[1], c[2]), c[3]))
                 } else {
                     Err(invalid(&format!("spheres[{k}] radius"), "a positive radius", c[3]))
                 }
@@ -62,6 +71,29 @@ impl Obstacles {
 
     pub fn is_empty(&self) -> bool {
         self.spheres.is_empty() && self.points.is_empty()
+    }
+
+    /// Velocity of obstacle group `g` (zero for the point cloud).
+    pub fn velocity(&self, g: usize) -> Vector3<f64> {
+        self.spheres.get(g).map_or(Vector3::zeros(), |s| s.velocity)
+    }
+
+    /// Typical spacing of the point cloud near `x` [m]: the mean nearest-neighbour distance of the
+    /// 6 points closest to `x` (0 without points).
+    pub fn point_spacing(&self, x: &Vector3<f64>) -> f64 {
+        if self.points.len() < 2 {
+            return 0.0;
+        }
+        let mut near: Vec<(f64, Vector3<f64>)> = self.points.iter().map(|p| ((p - x).norm(), *p)).collect();
+        let k = near.len().min(6);
+        near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+        let near = &near[..k];
+        let total: f64 = near
+            .iter()
+            .enumerate()
+            .map(|(i, (_, p))| near.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, (_, q))| (p - q).norm()).fold(f64::INFINITY, f64::min))
+            .sum();
+        total / k as f64
     }
 
     /// Number of separate obstacles (each sphere, and the point cloud as one).

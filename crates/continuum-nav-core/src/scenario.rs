@@ -324,8 +324,8 @@ impl Default for NavigatorSpec {
         NavigatorSpec {
             method: Method::Magnetic,
             priority: Priority::Sum,
-            gain: 1.0,
-            max_tip_speed: 0.03,
+            gain: 3.0,
+            max_tip_speed: 0.08,
             eta: 2e-6,
             rho0: 0.04,
             psp_per_segment: 5,

@@ -13,7 +13,7 @@ use crate::kinematics::Robot;
 use crate::navigation::Navigator;
 use crate::obstacles::{closest_contact, Obstacles, Sphere};
 use crate::scenario::{GoalSpec, Method, ObstacleSpec, PathMode, Scenario};
-use crate::sensor::{ObstacleSensor, TipSensor};
+use crate::sensor::{ObstacleSensor, SphereTracker, TipSensor};
 
 /// Position of a moving sphere's centre at time t.
 pub fn obstacle_center(o: &ObstacleSpec, t: f64) -> Vector3<f64> {
@@ -240,10 +240,11 @@ pub fn simulate(sc: &Scenario, method: Option<Method>, seed: Option<u64>) -> Res
     let mut filtered = 0usize;
     let mut nav_ticks = 0usize;
     let mut ready_time = None;
+    let mut tracker = SphereTracker::default();
 
     for step in 0..ticks {
         let t = step as f64 * sc.dt;
-        let spheres: Vec<Sphere> = sc.obstacles.iter().map(|o| Sphere { center: obstacle_center(o, t), radius: o.radius }).collect();
+        let spheres: Vec<Sphere> = sc.obstacles.iter().map(|o| Sphere::new(obstacle_center(o, t), o.radius)).collect();
         let frames = robot.frames(&q, false);
         let tips = robot.tips_from(&frames);
         tip_sensor.read(&tips, &mut rng, &mut y);
@@ -258,7 +259,8 @@ pub fn simulate(sc: &Scenario, method: Option<Method>, seed: Option<u64>) -> Res
         nav.goal_velocity = goal_vel;
         let body: Vec<(Vector3<f64>, f64)> =
             obs_sensor.sigmas().iter().map(|&s| (robot.pose_at(&frames, s).p, robot.radius_at(s))).collect();
-        let seen = obs_sensor.sense(&body, &spheres, &mut rng);
+        let mut seen = obs_sensor.sense(&body, &spheres, &mut rng);
+        tracker.update(&mut seen, sc.dt);
         if ekf.ready() {
             ready_time.get_or_insert(t);
             let t1 = Instant::now();

@@ -552,17 +552,20 @@ impl PyEkf {
     }
 }
 
-/// Spherical obstacles: (K, 4) rows x, y, z, r [m].
+/// Spherical obstacles: (K, 4) rows x, y, z, r [m], optionally with (K, 3) centre velocities
+/// [m/s] (used by the safety filter; zero when unknown).
 #[pyclass(name = "Spheres", module = "continuum_nav._core", frozen)]
 #[derive(Clone)]
 struct PySpheres {
     data: Vec<f64>,
+    vel: Vec<f64>,
 }
 
 #[pymethods]
 impl PySpheres {
     #[new]
-    fn new(spheres: &Bound<'_, PyAny>) -> PyResult<Self> {
+    #[pyo3(signature = (spheres, velocities=None))]
+    fn new(spheres: &Bound<'_, PyAny>, velocities: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         let a = arr(spheres, "spheres")?;
         let data = match a.shape.as_slice() {
             [_, 4] => a.data,
@@ -571,7 +574,26 @@ impl PySpheres {
             s => return Err(bad_shape("spheres", "(K, 4) rows x, y, z, r", s)),
         };
         core::Obstacles::from_rows(&data, &[]).map_err(err)?;
-        Ok(PySpheres { data })
+        let k = data.len() / 4;
+        let vel = match velocities {
+            None => vec![0.0; 3 * k],
+            Some(v) => {
+                let v = arr(v, "velocities")?;
+                if !(v.shape == [k, 3] || (k == 1 && v.shape == [3])) {
+                    return Err(bad_shape("velocities", &format!("({k}, 3)"), &v.shape));
+                }
+                if v.data.iter().any(|x| !x.is_finite()) {
+                    return Err(PyValueError::new_err("velocities: expected finite numbers"));
+                }
+                v.data
+            }
+        };
+        Ok(PySpheres { data, vel })
+    }
+    /// (K, 3) centre velocities [m/s].
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        out(py, self.vel.clone(), &[self.vel.len() / 3, 3])
     }
     /// (K, 4) array.
     #[getter]
@@ -623,9 +645,11 @@ impl PyPointCloud {
 fn obstacles(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::Obstacles> {
     let mut spheres = Vec::new();
     let mut points = Vec::new();
-    fn add(o: &Bound<'_, PyAny>, s: &mut Vec<f64>, p: &mut Vec<f64>) -> PyResult<()> {
+    let mut vel = Vec::new();
+    fn add(o: &Bound<'_, PyAny>, s: &mut Vec<f64>, p: &mut Vec<f64>, v: &mut Vec<f64>) -> PyResult<()> {
         if let Ok(x) = o.extract::<PyRef<'_, PySpheres>>() {
             s.extend(&x.data);
+            v.extend(&x.vel);
         } else if let Ok(x) = o.extract::<PyRef<'_, PyPointCloud>>() {
             p.extend(&x.data);
         } else if o.is_none() {
@@ -635,7 +659,7 @@ fn obstacles(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::Obstacles> {
                 if e.extract::<PyRef<'_, PySpheres>>().is_err() && e.extract::<PyRef<'_, PyPointCloud>>().is_err() {
                     return Err(PyTypeError::new_err("obstacles: expected Spheres, PointCloud, a list of them, or None"));
                 }
-                add(&e, s, p)?;
+                add(&e, s, p, v)?;
             }
         } else {
             return Err(PyTypeError::new_err("obstacles: expected Spheres, PointCloud, a list of them, or None"));
@@ -643,9 +667,13 @@ fn obstacles(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::Obstacles> {
         Ok(())
     }
     if let Some(o) = obj {
-        add(o, &mut spheres, &mut points)?;
+        add(o, &mut spheres, &mut points, &mut vel)?;
     }
-    core::Obstacles::from_rows(&spheres, &points).map_err(err)
+    let mut obs = core::Obstacles::from_rows(&spheres, &points).map_err(err)?;
+    for (s, v) in obs.spheres.iter_mut().zip(vel.chunks_exact(3)) {
+        s.velocity = Vector3::new(v[0], v[1], v[2]);
+    }
+    Ok(obs)
 }
 
 fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vector3<f64>> {
