@@ -141,7 +141,30 @@ impl Navigator {
         // hold together (one projection per obstacle can undo another's).
         if spec.barrier_distance > 0.0 && spec.method != Method::None {
             let mut rows: Vec<(Vec<f64>, f64, f64)> = Vec::new();
-            for (g, c) in contacts.iter().enumerate() {
+            // A point cloud is one group but may hold several objects: guard every local
+            // minimum of its clearance along the backbone, not only the global one.
+            let mut guarded: Vec<(usize, Contact)> = contacts.iter().copied().enumerate().collect();
+            if !obstacles.points.is_empty() {
+                let g = obstacles.spheres.len();
+                guarded.retain(|(k, _)| *k != g);
+                let samples: Vec<Contact> = self
+                    .dense
+                    .iter()
+                    .map(|&sg| {
+                        let p = self.robot.pose_at(&frames, sg).p;
+                        let (d, surface) = obstacles.surface_distance(g, &p);
+                        Contact { sigma: sg, body: p, surface, clearance: d - self.robot.radius_at(sg) }
+                    })
+                    .collect();
+                for k in 0..samples.len() {
+                    let left = k == 0 || samples[k - 1].clearance >= samples[k].clearance;
+                    let right = k + 1 == samples.len() || samples[k + 1].clearance > samples[k].clearance;
+                    if left && right {
+                        guarded.push((g, samples[k]));
+                    }
+                }
+            }
+            for &(g, ref c) in &guarded {
                 // An obstacle closing in at speed v needs the filter that much earlier.
                 let closing = obstacles.velocity(g);
                 let spacing = if g >= obstacles.spheres.len() { obstacles.point_spacing(&c.surface) } else { 0.0 };
