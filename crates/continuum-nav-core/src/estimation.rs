@@ -213,65 +213,74 @@ impl MultistageEkf {
         // Update with the available, plausible readings of the active tips.
         let frames = self.robot.frames(&x, true);
         let mut jac = vec![0.0; 3 * n3];
-        let mut rows: Vec<usize> = Vec::with_capacity(self.n_active);
-        let mut c_all = DMatrix::zeros(3 * self.n_active, na);
-        let mut nu_all = DVector::zeros(3 * self.n_active);
-        for i in 0..self.n_active {
-            let yi = &y[3 * i..3 * i + 3];
-            if yi.iter().any(|v| v.is_nan()) {
-                continue;
-            }
-            let pose = self.robot.pose_jacobian_at(&frames, (i + 1) as f64, &mut jac);
-            let k = rows.len();
-            for r in 0..3 {
-                nu_all[3 * k + r] = yi[r] - pose.p[r];
-                for c in 0..na {
-                    c_all[(3 * k + r, c)] = jac[r * n3 + c];
+        let measured: Vec<usize> = (0..self.n_active).filter(|&i| y[3 * i..3 * i + 3].iter().all(|v| !v.is_nan())).collect();
+        if !measured.is_empty() {
+            let m = 3 * measured.len();
+            let mut c = DMatrix::zeros(m, na);
+            let mut nu = DVector::zeros(m);
+            for (k, &i) in measured.iter().enumerate() {
+                let pose = self.robot.pose_jacobian_at(&frames, (i + 1) as f64, &mut jac);
+                for r in 0..3 {
+                    nu[3 * k + r] = y[3 * i + r] - pose.p[r];
+                    for col in 0..na {
+                        c[(3 * k + r, col)] = jac[r * n3 + col];
+                    }
                 }
             }
-            if self.settings.outlier_gate > 0.0 {
-                let ci = c_all.rows(3 * k, 3).into_owned();
-                let ri = self.settings.measurement_noise.view((3 * i, 3 * i), (3, 3));
-                let si = &ci * p.view((0, 0), (na, na)) * ci.transpose() + ri;
-                let nui = nu_all.rows(3 * k, 3).into_owned();
-                let nis = match si.cholesky() {
-                    Some(ch) => nui.dot(&ch.solve(&nui)),
-                    None => f64::INFINITY,
-                };
-                if nis > self.settings.outlier_gate {
-                    self.rejected += 1;
-                    continue;
-                }
-            }
-            rows.push(i);
-        }
-        if !rows.is_empty() {
-            let m = 3 * rows.len();
-            let c = c_all.rows(0, m).into_owned();
-            let nu = nu_all.rows(0, m).into_owned();
             let mut r = DMatrix::zeros(m, m);
-            for (a, &ia) in rows.iter().enumerate() {
-                for (b, &ib) in rows.iter().enumerate() {
+            for (a, &ia) in measured.iter().enumerate() {
+                for (b, &ib) in measured.iter().enumerate() {
                     r.view_mut((3 * a, 3 * b), (3, 3)).copy_from(&self.settings.measurement_noise.view((3 * ia, 3 * ib), (3, 3)));
                 }
             }
             let pa = p.view((0, 0), (na, na)).into_owned();
-            let pct = &pa * c.transpose();
-            let s = &c * &pct + &r;
-            let ch = s.cholesky().ok_or_else(|| Error::Numerical("innovation covariance".into()))?;
-            // K = P C^T S^-1  <=>  S K^T = C P.
-            let k = ch.solve(&pct.transpose()).transpose();
-            let dx = &k * nu;
-            let ikc = DMatrix::identity(na, na) - &k * &c;
-            let mut pn = &ikc * pa * ikc.transpose() + &k * r * k.transpose();
-            pn = (&pn + pn.transpose()) * 0.5;
-            if dx.iter().any(|v| !v.is_finite()) || pn.iter().any(|v| !v.is_finite()) {
-                return Err(Error::Numerical("EKF update".into()));
+            let mut pct = &pa * c.transpose();
+            let mut s = &c * &pct + &r;
+            // Chi-square gate on each reading with its own 3 x 3 block of S (computed once).
+            let mut keep: Vec<usize> = Vec::with_capacity(measured.len());
+            for k in 0..measured.len() {
+                let ok = self.settings.outlier_gate <= 0.0 || {
+                    let sk = s.fixed_view::<3, 3>(3 * k, 3 * k).into_owned();
+                    let nk = nu.fixed_rows::<3>(3 * k).into_owned();
+                    sk.cholesky().is_some_and(|ch| nk.dot(&ch.solve(&nk)) <= self.settings.outlier_gate)
+                };
+                if ok {
+                    keep.push(k);
+                } else {
+                    self.rejected += 1;
+                }
             }
-            for j in 0..na {
-                x[j] += dx[j];
+            if keep.len() < measured.len() {
+                let rows: Vec<usize> = keep.iter().flat_map(|&k| 3 * k..3 * k + 3).collect();
+                c = c.select_rows(&rows);
+                nu = nu.select_rows(&rows);
+                pct = pct.select_columns(&rows);
+                s = s.select_rows(&rows).select_columns(&rows);
+                r = r.select_rows(&rows).select_columns(&rows);
             }
-            p.view_mut((0, 0), (na, na)).copy_from(&pn);
+            if !keep.is_empty() {
+                let ch = s.cholesky().ok_or_else(|| Error::Numerical("innovation covariance".into()))?;
+                // K = P C^T S^-1  <=>  S K^T = C P.
+                let k = ch.solve(&pct.transpose()).transpose();
+                let dx = &k * nu;
+                // Joseph form: (I - KC) P (I - KC)^T + K R K^T, symmetrised.
+                let ikc = DMatrix::identity(na, na) - &k * &c;
+                let mut pn = &ikc * pa * ikc.transpose() + &k * r * k.transpose();
+                for i in 0..na {
+                    for j in 0..i {
+                        let v = 0.5 * (pn[(i, j)] + pn[(j, i)]);
+                        pn[(i, j)] = v;
+                        pn[(j, i)] = v;
+                    }
+                }
+                if dx.iter().any(|v| !v.is_finite()) || pn.iter().any(|v| !v.is_finite()) {
+                    return Err(Error::Numerical("EKF update".into()));
+                }
+                for j in 0..na {
+                    x[j] += dx[j];
+                }
+                p.view_mut((0, 0), (na, na)).copy_from(&pn);
+            }
         }
         if self.settings.clamp {
             self.robot.clamp_to_limits(&mut x);
