@@ -149,7 +149,8 @@ pub fn closest_contact(robot: &Robot, frames: &Frames, obstacles: &Obstacles, g:
         let mut x2 = a + G * (b - a);
         let mut f1 = eval(x1).0;
         let mut f2 = eval(x2).0;
-        for _ in 0..24 {
+        // 16 golden steps shrink a one-sample bracket (<= 0.2 in sigma) below 1e-4: micrometres.
+        for _ in 0..16 {
             if f1 < f2 {
                 b = x2;
                 x2 = x1;
