@@ -268,3 +268,20 @@ def test_package_cli_registers_bench():
         pytest.skip("continuum_nav.cli does not register bench yet")
     assert res.exit_code == 0, res.output
     assert "--family" in res.output
+
+
+def test_cli_navigator_overrides(tmp_path):
+    from typer.testing import CliRunner
+
+    from continuum_nav.cli import app
+
+    runner = CliRunner()
+    out = tmp_path / "b"
+    res = runner.invoke(app, ["bench", "--family", "static-clutter", "--n", "2", "--methods", "magnetic", "--out", str(out), "--quiet", "--navigator", "priority=nullspace", "--navigator", "gain=2.0"])
+    assert res.exit_code == 0, res.output
+    import json
+
+    meta = json.loads((out / "summary.json").read_text())
+    assert "priority=nullspace" in json.dumps(meta)
+    bad = runner.invoke(app, ["bench", "--family", "static-clutter", "--n", "1", "--out", str(tmp_path / "c"), "--navigator", "gian=2.0"])
+    assert bad.exit_code == 2 and "gian" in bad.output and "Traceback" not in bad.output

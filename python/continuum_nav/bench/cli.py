@@ -43,6 +43,23 @@ def parse_methods(methods: str) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def parse_overrides(items: list[str]) -> dict[str, object]:
+    """``KEY=VALUE`` strings (VALUE a JSON number, boolean or string; a bare word is a string) -> dict."""
+    import json
+
+    out: dict[str, object] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"--navigator: expected KEY=VALUE, got {item!r}")
+        try:
+            out[key] = json.loads(value.strip())
+        except json.JSONDecodeError:
+            out[key] = value.strip()
+    return out
+
+
 def bench_command(
     family: str = typer.Option(
         ..., "--family", "-f", help=f"Scenario family: 'all' or one of {', '.join(FAMILIES)} (comma-separated for several)."
@@ -56,11 +73,15 @@ def bench_command(
     out: Path = typer.Option(Path("continuum-nav-out/bench"), "--out", "-o", help="Output folder for cases.parquet, summary.md/json and plots."),
     seed: int = typer.Option(0, "--seed", min=0, help="Base seed: case i of a family depends only on (family, seed, i)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no table; print only where the files went."),
+    navigator: Optional[list[str]] = typer.Option(
+        None, "--navigator", help="Override a [navigator] key of every case, KEY=VALUE (JSON value or a bare word), repeatable; e.g. priority=\"nullspace\" or gain=2.0."
+    ),
 ) -> None:
     """Benchmark navigation methods on seeded families of random scenarios."""
     try:
         families = parse_families(family)
         method_list = parse_methods(methods)
+        overrides = parse_overrides(navigator or [])
     except ValueError as e:
         raise _fail(str(e)) from None
 
@@ -76,9 +97,19 @@ def bench_command(
             cases += generate(f, n, seed)
     except GenerationError as e:
         raise _fail(str(e), code=1) from None
+    if overrides:
+        cases = [{**c, "navigator": {**c.get("navigator", {}), **overrides}} for c in cases]
+        try:
+            import continuum_nav as cn
+
+            cn.Scenario.from_dict(cases[0])
+        except ValueError as e:
+            raise _fail(f"--navigator: {e}") from None
 
     rows, throughput = timed_run(cases, method_list, workers=workers, scheduler=scheduler, progress=not quiet)
     meta = {"families": ",".join(families), "n": n, "seed": seed, "methods": ",".join(method_list)}
+    if overrides:
+        meta["navigator"] = ", ".join(f"{k}={v}" for k, v in overrides.items())
     paths = write_outputs(rows, out, throughput=throughput, meta=meta)
     if not quiet:
         console.print(rich_table(summarize(rows), width=console.width))
