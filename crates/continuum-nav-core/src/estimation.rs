@@ -233,6 +233,27 @@ impl MultistageEkf {
                     r.view_mut((3 * a, 3 * b), (3, 3)).copy_from(&self.settings.measurement_noise.view((3 * ia, 3 * ib), (3, 3)));
                 }
             }
+            // Fast path: every active tip measured and plausible, a fixed-size problem for the
+            // usual robot sizes (same algebra, stack-allocated and unrolled by nalgebra).
+            if m == na {
+                let fast = match na {
+                    3 => fixed_update::<3>(&p, &c, &r, &nu, self.settings.outlier_gate),
+                    6 => fixed_update::<6>(&p, &c, &r, &nu, self.settings.outlier_gate),
+                    9 => fixed_update::<9>(&p, &c, &r, &nu, self.settings.outlier_gate),
+                    12 => fixed_update::<12>(&p, &c, &r, &nu, self.settings.outlier_gate),
+                    _ => None,
+                };
+                if let Some((dx, pn)) = fast {
+                    if dx.iter().any(|v| !v.is_finite()) || pn.iter().any(|v| !v.is_finite()) {
+                        return Err(Error::Numerical("EKF update".into()));
+                    }
+                    for j in 0..na {
+                        x[j] += dx[j];
+                    }
+                    p.view_mut((0, 0), (na, na)).copy_from(&pn);
+                    return self.finish(x, p, y);
+                }
+            }
             let pa = p.view((0, 0), (na, na)).into_owned();
             let mut pct = &pa * c.transpose();
             let mut s = &c * &pct + &r;
@@ -282,6 +303,11 @@ impl MultistageEkf {
                 p.view_mut((0, 0), (na, na)).copy_from(&pn);
             }
         }
+        self.finish(x, p, y)
+    }
+
+    /// Clamps, checks and stores the posterior, then DetermineError and the stage switch.
+    fn finish(&mut self, mut x: Vec<f64>, p: DMatrix<f64>, y: &[f64]) -> Result<&[f64]> {
         if self.settings.clamp {
             self.robot.clamp_to_limits(&mut x);
         }
@@ -341,4 +367,40 @@ impl MultistageEkf {
         self.stage_start = self.steps;
         self.join_steps.push(self.steps);
     }
+}
+
+/// The EKF update for D active states with all D/3 readings present: returns None when a reading
+/// fails the gate (the general path then drops it) or S is not positive definite.
+fn fixed_update<const D: usize>(
+    p: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    nu: &DVector<f64>,
+    gate: f64,
+) -> Option<(Vec<f64>, DMatrix<f64>)> {
+    use nalgebra::{SMatrix, SVector};
+    let pa = SMatrix::<f64, D, D>::from_fn(|i, j| p[(i, j)]);
+    let c = SMatrix::<f64, D, D>::from_fn(|i, j| c[(i, j)]);
+    let r = SMatrix::<f64, D, D>::from_fn(|i, j| r[(i, j)]);
+    let nu = SVector::<f64, D>::from_fn(|i, _| nu[i]);
+    let pct = pa * c.transpose();
+    let s = c * pct + r;
+    if gate > 0.0 {
+        for k in 0..D / 3 {
+            let sk = s.fixed_view::<3, 3>(3 * k, 3 * k).into_owned();
+            let nk = nu.fixed_rows::<3>(3 * k).into_owned();
+            if !sk.cholesky().is_some_and(|ch| nk.dot(&ch.solve(&nk)) <= gate) {
+                return None;
+            }
+        }
+    }
+    let ch = s.cholesky()?;
+    // K = P C^T S^-1  <=>  S K^T = C P.
+    let k = ch.solve(&pct.transpose()).transpose();
+    let dx = k * nu;
+    // Joseph form: (I - KC) P (I - KC)^T + K R K^T, symmetrised.
+    let ikc = SMatrix::<f64, D, D>::identity() - k * c;
+    let pn = ikc * pa * ikc.transpose() + k * r * k.transpose();
+    let pn = (pn + pn.transpose()) * 0.5;
+    Some((dx.iter().copied().collect(), DMatrix::from_fn(D, D, |i, j| pn[(i, j)])))
 }

@@ -244,6 +244,8 @@ pub struct Frames {
     arcs: Vec<ArcPose>,
     /// World pose of the base of each segment, plus the end effector at index N.
     bases: Vec<Pose>,
+    /// Whether `arcs` carry their derivatives.
+    derivatives: bool,
 }
 
 impl Robot {
@@ -379,7 +381,7 @@ impl Robot {
             arcs.push(arc);
         }
         bases.push(base);
-        Frames { params, arcs, bases }
+        Frames { params, arcs, bases, derivatives: with_derivatives }
     }
 
     /// Pose of body point sigma (unchecked sigma, clamped into [0, N]).
@@ -397,7 +399,8 @@ impl Robot {
         debug_assert_eq!(jac.len(), 3 * n3);
         let bp = self.body_point(sigma);
         let b = frames.params[bp.seg];
-        let local = arc_pose(bp.xi * b[0], bp.xi * b[1], bp.xi * b[2], true);
+        // A segment tip reuses the whole-segment arc when the frames carry derivatives.
+        let local = if bp.xi == 1.0 && frames.derivatives { frames.arcs[bp.seg] } else { arc_pose(bp.xi * b[0], bp.xi * b[1], bp.xi * b[2], true) };
         let base = &frames.bases[bp.seg];
         let pose = base.compose(&local.pose);
         jac.iter_mut().for_each(|v| *v = 0.0);
