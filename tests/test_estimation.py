@@ -10,29 +10,33 @@ ROBOT = cn.Robot.uniform(segments=3, length=0.1, tendon_offset=0.01, radius=0.01
 BENT = np.array([-0.006, 0.003, 0.003, 0.002, -0.004, 0.002, 0.003, 0.001, -0.004])
 
 
-def test_matches_filterpy_with_all_segments_active():
+@pytest.mark.parametrize("segments", [3, 5])  # 3: the fixed-size update, 5: the general one
+def test_matches_filterpy_with_all_segments_active(segments):
     """Every segment active from step 1, no gate: the same EKF as filterpy's, to ~1e-9."""
+    robot = cn.Robot.uniform(segments=segments, length=0.1, tendon_offset=0.01, radius=0.012)
+    n3 = 3 * segments
     dt, q_var, r_var, p0 = 0.01, 1e-9, 1e-6, 1e-4
     rng = np.random.default_rng(0)
-    ekf = cn.MultistageEKF(ROBOT, dt=dt, process_noise=q_var, measurement_noise=r_var, initial_covariance=p0, all_segments=True, outlier_gate=0.0, clamp=False)
-    ref = ExtendedKalmanFilter(dim_x=9, dim_z=9, dim_u=9)
-    ref.x = np.zeros((9, 1))
-    ref.P = np.eye(9) * p0
-    ref.Q = np.eye(9) * q_var
-    ref.R = np.eye(9) * r_var
-    ref.F = np.eye(9)
-    ref.B = np.eye(9) * dt
-    q = BENT.copy()
+    ekf = cn.MultistageEKF(robot, dt=dt, process_noise=q_var, measurement_noise=r_var, initial_covariance=p0, all_segments=True, outlier_gate=0.0, clamp=False)
+    ref = ExtendedKalmanFilter(dim_x=n3, dim_z=n3, dim_u=n3)
+    ref.x = np.zeros((n3, 1))
+    ref.P = np.eye(n3) * p0
+    ref.Q = np.eye(n3) * q_var
+    ref.R = np.eye(n3) * r_var
+    ref.F = np.eye(n3)
+    ref.B = np.eye(n3) * dt
+    q = np.resize(BENT, n3) * 0.5
+    tips = np.arange(1.0, segments + 1.0)
     for k in range(300):
-        u = 0.004 * np.array([np.sin(0.02 * k + j) for j in range(9)])
+        u = 0.004 * np.array([np.sin(0.02 * k + j) for j in range(n3)])
         q = q + dt * u
-        y = ROBOT.tips(q) + rng.normal(0, 1e-3, (3, 3))
+        y = robot.tips(q) + rng.normal(0, 1e-3, (segments, 3))
         x = ekf.step(u, y)
-        ref.predict(u.reshape(9, 1))
+        ref.predict(u.reshape(n3, 1))
         ref.update(
-            y.reshape(9, 1),
-            HJacobian=lambda x: ROBOT.jacobian(x.ravel(), np.array([1.0, 2.0, 3.0])).reshape(9, 9),
-            Hx=lambda x: ROBOT.tips(x.ravel()).reshape(9, 1),
+            y.reshape(n3, 1),
+            HJacobian=lambda x: robot.jacobian(x.ravel(), tips).reshape(n3, n3),
+            Hx=lambda x: robot.tips(x.ravel()).reshape(n3, 1),
         )
         np.testing.assert_allclose(x, ref.x.ravel(), rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(ekf.covariance, ref.P, rtol=1e-7, atol=1e-18)
