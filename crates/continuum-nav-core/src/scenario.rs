@@ -530,8 +530,9 @@ impl Scenario {
     pub fn validate(&self) -> Result<()> {
         check_pos("dt", self.dt)?;
         check_pos("duration", self.duration)?;
-        if self.duration / self.dt > 1e7 {
-            return Err(scenario_err("duration", "at most 1e7 ticks of dt", self.duration / self.dt));
+        // Every tick is recorded (~0.5 kB for 3 segments): keep a run within memory.
+        if self.duration / self.dt > 1e6 {
+            return Err(scenario_err("duration", "at most 1e6 ticks of dt (split longer runs)", self.duration / self.dt));
         }
         check_pos("goal_tolerance", self.goal_tolerance)?;
         let robot = self.robot.build()?;

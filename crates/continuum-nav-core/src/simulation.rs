@@ -68,9 +68,16 @@ pub struct GoalSequence {
 }
 
 impl GoalSequence {
-    pub fn new(goals: Vec<GoalSpec>) -> Self {
+    /// A sequence of at least one goal, each with exactly one of `position` and `circle`.
+    pub fn new(goals: Vec<GoalSpec>) -> Result<Self> {
+        if goals.is_empty() {
+            return Err(crate::error::invalid("goals", "at least one goal", 0));
+        }
+        if let Some(i) = goals.iter().position(|g| g.position.is_some() == g.circle.is_some()) {
+            return Err(crate::error::invalid(&format!("goals[{i}]"), "exactly one of 'position' and 'circle'", "both or neither"));
+        }
         let n = goals.len();
-        GoalSequence { goals, index: 0, started: 0.0, reached_at: None, reached: vec![None; n] }
+        Ok(GoalSequence { goals, index: 0, started: 0.0, reached_at: None, reached: vec![None; n] })
     }
 
     pub fn index(&self) -> usize {
@@ -80,10 +87,12 @@ impl GoalSequence {
     /// Position and velocity of the active goal at time t.
     pub fn target(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
         let g = &self.goals[self.index];
-        if let Some(p) = g.position {
-            return (Vector3::from(p), Vector3::zeros());
-        }
-        let c = g.circle.as_ref().expect("validated: position or circle");
+        let c = match (&g.position, &g.circle) {
+            (Some(p), _) => return (Vector3::from(*p), Vector3::zeros()),
+            (None, Some(c)) => c,
+            // Unreachable: `new` checked that every goal has exactly one of the two.
+            (None, None) => return (Vector3::zeros(), Vector3::zeros()),
+        };
         let n = Vector3::from(c.normal).normalize();
         let e1 = crate::fields::perpendicular(&n, &Vector3::x());
         let e2 = n.cross(&e1);
@@ -217,7 +226,7 @@ pub fn simulate(sc: &Scenario, method: Option<Method>, seed: Option<u64>) -> Res
     let seed = seed.unwrap_or(sc.seed);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut ekf = build_estimator(sc, &robot)?;
-    let mut goals = GoalSequence::new(sc.goals.clone());
+    let mut goals = GoalSequence::new(sc.goals.clone())?;
     let (g0, _) = goals.target(0.0);
     let mut nav = Navigator::new(robot.clone(), spec.clone(), g0, sc.dt)?;
     let tip_sensor = TipSensor::from_spec(&sc.sensor);
