@@ -195,3 +195,14 @@ def test_point_cloud_barrier_keeps_clear_of_the_unseen_surface():
     d["sensor"]["points_per_obstacle"] = 24
     res = cn.simulate(cn.Scenario.from_dict(d))
     assert not res.metrics["collided"] and res.metrics["min_clearance"] > 0
+
+
+@pytest.mark.parametrize("name", cn.scenarios.names())
+def test_every_builtin_scenario_is_safe_with_both_methods(name):
+    sc = cn.scenarios.get(name)
+    assert sc.name == name and sc.description
+    for method in ("electric", "magnetic"):
+        m = cn.simulate(sc, method=method).metrics
+        assert not m["collided"], (name, method)
+        if m["position_goals"]:
+            assert m["reached"], (name, method)
