@@ -5,10 +5,10 @@
 use nalgebra::Vector3;
 
 use crate::control::{damped_pinv_apply, limit_rates, rate_box};
-use crate::error::{check_finite, check_len, invalid, Result};
+use crate::error::{check_finite, invalid, Result};
 use crate::fields;
 use crate::kinematics::Robot;
-use crate::obstacles::{closest_contact, Contact, Obstacles};
+use crate::obstacles::{closest_contact, contact_at, Contact, Obstacles};
 use crate::scenario::{Method, NavigatorSpec, Priority};
 
 /// What one command did, for logging and tests.
@@ -147,15 +147,7 @@ impl Navigator {
             if !obstacles.points.is_empty() {
                 let g = obstacles.spheres.len();
                 guarded.retain(|(k, _)| *k != g);
-                let samples: Vec<Contact> = self
-                    .dense
-                    .iter()
-                    .map(|&sg| {
-                        let p = self.robot.pose_at(&frames, sg).p;
-                        let (d, surface) = obstacles.surface_distance(g, &p);
-                        Contact { sigma: sg, body: p, surface, clearance: d - self.robot.radius_at(sg) }
-                    })
-                    .collect();
+                let samples: Vec<Contact> = self.dense.iter().map(|&sg| contact_at(&self.robot, &frames, obstacles, g, sg)).collect();
                 for k in 0..samples.len() {
                     let left = k == 0 || samples[k - 1].clearance >= samples[k].clearance;
                     let right = k + 1 == samples.len() || samples[k + 1].clearance > samples[k].clearance;
@@ -179,10 +171,7 @@ impl Navigator {
                 // of the nearest samples, since the sampled surface between them is unseen.
                 let targets: Vec<(Vector3<f64>, f64)> = if g >= obstacles.spheres.len() {
                     let rb = self.robot.radius_at(c.sigma);
-                    let mut near: Vec<(f64, Vector3<f64>)> = obstacles.points.iter().map(|p| ((p - c.body).norm(), *p)).collect();
-                    let k = near.len().min(4);
-                    near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
-                    near[..k].iter().map(|(d, p)| (*p, d - rb)).collect()
+                    obstacles.nearest_points(&c.body, 4).into_iter().map(|(d, p)| (p, d - rb)).collect()
                 } else {
                     vec![(c.surface, c.clearance)]
                 };
@@ -248,10 +237,4 @@ impl Navigator {
         }
         Ok(info)
     }
-}
-
-/// Checks a command input vector.
-pub fn check_command(robot: &Robot, name: &str, u: &[f64]) -> Result<()> {
-    check_len(name, u, robot.n_tendons())?;
-    check_finite(name, u)
 }

@@ -78,16 +78,26 @@ impl Obstacles {
         self.spheres.get(g).map_or(Vector3::zeros(), |s| s.velocity)
     }
 
+    /// The `k` cloud points nearest to `x` (fewer if the cloud is smaller), with their distances,
+    /// in no particular order.
+    pub fn nearest_points(&self, x: &Vector3<f64>, k: usize) -> Vec<(f64, Vector3<f64>)> {
+        let mut near: Vec<(f64, Vector3<f64>)> = self.points.iter().map(|p| ((p - x).norm(), *p)).collect();
+        let k = near.len().min(k);
+        if k > 0 {
+            near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+        }
+        near.truncate(k);
+        near
+    }
+
     /// Typical spacing of the point cloud near `x` [m]: the mean nearest-neighbour distance of the
     /// 6 points closest to `x` (0 without points).
     pub fn point_spacing(&self, x: &Vector3<f64>) -> f64 {
         if self.points.len() < 2 {
             return 0.0;
         }
-        let mut near: Vec<(f64, Vector3<f64>)> = self.points.iter().map(|p| ((p - x).norm(), *p)).collect();
-        let k = near.len().min(6);
-        near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
-        let near = &near[..k];
+        let near = self.nearest_points(x, 6);
+        let k = near.len();
         let total: f64 = near
             .iter()
             .enumerate()
@@ -122,13 +132,19 @@ impl Obstacles {
     }
 }
 
+/// Body point sigma paired with the closest surface point of obstacle group `g`.
+pub fn contact_at(robot: &Robot, frames: &Frames, obstacles: &Obstacles, g: usize, sigma: f64) -> Contact {
+    let body = robot.pose_at(frames, sigma).p;
+    let (d, surface) = obstacles.surface_distance(g, &body);
+    Contact { sigma, body, surface, clearance: d - robot.radius_at(sigma) }
+}
+
 /// Finds the closest approach of the body to obstacle group `g`: samples `sigmas`, then refines
 /// around the best sample by golden-section search on the continuous backbone.
 pub fn closest_contact(robot: &Robot, frames: &Frames, obstacles: &Obstacles, g: usize, sigmas: &[f64], refine: bool) -> Contact {
     let eval = |sigma: f64| {
-        let p = robot.pose_at(frames, sigma).p;
-        let (d, surface) = obstacles.surface_distance(g, &p);
-        (d - robot.radius_at(sigma), p, surface)
+        let c = contact_at(robot, frames, obstacles, g, sigma);
+        (c.clearance, c.body, c.surface)
     };
     let mut best_k = 0;
     let mut best = (f64::INFINITY, Vector3::zeros(), Vector3::zeros());

@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -203,7 +203,6 @@ pub fn build_estimator(sc: &Scenario, robot: &Robot) -> Result<MultistageEkf> {
     let n3 = robot.n_tendons();
     let e = &sc.estimator;
     let mut settings = EkfSettings::new(n3, sc.dt, e.process_noise, sc.measurement_variance(), e.threshold);
-    settings.measurement_noise = DMatrix::identity(n3, n3) * sc.measurement_variance();
     settings.initial_covariance = e.initial_covariance;
     settings.init_state = e.init_state;
     settings.outlier_gate = e.outlier_gate;

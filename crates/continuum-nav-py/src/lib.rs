@@ -72,6 +72,15 @@ fn states(robot: &core::Robot, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(
     })
 }
 
+/// Exactly one tendon state (3N,).
+fn single_state(robot: &core::Robot, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let (mut qs, pre) = states(robot, obj, "q")?;
+    if !pre.is_empty() {
+        return Err(bad_shape("q", &format!("({},)", robot.n_tendons()), &[pre[0], robot.n_tendons()]));
+    }
+    Ok(qs.remove(0))
+}
+
 /// sigma: a float -> scalar, array -> (M,).
 fn sigmas(robot: &core::Robot, obj: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, Option<Vec<usize>>)> {
     if let Ok(v) = obj.extract::<f64>() {
@@ -238,12 +247,9 @@ impl PyRobot {
 
     /// Position of body point(s) sigma in [0, N]: (3,) for a float, (M, 3) for an array.
     fn position<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, sigma: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let (qs, pre) = states(&self.inner, q, "q")?;
-        if !pre.is_empty() {
-            return Err(bad_shape("q", &format!("({},)", self.inner.n_tendons()), &[pre[0], self.inner.n_tendons()]));
-        }
+        let q0 = single_state(&self.inner, q)?;
         let (sg, shape) = sigmas(&self.inner, sigma)?;
-        let f = self.inner.frames(&qs[0], false);
+        let f = self.inner.frames(&q0, false);
         let data: Vec<f64> = sg.iter().flat_map(|&s| self.inner.pose_at(&f, s).p.iter().copied().collect::<Vec<_>>()).collect();
         match shape {
             None => out(py, data, &[3]),
@@ -253,12 +259,9 @@ impl PyRobot {
 
     /// Backbone tangent(s) (unit, third column of R) at sigma: (3,) or (M, 3).
     fn tangent<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, sigma: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let (qs, pre) = states(&self.inner, q, "q")?;
-        if !pre.is_empty() {
-            return Err(bad_shape("q", &format!("({},)", self.inner.n_tendons()), &[pre[0], self.inner.n_tendons()]));
-        }
+        let q0 = single_state(&self.inner, q)?;
         let (sg, shape) = sigmas(&self.inner, sigma)?;
-        let f = self.inner.frames(&qs[0], false);
+        let f = self.inner.frames(&q0, false);
         let data: Vec<f64> = sg.iter().flat_map(|&s| self.inner.pose_at(&f, s).tangent().iter().copied().collect::<Vec<_>>()).collect();
         match shape {
             None => out(py, data, &[3]),
@@ -268,12 +271,9 @@ impl PyRobot {
 
     /// Homogeneous pose(s) at sigma: (4, 4) or (M, 4, 4).
     fn pose<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, sigma: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let (qs, pre) = states(&self.inner, q, "q")?;
-        if !pre.is_empty() {
-            return Err(bad_shape("q", &format!("({},)", self.inner.n_tendons()), &[pre[0], self.inner.n_tendons()]));
-        }
+        let q0 = single_state(&self.inner, q)?;
         let (sg, shape) = sigmas(&self.inner, sigma)?;
-        let f = self.inner.frames(&qs[0], false);
+        let f = self.inner.frames(&q0, false);
         let data: Vec<f64> = sg.iter().flat_map(|&s| self.inner.pose_at(&f, s).to_matrix().concat()).collect();
         match shape {
             None => out(py, data, &[4, 4]),
@@ -283,13 +283,10 @@ impl PyRobot {
 
     /// Position Jacobian dp/dq at sigma: (3, 3N) or (M, 3, 3N).
     fn jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, sigma: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let (qs, pre) = states(&self.inner, q, "q")?;
+        let q0 = single_state(&self.inner, q)?;
         let n3 = self.inner.n_tendons();
-        if !pre.is_empty() {
-            return Err(bad_shape("q", &format!("({n3},)"), &[pre[0], n3]));
-        }
         let (sg, shape) = sigmas(&self.inner, sigma)?;
-        let f = self.inner.frames(&qs[0], true);
+        let f = self.inner.frames(&q0, true);
         let mut data = vec![0.0; sg.len() * 3 * n3];
         for (k, &s) in sg.iter().enumerate() {
             self.inner.pose_jacobian_at(&f, s, &mut data[k * 3 * n3..(k + 1) * 3 * n3]);
@@ -307,13 +304,10 @@ impl PyRobot {
         q: &Bound<'py, PyAny>,
         sigma: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
-        let (qs, pre) = states(&self.inner, q, "q")?;
+        let q0 = single_state(&self.inner, q)?;
         let n3 = self.inner.n_tendons();
-        if !pre.is_empty() {
-            return Err(bad_shape("q", &format!("({n3},)"), &[pre[0], n3]));
-        }
         let (sg, _) = sigmas(&self.inner, sigma)?;
-        let f = self.inner.frames(&qs[0], true);
+        let f = self.inner.frames(&q0, true);
         let mut jac = vec![0.0; sg.len() * 3 * n3];
         let mut poses = Vec::with_capacity(16 * sg.len());
         for (k, &s) in sg.iter().enumerate() {
