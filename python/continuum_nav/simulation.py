@@ -2,45 +2,30 @@
 
 from __future__ import annotations
 
-import json
-
-import numpy as np
-
-from . import _core
+from . import scenarios
 from ._core import Scenario
-from .result import ARRAY_FIELDS, Result
+from ._core import simulate as _simulate
+from .result import Result
 
 
-def simulate(scenario: Scenario | str, method: str | None = None, seed: int | None = None) -> Result:
+def simulate(scenario: Scenario | str, method: str | None = None, seed: int | None = None, *, record: bool = True) -> Result:
     """Runs the closed loop of Fig. 11.6 over a whole scenario.
 
     Args:
         scenario: a :class:`Scenario`, or the name of a built-in one.
         method: "electric", "magnetic" or "none"; default: the scenario's navigator method.
         seed: seed of the sensor noise; default: the scenario's ``seed``.
+        record: keep every per-tick array; ``False`` keeps only the metrics and the clearance
+            series (sweeps).
 
     Returns:
-        The :class:`Result` (arrays over ticks and the metrics of DESIGN.md).
+        The :class:`Result` built in Rust: arrays over ticks, the metrics of docs/design.md and
+        the scenario that actually ran.
     """
-    from . import scenarios
-
     if isinstance(scenario, str):
         scenario = scenarios.get(scenario)
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected a Scenario or a built-in name, got {type(scenario).__name__}")
-    if seed is not None and (not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0):
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
-    arrays, metrics_json = _core.simulate(scenario, method, None if seed is None else int(seed))
-    metrics = json.loads(metrics_json)
-    if metrics.get("min_clearance") is None:
-        metrics["min_clearance"] = float("inf")
-    used = scenario.to_dict()
-    used["navigator"]["method"] = metrics["method"]
-    used["seed"] = metrics["seed"]
-    return Result(
-        **{k: arrays[k] for k in ARRAY_FIELDS},
-        metrics=metrics,
-        scenario=Scenario.from_dict(used),
-        method=metrics["method"],
-        seed=int(metrics["seed"]),
-    )
+    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**64):
+        raise ValueError(f"seed: expected an integer in [0, 2**64), got {seed!r}")
+    return _simulate(scenario, method, seed, bool(record))

@@ -1,10 +1,9 @@
 //! Criterion benchmarks of the hot path: poses + Jacobians, one EKF step, one navigator
-//! command, and a whole closed-loop tick.
+//! command (the whole closed loop is benchmarked in continuum-nav-sim).
 
 use continuum_nav_core::estimation::{EkfSettings, MultistageEkf};
 use continuum_nav_core::obstacles::{Obstacles, Sphere};
-use continuum_nav_core::scenario::{Method, NavigatorSpec, Scenario};
-use continuum_nav_core::{simulate, Navigator, Robot};
+use continuum_nav_core::{Method, Navigator, NavigatorConfig, Robot};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use nalgebra::Vector3;
@@ -42,7 +41,7 @@ fn navigator(c: &mut Criterion) {
     let obs = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.04, 0.0, 0.15), 0.02)], points: vec![] };
     let mut u = vec![0.0; 9];
     for m in [Method::Electric, Method::Magnetic] {
-        let spec = NavigatorSpec { method: m, ..Default::default() };
+        let spec = NavigatorConfig { method: m, ..Default::default() };
         let nav = Navigator::new(r.clone(), spec, Vector3::new(0.05, 0.0, 0.25), 0.01).unwrap();
         c.bench_function(&format!("navigator command, {}, 15 PSPs, 1 sphere", m.name()), |b| {
             b.iter(|| nav.command(black_box(&Q), &obs, &mut u).map(|i| i.v_goal[0]).unwrap())
@@ -50,16 +49,5 @@ fn navigator(c: &mut Criterion) {
     }
 }
 
-fn closed_loop(c: &mut Criterion) {
-    let text = "duration = 1.0\n[[goals]]\nposition = [0.05, 0.0, 0.26]\n[[obstacles]]\ncenter = [0.05, 0.0, 0.15]\nradius = 0.02\n";
-    let sc = Scenario::from_toml(text).unwrap();
-    let mut g = c.benchmark_group("simulate 101 ticks (plant, sensors, EKF, navigator, metrics)");
-    g.sample_size(20);
-    for m in [Method::Electric, Method::Magnetic] {
-        g.bench_function(m.name(), |b| b.iter(|| simulate(&sc, Some(m), Some(0)).unwrap().metrics.ticks));
-    }
-    g.finish();
-}
-
-criterion_group!(benches, kinematics, ekf, navigator, closed_loop);
+criterion_group!(benches, kinematics, ekf, navigator);
 criterion_main!(benches);

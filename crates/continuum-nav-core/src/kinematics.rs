@@ -1,6 +1,6 @@
 //! Constant-curvature kinematics of N tendon-driven segments (section 11.2.1).
 //!
-//! Conventions (DESIGN.md): `q[3i+j]` is the deviation of tendon j of segment i from its nominal
+//! Conventions (docs/design.md): `q[3i+j]` is the deviation of tendon j of segment i from its nominal
 //! length `L_i`; tendon j sits at angle `t_j = 2*pi*j/3` from the segment frame's x axis. Each
 //! segment is parameterised by its bend vector `(bx, by) = theta*(cos phi, sin phi)` and arc length
 //! `s`, which are *linear* in q. Poses are written in functions of `u = theta^2` evaluated by series
@@ -14,8 +14,8 @@ use crate::error::{check_finite, check_len, invalid, Result};
 pub const TENDON_ANGLES: [f64; 3] = [0.0, 2.0 * std::f64::consts::PI / 3.0, 4.0 * std::f64::consts::PI / 3.0];
 
 /// Physical parameters of one segment (SI units).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(deny_unknown_fields))]
 pub struct Segment {
     /// Nominal (rest) length `L_i` of the backbone and of every tendon [m].
     pub length: f64,
@@ -248,11 +248,18 @@ pub struct Frames {
     derivatives: bool,
 }
 
+/// Most segments a robot may have: bounds every allocation that grows with N (the EKF's
+/// covariance is 3N x 3N).
+pub const MAX_SEGMENTS: usize = 100;
+
 impl Robot {
     /// Builds a robot from its segments, base first.
     pub fn new(segments: Vec<Segment>) -> Result<Self> {
         if segments.is_empty() {
             return Err(invalid("segments", "at least one segment", 0));
+        }
+        if segments.len() > MAX_SEGMENTS {
+            return Err(invalid("segments", format!("at most {MAX_SEGMENTS} segments"), segments.len()));
         }
         for (i, s) in segments.iter().enumerate() {
             s.validate(i)?;
@@ -265,6 +272,9 @@ impl Robot {
     pub fn uniform(n: usize, length: f64, tendon_offset: f64, radius: f64) -> Result<Self> {
         if n == 0 {
             return Err(invalid("segments", "a positive number of segments", 0));
+        }
+        if n > MAX_SEGMENTS {
+            return Err(invalid("segments", format!("at most {MAX_SEGMENTS} segments"), n));
         }
         Robot::new(vec![Segment::new(length, tendon_offset, radius); n])
     }

@@ -2,11 +2,14 @@
 //!
 //! Pure-Rust numerics of continuum-nav: constant-curvature kinematics of multi-segment
 //! tendon-driven continuum robots, the multistage extended Kalman filter that estimates their
-//! tendon state from tip position sensors, electromagnetism-inspired reactive navigation
-//! (electric-field and magnetic-field methods) and the closed loop of the chapter
-//! "Reactive Navigation for Continuum Manipulator in Unknown Environments".
+//! tendon state from tip position sensors, and electromagnetism-inspired reactive navigation
+//! (electric-field and magnetic-field methods) after the chapter "Reactive Navigation for
+//! Continuum Manipulator in Unknown Environments". Scenario files, simulated sensors and the
+//! closed loop live one layer up, in `continuum-nav-sim`.
 //!
-//! Units are SI (m, rad, s); frames follow REP-103. See DESIGN.md for every convention.
+//! Units are SI (m, rad, s); frames follow REP-103. Every convention is in the repository's
+//! `docs/design.md`. Each algorithm owns its settings ([`NavigatorConfig`], [`EstimatorConfig`]),
+//! validated on construction.
 //!
 //! One control tick on a robot's computer (tip readings in, tendon rates out), allocation-light
 //! and free of panics on bad input:
@@ -14,14 +17,13 @@
 //! ```
 //! use continuum_nav_core::estimation::{EkfSettings, MultistageEkf};
 //! use continuum_nav_core::obstacles::{Obstacles, Sphere};
-//! use continuum_nav_core::scenario::NavigatorSpec;
-//! use continuum_nav_core::{Navigator, Robot};
+//! use continuum_nav_core::{Navigator, NavigatorConfig, Robot};
 //! use nalgebra::Vector3;
 //!
 //! let robot = Robot::uniform(3, 0.1, 0.01, 0.012)?;
 //! let settings = EkfSettings::new(robot.n_tendons(), 0.01, 1e-10, 1e-6, 2e-3);
 //! let mut ekf = MultistageEkf::new(robot.clone(), settings, &[0.0; 9])?;
-//! let nav = Navigator::new(robot.clone(), NavigatorSpec::default(), Vector3::new(0.05, 0.0, 0.26), 0.01)?;
+//! let nav = Navigator::new(robot.clone(), NavigatorConfig::default(), Vector3::new(0.05, 0.0, 0.26), 0.01)?;
 //! let seen = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.05, 0.0, 0.15), 0.02)], points: vec![] };
 //!
 //! let truth = [-0.004, 0.002, 0.002, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
@@ -38,21 +40,16 @@
 //! # Ok::<(), continuum_nav_core::Error>(())
 //! ```
 
-pub mod error;
 pub mod control;
+pub mod error;
 pub mod estimation;
 pub mod fields;
 pub mod kinematics;
 pub mod navigation;
 pub mod obstacles;
-pub mod scenario;
-pub mod sensor;
-pub mod simulation;
 
 pub use error::{Error, Result};
-pub use estimation::{EkfSettings, MultistageEkf};
+pub use estimation::{EkfSettings, EstimatorConfig, InitState, MultistageEkf};
 pub use kinematics::{Config, Pose, Robot, Segment};
-pub use navigation::Navigator;
+pub use navigation::{CommandInfo, Method, Navigator, NavigatorConfig, Priority};
 pub use obstacles::{Obstacles, Sphere};
-pub use scenario::{Method, Scenario};
-pub use simulation::{simulate, Metrics, SimResult};

@@ -7,9 +7,79 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::kinematics::Robot;
-use crate::obstacles::{Obstacles, Sphere};
-use crate::scenario::{ObstacleModel, SensorSpec};
+use serde::{Deserialize, Serialize};
+
+use continuum_nav_core::obstacles::{Obstacles, Sphere};
+use continuum_nav_core::kinematics::Frames;
+use continuum_nav_core::{Result, Robot};
+
+use crate::scenario::checks::{check_nonneg, check_prob, scenario_err};
+
+/// How the obstacle sensor reports what it sees.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ObstacleModel {
+    /// Whole spheres (centre and radius) once any part is within range.
+    #[default]
+    Spheres,
+    /// Points sampled on the visible part of each sphere's surface.
+    Points,
+}
+
+/// Most surface points the simulated sensor samples per sphere (bounds the allocation).
+pub const MAX_POINTS_PER_OBSTACLE: usize = 100_000;
+
+/// `[sensor]`: the tip position sensors and the obstacle sensor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorSpec {
+    /// Standard deviation of each tip-position coordinate [m].
+    pub noise: f64,
+    /// Probability that a tip reading is missing in a tick.
+    pub dropout: f64,
+    /// Probability that a tip reading is an outlier.
+    pub outlier_rate: f64,
+    /// Standard deviation of an outlier's error [m].
+    pub outlier_scale: f64,
+    /// Obstacles are seen when their surface is within this distance of the body surface [m].
+    pub obstacle_range: f64,
+    pub obstacle_model: ObstacleModel,
+    /// Surface points per sphere for `obstacle_model = "points"`.
+    pub points_per_obstacle: usize,
+    /// Standard deviation of the obstacle sensor's position error [m].
+    pub obstacle_noise: f64,
+}
+
+impl Default for SensorSpec {
+    fn default() -> Self {
+        SensorSpec {
+            noise: 1e-3,
+            dropout: 0.0,
+            outlier_rate: 0.0,
+            outlier_scale: 0.02,
+            obstacle_range: 0.08,
+            obstacle_model: ObstacleModel::Spheres,
+            points_per_obstacle: 64,
+            obstacle_noise: 0.0,
+        }
+    }
+}
+
+impl SensorSpec {
+    /// Checks every value; the error names the key.
+    pub fn validate(&self) -> Result<()> {
+        check_nonneg("sensor.noise", self.noise)?;
+        check_prob("sensor.dropout", self.dropout)?;
+        check_prob("sensor.outlier_rate", self.outlier_rate)?;
+        check_nonneg("sensor.outlier_scale", self.outlier_scale)?;
+        check_nonneg("sensor.obstacle_range", self.obstacle_range)?;
+        check_nonneg("sensor.obstacle_noise", self.obstacle_noise)?;
+        if !(1..=MAX_POINTS_PER_OBSTACLE).contains(&self.points_per_obstacle) {
+            return Err(scenario_err("sensor.points_per_obstacle", &format!("a count in [1, {MAX_POINTS_PER_OBSTACLE}]"), self.points_per_obstacle));
+        }
+        Ok(())
+    }
+}
 
 /// Tip position sensors with seeded noise.
 #[derive(Debug, Clone)]
@@ -89,9 +159,10 @@ impl ObstacleSensor {
         &self.sigmas
     }
 
-    /// What the sensor reports of the true `spheres`, seen from the true body points `body`
-    /// (backbone point and body radius at each of [`ObstacleSensor::sigmas`]).
-    pub fn sense(&self, body: &[(Vector3<f64>, f64)], spheres: &[Sphere], rng: &mut ChaCha8Rng) -> Obstacles {
+    /// What the sensor reports of the true `spheres`, seen from the true body (`frames` of the
+    /// true state), at each of [`ObstacleSensor::sigmas`].
+    pub fn sense(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], rng: &mut ChaCha8Rng) -> Obstacles {
+        let body: Vec<(Vector3<f64>, f64)> = self.sigmas.iter().map(|&s| (robot.pose_at(frames, s).p, robot.radius_at(s))).collect();
         let mut seen = Obstacles::default();
         let clearance = |x: &Vector3<f64>| body.iter().map(|(p, r)| (p - x).norm() - r).fold(f64::INFINITY, f64::min);
         for s in spheres {

@@ -5,64 +5,12 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
+mod config;
+
+pub use config::{EkfSettings, EstimatorConfig, InitState};
+
 use crate::error::{check_finite, check_len, invalid, Error, Result};
 use crate::kinematics::Robot;
-use crate::scenario::InitState;
-
-/// Settings of the multistage EKF.
-#[derive(Debug, Clone)]
-pub struct EkfSettings {
-    pub dt: f64,
-    /// Process noise covariance Q (3N x 3N) [m^2].
-    pub process_noise: DMatrix<f64>,
-    /// Measurement noise covariance R (3N x 3N; tip i occupies rows 3i..3i+3) [m^2].
-    pub measurement_noise: DMatrix<f64>,
-    /// Threshold delta on the smoothed tip error [m].
-    pub threshold: f64,
-    /// Initial variance of a joining segment's tendon states [m^2].
-    pub initial_covariance: f64,
-    pub init_state: InitState,
-    /// Chi-square gate on each sensor's normalised innovation squared (3 dof); 0 disables.
-    pub outlier_gate: f64,
-    /// Weight of the previous value in the exponentially smoothed tip residuals.
-    pub error_smoothing: f64,
-    /// Start with every segment active (the plain EKF).
-    pub all_segments: bool,
-    /// Keep the estimate within the tendon limits.
-    pub clamp: bool,
-}
-
-impl EkfSettings {
-    /// Scalar-variance settings with the defaults of DESIGN.md.
-    pub fn new(n_tendons: usize, dt: f64, q: f64, r: f64, threshold: f64) -> Self {
-        EkfSettings {
-            dt,
-            process_noise: DMatrix::identity(n_tendons, n_tendons) * q,
-            measurement_noise: DMatrix::identity(n_tendons, n_tendons) * r,
-            threshold,
-            initial_covariance: 1e-4,
-            init_state: InitState::Arc,
-            outlier_gate: 30.0,
-            error_smoothing: 0.95,
-            all_segments: false,
-            clamp: true,
-        }
-    }
-}
-
-fn check_spd(name: &str, m: &DMatrix<f64>, n: usize) -> Result<()> {
-    if m.nrows() != n || m.ncols() != n {
-        return Err(invalid(name, format!("a scalar, {n} diagonal values or a {n}x{n} matrix"), format!("{}x{}", m.nrows(), m.ncols())));
-    }
-    check_finite(name, m.as_slice())?;
-    if (m - m.transpose()).amax() > 1e-12 * m.amax().max(1e-300) {
-        return Err(invalid(name, "a symmetric matrix", "an asymmetric one"));
-    }
-    if m.clone().cholesky().is_none() {
-        return Err(invalid(name, "a positive definite covariance", "a matrix that is not"));
-    }
-    Ok(())
-}
 
 /// The multistage EKF.
 #[derive(Debug, Clone)]
@@ -87,22 +35,7 @@ impl MultistageEkf {
     /// A filter starting from the estimate `x0` (3N; zeros = straight).
     pub fn new(robot: Robot, settings: EkfSettings, x0: &[f64]) -> Result<Self> {
         let n3 = robot.n_tendons();
-        if !(settings.dt.is_finite() && settings.dt > 0.0) {
-            return Err(invalid("dt", "a positive finite tick length [s]", settings.dt));
-        }
-        check_spd("process_noise", &settings.process_noise, n3)?;
-        check_spd("measurement_noise", &settings.measurement_noise, n3)?;
-        for (name, v) in [("threshold", settings.threshold), ("initial_covariance", settings.initial_covariance)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(name, "a positive finite number", v));
-            }
-        }
-        if !(settings.outlier_gate.is_finite() && settings.outlier_gate >= 0.0) {
-            return Err(invalid("outlier_gate", "a non-negative finite number (0 disables)", settings.outlier_gate));
-        }
-        if !(settings.error_smoothing.is_finite() && (0.0..1.0).contains(&settings.error_smoothing)) {
-            return Err(invalid("error_smoothing", "a number in [0, 1)", settings.error_smoothing));
-        }
+        settings.validate(n3)?;
         robot.check_q("x0", x0)?;
         let n = robot.n_segments();
         let n_active = if settings.all_segments { n } else { 1 };

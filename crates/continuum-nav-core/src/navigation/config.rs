@@ -1,0 +1,183 @@
+//! The navigator's settings: method, priority and gains, validated on construction so that every
+//! entry point (Rust, Python keyword arguments, scenario files, ROS parameters) gets the same
+//! one-line error naming the key.
+
+use crate::error::{invalid, Result};
+
+/// Repulsion method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+pub enum Method {
+    /// Points subjected to potentials, eq. 11.12.
+    Electric,
+    /// Artificial current along the backbone with a shadow current on the obstacle, eq. 11.18.
+    #[default]
+    Magnetic,
+    /// Attraction only (for estimation experiments and baselines).
+    None,
+}
+
+impl Method {
+    /// Every method, in the order the CLI and the benchmark list them.
+    pub const ALL: [Method; 3] = [Method::Electric, Method::Magnetic, Method::None];
+
+    pub fn parse(s: &str) -> Result<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
+            invalid("method", "one of \"electric\", \"magnetic\", \"none\"", format!("{s:?}"))
+        })
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Electric => "electric",
+            Method::Magnetic => "magnetic",
+            Method::None => "none",
+        }
+    }
+}
+
+/// How the repulsive tendon rates combine with the attractive ones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+pub enum Priority {
+    /// The chapter's eq. 11.14: `u = J_e^+ v_goal + J_a^+ v_obs`.
+    #[default]
+    Sum,
+    /// Repulsion projected into the null space of the tip task,
+    /// `u = J_e^+ v_goal + (I - J_e^+ J_e) J_a^+ v_obs`: the body dodges with its redundancy while
+    /// the tip keeps heading for the goal (the safety filter still bounds the approach).
+    Nullspace,
+}
+
+/// Largest number of points subjected to potentials per segment (bounds the allocation).
+pub const MAX_PSP_PER_SEGMENT: usize = 1000;
+
+/// The gains of section 11.3, tuned for the default robot at dt = 0.01 s (the `[navigator]`
+/// table of a scenario file).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(deny_unknown_fields, default))]
+pub struct NavigatorConfig {
+    pub method: Method,
+    pub priority: Priority,
+    /// Attractive gain k of eq. 11.11 [1/s].
+    pub gain: f64,
+    /// Largest attractive tip speed [m/s].
+    pub max_tip_speed: f64,
+    /// Electric gain eta of eq. 11.12 [m^4/s].
+    pub eta: f64,
+    /// Electric influence distance rho_0 [m].
+    pub rho0: f64,
+    /// Points subjected to potentials per segment.
+    pub psp_per_segment: usize,
+    /// Magnetic gain c of eq. 11.18 [m^4/s].
+    pub c: f64,
+    /// Magnetic influence distance r_b of eq. 11.26 [m].
+    pub rb: f64,
+    /// Largest repulsive speed [m/s].
+    pub max_repulsive_speed: f64,
+    /// Sine of the angle between r_o and l_a below which the 90-degree shadow current is used.
+    pub collinear_tol: f64,
+    /// Damping of the pseudo-inverses near singularities [m].
+    pub damping: f64,
+    /// Safety filter: below this clearance [m] the command may not move the closest body point
+    /// toward the obstacle faster than `barrier_rate * (clearance - barrier_margin)`; 0 disables.
+    pub barrier_distance: f64,
+    /// Clearance the safety filter keeps [m].
+    pub barrier_margin: f64,
+    /// Rate of the barrier's allowed approach [1/s].
+    pub barrier_rate: f64,
+    /// Feed the goal's velocity forward (for moving goals).
+    pub feedforward: bool,
+}
+
+impl Default for NavigatorConfig {
+    fn default() -> Self {
+        NavigatorConfig {
+            method: Method::Magnetic,
+            priority: Priority::Sum,
+            gain: 3.0,
+            max_tip_speed: 0.08,
+            eta: 2e-6,
+            rho0: 0.04,
+            psp_per_segment: 5,
+            c: 2e-6,
+            rb: 0.04,
+            max_repulsive_speed: 0.05,
+            collinear_tol: 0.02,
+            damping: 0.002,
+            barrier_distance: 0.02,
+            barrier_margin: 0.004,
+            barrier_rate: 2.0,
+            feedforward: true,
+        }
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, "a positive finite number", v))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, "a non-negative finite number", v))
+    }
+}
+
+impl NavigatorConfig {
+    /// Checks every value; the error names the key (as in the `[navigator]` table).
+    pub fn validate(&self) -> Result<()> {
+        non_negative("gain", self.gain)?;
+        positive("max_tip_speed", self.max_tip_speed)?;
+        non_negative("eta", self.eta)?;
+        positive("rho0", self.rho0)?;
+        if !(1..=MAX_PSP_PER_SEGMENT).contains(&self.psp_per_segment) {
+            return Err(invalid("psp_per_segment", format!("a count in [1, {MAX_PSP_PER_SEGMENT}]"), self.psp_per_segment));
+        }
+        non_negative("c", self.c)?;
+        positive("rb", self.rb)?;
+        positive("max_repulsive_speed", self.max_repulsive_speed)?;
+        non_negative("collinear_tol", self.collinear_tol)?;
+        non_negative("damping", self.damping)?;
+        non_negative("barrier_distance", self.barrier_distance)?;
+        non_negative("barrier_margin", self.barrier_margin)?;
+        non_negative("barrier_rate", self.barrier_rate)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_bad_gains_are_named() {
+        NavigatorConfig::default().validate().unwrap();
+        let bad = [
+            NavigatorConfig { gain: -1.0, ..Default::default() },
+            NavigatorConfig { rho0: 0.0, ..Default::default() },
+            NavigatorConfig { rb: -1.0, ..Default::default() },
+            NavigatorConfig { max_tip_speed: -5.0, ..Default::default() },
+            NavigatorConfig { damping: f64::NAN, ..Default::default() },
+            NavigatorConfig { psp_per_segment: 1_000_000_000, ..Default::default() },
+        ];
+        let keys = ["gain", "rho0", "rb", "max_tip_speed", "damping", "psp_per_segment"];
+        for (cfg, key) in bad.iter().zip(keys) {
+            let e = cfg.validate().unwrap_err().to_string();
+            assert!(e.starts_with(&format!("{key}: expected")), "{e}");
+        }
+    }
+
+    #[test]
+    fn method_names_round_trip() {
+        for m in Method::ALL {
+            assert_eq!(Method::parse(m.name()).unwrap(), m);
+        }
+        assert!(Method::parse("magnet").unwrap_err().to_string().starts_with("method: expected"));
+    }
+}

@@ -1,0 +1,183 @@
+//! The reactive navigator of section 11.3: attraction at the tip ([`attraction`]) plus the
+//! repulsion of the contributing body-point/obstacle pair, electric or magnetic ([`repulsion`]),
+//! mapped to tendon rates by eq. 11.14, then the safety filter ([`safety`]) and the tendon limits.
+
+pub mod attraction;
+pub mod config;
+pub mod repulsion;
+pub mod safety;
+
+use nalgebra::Vector3;
+
+pub use config::{Method, NavigatorConfig, Priority, MAX_PSP_PER_SEGMENT};
+
+use crate::control::limit_rates;
+use crate::error::{check_finite, invalid, Error, Result};
+use crate::kinematics::Robot;
+use crate::obstacles::{closest_contact, Contact, Obstacles};
+
+/// What one command did, for logging and tests.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandInfo {
+    /// Attractive tip velocity [m/s].
+    pub v_goal: Vector3<f64>,
+    /// Repulsive velocity of the contributing body point [m/s].
+    pub v_obs: Vector3<f64>,
+    /// The contributing pair (closest PSP for electric, closest backbone point for magnetic).
+    pub contact: Option<Contact>,
+    /// Whether the safety filter changed the command.
+    pub filtered: bool,
+}
+
+/// Reactive navigator: a validated [`NavigatorConfig`], a goal, and the robot it commands.
+#[derive(Debug, Clone)]
+pub struct Navigator {
+    robot: Robot,
+    config: NavigatorConfig,
+    pub goal: Vector3<f64>,
+    pub goal_velocity: Vector3<f64>,
+    dt: f64,
+    psp: Vec<f64>,
+    dense: Vec<f64>,
+}
+
+impl Navigator {
+    /// A navigator for `robot` heading for `goal` [m], commanding every `dt` [s].
+    pub fn new(robot: Robot, config: NavigatorConfig, goal: Vector3<f64>, dt: f64) -> Result<Self> {
+        config.validate()?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(invalid("dt", "a positive finite tick length [s]", dt));
+        }
+        check_finite("goal", goal.as_slice())?;
+        let n = robot.n_segments();
+        // PSPs: `psp_per_segment` points evenly spread along each segment, its tip included.
+        let m = config.psp_per_segment;
+        let psp = (0..n).flat_map(|i| (1..=m).map(move |k| i as f64 + k as f64 / m as f64)).collect();
+        let dense = robot.backbone_sigmas(10);
+        Ok(Navigator { robot, config, goal, goal_velocity: Vector3::zeros(), dt, psp, dense })
+    }
+
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The settings (validated at construction).
+    pub fn config(&self) -> &NavigatorConfig {
+        &self.config
+    }
+
+    /// Tick length [s].
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Body coordinates of the points subjected to potentials.
+    pub fn psp_sigmas(&self) -> &[f64] {
+        &self.psp
+    }
+
+    /// Sets the goal [m] and its velocity [m/s]; both must be finite.
+    pub fn set_goal(&mut self, goal: Vector3<f64>, velocity: Vector3<f64>) -> Result<()> {
+        check_finite("goal", goal.as_slice())?;
+        check_finite("goal_velocity", velocity.as_slice())?;
+        self.goal = goal;
+        self.goal_velocity = velocity;
+        Ok(())
+    }
+
+    /// Tendon rates `u` (3N, written into `out`) for the (estimated) state `q` among `obstacles`.
+    pub fn command(&self, q: &[f64], obstacles: &Obstacles, out: &mut [f64]) -> Result<CommandInfo> {
+        self.robot.check_q("q", q)?;
+        let n3 = self.robot.n_tendons();
+        if out.len() != n3 {
+            return Err(invalid("out", format!("{n3} values"), out.len()));
+        }
+        let cfg = &self.config;
+        let frames = self.robot.frames(q, true);
+        let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, out);
+
+        // The closest point of the continuous backbone to each obstacle: the magnetic method's
+        // contributing point and what the safety filter guards.
+        let contacts: Vec<Contact> =
+            (0..obstacles.groups()).map(|g| closest_contact(&self.robot, &frames, obstacles, g, &self.dense, true)).collect();
+        let mut info = CommandInfo { v_goal: task.v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false };
+        if let Some(c) = repulsion::contributing_pair(&self.robot, &frames, obstacles, cfg.method, &self.psp, &contacts) {
+            info.v_obs = repulsion::repel(&self.robot, &frames, cfg, &task, &self.goal, &c, out);
+            info.contact = Some(c);
+        }
+
+        if cfg.barrier_distance > 0.0 && cfg.method != Method::None {
+            let guarded = safety::guarded_pairs(&self.robot, &frames, obstacles, &self.dense, &contacts);
+            let rows = safety::barriers(&self.robot, &frames, obstacles, cfg, &guarded);
+            info.filtered = safety::enforce(&self.robot, q, self.dt, &rows, out);
+        }
+        limit_rates(&self.robot, q, self.dt, out);
+        if out.iter().any(|v| !v.is_finite()) {
+            out.iter_mut().for_each(|v| *v = 0.0);
+            return Err(Error::Numerical("navigator command".into()));
+        }
+        Ok(info)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::obstacles::Sphere;
+
+    fn robot() -> Robot {
+        Robot::uniform(3, 0.1, 0.01, 0.012).unwrap()
+    }
+
+    #[test]
+    fn bad_gains_are_rejected_by_the_constructor() {
+        let cfg = NavigatorConfig { gain: -1.0, ..Default::default() };
+        let e = Navigator::new(robot(), cfg, Vector3::new(0.0, 0.0, 0.25), 0.01).unwrap_err();
+        assert!(e.to_string().starts_with("gain: expected"), "{e}");
+        let e = Navigator::new(robot(), NavigatorConfig::default(), Vector3::new(f64::NAN, 0.0, 0.25), 0.01).unwrap_err();
+        assert!(e.to_string().starts_with("goal: expected"), "{e}");
+    }
+
+    #[test]
+    fn free_space_command_moves_the_tip_toward_the_goal() {
+        let r = robot();
+        let goal = Vector3::new(0.05, 0.0, 0.26);
+        let nav = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
+        let q = vec![0.0; 9];
+        let mut u = vec![0.0; 9];
+        let info = nav.command(&q, &Obstacles::default(), &mut u).unwrap();
+        assert!(info.contact.is_none() && !info.filtered);
+        let mut q1 = q.clone();
+        q1.iter_mut().zip(&u).for_each(|(q, u)| *q += 0.01 * u);
+        let before = (r.pose(&q, 3.0).unwrap().p - goal).norm();
+        let after = (r.pose(&q1, 3.0).unwrap().p - goal).norm();
+        assert!(after < before, "{after} >= {before}");
+        for (v, s) in u.iter().zip(r.segments().iter().flat_map(|s| [s.rate_max; 3])) {
+            assert!(v.abs() <= s + 1e-15);
+        }
+    }
+
+    #[test]
+    fn both_methods_push_the_body_away_from_a_close_sphere() {
+        let r = robot();
+        let q = vec![0.0; 9];
+        // Goal straight above: attraction alone does not move the body sideways.
+        let goal = r.pose(&q, 3.0).unwrap().p;
+        let sphere = Sphere::new(Vector3::new(0.03, 0.0, 0.15), 0.01);
+        let obs = Obstacles { spheres: vec![sphere], points: vec![] };
+        for method in [Method::Electric, Method::Magnetic] {
+            let cfg = NavigatorConfig { method, ..Default::default() };
+            let nav = Navigator::new(r.clone(), cfg, goal, 0.01).unwrap();
+            let mut u = vec![0.0; 9];
+            let info = nav.command(&q, &obs, &mut u).unwrap();
+            let c = info.contact.expect("a contributing pair");
+            let mut q1 = q.clone();
+            q1.iter_mut().zip(&u).for_each(|(q, u)| *q += 0.01 * u);
+            let p0 = r.pose(&q, c.sigma).unwrap().p;
+            let p1 = r.pose(&q1, c.sigma).unwrap().p;
+            let d0 = (p0 - sphere.center).norm();
+            let d1 = (p1 - sphere.center).norm();
+            assert!(d1 > d0, "{}: {d1} <= {d0}", method.name());
+        }
+    }
+}

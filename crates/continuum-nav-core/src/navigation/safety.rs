@@ -1,0 +1,175 @@
+//! The safety filter (beyond the chapter): one approach-speed half-space per guarded
+//! body/obstacle pair, `a . u <= b` with `a = J^T n`, enforced together with the box of
+//! admissible tendon rates (rate and length limits).
+//!
+//! The barrier: `d(clearance)/dt = n . v_obstacle - n . J u >= -rate (clearance - margin)`, so the
+//! closest body point approaches no faster than the clearance above the margin allows.
+
+use nalgebra::Vector3;
+
+use super::NavigatorConfig;
+use crate::control::{limit_rates, rate_box};
+use crate::kinematics::{Frames, Robot};
+use crate::obstacles::{contact_at, Contact, Obstacles};
+
+/// One half-space `a . u <= bound` (`aa = |a|^2`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Barrier {
+    pub a: Vec<f64>,
+    pub bound: f64,
+    pub aa: f64,
+}
+
+/// The body/obstacle pairs the filter guards: the closest backbone point to each sphere, and for
+/// a point cloud (one group that may hold several objects) every local minimum of its clearance
+/// along the backbone, not only the global one.
+pub fn guarded_pairs(robot: &Robot, frames: &Frames, obstacles: &Obstacles, dense: &[f64], contacts: &[Contact]) -> Vec<(usize, Contact)> {
+    let mut guarded: Vec<(usize, Contact)> = contacts.iter().copied().enumerate().collect();
+    if !obstacles.points.is_empty() {
+        let g = obstacles.spheres.len();
+        guarded.retain(|(k, _)| *k != g);
+        let samples: Vec<Contact> = dense.iter().map(|&sg| contact_at(robot, frames, obstacles, g, sg)).collect();
+        for k in 0..samples.len() {
+            let left = k == 0 || samples[k - 1].clearance >= samples[k].clearance;
+            let right = k + 1 == samples.len() || samples[k + 1].clearance > samples[k].clearance;
+            if left && right {
+                guarded.push((g, samples[k]));
+            }
+        }
+    }
+    guarded
+}
+
+/// The barrier half-spaces of the guarded pairs that are close enough to matter.
+pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &NavigatorConfig, guarded: &[(usize, Contact)]) -> Vec<Barrier> {
+    let n3 = robot.n_tendons();
+    let mut jac = vec![0.0; 3 * n3];
+    let mut rows = Vec::new();
+    for &(g, ref c) in guarded {
+        // An obstacle closing in at speed v needs the filter that much earlier.
+        let closing = obstacles.velocity(g);
+        let is_cloud = g >= obstacles.spheres.len();
+        let spacing = if is_cloud { obstacles.point_spacing(&c.surface) } else { 0.0 };
+        // Between samples of spacing h the unseen surface can be up to h/sqrt(3) closer to the
+        // body than the nearest sample (the circumcentre of a lattice triangle).
+        let hidden = spacing / 3f64.sqrt();
+        if c.clearance >= cfg.barrier_distance + hidden + closing.norm() / cfg.barrier_rate.max(1e-9) {
+            continue;
+        }
+        robot.pose_jacobian_at(frames, c.sigma, &mut jac);
+        // One half-space toward the closest surface point; for a point cloud, toward each of the
+        // nearest samples, since the sampled surface between them is unseen.
+        let targets: Vec<(Vector3<f64>, f64)> = if is_cloud {
+            let rb = robot.radius_at(c.sigma);
+            obstacles.nearest_points(&c.body, 4).into_iter().map(|(d, p)| (p, d - rb)).collect()
+        } else {
+            vec![(c.surface, c.clearance)]
+        };
+        for (surface, clearance) in targets {
+            let dir = surface - c.body;
+            if dir.norm() < 1e-12 {
+                continue;
+            }
+            let nrm = dir.normalize();
+            let a: Vec<f64> = (0..n3).map(|k| jac[k] * nrm[0] + jac[n3 + k] * nrm[1] + jac[2 * n3 + k] * nrm[2]).collect();
+            let aa: f64 = a.iter().map(|v| v * v).sum();
+            if aa > 1e-18 {
+                let margin = cfg.barrier_margin + hidden;
+                let bound = cfg.barrier_rate * (clearance - margin) + nrm.dot(&closing);
+                rows.push(Barrier { a, bound, aa });
+            }
+        }
+    }
+    rows
+}
+
+/// Enforces `rows` and the rate box on `out` (3N): starts from the limited nominal command and
+/// projects cyclically onto every half-space and the box, so that the limits cannot undo the
+/// filter afterwards; returns whether the command changed.
+pub fn enforce(robot: &Robot, q: &[f64], dt: f64, rows: &[Barrier], out: &mut [f64]) -> bool {
+    let mut filtered = false;
+    limit_rates(robot, q, dt, out);
+    let bx = rate_box(robot, q, dt);
+    for _ in 0..200 {
+        let mut worst: f64 = 0.0;
+        for r in rows {
+            let approach: f64 = r.a.iter().zip(out.iter()).map(|(a, u)| a * u).sum();
+            if approach > r.bound {
+                worst = worst.max(approach - r.bound);
+                let k = (approach - r.bound) / r.aa;
+                for (o, a) in out.iter_mut().zip(&r.a) {
+                    *o -= k * a;
+                }
+                filtered = true;
+            }
+        }
+        for (o, (lo, hi)) in out.iter_mut().zip(&bx) {
+            *o = o.clamp(*lo, *hi);
+        }
+        if worst <= 1e-12 {
+            break;
+        }
+    }
+    // Projections converge slowly when constraints are nearly opposed; u = 0 satisfies every
+    // constraint with a non-negative bound and the box, so shrink toward it if one still fails.
+    let mut scale: f64 = 1.0;
+    for r in rows {
+        let approach: f64 = r.a.iter().zip(out.iter()).map(|(a, u)| a * u).sum();
+        if approach > r.bound + 1e-12 && r.bound >= 0.0 {
+            scale = scale.min(r.bound / approach);
+        }
+    }
+    if scale < 1.0 {
+        out.iter_mut().for_each(|v| *v *= scale);
+    }
+    filtered
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::obstacles::{closest_contact, Sphere};
+
+    fn setup(center: Vector3<f64>, radius: f64) -> (Robot, Vec<f64>, Obstacles, NavigatorConfig) {
+        let robot = Robot::uniform(3, 0.1, 0.01, 0.012).unwrap();
+        let q = vec![-0.004, 0.002, 0.002, 0.001, -0.0005, -0.0005, 0.0, 0.0, 0.0];
+        let obs = Obstacles { spheres: vec![Sphere::new(center, radius)], points: vec![] };
+        (robot, q, obs, NavigatorConfig::default())
+    }
+
+    #[test]
+    fn filtered_command_satisfies_every_barrier_and_the_box() {
+        let (robot, q, obs, cfg) = setup(Vector3::new(0.03, 0.0, 0.2), 0.01);
+        let frames = robot.frames(&q, true);
+        let dense = robot.backbone_sigmas(10);
+        let contacts = vec![closest_contact(&robot, &frames, &obs, 0, &dense, true)];
+        let guarded = guarded_pairs(&robot, &frames, &obs, &dense, &contacts);
+        let rows = barriers(&robot, &frames, &obs, &cfg, &guarded);
+        assert!(!rows.is_empty(), "the sphere is within the barrier distance");
+        // A command that drives the closest body point straight at the sphere.
+        let mut u: Vec<f64> = rows[0].a.iter().map(|a| 10.0 * a / rows[0].aa.sqrt()).collect();
+        let before: f64 = rows[0].a.iter().zip(&u).map(|(a, u)| a * u).sum();
+        assert!(before > rows[0].bound);
+        assert!(enforce(&robot, &q, 0.01, &rows, &mut u));
+        for r in &rows {
+            let approach: f64 = r.a.iter().zip(&u).map(|(a, u)| a * u).sum();
+            assert!(approach <= r.bound + 1e-9, "{approach} > {}", r.bound);
+        }
+        for (v, (lo, hi)) in u.iter().zip(rate_box(&robot, &q, 0.01)) {
+            assert!(*v >= lo - 1e-15 && *v <= hi + 1e-15);
+        }
+    }
+
+    #[test]
+    fn far_obstacles_add_no_barrier() {
+        let (robot, q, obs, cfg) = setup(Vector3::new(0.3, 0.0, 0.2), 0.01);
+        let frames = robot.frames(&q, true);
+        let dense = robot.backbone_sigmas(10);
+        let contacts = vec![closest_contact(&robot, &frames, &obs, 0, &dense, true)];
+        let rows = barriers(&robot, &frames, &obs, &cfg, &guarded_pairs(&robot, &frames, &obs, &dense, &contacts));
+        assert!(rows.is_empty());
+        let mut u = vec![0.001; 9];
+        assert!(!enforce(&robot, &q, 0.01, &rows, &mut u));
+        assert_eq!(u, vec![0.001; 9]);
+    }
+}

@@ -1,0 +1,161 @@
+//! `MultistageEKF`: the multistage extended Kalman filter of Algorithm 1.
+
+use continuum_nav_core as core;
+use core::InitState;
+use nalgebra::DMatrix;
+use numpy::PyArrayDyn;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use crate::convert::{arr, bad_shape, err, out, shape_str};
+use crate::robot::PyRobot;
+
+fn noise_matrix(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<DMatrix<f64>> {
+    if let Ok(v) = obj.extract::<f64>() {
+        return Ok(DMatrix::identity(n, n) * v);
+    }
+    let a = arr(obj, name)?;
+    let expected = format!("a scalar variance, ({n},) diagonal or ({n}, {n}) matrix");
+    let m = match a.shape.as_slice() {
+        [] => DMatrix::identity(n, n) * a.data[0],
+        [k] if *k == n => DMatrix::from_diagonal(&nalgebra::DVector::from_vec(a.data)),
+        [r, c] if *r == n && *c == n => DMatrix::from_row_slice(n, n, &a.data),
+        s => return Err(PyValueError::new_err(format!("{name}: expected {expected}, got shape {}", shape_str(s)))),
+    };
+    Ok(m)
+}
+
+/// The multistage extended Kalman filter of Algorithm 1.
+#[pyclass(name = "MultistageEKF", module = "continuum_nav._core")]
+pub struct PyEkf {
+    inner: core::MultistageEkf,
+}
+
+#[pymethods]
+impl PyEkf {
+    #[new]
+    #[pyo3(signature = (robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=2e-3, *, initial_covariance=1e-4, init_state="arc", outlier_gate=30.0, error_smoothing=0.95, all_segments=false, clamp=true, x0=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        robot: &PyRobot,
+        dt: f64,
+        process_noise: Option<&Bound<'_, PyAny>>,
+        measurement_noise: Option<&Bound<'_, PyAny>>,
+        threshold: f64,
+        initial_covariance: f64,
+        init_state: &str,
+        outlier_gate: f64,
+        error_smoothing: f64,
+        all_segments: bool,
+        clamp: bool,
+        x0: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let r = robot.inner.clone();
+        let n3 = r.n_tendons();
+        let mut s = core::EkfSettings::new(n3, dt, 1e-10, 1e-6, threshold);
+        if let Some(q) = process_noise {
+            s.process_noise = noise_matrix(q, "process_noise", n3)?;
+        }
+        if let Some(m) = measurement_noise {
+            s.measurement_noise = noise_matrix(m, "measurement_noise", n3)?;
+        }
+        s.initial_covariance = initial_covariance;
+        s.init_state = InitState::parse(init_state).map_err(err)?;
+        s.outlier_gate = outlier_gate;
+        s.error_smoothing = error_smoothing;
+        s.all_segments = all_segments;
+        s.clamp = clamp;
+        let x0 = match x0 {
+            Some(x) => {
+                let a = arr(x, "x0")?;
+                if a.shape != [n3] {
+                    return Err(bad_shape("x0", &format!("({n3},)"), &a.shape));
+                }
+                a.data
+            }
+            None => vec![0.0; n3],
+        };
+        Ok(PyEkf { inner: core::MultistageEkf::new(r, s, &x0).map_err(err)? })
+    }
+
+    /// One tick: u (3N,) the rate applied over the last tick [m/s]; y (N, 3) tip readings [m]
+    /// (a NaN row is a missing reading). Returns the new estimate (3N,).
+    fn step<'py>(&mut self, py: Python<'py>, u: &Bound<'py, PyAny>, y: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n = self.inner.robot().n_segments();
+        let n3 = 3 * n;
+        let ua = arr(u, "u")?;
+        if ua.shape != [n3] {
+            return Err(bad_shape("u", &format!("({n3},)"), &ua.shape));
+        }
+        let ya = arr(y, "y")?;
+        if ya.shape != [n, 3] && ya.shape != [n3] {
+            return Err(bad_shape("y", &format!("({n}, 3)"), &ya.shape));
+        }
+        let x = self.inner.step(&ua.data, &ya.data).map_err(err)?.to_vec();
+        out(py, x, &[n3])
+    }
+
+    /// Estimated tendon deviations (3N,) [m].
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let x = self.inner.state().to_vec();
+        let n = x.len();
+        out(py, x, &[n])
+    }
+    #[setter]
+    fn set_state(&mut self, x: &Bound<'_, PyAny>) -> PyResult<()> {
+        let a = arr(x, "state")?;
+        self.inner.set_state(&a.data).map_err(err)
+    }
+    /// Covariance (3N, 3N) [m^2]; zero outside the active block.
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let p = self.inner.covariance();
+        let n = p.nrows();
+        // nalgebra is column-major; the transpose of a symmetric matrix is itself, but copy
+        // explicitly row-major so asymmetry (if any) is never hidden.
+        let data: Vec<f64> = (0..n).flat_map(|r| (0..n).map(move |c| p[(r, c)])).collect();
+        out(py, data, &[n, n])
+    }
+    #[getter]
+    fn active_segments(&self) -> usize {
+        self.inner.active_segments()
+    }
+    #[getter]
+    fn ready(&self) -> bool {
+        self.inner.ready()
+    }
+    /// Max over active tips of the smoothed tip residual [m] (inf before the first reading).
+    #[getter]
+    fn error(&self) -> f64 {
+        self.inner.error()
+    }
+    #[getter]
+    fn steps(&self) -> usize {
+        self.inner.steps()
+    }
+    /// Step counts at which each segment joined.
+    #[getter]
+    fn join_steps(&self) -> Vec<usize> {
+        self.inner.join_steps().to_vec()
+    }
+    #[getter]
+    fn ready_step(&self) -> Option<usize> {
+        self.inner.ready_step()
+    }
+    /// Readings rejected by the outlier gate.
+    #[getter]
+    fn rejected(&self) -> usize {
+        self.inner.rejected()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "MultistageEKF(active_segments={}, ready={}, error={:.3e}, steps={})",
+            self.inner.active_segments(),
+            self.inner.ready(),
+            self.inner.error(),
+            self.inner.steps()
+        )
+    }
+}
+

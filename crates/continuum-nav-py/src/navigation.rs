@@ -1,0 +1,180 @@
+//! `Navigator` and the field functions of section 11.3.
+
+use continuum_nav_core as core;
+use core::{Method, NavigatorConfig};
+use nalgebra::Vector3;
+use numpy::PyArrayDyn;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{arr, bad_shape, err, out, to_py, vec3};
+use crate::robot::PyRobot;
+
+/// The navigator's config from keyword arguments (the `[navigator]` keys); unknown keys and bad
+/// values are named. Values are checked by `NavigatorConfig::validate` in `Navigator::new`.
+fn config_from_kwargs(py: Python<'_>, method: &str, gains: Option<&Bound<'_, PyDict>>) -> PyResult<NavigatorConfig> {
+    let d = PyDict::new(py);
+    if let Some(g) = gains {
+        d.update(g.as_mapping())?;
+    }
+    if d.contains("method")? {
+        return Err(PyValueError::new_err("method: pass it as the method argument, not as a gain"));
+    }
+    d.set_item("method", method)?;
+    let mut de = pythonize::Depythonizer::from_object(d.as_any());
+    serde_path_to_error::deserialize::<_, NavigatorConfig>(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let msg = e.inner().to_string().replace('`', "'");
+        if path.is_empty() || path == "." {
+            PyValueError::new_err(format!("navigator: {msg}"))
+        } else {
+            PyValueError::new_err(format!("{path}: {msg}"))
+        }
+    })
+}
+
+/// The reactive navigator: attraction at the tip plus electric or magnetic repulsion.
+#[pyclass(name = "Navigator", module = "continuum_nav._core")]
+pub struct PyNavigator {
+    pub inner: core::Navigator,
+}
+
+#[pymethods]
+impl PyNavigator {
+    /// `gains` are the [navigator] keys of a scenario (gain, eta, rho0, c, rb, ...).
+    #[new]
+    #[pyo3(signature = (robot, method="magnetic", goal=None, dt=0.01, **gains))]
+    fn new(py: Python<'_>, robot: &PyRobot, method: &str, goal: Option<&Bound<'_, PyAny>>, dt: f64, gains: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        Method::parse(method).map_err(err)?;
+        let spec = config_from_kwargs(py, method, gains)?;
+        let goal = match goal {
+            Some(g) => vec3(g, "goal")?,
+            None => {
+                let n = robot.inner.n_segments() as f64;
+                robot.inner.pose(&vec![0.0; robot.inner.n_tendons()], n).map_err(err)?.p
+            }
+        };
+        Ok(PyNavigator { inner: core::Navigator::new(robot.inner.clone(), spec, goal, dt).map_err(err)? })
+    }
+
+    /// Goal of the tip (3,) [m].
+    #[getter]
+    fn goal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        out(py, self.inner.goal.iter().copied().collect(), &[3])
+    }
+    #[setter]
+    fn set_goal(&mut self, g: &Bound<'_, PyAny>) -> PyResult<()> {
+        let v = self.inner.goal_velocity;
+        self.inner.set_goal(vec3(g, "goal")?, v).map_err(err)
+    }
+    /// Velocity of the goal (3,) [m/s], fed forward when `feedforward` is on.
+    #[getter]
+    fn goal_velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        out(py, self.inner.goal_velocity.iter().copied().collect(), &[3])
+    }
+    #[setter]
+    fn set_goal_velocity(&mut self, g: &Bound<'_, PyAny>) -> PyResult<()> {
+        let p = self.inner.goal;
+        self.inner.set_goal(p, vec3(g, "goal_velocity")?).map_err(err)
+    }
+    #[getter]
+    fn method(&self) -> &'static str {
+        self.inner.config().method.name()
+    }
+    /// The navigator's settings as a dict (the [navigator] keys).
+    #[getter]
+    fn gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, self.inner.config())
+    }
+    /// Body coordinates of the points subjected to potentials.
+    #[getter]
+    fn psp_sigmas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let s = self.inner.psp_sigmas().to_vec();
+        let n = s.len();
+        out(py, s, &[n])
+    }
+
+    /// Tendon rates (3N,) [m/s] for the state q among obstacles (Spheres, PointCloud, a list, None).
+    #[pyo3(signature = (q, obstacles=None))]
+    fn command<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, obstacles: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        Ok(self.command_info(py, q, obstacles)?.0)
+    }
+
+    /// Like `command`, plus a dict: v_goal, v_obs (3,), contact (sigma, body, surface,
+    /// clearance) or None, filtered (the safety filter acted).
+    #[pyo3(signature = (q, obstacles=None))]
+    fn command_info<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        obstacles: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyDict>)> {
+        let n3 = self.inner.robot().n_tendons();
+        let a = arr(q, "q")?;
+        if a.shape != [n3] {
+            return Err(bad_shape("q", &format!("({n3},)"), &a.shape));
+        }
+        let obs = crate::obstacles::obstacles(obstacles)?;
+        let mut u = vec![0.0; n3];
+        let info = self.inner.command(&a.data, &obs, &mut u).map_err(err)?;
+        let d = PyDict::new(py);
+        d.set_item("v_goal", out(py, info.v_goal.iter().copied().collect(), &[3])?)?;
+        d.set_item("v_obs", out(py, info.v_obs.iter().copied().collect(), &[3])?)?;
+        d.set_item("filtered", info.filtered)?;
+        match info.contact {
+            Some(c) => {
+                let cd = PyDict::new(py);
+                cd.set_item("sigma", c.sigma)?;
+                cd.set_item("body", out(py, c.body.iter().copied().collect(), &[3])?)?;
+                cd.set_item("surface", out(py, c.surface.iter().copied().collect(), &[3])?)?;
+                cd.set_item("clearance", c.clearance)?;
+                d.set_item("contact", cd)?;
+            }
+            None => d.set_item("contact", py.None())?,
+        }
+        Ok((out(py, u, &[n3])?, d))
+    }
+
+    fn __repr__(&self) -> String {
+        let g = self.inner.goal;
+        format!("Navigator(method={:?}, goal=({}, {}, {}))", self.inner.config().method.name(), g[0], g[1], g[2])
+    }
+}
+
+/// The magnetic force of eq. 11.18 with shadow current l_o = -l_a (eq. 11.20) and the
+/// 90-degree special case; r_o: obstacle relative to the robot point (3,), l_a: unit tangent.
+#[pyfunction]
+#[pyo3(signature = (r_o, l_a, c=1.0, rb=0.04, collinear_tol=0.02, prefer=None))]
+pub fn magnetic_force<'py>(
+    py: Python<'py>,
+    r_o: &Bound<'py, PyAny>,
+    l_a: &Bound<'py, PyAny>,
+    c: f64,
+    rb: f64,
+    collinear_tol: f64,
+    prefer: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let r = vec3(r_o, "r_o")?;
+    let l = vec3(l_a, "l_a")?;
+    let n = l.norm();
+    if (n - 1.0).abs() > 1e-6 {
+        return Err(PyValueError::new_err(format!("l_a: expected a unit vector, got norm {n}")));
+    }
+    let pref = match prefer {
+        Some(p) => vec3(p, "prefer")?,
+        None => Vector3::x(),
+    };
+    let f = core::fields::magnetic(&r, &l, c, rb, collinear_tol, &pref);
+    out(py, f.iter().copied().collect(), &[3])
+}
+
+/// Electric repulsive velocity of eq. 11.12 at clearance rho along the unit vector `away`.
+#[pyfunction]
+#[pyo3(signature = (rho, away, eta=1.0, rho0=0.04, max_speed=f64::INFINITY))]
+pub fn electric_velocity<'py>(py: Python<'py>, rho: f64, away: &Bound<'py, PyAny>, eta: f64, rho0: f64, max_speed: f64) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let a = vec3(away, "away")?;
+    let v = core::fields::electric(rho, &a, eta, rho0, max_speed);
+    out(py, v.iter().copied().collect(), &[3])
+}
+

@@ -1,0 +1,134 @@
+//! `Spheres` and `PointCloud`: what the navigator is told of the obstacles in one tick.
+
+use continuum_nav_core as core;
+use nalgebra::Vector3;
+use numpy::PyArrayDyn;
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+
+use crate::convert::{arr, bad_shape, err, out};
+
+/// Spherical obstacles: (K, 4) rows x, y, z, r [m], optionally with (K, 3) centre velocities
+/// [m/s] (used by the safety filter; zero when unknown).
+#[pyclass(name = "Spheres", module = "continuum_nav._core", frozen)]
+#[derive(Clone)]
+pub struct PySpheres {
+    data: Vec<f64>,
+    vel: Vec<f64>,
+}
+
+#[pymethods]
+impl PySpheres {
+    #[new]
+    #[pyo3(signature = (spheres, velocities=None))]
+    fn new(spheres: &Bound<'_, PyAny>, velocities: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let a = arr(spheres, "spheres")?;
+        let data = match a.shape.as_slice() {
+            [_, 4] => a.data,
+            [4] => a.data,
+            [0] => Vec::new(),
+            s => return Err(bad_shape("spheres", "(K, 4) rows x, y, z, r", s)),
+        };
+        core::Obstacles::from_rows(&data, &[]).map_err(err)?;
+        let k = data.len() / 4;
+        let vel = match velocities {
+            None => vec![0.0; 3 * k],
+            Some(v) => {
+                let v = arr(v, "velocities")?;
+                if !(v.shape == [k, 3] || (k == 1 && v.shape == [3])) {
+                    return Err(bad_shape("velocities", &format!("({k}, 3)"), &v.shape));
+                }
+                if v.data.iter().any(|x| !x.is_finite()) {
+                    return Err(PyValueError::new_err("velocities: expected finite numbers"));
+                }
+                v.data
+            }
+        };
+        Ok(PySpheres { data, vel })
+    }
+    /// (K, 3) centre velocities [m/s].
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        out(py, self.vel.clone(), &[self.vel.len() / 3, 3])
+    }
+    /// (K, 4) array.
+    #[getter]
+    fn array<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        out(py, self.data.clone(), &[self.data.len() / 4, 4])
+    }
+    fn __len__(&self) -> usize {
+        self.data.len() / 4
+    }
+    fn __repr__(&self) -> String {
+        format!("Spheres(<{} spheres>)", self.data.len() / 4)
+    }
+}
+
+/// Obstacle points, e.g. sampled surfaces: (M, 3) [m].
+#[pyclass(name = "PointCloud", module = "continuum_nav._core", frozen)]
+#[derive(Clone)]
+pub struct PyPointCloud {
+    data: Vec<f64>,
+}
+
+#[pymethods]
+impl PyPointCloud {
+    #[new]
+    fn new(points: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let a = arr(points, "points")?;
+        let data = match a.shape.as_slice() {
+            [_, 3] => a.data,
+            [0] => Vec::new(),
+            s => return Err(bad_shape("points", "(M, 3)", s)),
+        };
+        core::Obstacles::from_rows(&[], &data).map_err(err)?;
+        Ok(PyPointCloud { data })
+    }
+    /// (M, 3) array.
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        out(py, self.data.clone(), &[self.data.len() / 3, 3])
+    }
+    fn __len__(&self) -> usize {
+        self.data.len() / 3
+    }
+    fn __repr__(&self) -> String {
+        format!("PointCloud(<{} points>)", self.data.len() / 3)
+    }
+}
+
+/// Collects Spheres / PointCloud / a list of them / None into core obstacles.
+pub fn obstacles(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::Obstacles> {
+    let mut spheres = Vec::new();
+    let mut points = Vec::new();
+    let mut vel = Vec::new();
+    fn add(o: &Bound<'_, PyAny>, s: &mut Vec<f64>, p: &mut Vec<f64>, v: &mut Vec<f64>) -> PyResult<()> {
+        if let Ok(x) = o.extract::<PyRef<'_, PySpheres>>() {
+            s.extend(&x.data);
+            v.extend(&x.vel);
+        } else if let Ok(x) = o.extract::<PyRef<'_, PyPointCloud>>() {
+            p.extend(&x.data);
+        } else if o.is_none() {
+        } else if let Ok(it) = o.try_iter() {
+            for e in it {
+                let e = e?;
+                if e.extract::<PyRef<'_, PySpheres>>().is_err() && e.extract::<PyRef<'_, PyPointCloud>>().is_err() {
+                    return Err(PyTypeError::new_err("obstacles: expected Spheres, PointCloud, a list of them, or None"));
+                }
+                add(&e, s, p, v)?;
+            }
+        } else {
+            return Err(PyTypeError::new_err("obstacles: expected Spheres, PointCloud, a list of them, or None"));
+        }
+        Ok(())
+    }
+    if let Some(o) = obj {
+        add(o, &mut spheres, &mut points, &mut vel)?;
+    }
+    let mut obs = core::Obstacles::from_rows(&spheres, &points).map_err(err)?;
+    for (s, v) in obs.spheres.iter_mut().zip(vel.chunks_exact(3)) {
+        s.velocity = Vector3::new(v[0], v[1], v[2]);
+    }
+    Ok(obs)
+}
+

@@ -1,0 +1,34 @@
+//! # continuum-nav-sim
+//!
+//! The simulation layer of continuum-nav, above the numerics of `continuum-nav-core`: scenario
+//! files composed from the algorithms' own configs and validated once ([`scenario`]), simulated
+//! sensors ([`sensor`]), the world of moving spheres and goal sequences ([`world`]), the metrics
+//! ([`metrics`]), the recorded arrays ([`recorder`]) and the closed loop of Fig. 11.6
+//! ([`simulate()`]).
+//!
+//! Data flows one way: scenario file -> [`Scenario`] -> [`run`] -> [`SimResult`] -> outputs.
+//!
+//! ```
+//! use continuum_nav_sim::{simulate, Scenario};
+//!
+//! let sc = Scenario::from_toml("duration = 0.5\n[[goals]]\nposition = [0.05, 0.0, 0.26]\n")?;
+//! let r = simulate(&sc, None, Some(1))?;
+//! assert_eq!(r.metrics.ticks, 51);
+//! assert_eq!(r.scenario.seed, 1);
+//! # Ok::<(), continuum_nav_core::Error>(())
+//! ```
+
+pub mod metrics;
+pub mod plant;
+pub mod recorder;
+pub mod scenario;
+pub mod sensor;
+pub mod simulate;
+pub mod world;
+
+pub use metrics::{body_clearance, Metrics};
+pub use plant::{PlantModel, PlantSpec};
+pub use recorder::Recorder;
+pub use scenario::Scenario;
+pub use simulate::{build_estimator, run, simulate, RunOptions, SimResult};
+pub use world::GoalSequence;

@@ -1,0 +1,86 @@
+//! `[plant]`: which simulated robot the closed loop drives.
+
+use serde::{Deserialize, Serialize};
+
+use crate::scenario::checks::{check_nonneg, check_pos, scenario_err};
+use continuum_nav_core::Result;
+
+/// Which plant the closed loop drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantModel {
+    /// The estimator's own model: `q += dt*u`, exact constant-curvature arcs (Rust, fast).
+    #[default]
+    ConstantCurvature,
+    /// A Cosserat-rod tendon-driven robot (PyElastica, the optional `physics` extra; slow path).
+    Cosserat,
+}
+
+impl PlantModel {
+    pub fn name(&self) -> &'static str {
+        match self {
+            PlantModel::ConstantCurvature => "constant-curvature",
+            PlantModel::Cosserat => "cosserat",
+        }
+    }
+}
+
+/// `[plant]`: the simulated robot. The material keys are used by the Cosserat plant only.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSpec {
+    pub model: PlantModel,
+    /// Young's modulus of the rod [Pa].
+    pub youngs_modulus: f64,
+    /// Poisson ratio (shear modulus `E / (2 (1 + nu))`).
+    pub poisson_ratio: f64,
+    /// Density of the rod [kg/m^3].
+    pub density: f64,
+    /// Radius of the rod's cross-section [m]; 0: each segment's body radius.
+    pub rod_radius: f64,
+    /// Linear damping constant of the rod [1/s].
+    pub damping: f64,
+    /// Gravity along -z on or off.
+    pub gravity: bool,
+    /// Rod elements per segment.
+    pub elements_per_segment: usize,
+    /// Gain of the low-level tendon length controller: tension per metre of length error [N/m].
+    pub tension_gain: f64,
+    /// Largest tendon tension [N].
+    pub max_tension: f64,
+}
+
+impl Default for PlantSpec {
+    fn default() -> Self {
+        PlantSpec {
+            model: PlantModel::ConstantCurvature,
+            youngs_modulus: 1e7,
+            poisson_ratio: 0.5,
+            density: 1100.0,
+            rod_radius: 0.0,
+            damping: 2.0,
+            gravity: true,
+            elements_per_segment: 20,
+            tension_gain: 2000.0,
+            max_tension: 50.0,
+        }
+    }
+}
+
+impl PlantSpec {
+    pub fn validate(&self) -> Result<()> {
+        check_pos("plant.youngs_modulus", self.youngs_modulus)?;
+        if !(self.poisson_ratio.is_finite() && (0.0..=0.5).contains(&self.poisson_ratio)) {
+            return Err(scenario_err("plant.poisson_ratio", "a number in [0, 0.5]", self.poisson_ratio));
+        }
+        check_pos("plant.density", self.density)?;
+        check_nonneg("plant.rod_radius", self.rod_radius)?;
+        check_nonneg("plant.damping", self.damping)?;
+        if !(2..=1000).contains(&self.elements_per_segment) {
+            return Err(scenario_err("plant.elements_per_segment", "a count in [2, 1000]", self.elements_per_segment));
+        }
+        check_nonneg("plant.tension_gain", self.tension_gain)?;
+        check_pos("plant.max_tension", self.max_tension)?;
+        Ok(())
+    }
+}

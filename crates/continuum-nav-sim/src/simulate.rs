@@ -1,0 +1,148 @@
+//! The closed loop of Fig. 11.6, whole scenario in one call: plant -> tip sensors -> multistage
+//! EKF -> navigator on the estimate (active once the estimate is ready) -> tendon rates.
+
+use std::time::Instant;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use continuum_nav_core::obstacles::Sphere;
+use continuum_nav_core::{Method, MultistageEkf, Navigator, Result, Robot};
+
+use crate::metrics::{body_clearance, Metrics, MetricsAccumulator, TickSample};
+use crate::recorder::Recorder;
+use crate::scenario::Scenario;
+use crate::sensor::{ObstacleSensor, SphereTracker, TipSensor};
+use crate::world::GoalSequence;
+
+/// What to run: overrides of the scenario's method and seed, and whether to keep the per-tick
+/// arrays (sweeps need only the metrics and the clearance series).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunOptions {
+    pub method: Option<Method>,
+    pub seed: Option<u64>,
+    pub record: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { method: None, seed: None, record: true }
+    }
+}
+
+/// One run: the scenario that actually ran (method and seed applied), the per-tick arrays (empty
+/// unless recorded; `clearance` always) and the metrics.
+#[derive(Debug, Clone)]
+pub struct SimResult {
+    pub scenario: Scenario,
+    pub arrays: Recorder,
+    pub metrics: Metrics,
+}
+
+/// Builds the estimator of a scenario.
+pub fn build_estimator(sc: &Scenario, robot: &Robot) -> Result<MultistageEkf> {
+    let n3 = robot.n_tendons();
+    let settings = sc.estimator.settings(n3, sc.dt, sc.measurement_variance());
+    let x0 = if sc.initial.q_estimate.is_empty() { vec![0.0; n3] } else { sc.initial.q_estimate.clone() };
+    MultistageEkf::new(robot.clone(), settings, &x0)
+}
+
+/// Runs a whole scenario. `method` overrides the scenario's navigator method; `seed` its seed.
+pub fn simulate(sc: &Scenario, method: Option<Method>, seed: Option<u64>) -> Result<SimResult> {
+    run(sc, RunOptions { method, seed, record: true })
+}
+
+/// Runs a whole scenario with `options`.
+pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
+    let mut used = sc.clone();
+    if let Some(m) = options.method {
+        used.navigator.method = m;
+    }
+    used.seed = options.seed.unwrap_or(sc.seed);
+    used.validate()?;
+    let sc = &used;
+    let robot = sc.robot.build()?;
+    let n = robot.n_segments();
+    let n3 = robot.n_tendons();
+    let mut rng = ChaCha8Rng::seed_from_u64(sc.seed);
+    let mut ekf = build_estimator(sc, &robot)?;
+    let mut goals = GoalSequence::new(sc.goals.clone())?;
+    let (g0, _) = goals.target(0.0);
+    let mut nav = Navigator::new(robot.clone(), sc.navigator.clone(), g0, sc.dt)?;
+    let tip_sensor = TipSensor::from_spec(&sc.sensor);
+    let obs_sensor = ObstacleSensor::from_spec(&robot, &sc.sensor);
+    let clearance_sigmas = robot.backbone_sigmas(20);
+    let mut tracker = SphereTracker::default();
+    let mut acc = MetricsAccumulator::new(&robot);
+    let ticks = sc.n_ticks();
+    let mut rec = Recorder::new(n, sc.obstacles.len(), if options.record { ticks } else { 0 }, options.record);
+
+    let mut q = if sc.initial.q.is_empty() { vec![0.0; n3] } else { sc.initial.q.clone() };
+    let mut u_prev = vec![0.0; n3];
+    let mut u = vec![0.0; n3];
+    let mut y = vec![0.0; n3];
+    let mut spheres: Vec<Sphere> = Vec::with_capacity(sc.obstacles.len());
+    for step in 0..ticks {
+        let t = step as f64 * sc.dt;
+        spheres.clear();
+        spheres.extend(sc.obstacles.iter().map(|o| o.sphere_at(t)));
+        let frames = robot.frames(&q, false);
+        let tips = robot.tips_from(&frames);
+        tip_sensor.read(&tips, &mut rng, &mut y);
+
+        let t0 = Instant::now();
+        ekf.step(&u_prev, &y)?;
+        let t_est = t0.elapsed().as_secs_f64();
+        let q_hat = ekf.state().to_vec();
+
+        let (goal, goal_vel) = goals.target(t);
+        nav.goal = goal;
+        nav.goal_velocity = goal_vel;
+        let mut seen = obs_sensor.sense(&robot, &frames, &spheres, &mut rng);
+        tracker.update(&mut seen, sc.dt);
+        let mut filtered = false;
+        let mut t_nav = None;
+        if ekf.ready() {
+            let t1 = Instant::now();
+            filtered = nav.command(&q_hat, &seen, &mut u)?.filtered;
+            t_nav = Some(t1.elapsed().as_secs_f64());
+        } else {
+            u.iter_mut().for_each(|v| *v = 0.0);
+        }
+        acc.time(t_est, t_nav);
+
+        let tip_error = (tips[n - 1] - goal).norm();
+        let clearance = body_clearance(&robot, &q, &spheres, &clearance_sigmas);
+        let est_frames = robot.frames(&q_hat, false);
+        let est_tips = robot.tips_from(&est_frames);
+        let sample = TickSample {
+            t,
+            q: &q,
+            frames: &frames,
+            tips: &tips,
+            est_frames: &est_frames,
+            est_tips: &est_tips,
+            ready: ekf.ready(),
+            clearance,
+            tip_error,
+            filtered,
+        };
+        acc.record(&robot, &sample);
+        rec.record(&sample, &q_hat, &u, &y, &goal, &spheres, ekf.active_segments());
+
+        goals.advance(t, tip_error, sc.goal_tolerance);
+        if sc.stop_at_goal && goals.finished(t) {
+            break;
+        }
+        // Plant (eq. 11.8), clamped to the tendon limits.
+        for j in 0..n3 {
+            q[j] += sc.dt * u[j];
+        }
+        robot.clamp_to_limits(&mut q);
+        u_prev.copy_from_slice(&u);
+    }
+
+    let position_goals = sc.goals.iter().filter(|g| g.is_position()).count();
+    let metrics = acc.finish(sc.navigator.method.name(), sc.seed, sc.dt, n, &ekf, &goals, position_goals);
+    Ok(SimResult { scenario: used, arrays: rec, metrics })
+}
