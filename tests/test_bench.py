@@ -18,30 +18,18 @@ SHORT = 1.5  # simulated seconds for the sweeps in these tests
 # ----------------------------------------------------------------------------------- helpers
 
 
-def _sphere_center(ob: dict, t: float) -> np.ndarray:
-    """Centre of a static or waypoint ("once") obstacle at time t [s], computed independently."""
-    pts = [np.asarray(ob["center"], float)] + [np.asarray(w, float) for w in ob.get("waypoints", [])]
-    s = max(0.0, t - ob.get("start", 0.0)) * ob.get("speed", 0.0)
-    for a, b in zip(pts[:-1], pts[1:]):
-        seg = float(np.linalg.norm(b - a))
-        if s <= seg:
-            return a + (b - a) * (s / seg if seg > 0 else 0.0)
-        s -= seg
-    return pts[-1]
-
-
 def _clearance(robot, q, case: dict, t: float) -> float:
-    """Least body clearance [m] of tendon state q against the case's spheres at time t."""
-    pps = 16
-    pts = np.asarray(robot.backbone(np.asarray(q, float), points_per_segment=pps))
-    radii = np.asarray(robot.radii, float)
-    seg = np.minimum((np.arange(pts.shape[0]) // pps), robot.n_segments - 1)
-    best = math.inf
-    for ob in case["obstacles"]:
-        c = _sphere_center(ob, t)
-        d = np.linalg.norm(pts - c, axis=1) - ob["radius"] - radii[seg]
-        best = min(best, float(d.min()))
-    return best
+    """Least body clearance [m] of tendon state q against the case's spheres at time t (refined on
+    the continuous backbone, stricter than the generator's sampled check)."""
+    return float(cn._core.clearance(robot, q, cn._core.spheres_at(case["obstacles"], [t])[0]))
+
+
+def test_sphere_motion_matches_the_closed_form():
+    """A waypoint sphere moves on the straight line at its speed, then stops (path "once")."""
+    ob = {"center": [0.0, 0.0, 0.1], "radius": 0.01, "waypoints": [[0.1, 0.0, 0.1], [0.1, 0.1, 0.1]], "speed": 0.02, "start": 1.0}
+    got = cn._core.spheres_at([ob], [0.0, 1.0, 3.5, 7.0, 20.0])[:, 0, :]
+    want = [[0.0, 0.0, 0.1], [0.0, 0.0, 0.1], [0.05, 0.0, 0.1], [0.1, 0.02, 0.1], [0.1, 0.1, 0.1]]
+    assert np.allclose(got[:, :3], want, atol=1e-15) and np.all(got[:, 3] == 0.01)
 
 
 # -------------------------------------------------------------------------------- generators

@@ -143,6 +143,29 @@ struct Shape {
     df2: f64,
 }
 
+/// `(f1, f2)` of [`shape`] alone, by the same operations (positions need no derivatives).
+fn shape_values(u: f64) -> (f64, f64) {
+    if u < SERIES_BELOW {
+        let (mut f1, mut f2) = (0.0, 0.0);
+        let mut c1 = 0.5;
+        let mut c2 = 1.0;
+        let mut un = 1.0;
+        for n in 0..9 {
+            f1 += c1 * un;
+            f2 += c2 * un;
+            let nf = n as f64;
+            un *= u;
+            c1 /= -((2.0 * nf + 3.0) * (2.0 * nf + 4.0));
+            c2 /= -((2.0 * nf + 2.0) * (2.0 * nf + 3.0));
+        }
+        (f1, f2)
+    } else {
+        let t = u.sqrt();
+        let (s, c) = t.sin_cos();
+        ((1.0 - c) / u, s / t)
+    }
+}
+
 fn shape(u: f64) -> Shape {
     if u < SERIES_BELOW {
         // f1 = sum (-u)^n/(2n+2)!, f2 = sum (-u)^n/(2n+1)!; 9 terms reach ~1e-19 at u = 0.25.
@@ -395,6 +418,18 @@ impl Robot {
     }
 
     /// Pose of body point sigma (unchecked sigma, clamped into [0, N]).
+    /// Position of body point sigma (unchecked sigma, clamped into [0, N]): the `p` of
+    /// [`Robot::pose_at`], bit for bit, without the rotation.
+    pub fn position_at(&self, frames: &Frames, sigma: f64) -> Vector3<f64> {
+        let bp = self.body_point(sigma);
+        let b = frames.params[bp.seg];
+        let (bx, by, s) = (bp.xi * b[0], bp.xi * b[1], bp.xi * b[2]);
+        let (f1, f2) = shape_values(bx * bx + by * by);
+        let local = Vector3::new(s * f1 * bx, s * f1 * by, s * f2);
+        let base = &frames.bases[bp.seg];
+        base.p + base.r * local
+    }
+
     pub fn pose_at(&self, frames: &Frames, sigma: f64) -> Pose {
         let bp = self.body_point(sigma);
         let b = frames.params[bp.seg];

@@ -134,7 +134,7 @@ impl Obstacles {
 
 /// Body point sigma paired with the closest surface point of obstacle group `g`.
 pub fn contact_at(robot: &Robot, frames: &Frames, obstacles: &Obstacles, g: usize, sigma: f64) -> Contact {
-    let body = robot.pose_at(frames, sigma).p;
+    let body = robot.position_at(frames, sigma);
     let (d, surface) = obstacles.surface_distance(g, &body);
     Contact { sigma, body, surface, clearance: d - robot.radius_at(sigma) }
 }
@@ -142,51 +142,80 @@ pub fn contact_at(robot: &Robot, frames: &Frames, obstacles: &Obstacles, g: usiz
 /// Finds the closest approach of the body to obstacle group `g`: samples `sigmas`, then refines
 /// around the best sample by golden-section search on the continuous backbone.
 pub fn closest_contact(robot: &Robot, frames: &Frames, obstacles: &Obstacles, g: usize, sigmas: &[f64], refine: bool) -> Contact {
-    let eval = |sigma: f64| {
-        let c = contact_at(robot, frames, obstacles, g, sigma);
-        (c.clearance, c.body, c.surface)
-    };
-    let mut best_k = 0;
-    let mut best = (f64::INFINITY, Vector3::zeros(), Vector3::zeros());
-    for (k, &s) in sigmas.iter().enumerate() {
-        let e = eval(s);
-        if e.0 < best.0 {
-            best = e;
-            best_k = k;
-        }
+    let samples = BodySamples::new(robot, frames, sigmas);
+    samples.closest(robot, frames, obstacles, g, refine)
+}
+
+/// [`closest_contact`] for every obstacle group, sampling the body once for all of them.
+pub fn closest_contacts(robot: &Robot, frames: &Frames, obstacles: &Obstacles, sigmas: &[f64], refine: bool) -> Vec<Contact> {
+    let samples = BodySamples::new(robot, frames, sigmas);
+    (0..obstacles.groups()).map(|g| samples.closest(robot, frames, obstacles, g, refine)).collect()
+}
+
+/// Backbone points and body radii at a set of body coordinates, shared by every obstacle.
+pub struct BodySamples<'a> {
+    sigmas: &'a [f64],
+    points: Vec<Vector3<f64>>,
+    radii: Vec<f64>,
+}
+
+impl<'a> BodySamples<'a> {
+    pub fn new(robot: &Robot, frames: &Frames, sigmas: &'a [f64]) -> Self {
+        let points = sigmas.iter().map(|&s| robot.position_at(frames, s)).collect();
+        let radii = sigmas.iter().map(|&s| robot.radius_at(s)).collect();
+        BodySamples { sigmas, points, radii }
     }
-    let mut sigma = sigmas[best_k];
-    if refine && sigmas.len() > 1 {
-        let lo = sigmas[best_k.saturating_sub(1)];
-        let hi = sigmas[(best_k + 1).min(sigmas.len() - 1)];
-        let (mut a, mut b) = (lo, hi);
-        const G: f64 = 0.618_033_988_749_894_8;
-        let mut x1 = b - G * (b - a);
-        let mut x2 = a + G * (b - a);
-        let mut f1 = eval(x1).0;
-        let mut f2 = eval(x2).0;
-        // 16 golden steps shrink a one-sample bracket (<= 0.2 in sigma) below 1e-4: micrometres.
-        for _ in 0..16 {
-            if f1 < f2 {
-                b = x2;
-                x2 = x1;
-                f2 = f1;
-                x1 = b - G * (b - a);
-                f1 = eval(x1).0;
-            } else {
-                a = x1;
-                x1 = x2;
-                f1 = f2;
-                x2 = a + G * (b - a);
-                f2 = eval(x2).0;
+
+    /// The closest sample to group `g`, refined on the continuous backbone when `refine`.
+    pub fn closest(&self, robot: &Robot, frames: &Frames, obstacles: &Obstacles, g: usize, refine: bool) -> Contact {
+        let sigmas = self.sigmas;
+        let eval = |sigma: f64| {
+            let c = contact_at(robot, frames, obstacles, g, sigma);
+            (c.clearance, c.body, c.surface)
+        };
+        let mut best_k = 0;
+        let mut best = (f64::INFINITY, Vector3::zeros(), Vector3::zeros());
+        for (k, (body, rb)) in self.points.iter().zip(&self.radii).enumerate() {
+            let (d, surface) = obstacles.surface_distance(g, body);
+            let clearance = d - rb;
+            if clearance < best.0 {
+                best = (clearance, *body, surface);
+                best_k = k;
             }
         }
-        let s = 0.5 * (a + b);
-        let e = eval(s);
-        if e.0 < best.0 {
-            best = e;
-            sigma = s;
+        let mut sigma = sigmas[best_k];
+        if refine && sigmas.len() > 1 {
+            let lo = sigmas[best_k.saturating_sub(1)];
+            let hi = sigmas[(best_k + 1).min(sigmas.len() - 1)];
+            let (mut a, mut b) = (lo, hi);
+            const G: f64 = 0.618_033_988_749_894_8;
+            let mut x1 = b - G * (b - a);
+            let mut x2 = a + G * (b - a);
+            let mut f1 = eval(x1).0;
+            let mut f2 = eval(x2).0;
+            // 16 golden steps shrink a one-sample bracket (<= 0.2 in sigma) below 1e-4: micrometres.
+            for _ in 0..16 {
+                if f1 < f2 {
+                    b = x2;
+                    x2 = x1;
+                    f2 = f1;
+                    x1 = b - G * (b - a);
+                    f1 = eval(x1).0;
+                } else {
+                    a = x1;
+                    x1 = x2;
+                    f1 = f2;
+                    x2 = a + G * (b - a);
+                    f2 = eval(x2).0;
+                }
+            }
+            let s = 0.5 * (a + b);
+            let e = eval(s);
+            if e.0 < best.0 {
+                best = e;
+                sigma = s;
+            }
         }
+        Contact { sigma, body: best.1, surface: best.2, clearance: best.0 }
     }
-    Contact { sigma, body: best.1, surface: best.2, clearance: best.0 }
 }

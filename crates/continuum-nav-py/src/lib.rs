@@ -25,7 +25,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(navigation::magnetic_force, m)?)?;
     m.add_function(wrap_pyfunction!(navigation::electric_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
-    m.add_function(wrap_pyfunction!(sim::obstacles_at, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::spheres_at, m)?)?;
     m.add_function(wrap_pyfunction!(sim::clearance, m)?)?;
     m.add("ARRAY_FIELDS", sim::ARRAY_FIELDS.to_vec())?;
     m.add("METHODS", continuum_nav_core::Method::ALL.iter().map(|x| x.name()).collect::<Vec<_>>())?;

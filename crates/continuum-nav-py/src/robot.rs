@@ -174,7 +174,7 @@ impl PyRobot {
         let q0 = single_state(&self.inner, q)?;
         let (sg, shape) = sigmas(&self.inner, sigma)?;
         let f = self.inner.frames(&q0, false);
-        let data: Vec<f64> = sg.iter().flat_map(|&s| self.inner.pose_at(&f, s).p.iter().copied().collect::<Vec<_>>()).collect();
+        let data: Vec<f64> = sg.iter().flat_map(|&s| self.inner.position_at(&f, s).iter().copied().collect::<Vec<_>>()).collect();
         match shape {
             None => out(py, data, &[3]),
             Some(_) => out(py, data, &[sg.len(), 3]),
@@ -276,7 +276,7 @@ impl PyRobot {
         for q in &qs {
             let f = self.inner.frames(q, false);
             for &s in &sg {
-                data.extend(self.inner.pose_at(&f, s).p.iter());
+                data.extend(self.inner.position_at(&f, s).iter());
             }
         }
         let mut shape = pre;

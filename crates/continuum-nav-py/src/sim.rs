@@ -2,6 +2,7 @@
 //! centres over time, body clearance).
 
 use continuum_nav_core::{Method, Sphere};
+use continuum_nav_sim::scenario::ObstacleSpec;
 use continuum_nav_sim::{body_clearance, run, RunOptions, SimResult};
 use nalgebra::Vector3;
 use numpy::{PyArray1, PyArrayDyn};
@@ -184,21 +185,35 @@ pub fn simulate(py: Python<'_>, scenario: &PyScenario, method: Option<&str>, see
     build(py, r)
 }
 
-/// Obstacle spheres of a scenario at times `t` [s]: (T, K, 4) rows x, y, z, r [m].
+/// Spheres of the world at times `t` [s]: (T, K, 4) rows x, y, z, r [m]. `obstacles`: a
+/// Scenario or a list of `[[obstacles]]` dicts (static, waypoints or sinusoid).
 #[pyfunction]
-pub fn obstacles_at<'py>(py: Python<'py>, scenario: &PyScenario, t: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let owned: Vec<ObstacleSpec>;
+    let obs: &[ObstacleSpec] = if let Ok(sc) = obstacles.cast::<PyScenario>() {
+        owned = sc.get().inner.obstacles.clone();
+        &owned
+    } else {
+        let mut de = pythonize::Depythonizer::from_object(obstacles);
+        owned = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            let path = e.path().to_string();
+            PyValueError::new_err(format!("obstacles{}: {}", if path == "." { String::new() } else { path }, e.inner().to_string().replace('`', "'")))
+        })?;
+        &owned
+    };
     let ts = arr(t, "t")?;
     if ts.shape.len() > 1 {
         return Err(bad_shape("t", "(T,)", &ts.shape));
     }
-    let obs = &scenario.inner.obstacles;
     let data: Vec<f64> = ts
         .data
         .iter()
-        .flat_map(|&t| obs.iter().flat_map(move |o| {
-            let c = o.center_at(t);
-            [c.x, c.y, c.z, o.radius]
-        }))
+        .flat_map(|&t| {
+            obs.iter().flat_map(move |o| {
+                let c = o.center_at(t);
+                [c.x, c.y, c.z, o.radius]
+            })
+        })
         .collect();
     out(py, data, &[ts.data.len(), obs.len(), 4])
 }
@@ -236,7 +251,7 @@ pub fn clearance<'py>(py: Python<'py>, robot: &PyRobot, q: &Bound<'py, PyAny>, s
 /// Least clearance over the sampled body points only (no refinement).
 fn sampled_clearance(r: &continuum_nav_core::Robot, q: &[f64], spheres: &[Sphere], sigmas: &[f64]) -> f64 {
     let frames = r.frames(q, false);
-    let pts: Vec<(Vector3<f64>, f64)> = sigmas.iter().map(|&s| (r.pose_at(&frames, s).p, r.radius_at(s))).collect();
+    let pts: Vec<(Vector3<f64>, f64)> = sigmas.iter().map(|&s| (r.position_at(&frames, s), r.radius_at(s))).collect();
     spheres
         .iter()
         .flat_map(|sp| pts.iter().map(move |(p, rb)| (p - sp.center).norm() - sp.radius - rb))

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 
 use continuum_nav_core::kinematics::Frames;
-use continuum_nav_core::obstacles::{closest_contact, Obstacles, Sphere};
+use continuum_nav_core::obstacles::{closest_contacts, Obstacles, Sphere};
 use continuum_nav_core::{MultistageEkf, Robot};
 
 use crate::world::GoalSequence;
@@ -45,10 +45,16 @@ pub fn body_clearance(robot: &Robot, q: &[f64], spheres: &[Sphere], sigmas: &[f6
         return f64::INFINITY;
     }
     let frames = robot.frames(q, false);
+    clearance_from(robot, &frames, spheres, sigmas)
+}
+
+/// [`body_clearance`] on the frames of the true state, computed once per tick by the caller.
+pub fn clearance_from(robot: &Robot, frames: &Frames, spheres: &[Sphere], sigmas: &[f64]) -> f64 {
+    if spheres.is_empty() {
+        return f64::INFINITY;
+    }
     let obs = Obstacles { spheres: spheres.to_vec(), points: Vec::new() };
-    (0..spheres.len())
-        .map(|g| closest_contact(robot, &frames, &obs, g, sigmas, true).clearance)
-        .fold(f64::INFINITY, f64::min)
+    closest_contacts(robot, frames, &obs, sigmas, true).iter().map(|c| c.clearance).fold(f64::INFINITY, f64::min)
 }
 
 /// What one tick contributes to the metrics.
@@ -135,7 +141,7 @@ impl MetricsAccumulator {
                 self.tip_cnt += 1;
             }
             for &sg in &self.rmse_sigmas {
-                self.bb_se += (robot.pose_at(s.est_frames, sg).p - robot.pose_at(s.frames, sg).p).norm_squared();
+                self.bb_se += (robot.position_at(s.est_frames, sg) - robot.position_at(s.frames, sg)).norm_squared();
                 self.bb_cnt += 1;
             }
         }

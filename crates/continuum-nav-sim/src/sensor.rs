@@ -162,7 +162,7 @@ impl ObstacleSensor {
     /// What the sensor reports of the true `spheres`, seen from the true body (`frames` of the
     /// true state), at each of [`ObstacleSensor::sigmas`].
     pub fn sense(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], rng: &mut ChaCha8Rng) -> Obstacles {
-        let body: Vec<(Vector3<f64>, f64)> = self.sigmas.iter().map(|&s| (robot.pose_at(frames, s).p, robot.radius_at(s))).collect();
+        let body: Vec<(Vector3<f64>, f64)> = self.sigmas.iter().map(|&s| (robot.position_at(frames, s), robot.radius_at(s))).collect();
         let mut seen = Obstacles::default();
         let clearance = |x: &Vector3<f64>| body.iter().map(|(p, r)| (p - x).norm() - r).fold(f64::INFINITY, f64::min);
         for s in spheres {

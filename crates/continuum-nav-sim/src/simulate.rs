@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use continuum_nav_core::obstacles::Sphere;
 use continuum_nav_core::{Method, MultistageEkf, Navigator, Result, Robot};
 
-use crate::metrics::{body_clearance, Metrics, MetricsAccumulator, TickSample};
+use crate::metrics::{clearance_from, Metrics, MetricsAccumulator, TickSample};
 use crate::recorder::Recorder;
 use crate::scenario::Scenario;
 use crate::sensor::{ObstacleSensor, SphereTracker, TipSensor};
@@ -112,7 +112,7 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
         acc.time(t_est, t_nav);
 
         let tip_error = (tips[n - 1] - goal).norm();
-        let clearance = body_clearance(&robot, &q, &spheres, &clearance_sigmas);
+        let clearance = clearance_from(&robot, &frames, &spheres, &clearance_sigmas);
         let est_frames = robot.frames(&q_hat, false);
         let est_tips = robot.tips_from(&est_frames);
         let sample = TickSample {

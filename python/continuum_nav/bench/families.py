@@ -42,6 +42,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .. import _core
+
 #: The family names, in the order ``--family all`` runs them.
 FAMILIES: tuple[str, ...] = (
     "static-clutter",
@@ -93,9 +95,7 @@ class Case:
 
 
 def _robot():
-    import continuum_nav as cn
-
-    return cn.Robot.uniform(**ROBOT_SPEC)
+    return _core.Robot.uniform(**ROBOT_SPEC)
 
 
 class _Body:
@@ -107,12 +107,7 @@ class _Body:
         self.pps = POINTS_PER_SEGMENT
         lim = np.asarray(robot.tendon_limits, dtype=float)
         self.lo, self.hi = lim[:, 0], lim[:, 1]
-        radii = np.asarray(robot.radii, dtype=float)
-        sigma = np.arange(self.n * self.pps + 1) / self.pps
-        seg = np.minimum(np.floor(sigma).astype(int), self.n - 1)
-        #: (M,) body radius at each backbone point [m]
-        self.point_radius = radii[seg]
-        self.body_radius = float(radii.max())
+        self.body_radius = float(np.asarray(robot.radii, dtype=float).max())
 
     def backbone(self, q: np.ndarray) -> np.ndarray:
         """(M, 3) for q (3N,) or (T, M, 3) for q (T, 3N)."""
@@ -127,13 +122,9 @@ class _Body:
         return np.asarray(self.robot.position(np.asarray(q, dtype=float), float(sigma)), dtype=float)
 
     def clearance(self, q: np.ndarray, spheres: np.ndarray) -> float:
-        """Least body clearance [m] of configuration q against spheres (K, 4) rows (x, y, z, r)."""
-        spheres = np.asarray(spheres, dtype=float).reshape(-1, 4)
-        if spheres.shape[0] == 0:
-            return float("inf")
-        pts = self.backbone(q)  # (M, 3)
-        dist = np.linalg.norm(pts[:, None, :] - spheres[None, :, :3], axis=-1)  # (M, K)
-        return float(np.min(dist - spheres[None, :, 3] - self.point_radius[:, None]))
+        """Least body clearance [m] of configuration q against spheres (K, 4) rows (x, y, z, r),
+        over the backbone samples (the core's world model, unrefined)."""
+        return float(_core.clearance(self.robot, np.asarray(q, dtype=float), np.asarray(spheres, dtype=float).reshape(-1, 4), self.pps, refine=False))
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -160,10 +151,8 @@ def _perpendicular(rng: np.random.Generator, axis: np.ndarray) -> np.ndarray:
 
 
 def _tangent(body: _Body, q: np.ndarray, sigma: float) -> np.ndarray:
-    """Unit backbone tangent at sigma (central finite difference of positions)."""
-    h = 1e-3
-    s0, s1 = max(0.0, sigma - h), min(float(body.n), sigma + h)
-    return _unit(body.point(q, s1) - body.point(q, s0))
+    """Unit backbone tangent at sigma (the core's analytic tangent)."""
+    return np.asarray(body.robot.tangent(np.asarray(q, dtype=float), float(sigma)), dtype=float)
 
 
 # ------------------------------------------------------------------------------ case helpers
@@ -221,26 +210,9 @@ def _interp(q0: np.ndarray, q1: np.ndarray, u: float) -> np.ndarray:
     return (1.0 - u) * q0 + u * q1
 
 
-def _moving_positions(ob: dict[str, Any], times: np.ndarray) -> np.ndarray:
-    """(len(times), 3) centre of a waypoint obstacle (path "once") at the given times [s]."""
-    pts = [np.asarray(ob["center"], dtype=float)] + [np.asarray(w, dtype=float) for w in ob.get("waypoints", [])]
-    if len(pts) == 1 or "speed" not in ob:
-        return np.repeat(pts[0][None, :], len(times), axis=0)
-    seg_len = np.array([np.linalg.norm(b - a) for a, b in zip(pts[:-1], pts[1:])])
-    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    out = np.empty((len(times), 3))
-    for k, t in enumerate(times):
-        s = float(np.clip((t - float(ob.get("start", 0.0))) * float(ob["speed"]), 0.0, cum[-1]))
-        j = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg_len) - 1))
-        f = 0.0 if seg_len[j] <= 0 else (s - cum[j]) / seg_len[j]
-        out[k] = pts[j] + f * (pts[j + 1] - pts[j])
-    return out
-
-
 def _spheres_at(obstacles: list[dict[str, Any]], t: float) -> np.ndarray:
-    """(K, 4) spheres (x, y, z, r) at time t [s]."""
-    rows = [np.append(_moving_positions(o, np.array([t]))[0], o["radius"]) for o in obstacles]
-    return np.array(rows).reshape(-1, 4)
+    """(K, 4) spheres (x, y, z, r) at time t [s] (the core's obstacle motion)."""
+    return np.asarray(_core.spheres_at(obstacles, [t]), dtype=float)[0]
 
 
 def _start_clear(body: _Body, q_start: np.ndarray, obstacles: list[dict[str, Any]], margin: float = START_MARGIN) -> bool:

@@ -99,7 +99,7 @@ def run_case(case: dict[str, Any], method: str) -> dict[str, Any]:
         import continuum_nav as cn
 
         scenario = cn.Scenario.from_dict(case)
-        res = cn.simulate(scenario, method=method, seed=row["seed"] if row["seed"] is not None else 0)
+        res = cn.simulate(scenario, method=method, seed=row["seed"] if row["seed"] is not None else 0, record=False)
         m = res.metrics
         clearance = np.asarray(res.clearance, dtype=float)
         reached = bool(m["reached"])

@@ -14,7 +14,7 @@ pub use config::{Method, NavigatorConfig, Priority, MAX_PSP_PER_SEGMENT};
 use crate::control::limit_rates;
 use crate::error::{check_finite, invalid, Error, Result};
 use crate::kinematics::Robot;
-use crate::obstacles::{closest_contact, Contact, Obstacles};
+use crate::obstacles::{closest_contacts, Contact, Obstacles};
 
 /// What one command did, for logging and tests.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,8 +98,7 @@ impl Navigator {
 
         // The closest point of the continuous backbone to each obstacle: the magnetic method's
         // contributing point and what the safety filter guards.
-        let contacts: Vec<Contact> =
-            (0..obstacles.groups()).map(|g| closest_contact(&self.robot, &frames, obstacles, g, &self.dense, true)).collect();
+        let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
         let mut info = CommandInfo { v_goal: task.v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false };
         if let Some(c) = repulsion::contributing_pair(&self.robot, &frames, obstacles, cfg.method, &self.psp, &contacts) {
             info.v_obs = repulsion::repel(&self.robot, &frames, cfg, &task, &self.goal, &c, out);

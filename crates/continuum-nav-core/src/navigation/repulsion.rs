@@ -10,16 +10,14 @@ use super::{Method, NavigatorConfig, Priority};
 use crate::control::damped_pinv_apply;
 use crate::fields;
 use crate::kinematics::{Frames, Robot};
-use crate::obstacles::{closest_contact, Contact, Obstacles};
+use crate::obstacles::{closest_contacts, Contact, Obstacles};
 
 /// The pair the method's field acts on: the closest PSP (electric) or the closest continuous
 /// backbone point (magnetic, taken from `backbone_contacts`, one per obstacle group).
 pub fn contributing_pair(robot: &Robot, frames: &Frames, obstacles: &Obstacles, method: Method, psp: &[f64], backbone_contacts: &[Contact]) -> Option<Contact> {
     match method {
         Method::None => None,
-        Method::Electric => (0..obstacles.groups())
-            .map(|g| closest_contact(robot, frames, obstacles, g, psp, false))
-            .min_by(|a, b| a.clearance.total_cmp(&b.clearance)),
+        Method::Electric => closest_contacts(robot, frames, obstacles, psp, false).into_iter().min_by(|a, b| a.clearance.total_cmp(&b.clearance)),
         Method::Magnetic => backbone_contacts.iter().copied().min_by(|a, b| a.clearance.total_cmp(&b.clearance)),
     }
 }
