@@ -146,7 +146,7 @@ def test_failing_case_is_reported_not_dropped(sweep_cases, monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(cn, "simulate", boom)
+    monkeypatch.setattr(cn.simulation, "simulate", boom)
     (row,) = bench.run_cases(sweep_cases[:1], ["electric"], progress=False)
     assert row["error"] == "RuntimeError: boom"
     summary = bench.summarize([row])

@@ -13,19 +13,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from .plots import (
-    POINTS_PER_SEGMENT,
-    backbones,
-    scene_legend_handles,
-    scene_limits,
-    segment_colors,
-    segment_slices,
-    set_equal_3d,
-    sphere_extent_points,
-    sphere_mesh,
-    new_figure,
-    run_title,
-)
+from .plots import new_figure, run_title, scene_legend_handles, set_equal_3d
+from .scene import POINTS_PER_SEGMENT, backbones, scene_limits, segment_colors, segment_slices, sphere_extent_points, sphere_mesh
 
 if TYPE_CHECKING:  # pragma: no cover
     from .result import Result

@@ -32,6 +32,10 @@ from typing import Any, Callable, Iterator, Optional, Sequence
 import typer
 from typer.core import TyperGroup
 
+from . import _core, scenarios, simulation
+from ._core import Scenario
+from .console import PROG, Fail, core_message, errors, one_line
+
 # Usage errors and aborts: typer >= 0.20 vendors click (typer._click), older versions use click.
 _USAGE_ERRORS: tuple[type[BaseException], ...] = (typer.TyperException,) if hasattr(typer, "TyperException") else ()
 _ABORTS: tuple[type[BaseException], ...] = (typer.Abort,)
@@ -45,10 +49,9 @@ except ImportError:  # pragma: no cover
 
 __all__ = ["app", "main"]
 
-PROG = "continuum-nav"
 DEFAULT_OUT = Path("continuum-nav-out")
 DEMO_SCENARIOS = ("paper-fig11-10", "paper-fig11-11")
-METHODS = ("electric", "magnetic", "none")
+METHODS = tuple(_core.METHODS)
 
 
 class _OneLineErrors(TyperGroup):
@@ -69,7 +72,7 @@ class _OneLineErrors(TyperGroup):
             if type(e).__name__ == "NoArgsIsHelpError":  # bare `continuum-nav`: the help text
                 typer.echo(message, err=True)
             else:
-                typer.echo(f"{PROG}: error: {_one_line(message)}", err=True)
+                typer.echo(f"{PROG}: error: {one_line(message)}", err=True)
             sys.exit(code)
         except _ABORTS:
             if not standalone_mode:
@@ -96,56 +99,13 @@ app = typer.Typer(
 # --------------------------------------------------------------------------------------------
 
 
-class _Fail(Exception):
-    """An expected failure: one line for stderr and an exit status."""
-
-    def __init__(self, message: str, code: int = 2):
-        super().__init__(message)
-        self.code = code
-
-
-def _one_line(message: str) -> str:
-    """Collapse a (possibly multi-line) error message to one line."""
-    import re
-
-    snippet = re.compile(r"^\s*\d*\s*\|")  # source excerpts of parser errors ("3 | radius = 0")
-    lines = [ln.strip() for ln in str(message).splitlines() if ln.strip() and not snippet.match(ln)]
-    return " ".join(lines) or " ".join(str(message).split())
-
-
-def _core_message(exc: BaseException) -> str:
-    msg = _one_line(str(exc))
-    return msg[len("scenario: "):] if msg.startswith("scenario: ") else msg
-
-
-@contextmanager
-def _errors() -> Iterator[None]:
-    """Turn expected failures into one stderr line and an exit status."""
-    try:
-        yield
-    except _Fail as e:
-        typer.echo(f"{PROG}: error: {e}", err=True)
-        raise typer.Exit(e.code)
-    except KeyboardInterrupt:
-        typer.echo(f"{PROG}: interrupted", err=True)
-        raise typer.Exit(130)
-
-
-def _cn() -> Any:
-    try:
-        import continuum_nav as cn
-    except ImportError as e:  # the compiled core is missing
-        raise _Fail(f"cannot import continuum_nav: {e}", code=1)
-    return cn
-
-
 def _looks_like_file(spec: str) -> bool:
     p = Path(spec)
-    return p.suffix.lower() == ".toml" or os.sep in spec or (os.altsep or "\0") in spec or p.is_file()
+    return p.suffix.lower() in (".toml", ".json") or os.sep in spec or (os.altsep or "\0") in spec or p.is_file()
 
 
 def load_scenario(spec: str, file: bool | None = None) -> tuple[Any, str]:
-    """A built-in scenario name or a path to a .toml file -> (Scenario, label for messages).
+    """A built-in scenario name or a path to a .toml or .json file -> (Scenario, label for messages).
 
     ``file`` forces (True) or forbids (False) reading ``spec`` as a path; by default a spec is a
     file when it ends in .toml, contains a path separator or names an existing file.
@@ -154,23 +114,22 @@ def load_scenario(spec: str, file: bool | None = None) -> tuple[Any, str]:
         _Fail: (status 2) unreadable file, invalid scenario (message prefixed with the file name),
             or unknown name (listing the known ones).
     """
-    cn = _cn()
     if file or (file is None and _looks_like_file(spec)):
         path = Path(spec)
         try:
             text = path.read_text()
         except FileNotFoundError:
-            raise _Fail(f"{spec}: no such scenario file")
+            raise Fail(f"{spec}: no such scenario file")
         except (OSError, UnicodeDecodeError) as e:
-            raise _Fail(f"{spec}: cannot read the scenario file ({getattr(e, 'strerror', None) or e})")
+            raise Fail(f"{spec}: cannot read the scenario file ({getattr(e, 'strerror', None) or e})")
         try:
-            return cn.Scenario.from_toml(text), spec
+            return Scenario.from_file(text), spec
         except ValueError as e:
-            raise _Fail(f"{spec}: {_core_message(e)}")
-    names = list(cn.scenarios.names())
+            raise Fail(f"{spec}: {core_message(e)}")
+    names = list(scenarios.names())
     if spec not in names:
-        raise _Fail(f"unknown scenario {spec!r}; known scenarios: {', '.join(names)} (or give a path to a .toml file)")
-    return cn.scenarios.get(spec), spec
+        raise Fail(f"unknown scenario {spec!r}; known scenarios: {', '.join(names)} (or give a path to a .toml or .json file)")
+    return scenarios.get(spec), spec
 
 
 def _check_method(method: Optional[str]) -> Optional[str]:
@@ -178,7 +137,7 @@ def _check_method(method: Optional[str]) -> Optional[str]:
         return None
     m = method.strip().lower()
     if m not in METHODS:
-        raise _Fail(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
+        raise Fail(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
     return m
 
 
@@ -280,7 +239,6 @@ class _Steps:
 
 def _run_one(scenario: Any, label: str, method: Optional[str], seed: Optional[int], out_dir: Path,
              animate: bool, mcap: bool, rep: _Reporter) -> None:
-    cn = _cn()
     from .outputs import planned_outputs, write_run
 
     names = planned_outputs(animate=animate, mcap=mcap)
@@ -292,16 +250,16 @@ def _run_one(scenario: Any, label: str, method: Optional[str], seed: Optional[in
                 kwargs["seed"] = seed
             else:
                 kwargs["seed"] = int(scenario.to_dict().get("seed", 0) or 0)
-            result = cn.simulate(scenario, **kwargs)
+            result = simulation.simulate(scenario, **kwargs)
         except ValueError as e:
-            raise _Fail(f"{label}: {_core_message(e)}")
+            raise Fail(f"{label}: {core_message(e)}")
         except Exception as e:  # a failure of the run itself
-            raise _Fail(f"{label}: simulation failed: {_one_line(str(e)) or type(e).__name__}", code=1)
+            raise Fail(f"{label}: simulation failed: {one_line(str(e)) or type(e).__name__}", code=1)
         steps.advance()
         try:
             files = write_run(result, out_dir, animate=animate, mcap=mcap, progress=steps)
         except Exception as e:
-            raise _Fail(f"{out_dir}: writing the outputs failed ({type(e).__name__}: {_one_line(str(e))}); "
+            raise Fail(f"{out_dir}: writing the outputs failed ({type(e).__name__}: {one_line(str(e))}); "
                         "nothing was written there", code=1)
     rep.summary(result, label, files, out_dir)
 
@@ -314,16 +272,15 @@ def _run_one(scenario: Any, label: str, method: Optional[str], seed: Optional[in
 @app.command("list")
 def list_command() -> None:
     """List the built-in scenarios."""
-    with _errors():
-        cn = _cn()
+    with errors():
         from rich.console import Console
         from rich.table import Table
 
         table = Table(title="built-in scenarios", title_justify="left")
         table.add_column("name", style="bold", no_wrap=True)
         table.add_column("description")
-        for name in cn.scenarios.names():
-            desc = (cn.scenarios.get(name).description or "").strip().splitlines()
+        for name in scenarios.names():
+            desc = (scenarios.get(name).description or "").strip().splitlines()
             table.add_row(name, desc[0] if desc else "")
         Console(highlight=False).print(table)
 
@@ -340,7 +297,7 @@ def run_command(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:
     """Simulate a scenario and write its metrics, trajectory, figures and recordings."""
-    with _errors():
+    with errors():
         m = _check_method(method)
         sc, label = load_scenario(scenario)
         if out is None:
@@ -355,7 +312,7 @@ def demo_command(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:
     """Run the chapter's magnetic-field scenarios (Figs 11.10, 11.11) end to end, with animations."""
-    with _errors():
+    with errors():
         rep = _Reporter(quiet)
         parent = out if out is not None else DEFAULT_OUT
         for name in DEMO_SCENARIOS:
@@ -368,15 +325,15 @@ def validate_command(
     file: Path = typer.Argument(..., metavar="FILE", help="Scenario file (.toml)."),
 ) -> None:
     """Parse and validate a scenario file."""
-    with _errors():
+    with errors():
         spec = str(file)
         if not file.is_file():
-            raise _Fail(f"{spec}: no such scenario file")
+            raise Fail(f"{spec}: no such scenario file")
         sc, _ = load_scenario(spec, file=True)
         try:
             robot = sc.robot()
         except ValueError as e:
-            raise _Fail(f"{spec}: {_core_message(e)}")
+            raise Fail(f"{spec}: {core_message(e)}")
         d = sc.to_dict()
         n_obs = len(d.get("obstacles") or [])
         n_goals = len(d.get("goals") or [])

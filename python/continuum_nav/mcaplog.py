@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .plots import POINTS_PER_SEGMENT, goal_tolerance, segment_colors, segment_slices
+from .scene import POINTS_PER_SEGMENT, goal_tolerance, hex_rgb, segment_colors, segment_slices
 
 if TYPE_CHECKING:  # pragma: no cover
     from .result import Result
@@ -160,11 +160,9 @@ def topics_for(n_segments: int) -> dict[str, str]:
     return topics
 
 
-def _rgba(c: Any, alpha: float = 1.0) -> dict[str, float]:
-    from matplotlib.colors import to_rgba
-
-    r, g, b, _ = to_rgba(c)
-    return {"r": float(r), "g": float(g), "b": float(b), "a": float(alpha)}
+def _rgba(c: str, alpha: float = 1.0) -> dict[str, float]:
+    r, g, b = hex_rgb(c)
+    return {"r": r, "g": g, "b": b, "a": float(alpha)}
 
 
 def _points(p: np.ndarray) -> list[dict[str, float]]:

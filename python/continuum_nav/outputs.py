@@ -29,26 +29,41 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, NamedTuple
 
 import numpy as np
+
+from . import animation, mcaplog, plots, trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
     from .result import Result
 
-__all__ = ["write_run", "json_safe", "planned_outputs", "OUTPUT_FILES"]
+__all__ = ["OUTPUTS", "OUTPUT_FILES", "Output", "json_safe", "planned_outputs", "write_run"]
+
+class Output(NamedTuple):
+    """One output of a run folder."""
+
+    file: str
+    description: str
+    #: ``write(result, path)``
+    write: Callable[[Any, Path], Any]
+
+
+#: Every output of a run folder, in writing order (the one table behind the CLI, the docs and
+#: :func:`write_run`). Writers look their module functions up at call time.
+OUTPUTS: dict[str, Output] = {
+    "metrics": Output("metrics.json", "metrics", lambda r, p: _write_metrics(r, p)),
+    "scenario": Output("scenario.toml", "scenario file", lambda r, p: _write_scenario(r, p)),
+    "trajectory": Output("trajectory.parquet", "trajectory table", lambda r, p: trajectory.write_trajectory(r, p)),
+    "snapshots": Output("snapshots.png", "snapshot figure", lambda r, p: plots.snapshot_figure(r, path=p)),
+    "clearance": Output("clearance.png", "clearance figure", lambda r, p: plots.clearance_figure(r, path=p)),
+    "estimation": Output("estimation.png", "estimation figure", lambda r, p: plots.estimation_figure(r, path=p)),
+    "animation": Output("animation.gif", "animation", lambda r, p: animation.animate(r, p)),
+    "mcap": Output("run.mcap", "MCAP recording", lambda r, p: mcaplog.write_mcap(r, p)),
+}
 
 #: Output name -> file name, in writing order.
-OUTPUT_FILES: dict[str, str] = {
-    "metrics": "metrics.json",
-    "scenario": "scenario.toml",
-    "trajectory": "trajectory.parquet",
-    "snapshots": "snapshots.png",
-    "clearance": "clearance.png",
-    "estimation": "estimation.png",
-    "animation": "animation.gif",
-    "mcap": "run.mcap",
-}
+OUTPUT_FILES: dict[str, str] = {k: o.file for k, o in OUTPUTS.items()}
 
 #: Progress callback: ``progress(description, done, total)``, called before each step (with the
 #: number of steps done so far) and once more at the end with ``done == total``.
@@ -97,34 +112,6 @@ def _write_scenario(result: Result, path: Path) -> None:
     path.write_text(result.scenario.to_toml())
 
 
-def _writers() -> dict[str, Callable[[Any, Path], Any]]:
-    # imported lazily (and looked up at call time) so tests can monkeypatch the modules
-    from . import animation, mcaplog, plots, trajectory
-
-    return {
-        "metrics": _write_metrics,
-        "scenario": _write_scenario,
-        "trajectory": trajectory.write_trajectory,
-        "snapshots": lambda r, p: plots.snapshot_figure(r, path=p),
-        "clearance": lambda r, p: plots.clearance_figure(r, path=p),
-        "estimation": lambda r, p: plots.estimation_figure(r, path=p),
-        "animation": lambda r, p: animation.animate(r, p),
-        "mcap": lambda r, p: mcaplog.write_mcap(r, p),
-    }
-
-
-_DESCRIPTIONS = {
-    "metrics": "metrics",
-    "scenario": "scenario file",
-    "trajectory": "trajectory table",
-    "snapshots": "snapshot figure",
-    "clearance": "clearance figure",
-    "estimation": "estimation figure",
-    "animation": "animation",
-    "mcap": "MCAP recording",
-}
-
-
 def write_run(
     result: Result,
     out_dir: str | Path,
@@ -152,13 +139,12 @@ def write_run(
     parent = out_dir.parent
     parent.mkdir(parents=True, exist_ok=True)
     names = planned_outputs(animate=animate, mcap=mcap)
-    writers = _writers()
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=parent))
     try:
         for i, name in enumerate(names):
             if progress is not None:
-                progress(f"writing {_DESCRIPTIONS[name]} ({OUTPUT_FILES[name]})", i, len(names))
-            writers[name](result, tmp / OUTPUT_FILES[name])
+                progress(f"writing {OUTPUTS[name].description} ({OUTPUTS[name].file})", i, len(names))
+            OUTPUTS[name].write(result, tmp / OUTPUTS[name].file)
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it 0700; give it a normal folder's mode
         _replace_dir(tmp, out_dir)
     except BaseException:

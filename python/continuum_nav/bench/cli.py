@@ -6,12 +6,17 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 from typing import Optional
 
 import typer
 
+from rich.console import Console
+
+from .._core import Scenario
+from ..console import PROG
 from .families import FAMILIES, GenerationError, generate
 from .runner import METHODS, timed_run
 from .summary import rich_table, summarize, write_outputs
@@ -19,7 +24,7 @@ from .summary import rich_table, summarize, write_outputs
 
 def _fail(message: str, code: int = 2) -> typer.Exit:
     """Prints one line on stderr and returns the exit (code 2: bad usage) to raise."""
-    typer.echo(f"error: {message}", err=True)
+    typer.echo(f"{PROG}: error: {message}", err=True)
     return typer.Exit(code)
 
 
@@ -45,8 +50,6 @@ def parse_methods(methods: str) -> list[str]:
 
 def parse_overrides(items: list[str]) -> dict[str, object]:
     """``KEY=VALUE`` strings (VALUE a JSON number, boolean or string; a bare word is a string) -> dict."""
-    import json
-
     out: dict[str, object] = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -85,8 +88,6 @@ def bench_command(
     except ValueError as e:
         raise _fail(str(e)) from None
 
-    from rich.console import Console
-
     console = Console()
     err_console = Console(stderr=True)
     cases = []
@@ -100,9 +101,7 @@ def bench_command(
     if overrides:
         cases = [{**c, "navigator": {**c.get("navigator", {}), **overrides}} for c in cases]
         try:
-            import continuum_nav as cn
-
-            cn.Scenario.from_dict(cases[0])
+            Scenario.from_dict(cases[0])
         except ValueError as e:
             raise _fail(f"--navigator: {e}") from None
 

@@ -16,10 +16,15 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any, Iterable, Iterator, Sequence
 
+import numpy as np
+
+from .. import _core, simulation
+from .._core import Scenario
+from ..console import progress_bar
 from .families import family_of
 
 #: Navigation methods the core knows.
-METHODS: tuple[str, ...] = ("electric", "magnetic", "none")
+METHODS: tuple[str, ...] = tuple(_core.METHODS)
 
 #: The columns of a row, in order. Units: clearances, lengths and errors in m, times in s,
 #: us_per_tick in microseconds per tick (estimator + navigator), wall_s in s (whole simulate call).
@@ -57,8 +62,6 @@ def _float(v: Any) -> float | None:
 
 def _percentile(values, q: float) -> float | None:
     """q-th percentile of a (T,) clearance series [m]; +inf stays +inf (no obstacles)."""
-    import numpy as np
-
     if values.size == 0:
         return None
     with np.errstate(invalid="ignore"):  # interpolating between inf values gives nan
@@ -94,12 +97,8 @@ def run_case(case: dict[str, Any], method: str) -> dict[str, Any]:
     row = _row(case, method)
     t0 = time.perf_counter()
     try:
-        import numpy as np
-
-        import continuum_nav as cn
-
-        scenario = cn.Scenario.from_dict(case)
-        res = cn.simulate(scenario, method=method, seed=row["seed"] if row["seed"] is not None else 0, record=False)
+        scenario = Scenario.from_dict(case)
+        res = simulation.simulate(scenario, method=method, seed=row["seed"] if row["seed"] is not None else 0, record=False)
         m = res.metrics
         clearance = np.asarray(res.clearance, dtype=float)
         reached = bool(m["reached"])
@@ -144,37 +143,6 @@ def sort_rows(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
 def without_timing(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """Copies of rows without :data:`TIMING_COLUMNS` (for comparing runs)."""
     return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
-
-
-@contextmanager
-def _progress(total: int, enabled: bool, label: str) -> Iterator[Any]:
-    """A rich progress bar on stderr; yields a callable advance(n=1, failed=False)."""
-    if not enabled:
-        yield lambda n=1, failed=False: None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-    progress = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[errors]} errors"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=Console(stderr=True),
-        transient=False,
-    )
-    with progress:
-        task = progress.add_task(label, total=total, errors=0)
-        errors = 0
-
-        def advance(n: int = 1, failed: bool = False) -> None:
-            nonlocal errors
-            errors += int(failed)
-            progress.update(task, advance=n, errors=errors)
-
-        yield advance
 
 
 def _mp_context():
@@ -284,7 +252,7 @@ def run_cases(
         label = f"bench (dask {where})"
     else:
         label = f"bench ({workers} worker{'s' if workers != 1 else ''})"
-    with _progress(len(tasks), progress, label) as advance:
+    with progress_bar(len(tasks), label, progress) as advance:
         if scheduler is not None:
             rows = _run_dask(tasks, scheduler, advance)
         else:
