@@ -77,12 +77,12 @@ class MultistageEKF:
         dt: float = 0.01,
         process_noise: float | ArrayLike | None = None,
         measurement_noise: float | ArrayLike | None = None,
-        threshold: float = 2e-3,
+        threshold: float | None = None,
         *,
-        initial_covariance: float = 1e-4,
+        initial_covariance: float | None = None,
         init_state: str = "arc",
-        outlier_gate: float = 30.0,
-        error_smoothing: float = 0.95,
+        outlier_gate: float | None = None,
+        error_smoothing: float | None = None,
         all_segments: bool = False,
         clamp: bool = True,
         x0: ArrayLike | None = None,
@@ -129,7 +129,7 @@ _Obstacles = Spheres | PointCloud | Sequence[Spheres | PointCloud] | None
 
 @final
 class Navigator:
-    def __new__(cls, robot: Robot, method: str = "magnetic", goal: ArrayLike | None = None, dt: float = 0.01, **gains: Any) -> Navigator: ...
+    def __new__(cls, robot: Robot, method: str | None = None, goal: ArrayLike | None = None, dt: float = 0.01, **gains: Any) -> Navigator: ...
     @property
     def goal(self) -> _F: ...
     @goal.setter

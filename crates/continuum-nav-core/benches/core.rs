@@ -42,12 +42,40 @@ fn navigator(c: &mut Criterion) {
     let mut u = vec![0.0; 9];
     for m in [Method::Electric, Method::Magnetic] {
         let spec = NavigatorConfig { method: m, ..Default::default() };
-        let nav = Navigator::new(r.clone(), spec, Vector3::new(0.05, 0.0, 0.25), 0.01).unwrap();
+        let mut nav = Navigator::new(r.clone(), spec, Vector3::new(0.05, 0.0, 0.25), 0.01).unwrap();
         c.bench_function(&format!("navigator command, {}, 15 PSPs, 1 sphere", m.name()), |b| {
             b.iter(|| nav.command(black_box(&Q), &obs, &mut u).map(|i| i.v_goal[0]).unwrap())
         });
     }
 }
 
-criterion_group!(benches, kinematics, ekf, navigator);
+fn safety_filter(c: &mut Criterion) {
+    use continuum_nav_core::navigation::safety::{barriers, enforce, guarded_pairs};
+    use continuum_nav_core::obstacles::closest_contacts;
+    let r = Robot::default_robot();
+    let cfg = NavigatorConfig::default();
+    let obs = Obstacles {
+        spheres: vec![
+            Sphere::new(Vector3::new(0.035, 0.0, 0.15), 0.02),
+            Sphere::new(Vector3::new(-0.03, 0.02, 0.22), 0.015),
+            Sphere::new(Vector3::new(0.0, -0.035, 0.08), 0.015),
+        ],
+        points: vec![],
+    };
+    let dense = r.backbone_sigmas(10);
+    let u0 = vec![0.02, -0.01, -0.01, 0.02, -0.01, -0.01, 0.02, -0.01, -0.01];
+    c.bench_function("safety filter, 3 spheres (pairs, barriers, enforce)", |b| {
+        b.iter(|| {
+            let frames = r.frames(black_box(&Q), true);
+            let contacts = closest_contacts(&r, &frames, &obs, &dense, true);
+            let guarded = guarded_pairs(&r, &frames, &obs, &dense, &contacts);
+            let rows = barriers(&r, &frames, &obs, &cfg, &guarded);
+            let mut u = u0.clone();
+            enforce(&r, &Q, 0.01, &rows, &mut u);
+            u[0]
+        })
+    });
+}
+
+criterion_group!(benches, kinematics, ekf, navigator, safety_filter);
 criterion_main!(benches);

@@ -1,7 +1,8 @@
 //! `MultistageEKF`: the multistage extended Kalman filter of Algorithm 1.
 
 use continuum_nav_core as core;
-use core::InitState;
+use core::estimation::DEFAULT_MEASUREMENT_NOISE;
+use core::{EkfSettings, EstimatorConfig, InitState};
 use nalgebra::DMatrix;
 use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
@@ -34,35 +35,37 @@ pub struct PyEkf {
 #[pymethods]
 impl PyEkf {
     #[new]
-    #[pyo3(signature = (robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=2e-3, *, initial_covariance=1e-4, init_state="arc", outlier_gate=30.0, error_smoothing=0.95, all_segments=false, clamp=true, x0=None))]
+    #[pyo3(signature = (robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state="arc", outlier_gate=None, error_smoothing=None, all_segments=false, clamp=true, x0=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: &PyRobot,
         dt: f64,
         process_noise: Option<&Bound<'_, PyAny>>,
         measurement_noise: Option<&Bound<'_, PyAny>>,
-        threshold: f64,
-        initial_covariance: f64,
+        threshold: Option<f64>,
+        initial_covariance: Option<f64>,
         init_state: &str,
-        outlier_gate: f64,
-        error_smoothing: f64,
+        outlier_gate: Option<f64>,
+        error_smoothing: Option<f64>,
         all_segments: bool,
         clamp: bool,
         x0: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        // Every default comes from the estimator's own config (one source of truth).
+        let d = EstimatorConfig::default();
         let r = robot.inner.clone();
         let n3 = r.n_tendons();
-        let mut s = core::EkfSettings::new(n3, dt, 1e-10, 1e-6, threshold);
+        let mut s = EkfSettings::new(n3, dt, d.process_noise, DEFAULT_MEASUREMENT_NOISE, threshold.unwrap_or(d.threshold));
         if let Some(q) = process_noise {
             s.process_noise = noise_matrix(q, "process_noise", n3)?;
         }
         if let Some(m) = measurement_noise {
             s.measurement_noise = noise_matrix(m, "measurement_noise", n3)?;
         }
-        s.initial_covariance = initial_covariance;
+        s.initial_covariance = initial_covariance.unwrap_or(d.initial_covariance);
         s.init_state = InitState::parse(init_state).map_err(err)?;
-        s.outlier_gate = outlier_gate;
-        s.error_smoothing = error_smoothing;
+        s.outlier_gate = outlier_gate.unwrap_or(d.outlier_gate);
+        s.error_smoothing = error_smoothing.unwrap_or(d.error_smoothing);
         s.all_segments = all_segments;
         s.clamp = clamp;
         let x0 = match x0 {

@@ -13,7 +13,7 @@ use crate::robot::PyRobot;
 
 /// The navigator's config from keyword arguments (the `[navigator]` keys); unknown keys and bad
 /// values are named. Values are checked by `NavigatorConfig::validate` in `Navigator::new`.
-fn config_from_kwargs(py: Python<'_>, method: &str, gains: Option<&Bound<'_, PyDict>>) -> PyResult<NavigatorConfig> {
+fn config_from_kwargs(py: Python<'_>, method: Option<&str>, gains: Option<&Bound<'_, PyDict>>) -> PyResult<NavigatorConfig> {
     let d = PyDict::new(py);
     if let Some(g) = gains {
         d.update(g.as_mapping())?;
@@ -21,7 +21,9 @@ fn config_from_kwargs(py: Python<'_>, method: &str, gains: Option<&Bound<'_, PyD
     if d.contains("method")? {
         return Err(PyValueError::new_err("method: pass it as the method argument, not as a gain"));
     }
-    d.set_item("method", method)?;
+    if let Some(m) = method {
+        d.set_item("method", m)?;
+    }
     let mut de = pythonize::Depythonizer::from_object(d.as_any());
     serde_path_to_error::deserialize::<_, NavigatorConfig>(&mut de).map_err(|e| {
         let path = e.path().to_string();
@@ -44,9 +46,13 @@ pub struct PyNavigator {
 impl PyNavigator {
     /// `gains` are the [navigator] keys of a scenario (gain, eta, rho0, c, rb, ...).
     #[new]
-    #[pyo3(signature = (robot, method="magnetic", goal=None, dt=0.01, **gains))]
-    fn new(py: Python<'_>, robot: &PyRobot, method: &str, goal: Option<&Bound<'_, PyAny>>, dt: f64, gains: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Method::parse(method).map_err(err)?;
+    /// `method`: "guarded" (the default, this project's navigator), or the chapter's "electric"
+    /// or "magnetic", or "none" (attraction only).
+    #[pyo3(signature = (robot, method=None, goal=None, dt=0.01, **gains))]
+    fn new(py: Python<'_>, robot: &PyRobot, method: Option<&str>, goal: Option<&Bound<'_, PyAny>>, dt: f64, gains: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        if let Some(m) = method {
+            Method::parse(m).map_err(err)?;
+        }
         let spec = config_from_kwargs(py, method, gains)?;
         let goal = match goal {
             Some(g) => vec3(g, "goal")?,
@@ -97,7 +103,7 @@ impl PyNavigator {
 
     /// Tendon rates (3N,) [m/s] for the state q among obstacles (Spheres, PointCloud, a list, None).
     #[pyo3(signature = (q, obstacles=None))]
-    fn command<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, obstacles: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn command<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>, obstacles: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         Ok(self.command_info(py, q, obstacles)?.0)
     }
 
@@ -105,7 +111,7 @@ impl PyNavigator {
     /// clearance) or None, filtered (the safety filter acted).
     #[pyo3(signature = (q, obstacles=None))]
     fn command_info<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         obstacles: Option<&Bound<'py, PyAny>>,
@@ -122,6 +128,9 @@ impl PyNavigator {
         d.set_item("v_goal", out(py, info.v_goal.iter().copied().collect(), &[3])?)?;
         d.set_item("v_obs", out(py, info.v_obs.iter().copied().collect(), &[3])?)?;
         d.set_item("filtered", info.filtered)?;
+        d.set_item("infeasible", info.infeasible)?;
+        d.set_item("barriers", info.barriers)?;
+        d.set_item("escaping", info.escaping)?;
         match info.contact {
             Some(c) => {
                 let cd = PyDict::new(py);

@@ -26,6 +26,10 @@ impl InitState {
     }
 }
 
+/// Measurement noise variance per coordinate [m^2] of a filter built without a sensor model
+/// (1 mm standard deviation, the simulated tip sensor's default).
+pub const DEFAULT_MEASUREMENT_NOISE: f64 = 1e-6;
+
 /// The estimator's scalar settings (the `[estimator]` table of a scenario file).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(deny_unknown_fields, default))]

@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 
 mod config;
 
-pub use config::{EkfSettings, EstimatorConfig, InitState};
+pub use config::{EkfSettings, EstimatorConfig, InitState, DEFAULT_MEASUREMENT_NOISE};
 
 use crate::error::{check_finite, check_len, invalid, Error, Result};
 use crate::kinematics::Robot;

@@ -8,10 +8,14 @@ use crate::error::{invalid, Result};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
 pub enum Method {
-    /// Points subjected to potentials, eq. 11.12.
-    Electric,
-    /// Artificial current along the backbone with a shadow current on the obstacle, eq. 11.18.
+    /// The project's navigator (the default): tip task first, magnetic avoidance of every nearby
+    /// obstacle in its null space, and the QP safety filter (`navigation::guarded`).
     #[default]
+    Guarded,
+    /// The chapter's points subjected to potentials, eq. 11.12.
+    Electric,
+    /// The chapter's artificial current along the backbone with a shadow current on the
+    /// obstacle, eq. 11.18.
     Magnetic,
     /// Attraction only (for estimation experiments and baselines).
     None,
@@ -19,16 +23,17 @@ pub enum Method {
 
 impl Method {
     /// Every method, in the order the CLI and the benchmark list them.
-    pub const ALL: [Method; 3] = [Method::Electric, Method::Magnetic, Method::None];
+    pub const ALL: [Method; 4] = [Method::Guarded, Method::Electric, Method::Magnetic, Method::None];
 
     pub fn parse(s: &str) -> Result<Method> {
         Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
-            invalid("method", "one of \"electric\", \"magnetic\", \"none\"", format!("{s:?}"))
+            invalid("method", "one of \"guarded\", \"electric\", \"magnetic\", \"none\"", format!("{s:?}"))
         })
     }
 
     pub fn name(&self) -> &'static str {
         match self {
+            Method::Guarded => "guarded",
             Method::Electric => "electric",
             Method::Magnetic => "magnetic",
             Method::None => "none",
@@ -93,7 +98,7 @@ pub struct NavigatorConfig {
 impl Default for NavigatorConfig {
     fn default() -> Self {
         NavigatorConfig {
-            method: Method::Magnetic,
+            method: Method::Guarded,
             priority: Priority::Sum,
             gain: 3.0,
             max_tip_speed: 0.08,

@@ -4,6 +4,9 @@
 
 pub mod attraction;
 pub mod config;
+pub mod escape;
+pub mod guarded;
+pub mod qp;
 pub mod repulsion;
 pub mod safety;
 
@@ -11,7 +14,7 @@ use nalgebra::Vector3;
 
 pub use config::{Method, NavigatorConfig, Priority, MAX_PSP_PER_SEGMENT};
 
-use crate::control::limit_rates;
+use crate::control::{limit_rates, rate_box};
 use crate::error::{check_finite, invalid, Error, Result};
 use crate::kinematics::Robot;
 use crate::obstacles::{closest_contacts, Contact, Obstacles};
@@ -27,6 +30,12 @@ pub struct CommandInfo {
     pub contact: Option<Contact>,
     /// Whether the safety filter changed the command.
     pub filtered: bool,
+    /// The safety barriers could not all hold together: the command is the least-violating one.
+    pub infeasible: bool,
+    /// Barrier rows the safety filter enforced this tick.
+    pub barriers: usize,
+    /// The guarded navigator is following an escape plan in tendon space.
+    pub escaping: bool,
 }
 
 /// Reactive navigator: a validated [`NavigatorConfig`], a goal, and the robot it commands.
@@ -39,6 +48,8 @@ pub struct Navigator {
     dt: f64,
     psp: Vec<f64>,
     dense: Vec<f64>,
+    escape: escape::Escape,
+    last_goal: Vector3<f64>,
 }
 
 impl Navigator {
@@ -54,7 +65,7 @@ impl Navigator {
         let m = config.psp_per_segment;
         let psp = (0..n).flat_map(|i| (1..=m).map(move |k| i as f64 + k as f64 / m as f64)).collect();
         let dense = robot.backbone_sigmas(10);
-        Ok(Navigator { robot, config, goal, goal_velocity: Vector3::zeros(), dt, psp, dense })
+        Ok(Navigator { robot, config, goal, goal_velocity: Vector3::zeros(), dt, psp, dense, escape: escape::Escape::default(), last_goal: goal })
     }
 
     pub fn robot(&self) -> &Robot {
@@ -86,21 +97,40 @@ impl Navigator {
     }
 
     /// Tendon rates `u` (3N, written into `out`) for the (estimated) state `q` among `obstacles`.
-    pub fn command(&self, q: &[f64], obstacles: &Obstacles, out: &mut [f64]) -> Result<CommandInfo> {
+    ///
+    /// The guarded method keeps a little state across ticks (its progress monitor and escape
+    /// plan), hence `&mut self`.
+    pub fn command(&mut self, q: &[f64], obstacles: &Obstacles, out: &mut [f64]) -> Result<CommandInfo> {
         self.robot.check_q("q", q)?;
         let n3 = self.robot.n_tendons();
         if out.len() != n3 {
             return Err(invalid("out", format!("{n3} values"), out.len()));
         }
-        let cfg = &self.config;
+        let cfg = &self.config.clone();
         let frames = self.robot.frames(q, true);
         let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, out);
 
         // The closest point of the continuous backbone to each obstacle: the magnetic method's
         // contributing point and what the safety filter guards.
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
-        let mut info = CommandInfo { v_goal: task.v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false };
-        if let Some(c) = repulsion::contributing_pair(&self.robot, &frames, obstacles, cfg.method, &self.psp, &contacts) {
+        let mut info = CommandInfo { v_goal: task.v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false, infeasible: false, barriers: 0, escaping: false };
+        if cfg.method == Method::Guarded {
+            // A new goal (not one moving along a trajectory) restarts the progress monitor.
+            if (self.goal - self.last_goal).norm() > escape::NEAR_GOAL {
+                self.escape.reset();
+            }
+            self.last_goal = self.goal;
+            let tip_error = (task.tip.p - self.goal).norm();
+            let clear = 0.5 * cfg.barrier_margin;
+            if let Some(target) = self.escape.update(&self.robot, q, &self.goal, tip_error, obstacles, clear) {
+                escape::track(&self.robot, q, target, out);
+                info.escaping = true;
+            } else {
+                let (v, c) = guarded::avoid(&self.robot, &frames, cfg, &task, &self.goal, &contacts, out);
+                info.v_obs = v;
+                info.contact = c;
+            }
+        } else if let Some(c) = repulsion::contributing_pair(&self.robot, &frames, obstacles, cfg.method, &self.psp, &contacts) {
             info.v_obs = repulsion::repel(&self.robot, &frames, cfg, &task, &self.goal, &c, out);
             info.contact = Some(c);
         }
@@ -108,7 +138,15 @@ impl Navigator {
         if cfg.barrier_distance > 0.0 && cfg.method != Method::None {
             let guarded = safety::guarded_pairs(&self.robot, &frames, obstacles, &self.dense, &contacts);
             let rows = safety::barriers(&self.robot, &frames, obstacles, cfg, &guarded);
-            info.filtered = safety::enforce(&self.robot, q, self.dt, &rows, out);
+            info.barriers = rows.len();
+            if cfg.method == Method::Guarded {
+                limit_rates(&self.robot, q, self.dt, out);
+                let outcome = qp::filter(out, &rows, &rate_box(&self.robot, q, self.dt));
+                info.filtered = outcome.filtered;
+                info.infeasible = outcome.infeasible || outcome.failed;
+            } else {
+                info.filtered = safety::enforce(&self.robot, q, self.dt, &rows, out);
+            }
         }
         limit_rates(&self.robot, q, self.dt, out);
         if out.iter().any(|v| !v.is_finite()) {
@@ -141,7 +179,7 @@ mod tests {
     fn free_space_command_moves_the_tip_toward_the_goal() {
         let r = robot();
         let goal = Vector3::new(0.05, 0.0, 0.26);
-        let nav = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
+        let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
         let q = vec![0.0; 9];
         let mut u = vec![0.0; 9];
         let info = nav.command(&q, &Obstacles::default(), &mut u).unwrap();
@@ -166,7 +204,7 @@ mod tests {
         let obs = Obstacles { spheres: vec![sphere], points: vec![] };
         for method in [Method::Electric, Method::Magnetic] {
             let cfg = NavigatorConfig { method, ..Default::default() };
-            let nav = Navigator::new(r.clone(), cfg, goal, 0.01).unwrap();
+            let mut nav = Navigator::new(r.clone(), cfg, goal, 0.01).unwrap();
             let mut u = vec![0.0; 9];
             let info = nav.command(&q, &obs, &mut u).unwrap();
             let c = info.contact.expect("a contributing pair");

@@ -16,7 +16,7 @@ use crate::obstacles::{closest_contacts, Contact, Obstacles};
 /// backbone point (magnetic, taken from `backbone_contacts`, one per obstacle group).
 pub fn contributing_pair(robot: &Robot, frames: &Frames, obstacles: &Obstacles, method: Method, psp: &[f64], backbone_contacts: &[Contact]) -> Option<Contact> {
     match method {
-        Method::None => None,
+        Method::None | Method::Guarded => None,
         Method::Electric => closest_contacts(robot, frames, obstacles, psp, false).into_iter().min_by(|a, b| a.clearance.total_cmp(&b.clearance)),
         Method::Magnetic => backbone_contacts.iter().copied().min_by(|a, b| a.clearance.total_cmp(&b.clearance)),
     }
@@ -34,7 +34,7 @@ pub fn repulsive_velocity(cfg: &NavigatorConfig, c: &Contact, tangent: &Vector3<
             let r_o = toward * c.clearance.max(fields::MIN_DISTANCE);
             fields::saturate(fields::magnetic(&r_o, tangent, cfg.c, cfg.rb, cfg.collinear_tol, prefer), cfg.max_repulsive_speed)
         }
-        Method::None => Vector3::zeros(),
+        Method::None | Method::Guarded => Vector3::zeros(),
     }
 }
 
@@ -59,7 +59,7 @@ pub fn repel(robot: &Robot, frames: &Frames, cfg: &NavigatorConfig, task: &TipTa
 }
 
 /// `u <- (I - J_e^+ J_e) u`: removes what `u` would do to the tip.
-fn project_out_tip_task(jac_e: &[f64], n3: usize, damping: f64, u: &mut [f64]) {
+pub(super) fn project_out_tip_task(jac_e: &[f64], n3: usize, damping: f64, u: &mut [f64]) {
     let mut je_u = Vector3::zeros();
     for r in 0..3 {
         je_u[r] = (0..n3).map(|k| jac_e[r * n3 + k] * u[k]).sum();

@@ -1,0 +1,170 @@
+//! The safety filter as one small quadratic program per tick, solved by Clarabel (pure Rust,
+//! interior point):
+//!
+//! ```text
+//! min_u,s  |u - u_nom|^2 + rho * sum(s)
+//! s.t.     a_i . u <= b_i + s_i,  s_i >= 0      (one barrier row per guarded pair)
+//!          lo <= u <= hi                         (tendon rate and length box)
+//! ```
+//!
+//! The slacks make the program feasible for every input (u = 0 is in the box); with the exact
+//! (L1) penalty `rho` far above the rows' multipliers, the slacks stay zero whenever the barriers
+//! can hold together, so the solution is then the hard-constrained one. A positive slack means
+//! the barriers could not all hold: the command is the least-violating one and the outcome says
+//! so. An interior-point method starts from its own central point, so there is no warm start; the
+//! program is small (3N + rows variables) and solved from scratch each tick.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+
+use super::safety::Barrier;
+
+/// Exact-penalty weight of the slacks (in the scaled variables, whose multipliers are O(1)).
+const RHO: f64 = 1e3;
+/// A slack above this (scaled) counts as an infeasible barrier set.
+const SLACK_TOL: f64 = 1e-7;
+
+/// What the filter did in one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct QpOutcome {
+    /// The command changed (a barrier or the box was active).
+    pub filtered: bool,
+    /// The barriers could not all hold: the command is the least-violating one.
+    pub infeasible: bool,
+    /// The solver failed (numerical trouble): the command is the stop command (zero rates).
+    pub failed: bool,
+    /// Number of barrier rows in the program.
+    pub rows: usize,
+    /// Largest barrier violation of the returned command [m/s] (0 when feasible).
+    pub violation: f64,
+}
+
+/// Filters `u` (3N, the nominal command on entry, the safe command on return) through `rows` and
+/// the box `bx` of admissible rates.
+pub fn filter(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)]) -> QpOutcome {
+    let n = u.len();
+    let m = rows.len();
+    let nominal = u.to_vec();
+    let inside_box = nominal.iter().zip(bx).all(|(v, (lo, hi))| v >= lo && v <= hi);
+    let holds = |u: &[f64]| rows.iter().all(|r| dot(&r.a, u) <= r.bound);
+    if inside_box && holds(&nominal) {
+        return QpOutcome { rows: m, ..Default::default() };
+    }
+    // Scale rates by the largest box extent so that the variables are O(1) for the solver.
+    let scale = bx.iter().map(|(lo, hi)| lo.abs().max(hi.abs())).fold(0.0, f64::max).max(1e-12);
+    let nv = n + m;
+    // P = diag(2 for u, 0 for s) (upper triangle), q = (-2 u_nom / scale, rho).
+    let p = CscMatrix::new(nv, nv, (0..=nv).map(|k| k.min(n)).collect(), (0..n).collect(), vec![2.0; n]);
+    let mut q: Vec<f64> = nominal.iter().map(|v| -2.0 * v / scale).collect();
+    q.extend(std::iter::repeat_n(RHO, m));
+    // Rows: m barriers (normalised), m slack signs, n upper and n lower box bounds.
+    let mut dense = vec![vec![0.0; nv]; 2 * m + 2 * n];
+    let mut b = vec![0.0; 2 * m + 2 * n];
+    for (i, r) in rows.iter().enumerate() {
+        let norm = r.aa.sqrt().max(1e-300);
+        for k in 0..n {
+            dense[i][k] = r.a[k] * scale / norm;
+        }
+        dense[i][n + i] = -1.0;
+        b[i] = r.bound / norm;
+        dense[m + i][n + i] = -1.0;
+    }
+    for (k, (lo, hi)) in bx.iter().enumerate() {
+        dense[2 * m + k][k] = 1.0;
+        b[2 * m + k] = hi / scale;
+        dense[2 * m + n + k][k] = -1.0;
+        b[2 * m + n + k] = -lo / scale;
+    }
+    let a = csc(&dense, nv);
+    let cones = [NonnegativeConeT(2 * m + 2 * n)];
+    let settings = match DefaultSettingsBuilder::default().verbose(false).max_iter(100).build() {
+        Ok(s) => s,
+        Err(_) => return stop(u, bx, m),
+    };
+    // Clarabel 0.10 checks the problem's dimensions with assertions; the data above is consistent
+    // by construction, and a panic would still be caught here rather than cross the FFI.
+    let solved = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings);
+        solver.solve();
+        (solver.solution.status, solver.solution.x)
+    }));
+    let x = match solved {
+        Ok((SolverStatus::Solved | SolverStatus::AlmostSolved, x)) => x,
+        _ => return stop(u, bx, m),
+    };
+    if x.iter().any(|v| !v.is_finite()) {
+        return stop(u, bx, m);
+    }
+    for ((o, v), (lo, hi)) in u.iter_mut().zip(&x[..n]).zip(bx) {
+        *o = (v * scale).clamp(*lo, *hi);
+    }
+    let slack = x[n..].iter().copied().fold(0.0, f64::max);
+    let violation = rows.iter().map(|r| (dot(&r.a, u) - r.bound).max(0.0)).fold(0.0, f64::max);
+    QpOutcome { filtered: true, infeasible: slack > SLACK_TOL, failed: false, rows: m, violation }
+}
+
+/// The defined fallback when the solver cannot answer: stop (zero rates, inside the box).
+fn stop(u: &mut [f64], bx: &[(f64, f64)], m: usize) -> QpOutcome {
+    for (o, (lo, hi)) in u.iter_mut().zip(bx) {
+        *o = 0.0f64.clamp(*lo, *hi);
+    }
+    QpOutcome { filtered: true, infeasible: false, failed: true, rows: m, violation: 0.0 }
+}
+
+fn dot(a: &[f64], u: &[f64]) -> f64 {
+    a.iter().zip(u).map(|(a, u)| a * u).sum()
+}
+
+/// A dense row-major matrix (rows x cols) in compressed sparse columns, zeros dropped.
+fn csc(dense: &[Vec<f64>], cols: usize) -> CscMatrix<f64> {
+    let mut colptr = Vec::with_capacity(cols + 1);
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    colptr.push(0);
+    for c in 0..cols {
+        for (r, row) in dense.iter().enumerate() {
+            if row[c] != 0.0 {
+                rowval.push(r);
+                nzval.push(row[c]);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(dense.len(), cols, colptr, rowval, nzval)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(a: Vec<f64>, bound: f64) -> Barrier {
+        let aa = a.iter().map(|v| v * v).sum();
+        Barrier { a, bound, aa }
+    }
+
+    #[test]
+    fn projects_onto_one_half_space_in_closed_form() {
+        // min |u - (1, 0)|^2 s.t. u_x <= 0.25 inside a wide box: u = (0.25, 0).
+        let mut u = vec![1.0, 0.0];
+        let out = filter(&mut u, &[row(vec![1.0, 0.0], 0.25)], &[(-2.0, 2.0), (-2.0, 2.0)]);
+        assert!(out.filtered && !out.infeasible && !out.failed);
+        assert!((u[0] - 0.25).abs() < 1e-6 && u[1].abs() < 1e-6, "{u:?}");
+    }
+
+    #[test]
+    fn a_command_that_already_holds_is_untouched() {
+        let mut u = vec![0.1, -0.2];
+        let out = filter(&mut u, &[row(vec![1.0, 1.0], 1.0)], &[(-1.0, 1.0), (-1.0, 1.0)]);
+        assert_eq!(u, vec![0.1, -0.2]);
+        assert!(!out.filtered);
+    }
+
+    #[test]
+    fn contradicting_barriers_give_the_least_violating_command_and_say_so() {
+        // u_x <= -1 and -u_x <= -1 (u_x >= 1) cannot both hold.
+        let mut u = vec![0.3];
+        let out = filter(&mut u, &[row(vec![1.0], -1.0), row(vec![-1.0], -1.0)], &[(-2.0, 2.0)]);
+        assert!(out.infeasible && !out.failed);
+        assert!(u[0].abs() <= 1.0 + 1e-6);
+    }
+}
