@@ -1,0 +1,102 @@
+"""ROS parameters as scenario overrides: ``-p navigator.gain:=2.0`` sets ``[navigator] gain``.
+
+A parameter's name is the dotted path of a scenario key (``dt``, ``sensor.noise``,
+``estimator.threshold``, ``robot.segments``, ``initial.q``, ...). List-of-table keys (``goals``,
+``obstacles``) take a JSON string: ``-p goals:='[{"position": [0.05, 0.0, 0.25]}]'``. Each
+override is applied to the scenario dict (``Scenario.to_dict``) and validated by the Rust scenario
+parser (``Scenario.from_dict``), one at a time, so that the one-line error names the parameter
+that broke it. A few names are the node's own settings, not scenario keys (:data:`NODE_PARAMETERS`).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any, Mapping
+
+__all__ = ["NODE_PARAMETERS", "OverrideError", "apply_overrides", "split_parameters"]
+
+#: Parameters of the node itself, with their defaults; everything else is a scenario key.
+NODE_PARAMETERS: dict[str, Any] = {
+    "frame_id": "world",   # the frame every message is in (tip readings, obstacles, goal)
+    "publish_every": 5,    # backbone and status every this many ticks (the reply is every tick)
+}
+#: Parameters that rclpy declares by itself.
+_RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
+_RCLPY_PREFIXES = ("qos_overrides.",)
+
+
+class OverrideError(ValueError):
+    """A parameter that is not a scenario key, or a value the scenario rejects (one line)."""
+
+
+def split_parameters(params: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """ROS parameters (name -> value) -> (node settings with defaults filled, scenario overrides).
+
+    rclpy's own parameters are dropped."""
+    node = dict(NODE_PARAMETERS)
+    overrides: dict[str, Any] = {}
+    for name, value in params.items():
+        if name in _RCLPY_PARAMETERS or name.startswith(_RCLPY_PREFIXES):
+            continue
+        if name in NODE_PARAMETERS:
+            node[name] = value
+        else:
+            overrides[name] = value
+    if not isinstance(node["frame_id"], str) or not node["frame_id"].strip("/"):
+        raise OverrideError(f"parameter frame_id: expected a frame name, got {node['frame_id']!r}")
+    node["frame_id"] = node["frame_id"].strip("/")
+    pe = node["publish_every"]
+    if isinstance(pe, bool) or not isinstance(pe, int) or pe < 0:
+        raise OverrideError(f"parameter publish_every: expected a tick count >= 0 (0: never), got {pe!r}")
+    return node, overrides
+
+
+def _clean(message: str) -> str:
+    msg = " ".join(str(message).split())
+    msg = msg[len("scenario: "):] if msg.startswith("scenario: ") else msg
+    return re.sub(r" at line \d+ column \d+$", "", msg)
+
+
+def _set(d: dict[str, Any], name: str, value: Any) -> None:
+    parts = name.split(".")
+    node: Any = d
+    for k, part in enumerate(parts[:-1]):
+        nxt = node.get(part)
+        if nxt is None:
+            nxt = node[part] = {}
+        if not isinstance(nxt, dict):
+            raise OverrideError(f"parameter {name}: {'.'.join(parts[:k + 1])} is not a table of the scenario")
+        node = nxt
+    leaf = parts[-1]
+    if isinstance(value, str) and (isinstance(node.get(leaf), (list, dict)) or leaf in ("goals", "obstacles")):
+        try:
+            value = json.loads(value)
+        except json.JSONDecodeError as e:
+            raise OverrideError(f"parameter {name}: expected JSON for this list/table key ({e.msg} at column {e.colno})")
+    node[leaf] = value
+
+
+def apply_overrides(scenario: Any, overrides: Mapping[str, Any]) -> Any:
+    """A :class:`continuum_nav.Scenario` with ``overrides`` (dotted key -> value) applied.
+
+    Raises:
+        OverrideError: ``parameter NAME:=VALUE: <what the scenario expected>``, one line.
+    """
+    from .. import Scenario
+
+    if not overrides:
+        return scenario
+    d = scenario.to_dict()
+    for name, value in overrides.items():
+        if not name or any(not p for p in name.split(".")):
+            raise OverrideError(f"parameter {name!r}: expected a dotted scenario key such as navigator.gain")
+        if isinstance(value, (list, tuple)):
+            value = list(value)
+        _set(d, name, value)
+        try:
+            scenario = Scenario.from_dict(d)
+        except ValueError as e:
+            raise OverrideError(f"parameter {name}:={value!r}: {_clean(str(e))}") from None
+        d = scenario.to_dict()
+    return scenario

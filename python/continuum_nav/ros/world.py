@@ -1,0 +1,308 @@
+"""The simulated robot's world for the ``sim`` node: plant, tip sensors, obstacle sensor,
+obstacle motion, goal sequence and metrics, as ``cn.simulate`` runs them in Rust.
+
+This is a slow path by necessity: over DDS the loop is split between two processes, so the
+plant side steps once per tick in Python. It is vectorised with numpy per tick and calls Rust
+for the kinematics (``Robot.tips``, ``Robot.position``, ``Robot.arc_lengths``); the only
+per-obstacle Python loop is :func:`obstacle_center` (K spheres, a few per scenario).
+The random draws follow the scenario's sensor table but not Rust's generator, so a run matches
+``cn.simulate`` statistically, not bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = ["GoalSequence", "World", "fibonacci_sphere", "obstacle_center", "obstacle_centers"]
+
+
+def obstacle_center(o: dict[str, Any], t: float) -> np.ndarray:
+    """Centre (3,) [m] at time t [s] of a scenario obstacle (an ``[[obstacles]]`` table as in
+    ``Scenario.to_dict``): static, along ``waypoints`` at ``speed`` (``path`` once / loop /
+    pingpong), or on a ``sinusoid``; motion starts at ``start``.
+
+    A port of the Rust ``simulation::obstacle_center`` (no Python binding of it exists yet); the
+    tests check it against the sphere centres that ``cn.simulate`` records.
+    """
+    c = np.asarray(o["center"], dtype=np.float64)
+    tau = max(t - float(o.get("start", 0.0)), 0.0)
+    sn = o.get("sinusoid")
+    if sn:
+        ph = float(sn.get("phase", 0.0))
+        w = math.sin(2.0 * math.pi * tau / float(sn["period"]) + ph) - math.sin(ph)
+        return c + np.asarray(sn["amplitude"], dtype=np.float64) * w
+    wps = o.get("waypoints") or []
+    if not wps:
+        return c
+    mode = o.get("path", "once")
+    pts = np.vstack([c, np.asarray(wps, dtype=np.float64)] + ([c] if mode == "loop" else []))
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    total = float(seg.sum())
+    if total <= 0.0:
+        return c
+    d = float(o.get("speed") or 0.0) * tau
+    if mode == "once":
+        d = min(d, total)
+    elif mode == "loop":
+        d = d % total
+    else:  # pingpong
+        d = d % (2.0 * total)
+        if d > total:
+            d = 2.0 * total - d
+    for k, length in enumerate(seg):
+        if d <= length or k == len(seg) - 1:
+            f = min(d / length, 1.0) if length > 0 else 0.0
+            return pts[k] + (pts[k + 1] - pts[k]) * f
+        d -= length
+    return pts[-1]  # pragma: no cover - the loop always returns
+
+
+def obstacle_centers(obstacles: list[dict[str, Any]], t: float) -> np.ndarray:
+    """(K, 4) spheres x, y, z, r [m] of all scenario obstacles at time t."""
+    if not obstacles:
+        return np.zeros((0, 4))
+    return np.array([[*obstacle_center(o, t), float(o["radius"])] for o in obstacles], dtype=np.float64)
+
+
+def fibonacci_sphere(n: int) -> np.ndarray:
+    """(n, 3) points evenly spread on the unit sphere (the Rust sensor's lattice)."""
+    k = np.arange(n, dtype=np.float64)
+    z = 1.0 - 2.0 * (k + 0.5) / n
+    r = np.sqrt(1.0 - z * z)
+    a = math.pi * (3.0 - math.sqrt(5.0)) * k
+    return np.stack([r * np.cos(a), r * np.sin(a), z], axis=1)
+
+
+def _perpendicular(n: np.ndarray, prefer: np.ndarray) -> np.ndarray:
+    p = prefer - n * (n @ prefer)
+    if np.linalg.norm(p) < 1e-9:
+        axis = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        p = axis - n * (n @ axis)
+    return p / np.linalg.norm(p)
+
+
+class GoalSequence:
+    """The scenario's ``[[goals]]``: which goal is active and where it is (a port of the Rust
+    ``GoalSequence``: position or circle goals; move on after ``duration``, or ``hold`` seconds
+    after the tip first came within the tolerance; the last goal stays)."""
+
+    def __init__(self, goals: list[dict[str, Any]]):
+        self.goals = goals
+        self.index = 0
+        self.started = 0.0
+        self.reached_at: float | None = None
+        self.reached: list[float | None] = [None] * len(goals)
+
+    def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,) [m], velocity (3,) [m/s]) of the active goal at time t."""
+        g = self.goals[self.index]
+        if g.get("position") is not None:
+            return np.asarray(g["position"], dtype=np.float64), np.zeros(3)
+        c = g["circle"]
+        n = np.asarray(c.get("normal", (0.0, 0.0, 1.0)), dtype=np.float64)
+        n = n / np.linalg.norm(n)
+        e1 = _perpendicular(n, np.array([1.0, 0.0, 0.0]))
+        e2 = np.cross(n, e1)
+        w = 2.0 * math.pi / float(c["period"])
+        a = w * (t - self.started) + float(c.get("phase", 0.0))
+        r = float(c["radius"])
+        p = np.asarray(c["center"], dtype=np.float64) + (e1 * math.cos(a) + e2 * math.sin(a)) * r
+        return p, (-e1 * math.sin(a) + e2 * math.cos(a)) * (r * w)
+
+    def advance(self, t: float, tip_error: float, tolerance: float) -> None:
+        g = self.goals[self.index]
+        if g.get("position") is not None and tip_error < tolerance and self.reached_at is None:
+            self.reached_at = t
+            if self.reached[self.index] is None:
+                self.reached[self.index] = t
+        if self.index + 1 >= len(self.goals):
+            return
+        by_time = g.get("duration") is not None and t - self.started >= float(g["duration"])
+        by_reach = g.get("hold") is not None and self.reached_at is not None and t - self.reached_at >= float(g["hold"])
+        if by_time or by_reach:
+            self.index += 1
+            self.started = t
+            self.reached_at = None
+
+    def finished(self, t: float) -> bool:
+        g = self.goals[self.index]
+        return (self.index + 1 == len(self.goals) and self.reached_at is not None
+                and t - self.reached_at >= float(g.get("hold") or 0.0))
+
+
+class World:
+    """Plant, sensors, obstacles, goals and the run's metrics; one :meth:`observe` and one
+    :meth:`apply` per tick.
+
+    Args:
+        scenario: a :class:`continuum_nav.Scenario`.
+        seed: seed of the sensor noise (default: the scenario's).
+        record: keep per-tick arrays (for an MCAP log); off, only the metrics are kept.
+    """
+
+    def __init__(self, scenario: Any, seed: int | None = None, record: bool = False):
+        self.scenario = scenario
+        self.d = scenario.to_dict()
+        self.robot = scenario.robot()
+        self.n = self.robot.n_segments
+        self.dt = float(scenario.dt)
+        self.tolerance = float(scenario.goal_tolerance)
+        self.seed = int(self.d.get("seed", 0) if seed is None else seed)
+        self.rng = np.random.default_rng(self.seed)
+        q0 = self.d.get("initial", {}).get("q") or [0.0] * (3 * self.n)
+        self.q = np.asarray(q0, dtype=np.float64)
+        self.limits = np.asarray(self.robot.tendon_limits, dtype=np.float64)  # (3N, 2)
+        self.rate_limits = np.asarray(self.robot.rate_limits, dtype=np.float64)
+        self.lengths = np.asarray(self.robot.lengths, dtype=np.float64)
+        s = self.d["sensor"]
+        self.sensor = s
+        self.points_model = s["obstacle_model"] == "points"
+        self.unit = fibonacci_sphere(int(s["points_per_obstacle"]))
+        self.obstacles = self.d.get("obstacles") or []
+        self.goals = GoalSequence(self.d["goals"])
+        radii = np.asarray(self.robot.radii, dtype=np.float64)
+        # Obstacle sensor on the body (as in Rust: backbone_sigmas(10)); clearance truth on a
+        # dense sampling (50 points per segment: a few micrometres from the continuous minimum).
+        self.sense_sigmas = np.asarray(self.robot.backbone_sigmas(10), dtype=np.float64)
+        self.sense_radii = radii[np.minimum(np.floor(self.sense_sigmas).astype(int), self.n - 1)]
+        self.dense_sigmas = np.asarray(self.robot.backbone_sigmas(50), dtype=np.float64)
+        self.dense_radii = radii[np.minimum(np.floor(self.dense_sigmas).astype(int), self.n - 1)]
+        self.k = 0
+        self.record = record
+        self.rec: dict[str, list[Any]] = {k: [] for k in ("t", "q_true", "commands", "measurements", "tips_true",
+                                                          "goals", "spheres", "clearance", "tip_error")}
+        self._min_clear = math.inf
+        self._len_max = 0.0
+        self._len_sum = 0.0
+        self._path = 0.0
+        self._last_tip: np.ndarray | None = None
+        self._tip_error = math.nan
+        self.missed = 0
+        self.finished = False
+        self._obs = self._goal = self._tips = None
+
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    # ----------------------------------------------------------------------------- one tick
+
+    def observe(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What the robot's sensors report at the current tick.
+
+        Returns:
+            y: (N, 3) tip readings [m], NaN rows missing (noise, dropout, outliers per [sensor]).
+            seen: (K', 4) sensed spheres, or (M, 3) sensed surface points for the points model.
+            goal: (3,) active goal [m].
+            spheres: (K, 4) ground-truth spheres.
+        """
+        t = self.t
+        tips = np.asarray(self.robot.tips(self.q), dtype=np.float64)
+        s = self.sensor
+        n = self.n
+        u = self.rng.random((n, 2))
+        e = self.rng.standard_normal((n, 3))
+        o = self.rng.standard_normal((n, 3))
+        y = tips + e * s["noise"] + (u[:, 1:2] < s["outlier_rate"]) * o * s["outlier_scale"]
+        y[u[:, 0] < s["dropout"]] = np.nan
+        spheres = obstacle_centers(self.obstacles, t)
+        seen = self._sense(spheres)
+        goal, _ = self.goals.target(t)
+        self._obs, self._goal, self._tips, self._y = spheres, goal, tips, y
+        return y, seen, goal, spheres
+
+    def _sense(self, spheres: np.ndarray) -> np.ndarray:
+        s = self.sensor
+        rng_ = float(s["obstacle_range"])
+        body = np.asarray(self.robot.position(self.q, self.sense_sigmas), dtype=np.float64)
+
+        def clearance(x: np.ndarray) -> np.ndarray:  # (P, 3) -> (P,) min over body surface
+            d = np.linalg.norm(x[:, None, :] - body[None, :, :], axis=2) - self.sense_radii[None, :]
+            return d.min(axis=1)
+
+        if len(spheres) == 0:
+            return np.zeros((0, 3 if self.points_model else 4))
+        vis = clearance(spheres[:, :3]) - spheres[:, 3] <= rng_
+        noise = float(s["obstacle_noise"])
+        if not self.points_model:
+            seen = spheres[vis].copy()
+            if noise > 0:
+                seen[:, :3] += self.rng.standard_normal((len(seen), 3)) * noise
+            return seen
+        sv = spheres[vis]
+        pts = (sv[:, None, :3] + self.unit[None, :, :] * sv[:, None, 3:4]).reshape(-1, 3)
+        pts = pts[clearance(pts) <= rng_] if len(pts) else pts
+        if noise > 0 and len(pts):
+            pts = pts + self.rng.standard_normal(pts.shape) * noise
+        return pts
+
+    def apply(self, u: np.ndarray | None) -> None:
+        """Records the tick, advances the goals and integrates ``u`` (3N,) [m/s] over dt
+        (``None``: no command arrived, zero rates), clamped to the rate and tendon limits."""
+        t = self.t
+        if u is None:
+            self.missed += 1
+            u = np.zeros(3 * self.n)
+        u = np.clip(np.nan_to_num(np.asarray(u, dtype=np.float64), nan=0.0), -self.rate_limits, self.rate_limits)
+        tips, goal, spheres = self._tips, self._goal, self._obs
+        assert tips is not None and goal is not None and spheres is not None, "observe() before apply()"
+        tip = tips[-1]
+        tip_error = float(np.linalg.norm(tip - goal))
+        clear = self.clearance(self.q, spheres)
+        self._min_clear = min(self._min_clear, clear)
+        dev = np.abs(np.asarray(self.robot.arc_lengths(self.q), dtype=np.float64) - self.lengths)
+        self._len_max = max(self._len_max, float(dev.max()))
+        self._len_sum += float(dev.sum())
+        if self._last_tip is not None:
+            self._path += float(np.linalg.norm(tip - self._last_tip))
+        self._last_tip = tip
+        self._tip_error = tip_error
+        if self.record:
+            for key, v in (("t", t), ("q_true", self.q.copy()), ("commands", u), ("measurements", self._y),
+                           ("tips_true", tips), ("goals", goal), ("spheres", spheres), ("clearance", clear),
+                           ("tip_error", tip_error)):
+                self.rec[key].append(v)
+        self.goals.advance(t, tip_error, self.tolerance)
+        self.k += 1
+        if self.d.get("stop_at_goal") and self.goals.finished(t):
+            self.finished = True
+            return
+        self.q = np.clip(self.q + self.dt * u, self.limits[:, 0], self.limits[:, 1])
+
+    def clearance(self, q: np.ndarray, spheres: np.ndarray) -> float:
+        """Min over the body of (distance from backbone to sphere surface) - body radius [m];
+        +inf without spheres."""
+        if len(spheres) == 0:
+            return math.inf
+        body = np.asarray(self.robot.position(q, self.dense_sigmas), dtype=np.float64)
+        d = np.linalg.norm(body[:, None, :] - spheres[None, :, :3], axis=2) - spheres[None, :, 3] - self.dense_radii[:, None]
+        return float(d.min())
+
+    # ------------------------------------------------------------------------------ results
+
+    def metrics(self) -> dict[str, Any]:
+        """The metrics of DESIGN.md that the plant side can judge (on the true state)."""
+        position_goals = sum(1 for g in self.goals.goals if g.get("position") is not None)
+        reached_list = self.goals.reached
+        goals_reached = sum(1 for r in reached_list if r is not None)
+        reached = position_goals > 0 and goals_reached == position_goals
+        ticks = self.k
+        return {
+            "seed": self.seed,
+            "ticks": ticks,
+            "duration": (ticks - 1) * self.dt if ticks else 0.0,
+            "collided": self._min_clear < 0.0,
+            "min_clearance": self._min_clear,
+            "reached": reached,
+            "goals_reached": goals_reached,
+            "position_goals": position_goals,
+            "time_to_goal": next((r for r in reversed(reached_list) if r is not None), None) if reached else None,
+            "final_tip_error": self._tip_error,
+            "path_length": self._path,
+            "max_length_change": self._len_max,
+            "mean_length_change": self._len_sum / max(ticks * self.n, 1),
+            "missed_commands": self.missed,
+        }
