@@ -15,6 +15,8 @@ Commands:
     parse and validate a scenario file; prints ``OK`` and a summary.
 ``continuum-nav bench ...``
     the benchmark suite (when :mod:`continuum_nav.bench` is available).
+``continuum-nav ros navigator|sim [SCENARIO|FILE] [--ros-args ...]``
+    the ROS 2 navigator node and a simulated robot node (extra ``[ros]``; :mod:`continuum_nav.ros`).
 
 Exit status: 0 on success; 2 for a bad scenario file, scenario name or option (one line on
 stderr naming the file, the key and what was expected; no traceback); 1 when a run or an output
@@ -394,6 +396,11 @@ except ImportError:  # pragma: no cover - optional
 else:
     bench_command = _bench
     app.command("bench")(_bench)
+
+# The ROS 2 nodes (extra [ros]): `continuum-nav ros navigator|sim`; rclpy loads only when one runs.
+from .ros.cli import ros_app as _ros_app  # noqa: E402
+
+app.add_typer(_ros_app, name="ros")
 
 
 def main() -> None:
