@@ -79,7 +79,8 @@ def _start(node_name: str, ros_args: list[str], scenario: Any) -> tuple[Any, Any
         msg = " ".join(str(e).split())
         raise _fail(f"--ros-args: {msg.split(', at ')[0]}")
     node = Node(node_name, allow_undeclared_parameters=True, automatically_declare_parameters_from_overrides=True)
-    params = {name: p.value for name, p in node.get_parameters_by_prefix("").items()}
+    declared: dict[str, Any] = node.get_parameters_by_prefix("")  # name -> rclpy Parameter
+    params = {name: p.value for name, p in declared.items()}
     try:
         settings, overrides = split_parameters(params)
         scenario = apply_overrides(scenario, overrides)

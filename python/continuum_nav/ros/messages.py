@@ -247,7 +247,7 @@ def goal_from_point(msg: PointStamped, frame: str = "world") -> tuple[np.ndarray
     return g, (stamp_to_seconds(s) if (s.sec or s.nanosec) else None)
 
 
-def point_stamped(p: Sequence[float], stamp: Time, frame: str = "world") -> PointStamped:
+def point_stamped(p: Sequence[float] | np.ndarray, stamp: Time, frame: str = "world") -> PointStamped:
     msg = PointStamped()
     msg.header.stamp = stamp
     msg.header.frame_id = frame

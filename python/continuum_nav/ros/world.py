@@ -182,7 +182,10 @@ class World:
         self._tip_error = math.nan
         self.missed = 0
         self.finished = False
-        self._obs = self._goal = self._tips = None
+        self._obs: np.ndarray | None = None
+        self._goal: np.ndarray | None = None
+        self._tips: np.ndarray | None = None
+        self._y: np.ndarray | None = None
 
     @property
     def t(self) -> float:
