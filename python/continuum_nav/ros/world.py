@@ -3,8 +3,8 @@ obstacle motion, goal sequence and metrics, as ``cn.simulate`` runs them in Rust
 
 This is a slow path by necessity: over DDS the loop is split between two processes, so the
 plant side steps once per tick in Python. It is vectorised with numpy per tick and calls Rust
-for the kinematics (``Robot.tips``, ``Robot.position``, ``Robot.arc_lengths``); the only
-per-obstacle Python loop is :func:`obstacle_center` (K spheres, a few per scenario).
+for the kinematics (``Robot.tips``, ``Robot.position``, ``Robot.arc_lengths``), the obstacle
+motion (``spheres_at``) and the body clearance (``clearance``).
 The random draws follow the scenario's sensor table but not Rust's generator, so a run matches
 ``cn.simulate`` statistically, not bit for bit.
 """
@@ -16,55 +16,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["GoalSequence", "World", "fibonacci_sphere", "obstacle_center", "obstacle_centers"]
+from .. import _core
 
-
-def obstacle_center(o: dict[str, Any], t: float) -> np.ndarray:
-    """Centre (3,) [m] at time t [s] of a scenario obstacle (an ``[[obstacles]]`` table as in
-    ``Scenario.to_dict``): static, along ``waypoints`` at ``speed`` (``path`` once / loop /
-    pingpong), or on a ``sinusoid``; motion starts at ``start``.
-
-    A port of the Rust ``simulation::obstacle_center`` (no Python binding of it exists yet); the
-    tests check it against the sphere centres that ``cn.simulate`` records.
-    """
-    c = np.asarray(o["center"], dtype=np.float64)
-    tau = max(t - float(o.get("start", 0.0)), 0.0)
-    sn = o.get("sinusoid")
-    if sn:
-        ph = float(sn.get("phase", 0.0))
-        w = math.sin(2.0 * math.pi * tau / float(sn["period"]) + ph) - math.sin(ph)
-        return c + np.asarray(sn["amplitude"], dtype=np.float64) * w
-    wps = o.get("waypoints") or []
-    if not wps:
-        return c
-    mode = o.get("path", "once")
-    pts = np.vstack([c, np.asarray(wps, dtype=np.float64)] + ([c] if mode == "loop" else []))
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    total = float(seg.sum())
-    if total <= 0.0:
-        return c
-    d = float(o.get("speed") or 0.0) * tau
-    if mode == "once":
-        d = min(d, total)
-    elif mode == "loop":
-        d = d % total
-    else:  # pingpong
-        d = d % (2.0 * total)
-        if d > total:
-            d = 2.0 * total - d
-    for k, length in enumerate(seg):
-        if d <= length or k == len(seg) - 1:
-            f = min(d / length, 1.0) if length > 0 else 0.0
-            return pts[k] + (pts[k + 1] - pts[k]) * f
-        d -= length
-    return pts[-1]  # pragma: no cover - the loop always returns
+__all__ = ["GoalSequence", "World", "fibonacci_sphere", "obstacle_centers"]
 
 
 def obstacle_centers(obstacles: list[dict[str, Any]], t: float) -> np.ndarray:
-    """(K, 4) spheres x, y, z, r [m] of all scenario obstacles at time t."""
+    """(K, 4) spheres x, y, z, r [m] of all scenario obstacles at time t (the core's obstacle
+    motion, the same as ``cn.simulate``)."""
     if not obstacles:
         return np.zeros((0, 4))
-    return np.array([[*obstacle_center(o, t), float(o["radius"])] for o in obstacles], dtype=np.float64)
+    return np.asarray(_core.spheres_at(obstacles, [float(t)]), dtype=np.float64)[0]
 
 
 def fibonacci_sphere(n: int) -> np.ndarray:
@@ -164,12 +126,9 @@ class World:
         self.obstacles = self.d.get("obstacles") or []
         self.goals = GoalSequence(self.d["goals"])
         radii = np.asarray(self.robot.radii, dtype=np.float64)
-        # Obstacle sensor on the body (as in Rust: backbone_sigmas(10)); clearance truth on a
-        # dense sampling (50 points per segment: a few micrometres from the continuous minimum).
+        # Obstacle sensor on the body (as in Rust: backbone_sigmas(10)).
         self.sense_sigmas = np.asarray(self.robot.backbone_sigmas(10), dtype=np.float64)
         self.sense_radii = radii[np.minimum(np.floor(self.sense_sigmas).astype(int), self.n - 1)]
-        self.dense_sigmas = np.asarray(self.robot.backbone_sigmas(50), dtype=np.float64)
-        self.dense_radii = radii[np.minimum(np.floor(self.dense_sigmas).astype(int), self.n - 1)]
         self.k = 0
         self.record = record
         self.rec: dict[str, list[Any]] = {k: [] for k in ("t", "q_true", "commands", "measurements", "tips_true",
@@ -280,9 +239,8 @@ class World:
         +inf without spheres."""
         if len(spheres) == 0:
             return math.inf
-        body = np.asarray(self.robot.position(q, self.dense_sigmas), dtype=np.float64)
-        d = np.linalg.norm(body[:, None, :] - spheres[None, :, :3], axis=2) - spheres[None, :, 3] - self.dense_radii[:, None]
-        return float(d.min())
+        # The core's clearance: sampled and refined on the continuous backbone, as in cn.simulate.
+        return float(_core.clearance(self.robot, q, spheres))
 
     # ------------------------------------------------------------------------------ results
 
