@@ -9,12 +9,14 @@ Runs go through a local process pool (``workers``) or Dask distributed (``schedu
 same rows either way (apart from :data:`TIMING_COLUMNS`).
 """
 
-from .families import FAMILIES, Case, GenerationError, family_of, generate, generate_cases, make_case
+from .families import ALL_FAMILIES, FAMILIES, HARD_FAMILIES, Case, GenerationError, family_of, generate, generate_cases, make_case
 from .runner import METHODS, ROW_COLUMNS, TIMING_COLUMNS, run_case, run_cases, sort_rows, timed_run, without_timing
 from .summary import SUMMARY_COLUMNS, markdown_table, summarize, write_outputs
 
 __all__ = [
+    "ALL_FAMILIES",
     "FAMILIES",
+    "HARD_FAMILIES",
     "METHODS",
     "ROW_COLUMNS",
     "SUMMARY_COLUMNS",

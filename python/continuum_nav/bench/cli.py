@@ -17,7 +17,7 @@ from rich.console import Console
 
 from .._core import Scenario
 from ..console import PROG
-from .families import FAMILIES, GenerationError, generate
+from .families import ALL_FAMILIES, FAMILIES, HARD_FAMILIES, GenerationError, generate
 from .runner import METHODS, timed_run
 from .summary import rich_table, summarize, write_outputs
 
@@ -31,12 +31,14 @@ def _fail(message: str, code: int = 2) -> typer.Exit:
 def parse_families(family: str) -> list[str]:
     """``all``, one family or a comma-separated list -> family names (ValueError when unknown)."""
     names = [f.strip() for f in family.split(",") if f.strip()]
-    if names == ["all"]:
-        return list(FAMILIES)
-    bad = [f for f in names if f not in FAMILIES]
-    if bad or not names:
-        raise ValueError(f"unknown family {', '.join(map(repr, bad)) or repr(family)}; expected 'all' or one of {', '.join(FAMILIES)}")
-    return names
+    groups = {"all": ALL_FAMILIES, "chapter": FAMILIES, "hard": HARD_FAMILIES}
+    expanded = [x for f in names for x in groups.get(f, (f,))]
+    bad = [f for f in expanded if f not in ALL_FAMILIES]
+    if bad or not expanded:
+        raise ValueError(
+            f"unknown family {', '.join(map(repr, bad)) or repr(family)}; expected 'all', 'chapter', 'hard' or one of {', '.join(ALL_FAMILIES)}"
+        )
+    return list(dict.fromkeys(expanded))
 
 
 def parse_methods(methods: str) -> list[str]:

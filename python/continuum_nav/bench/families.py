@@ -511,13 +511,17 @@ def generate(family: str, n: int, seed: int = 0, *, duration: float | None = Non
         plain dicts accepted by ``continuum_nav.Scenario.from_dict`` (start straight, one goal,
         ``stop_at_goal = true``, dt = 0.01 s, duration 8-15 s).
     """
+    if family in HARD_FAMILIES:
+        if duration is not None:
+            raise ValueError("duration: the hard families size their own runs (hold after reaching)")
+        return generate_hard(family, n, seed)
     return [c.scenario for c in generate_cases(family, n, seed, duration=duration)]
 
 
 def family_of(case: dict[str, Any]) -> str:
     """The family of a generated case (from its name), or its name for any other scenario."""
     name = str(case.get("name", ""))
-    for f in sorted(FAMILIES, key=len, reverse=True):
+    for f in sorted(ALL_FAMILIES, key=len, reverse=True):
         if name.startswith(f + "-"):
             return f
     return name or "custom"
@@ -526,3 +530,10 @@ def family_of(case: dict[str, Any]) -> str:
 def clearance(robot, q: np.ndarray, spheres: np.ndarray) -> float:
     """Least body clearance [m] of tendon state q (3N,) against spheres (K, 4) rows (x, y, z, r)."""
     return _Body(robot).clearance(q, spheres)
+
+
+# The hard families build on the helpers above (imported last: hard.py imports this module).
+from .hard import HARD_FAMILIES, generate_hard  # noqa: E402
+
+#: Every family: the original six, then the hard ones.
+ALL_FAMILIES: tuple[str, ...] = FAMILIES + HARD_FAMILIES

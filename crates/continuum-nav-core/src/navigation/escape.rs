@@ -31,13 +31,15 @@ pub struct Escape {
     best_error: f64,
     since_best: usize,
     target: Option<Vec<f64>>,
+    /// Later waypoints of the plan (a via state's successor), tracked after `target`.
+    then: Option<Vec<f64>>,
     /// Plans made so far (for logs and tests).
     pub plans: usize,
 }
 
 impl Default for Escape {
     fn default() -> Self {
-        Escape { rng: 0x9E37_79B9_7F4A_7C15, best_error: f64::INFINITY, since_best: 0, target: None, plans: 0 }
+        Escape { rng: 0x9E37_79B9_7F4A_7C15, best_error: f64::INFINITY, since_best: 0, target: None, then: None, plans: 0 }
     }
 }
 
@@ -47,6 +49,7 @@ impl Escape {
         self.best_error = f64::INFINITY;
         self.since_best = 0;
         self.target = None;
+        self.then = None;
     }
 
     fn uniform(&mut self) -> f64 {
@@ -68,50 +71,84 @@ impl Escape {
         }
         if let Some(t) = &self.target {
             let dist: f64 = t.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
-            // Reached the target configuration (or the goal itself): back to the reactive field.
-            if dist < 2e-4 || tip_error < NEAR_GOAL {
+            // Reached the target configuration: on to the next waypoint, or (at the last one, or
+            // near the goal) back to the reactive field.
+            if tip_error < NEAR_GOAL {
                 self.target = None;
+                self.then = None;
+            } else if dist < 2e-4 {
+                self.target = self.then.take();
             }
         }
         if self.since_best >= STALL_TICKS && tip_error > NEAR_GOAL {
             self.since_best = 0;
             self.best_error = tip_error;
             self.plans += 1;
-            self.target = self.plan(robot, q, goal, obstacles, clear);
+            let (target, then) = match self.plan(robot, q, goal, obstacles, clear) {
+                Some(path) => path,
+                None => (None, None),
+            };
+            self.target = target;
+            self.then = then;
         }
         self.target.as_deref()
     }
 
-    fn plan(&mut self, robot: &Robot, q: &[f64], goal: &Vector3<f64>, obstacles: &Obstacles, clear: f64) -> Option<Vec<f64>> {
+    /// A clear tendon-space path to a goal configuration: straight (`(sol, None)`), or through a
+    /// via state (`(via, Some(sol))`) when no straight segment is clear.
+    #[allow(clippy::type_complexity)]
+    fn plan(&mut self, robot: &Robot, q: &[f64], goal: &Vector3<f64>, obstacles: &Obstacles, clear: f64) -> Option<(Option<Vec<f64>>, Option<Vec<f64>>)> {
         let limits: Vec<(f64, f64)> = robot.segments().iter().flat_map(|s| [(s.tendon_min, s.tendon_max); 3]).collect();
         let sigmas = robot.backbone_sigmas(10);
         let clearance = |x: &[f64]| -> f64 {
             let frames = robot.frames(x, false);
             closest_contacts(robot, &frames, obstacles, &sigmas, false).iter().map(|c| c.clearance).fold(f64::INFINITY, f64::min)
         };
-        let mut best: Option<(f64, Vec<f64>)> = None;
-        for k in 0..SAMPLES {
-            // The first start is the current state (the nearest solution); the rest are random.
-            let start: Vec<f64> = if k == 0 {
-                q.to_vec()
-            } else {
-                limits.iter().map(|(lo, hi)| lo + (hi - lo) * (0.2 + 0.6 * self.uniform())).collect()
-            };
-            let Some(sol) = solve_ik(robot, &start, goal, &limits) else { continue };
-            let dist: f64 = sol.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
-            if best.as_ref().is_some_and(|(d, _)| *d <= dist) || clearance(&sol) < clear {
-                continue;
-            }
-            let free = (1..=SEGMENT_CHECKS).all(|i| {
+        let segment_free = |a: &[f64], b: &[f64]| {
+            (1..=SEGMENT_CHECKS).all(|i| {
                 let s = i as f64 / SEGMENT_CHECKS as f64;
-                let x: Vec<f64> = q.iter().zip(&sol).map(|(a, b)| a + s * (b - a)).collect();
+                let x: Vec<f64> = a.iter().zip(b).map(|(a, b)| a + s * (b - a)).collect();
                 clearance(&x) >= clear
-            });
-            if free {
-                best = Some((dist, sol));
+            })
+        };
+        let dist = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+        // Goal configurations: the first from the current state (the nearest), the rest random.
+        let mut solutions: Vec<Vec<f64>> = Vec::new();
+        for k in 0..SAMPLES {
+            let start: Vec<f64> = if k == 0 { q.to_vec() } else { self.random_state(&limits) };
+            if let Some(sol) = solve_ik(robot, &start, goal, &limits) {
+                if clearance(&sol) >= clear {
+                    solutions.push(sol);
+                }
             }
         }
-        best.map(|(_, s)| s)
+        solutions.sort_by(|a, b| dist(a, q).total_cmp(&dist(b, q)));
+        if let Some(sol) = solutions.iter().find(|s| segment_free(q, s)) {
+            return Some((Some(sol.clone()), None));
+        }
+        // Through a via state: the shortest two-leg path whose legs are both clear.
+        let mut best: Option<(f64, Vec<f64>, Vec<f64>)> = None;
+        for _ in 0..SAMPLES {
+            let via = self.random_state(&limits);
+            if clearance(&via) < clear || !segment_free(q, &via) {
+                continue;
+            }
+            for sol in &solutions {
+                let length = dist(q, &via) + dist(&via, sol);
+                if best.as_ref().is_some_and(|(l, _, _)| *l <= length) {
+                    continue;
+                }
+                if segment_free(&via, sol) {
+                    best = Some((length, via.clone(), sol.clone()));
+                    break;
+                }
+            }
+        }
+        best.map(|(_, via, sol)| (Some(via), Some(sol)))
+    }
+
+    fn random_state(&mut self, limits: &[(f64, f64)]) -> Vec<f64> {
+        limits.iter().map(|(lo, hi)| lo + (hi - lo) * (0.2 + 0.6 * self.uniform())).collect()
     }
 }
 
@@ -176,7 +213,7 @@ mod tests {
         let g = r.pose(&[-0.006, 0.003, 0.003, -0.006, 0.003, 0.003, 0.0, 0.0, 0.0], 3.0).unwrap().p;
         let obs = Obstacles { spheres: vec![crate::obstacles::Sphere::new(Vector3::new(0.05, 0.0, 0.2), 0.02)], points: vec![] };
         let mut esc = Escape::default();
-        if let Some(t) = esc.plan(&r, &q, &g, &obs, 0.003) {
+        if let Some((Some(t), None)) = esc.plan(&r, &q, &g, &obs, 0.003) {
             for i in 0..=20 {
                 let s = i as f64 / 20.0;
                 let x: Vec<f64> = q.iter().zip(&t).map(|(a, b)| a + s * (b - a)).collect();

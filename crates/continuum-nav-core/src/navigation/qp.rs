@@ -7,11 +7,10 @@
 //!          lo <= u <= hi                         (tendon rate and length box)
 //! ```
 //!
-//! The slacks make the program feasible for every input (u = 0 is in the box); with the exact
-//! (L1) penalty `rho` far above the rows' multipliers, the slacks stay zero whenever the barriers
-//! can hold together, so the solution is then the hard-constrained one. A positive slack means
-//! the barriers could not all hold: the command is the least-violating one and the outcome says
-//! so. An interior-point method starts from its own central point, so there is no warm start; the
+//! The hard program (no slacks) is solved first. When the barriers cannot hold together the
+//! solver says so, and the program with slacks is solved instead: it is feasible for every input
+//! (u = 0 is in the box), and with the exact (L1) penalty `rho` the command is the
+//! least-violating one; the outcome says so. An interior-point method starts from its own central point, so there is no warm start; the
 //! program is small (3N + rows variables) and solved from scratch each tick.
 
 use clarabel::algebra::CscMatrix;
@@ -52,35 +51,57 @@ pub fn filter(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)]) -> QpOutcome {
     }
     // Scale rates by the largest box extent so that the variables are O(1) for the solver.
     let scale = bx.iter().map(|(lo, hi)| lo.abs().max(hi.abs())).fold(0.0, f64::max).max(1e-12);
-    let nv = n + m;
+    // The hard program first (the common case); the slack program only when it is infeasible.
+    let x = match solve(&nominal, rows, bx, scale, false) {
+        Some(x) => x,
+        None => match solve(&nominal, rows, bx, scale, true) {
+            Some(x) => x,
+            None => return stop(u, bx, m),
+        },
+    };
+    for ((o, v), (lo, hi)) in u.iter_mut().zip(&x[..n]).zip(bx) {
+        *o = (v * scale).clamp(*lo, *hi);
+    }
+    let slack = x[n..].iter().copied().fold(0.0, f64::max);
+    let violation = rows.iter().map(|r| (dot(&r.a, u) - r.bound).max(0.0)).fold(0.0, f64::max);
+    QpOutcome { filtered: true, infeasible: slack > SLACK_TOL, failed: false, rows: m, violation }
+}
+
+/// Solves the scaled program (`v = u / scale`); with `slacks`, the exact-penalty form that is
+/// feasible for every input. `None` when the solver reports anything but a solution.
+fn solve(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)], scale: f64, slacks: bool) -> Option<Vec<f64>> {
+    let n = nominal.len();
+    let m = rows.len();
+    let ns = if slacks { m } else { 0 };
+    let nv = n + ns;
     // P = diag(2 for u, 0 for s) (upper triangle), q = (-2 u_nom / scale, rho).
     let p = CscMatrix::new(nv, nv, (0..=nv).map(|k| k.min(n)).collect(), (0..n).collect(), vec![2.0; n]);
     let mut q: Vec<f64> = nominal.iter().map(|v| -2.0 * v / scale).collect();
-    q.extend(std::iter::repeat_n(RHO, m));
-    // Rows: m barriers (normalised), m slack signs, n upper and n lower box bounds.
-    let mut dense = vec![vec![0.0; nv]; 2 * m + 2 * n];
-    let mut b = vec![0.0; 2 * m + 2 * n];
+    q.extend(std::iter::repeat_n(RHO, ns));
+    // Rows: m barriers (normalised), the slack signs, n upper and n lower box bounds.
+    let nr = m + ns + 2 * n;
+    let mut dense = vec![0.0; nr * nv];
+    let mut b = vec![0.0; nr];
     for (i, r) in rows.iter().enumerate() {
         let norm = r.aa.sqrt().max(1e-300);
         for k in 0..n {
-            dense[i][k] = r.a[k] * scale / norm;
+            dense[i * nv + k] = r.a[k] * scale / norm;
         }
-        dense[i][n + i] = -1.0;
         b[i] = r.bound / norm;
-        dense[m + i][n + i] = -1.0;
+        if slacks {
+            dense[i * nv + n + i] = -1.0;
+            dense[(m + i) * nv + n + i] = -1.0;
+        }
     }
     for (k, (lo, hi)) in bx.iter().enumerate() {
-        dense[2 * m + k][k] = 1.0;
-        b[2 * m + k] = hi / scale;
-        dense[2 * m + n + k][k] = -1.0;
-        b[2 * m + n + k] = -lo / scale;
+        dense[(m + ns + k) * nv + k] = 1.0;
+        b[m + ns + k] = hi / scale;
+        dense[(m + ns + n + k) * nv + k] = -1.0;
+        b[m + ns + n + k] = -lo / scale;
     }
-    let a = csc(&dense, nv);
-    let cones = [NonnegativeConeT(2 * m + 2 * n)];
-    let settings = match DefaultSettingsBuilder::default().verbose(false).max_iter(100).build() {
-        Ok(s) => s,
-        Err(_) => return stop(u, bx, m),
-    };
+    let a = csc(&dense, nr, nv);
+    let cones = [NonnegativeConeT(nr)];
+    let settings = DefaultSettingsBuilder::default().verbose(false).max_iter(60).equilibrate_enable(false).build().ok()?;
     // Clarabel 0.10 checks the problem's dimensions with assertions; the data above is consistent
     // by construction, and a panic would still be caught here rather than cross the FFI.
     let solved = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -88,19 +109,10 @@ pub fn filter(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)]) -> QpOutcome {
         solver.solve();
         (solver.solution.status, solver.solution.x)
     }));
-    let x = match solved {
-        Ok((SolverStatus::Solved | SolverStatus::AlmostSolved, x)) => x,
-        _ => return stop(u, bx, m),
-    };
-    if x.iter().any(|v| !v.is_finite()) {
-        return stop(u, bx, m);
+    match solved {
+        Ok((SolverStatus::Solved | SolverStatus::AlmostSolved, x)) if x.iter().all(|v| v.is_finite()) => Some(x),
+        _ => None,
     }
-    for ((o, v), (lo, hi)) in u.iter_mut().zip(&x[..n]).zip(bx) {
-        *o = (v * scale).clamp(*lo, *hi);
-    }
-    let slack = x[n..].iter().copied().fold(0.0, f64::max);
-    let violation = rows.iter().map(|r| (dot(&r.a, u) - r.bound).max(0.0)).fold(0.0, f64::max);
-    QpOutcome { filtered: true, infeasible: slack > SLACK_TOL, failed: false, rows: m, violation }
 }
 
 /// The defined fallback when the solver cannot answer: stop (zero rates, inside the box).
@@ -116,21 +128,22 @@ fn dot(a: &[f64], u: &[f64]) -> f64 {
 }
 
 /// A dense row-major matrix (rows x cols) in compressed sparse columns, zeros dropped.
-fn csc(dense: &[Vec<f64>], cols: usize) -> CscMatrix<f64> {
+fn csc(dense: &[f64], rows: usize, cols: usize) -> CscMatrix<f64> {
     let mut colptr = Vec::with_capacity(cols + 1);
     let mut rowval = Vec::new();
     let mut nzval = Vec::new();
     colptr.push(0);
     for c in 0..cols {
-        for (r, row) in dense.iter().enumerate() {
-            if row[c] != 0.0 {
+        for r in 0..rows {
+            let v = dense[r * cols + c];
+            if v != 0.0 {
                 rowval.push(r);
-                nzval.push(row[c]);
+                nzval.push(v);
             }
         }
         colptr.push(rowval.len());
     }
-    CscMatrix::new(dense.len(), cols, colptr, rowval, nzval)
+    CscMatrix::new(rows, cols, colptr, rowval, nzval)
 }
 
 #[cfg(test)]
