@@ -15,6 +15,8 @@ Commands:
     parse and validate a scenario file; prints ``OK`` and a summary.
 ``continuum-nav bench ...``
     the benchmark suite (when :mod:`continuum_nav.bench` is available).
+``continuum-nav view SCENARIO|FILE|RUN_DIR [--port P] [--host H]`` / ``continuum-nav view --bench DIR``
+    interactive 3D view in the browser (:mod:`continuum_nav.view.command`; needs viser).
 
 Exit status: 0 on success; 2 for a bad scenario file, scenario name or option (one line on
 stderr naming the file, the key and what was expected; no traceback); 1 when a run or an output
@@ -394,6 +396,16 @@ except ImportError:  # pragma: no cover - optional
 else:
     bench_command = _bench
     app.command("bench")(_bench)
+
+
+view_command: Optional[Callable[..., Any]]
+try:  # the 3D view lives in its own subpackage (viser is imported only when it runs)
+    from .view.command import view_command as _view
+except ImportError:  # pragma: no cover - optional
+    view_command = None
+else:
+    view_command = _view
+    app.command("view")(_view)
 
 
 def main() -> None:
