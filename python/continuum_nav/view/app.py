@@ -27,6 +27,10 @@ __all__ = ["Viewer", "open_live", "open_replay", "open_bench", "FPS", "MAX_TICKS
 FPS = 30.0
 #: Most ticks simulated per frame (keeps the page responsive at high speed).
 MAX_TICKS_PER_FRAME = 200
+#: A frame never simulates more wall-clock time than this many frame periods: when the machine
+#: cannot keep up, the simulation runs slower than asked instead of the frame rate collapsing
+#: (catching up would make the next frame slower still).
+MAX_CATCH_UP = 1.5
 #: Plots are refreshed every this many frames.
 PLOT_EVERY = 5
 METHODS = ("electric", "magnetic", "none")
@@ -52,6 +56,7 @@ class Viewer:
         self._stop = threading.Event()
         self.frames = 0
         self.frame_times: list[float] = []
+        self._stamps: list[float] = []
 
     @property
     def url(self) -> str:
@@ -64,6 +69,10 @@ class Viewer:
         t0 = time.perf_counter()
         f = self._step(wall_dt)
         self.drawer.draw(f, self._cloud(f))
+        self._stamps.append(t0)
+        if len(self._stamps) > 30:
+            del self._stamps[0]
+        self.panel.fps = (len(self._stamps) - 1) / (self._stamps[-1] - self._stamps[0]) if len(self._stamps) > 1 else 0.0
         self.panel.refresh(f, plots=self.frames % PLOT_EVERY == 0)
         self.frames += 1
         cost = time.perf_counter() - t0
@@ -78,7 +87,7 @@ class Viewer:
         last = time.perf_counter()
         while not self._stop.is_set():
             now = time.perf_counter()
-            self.render(min(now - last, 0.25))
+            self.render(min(now - last, MAX_CATCH_UP * period))
             last = now
             spare = period - (time.perf_counter() - now)
             if spare > 0:

@@ -231,15 +231,21 @@ class LiveLoop:
         c = info.get("contact")
         return float(c["clearance"]) if c is not None else float("inf")
 
+    def _clearance_to(self, x: np.ndarray, body: np.ndarray) -> np.ndarray:
+        """(P,) least distance of points x (P, 3) to the body surface sampled at ``body`` (M, 3)."""
+        # |x - b|^2 = |x|^2 + |b|^2 - 2 x.b: one matrix product instead of a (P, M, 3) temporary
+        sq = (x * x).sum(1)[:, None] + (body * body).sum(1)[None, :] - 2.0 * (x @ body.T)
+        return (np.sqrt(np.maximum(sq, 0.0)) - self._sig_r[None, :]).min(axis=1)
+
     def _sense(self, body: np.ndarray, spheres: np.ndarray) -> Any:
         """What the range-limited obstacle sensor reports (Spheres, PointCloud or None)."""
         rng_ = self.sensor["obstacle_range"]
         noise = self.sensor["obstacle_noise"]
+        self.cloud = np.zeros((0, 3))
         if spheres.shape[0] == 0:
-            self.cloud = np.zeros((0, 3))
             return None
-        dist = np.linalg.norm(spheres[:, None, :3] - body[None, :, :], axis=-1) - self._sig_r[None, :]
-        near = dist.min(axis=1) - spheres[:, 3] <= rng_
+        centre = self._clearance_to(spheres[:, :3], body)
+        near = centre - spheres[:, 3] <= rng_
         c = spheres[:, :3]
         if noise > 0:
             c = c + self.rng.standard_normal(c.shape) * noise
@@ -249,14 +255,17 @@ class LiveLoop:
             self._vel = self._vel * _VEL_SMOOTHING + raw * (1.0 - _VEL_SMOOTHING)
         self._prev_c = c.copy()
         if not near.any():
-            self.cloud = np.zeros((0, 3))
             return None
         if not self.point_model:
-            self.cloud = np.zeros((0, 3))
             return self._cn.Spheres(np.column_stack([c[near], spheres[near, 3]]), self._vel[near])
-        pts = (spheres[near, None, :3] + self._unit[None] * spheres[near, 3, None, None]).reshape(-1, 3)
-        d = (np.linalg.norm(pts[:, None, :] - body[None, :, :], axis=-1) - self._sig_r[None, :]).min(axis=1)
-        pts = pts[d <= rng_]
+        parts = []
+        for k in np.flatnonzero(near):
+            pts = spheres[k, :3] + self._unit * spheres[k, 3]
+            # a sphere wholly within range needs no per-point test
+            if centre[k] + spheres[k, 3] > rng_:
+                pts = pts[self._clearance_to(pts, body) <= rng_]
+            parts.append(pts)
+        pts = np.concatenate(parts)
         if noise > 0:
             pts = pts + self.rng.standard_normal(pts.shape) * noise
         self.cloud = pts

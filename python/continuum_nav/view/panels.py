@@ -26,7 +26,7 @@ PLOT_POINTS = 300
 _TENDON_COLOURS = ("#e6550d", "#fd8d3c", "#fdae6b", "#31a354", "#74c476", "#a1d99b", "#3182bd", "#6baed6", "#9ecae1")
 
 
-def status_markdown(f: Frame, method: str, extra: str = "") -> str:
+def status_markdown(f: Frame, method: str, extra: str = "", fps: float = 0.0) -> str:
     """The status lines under the controls (time, estimator, clearance, tip error, filter)."""
     clr = "none" if not math.isfinite(f.clearance) else f"{f.clearance * 1e3:.1f} mm"
     filt = "active" if (f.info or {}).get("filtered") else "idle"
@@ -34,7 +34,8 @@ def status_markdown(f: Frame, method: str, extra: str = "") -> str:
     lines = [f"**t** = {f.t:.2f} s (tick {f.tick}), method **{method}**",
              f"estimator: {est}",
              f"clearance: **{clr}**{' (collision)' if f.clearance < 0 else ''}, tip error: **{f.tip_error * 1e3:.1f} mm**",
-             f"safety filter: **{filt}**"]
+             f"safety filter: **{filt}**",
+             f"view: {fps:.0f} frames/s"]
     if extra:
         lines.append(extra)
     return "  \n".join(lines)
@@ -97,6 +98,7 @@ class LivePanel:
         self.loop = loop
         self.playing = playing
         self.speed = 1.0
+        self.fps = 0.0
         self.pending = 0
         self.message = ""
         gui = server.gui
@@ -130,8 +132,7 @@ class LivePanel:
                 s.on_update(lambda _e, s=s, key=key, scale=scale: self._call(loop.set_gain, key, float(s.value) * scale))
             for key, label, lo, hi in self.LOG:
                 if key in loop.gains:
-                    _log_slider(gui, label, float(loop.gains[key]), lo, hi,
-                                lambda v, key=key: self._call(loop.set_gain, key, v), f"{key} = 10^slider")
+                    _log_slider(gui, label, float(loop.gains[key]), lo, hi, self._gain_setter(key), f"{key} = 10^slider")
         with gui.add_folder("Estimator (applied on Reset)", expand_by_default=False):
             e = loop.estimator
             _log_slider(gui, "process noise Q [log10 m^2]", e["process_noise"], -14.0, -6.0,
@@ -155,6 +156,9 @@ class LivePanel:
         self.status = gui.add_markdown("")
         self.plots = Plots(gui, loop.n3)
 
+    def _gain_setter(self, key: str) -> Callable[[float], None]:
+        return lambda v: self._call(self.loop.set_gain, key, v)
+
     def _call(self, fn: Callable[..., Any], *args: Any) -> None:
         try:
             fn(*args)
@@ -177,7 +181,7 @@ class LivePanel:
 
     def refresh(self, f: Frame, plots: bool) -> None:
         """Status text (every frame) and the plots (when ``plots``)."""
-        self.status.content = status_markdown(f, self.loop.method, self.message)
+        self.status.content = status_markdown(f, self.loop.method, self.message, self.fps)
         if plots:
             t, c, e, u = self.loop.history.arrays()
             keep = t >= t[-1] - PLOT_WINDOW_S if t.size else slice(None)
@@ -193,11 +197,12 @@ class ReplayPanel:
 
     def __init__(self, server: Any, replay: Any, cases: Sequence[Any] | None = None,
                  load_case: Callable[[Any], tuple[Any, str | None]] | None = None,
-                 on_replay: Callable[[Any], None] | None = None, playing: bool = True):
+                 on_replay: Callable[[Any], Any] | None = None, playing: bool = True):
         self.server = server
         self.replay = replay
         self.playing = playing
         self.speed = 1.0
+        self.fps = 0.0
         self.tick = 0
         self.message = ""
         self.on_replay = on_replay
@@ -261,7 +266,7 @@ class ReplayPanel:
         self._programmatic = False
 
     def refresh(self, f: Frame, plots: bool) -> None:
-        self.status.content = status_markdown(f, self.replay.method, self.message)
+        self.status.content = status_markdown(f, self.replay.method, self.message, self.fps)
         if plots:
             r, i = self.replay, f.tick
             lo = int(np.searchsorted(r.t, r.t[i] - PLOT_WINDOW_S))

@@ -158,8 +158,8 @@ def load_run_dir(path: str | Path) -> Replay:
             raise
         raise ReplayError(f"{toml_file}: {e}") from None
     n = int(meta.get("n_segments") or scenario.robot().n_segments)
-    k = int(meta.get("n_spheres") if meta.get("n_spheres") is not None
-            else len([c for c in cols if re.fullmatch(r"sphere_\d+_x", c)]))
+    ns = meta.get("n_spheres")
+    k = int(ns) if ns is not None else len([c for c in cols if re.fullmatch(r"sphere_\d+_x", c)])
     T = int(np.asarray(cols["t"]).shape[0]) if "t" in cols else 0
     if T == 0:
         raise ReplayError(f"{file}: the trajectory has no ticks")

@@ -30,6 +30,8 @@ V_OBS = (130, 50, 200)       # repulsive velocity
 CONTACT = (90, 90, 90)       # closest body/obstacle pair; red while the safety filter acts
 FILTERED = (255, 0, 0)
 
+#: The body is translucent so that the estimated backbone, tips and PSPs inside it show.
+BODY_OPACITY = 0.6
 #: An arrow is as long as the distance its velocity covers in this time [s].
 ARROW_SECONDS = 0.6
 
@@ -67,8 +69,9 @@ class SceneDrawer:
         self.length = length
 
         sc.set_up_direction("+z")
+        sc.configure_default_lights(True, cast_shadow=False)  # shadows cost the browser a render pass
         # looking at the workspace from the front right, a little above the tip
-        server.initial_camera.position = (0.95 * length, -1.45 * length, 0.95 * length)
+        server.initial_camera.position = (0.75 * length, -1.15 * length, 0.8 * length)
         server.initial_camera.look_at = (0.0, 0.0, 0.5 * length)
         sc.add_grid("/floor", width=3 * length, height=3 * length, cell_size=0.02, section_size=0.1,
                     plane="xy", fade_distance=20 * length)
@@ -77,7 +80,7 @@ class SceneDrawer:
         q0 = np.zeros(robot.n_tendons)
         poses = np.asarray(robot.pose(q0, self.sig))
         self.body = sc.add_mesh_simple("/robot/body", self.tube.vertices(poses), self.tube.faces, color=BODY,
-                                       side="double", cast_shadow=False, receive_shadow=False)
+                                       opacity=BODY_OPACITY, side="double", cast_shadow=False, receive_shadow=False)
         self.estimate = sc.add_line_segments("/robot/estimate", self._polyline(poses[:, :3, 3]), ESTIMATE,
                                              thickness=3.0, thickness_units="screen")
         tip_size = 0.9 * float(np.max(robot.radii))
@@ -126,6 +129,7 @@ class SceneDrawer:
 
             ctrl.on_update(_cb)
             self.obstacles.append(ctrl)
+        self._cloud_sent: np.ndarray | None = None
         self.cloud = sc.add_point_cloud("/sensed/points", np.zeros((1, 3)), CLOUD, point_size=0.004,
                                         point_shape="circle", visible=False)
         self.v_goal = sc.add_arrows("/vectors/goal", np.zeros((1, 2, 3)), V_GOAL, shaft_radius=0.0015,
@@ -169,8 +173,11 @@ class SceneDrawer:
                         self.obstacles[k].position = f.spheres[k, :3]
             pts = f.cloud if cloud_display is None else cloud_display
             self.cloud.visible = pts.shape[0] > 0
-            if pts.shape[0]:
+            # a static cloud is sent once, not every frame
+            if pts.shape[0] and not (self._cloud_sent is not None and self._cloud_sent.shape == pts.shape
+                                     and np.array_equal(self._cloud_sent, pts)):
                 self.cloud.points = pts.astype(np.float32)
+                self._cloud_sent = np.array(pts, copy=True)
             info = f.info
             if info is None:
                 self.v_goal.visible = self.v_obs.visible = self.contact.visible = False
