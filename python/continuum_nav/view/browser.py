@@ -116,17 +116,29 @@ class Page:
 
     def open(self, url: str) -> None:
         self.send("Page.enable")
+        self.send("Page.bringToFront")
+        self.send("Emulation.setFocusEmulationEnabled", enabled=True)
         self.send("Page.navigate", url=url)
 
     def wait_for(self, expression: str, timeout: float = 30.0, interval: float = 0.25) -> Any:
         """Polls until ``expression`` is truthy; returns it. Raises TimeoutError."""
         deadline = time.time() + timeout
         while time.time() < deadline:
+            self.pump()
             v = self.evaluate(expression)
             if v:
                 return v
             time.sleep(interval)
         raise TimeoutError(f"page: timed out waiting for {expression}")
+
+    def pump(self) -> None:
+        """Makes the page produce a frame. Headless Chromium may hold back animation frames of an
+        idle page, and the viewer applies its updates in animation frames; a 1-pixel capture
+        forces one."""
+        try:
+            self.send("Page.captureScreenshot", format="png", clip={"x": 0, "y": 0, "width": 1, "height": 1, "scale": 1})
+        except RuntimeError:  # still navigating: no page to capture yet
+            pass
 
     def wait_for_text(self, text: str, timeout: float = 30.0) -> None:
         self.wait_for(f"document.body && document.body.innerText.includes({json.dumps(text)})", timeout)

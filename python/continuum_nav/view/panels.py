@@ -35,10 +35,16 @@ def status_markdown(f: Frame, method: str, extra: str = "", fps: float = 0.0) ->
              f"estimator: {est}",
              f"clearance: **{clr}**{' (collision)' if f.clearance < 0 else ''}, tip error: **{f.tip_error * 1e3:.1f} mm**",
              f"safety filter: **{filt}**",
-             f"view: {fps:.0f} frames/s"]
+             f"view: {5 * round(fps / 5):.0f} frames/s"]
     if extra:
         lines.append(extra)
     return "  \n".join(lines)
+
+
+def _set_text(handle: Any, text: str) -> None:
+    """Send markdown only when it changed (the page re-renders on every update)."""
+    if handle.content != text:
+        handle.content = text
 
 
 class Plots:
@@ -99,6 +105,7 @@ class LivePanel:
         self.playing = playing
         self.speed = 1.0
         self.fps = 0.0
+        self._plotted: Any = None
         self.pending = 0
         self.message = ""
         gui = server.gui
@@ -181,8 +188,9 @@ class LivePanel:
 
     def refresh(self, f: Frame, plots: bool) -> None:
         """Status text (every frame) and the plots (when ``plots``)."""
-        self.status.content = status_markdown(f, self.loop.method, self.message, self.fps)
-        if plots:
+        _set_text(self.status, status_markdown(f, self.loop.method, self.message, self.fps))
+        if plots and f.tick != self._plotted:
+            self._plotted = f.tick
             t, c, e, u = self.loop.history.arrays()
             keep = t >= t[-1] - PLOT_WINDOW_S if t.size else slice(None)
             self.plots.update(t[keep], c[keep], e[keep], u[keep])
@@ -203,6 +211,7 @@ class ReplayPanel:
         self.playing = playing
         self.speed = 1.0
         self.fps = 0.0
+        self._plotted: Any = None
         self.tick = 0
         self.message = ""
         self.on_replay = on_replay
@@ -266,8 +275,9 @@ class ReplayPanel:
         self._programmatic = False
 
     def refresh(self, f: Frame, plots: bool) -> None:
-        self.status.content = status_markdown(f, self.replay.method, self.message, self.fps)
-        if plots:
+        _set_text(self.status, status_markdown(f, self.replay.method, self.message, self.fps))
+        if plots and (f.tick, id(self.replay)) != self._plotted:
+            self._plotted = (f.tick, id(self.replay))
             r, i = self.replay, f.tick
             lo = int(np.searchsorted(r.t, r.t[i] - PLOT_WINDOW_S))
             self.plots.update(r.t[lo:i + 1], r.clearance[lo:i + 1], r.tip_error[lo:i + 1], r.commands[lo:i + 1])

@@ -130,6 +130,7 @@ class SceneDrawer:
             ctrl.on_update(_cb)
             self.obstacles.append(ctrl)
         self._cloud_sent: np.ndarray | None = None
+        self._last_key: tuple[Any, ...] | None = None
         self.cloud = sc.add_point_cloud("/sensed/points", np.zeros((1, 3)), CLOUD, point_size=0.004,
                                         point_shape="circle", visible=False)
         self.v_goal = sc.add_arrows("/vectors/goal", np.zeros((1, 2, 3)), V_GOAL, shaft_radius=0.0015,
@@ -139,6 +140,12 @@ class SceneDrawer:
         self.contact = sc.add_line_segments("/vectors/contact", np.zeros((1, 2, 3)), CONTACT, thickness=2.0,
                                             thickness_units="screen", visible=False)
 
+    def _key(self, f: Frame, cloud: np.ndarray | None) -> tuple[Any, ...]:
+        """What a drawn frame depends on (to skip redrawing an unchanged one)."""
+        return (f.tick, f.q_true.tobytes(), f.q_est.tobytes(), f.goal.tobytes(), f.spheres.tobytes(),
+                f.cloud.shape, None if cloud is None else cloud.shape, f.ready, tuple(sorted(self.dragging)),
+                self.goal_dragging)
+
     @staticmethod
     def _polyline(p: np.ndarray) -> np.ndarray:
         return np.stack([p[:-1], p[1:]], axis=1)
@@ -146,6 +153,10 @@ class SceneDrawer:
     def draw(self, f: Frame, cloud_display: np.ndarray | None = None) -> None:
         """Update every node from frame ``f``. ``cloud_display``: points to show instead of the
         sensed ones (e.g. the whole sampled surface)."""
+        key = self._key(f, cloud_display)
+        if key == self._last_key:  # nothing moved (paused): send nothing
+            return
+        self._last_key = key
         r = self.robot
         poses = np.asarray(r.pose(f.q_true, self.sig))
         est = np.asarray(r.position(f.q_est, self.sig))
