@@ -72,6 +72,7 @@ def main() -> None:
         points = viewer.drawer.cloud.points.shape[0]
         # 2. the viewer's own loop at FPS
         frames0, tick1 = viewer.frames, loop.tick
+        viewer.frame_times.clear()
         th = threading.Thread(target=viewer.run, daemon=True)
         t0 = time.perf_counter()
         th.start()
@@ -80,6 +81,7 @@ def main() -> None:
         th.join()
         elapsed = time.perf_counter() - t0
         achieved = (viewer.frames - frames0) / elapsed
+        c2 = np.array(viewer.frame_times) * 1e3
         sim_rate = (loop.tick - tick1) * loop.dt / elapsed
     finally:
         viewer.stop()
@@ -92,7 +94,8 @@ def main() -> None:
           f"median {np.median(c):.2f} ms, p99 {np.percentile(c, 99):.2f} ms, max {c.max():.2f} ms "
           f"-> {1e3 / np.median(c):.0f} frames/s possible")
     print(f"viewer loop at {FPS:.0f} fps target: {achieved:.1f} frames/s achieved, "
-          f"simulated {sim_rate:.2f} s per wall-clock s")
+          f"simulated {sim_rate:.2f} s per wall-clock s; frame cost median {np.median(c2):.2f} ms, "
+          f"p99 {np.percentile(c2, 99):.2f} ms")
 
 
 if __name__ == "__main__":

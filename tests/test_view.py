@@ -203,6 +203,52 @@ def test_bench_case_is_rebuilt_and_resimulated(tmp_path):
     assert np.min(rep.clearance) == pytest.approx(pick.min_clearance, abs=1e-12)
 
 
+def test_bench_viewer_switches_case(tmp_path):
+    """The bench picker (server-side controls): choosing another case rebuilds the scene and
+    replays that case; the timeline follows."""
+    from continuum_nav import bench
+    from continuum_nav.view.app import open_bench
+
+    cases = bench.generate("moving", 2, seed=1)
+    bench.write_outputs(bench.run_cases(cases, ["magnetic"], workers=1), tmp_path, plots=False)
+    v = open_bench(tmp_path, port=0, playing=True)
+    try:
+        first, first_drawer = v.panel.replay, v.drawer
+        for _ in range(5):
+            v.render(0.1)
+        assert v.panel.tick == 50  # 5 frames of 0.1 s at 1x, dt 0.01 s
+        v.panel.case.value = v.panel.case.options[1]
+        v.panel.load_button.value = True  # a click
+        assert v.panel.replay is not first and v.panel.replay.label == v.panel.case.options[1]
+        assert v.panel.tick == 0 and v.panel.message == ""
+        v.render(0.1)
+        assert v.panel.tick == 10
+        assert v.drawer is not first_drawer
+    finally:
+        v.stop()
+
+
+def test_live_viewer_controls_reach_the_loop():
+    from continuum_nav.view.app import open_live
+
+    v = open_live(cn.scenarios.get("paper-fig11-10"), port=0, playing=False)
+    try:
+        loop = v.loop
+        v.render(0.5)
+        assert loop.tick == 0  # paused
+        v.panel.method.value = "electric"
+        assert loop.method == "electric" and loop._nav.method == "electric"
+        v.panel._step(25)
+        v.render(0.0)
+        assert loop.tick == 25
+        v.panel._toggle()
+        v.render(0.1)  # playing at 1x: 0.1 s of wall-clock time is 10 ticks
+        assert loop.tick == 35
+        assert "**t** = 0.35 s (tick 35), method **electric**" in v.panel.status.content
+    finally:
+        v.stop()
+
+
 # ------------------------------------------------------------------------------ CLI
 
 

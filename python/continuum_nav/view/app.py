@@ -84,12 +84,15 @@ class Viewer:
     def run(self, fps: float = FPS) -> None:
         """Draw frames until :meth:`stop` (blocks)."""
         period = 1.0 / fps
-        last = time.perf_counter()
+        last = due = time.perf_counter()
         while not self._stop.is_set():
             now = time.perf_counter()
             self.render(min(now - last, MAX_CATCH_UP * period))
             last = now
-            spare = period - (time.perf_counter() - now)
+            # fixed schedule (so the mean rate is fps, whatever the wait's granularity); a frame
+            # that overran restarts the schedule instead of being followed by a burst
+            due = max(due + period, time.perf_counter() - period)
+            spare = due - time.perf_counter()
             if spare > 0:
                 self._stop.wait(spare)
 

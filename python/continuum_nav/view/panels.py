@@ -220,7 +220,7 @@ class ReplayPanel:
             with gui.add_folder("Benchmark case"):
                 labels = tuple(c.label for c in cases)
                 self.case = gui.add_dropdown("case / method", options=labels, initial_value=replay.label if replay.label in labels else labels[0])
-                load = gui.add_button("Load and replay")
+                load = self.load_button = gui.add_button("Load and replay")
 
                 def _load(_e: Any) -> None:
                     row = cases[labels.index(self.case.value)]
