@@ -103,6 +103,23 @@ def test_live_goal_drag_is_followed():
     assert loop.frame().goal.tolist() == new_goal.tolist()
 
 
+def test_live_goal_follows_the_scenarios_circle_until_dragged():
+    sc = cn.scenarios.get("paper-fig11-7")
+    res = cn.simulate(sc)
+    loop = LiveLoop(sc)
+    assert loop.goal_scripted
+    loop.advance(800)
+    np.testing.assert_array_equal(loop.goal, res.goals[799])
+    _, _, tip_error, _ = loop.history.arrays()
+    assert np.median(tip_error[-200:]) < 2.0 * np.median(res.tip_error[600:800]) + 1e-3
+    loop.set_goal([0.0, 0.05, 0.25])
+    loop.advance(10)
+    assert not loop.goal_scripted and loop.goal.tolist() == [0.0, 0.05, 0.25]
+    loop.follow_scenario_goal()
+    loop.advance(1)
+    np.testing.assert_array_equal(loop.goal, res.goals[810])
+
+
 def test_live_obstacle_drag_and_restore():
     loop = LiveLoop(cn.scenarios.get("paper-fig11-10"))
     tip = loop.robot.tips(loop.q)[-1]

@@ -7,9 +7,12 @@ at once, and the plant ``q += dt * u`` (clamped to the tendon limits, as in the 
 constant-curvature plant) is one vector operation. The view asks for ticks in chunks
 (:meth:`LiveLoop.advance`), so nothing here runs per drawn point.
 
-The obstacle motion of the scenario (waypoints, sinusoids) is tabulated by one ``cn.simulate``
-call (method "none", so it is quick) over :data:`TRACK_SECONDS`; past its end the obstacles hold
-their last position. An obstacle the user dragged stays where it was dropped.
+The obstacle motion of the scenario (waypoints, sinusoids) and a moving (circle) goal are
+tabulated by one ``cn.simulate`` call (method "none", so it is quick) over
+:data:`TRACK_SECONDS`; past its end they hold their last position. The navigator's feed-forward
+goal velocity is the central difference of that table. An obstacle the user dragged stays where
+it was dropped; so does a dragged goal (until :meth:`LiveLoop.follow_scenario_goal`). Goal
+sequences are not advanced live: the goal stays on the first one unless the user picks another.
 
 Slow path, documented: the obstacle sensor (range limit, surface sampling for the point model,
 velocity differencing of the spheres, like the core's ``ObstacleSensor`` and ``SphereTracker``)
@@ -37,23 +40,25 @@ NAV_GAINS = ("gain", "max_tip_speed", "c", "rb", "eta", "rho0", "max_repulsive_s
              "damping", "barrier_distance", "barrier_margin", "barrier_rate")
 
 
-def _obstacle_track(cn: Any, scenario: Any, d: dict[str, Any]) -> np.ndarray:
-    """(T, K, 4) ground-truth spheres per tick from the core (one simulate call)."""
+def _tracks(cn: Any, scenario: Any, d: dict[str, Any]) -> tuple[np.ndarray, np.ndarray | None]:
+    """Ground truth per tick from the core (one simulate call, only when something moves):
+    spheres (T, K, 4) and, when a goal moves (circle goals), the goal (T, 3), else None."""
     obs = d.get("obstacles") or []
-    k = len(obs)
-    if k == 0:
-        return np.zeros((1, 0, 4))
     moving = any(o.get("waypoints") or o.get("sinusoid") for o in obs)
-    if not moving:
-        row = np.array([[*o["center"], o["radius"]] for o in obs], dtype=np.float64)
-        return row[None]
+    circling = any(g.get("circle") is not None for g in (d.get("goals") or []))
+    if not moving and not circling:
+        row = np.array([[*o["center"], o["radius"]] for o in obs], dtype=np.float64).reshape(len(obs), 4)
+        return row[None], None
     track = dict(d)
     track["duration"] = max(float(d.get("duration", 0.0)), TRACK_SECONDS)
     track["stop_at_goal"] = False
-    if "plant" in track:  # the fast plant: only the obstacle table is wanted
+    if "plant" in track:  # the fast plant: only the tables are wanted
         track["plant"] = {**track["plant"], "model": "constant-curvature"}
     res = cn.simulate(cn.Scenario.from_dict(track), method="none")
-    return np.asarray(res.spheres, dtype=np.float64)
+    spheres = np.asarray(res.spheres, dtype=np.float64)
+    if spheres.shape[1] == 0:
+        spheres = np.zeros((1, 0, 4))
+    return spheres, (np.asarray(res.goals, dtype=np.float64) if circling else None)
 
 
 class LiveLoop:
@@ -111,7 +116,12 @@ class LiveLoop:
         self.goals = [np.asarray(g["position"] if g.get("position") is not None else g["circle"]["center"], dtype=np.float64)
                       for g in (d.get("goals") or [])]
         self.goal = self.goals[0].copy() if self.goals else np.asarray(self.robot.tips(np.zeros(self.n3))[-1])
-        self._track = _obstacle_track(cn, scenario, d)
+        self._track, self._goal_track = _tracks(cn, scenario, d)
+        self._goal_vel = (np.gradient(self._goal_track, self.dt, axis=0)
+                          if self._goal_track is not None and self._goal_track.shape[0] > 1 else None)
+        self.goal_scripted = self._goal_track is not None
+        if self._goal_track is not None:
+            self.goal = self._goal_track[0].copy()
         self.n_obstacles = self._track.shape[1]
         self.obstacle_radii = self._track[0, :, 3].copy() if self.n_obstacles else np.zeros(0)
         self._override: dict[int, np.ndarray] = {}
@@ -155,6 +165,8 @@ class LiveLoop:
             self.cloud = np.zeros((0, 3))
             self.info: dict[str, Any] | None = None
             self.clearance = self._true_clearance(self.q, self.spheres_at(0))
+            if self.goal_scripted and self._goal_track is not None:
+                self.goal = self._goal_track[0].copy()
             self.tip_error = float(np.linalg.norm(np.asarray(self.robot.tips(self.q))[-1] - self.goal))
 
     def set_method(self, method: str) -> None:
@@ -200,8 +212,15 @@ class LiveLoop:
         """Move the goal (3,) [m]; the navigator follows from the next tick."""
         g = np.asarray(position, dtype=np.float64).reshape(3)
         with self.lock:
+            self.goal_scripted = False
             self._nav.goal = g
+            self._nav.goal_velocity = np.zeros(3)
             self.goal = g.copy()
+
+    def follow_scenario_goal(self) -> None:
+        """Let the goal follow the scenario's moving goal again (no-op without one)."""
+        with self.lock:
+            self.goal_scripted = self._goal_track is not None
 
     def place_obstacle(self, k: int, center: Any) -> None:
         """Put obstacle k at ``center`` (3,) [m]; it stays there (its scripted motion stops)."""
@@ -253,6 +272,9 @@ class LiveLoop:
         if self._prev_c is not None:
             raw = (c - self._prev_c) / self.dt
             self._vel = self._vel * _VEL_SMOOTHING + raw * (1.0 - _VEL_SMOOTHING)
+            # a jump of more than a radius in one tick (a drop after a drag) is no motion
+            jumped = np.linalg.norm(c - self._prev_c, axis=1) >= spheres[:, 3]
+            self._vel[jumped] = 0.0
         self._prev_c = c.copy()
         if not near.any():
             return None
@@ -284,6 +306,11 @@ class LiveLoop:
             outl = self.rng.random((ticks, n)) < s["outlier_rate"]
             big = self.rng.standard_normal((ticks, n, 3)) * s["outlier_scale"] * outl[..., None]
             for k in range(ticks):
+                if self.goal_scripted and self._goal_track is not None and self._goal_vel is not None:
+                    i = min(self.tick, self._goal_track.shape[0] - 1)
+                    self.goal = self._goal_track[i].copy()
+                    self._nav.goal = self.goal
+                    self._nav.goal_velocity = self._goal_vel[i]
                 spheres = self.spheres_at(self.tick)
                 body = np.asarray(self.robot.position(self.q, self._sig), dtype=np.float64)
                 tips = body[self._tip_idx]

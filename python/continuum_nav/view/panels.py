@@ -128,6 +128,9 @@ class LivePanel:
                 goals = tuple(f"goal {i}: ({', '.join(f'{v * 1e3:.0f}' for v in g)}) mm" for i, g in enumerate(loop.goals))
                 gsel = gui.add_dropdown("scenario goal", options=goals, initial_value=goals[0])
                 gsel.on_update(lambda _e: loop.set_goal(loop.goals[goals.index(gsel.value)]))
+            if loop.goal_scripted:
+                follow = gui.add_button("Follow the scenario's moving goal")
+                follow.on_click(lambda _e: loop.follow_scenario_goal())
             restore = gui.add_button("Restore scenario obstacles")
             restore.on_click(lambda _e: loop.restore_obstacles())
         with gui.add_folder("Navigator gains", expand_by_default=False):
