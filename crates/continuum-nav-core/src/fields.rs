@@ -53,33 +53,34 @@ pub fn magnetic_influence(r: f64, rb: f64) -> f64 {
 /// `l_o = -l_a` (eq. 11.20), i.e. `F = -c f (I - l_a l_a^T) r_o`. `r_o` is the obstacle's position
 /// relative to the robot point and `l_a` the (unit) backbone tangent there.
 ///
-/// When `r_o` is (within `collinear_tol`, the sine of the angle) along `l_a`, that force vanishes
-/// (Lemma 2); the chapter's special case then takes for `l_o` a 90-degree rotation of `l_a`: we
-/// rotate toward the side `r_o` leans to (toward `prefer`, projected normal to `l_a`, when exactly
-/// collinear), so the force is normal to `l_a`, pushes the body sideways away from the obstacle,
-/// and still satisfies `F . r_o <= 0`.
+/// When `r_o` is along `l_a` that force vanishes (Lemma 2); the chapter's special case then takes
+/// for `l_o` a 90-degree rotation of `l_a`, which gives `F = -c f |l_a . r_o| n` with `n` the unit
+/// normal of `l_a` toward the side `r_o` leans to (toward `prefer`, projected normal to `l_a`, when
+/// exactly collinear). Switching between the two at a threshold makes |F| jump by about 1/tol, so
+/// below `collinear_tol` (the sine of the angle between `r_o` and `l_a`) the magnitudes are blended
+/// smoothly: with `s = sin`, `w = smoothstep(s / tol)`,
+/// `F = -c f |r_o| (w s + (1 - w) |cos|) n`. At `s = tol` this equals the plain expression
+/// (`|r_o| s n = (I - l_a l_a^T) r_o`) with the same derivative in `s`; at `s = 0` it is the
+/// 90-degree case. Either way `F` is normal to `l_a` (Lemma 3) and `F . r_o <= 0` (Lemma 2).
 pub fn magnetic(r_o: &Vector3<f64>, l_a: &Vector3<f64>, c: f64, rb: f64, collinear_tol: f64, prefer: &Vector3<f64>) -> Vector3<f64> {
     let r = r_o.norm();
     let f = magnetic_influence(r, rb);
     if f == 0.0 || r == 0.0 {
         return Vector3::zeros();
     }
-    let sin_angle = l_a.cross(r_o).norm() / r;
-    let l_o = if sin_angle < collinear_tol {
-        // F = -(l_a . r_o) c f l_o here, so F . r_o <= 0 (Lemma 2) needs (l_a . r_o)(l_o . r_o)
-        // >= 0: rotate toward the side r_o leans to, or toward `prefer` when exactly collinear.
-        let along = l_a.dot(r_o);
-        let lean = r_o - l_a * along;
-        let l_o = if lean.norm() > 1e-9 * r { lean.normalize() } else { perpendicular(l_a, prefer) };
-        if along < 0.0 {
-            -l_o
-        } else {
-            l_o
-        }
-    } else {
-        -l_a
-    };
-    l_a.cross(&r_o.cross(&l_o)) * (c * f)
+    let along = l_a.dot(r_o);
+    let lean = r_o - l_a * along;
+    let sin_angle = lean.norm() / r;
+    if sin_angle >= collinear_tol {
+        return l_a.cross(&r_o.cross(&(-l_a))) * (c * f);
+    }
+    // Re-project: when r_o is nearly along l_a, `lean` carries rounding along l_a of order eps/sin.
+    let lean = lean - l_a * l_a.dot(&lean);
+    let n = if lean.norm() > 1e-13 * r { lean.normalize() } else { perpendicular(l_a, prefer) };
+    let x = sin_angle / collinear_tol;
+    let w = x * x * (3.0 - 2.0 * x);
+    let cos_angle = along.abs() / r;
+    -n * (c * f * r * (w * sin_angle + (1.0 - w) * cos_angle))
 }
 
 /// A unit vector normal to `l`, as close as possible to `prefer`.

@@ -49,6 +49,69 @@ pub enum Priority {
     Nullspace,
 }
 
+/// Which additions of this project run on top of the chapter's methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+pub enum Profile {
+    /// This project's navigator: the repulsive speed is capped at `max_repulsive_speed` and the
+    /// safety filter (`barrier_*`) bounds the approach to every obstacle.
+    #[default]
+    Project,
+    /// The methods exactly as the chapter states them: no safety filter and no cap on the
+    /// repulsive speed; only the tendon rate and length limits bound the command (eq. 11.14 with
+    /// `priority = "sum"`). The attraction keeps `max_tip_speed` and `feedforward`.
+    Published,
+}
+
+/// The body points the contributing body-point/obstacle pair is taken from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+pub enum ContactPoints {
+    /// Each method as published: the closest point subjected to potentials for electric, the
+    /// closest point of the continuous backbone for magnetic.
+    #[default]
+    Chapter,
+    /// The closest point of the continuous backbone, for both methods.
+    Backbone,
+    /// The closest of the points subjected to potentials (`psp_per_segment` per segment), for both
+    /// methods: the like-for-like comparison with the electric method's point set.
+    Psp,
+}
+
+impl Profile {
+    pub const ALL: [Profile; 2] = [Profile::Project, Profile::Published];
+
+    pub fn parse(s: &str) -> Result<Profile> {
+        Profile::ALL.into_iter().find(|p| p.name() == s).ok_or_else(|| invalid("profile", "one of \"project\", \"published\"", format!("{s:?}")))
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Profile::Project => "project",
+            Profile::Published => "published",
+        }
+    }
+}
+
+impl ContactPoints {
+    pub const ALL: [ContactPoints; 3] = [ContactPoints::Chapter, ContactPoints::Backbone, ContactPoints::Psp];
+
+    pub fn parse(s: &str) -> Result<ContactPoints> {
+        ContactPoints::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| invalid("contact_points", "one of \"chapter\", \"backbone\", \"psp\"", format!("{s:?}")))
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            ContactPoints::Chapter => "chapter",
+            ContactPoints::Backbone => "backbone",
+            ContactPoints::Psp => "psp",
+        }
+    }
+}
+
 /// Largest number of points subjected to potentials per segment (bounds the allocation).
 pub const MAX_PSP_PER_SEGMENT: usize = 1000;
 
@@ -88,6 +151,12 @@ pub struct NavigatorConfig {
     pub barrier_rate: f64,
     /// Feed the goal's velocity forward (for moving goals).
     pub feedforward: bool,
+    /// "project" (default): with the safety filter and the repulsive speed cap; "published": the
+    /// chapter's methods alone (see [`Profile`]).
+    pub profile: Profile,
+    /// Body points of the contributing pair: "chapter" (default: PSPs for electric, continuous
+    /// backbone for magnetic), "backbone" or "psp" (the same set for both methods).
+    pub contact_points: ContactPoints,
 }
 
 impl Default for NavigatorConfig {
@@ -109,6 +178,8 @@ impl Default for NavigatorConfig {
             barrier_margin: 0.004,
             barrier_rate: 2.0,
             feedforward: true,
+            profile: Profile::Project,
+            contact_points: ContactPoints::Chapter,
         }
     }
 }
@@ -147,7 +218,33 @@ impl NavigatorConfig {
         non_negative("barrier_distance", self.barrier_distance)?;
         non_negative("barrier_margin", self.barrier_margin)?;
         non_negative("barrier_rate", self.barrier_rate)?;
+        if self.profile == Profile::Published && self.priority != Priority::Sum {
+            return Err(invalid("priority", "\"sum\" (eq. 11.14) with profile = \"published\"", "\"nullspace\""));
+        }
         Ok(())
+    }
+
+    /// Whether the safety filter runs: the project profile, a barrier distance, a repulsive method.
+    pub fn safety_filter_on(&self) -> bool {
+        self.profile == Profile::Project && self.barrier_distance > 0.0 && self.method != Method::None
+    }
+
+    /// Largest repulsive speed [m/s]: `max_repulsive_speed`, or unbounded for the published
+    /// profile (the tendon rate limit then bounds the command).
+    pub fn repulsion_cap(&self) -> f64 {
+        match self.profile {
+            Profile::Project => self.max_repulsive_speed,
+            Profile::Published => f64::INFINITY,
+        }
+    }
+
+    /// Whether the contributing pair is the closest PSP (else the closest backbone point).
+    pub fn uses_psp(&self) -> bool {
+        match self.contact_points {
+            ContactPoints::Chapter => self.method == Method::Electric,
+            ContactPoints::Backbone => false,
+            ContactPoints::Psp => true,
+        }
     }
 }
 
@@ -171,6 +268,31 @@ mod tests {
             let e = cfg.validate().unwrap_err().to_string();
             assert!(e.starts_with(&format!("{key}: expected")), "{e}");
         }
+    }
+
+    #[test]
+    fn published_profile_drops_the_filter_and_the_cap() {
+        let cfg = NavigatorConfig { profile: Profile::Published, ..Default::default() };
+        cfg.validate().unwrap();
+        assert!(!cfg.safety_filter_on() && cfg.repulsion_cap() == f64::INFINITY);
+        let project = NavigatorConfig::default();
+        assert!(project.safety_filter_on() && project.repulsion_cap() == project.max_repulsive_speed);
+        let e = NavigatorConfig { priority: Priority::Nullspace, ..cfg }.validate().unwrap_err().to_string();
+        assert!(e.starts_with("priority: expected \"sum\""), "{e}");
+    }
+
+    #[test]
+    fn contact_points_select_the_point_set() {
+        let on = |method, contact_points| NavigatorConfig { method, contact_points, ..Default::default() }.uses_psp();
+        assert!(on(Method::Electric, ContactPoints::Chapter) && !on(Method::Magnetic, ContactPoints::Chapter));
+        assert!(on(Method::Magnetic, ContactPoints::Psp) && !on(Method::Electric, ContactPoints::Backbone));
+        for p in ContactPoints::ALL {
+            assert_eq!(ContactPoints::parse(p.name()).unwrap(), p);
+        }
+        for p in Profile::ALL {
+            assert_eq!(Profile::parse(p.name()).unwrap(), p);
+        }
+        assert!(Profile::parse("paper").unwrap_err().to_string().starts_with("profile: expected"));
     }
 
     #[test]

@@ -9,7 +9,7 @@ pub mod safety;
 
 use nalgebra::Vector3;
 
-pub use config::{Method, NavigatorConfig, Priority, MAX_PSP_PER_SEGMENT};
+pub use config::{ContactPoints, Method, NavigatorConfig, Priority, Profile, MAX_PSP_PER_SEGMENT};
 
 use crate::control::limit_rates;
 use crate::error::{check_finite, invalid, Error, Result};
@@ -100,12 +100,12 @@ impl Navigator {
         // contributing point and what the safety filter guards.
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
         let mut info = CommandInfo { v_goal: task.v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false };
-        if let Some(c) = repulsion::contributing_pair(&self.robot, &frames, obstacles, cfg.method, &self.psp, &contacts) {
+        if let Some(c) = repulsion::contributing_pair(&self.robot, &frames, obstacles, cfg, &self.psp, &contacts) {
             info.v_obs = repulsion::repel(&self.robot, &frames, cfg, &task, &self.goal, &c, out);
             info.contact = Some(c);
         }
 
-        if cfg.barrier_distance > 0.0 && cfg.method != Method::None {
+        if cfg.safety_filter_on() {
             let guarded = safety::guarded_pairs(&self.robot, &frames, obstacles, &self.dense, &contacts);
             let rows = safety::barriers(&self.robot, &frames, obstacles, cfg, &guarded);
             info.filtered = safety::enforce(&self.robot, q, self.dt, &rows, out);
