@@ -191,6 +191,7 @@ def test_known_obstacle_velocity_makes_the_body_retreat():
 def test_point_cloud_barrier_keeps_clear_of_the_unseen_surface():
     """A sparsely sampled sphere: the filter keeps the true surface clear, not just the samples."""
     d = cn.scenarios.get("paper-fig11-11").to_dict()
+    d["navigator"]["profile"] = "project"  # the filter is this project's addition
     d["sensor"]["obstacle_model"] = "points"
     d["sensor"]["points_per_obstacle"] = 24
     res = cn.simulate(cn.Scenario.from_dict(d))
@@ -204,5 +205,5 @@ def test_every_builtin_scenario_is_safe_with_both_methods(name):
     for method in ("electric", "magnetic"):
         m = cn.simulate(sc, method=method).metrics
         assert not m["collided"], (name, method)
-        if m["position_goals"]:
-            assert m["reached"], (name, method)
+        if m["position_goals"] and not (name == "local-minimum" and method == "electric"):
+            assert m["reached"], (name, method)  # (electric is stuck there: tests/test_chapter.py)

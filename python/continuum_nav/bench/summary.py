@@ -1,8 +1,12 @@
 """Aggregates benchmark rows per family and method and writes the outputs.
 
-:func:`summarize` gives one record per (family, method) and, when there are several families, one
-per method over all of them (family "all"). Rates are percentages of the runs that completed
-(no error); ``errors`` counts the others. Clearances, lengths and path lengths are in m, times in s,
+:func:`summarize` gives one record per (family, method) (per (family, method, profile) when the
+rows carry a ``profile``) and, when there are several families, one per method over all of them
+(family "all"). Rates are percentages of the runs that completed (no error); ``errors`` counts the
+others. Counts are exact: ``successes``, ``collisions`` and ``failures`` (completed runs that did
+not succeed, plus errors) out of ``n``; ``worst_penetration`` is the deepest collision, -min
+clearance [m] (None without one). Percentages are printed with enough decimals that a single
+event out of n shows (:func:`format_pct`). Clearances, lengths and path lengths are in m, times in s,
 ``us_per_tick`` in microseconds per tick.
 
 :func:`write_outputs` writes, into one folder: ``cases.parquet`` (or ``cases.csv`` without
@@ -28,8 +32,12 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "method",
     "n",
     "errors",
+    "successes",
     "success_pct",
+    "collisions",
     "collision_pct",
+    "worst_penetration",
+    "failures",
     "reached_pct",
     "clearance_p5",
     "clearance_p50",
@@ -50,6 +58,7 @@ _ROW_TYPES = {
     "collided": "bool",
     "ticks": "int64",
     "error": "string",
+    "profile": "string",
 }
 
 
@@ -77,16 +86,23 @@ def _rate(flags: Sequence[Any]) -> float | None:
     return 100.0 * sum(bool(f) for f in flags) / len(flags) if flags else None
 
 
-def _record(family: str, method: str, rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def _record(family: str, method: str, rows: Sequence[dict[str, Any]], profile: str | None = None) -> dict[str, Any]:
     ok = [r for r in rows if r.get("error") is None]
     reached = [r for r in ok if r.get("reached")]
-    return {
-        "family": family,
-        "method": method,
+    collided = [r for r in ok if r.get("collided")]
+    depths = _finite(-r["min_clearance"] for r in collided)
+    rec: dict[str, Any] = {"family": family, "method": method}
+    if profile is not None:
+        rec["profile"] = profile
+    return rec | {
         "n": len(rows),
         "errors": len(rows) - len(ok),
+        "successes": sum(bool(r["success"]) for r in ok),
         "success_pct": _rate([r["success"] for r in ok]),
+        "collisions": len(collided),
         "collision_pct": _rate([r["collided"] for r in ok]),
+        "worst_penetration": float(depths.max()) if depths.size else None,
+        "failures": len(rows) - sum(bool(r["success"]) for r in ok),
         "reached_pct": _rate([r["reached"] for r in ok]),
         "clearance_p5": _pct([r["min_clearance"] for r in ok], 5),
         "clearance_p50": _pct([r["min_clearance"] for r in ok], 50),
@@ -106,20 +122,34 @@ def _ordered(values: Iterable[str]) -> list[str]:
 
 
 def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One record per (family, method) (in first-seen order), plus per-method "all" records when
-    there is more than one family. See :data:`SUMMARY_COLUMNS`."""
+    """One record per (family, method) (in first-seen order), or per (family, method, profile) when
+    rows carry a ``profile`` key, plus "all" records over the families when there is more than
+    one. See :data:`SUMMARY_COLUMNS`."""
     families = _ordered(r["family"] for r in rows)
-    methods = _ordered(r["method"] for r in rows)
+    profiled = any("profile" in r for r in rows)
+    variants = _ordered((r["method"], r.get("profile", "-") if profiled else None) for r in rows)  # type: ignore[misc]
     out = []
+
+    def group(fam: str | None, m: str, p: str | None) -> list[dict[str, Any]]:
+        return [r for r in rows if (fam is None or r["family"] == fam) and r["method"] == m and (p is None or r.get("profile", "-") == p)]
+
     for f in families:
-        for m in methods:
-            group = [r for r in rows if r["family"] == f and r["method"] == m]
-            if group:
-                out.append(_record(f, m, group))
+        for m, p in variants:
+            g = group(f, m, p)
+            if g:
+                out.append(_record(f, m, g, p))
     if len(families) > 1:
-        for m in methods:
-            out.append(_record("all", m, [r for r in rows if r["method"] == m]))
+        for m, p in variants:
+            out.append(_record("all", m, group(None, m, p), p))
     return out
+
+
+def columns(summary: Sequence[dict[str, Any]]) -> tuple[str, ...]:
+    """The table columns of a summary: :data:`SUMMARY_COLUMNS`, with ``profile`` after ``method``
+    when the records have one."""
+    if any("profile" in r for r in summary):
+        return SUMMARY_COLUMNS[:2] + ("profile",) + SUMMARY_COLUMNS[2:]
+    return SUMMARY_COLUMNS
 
 
 # ------------------------------------------------------------------------------------ tables
@@ -127,10 +157,15 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 _HEADERS = {
     "family": "family",
     "method": "method",
+    "profile": "profile",
     "n": "n",
     "errors": "errors",
+    "successes": "successes",
     "success_pct": "success %",
+    "collisions": "collisions",
     "collision_pct": "collision %",
+    "worst_penetration": "worst penetration [mm]",
+    "failures": "failures",
     "reached_pct": "reached %",
     "clearance_p5": "clearance p5 [mm]",
     "clearance_p50": "clearance p50 [mm]",
@@ -143,13 +178,26 @@ _HEADERS = {
 
 _MM = {"clearance_p5", "clearance_p50", "path_length_mean", "max_length_change_mean"}
 
+#: Count columns shown as "k/n".
+_COUNTS = {"successes", "collisions", "failures"}
 
-def format_cell(key: str, value: Any) -> str:
-    """Text of one summary value (lengths shown in mm)."""
+
+def format_pct(value: float, n: int) -> str:
+    """A percentage of n runs with enough decimals that one run out of n is not rounded to 0
+    (and 0 stays "0"): 0 decimals up to n = 100, 1 up to 1000, 2 up to 10000, ..."""
+    decimals = max(0, math.ceil(math.log10(max(n, 1))) - 2) if n > 1 else 0
+    return f"{value:.{decimals}f}"
+
+
+def format_cell(key: str, value: Any, n: int | None = None) -> str:
+    """Text of one summary value (lengths shown in mm; counts as "k/n" when n is given;
+    percentages with :func:`format_pct` when n is given)."""
     if value is None:
         return "-"
     if isinstance(value, str):
         return value
+    if key in _COUNTS and n is not None:
+        return f"{int(value)}/{n}"
     if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
         return str(int(value))
     v = float(value)
@@ -157,24 +205,41 @@ def format_cell(key: str, value: Any) -> str:
         return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
     if key in _MM:
         return f"{1000 * v:.1f}"
+    if key == "worst_penetration":
+        return f"{1000 * v:.2f}"
     if key.endswith("_pct"):
-        return f"{v:.0f}"
+        return format_pct(v, n) if n is not None else f"{v:.0f}"
     if key == "us_per_tick_mean":
         return f"{v:.1f}"
     return f"{v:.2f}"
 
 
+def _completed(rec: dict[str, Any]) -> int:
+    return int(rec.get("n") or 0) - int(rec.get("errors") or 0)
+
+
 def table_rows(summary: Sequence[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
-    """(headers, rows of text) of a summary."""
-    headers = [_HEADERS[k] for k in SUMMARY_COLUMNS]
-    body = [[format_cell(k, rec.get(k)) for k in SUMMARY_COLUMNS] for rec in summary]
+    """(headers, rows of text) of a summary: counts out of n, percentages of the completed runs."""
+    cols = columns(summary)
+    headers = [_HEADERS[k] for k in cols]
+    body = []
+    for rec in summary:
+        row = []
+        for k in cols:
+            if k in _COUNTS:
+                row.append(format_cell(k, rec.get(k), int(rec["n"])))
+            elif k.endswith("_pct"):
+                row.append(format_cell(k, rec.get(k), _completed(rec)))
+            else:
+                row.append(format_cell(k, rec.get(k)))
+        body.append(row)
     return headers, body
 
 
 def markdown_table(summary: Sequence[dict[str, Any]]) -> str:
     """The summary as a GitHub Markdown table."""
     headers, body = table_rows(summary)
-    align = ["---" if k in ("family", "method") else "--:" for k in SUMMARY_COLUMNS]
+    align = ["---" if k in ("family", "method", "profile") else "--:" for k in columns(summary)]
     lines = ["| " + " | ".join(headers) + " |", "| " + " | ".join(align) + " |"]
     lines += ["| " + " | ".join(r) + " |" for r in body]
     return "\n".join(lines) + "\n"
@@ -183,10 +248,15 @@ def markdown_table(summary: Sequence[dict[str, Any]]) -> str:
 _RICH_HEADERS = {
     "family": "family",
     "method": "method",
+    "profile": "profile",
     "n": "n",
     "errors": "err",
+    "successes": "succ",
     "success_pct": "succ\n%",
+    "collisions": "coll",
     "collision_pct": "coll\n%",
+    "worst_penetration": "worst\npen [mm]",
+    "failures": "fail",
     "reached_pct": "reach\n%",
     "clearance_p5": "clr p5\n[mm]",
     "clearance_p50": "clr p50\n[mm]",
@@ -201,6 +271,8 @@ _RICH_HEADERS = {
 #: Columns the terminal table drops first when it does not fit (least important first).
 _DROP_ORDER = (
     "time_to_goal_median",
+    "success_pct",
+    "failures",
     "reached_pct",
     "path_length_mean",
     "errors",
@@ -222,12 +294,13 @@ def rich_table(summary: Sequence[dict[str, Any]], title: str | None = "continuum
     from rich.text import Text
 
     _, body = table_rows(summary)
-    cols = list(SUMMARY_COLUMNS)
+    all_cols = columns(summary)
+    cols = list(all_cols)
 
     def need(cs: list[str]) -> int:
         total = 0
         for k in cs:
-            j = SUMMARY_COLUMNS.index(k)
+            j = all_cols.index(k)
             w = max([len(x) for x in _RICH_HEADERS[k].split("\n")] + [len(r[j]) for r in body])
             total += w + 3
         return total
@@ -239,12 +312,53 @@ def rich_table(summary: Sequence[dict[str, Any]], title: str | None = "continuum
             cols.remove(k)
     table = Table(title=title, box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False, padding=(0, 1))
     for k in cols:
-        left = k in ("family", "method")
+        left = k in ("family", "method", "profile")
         table.add_column(Text(_RICH_HEADERS[k]), justify="left" if left else "right", no_wrap=True)
     for rec, r in zip(summary, body):
         style = "bold" if rec["family"] == "all" else None
-        table.add_row(*[Text(r[SUMMARY_COLUMNS.index(k)]) for k in cols], style=style)
+        table.add_row(*[Text(r[all_cols.index(k)]) for k in cols], style=style)
     return table
+
+
+# ------------------------------------------------------------------------------------ README
+
+
+def _by(summary: Sequence[dict[str, Any]], family: str, method: str, profile: str | None) -> dict[str, Any] | None:
+    return next((r for r in summary if r["family"] == family and r["method"] == method and r.get("profile") == profile), None)
+
+
+def findings(summary: Sequence[dict[str, Any]]) -> list[str]:
+    """Sentences derived from a profiled summary (never typed): collisions and successes of every
+    method and profile over all families, exact counts out of n, and how they compare."""
+    fam = "all" if any(r["family"] == "all" for r in summary) else summary[0]["family"]
+    recs = [r for r in summary if r["family"] == fam]
+    out = []
+    for r in recs:
+        who = r["method"] + (f" ({r['profile']})" if r.get("profile") not in (None, "-") else "")
+        depth = "" if r["worst_penetration"] is None else f", deepest {1000 * r['worst_penetration']:.2f} mm"
+        out.append(
+            f"{who}: {r['collisions']}/{r['n']} runs collide ({format_pct(r['collision_pct'] or 0.0, _completed(r))} %{depth}), "
+            f"{r['successes']}/{r['n']} succeed, {r['errors']} errors."
+        )
+    for m in ("electric", "magnetic"):
+        pub, proj = _by(recs, fam, m, "published"), _by(recs, fam, m, "project")
+        if pub and proj:
+            rel = "fewer" if proj["collisions"] < pub["collisions"] else ("as many" if proj["collisions"] == pub["collisions"] else "more")
+            than = "as" if rel == "as many" else "than"
+            out.append(f"{m}: the project profile collides in {rel} runs {than} the published one ({proj['collisions']} vs {pub['collisions']} of {pub['n']}).")
+    for p in ("published", "project"):
+        e, mg = _by(recs, fam, "electric", p), _by(recs, fam, "magnetic", p)
+        if e and mg:
+            rel = "more" if mg["successes"] > e["successes"] else ("as many" if mg["successes"] == e["successes"] else "fewer")
+            than = "as" if rel == "as many" else "than"
+            out.append(f"{p} profile: magnetic succeeds in {rel} runs {than} electric ({mg['successes']} vs {e['successes']} of {e['n']}).")
+    return out
+
+
+def readme_block(doc: dict[str, Any]) -> str:
+    """The README's benchmark block from a summary.json document: the table and the findings."""
+    summary = doc["summary"]
+    return markdown_table(summary) + "\n" + "\n".join(f"- {s}" for s in findings(summary)) + "\n"
 
 
 # ------------------------------------------------------------------------------------ outputs
@@ -400,7 +514,9 @@ def write_outputs(
             "path_length_mean": "m",
             "max_length_change_mean": "m",
             "us_per_tick_mean": "us",
+            "worst_penetration": "m",
             "rates": "percent of completed runs",
+            "counts": "runs out of n",
         },
         "summary": summary,
         "errors": [{"case": r["case"], "method": r["method"], "error": r["error"]} for r in rows if r.get("error")],
@@ -414,7 +530,9 @@ def write_outputs(
         lines.append("  ".join(f"**{k}**: {v}" for k, v in meta.items()) + "\n")
     lines.append(markdown_table(summary))
     lines.append(
-        "Rates are percentages of the runs that completed; success = reached the goal without collision. "
+        "Counts are runs out of n; rates are percentages of the runs that completed, printed so that one run shows; "
+        "success = reached the goal without collision; failures = the other runs (errors included); worst "
+        "penetration = the deepest collision (-min clearance). "
         "Clearance p5/p50: percentiles over cases of the minimum body clearance. Times to goal are over "
         "the runs that reached it; max ds is the largest segment length change. us/tick: estimator + navigator.\n"
     )

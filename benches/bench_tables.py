@@ -1,0 +1,88 @@
+"""Regenerates the README's benchmark tables: every chapter method as published and with this
+project's additions (and the null-space priority), beside the no-avoidance baseline, on the same
+seeded cases, with exact counts.
+
+    python benches/bench_tables.py --n 200 --workers 2            # writes docs/bench/, README block
+    python benches/bench_tables.py --n 2 --out /tmp/b --no-readme  # a small run (the tests' format check)
+
+Writes into --out: cases.parquet (one row per case, method and profile), summary.json, summary.md
+and the two plots; with --readme (default) it replaces the README block between
+``<!-- bench-table:begin -->`` and ``<!-- bench-table:end -->`` by
+:func:`continuum_nav.bench.summary.readme_block` of that summary.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+from continuum_nav.bench import FAMILIES, generate
+from continuum_nav.bench.runner import timed_run
+from continuum_nav.bench.summary import readme_block, write_outputs
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: (profile label, navigator overrides, methods). "none" has no repulsion, so no profile.
+VARIANTS: tuple[tuple[str, dict[str, Any], tuple[str, ...]], ...] = (
+    ("-", {}, ("none",)),
+    ("published", {"profile": "published"}, ("electric", "magnetic")),
+    ("project", {"profile": "project"}, ("electric", "magnetic")),
+    ("project, nullspace", {"profile": "project", "priority": "nullspace"}, ("electric", "magnetic")),
+)
+
+BEGIN, END = "<!-- bench-table:begin -->", "<!-- bench-table:end -->"
+
+
+def run(n: int, workers: int, seed: int = 0, families: tuple[str, ...] = FAMILIES, progress: bool = True) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """All rows (tagged with their ``profile``) and the summed throughput."""
+    cases = [c for f in families for c in generate(f, n, seed)]
+    rows: list[dict[str, Any]] = []
+    wall, runs = 0.0, 0
+    for label, overrides, methods in VARIANTS:
+        variant = [{**c, "navigator": {**c.get("navigator", {}), **overrides}} for c in cases]
+        got, info = timed_run(variant, methods, workers=workers, progress=progress)
+        for r in got:
+            r["profile"] = label
+        rows += got
+        wall += info["wall_s"]
+        runs += info["runs"]
+    throughput = {"cases": len(cases), "runs": runs, "wall_s": wall, "cases_per_s": len(cases) / wall, "runs_per_s": runs / wall,
+                  "workers": workers, "executor": "in-process" if workers <= 1 else "process-pool"}
+    return rows, throughput
+
+
+def replace_block(text: str, block: str, begin: str = BEGIN, end: str = END) -> str:
+    """``text`` with the part between the begin and end markers replaced by ``block``."""
+    pattern = re.compile(re.escape(begin) + r".*?" + re.escape(end), re.S)
+    if not pattern.search(text):
+        raise SystemExit(f"README: markers {begin} ... {end} not found")
+    return pattern.sub(lambda _: f"{begin}\n{block}{end}", text)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n", type=int, default=200, help="cases per family")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "bench")
+    ap.add_argument("--no-readme", dest="readme", action="store_false", help="leave README.md alone")
+    ap.add_argument("--from-json", action="store_true", help="no sweep: rewrite the README block from OUT/summary.json")
+    a = ap.parse_args(argv)
+    if not a.from_json:
+        rows, throughput = run(a.n, a.workers, a.seed)
+        meta = {"families": ",".join(FAMILIES), "n": a.n, "seed": a.seed, "script": "benches/bench_tables.py"}
+        write_outputs(rows, a.out, throughput=throughput, meta=meta)
+        print(f"{throughput['runs']} runs in {throughput['wall_s']:.1f} s; wrote {a.out}", file=sys.stderr)
+    doc = json.loads((a.out / "summary.json").read_text())
+    if a.readme:
+        readme = ROOT / "README.md"
+        readme.write_text(replace_block(readme.read_text(), readme_block(doc)))
+    print(readme_block(doc))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,103 @@
+"""The README's benchmark block is data, not typing: it is rendered from the committed
+docs/bench/summary.json, that summary is the one its cases.parquet gives, committed cases rerun to
+the same rows, and a fresh small run of benches/bench_tables.py has the same table format."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+from continuum_nav.bench import generate
+from continuum_nav.bench.runner import run_case
+from continuum_nav.bench.summary import markdown_table, readme_block, summarize
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benches"))
+import bench_tables  # noqa: E402
+
+BEGIN, END = "<!-- bench-table:begin -->\n", "<!-- bench-table:end -->"
+
+
+def _readme_block() -> str:
+    text = (ROOT / "README.md").read_text()
+    return text[text.index(BEGIN) + len(BEGIN) : text.index(END)]
+
+
+def _doc() -> dict:
+    return json.loads((ROOT / "docs" / "bench" / "summary.json").read_text())
+
+
+def _committed_rows() -> list[dict]:
+    pq = pytest.importorskip("pyarrow.parquet")
+    return pq.read_table(ROOT / "docs" / "bench" / "cases.parquet").to_pylist()
+
+
+def test_readme_block_is_rendered_from_the_committed_summary():
+    doc = _doc()
+    assert doc["meta"]["script"] == "benches/bench_tables.py"
+    assert _readme_block() == readme_block(doc)
+
+
+def test_committed_summary_is_the_summary_of_its_cases():
+    rows = _committed_rows()
+    fresh = summarize(rows)
+    committed = _doc()["summary"]
+    assert len(fresh) == len(committed)
+    for a, b in zip(fresh, committed):
+        for k in ("family", "method", "profile", "n", "errors", "successes", "collisions", "failures"):
+            assert a[k] == b[k], (a["family"], a["method"], a.get("profile"), k)
+        if a["worst_penetration"] is None:
+            assert b["worst_penetration"] is None
+        else:
+            assert math.isclose(a["worst_penetration"], b["worst_penetration"], rel_tol=1e-12)
+
+
+@pytest.mark.parametrize("family", ["trap", "head-on"])
+def test_committed_cases_rerun_to_the_same_rows(family):
+    rows = _committed_rows()
+    case = generate(family, 1, 0)[0]
+    for label, overrides, methods in bench_tables.VARIANTS:
+        c = {**case, "navigator": {**case.get("navigator", {}), **overrides}}
+        for m in methods:
+            got = run_case(c, m)
+            (want,) = [r for r in rows if r["case"] == case["name"] and r["method"] == m and r["profile"] == label]
+            for k in ("collided", "reached", "success", "ticks"):
+                assert got[k] == want[k], (label, m, k)
+            assert math.isclose(got["min_clearance"], want["min_clearance"], rel_tol=1e-12, abs_tol=1e-15)
+
+
+def _cell_kind(cell: str) -> str:
+    cell = cell.strip()
+    for kind, pat in (("count", r"\d+/\d+"), ("num", r"-?\d+(\.\d+)?"), ("none", r"-"), ("inf", r"-?inf")):
+        if re.fullmatch(pat, cell):
+            return kind
+    return "text"
+
+
+def test_committed_table_has_the_format_of_a_fresh_small_run():
+    rows, _ = bench_tables.run(1, 1, families=("trap",), progress=False)
+    fresh = markdown_table(summarize(rows)).splitlines()
+    committed = [line for line in _readme_block().splitlines() if line.startswith("|")]
+    assert fresh[:2] == committed[:2]  # header and alignment
+    variants = lambda lines: [tuple(c.strip() for c in line.split("|")[2:4]) for line in lines[2:]]  # noqa: E731
+    assert variants(fresh) == [v for v, line in zip(variants(committed), committed[2:]) if "| trap |" in line]
+    for line in committed[2:]:
+        cells = line.split("|")[1:-1]
+        assert len(cells) == len(fresh[0].split("|")[1:-1])
+        kinds = [_cell_kind(c) for c in cells]
+        # counts out of n where the header says so, never a bare rate
+        for header, kind in zip(fresh[0].split("|")[1:-1], kinds):
+            if header.strip() in ("successes", "collisions", "failures"):
+                assert kind == "count", line
+
+
+def test_no_typed_collision_claims_outside_the_generated_blocks():
+    text = (ROOT / "README.md").read_text()
+    for begin, end in ((BEGIN, END), ("<!-- chapter-table:begin -->\n", "<!-- chapter-table:end -->")):
+        text = text[: text.index(begin)] + text[text.index(end) :]
+    assert not re.search(r"no collisions? in|collision-free in \d|\d+ ?% (success|collision)", text, re.I)
