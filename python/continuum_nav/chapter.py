@@ -82,7 +82,7 @@ def goal_holding(result: Any) -> list[dict[str, Any]]:
     change = np.r_[True, np.any(np.diff(g, axis=0) != 0, axis=1)]
     starts = np.flatnonzero(change)
     ends = np.r_[starts[1:], te.size]
-    out = []
+    out: list[dict[str, Any]] = []
     for s, e in zip(starts, ends):
         seg = te[s:e]
         hit = np.flatnonzero(seg < tol)

@@ -127,7 +127,7 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     one. See :data:`SUMMARY_COLUMNS`."""
     families = _ordered(r["family"] for r in rows)
     profiled = any("profile" in r for r in rows)
-    variants = _ordered((r["method"], r.get("profile", "-") if profiled else None) for r in rows)  # type: ignore[misc]
+    variants: list[tuple[str, str | None]] = list(dict.fromkeys((r["method"], r.get("profile", "-") if profiled else None) for r in rows))
     out = []
 
     def group(fam: str | None, m: str, p: str | None) -> list[dict[str, Any]]:
