@@ -65,12 +65,15 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
         } else {
             vec![(c.surface, c.clearance)]
         };
+        // A backbone point inside a sphere (deep penetration) has the nearest surface point
+        // outward: approaching the obstacle then means moving away from that point.
+        let inside = !is_cloud && obstacles.surface_distance(g, &c.body).0 < 0.0;
         for (surface, clearance) in targets {
             let dir = surface - c.body;
             if dir.norm() < 1e-12 {
                 continue;
             }
-            let nrm = dir.normalize();
+            let nrm = if inside { -dir.normalize() } else { dir.normalize() };
             let a: Vec<f64> = (0..n3).map(|k| jac[k] * nrm[0] + jac[n3 + k] * nrm[1] + jac[2 * n3 + k] * nrm[2]).collect();
             let aa: f64 = a.iter().map(|v| v * v).sum();
             if aa > 1e-18 {
@@ -158,6 +161,26 @@ mod tests {
         for (v, (lo, hi)) in u.iter().zip(rate_box(&robot, &q, 0.01)) {
             assert!(*v >= lo - 1e-15 && *v <= hi + 1e-15);
         }
+    }
+
+    #[test]
+    fn inside_a_sphere_the_barrier_lets_the_body_out_and_not_further_in() {
+        // The backbone point at sigma 1.5 of the straight robot, 5 mm inside a sphere.
+        let (robot, _, _, cfg) = setup(Vector3::zeros(), 0.01);
+        let q = vec![0.0; 9];
+        let obs = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.005, 0.0, 0.15), 0.01)], points: vec![] };
+        let frames = robot.frames(&q, true);
+        let dense = robot.backbone_sigmas(10);
+        let contacts = vec![closest_contact(&robot, &frames, &obs, 0, &dense, true)];
+        let rows = barriers(&robot, &frames, &obs, &cfg, &guarded_pairs(&robot, &frames, &obs, &dense, &contacts));
+        assert!(!rows.is_empty());
+        // Bending away from the sphere (toward -x: lengthen tendon 0 of segment 1) must be allowed
+        // by every row, bending toward it (+x) must not.
+        let away = vec![0.004, -0.002, -0.002, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let toward: Vec<f64> = away.iter().map(|v| -v).collect();
+        let dot = |a: &[f64], u: &[f64]| a.iter().zip(u).map(|(a, u)| a * u).sum::<f64>();
+        assert!(rows.iter().all(|r| dot(&r.a, &away) < 0.0), "moving out must reduce the approach");
+        assert!(rows.iter().any(|r| dot(&r.a, &toward) > r.bound), "moving in must violate a barrier");
     }
 
     #[test]
