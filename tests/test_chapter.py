@@ -105,7 +105,9 @@ def test_like_for_like_point_set_is_the_psps():
     with pytest.raises(ValueError, match=r"^contact_points: unknown variant 'spine'"):
         cn.Navigator(robot, contact_points="spine")
     with pytest.raises(ValueError, match=r'^priority: expected "sum"'):
-        cn.Navigator(robot, profile="published", priority="nullspace")
+        cn.Navigator(robot, method="magnetic", profile="published", priority="nullspace")
+    with pytest.raises(ValueError, match=r'^profile: expected "project" for method = "guarded"'):
+        cn.Navigator(robot, profile="published")
 
 
 def test_published_profile_has_no_filter_and_no_cap():

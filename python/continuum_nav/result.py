@@ -13,9 +13,50 @@ A :class:`Result` of T ticks, N segments and K spheres has:
 
 from __future__ import annotations
 
-from ._core import ARRAY_FIELDS, SimResult
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._core import ARRAY_FIELDS, Robot, Scenario, SimResult
 
 #: A simulated run (the Rust ``SimResult``).
 Result = SimResult
 
-__all__ = ["ARRAY_FIELDS", "Result"]
+__all__ = ["ARRAY_FIELDS", "RecordedResult", "Result"]
+
+
+@dataclass(frozen=True, eq=False)
+class RecordedResult:
+    """A run recorded outside the Rust loop (the ROS 2 sim node, the Cosserat plant), with the
+    same fields as :class:`Result`, so that every output (figures, Parquet, MCAP) takes it."""
+
+    t: np.ndarray
+    q_true: np.ndarray
+    q_est: np.ndarray
+    commands: np.ndarray
+    measurements: np.ndarray
+    tips_true: np.ndarray
+    tips_est: np.ndarray
+    goals: np.ndarray
+    spheres: np.ndarray
+    clearance: np.ndarray
+    tip_error: np.ndarray
+    ready: np.ndarray
+    active_segments: np.ndarray
+    metrics: dict[str, Any] = field(default_factory=dict)
+    scenario: Scenario | None = None
+    method: str = "guarded"
+    seed: int = 0
+    recorded: bool = True
+
+    @property
+    def robot(self) -> Robot:
+        """The robot of the scenario."""
+        if self.scenario is None:
+            raise ValueError("result has no scenario attached")
+        return self.scenario.robot()
+
+    @property
+    def n_ticks(self) -> int:
+        return int(self.t.shape[0])

@@ -76,7 +76,10 @@ pub fn magnetic(r_o: &Vector3<f64>, l_a: &Vector3<f64>, c: f64, rb: f64, colline
     }
     // Re-project: when r_o is nearly along l_a, `lean` carries rounding along l_a of order eps/sin.
     let lean = lean - l_a * l_a.dot(&lean);
-    let n = if lean.norm() > 1e-13 * r { lean.normalize() } else { perpendicular(l_a, prefer) };
+    // Below 1e-9 the lean's direction is rounding (its relative error is eps / sin): take the
+    // preferred perpendicular instead, on the side r_o leans to, so that F . r_o <= 0 (Lemma 2).
+    let n = if lean.norm() > 1e-9 * r { lean.normalize() } else { perpendicular(l_a, prefer) };
+    let n = if n.dot(r_o) < 0.0 { -n } else { n };
     let x = sin_angle / collinear_tol;
     let w = x * x * (3.0 - 2.0 * x);
     let cos_angle = along.abs() / r;
@@ -91,7 +94,9 @@ pub fn perpendicular(l: &Vector3<f64>, prefer: &Vector3<f64>) -> Vector3<f64> {
         let axis = if l.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
         p = project(&axis);
     }
-    p.normalize()
+    // Once more: when `prefer` is nearly along l, the first projection keeps an l-component of
+    // relative size eps / |p|; the second brings it down to eps.
+    project(&p.normalize()).normalize()
 }
 
 #[cfg(test)]

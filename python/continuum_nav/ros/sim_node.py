@@ -202,10 +202,10 @@ class SimNode:
     # ------------------------------------------------------------------------------ outputs
 
     def result(self) -> Any:
-        """The run as a :class:`continuum_nav.Result` (for :func:`continuum_nav.mcaplog.write_mcap`):
+        """The run as a :class:`continuum_nav.result.RecordedResult` (for :func:`continuum_nav.mcaplog.write_mcap`):
         the true arrays of the world and the estimate the navigator sent with each answer (NaN
         for unanswered ticks)."""
-        from ..result import Result
+        from ..result import RecordedResult
 
         w = self.world
         if not w.record:
@@ -218,7 +218,7 @@ class SimNode:
         tips_est = np.stack([np.asarray(w.robot.tips(q)) for q in filled]).reshape(t, w.n, 3)  # at the end, not per tick
         ready = np.array([r for r, _ in self.ready_log[:t]], dtype=bool)
         active = np.array([a for _, a in self.ready_log[:t]], dtype=np.uint32)
-        return Result(
+        return RecordedResult(
             t=rec["t"], q_true=rec["q_true"].reshape(t, n3), q_est=filled, commands=rec["commands"].reshape(t, n3),
             measurements=rec["measurements"].reshape(t, w.n, 3), tips_true=rec["tips_true"].reshape(t, w.n, 3),
             tips_est=tips_est, goals=rec["goals"].reshape(t, 3),

@@ -26,9 +26,10 @@ def run_view(source: Optional[str], bench: Optional[Path], host: str, port: int,
     """Builds the viewer for the given arguments and serves it until Ctrl-C (the command's body).
 
     Raises:
-        continuum_nav.cli._Fail: bad arguments (status 2) or viser missing (status 1).
+        continuum_nav.console.Fail: bad arguments (status 2) or viser missing (status 1).
     """
-    from ..cli import _Fail, _check_method, _core_message, load_scenario
+    from ..cli import _check_method, load_scenario
+    from ..console import Fail as _Fail, core_message as _core_message
 
     if (source is None) == (bench is None):
         raise _Fail("view: expected exactly one of SCENARIO|FILE|RUN_DIR and --bench DIR")
@@ -86,7 +87,7 @@ def view_command(
     paused: bool = typer.Option(False, "--paused", help="Start paused."),
 ) -> None:
     """Interactive 3D view in the browser: live closed loop, replay of a run, or a benchmark case."""
-    from ..cli import _errors
+    from ..console import errors as _errors
 
     with _errors():
         run_view(source, bench, host, port, method, seed, paused, case)
