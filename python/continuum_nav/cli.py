@@ -4,15 +4,21 @@ Commands:
 
 ``continuum-nav list``
     the built-in scenarios with their one-line descriptions.
-``continuum-nav run NAME|FILE [--method electric|magnetic|none] [--seed N] [--out DIR] [--animate] [--no-mcap] [--quiet]``
-    simulate a built-in scenario (by name) or a scenario file (.toml) and write its outputs
+``continuum-nav run NAME|FILE|CASE [--method electric|magnetic|none] [--seed N] [--set KEY=VALUE ...] [--out DIR] [--animate] [--no-mcap] [--quiet]``
+    simulate a built-in scenario (by name), a scenario file (.toml or .json) or a benchmark case
+    (by id, ``<family>-<seed>-<index>``, regenerated), with scenario keys overridden by ``--set``
+    (:mod:`continuum_nav.overrides`), and write its outputs
     (:func:`continuum_nav.outputs.write_run`) into DIR, by default
     ``./continuum-nav-out/<scenario name>[-<method>]``.
 ``continuum-nav demo [--out DIR] [--quiet]``
     the chapter's magnetic-field scenarios (``paper-fig11-10``, ``paper-fig11-11``), end to end
     with animations, into ``DIR/<name>`` (default ``./continuum-nav-out/<name>``).
-``continuum-nav validate FILE``
-    parse and validate a scenario file; prints ``OK`` and a summary.
+``continuum-nav validate FILE|NAME|CASE``
+    parse and validate a scenario file (or a built-in or benchmark case); prints ``OK``, a summary
+    and warnings (:mod:`continuum_nav.scenario_checks`: unreachable goals, obstacles that start in
+    collision), which do not change the exit status.
+``continuum-nav --version``
+    the package version.
 ``continuum-nav bench ...``
     the benchmark suite (when :mod:`continuum_nav.bench` is available).
 ``continuum-nav ros navigator|sim [SCENARIO|FILE] [--ros-args ...]``
@@ -88,6 +94,8 @@ class _OneLineErrors(TyperGroup):
 
 app = typer.Typer(
     cls=_OneLineErrors,
+    # Plain help text: rich markup would swallow bracketed text such as "[m]" or "[navigator]".
+    rich_markup_mode=None,
     name=PROG,
     help="Reactive navigation of a multi-segment tendon-driven continuum robot among obstacles.",
     no_args_is_help=True,
@@ -130,7 +138,15 @@ def load_scenario(spec: str, file: bool | None = None) -> tuple[Any, str]:
             raise Fail(f"{spec}: {core_message(e)}")
     names = list(scenarios.names())
     if spec not in names:
-        raise Fail(f"unknown scenario {spec!r}; known scenarios: {', '.join(names)} (or give a path to a .toml or .json file)")
+        from .bench.case_ids import case_scenario, parse_case_id
+
+        if parse_case_id(spec) is not None:  # a benchmark case id: regenerate the case
+            try:
+                return Scenario.from_dict(case_scenario(spec)), spec
+            except (ValueError, RuntimeError) as e:
+                raise Fail(f"{spec}: {core_message(e)}", code=1)
+        raise Fail(f"unknown scenario {spec!r}; known scenarios: {', '.join(names)} (or give a path to a .toml or "
+                   ".json file, or a benchmark case id <family>-<seed>-<index> such as head-on-0-0000)")
     return scenarios.get(spec), spec
 
 
@@ -169,6 +185,7 @@ _SUMMARY_ROWS = (
     ("collided", "collided", 1.0, "", 3),
     ("min_clearance", "min clearance", 1e3, "mm", 3),
     ("reached", "reached goal", 1.0, "", 3),
+    ("held", "held goal", 1.0, "", 3),
     ("time_to_goal", "time to goal", 1.0, "s", 4),
     ("final_tip_error", "final tip error", 1e3, "mm", 3),
     ("tip_rmse", "tip RMSE (estimate)", 1e3, "mm", 3),
@@ -271,6 +288,22 @@ def _run_one(scenario: Any, label: str, method: Optional[str], seed: Optional[in
 # --------------------------------------------------------------------------------------------
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        typer.echo(f"{PROG} {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", callback=_print_version, is_eager=True,
+                                 help="Print the version and exit."),
+) -> None:
+    """Reactive navigation of a multi-segment tendon-driven continuum robot among obstacles."""
+
+
 @app.command("list")
 def list_command() -> None:
     """List the built-in scenarios."""
@@ -289,11 +322,16 @@ def list_command() -> None:
 
 @app.command("run")
 def run_command(
-    scenario: str = typer.Argument(..., metavar="NAME|FILE", help="A built-in scenario name (see `list`) or a .toml file."),
+    scenario: str = typer.Argument(..., metavar="NAME|FILE|CASE",
+                                   help="A built-in scenario name (see `list`), a .toml or .json file, or a benchmark case id such as head-on-0-0000."),
     method: Optional[str] = typer.Option(None, "--method", "-m", metavar="electric|magnetic",
                                          help="Repulsion method (default: the scenario's; also 'none')."),
-    seed: Optional[int] = typer.Option(None, "--seed", "-s", min=0, help="Noise seed (default: the scenario's)."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder [default: ./continuum-nav-out/<name>[-<method>]]."),
+    seed: Optional[int] = typer.Option(None, "--seed", "-s", min=0, metavar="N", help="Noise seed (default: the scenario's)."),
+    set_: Optional[list[str]] = typer.Option(
+        None, "--set", metavar="KEY=VALUE",
+        help="Override a scenario key (dotted, e.g. navigator.gain=2 or goals[0].position=[0.05,0,0.25]); VALUE is JSON or a bare word; repeatable."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", metavar="DIR",
+                                       help="Output folder (default: ./continuum-nav-out/NAME or NAME-METHOD)."),
     animate: bool = typer.Option(False, "--animate", help="Also write animation.gif."),
     no_mcap: bool = typer.Option(False, "--no-mcap", help="Skip run.mcap."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
@@ -302,6 +340,13 @@ def run_command(
     with errors():
         m = _check_method(method)
         sc, label = load_scenario(scenario)
+        if set_:
+            from .overrides import OverrideError, apply_overrides
+
+            try:
+                sc = apply_overrides(sc, set_)
+            except OverrideError as e:
+                raise Fail(f"{label}: {e}")
         if out is None:
             base = sc.name or Path(scenario).stem
             out = DEFAULT_OUT / (_safe_name(base) + (f"-{m}" if m else ""))
@@ -310,7 +355,7 @@ def run_command(
 
 @app.command("demo")
 def demo_command(
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Parent folder [default: ./continuum-nav-out]."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", metavar="DIR", help="Parent folder (default: ./continuum-nav-out)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:
     """Run the chapter's magnetic-field scenarios (Figs 11.10, 11.11) end to end, with animations."""
@@ -324,14 +369,15 @@ def demo_command(
 
 @app.command("validate")
 def validate_command(
-    file: Path = typer.Argument(..., metavar="FILE", help="Scenario file (.toml)."),
+    file: str = typer.Argument(..., metavar="FILE|NAME|CASE",
+                               help="Scenario file (.toml or .json), built-in scenario name or benchmark case id."),
 ) -> None:
-    """Parse and validate a scenario file."""
+    """Parse and validate a scenario; warn about unreachable goals and obstacles in collision at the start."""
     with errors():
-        spec = str(file)
-        if not file.is_file():
+        spec = file
+        if _looks_like_file(spec) and not Path(spec).is_file():
             raise Fail(f"{spec}: no such scenario file")
-        sc, _ = load_scenario(spec, file=True)
+        sc, _ = load_scenario(spec)
         try:
             robot = sc.robot()
         except ValueError as e:
@@ -343,6 +389,10 @@ def validate_command(
         typer.echo(f"OK {spec}: scenario {sc.name!r}" + (f" - {sc.description.strip().splitlines()[0]}" if sc.description.strip() else ""))
         typer.echo(f"   {robot.n_segments} segments, {n_obs} obstacle{'s' * (n_obs != 1)}, {n_goals} goal{'s' * (n_goals != 1)}, "
                    f"method {method}, dt {sc.dt:g} s, duration {sc.duration:g} s")
+        from .scenario_checks import scenario_warnings
+
+        for warning in scenario_warnings(sc):
+            typer.echo(f"{PROG}: warning: {spec}: {warning}", err=True)
 
 
 bench_command: Optional[Callable[..., Any]]

@@ -65,19 +65,23 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
 
 def bench_command(
     family: str = typer.Option(
-        ..., "--family", "-f", help=f"Scenario family: 'all' or one of {', '.join(FAMILIES)} (comma-separated for several)."
+        ..., "--family", "-f", metavar="FAMILY", help=f"Scenario family: 'all' or one of {', '.join(FAMILIES)} (comma-separated for several)."
     ),
-    n: int = typer.Option(100, "--n", "-n", min=1, help="Cases per family."),
-    methods: str = typer.Option("electric,magnetic", "--methods", "-m", help="Comma-separated navigation methods (electric, magnetic, none)."),
-    workers: int = typer.Option(1, "--workers", "-w", min=1, help="Local worker processes (1: in this process)."),
+    n: int = typer.Option(100, "--n", "-n", min=1, metavar="N", help="Cases per family."),
+    methods: str = typer.Option("electric,magnetic", "--methods", "-m", metavar="M1,M2", help="Comma-separated navigation methods (electric, magnetic, none)."),
+    workers: int = typer.Option(1, "--workers", "-w", min=1, metavar="W", help="Local worker processes (1: in this process)."),
     scheduler: Optional[str] = typer.Option(
-        None, "--scheduler", help="Dask distributed scheduler address, e.g. tcp://127.0.0.1:8786 (overrides --workers)."
+        None, "--scheduler", metavar="ADDRESS", help="Dask distributed scheduler address, e.g. tcp://127.0.0.1:8786 (overrides --workers)."
     ),
-    out: Path = typer.Option(Path("continuum-nav-out/bench"), "--out", "-o", help="Output folder for cases.parquet, summary.md/json and plots."),
-    seed: int = typer.Option(0, "--seed", min=0, help="Base seed: case i of a family depends only on (family, seed, i)."),
+    out: Path = typer.Option(Path("continuum-nav-out/bench"), "--out", "-o", metavar="DIR", help="Output folder for cases.parquet, summary.md/json and plots."),
+    seed: int = typer.Option(0, "--seed", min=0, metavar="N", help="Base seed: case i of a family depends only on (family, seed, i)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no table; print only where the files went."),
     navigator: Optional[list[str]] = typer.Option(
-        None, "--navigator", help="Override a [navigator] key of every case, KEY=VALUE (JSON value or a bare word), repeatable; e.g. priority=\"nullspace\" or gain=2.0."
+        None, "--navigator", metavar="KEY=VALUE", help="Override a navigator key of every case, KEY=VALUE (JSON value or a bare word), repeatable; e.g. priority=\"nullspace\" or gain=2.0."
+    ),
+    export: Optional[Path] = typer.Option(
+        None, "--export", help="Write the generated cases as scenario files DIR/<case id>.toml and stop (no runs).",
+        metavar="DIR",
     ),
 ) -> None:
     """Benchmark navigation methods on seeded families of random scenarios."""
@@ -104,6 +108,15 @@ def bench_command(
             Scenario.from_dict(cases[0])
         except ValueError as e:
             raise _fail(f"--navigator: {e}") from None
+    if export is not None:
+        from .export import export_cases
+
+        try:
+            written = export_cases(cases, export)
+        except (OSError, ValueError) as e:
+            raise _fail(f"--export {export}: {e}", code=1) from None
+        console.print(f"wrote {len(written)} scenario files to {export}/ (replay one: {PROG} run {written[0]})", soft_wrap=True, markup=False)
+        return
 
     rows, throughput = timed_run(cases, method_list, workers=workers, scheduler=scheduler, progress=not quiet)
     meta = {"families": ",".join(families), "n": n, "seed": seed, "methods": ",".join(method_list)}

@@ -1,0 +1,40 @@
+"""Benchmark case ids: ``<family>-<seed>-<index>`` (e.g. ``head-on-0-0000``) back to the case.
+
+A generated case is named ``f"{family}-{seed}-{i:04d}"`` (:func:`continuum_nav.bench.generate`)
+and depends only on (family, seed, i), so its id is enough to rebuild it exactly: the CLI's
+``run`` and ``validate`` accept one wherever they take a scenario name.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any, Optional
+
+from .families import FAMILIES, make_case
+
+__all__ = ["case_scenario", "parse_case_id"]
+
+_ID = re.compile(r"(?P<family>[a-z][a-z-]*?)-(?P<seed>\d+)-(?P<index>\d+)")
+
+
+def parse_case_id(spec: str) -> Optional[tuple[str, int, int]]:
+    """``"head-on-0-0000"`` -> ``("head-on", 0, 0)``; None when ``spec`` is not the id of a case
+    of a known family (any other text, or an unknown family)."""
+    m = _ID.fullmatch(spec.strip())
+    if m is None or m.group("family") not in FAMILIES:
+        return None
+    return m.group("family"), int(m.group("seed")), int(m.group("index"))
+
+
+def case_scenario(spec: str) -> dict[str, Any]:
+    """The plain scenario dict of the case with id ``spec`` (regenerated, about 10-100 ms).
+
+    Raises:
+        ValueError: ``spec`` is not ``<family>-<seed>-<index>`` with a known family.
+        GenerationError: the family found no valid case (not expected for ids it generated).
+    """
+    parsed = parse_case_id(spec)
+    if parsed is None:
+        raise ValueError(f"{spec!r}: expected a benchmark case id <family>-<seed>-<index> with family one of {', '.join(FAMILIES)}")
+    family, seed, index = parsed
+    return make_case(family, seed, index).scenario
