@@ -68,6 +68,15 @@ def _label(path: Sequence[str | int]) -> str:
     return out
 
 
+def _plain(value: Any) -> Any:
+    """Tuples (fixed-size vectors in ``to_dict``) as lists, so that ``position[1]=...`` works."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
 def _assign(data: dict[str, Any], path: list[str | int], value: Any, item: str) -> None:
     """Sets ``data[path] = value``; missing tables are created, ``list[len]`` appends."""
     node: Any = data
@@ -101,7 +110,7 @@ def apply_overrides(scenario: Scenario, items: Sequence[str]) -> Scenario:
     """
     from .console import core_message
 
-    data = scenario.to_dict()
+    data = _plain(scenario.to_dict())
     for item in items:  # validated after each item, so that the error names the item at fault
         path, value = parse_assignment(item)
         _assign(data, path, value, item)
