@@ -1,0 +1,359 @@
+#!/usr/bin/env python3
+"""Generates docs/scenario-format.md, the scenario format reference, from the schema itself.
+
+Every key, its default and whether it is required come from the scenario parser
+(``continuum_nav.Scenario``): the defaults from ``to_dict()`` of small probe scenarios, "required"
+from removing the key from a probe and seeing the parser refuse it. Only the one-line
+descriptions are written by hand, in :data:`DESCRIPTIONS` (the one place they live), and
+``tests/test_scenario_format.py`` fails when a key of the schema has no description, when a
+described key is not accepted by the schema, or when the committed page differs from what this
+script writes now. So the page cannot drift from the parser.
+
+Usage: ``python scripts/format_reference.py`` (writes the page), ``--check`` (exit 1 when the
+committed page is out of date), ``--stdout``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import continuum_nav as cn
+from continuum_nav import _core
+
+ROOT = Path(__file__).resolve().parents[1]
+PAGE = ROOT / "docs" / "scenario-format.md"
+
+#: The smallest valid scenario: one goal, everything else at its default.
+MINIMAL_TOML = "[[goals]]\nposition = [0, 0, 0.25]"
+MINIMAL: dict[str, Any] = {"goals": [{"position": [0.0, 0.0, 0.25]}]}
+
+_SEGMENT = {"length": 0.1, "tendon_offset": 0.01, "radius": 0.012, "tendon_min": -0.015, "tendon_max": 0.015, "rate_max": 0.02}
+_METHODS = ", ".join(f'`"{m}"`' for m in _core.METHODS)
+
+#: One line per key path (``table.key``, ``[]`` for an entry of an array of tables). The one place
+#: the descriptions live; units in brackets.
+DESCRIPTIONS: dict[str, str] = {
+    # top level
+    "name": "Scenario name (`continuum-nav list`, output folder names).",
+    "description": "One-line description (`continuum-nav list`, `validate`).",
+    "dt": "Tick length [s]: plant, sensors, estimator and navigator all run once per tick.",
+    "duration": "Simulated time [s] (at most 1e6 ticks of `dt`).",
+    "seed": "Seed of the sensor noise; `simulate(seed=...)` and `run --seed` override it.",
+    "goal_tolerance": "Tip distance [m] below which a position goal counts as reached.",
+    "stop_at_goal": "End the run once the last goal is reached (and held for its `hold`).",
+    # [robot]
+    "robot.segments": "Number N of uniform segments (at most 100); ignored when `[[robot.segment]]` is given.",
+    "robot.length": "Nominal length L of each segment [m].",
+    "robot.tendon_offset": "Distance d of the tendons from the backbone [m].",
+    "robot.radius": "Body radius [m], for clearance.",
+    "robot.tendon_min": "Lower limit of each tendon deviation [m]; when absent -0.15 L.",
+    "robot.tendon_max": "Upper limit of each tendon deviation [m]; when absent +0.15 L.",
+    "robot.rate_max": "Largest tendon rate magnitude [m/s]; when absent 0.2 L per second.",
+    "robot.segment": "Explicit per-segment parameters, one `[[robot.segment]]` table per segment, base first "
+                     "(replaces the uniform keys above).",
+    # [[robot.segment]]
+    "robot.segment[].length": "Nominal length L_i of this segment [m].",
+    "robot.segment[].tendon_offset": "Distance d_i of its tendons from the backbone [m].",
+    "robot.segment[].radius": "Body radius r_i [m], for clearance.",
+    "robot.segment[].tendon_min": "Lower limit of each tendon deviation [m] (negative: shortening).",
+    "robot.segment[].tendon_max": "Upper limit of each tendon deviation [m].",
+    "robot.segment[].rate_max": "Largest tendon rate magnitude [m/s].",
+    # [initial]
+    "initial.q": "True tendon state at t = 0 [m]: 3N deviations, `q[3i+j]` tendon j of segment i; when absent straight.",
+    "initial.q_estimate": "Initial estimate [m] of segment 1 (and of the others before they join); when absent straight.",
+    # [sensor]
+    "sensor.noise": "Standard deviation of each tip-position coordinate [m].",
+    "sensor.dropout": "Probability that a tip reading is missing in a tick.",
+    "sensor.outlier_rate": "Probability that a tip reading is an outlier.",
+    "sensor.outlier_scale": "Standard deviation of an outlier's error [m].",
+    "sensor.obstacle_range": "Obstacles are seen when their surface is within this distance of the body surface [m].",
+    "sensor.obstacle_model": '`"spheres"`: whole spheres once seen; `"points"`: only sampled points of their visible surface.',
+    "sensor.points_per_obstacle": "Surface points per sphere for `obstacle_model = \"points\"`.",
+    "sensor.obstacle_noise": "Standard deviation of the obstacle sensor's position error [m].",
+    # [estimator]
+    "estimator.process_noise": "Process noise variance per tendon per tick [m^2].",
+    "estimator.measurement_noise": "Measurement noise variance per coordinate [m^2]; when absent `sensor.noise` squared.",
+    "estimator.threshold": "Tip-error threshold delta of Algorithm 1 [m]: the next segment joins below it.",
+    "estimator.initial_covariance": "Initial variance of a joining segment's tendon states [m^2].",
+    "estimator.init_state": '`"arc"`: a joining segment starts as the single arc through its measured tip; `"straight"`: straight.',
+    "estimator.outlier_gate": "Chi-square gate on each reading's normalised innovation; 0 disables it.",
+    "estimator.error_smoothing": "Weight of the previous value in the exponentially smoothed tip error.",
+    "estimator.all_segments": "Every segment active from the first step (the plain EKF).",
+    # [navigator]
+    "navigator.method": f"Repulsion method, one of {_METHODS}.",
+    "navigator.priority": '`"sum"`: eq. 11.14; `"nullspace"`: the repulsion in the null space of the tip task.',
+    "navigator.gain": "Attractive gain k of eq. 11.11 [1/s].",
+    "navigator.max_tip_speed": "Largest attractive tip speed [m/s].",
+    "navigator.eta": "Electric gain eta of eq. 11.12 [m^4/s].",
+    "navigator.rho0": "Electric influence distance rho_0 [m].",
+    "navigator.psp_per_segment": "Points subjected to potentials per segment (electric method).",
+    "navigator.c": "Magnetic gain c of eq. 11.18 [m^4/s].",
+    "navigator.rb": "Magnetic influence distance r_b of eq. 11.26 [m].",
+    "navigator.max_repulsive_speed": "Largest repulsive speed [m/s].",
+    "navigator.collinear_tol": "Sine of the angle between r and the backbone below which the 90-degree shadow current is used.",
+    "navigator.damping": "Damping of the pseudo-inverses near singularities [m].",
+    "navigator.barrier_distance": "Safety filter: below this clearance [m] the closest body point may approach an obstacle "
+                                  "no faster than `barrier_rate * (clearance - barrier_margin)`; 0 disables the filter.",
+    "navigator.barrier_margin": "Clearance the safety filter keeps [m].",
+    "navigator.barrier_rate": "Rate of the barrier's allowed approach [1/s].",
+    "navigator.feedforward": "Feed a moving goal's velocity forward.",
+    # [plant]
+    "plant.model": '`"constant-curvature"`: the estimator\'s own model, `q += dt u`; `"cosserat"`: a Cosserat rod '
+                   "(the `physics` extra, slow).",
+    "plant.youngs_modulus": "Young's modulus of the rod [Pa] (Cosserat plant).",
+    "plant.poisson_ratio": "Poisson ratio in [0, 0.5]; shear modulus E / (2 (1 + nu)) (Cosserat plant).",
+    "plant.density": "Density of the rod [kg/m^3] (Cosserat plant).",
+    "plant.rod_radius": "Radius of the rod's cross-section [m]; 0: each segment's body radius (Cosserat plant).",
+    "plant.damping": "Linear damping constant of the rod [1/s] (Cosserat plant).",
+    "plant.gravity": "Gravity along -z (Cosserat plant).",
+    "plant.elements_per_segment": "Rod elements per segment, 2-1000 (Cosserat plant).",
+    "plant.tension_gain": "Low-level tendon length controller: tension per metre of length error [N/m] (Cosserat plant).",
+    "plant.max_tension": "Largest tendon tension [N] (Cosserat plant).",
+    # [[goals]]
+    "goals[].position": "A fixed goal for the tip [m]; exactly one of `position` and `circle`.",
+    "goals[].circle": "A goal moving on a circle (inline table below); exactly one of `position` and `circle`.",
+    "goals[].duration": "Move on to the next goal this long [s] after this one began; when absent no time limit.",
+    "goals[].hold": "Move on this long [s] after the tip first came within `goal_tolerance`; when absent stay. "
+                    "The last goal stays.",
+    "goals[].circle.center": "Centre of the circle [m].",
+    "goals[].circle.radius": "Radius [m].",
+    "goals[].circle.period": "Seconds per revolution; negative: clockwise about `normal`.",
+    "goals[].circle.normal": "Axis of the circle (any length but zero).",
+    "goals[].circle.phase": "Angle at the start of this goal [rad].",
+    # [[obstacles]]
+    "obstacles[].center": "Centre of the sphere at t = 0 [m].",
+    "obstacles[].radius": "Radius [m].",
+    "obstacles[].waypoints": "Points visited after `center`, at `speed` (with `path`); or `sinusoid`, or neither: static.",
+    "obstacles[].speed": "Speed along the waypoints [m/s]; required with `waypoints`.",
+    "obstacles[].path": '`"once"`: stop at the last waypoint; `"loop"`: back to the first and again; `"pingpong"`: back and forth.',
+    "obstacles[].sinusoid": "Sinusoidal motion about `center` (inline table below): "
+                            "`center + amplitude (sin(2 pi t / period + phase) - sin(phase))`.",
+    "obstacles[].start": "The motion starts at this time [s].",
+    "obstacles[].sinusoid.amplitude": "Amplitude per axis [m].",
+    "obstacles[].sinusoid.period": "Period [s].",
+    "obstacles[].sinusoid.phase": "Phase [rad].",
+}
+
+#: Keys that a default scenario leaves out (no default value): a valid sample each, so that the test
+#: can check the parser accepts them. Paths as in :data:`DESCRIPTIONS`.
+OPTIONAL_SAMPLES: dict[str, Any] = {
+    "robot.tendon_min": -0.01,
+    "robot.tendon_max": 0.01,
+    "robot.rate_max": 0.01,
+    "robot.segment": [_SEGMENT],
+    "initial.q": [0.0] * 9,
+    "initial.q_estimate": [0.0] * 9,
+    "estimator.measurement_noise": 1e-6,
+    "goals[].duration": 2.0,
+    "goals[].hold": 1.0,
+    "goals[].circle": {"center": [0.0, 0.0, 0.27], "radius": 0.03, "period": 10.0},
+    "obstacles[].waypoints": [[0.1, 0.0, 0.1]],
+    "obstacles[].speed": 0.01,
+    "obstacles[].sinusoid": {"amplitude": [0.02, 0.0, 0.0], "period": 4.0},
+}
+
+
+@dataclass(frozen=True)
+class Table:
+    """One table of the format: its heading, the key prefix in :data:`DESCRIPTIONS`, and how to
+    reach it in a probe scenario (``probe``: a full scenario dict holding one such table;
+    ``path``: keys/indices from the scenario root to the table)."""
+
+    heading: str
+    prefix: str
+    probe: dict[str, Any]
+    path: tuple[str | int, ...]
+
+
+_OBSTACLE = {"center": [0.1, 0.0, 0.1], "radius": 0.02}
+_CIRCLE_GOAL = {"circle": OPTIONAL_SAMPLES["goals[].circle"]}
+_SINUSOID = {**_OBSTACLE, "sinusoid": OPTIONAL_SAMPLES["obstacles[].sinusoid"]}
+
+TABLES: tuple[Table, ...] = (
+    Table("Top level", "", MINIMAL, ()),
+    Table("`[robot]`", "robot", MINIMAL, ("robot",)),
+    Table("`[[robot.segment]]`", "robot.segment[]", {**MINIMAL, "robot": {"segment": [_SEGMENT]}}, ("robot", "segment", 0)),
+    Table("`[initial]`", "initial", MINIMAL, ("initial",)),
+    Table("`[sensor]`", "sensor", MINIMAL, ("sensor",)),
+    Table("`[estimator]`", "estimator", MINIMAL, ("estimator",)),
+    Table("`[navigator]`", "navigator", MINIMAL, ("navigator",)),
+    Table("`[plant]`", "plant", MINIMAL, ("plant",)),
+    Table("`[[goals]]`", "goals[]", MINIMAL, ("goals", 0)),
+    Table("`[[goals]]` `circle = {...}`", "goals[].circle", {"goals": [_CIRCLE_GOAL]}, ("goals", 0, "circle")),
+    Table("`[[obstacles]]`", "obstacles[]", {**MINIMAL, "obstacles": [_OBSTACLE]}, ("obstacles", 0)),
+    Table("`[[obstacles]]` `sinusoid = {...}`", "obstacles[].sinusoid", {**MINIMAL, "obstacles": [_SINUSOID]},
+          ("obstacles", 0, "sinusoid")),
+)
+
+
+def _key(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name
+
+
+def _get(d: Any, path: tuple[str | int, ...]) -> Any:
+    for p in path:
+        d = d[p]
+    return d
+
+
+def _parses(d: dict[str, Any]) -> dict[str, Any] | None:
+    try:
+        return cn.Scenario.from_dict(d).to_dict()
+    except ValueError:
+        return None
+
+
+def _is_table(v: Any) -> bool:
+    return isinstance(v, dict) or (isinstance(v, (list, tuple)) and bool(v) and isinstance(v[0], dict))
+
+
+@dataclass(frozen=True)
+class Row:
+    key: str  # the key path, as in DESCRIPTIONS
+    name: str  # the key within its table
+    default: str  # the default shown, "required" or "(none)"
+    description: str
+
+
+def _show(v: Any) -> str:
+    if isinstance(v, tuple):
+        v = list(v)
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_show(x)}" for k, x in v.items()) + "}"
+    return json.dumps(v)
+
+
+def table_rows(table: Table) -> list[Row]:
+    """The rows of one table: every key the parser writes for the probe (with its default, or
+    "required" when the parser refuses the probe without it), then the described optional keys
+    it leaves out."""
+    parsed = _parses(table.probe)
+    if parsed is None:
+        raise ValueError(f"probe of {table.heading} is not a valid scenario")
+    here = _get(parsed, table.path)
+    try:
+        given = _get(table.probe, table.path)
+    except (KeyError, IndexError):  # a table the probe leaves out entirely: all defaults
+        given = {}
+    rows: list[Row] = []
+    for name, value in here.items():
+        if not table.prefix and (_is_table(value) or name in ("goals", "obstacles")):
+            continue  # tables have their own sections
+        key = _key(table.prefix, name)
+        if _is_table(value) and key in DESCRIPTIONS and key not in OPTIONAL_SAMPLES:
+            continue  # an inline table described in its own section (e.g. goals[].circle)
+        if isinstance(given, dict) and name in given:
+            reduced = copy.deepcopy(table.probe)
+            del _get(reduced, table.path)[name]
+            back = _parses(reduced)
+            if back is None:
+                default = "required"
+                for alt, sample in OPTIONAL_SAMPLES.items():  # required unless a sibling stands in
+                    owner, _, alt_name = alt.rpartition(".")
+                    if owner == table.prefix:
+                        trial = copy.deepcopy(reduced)
+                        _get(trial, table.path)[alt_name] = copy.deepcopy(sample)
+                        if _parses(trial) is not None:
+                            default = f"one of `{name}`, `{alt_name}`"
+                            break
+            else:
+                inner = _get(back, table.path)
+                default = _show(inner[name]) if name in inner else "(none)"
+        else:
+            default = _show(value)
+        rows.append(Row(key, name, default, DESCRIPTIONS.get(key, "")))
+    seen = {r.key for r in rows}
+    for key in OPTIONAL_SAMPLES:
+        owner, _, name = key.rpartition(".")
+        if owner == table.prefix and key not in seen:
+            rows.append(Row(key, name, "(none)", DESCRIPTIONS.get(key, "")))
+    return rows
+
+
+def all_rows() -> list[Row]:
+    return [r for t in TABLES for r in table_rows(t)]
+
+
+def _escape(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+HEADER = """\
+# Scenario format
+
+<!-- Generated by scripts/format_reference.py from the scenario schema: do not edit by hand.
+     Edit the descriptions in that script and run it again (tests/test_scenario_format.py checks). -->
+
+A scenario is a TOML file, or JSON / a Python dict with the same keys
+(`continuum_nav.Scenario.from_toml`, `from_json`, `from_dict`; the CLI reads `.toml` and `.json`
+files). Units are SI (m, rad, s); frames and tendon numbering are in [Conventions](design.md).
+Every key below is optional unless marked *required*. Unknown keys are errors naming the key and
+the expected ones, and every value is validated: errors name the key path, e.g.
+`goals[1].circle.radius` (`continuum-nav validate FILE`, which also warns about goals out of reach
+and obstacles that start in collision).
+
+Only `[[goals]]` is needed; this is a whole scenario (the last section shows every default it
+gets):
+
+```toml
+{minimal}
+```
+
+Any key can be overridden on the command line: `continuum-nav run SCENARIO --set KEY=VALUE`,
+with dotted key paths as in the error messages, e.g. `--set navigator.gain=2` or
+`--set 'goals[0].position=[0.05,0,0.25]'`.
+
+"""
+
+
+def _cell(default: str) -> str:
+    if default == "required":
+        return "*required*"
+    if default.startswith("one of "):
+        return f"*required*: {default}"
+    return "-" if default == "(none)" else f"`{_escape(default)}`"
+
+
+def render() -> str:
+    """The whole page (Markdown)."""
+    out = [HEADER.format(minimal=MINIMAL_TOML)]
+    for table in TABLES:
+        rows = table_rows(table)
+        out.append(f"## {table.heading}\n\n")
+        out.append("| key | default | description |\n| --- | --- | --- |\n")
+        for r in rows:
+            out.append(f"| `{r.name}` | {_cell(r.default)} | {_escape(r.description)} |\n")
+        out.append("\n")
+    full = cn.Scenario.from_toml(MINIMAL_TOML).to_toml()
+    out.append("## Every default\n\n")
+    out.append("The minimal scenario above as the parser completes it (`Scenario.to_toml()`):\n\n")
+    out.append("```toml\n" + full.rstrip() + "\n```\n")
+    return "".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="exit 1 when the committed page is out of date")
+    ap.add_argument("--stdout", action="store_true", help="print the page instead of writing it")
+    args = ap.parse_args(argv)
+    text = render()
+    if args.stdout:
+        sys.stdout.write(text)
+    elif args.check:
+        if not PAGE.is_file() or PAGE.read_text() != text:
+            print(f"{PAGE.relative_to(ROOT)} is out of date: run python scripts/format_reference.py", file=sys.stderr)
+            return 1
+    else:
+        PAGE.write_text(text)
+        print(f"wrote {PAGE.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
