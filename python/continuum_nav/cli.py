@@ -324,8 +324,8 @@ def list_command() -> None:
 def run_command(
     scenario: str = typer.Argument(..., metavar="NAME|FILE|CASE",
                                    help="A built-in scenario name (see `list`), a .toml or .json file, or a benchmark case id such as head-on-0-0000."),
-    method: Optional[str] = typer.Option(None, "--method", "-m", metavar="electric|magnetic",
-                                         help="Repulsion method (default: the scenario's; also 'none')."),
+    method: Optional[str] = typer.Option(None, "--method", "-m", metavar="|".join(METHODS),
+                                         help="Navigation method (default: the scenario's)."),
     seed: Optional[int] = typer.Option(None, "--seed", "-s", min=0, metavar="N", help="Noise seed (default: the scenario's)."),
     set_: Optional[list[str]] = typer.Option(
         None, "--set", metavar="KEY=VALUE",

@@ -132,7 +132,7 @@ impl PyRobot {
         let n = v.len();
         out(py, v, &[n])
     }
-    /// (3N, 2) tendon deviation limits [min, max] [m].
+    /// (3N, 2) tendon deviation limits, rows (min, max) [m].
     #[getter]
     fn tendon_limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let v: Vec<f64> = self.inner.segments().iter().flat_map(|s| [s.tendon_min, s.tendon_max, s.tendon_min, s.tendon_max, s.tendon_min, s.tendon_max]).collect();

@@ -425,7 +425,7 @@ def _check_args(family: str, n: int, seed: int) -> None:
         raise ValueError(f"seed: expected a non-negative integer, got {seed}")
 
 
-def make_case(family: str, seed: int, i: int, *, robot=None, duration: float | None = None) -> Case:
+def make_case(family: str, seed: int, i: int, *, robot: _core.Robot | None = None, duration: float | None = None) -> Case:
     """Generates and validates case ``i`` of ``family`` for ``seed``.
 
     Args:
