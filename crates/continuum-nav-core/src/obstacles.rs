@@ -35,11 +35,11 @@ pub struct Obstacles {
 pub struct Contact {
     /// Body coordinate of the closest backbone point.
     pub sigma: f64,
-    /// That backbone point [m].
+    /// That backbone point \[m\].
     pub body: Vector3<f64>,
-    /// Closest point of the obstacle's surface [m].
+    /// Closest point of the obstacle's surface \[m\].
     pub surface: Vector3<f64>,
-    /// Clearance: distance from the body surface to the obstacle surface [m] (negative inside).
+    /// Clearance: distance from the body surface to the obstacle surface \[m\] (negative inside).
     pub clearance: f64,
 }
 
@@ -90,7 +90,7 @@ impl Obstacles {
         near
     }
 
-    /// Typical spacing of the point cloud near `x` [m]: the mean nearest-neighbour distance of the
+    /// Typical spacing of the point cloud near `x` \[m\]: the mean nearest-neighbour distance of the
     /// 6 points closest to `x` (0 without points).
     pub fn point_spacing(&self, x: &Vector3<f64>) -> f64 {
         if self.points.len() < 2 {

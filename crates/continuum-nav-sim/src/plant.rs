@@ -30,13 +30,13 @@ impl PlantModel {
 #[serde(deny_unknown_fields, default)]
 pub struct PlantSpec {
     pub model: PlantModel,
-    /// Young's modulus of the rod [Pa].
+    /// Young's modulus of the rod \[Pa\].
     pub youngs_modulus: f64,
     /// Poisson ratio (shear modulus `E / (2 (1 + nu))`).
     pub poisson_ratio: f64,
     /// Density of the rod [kg/m^3].
     pub density: f64,
-    /// Radius of the rod's cross-section [m]; 0: each segment's body radius.
+    /// Radius of the rod's cross-section \[m\]; 0: each segment's body radius.
     pub rod_radius: f64,
     /// Linear damping constant of the rod [1/s].
     pub damping: f64,
@@ -46,7 +46,7 @@ pub struct PlantSpec {
     pub elements_per_segment: usize,
     /// Gain of the low-level tendon length controller: tension per metre of length error [N/m].
     pub tension_gain: f64,
-    /// Largest tendon tension [N].
+    /// Largest tendon tension \[N\].
     pub max_tension: f64,
 }
 

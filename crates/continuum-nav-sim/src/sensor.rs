@@ -33,20 +33,20 @@ pub const MAX_POINTS_PER_OBSTACLE: usize = 100_000;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorSpec {
-    /// Standard deviation of each tip-position coordinate [m].
+    /// Standard deviation of each tip-position coordinate \[m\].
     pub noise: f64,
     /// Probability that a tip reading is missing in a tick.
     pub dropout: f64,
     /// Probability that a tip reading is an outlier.
     pub outlier_rate: f64,
-    /// Standard deviation of an outlier's error [m].
+    /// Standard deviation of an outlier's error \[m\].
     pub outlier_scale: f64,
-    /// Obstacles are seen when their surface is within this distance of the body surface [m].
+    /// Obstacles are seen when their surface is within this distance of the body surface \[m\].
     pub obstacle_range: f64,
     pub obstacle_model: ObstacleModel,
     /// Surface points per sphere for `obstacle_model = "points"`.
     pub points_per_obstacle: usize,
-    /// Standard deviation of the obstacle sensor's position error [m].
+    /// Standard deviation of the obstacle sensor's position error \[m\].
     pub obstacle_noise: f64,
 }
 

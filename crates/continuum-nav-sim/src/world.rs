@@ -8,7 +8,7 @@ use continuum_nav_core::obstacles::Sphere;
 use crate::scenario::{GoalSpec, GoalTarget, Motion, ObstacleSpec, PathMode};
 
 impl ObstacleSpec {
-    /// Position of the sphere's centre at time t [s].
+    /// Position of the sphere's centre at time t \[s\].
     pub fn center_at(&self, t: f64) -> Vector3<f64> {
         let c = Vector3::from(self.center);
         let tau = (t - self.start).max(0.0);
@@ -84,7 +84,7 @@ impl GoalSequence {
         self.index
     }
 
-    /// Position [m] and velocity [m/s] of the active goal at time t.
+    /// Position \[m\] and velocity \[m/s\] of the active goal at time t.
     pub fn target(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
         let c = match &self.goals[self.index].target {
             GoalTarget::Position(p) => return (Vector3::from(*p), Vector3::zeros()),

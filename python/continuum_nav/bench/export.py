@@ -23,7 +23,7 @@ def export_cases(cases: Sequence[dict[str, Any]], out_dir: str | Path) -> list[P
         OSError: the folder or a file cannot be written.
     """
     root = Path(out_dir)
-    texts = []
+    texts: list[tuple[str, str]] = []
     for case in cases:  # validate all before writing any
         name = str(case.get("name") or f"case-{len(texts):04d}")
         try:
@@ -31,7 +31,7 @@ def export_cases(cases: Sequence[dict[str, Any]], out_dir: str | Path) -> list[P
         except ValueError as e:
             raise ValueError(f"case {name}: {e}") from None
     root.mkdir(parents=True, exist_ok=True)
-    paths = []
+    paths: list[Path] = []
     for name, text in texts:
         path = root / f"{name}.toml"
         path.write_text(text)

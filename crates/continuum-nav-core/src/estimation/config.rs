@@ -39,7 +39,7 @@ pub struct EstimatorConfig {
     /// Measurement noise variance per coordinate [m^2]; `None`: the tip sensor's noise squared.
     #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub measurement_noise: Option<f64>,
-    /// Tip-error threshold delta of Algorithm 1 [m].
+    /// Tip-error threshold delta of Algorithm 1 \[m\].
     pub threshold: f64,
     /// Initial variance of a joining segment's tendon states [m^2].
     pub initial_covariance: f64,
@@ -120,7 +120,7 @@ pub struct EkfSettings {
     pub process_noise: DMatrix<f64>,
     /// Measurement noise covariance R (3N x 3N; tip i occupies rows 3i..3i+3) [m^2].
     pub measurement_noise: DMatrix<f64>,
-    /// Threshold delta on the smoothed tip error [m].
+    /// Threshold delta on the smoothed tip error \[m\].
     pub threshold: f64,
     /// Initial variance of a joining segment's tendon states [m^2].
     pub initial_covariance: f64,

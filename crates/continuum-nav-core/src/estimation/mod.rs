@@ -88,7 +88,7 @@ impl MultistageEkf {
     pub fn ready(&self) -> bool {
         self.ready
     }
-    /// Max over active tips of the smoothed residual norm [m].
+    /// Max over active tips of the smoothed residual norm \[m\].
     pub fn error(&self) -> f64 {
         self.error
     }

@@ -22,15 +22,15 @@ pub const TENDON_ANGLES: [f64; 3] = [0.0, 2.0 * std::f64::consts::PI / 3.0, 4.0 
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(deny_unknown_fields))]
 pub struct Segment {
-    /// Nominal (rest) length `L_i` of the backbone and of every tendon [m].
+    /// Nominal (rest) length `L_i` of the backbone and of every tendon \[m\].
     pub length: f64,
-    /// Distance `d_i` of the tendons from the backbone [m].
+    /// Distance `d_i` of the tendons from the backbone \[m\].
     pub tendon_offset: f64,
-    /// Body radius used for clearance [m].
+    /// Body radius used for clearance \[m\].
     pub radius: f64,
-    /// Lower limit of each tendon deviation [m] (negative: shortening).
+    /// Lower limit of each tendon deviation \[m\] (negative: shortening).
     pub tendon_min: f64,
-    /// Upper limit of each tendon deviation [m].
+    /// Upper limit of each tendon deviation \[m\].
     pub tendon_max: f64,
     /// Largest tendon rate magnitude [m/s].
     pub rate_max: f64,
@@ -96,9 +96,9 @@ impl Segment {
 pub struct Config {
     /// Curvature [1/m].
     pub kappa: f64,
-    /// Bending-plane angle [rad], 0 when straight.
+    /// Bending-plane angle \[rad\], 0 when straight.
     pub phi: f64,
-    /// Arc length [m].
+    /// Arc length \[m\].
     pub s: f64,
 }
 
@@ -214,7 +214,7 @@ impl Robot {
     pub fn bend_map(&self, i: usize) -> &Matrix3<f64> {
         &self.maps[i]
     }
-    /// Total nominal length [m].
+    /// Total nominal length \[m\].
     pub fn total_length(&self) -> f64 {
         self.segments.iter().map(|s| s.length).sum()
     }
