@@ -3,12 +3,19 @@ new user looks for, generated from the code where they can be (CLI help, API, sc
 
 from __future__ import annotations
 
+import html
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _text(path: Path) -> str:
+    """A page's text without tags (code highlighting splits commands into spans)."""
+    return re.sub(r"\s+", " ", html.unescape(re.sub(r"<[^>]+>", "", path.read_text())))
 
 
 def test_site_builds_strict_with_every_page(tmp_path):
@@ -18,7 +25,7 @@ def test_site_builds_strict_with_every_page(tmp_path):
                          cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert res.returncode == 0, res.stdout + res.stderr
     assert "WARNING" not in res.stderr, res.stderr
-    pages = {p: (site / p / "index.html").read_text() for p in
+    pages = {p: _text(site / p / "index.html") for p in
              ["design", "scenario-format", "cli", "python-api", "rust-api", "ros", "benchmark", "tutorial"]}
     assert "Getting started" in (site / "index.html").read_text()
     assert "Tendons and configuration" in pages["design"]  # docs/design.md itself
