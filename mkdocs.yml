@@ -21,6 +21,8 @@ nav:
   - Python API: python-api.md
   - Rust API: rust-api.md
   - ROS 2: ros.md
+  - The chapter, reproduced: chapter/chapter.md
+  - Safety filter: safety.md
   - Benchmark: benchmark.md
   - Tutorial notebook: tutorial.md
 not_in_nav: |

@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from continuum_nav.bench import FAMILIES, generate
+from continuum_nav.bench import FAMILIES, HARD_FAMILIES, generate
 from continuum_nav.bench.runner import timed_run
 from continuum_nav.bench.summary import readme_block, write_outputs
 
@@ -34,22 +34,37 @@ VARIANTS: tuple[tuple[str, dict[str, Any], tuple[str, ...]], ...] = (
     ("project, nullspace", {"profile": "project", "priority": "nullspace"}, ("electric", "magnetic")),
 )
 
-BEGIN, END = "<!-- bench-table:begin -->", "<!-- bench-table:end -->"
+#: The hard families: the default navigator beside both profiles of the chapter methods.
+HARD_VARIANTS: tuple[tuple[str, dict[str, Any], tuple[str, ...]], ...] = (
+    ("project", {"profile": "project"}, ("guarded",)),
+    ("published", {"profile": "published"}, ("electric", "magnetic")),
+    ("project", {"profile": "project"}, ("electric", "magnetic")),
+)
+
+#: suite -> (families, variants, default output folder, README markers)
+SUITES = {
+    "chapter": (FAMILIES, VARIANTS, "bench", ("<!-- bench-table:begin -->", "<!-- bench-table:end -->")),
+    "hard": (HARD_FAMILIES, HARD_VARIANTS, "bench-hard", ("<!-- hard-table:begin -->", "<!-- hard-table:end -->")),
+}
+
+BEGIN, END = SUITES["chapter"][3]
 
 
-def run(n: int, workers: int, seed: int = 0, families: tuple[str, ...] = FAMILIES, progress: bool = True) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def run(n: int, workers: int, seed: int = 0, families: tuple[str, ...] = FAMILIES, progress: bool = True, variants=VARIANTS) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """All rows (tagged with their ``profile``) and the summed throughput."""
     cases = [c for f in families for c in generate(f, n, seed)]
     rows: list[dict[str, Any]] = []
     wall, runs = 0.0, 0
-    for label, overrides, methods in VARIANTS:
-        variant = [{**c, "navigator": {**c.get("navigator", {}), **overrides}} for c in cases]
-        got, info = timed_run(variant, methods, workers=workers, progress=progress)
-        for r in got:
-            r["profile"] = label
-        rows += got
-        wall += info["wall_s"]
-        runs += info["runs"]
+    for label, overrides, methods in variants:
+        for method in methods:
+            # The method goes into the case too: a profile is validated with the case's method.
+            variant = [{**c, "navigator": {**c.get("navigator", {}), **overrides, "method": method}} for c in cases]
+            got, info = timed_run(variant, [method], workers=workers, progress=progress)
+            for r in got:
+                r["profile"] = label
+            rows += got
+            wall += info["wall_s"]
+            runs += info["runs"]
     throughput = {"cases": len(cases), "runs": runs, "wall_s": wall, "cases_per_s": len(cases) / wall, "runs_per_s": runs / wall,
                   "workers": workers, "executor": "in-process" if workers <= 1 else "process-pool"}
     return rows, throughput
@@ -68,19 +83,22 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--n", type=int, default=200, help="cases per family")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "bench")
+    ap.add_argument("--suite", choices=sorted(SUITES), default="chapter", help="chapter families, or the hard families with the default navigator")
+    ap.add_argument("--out", type=Path, default=None, help="output folder (default docs/bench or docs/bench-hard)")
     ap.add_argument("--no-readme", dest="readme", action="store_false", help="leave README.md alone")
     ap.add_argument("--from-json", action="store_true", help="no sweep: rewrite the README block from OUT/summary.json")
     a = ap.parse_args(argv)
+    families, variants, folder, (begin, end) = SUITES[a.suite]
+    a.out = a.out if a.out is not None else ROOT / "docs" / folder
     if not a.from_json:
-        rows, throughput = run(a.n, a.workers, a.seed)
-        meta = {"families": ",".join(FAMILIES), "n": a.n, "seed": a.seed, "script": "benches/bench_tables.py"}
+        rows, throughput = run(a.n, a.workers, a.seed, families=families, variants=variants)
+        meta = {"families": ",".join(families), "n": a.n, "seed": a.seed, "script": f"benches/bench_tables.py --suite {a.suite}"}
         write_outputs(rows, a.out, throughput=throughput, meta=meta)
         print(f"{throughput['runs']} runs in {throughput['wall_s']:.1f} s; wrote {a.out}", file=sys.stderr)
     doc = json.loads((a.out / "summary.json").read_text())
     if a.readme:
         readme = ROOT / "README.md"
-        readme.write_text(replace_block(readme.read_text(), readme_block(doc)))
+        readme.write_text(replace_block(readme.read_text(), readme_block(doc), begin, end))
     print(readme_block(doc))
 
 

@@ -98,6 +98,8 @@ DESCRIPTIONS: dict[str, str] = {
     "navigator.max_repulsive_speed": "Largest repulsive speed [m/s].",
     "navigator.collinear_tol": "Sine of the angle between r and the backbone below which the 90-degree shadow current is used.",
     "navigator.damping": "Damping of the pseudo-inverses near singularities [m].",
+    "navigator.profile": "\"project\" (the project's additions: safety filter, repulsion speed cap) or \"published\" (a chapter method exactly as published; not with method = \"guarded\").",
+    "navigator.contact_points": "Body points the chapter methods' field acts on: \"chapter\" (PSPs for electric, the continuous backbone for magnetic), \"backbone\" or \"psp\" (the same set for both).",
     "navigator.barrier_distance": "Safety filter: below this clearance [m] the closest body point may approach an obstacle "
                                   "no faster than `barrier_rate * (clearance - barrier_margin)`; 0 disables the filter.",
     "navigator.barrier_margin": "Clearance the safety filter keeps [m].",

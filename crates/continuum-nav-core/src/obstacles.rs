@@ -11,7 +11,7 @@ use crate::kinematics::{Frames, Robot};
 pub struct Sphere {
     pub center: Vector3<f64>,
     pub radius: f64,
-    /// Velocity of the centre [m/s] as far as it is known (zero: static or unknown). Only the
+    /// Velocity of the centre \[m/s\] as far as it is known (zero: static or unknown). Only the
     /// safety filter uses it, to keep clear of obstacles that close in.
     pub velocity: Vector3<f64>,
 }

@@ -81,7 +81,7 @@ impl PyEkf {
         Ok(PyEkf { inner: core::MultistageEkf::new(r, s, &x0).map_err(err)? })
     }
 
-    /// One tick: u (3N,) the rate applied over the last tick [m/s]; y (N, 3) tip readings [m]
+    /// One tick: u (3N,) the rate applied over the last tick \[m/s\]; y (N, 3) tip readings \[m\]
     /// (a NaN row is a missing reading). Returns the new estimate (3N,).
     fn step<'py>(&mut self, py: Python<'py>, u: &Bound<'py, PyAny>, y: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let n = self.inner.robot().n_segments();
@@ -98,7 +98,7 @@ impl PyEkf {
         out(py, x, &[n3])
     }
 
-    /// Estimated tendon deviations (3N,) [m].
+    /// Estimated tendon deviations (3N,) \[m\].
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let x = self.inner.state().to_vec();
@@ -110,7 +110,7 @@ impl PyEkf {
         let a = arr(x, "state")?;
         self.inner.set_state(&a.data).map_err(err)
     }
-    /// Covariance (3N, 3N) [m^2]; zero outside the active block.
+    /// Covariance (3N, 3N) \[m^2\]; zero outside the active block.
     #[getter]
     fn covariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let p = self.inner.covariance();
@@ -128,7 +128,7 @@ impl PyEkf {
     fn ready(&self) -> bool {
         self.inner.ready()
     }
-    /// Max over active tips of the smoothed tip residual [m] (inf before the first reading).
+    /// Max over active tips of the smoothed tip residual \[m\] (inf before the first reading).
     #[getter]
     fn error(&self) -> f64 {
         self.inner.error()

@@ -64,7 +64,7 @@ impl PyNavigator {
         Ok(PyNavigator { inner: core::Navigator::new(robot.inner.clone(), spec, goal, dt).map_err(err)? })
     }
 
-    /// Goal of the tip (3,) [m].
+    /// Goal of the tip (3,) \[m\].
     #[getter]
     fn goal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         out(py, self.inner.goal.iter().copied().collect(), &[3])
@@ -74,7 +74,7 @@ impl PyNavigator {
         let v = self.inner.goal_velocity;
         self.inner.set_goal(vec3(g, "goal")?, v).map_err(err)
     }
-    /// Velocity of the goal (3,) [m/s], fed forward when `feedforward` is on.
+    /// Velocity of the goal (3,) \[m/s\], fed forward when `feedforward` is on.
     #[getter]
     fn goal_velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         out(py, self.inner.goal_velocity.iter().copied().collect(), &[3])
@@ -101,7 +101,7 @@ impl PyNavigator {
         out(py, s, &[n])
     }
 
-    /// Tendon rates (3N,) [m/s] for the state q among obstacles (Spheres, PointCloud, a list, None).
+    /// Tendon rates (3N,) \[m/s\] for the state q among obstacles (Spheres, PointCloud, a list, None).
     #[pyo3(signature = (q, obstacles=None))]
     fn command<'py>(&mut self, py: Python<'py>, q: &Bound<'py, PyAny>, obstacles: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         Ok(self.command_info(py, q, obstacles)?.0)

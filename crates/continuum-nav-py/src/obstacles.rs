@@ -8,8 +8,8 @@ use pyo3::prelude::*;
 
 use crate::convert::{arr, bad_shape, err, out};
 
-/// Spherical obstacles: (K, 4) rows x, y, z, r [m], optionally with (K, 3) centre velocities
-/// [m/s] (used by the safety filter; zero when unknown).
+/// Spherical obstacles: (K, 4) rows x, y, z, r \[m\], optionally with (K, 3) centre velocities
+/// \[m/s\] (used by the safety filter; zero when unknown).
 #[pyclass(name = "Spheres", module = "continuum_nav._core", frozen)]
 #[derive(Clone)]
 pub struct PySpheres {
@@ -46,7 +46,7 @@ impl PySpheres {
         };
         Ok(PySpheres { data, vel })
     }
-    /// (K, 3) centre velocities [m/s].
+    /// (K, 3) centre velocities \[m/s\].
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         out(py, self.vel.clone(), &[self.vel.len() / 3, 3])
@@ -64,7 +64,7 @@ impl PySpheres {
     }
 }
 
-/// Obstacle points, e.g. sampled surfaces: (M, 3) [m].
+/// Obstacle points, e.g. sampled surfaces: (M, 3) \[m\].
 #[pyclass(name = "PointCloud", module = "continuum_nav._core", frozen)]
 #[derive(Clone)]
 pub struct PyPointCloud {

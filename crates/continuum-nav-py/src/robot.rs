@@ -71,7 +71,7 @@ fn segment_dict<'py>(py: Python<'py>, s: &core::Segment) -> PyResult<Bound<'py, 
 #[pymethods]
 impl PyRobot {
     /// Robot from per-segment parameter dicts (base first): keys length, tendon_offset, radius
-    /// and optionally tendon_min, tendon_max [m], rate_max [m/s].
+    /// and optionally tendon_min, tendon_max \[m\], rate_max \[m/s\].
     #[new]
     fn new(segments: &Bound<'_, PyAny>) -> PyResult<Self> {
         let list = segments.try_iter().map_err(|_| PyTypeError::new_err("segments: expected a list of dicts"))?;
@@ -118,27 +118,27 @@ impl PyRobot {
         let items = self.inner.segments().iter().map(|s| segment_dict(py, s)).collect::<PyResult<Vec<_>>>()?;
         PyList::new(py, items)
     }
-    /// (N,) nominal segment lengths [m].
+    /// (N,) nominal segment lengths \[m\].
     #[getter]
     fn lengths<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let v: Vec<f64> = self.inner.segments().iter().map(|s| s.length).collect();
         let n = v.len();
         out(py, v, &[n])
     }
-    /// (N,) body radii [m].
+    /// (N,) body radii \[m\].
     #[getter]
     fn radii<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let v: Vec<f64> = self.inner.segments().iter().map(|s| s.radius).collect();
         let n = v.len();
         out(py, v, &[n])
     }
-    /// (3N, 2) tendon deviation limits, rows (min, max) [m].
+    /// (3N, 2) tendon deviation limits, rows (min, max) \[m\].
     #[getter]
     fn tendon_limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let v: Vec<f64> = self.inner.segments().iter().flat_map(|s| [s.tendon_min, s.tendon_max, s.tendon_min, s.tendon_max, s.tendon_min, s.tendon_max]).collect();
         out(py, v, &[self.inner.n_tendons(), 2])
     }
-    /// (3N,) tendon rate limits [m/s].
+    /// (3N,) tendon rate limits \[m/s\].
     #[getter]
     fn rate_limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let v: Vec<f64> = self.inner.segments().iter().flat_map(|s| [s.rate_max; 3]).collect();
@@ -284,7 +284,7 @@ impl PyRobot {
         out(py, data, &shape)
     }
 
-    /// Arc lengths s_i (N,) for q (3N,), (T, N) for q (T, 3N) [m].
+    /// Arc lengths s_i (N,) for q (3N,), (T, N) for q (T, 3N) \[m\].
     fn arc_lengths<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let (qs, pre) = states(&self.inner, q, "q")?;
         let data: Vec<f64> = qs.iter().flat_map(|q| self.inner.arc_lengths(q)).collect();

@@ -63,57 +63,57 @@ impl PySimResult {
 
 #[pymethods]
 impl PySimResult {
-    /// (T,) time [s].
+    /// (T,) time \[s\].
     #[getter]
     fn t(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "t")
     }
-    /// (T, 3N) true tendon deviations [m] at the start of each tick.
+    /// (T, 3N) true tendon deviations \[m\] at the start of each tick.
     #[getter]
     fn q_true(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "q_true")
     }
-    /// (T, 3N) estimated tendon deviations [m] after the tick's EKF step.
+    /// (T, 3N) estimated tendon deviations \[m\] after the tick's EKF step.
     #[getter]
     fn q_est(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "q_est")
     }
-    /// (T, 3N) tendon rates u_k [m/s] applied during the tick.
+    /// (T, 3N) tendon rates u_k \[m/s\] applied during the tick.
     #[getter]
     fn commands(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "commands")
     }
-    /// (T, N, 3) tip sensor readings [m]; a NaN row is a missing reading.
+    /// (T, N, 3) tip sensor readings \[m\]; a NaN row is a missing reading.
     #[getter]
     fn measurements(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "measurements")
     }
-    /// (T, N, 3) true tip positions [m].
+    /// (T, N, 3) true tip positions \[m\].
     #[getter]
     fn tips_true(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "tips_true")
     }
-    /// (T, N, 3) estimated tip positions [m].
+    /// (T, N, 3) estimated tip positions \[m\].
     #[getter]
     fn tips_est(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "tips_est")
     }
-    /// (T, 3) active goal [m].
+    /// (T, 3) active goal \[m\].
     #[getter]
     fn goals(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "goals")
     }
-    /// (T, K, 4) obstacle spheres (x, y, z, r) [m], ground truth.
+    /// (T, K, 4) obstacle spheres (x, y, z, r) \[m\], ground truth.
     #[getter]
     fn spheres(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "spheres")
     }
-    /// (T,) least body clearance [m] on the true state (+inf without obstacles); always kept.
+    /// (T,) least body clearance \[m\] on the true state (+inf without obstacles); always kept.
     #[getter]
     fn clearance(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "clearance")
     }
-    /// (T,) |p_tip(q_true) - goal| [m].
+    /// (T,) |p_tip(q_true) - goal| \[m\].
     #[getter]
     fn tip_error(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "tip_error")
@@ -185,7 +185,7 @@ pub fn simulate(py: Python<'_>, scenario: &PyScenario, method: Option<&str>, see
     build(py, r)
 }
 
-/// Spheres of the world at times `t` [s]: (T, K, 4) rows x, y, z, r [m]. `obstacles`: a
+/// Spheres of the world at times `t` \[s\]: (T, K, 4) rows x, y, z, r \[m\]. `obstacles`: a
 /// Scenario or a list of `[[obstacles]]` dicts (static, waypoints or sinusoid).
 #[pyfunction]
 pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
@@ -218,7 +218,7 @@ pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound
     out(py, data, &[ts.data.len(), obs.len(), 4])
 }
 
-/// Least body clearance [m] of state(s) `q` (3N,) or (T, 3N) to `spheres` (K, 4): body points at
+/// Least body clearance \[m\] of state(s) `q` (3N,) or (T, 3N) to `spheres` (K, 4): body points at
 /// `points_per_segment` samples per segment, refined on the continuous backbone when `refine`.
 #[pyfunction]
 #[pyo3(signature = (robot, q, spheres, points_per_segment=20, refine=true))]

@@ -17,7 +17,7 @@ pub struct Metrics {
     pub ticks: usize,
     pub duration: f64,
     pub collided: bool,
-    /// Smallest clearance over the run [m] (+inf without obstacles).
+    /// Smallest clearance over the run \[m\] (+inf without obstacles).
     pub min_clearance: f64,
     pub reached: bool,
     pub goals_reached: usize,
@@ -38,7 +38,7 @@ pub struct Metrics {
     pub filtered_ticks: usize,
 }
 
-/// Clearance of the body (true state) to `spheres` [m]: dense samples refined on the continuous
+/// Clearance of the body (true state) to `spheres` \[m\]: dense samples refined on the continuous
 /// backbone; +inf without spheres.
 pub fn body_clearance(robot: &Robot, q: &[f64], spheres: &[Sphere], sigmas: &[f64]) -> f64 {
     if spheres.is_empty() {
@@ -118,7 +118,7 @@ impl MetricsAccumulator {
         }
     }
 
-    /// Adds the compute time of one tick [s]; `navigator` is None when it did not run.
+    /// Adds the compute time of one tick \[s\]; `navigator` is None when it did not run.
     pub fn time(&mut self, estimator: f64, navigator: Option<f64>) {
         self.t_est += estimator;
         if let Some(t) = navigator {

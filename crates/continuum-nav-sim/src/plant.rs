@@ -34,17 +34,17 @@ pub struct PlantSpec {
     pub youngs_modulus: f64,
     /// Poisson ratio (shear modulus `E / (2 (1 + nu))`).
     pub poisson_ratio: f64,
-    /// Density of the rod [kg/m^3].
+    /// Density of the rod \[kg/m^3\].
     pub density: f64,
     /// Radius of the rod's cross-section \[m\]; 0: each segment's body radius.
     pub rod_radius: f64,
-    /// Linear damping constant of the rod [1/s].
+    /// Linear damping constant of the rod \[1/s\].
     pub damping: f64,
     /// Gravity along -z on or off.
     pub gravity: bool,
     /// Rod elements per segment.
     pub elements_per_segment: usize,
-    /// Gain of the low-level tendon length controller: tension per metre of length error [N/m].
+    /// Gain of the low-level tendon length controller: tension per metre of length error \[N/m\].
     pub tension_gain: f64,
     /// Largest tendon tension \[N\].
     pub max_tension: f64,

@@ -7,6 +7,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use continuum_nav_core::obstacles::Sphere;
+use continuum_nav_core::navigation::config::Profile;
 use continuum_nav_core::{Method, MultistageEkf, Navigator, Result, Robot};
 
 use crate::metrics::{clearance_from, Metrics, MetricsAccumulator, TickSample};
@@ -57,6 +58,10 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
     let mut used = sc.clone();
     if let Some(m) = options.method {
         used.navigator.method = m;
+        // "published" describes a chapter method; the guarded navigator always runs as itself.
+        if m == Method::Guarded {
+            used.navigator.profile = Profile::Project;
+        }
     }
     used.seed = options.seed.unwrap_or(sc.seed);
     used.validate()?;

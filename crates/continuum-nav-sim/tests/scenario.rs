@@ -70,3 +70,15 @@ fn obstacle_motion_follows_its_path() {
     assert!((o.center_at(11.0).x - 0.1).abs() < 1e-12);
     assert!((o.center_at(16.0).x - 0.05).abs() < 1e-12);
 }
+
+#[test]
+fn per_segment_tables_take_the_uniform_keys_they_leave_out() {
+    let s = Scenario::from_toml(&format!("[robot]\nradius = 0.01\n[[robot.segment]]\nlength = 0.12\n[[robot.segment]]\nlength = 0.08\ntendon_max = 0.005\n{MINIMAL}")).unwrap();
+    let r = s.robot.build().unwrap();
+    let segs = r.segments();
+    assert_eq!(segs.len(), 2);
+    assert_eq!((segs[0].length, segs[0].radius, segs[0].tendon_offset), (0.12, 0.01, 0.01));
+    assert!((segs[0].tendon_max - 0.018).abs() < 1e-15 && (segs[1].tendon_max - 0.005).abs() < 1e-15);
+    let e = err(&format!("[[robot.segment]]\nlength = -0.1\n{MINIMAL}"));
+    assert!(e.contains("robot.segment[0].length: expected a positive"), "{e}");
+}

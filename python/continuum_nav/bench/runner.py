@@ -35,6 +35,7 @@ ROW_COLUMNS: tuple[str, ...] = (
     "seed",
     "success",
     "reached",
+    "held",
     "collided",
     "min_clearance",
     "clearance_p5",
@@ -88,7 +89,8 @@ def run_case(case: dict[str, Any], method: str) -> dict[str, Any]:
         method: "electric", "magnetic" or "none".
 
     Returns:
-        a flat row (:data:`ROW_COLUMNS`): success = reached and not collided; min_clearance and the
+        a flat row (:data:`ROW_COLUMNS`): success = reached, held (the tip within the tolerance at
+        the end of the run) and not collided; min_clearance and the
         clearance percentiles p5/p50 of the per-tick clearance [m] (inf without obstacles);
         time_to_goal [s] (None when not reached); path_length [m]; max/mean_length_change [m];
         final_tip_error [m]; us_per_tick [us]; error None or "ExceptionType: message" (then the
@@ -103,9 +105,12 @@ def run_case(case: dict[str, Any], method: str) -> dict[str, Any]:
         clearance = np.asarray(res.clearance, dtype=float)
         reached = bool(m["reached"])
         collided = bool(m["collided"])
+        # Held: still within the tolerance at the end (runs stop `hold` seconds after reaching).
+        held = reached and float(m["final_tip_error"]) < scenario.goal_tolerance
         row.update(
-            success=reached and not collided,
+            success=reached and held and not collided,
             reached=reached,
+            held=held,
             collided=collided,
             min_clearance=_float(m["min_clearance"]),
             clearance_p5=_percentile(clearance, 5),

@@ -55,6 +55,7 @@ _ROW_TYPES = {
     "seed": "int64",
     "success": "bool",
     "reached": "bool",
+    "held": "bool",
     "collided": "bool",
     "ticks": "int64",
     "error": "string",

@@ -26,7 +26,7 @@ impl InitState {
     }
 }
 
-/// Measurement noise variance per coordinate [m^2] of a filter built without a sensor model
+/// Measurement noise variance per coordinate \[m^2\] of a filter built without a sensor model
 /// (1 mm standard deviation, the simulated tip sensor's default).
 pub const DEFAULT_MEASUREMENT_NOISE: f64 = 1e-6;
 
@@ -34,14 +34,14 @@ pub const DEFAULT_MEASUREMENT_NOISE: f64 = 1e-6;
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(deny_unknown_fields, default))]
 pub struct EstimatorConfig {
-    /// Process noise variance per tendon per tick [m^2].
+    /// Process noise variance per tendon per tick \[m^2\].
     pub process_noise: f64,
-    /// Measurement noise variance per coordinate [m^2]; `None`: the tip sensor's noise squared.
+    /// Measurement noise variance per coordinate \[m^2\]; `None`: the tip sensor's noise squared.
     #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub measurement_noise: Option<f64>,
     /// Tip-error threshold delta of Algorithm 1 \[m\].
     pub threshold: f64,
-    /// Initial variance of a joining segment's tendon states [m^2].
+    /// Initial variance of a joining segment's tendon states \[m^2\].
     pub initial_covariance: f64,
     pub init_state: InitState,
     /// Innovations whose normalised squared size exceeds this are rejected (chi-square gate);
@@ -116,13 +116,13 @@ impl EstimatorConfig {
 #[derive(Debug, Clone)]
 pub struct EkfSettings {
     pub dt: f64,
-    /// Process noise covariance Q (3N x 3N) [m^2].
+    /// Process noise covariance Q (3N x 3N) \[m^2\].
     pub process_noise: DMatrix<f64>,
-    /// Measurement noise covariance R (3N x 3N; tip i occupies rows 3i..3i+3) [m^2].
+    /// Measurement noise covariance R (3N x 3N; tip i occupies rows 3i..3i+3) \[m^2\].
     pub measurement_noise: DMatrix<f64>,
     /// Threshold delta on the smoothed tip error \[m\].
     pub threshold: f64,
-    /// Initial variance of a joining segment's tendon states [m^2].
+    /// Initial variance of a joining segment's tendon states \[m^2\].
     pub initial_covariance: f64,
     pub init_state: InitState,
     /// Chi-square gate on each sensor's normalised innovation squared (3 dof); 0 disables.

@@ -32,7 +32,7 @@ pub struct Segment {
     pub tendon_min: f64,
     /// Upper limit of each tendon deviation \[m\].
     pub tendon_max: f64,
-    /// Largest tendon rate magnitude [m/s].
+    /// Largest tendon rate magnitude \[m/s\].
     pub rate_max: f64,
 }
 
@@ -94,7 +94,7 @@ impl Segment {
 /// Configuration of one segment, `k_i = [kappa, phi, s]` of the chapter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Config {
-    /// Curvature [1/m].
+    /// Curvature \[1/m\].
     pub kappa: f64,
     /// Bending-plane angle \[rad\], 0 when straight.
     pub phi: f64,

@@ -127,32 +127,32 @@ pub const MAX_PSP_PER_SEGMENT: usize = 1000;
 pub struct NavigatorConfig {
     pub method: Method,
     pub priority: Priority,
-    /// Attractive gain k of eq. 11.11 [1/s].
+    /// Attractive gain k of eq. 11.11 \[1/s\].
     pub gain: f64,
-    /// Largest attractive tip speed [m/s].
+    /// Largest attractive tip speed \[m/s\].
     pub max_tip_speed: f64,
-    /// Electric gain eta of eq. 11.12 [m^4/s].
+    /// Electric gain eta of eq. 11.12 \[m^4/s\].
     pub eta: f64,
-    /// Electric influence distance rho_0 [m].
+    /// Electric influence distance rho_0 \[m\].
     pub rho0: f64,
     /// Points subjected to potentials per segment.
     pub psp_per_segment: usize,
-    /// Magnetic gain c of eq. 11.18 [m^4/s].
+    /// Magnetic gain c of eq. 11.18 \[m^4/s\].
     pub c: f64,
-    /// Magnetic influence distance r_b of eq. 11.26 [m].
+    /// Magnetic influence distance r_b of eq. 11.26 \[m\].
     pub rb: f64,
-    /// Largest repulsive speed [m/s].
+    /// Largest repulsive speed \[m/s\].
     pub max_repulsive_speed: f64,
     /// Sine of the angle between r_o and l_a below which the 90-degree shadow current is used.
     pub collinear_tol: f64,
-    /// Damping of the pseudo-inverses near singularities [m].
+    /// Damping of the pseudo-inverses near singularities \[m\].
     pub damping: f64,
-    /// Safety filter: below this clearance [m] the command may not move the closest body point
+    /// Safety filter: below this clearance \[m\] the command may not move the closest body point
     /// toward the obstacle faster than `barrier_rate * (clearance - barrier_margin)`; 0 disables.
     pub barrier_distance: f64,
-    /// Clearance the safety filter keeps [m].
+    /// Clearance the safety filter keeps \[m\].
     pub barrier_margin: f64,
-    /// Rate of the barrier's allowed approach [1/s].
+    /// Rate of the barrier's allowed approach \[1/s\].
     pub barrier_rate: f64,
     /// Feed the goal's velocity forward (for moving goals).
     pub feedforward: bool,
@@ -237,7 +237,7 @@ impl NavigatorConfig {
         self.profile == Profile::Project && self.barrier_distance > 0.0 && self.method != Method::None
     }
 
-    /// Largest repulsive speed [m/s]: `max_repulsive_speed`, or unbounded for the published
+    /// Largest repulsive speed \[m/s\]: `max_repulsive_speed`, or unbounded for the published
     /// profile (the tendon rate limit then bounds the command).
     pub fn repulsion_cap(&self) -> f64 {
         match self.profile {

@@ -13,15 +13,15 @@ use crate::obstacles::{closest_contacts, Obstacles};
 
 /// Ticks without progress before an escape is planned (1 s at dt = 0.01 s).
 pub const STALL_TICKS: usize = 100;
-/// Tip error decrease that counts as progress over the stall window [m].
+/// Tip error decrease that counts as progress over the stall window \[m\].
 pub const PROGRESS: f64 = 2e-3;
 /// IK starts sampled per plan.
 pub const SAMPLES: usize = 24;
 /// Points checked on each tendon-space segment.
 const SEGMENT_CHECKS: usize = 12;
-/// Gain of the tendon-space tracking [1/s].
+/// Gain of the tendon-space tracking \[1/s\].
 const TRACK_GAIN: f64 = 3.0;
-/// No escape is planned closer than this to the goal [m] (the field converges there).
+/// No escape is planned closer than this to the goal \[m\] (the field converges there).
 pub const NEAR_GOAL: f64 = 0.01;
 
 /// Escape state carried from tick to tick.
@@ -60,8 +60,8 @@ impl Escape {
         (self.rng.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    /// The tendon-space target to track this tick, if an escape is under way. `tip_error` [m] is
-    /// this tick's tip error; planned configurations keep `clear` [m] from every sensed obstacle.
+    /// The tendon-space target to track this tick, if an escape is under way. `tip_error` \[m\] is
+    /// this tick's tip error; planned configurations keep `clear` \[m\] from every sensed obstacle.
     pub fn update(&mut self, robot: &Robot, q: &[f64], goal: &Vector3<f64>, tip_error: f64, obstacles: &Obstacles, clear: f64) -> Option<&[f64]> {
         if tip_error < self.best_error - PROGRESS {
             self.best_error = tip_error;

@@ -22,9 +22,9 @@ use crate::obstacles::{closest_contacts, Contact, Obstacles};
 /// What one command did, for logging and tests.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CommandInfo {
-    /// Attractive tip velocity [m/s].
+    /// Attractive tip velocity \[m/s\].
     pub v_goal: Vector3<f64>,
-    /// Repulsive velocity of the contributing body point [m/s].
+    /// Repulsive velocity of the contributing body point \[m/s\].
     pub v_obs: Vector3<f64>,
     /// The contributing pair (closest PSP for electric, closest backbone point for magnetic).
     pub contact: Option<Contact>,
@@ -53,7 +53,7 @@ pub struct Navigator {
 }
 
 impl Navigator {
-    /// A navigator for `robot` heading for `goal` [m], commanding every `dt` [s].
+    /// A navigator for `robot` heading for `goal` \[m\], commanding every `dt` \[s\].
     pub fn new(robot: Robot, config: NavigatorConfig, goal: Vector3<f64>, dt: f64) -> Result<Self> {
         config.validate()?;
         if !(dt.is_finite() && dt > 0.0) {
@@ -77,7 +77,7 @@ impl Navigator {
         &self.config
     }
 
-    /// Tick length [s].
+    /// Tick length \[s\].
     pub fn dt(&self) -> f64 {
         self.dt
     }
@@ -87,7 +87,7 @@ impl Navigator {
         &self.psp
     }
 
-    /// Sets the goal [m] and its velocity [m/s]; both must be finite.
+    /// Sets the goal \[m\] and its velocity \[m/s\]; both must be finite.
     pub fn set_goal(&mut self, goal: Vector3<f64>, velocity: Vector3<f64>) -> Result<()> {
         check_finite("goal", goal.as_slice())?;
         check_finite("goal_velocity", velocity.as_slice())?;

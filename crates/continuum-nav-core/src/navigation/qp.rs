@@ -34,7 +34,7 @@ pub struct QpOutcome {
     pub failed: bool,
     /// Number of barrier rows in the program.
     pub rows: usize,
-    /// Largest barrier violation of the returned command [m/s] (0 when feasible).
+    /// Largest barrier violation of the returned command \[m/s\] (0 when feasible).
     pub violation: f64,
 }
 

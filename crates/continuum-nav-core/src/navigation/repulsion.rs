@@ -42,7 +42,7 @@ pub fn into_obstacle(c: &Contact, body_radius: f64, fallback: &Vector3<f64>) -> 
     }
 }
 
-/// Repulsive velocity [m/s] at the body point of `c` (body radius `body_radius` [m]) whose unit
+/// Repulsive velocity \[m/s\] at the body point of `c` (body radius `body_radius` \[m\]) whose unit
 /// tangent is `tangent`; capped at `cfg.repulsion_cap()`.
 pub fn repulsive_velocity(cfg: &NavigatorConfig, c: &Contact, body_radius: f64, tangent: &Vector3<f64>, prefer: &Vector3<f64>) -> Vector3<f64> {
     let toward = into_obstacle(c, body_radius, tangent);

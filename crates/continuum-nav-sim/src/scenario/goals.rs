@@ -12,7 +12,7 @@ pub struct CircleSpec {
     pub period: f64,
     #[serde(default = "CircleSpec::default_normal")]
     pub normal: [f64; 3],
-    /// Angle at the start of this goal [rad].
+    /// Angle at the start of this goal \[rad\].
     #[serde(default)]
     pub phase: f64,
 }
@@ -26,7 +26,7 @@ impl CircleSpec {
 /// Where a goal is.
 #[derive(Debug, Clone, PartialEq)]
 pub enum GoalTarget {
-    /// A fixed point [m].
+    /// A fixed point \[m\].
     Position([f64; 3]),
     /// A point moving on a circle.
     Circle(CircleSpec),

@@ -47,17 +47,36 @@ pub struct RobotSpec {
     pub tendon_offset: f64,
     #[serde(default = "default_radius")]
     pub radius: f64,
-    /// Tendon deviation limits [m]; default +-15 % of length.
+    /// Tendon deviation limits \[m\]; default +-15 % of length.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tendon_min: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tendon_max: Option<f64>,
-    /// Tendon rate limit [m/s]; default 20 % of length per second.
+    /// Tendon rate limit \[m/s\]; default 20 % of length per second.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rate_max: Option<f64>,
-    /// Explicit per-segment parameters (overrides the uniform ones and `segments`).
+    /// Per-segment parameters, base first (their number overrides `segments`); a key a
+    /// segment leaves out takes the `[robot]` table's value.
     #[serde(default, skip_serializing_if = "Vec::is_empty", rename = "segment")]
-    pub segment: Vec<Segment>,
+    pub segment: Vec<SegmentSpec>,
+}
+
+/// `[[robot.segment]]`: the keys of `[robot]`, each optional.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SegmentSpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tendon_offset: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tendon_min: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tendon_max: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate_max: Option<f64>,
 }
 
 impl Default for RobotSpec {
@@ -76,10 +95,34 @@ impl Default for RobotSpec {
 }
 
 impl RobotSpec {
+    /// One segment from the uniform keys, each overridden by `over` where it sets one. Limits a
+    /// table leaves out default to +-15 % (deviations) and 20 % per second (rates) of the
+    /// segment's own length.
+    fn segment_from(&self, over: &SegmentSpec) -> Segment {
+        let mut seg = Segment::new(over.length.unwrap_or(self.length), over.tendon_offset.unwrap_or(self.tendon_offset), over.radius.unwrap_or(self.radius));
+        if let Some(v) = over.tendon_min.or(self.tendon_min) {
+            seg.tendon_min = v;
+        }
+        if let Some(v) = over.tendon_max.or(self.tendon_max) {
+            seg.tendon_max = v;
+        }
+        if let Some(v) = over.rate_max.or(self.rate_max) {
+            seg.rate_max = v;
+        }
+        seg
+    }
+
     pub fn build(&self) -> Result<Robot> {
-        let wrap = within("robot");
+        // The robot's own errors name `segments[i].key`; in the file the table is `segment`.
+        let wrap = |e: Error| match within("robot")(e) {
+            Error::Scenario(m) => Error::Scenario(m.replacen("robot.segments[", "robot.segment[", 1)),
+            other => other,
+        };
         if !self.segment.is_empty() {
-            return Robot::new(self.segment.clone()).map_err(wrap);
+            if self.segment.len() > MAX_SEGMENTS {
+                return Err(scenario_err("robot.segment", &format!("at most {MAX_SEGMENTS} segments"), self.segment.len()));
+            }
+            return Robot::new(self.segment.iter().map(|s| self.segment_from(s)).collect()).map_err(wrap);
         }
         if self.segments == 0 {
             return Err(Error::Scenario("robot.segments: expected a positive number of segments, got 0".into()));
@@ -87,17 +130,7 @@ impl RobotSpec {
         if self.segments > MAX_SEGMENTS {
             return Err(scenario_err("robot.segments", &format!("at most {MAX_SEGMENTS} segments"), self.segments));
         }
-        let mut seg = Segment::new(self.length, self.tendon_offset, self.radius);
-        if let Some(v) = self.tendon_min {
-            seg.tendon_min = v;
-        }
-        if let Some(v) = self.tendon_max {
-            seg.tendon_max = v;
-        }
-        if let Some(v) = self.rate_max {
-            seg.rate_max = v;
-        }
-        Robot::new(vec![seg; self.segments]).map_err(wrap)
+        Robot::new(vec![self.segment_from(&SegmentSpec::default()); self.segments]).map_err(within("robot"))
     }
 }
 
@@ -128,16 +161,16 @@ pub struct Scenario {
     pub name: String,
     #[serde(default)]
     pub description: String,
-    /// Tick length [s].
+    /// Tick length \[s\].
     #[serde(default = "default_dt")]
     pub dt: f64,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     #[serde(default = "default_duration")]
     pub duration: f64,
     /// Seed of the sensor noise (overridden by `simulate(seed=...)`).
     #[serde(default)]
     pub seed: u64,
-    /// Tip distance below which a goal counts as reached [m].
+    /// Tip distance below which a goal counts as reached \[m\].
     #[serde(default = "default_tolerance")]
     pub goal_tolerance: f64,
     /// Stop the run once the last goal is reached and held for `hold` (or at once).
@@ -160,7 +193,7 @@ pub struct Scenario {
     pub obstacles: Vec<ObstacleSpec>,
 }
 
-/// Joins a deserializer's key path and message: `goals[1].circle.radius: invalid type ...`.
+/// Joins a deserializer's key path and message: `goals\[1\].circle.radius: invalid type ...`.
 fn keyed(path: &serde_path_to_error::Path, message: &str) -> Error {
     let message = message.replace('`', "'");
     let path = path.to_string();

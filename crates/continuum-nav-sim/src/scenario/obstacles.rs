@@ -30,7 +30,7 @@ pub struct SinusoidSpec {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Motion {
     Static,
-    /// Through `points` after the centre at `speed` [m/s].
+    /// Through `points` after the centre at `speed` \[m/s\].
     Waypoints { points: Vec<[f64; 3]>, speed: f64, path: PathMode },
     Sinusoid(SinusoidSpec),
 }
@@ -42,7 +42,7 @@ pub struct ObstacleSpec {
     pub center: [f64; 3],
     pub radius: f64,
     pub motion: Motion,
-    /// Motion starts at this time [s].
+    /// Motion starts at this time \[s\].
     pub start: f64,
 }
 
@@ -62,7 +62,7 @@ struct ObstacleFile {
     /// Further points visited after `center`, at `speed`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     waypoints: Vec<[f64; 3]>,
-    /// Speed along the waypoints [m/s].
+    /// Speed along the waypoints \[m/s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     speed: Option<f64>,
     #[serde(default)]
