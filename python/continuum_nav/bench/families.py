@@ -43,6 +43,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import _core
+from .geometry import _Body, _perpendicular, _static, _tangent, _unit, _vec
 
 #: The family names, in the order ``--family all`` runs them.
 FAMILIES: tuple[str, ...] = (
@@ -65,7 +66,6 @@ GOAL_MARGIN = 0.008  #: least goal-configuration clearance [m]
 SETTLE_TIME = 2.0  #: the start configuration must stay clear of moving spheres this long [s]
 TIP_SPEED = 0.03  #: the navigator's default largest attractive tip speed [m/s] (for timing)
 MAX_ATTEMPTS = 400  #: rejection-sampling attempts per case before giving up
-POINTS_PER_SEGMENT = 20  #: backbone sampling for the clearance checks
 
 
 class GenerationError(RuntimeError):
@@ -96,63 +96,6 @@ class Case:
 
 def _robot():
     return _core.Robot.uniform(**ROBOT_SPEC)
-
-
-class _Body:
-    """Backbone sampling and clearance of one robot (cached per generate() call)."""
-
-    def __init__(self, robot) -> None:
-        self.robot = robot
-        self.n = int(robot.n_segments)
-        self.pps = POINTS_PER_SEGMENT
-        lim = np.asarray(robot.tendon_limits, dtype=float)
-        self.lo, self.hi = lim[:, 0], lim[:, 1]
-        self.body_radius = float(np.asarray(robot.radii, dtype=float).max())
-
-    def backbone(self, q: np.ndarray) -> np.ndarray:
-        """(M, 3) for q (3N,) or (T, M, 3) for q (T, 3N)."""
-        return np.asarray(self.robot.backbone(np.asarray(q, dtype=float), points_per_segment=self.pps), dtype=float)
-
-    def tip(self, q: np.ndarray) -> np.ndarray:
-        """(3,) end-effector position [m]."""
-        return np.asarray(self.robot.tips(np.asarray(q, dtype=float)), dtype=float)[-1]
-
-    def point(self, q: np.ndarray, sigma: float) -> np.ndarray:
-        """(3,) backbone position at body coordinate sigma [m]."""
-        return np.asarray(self.robot.position(np.asarray(q, dtype=float), float(sigma)), dtype=float)
-
-    def clearance(self, q: np.ndarray, spheres: np.ndarray) -> float:
-        """Least body clearance [m] of configuration q against spheres (K, 4) rows (x, y, z, r),
-        over the backbone samples (the core's world model, unrefined)."""
-        return float(_core.clearance(self.robot, np.asarray(q, dtype=float), np.asarray(spheres, dtype=float).reshape(-1, 4), self.pps, refine=False))
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    return v / n if n > 1e-12 else v
-
-
-def _random_unit(rng: np.random.Generator) -> np.ndarray:
-    while True:
-        v = rng.normal(size=3)
-        n = float(np.linalg.norm(v))
-        if n > 1e-6:
-            return v / n
-
-
-def _perpendicular(rng: np.random.Generator, axis: np.ndarray) -> np.ndarray:
-    """A random unit vector perpendicular to ``axis``."""
-    a = _unit(axis)
-    while True:
-        v = _random_unit(rng)
-        w = v - a * float(a @ v)
-        if np.linalg.norm(w) > 1e-3:
-            return _unit(w)
-
-
-def _tangent(body: _Body, q: np.ndarray, sigma: float) -> np.ndarray:
-    """Unit backbone tangent at sigma (the core's analytic tangent)."""
-    return np.asarray(body.robot.tangent(np.asarray(q, dtype=float), float(sigma)), dtype=float)
 
 
 # ------------------------------------------------------------------------------ case helpers
@@ -228,14 +171,6 @@ def _goal_clear(body: _Body, q_goal: np.ndarray, obstacles: list[dict[str, Any]]
 
 def _fits(body: _Body, draft_q0: np.ndarray, q_goal: np.ndarray, obstacles: list[dict[str, Any]], t_end: float) -> bool:
     return _start_clear(body, draft_q0, obstacles) and _goal_clear(body, q_goal, obstacles, t_end)
-
-
-def _vec(v: np.ndarray) -> list[float]:
-    return [round(float(x), 6) for x in v]
-
-
-def _static(center: np.ndarray, r: float) -> dict[str, Any]:
-    return {"center": _vec(center), "radius": round(float(r), 6)}
 
 
 # ----------------------------------------------------------------------------------- families

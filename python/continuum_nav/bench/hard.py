@@ -37,19 +37,8 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import _core
-from .families import (
-    DT,
-    GOAL_TOLERANCE,
-    MAX_ATTEMPTS,
-    GenerationError,
-    _Body,
-    _perpendicular,
-    _radius,
-    _sample_goal,
-    _static,
-    _vec,
-    case_rng,
-)
+from .families import DT, GOAL_TOLERANCE, MAX_ATTEMPTS, GenerationError, _radius, _sample_goal, case_rng
+from .geometry import _Body, _perpendicular, _static, _vec
 
 #: The hard families, in report order.
 HARD_FAMILIES: tuple[str, ...] = (
