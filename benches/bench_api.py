@@ -25,7 +25,8 @@ def main() -> None:
     ekf = cn.MultistageEKF(robot, all_segments=True, x0=q)
     y = robot.tips(q)
     u = np.full(9, 1e-4)
-    nav = {m: cn.Navigator(robot, method=m, goal=(0.05, 0.0, 0.25)) for m in ("electric", "magnetic")}
+    nav = {m: cn.Navigator(robot, method=m, goal=(0.05, 0.0, 0.25)) for m in ("guarded", "electric", "magnetic")}
+    three = cn.Spheres([[0.035, 0.0, 0.15, 0.02], [-0.03, 0.02, 0.22, 0.015], [0.0, -0.035, 0.08, 0.015]])
     ball = cn.Spheres([[0.04, 0.0, 0.15, 0.02]])
     sc = cn.Scenario.from_toml("duration = 10.0\n[[goals]]\nposition = [0.05, 0.0, 0.26]\n[[obstacles]]\ncenter = [0.05, 0.0, 0.15]\nradius = 0.02\n")
     rows = [
@@ -35,8 +36,10 @@ def main() -> None:
         ("MultistageEKF.step, 3 segments", best(lambda: ekf.step(u, y), 20000)),
         ("Navigator.command electric, 1 sphere", best(lambda: nav["electric"].command(q, ball), 20000)),
         ("Navigator.command magnetic, 1 sphere", best(lambda: nav["magnetic"].command(q, ball), 20000)),
+        ("Navigator.command guarded, 1 sphere", best(lambda: nav["guarded"].command(q, ball), 5000)),
+        ("Navigator.command guarded, 3 spheres (QP active)", best(lambda: nav["guarded"].command(q, three), 5000)),
     ]
-    res = {m: cn.simulate(sc, method=m) for m in ("electric", "magnetic")}
+    res = {m: cn.simulate(sc, method=m) for m in ("guarded", "electric", "magnetic")}
     wall = {m: best(lambda m=m: cn.simulate(sc, method=m), 3, 3) / res[m].n_ticks for m in res}
     print(f"machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}")
     print(f"{'call':44s} {'us':>8s}")

@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: (profile label, navigator overrides, methods). "none" has no repulsion, so no profile.
 VARIANTS: tuple[tuple[str, dict[str, Any], tuple[str, ...]], ...] = (
     ("-", {}, ("none",)),
+    ("project", {"profile": "project"}, ("guarded",)),
     ("published", {"profile": "published"}, ("electric", "magnetic")),
     ("project", {"profile": "project"}, ("electric", "magnetic")),
     ("project, nullspace", {"profile": "project", "priority": "nullspace"}, ("electric", "magnetic")),

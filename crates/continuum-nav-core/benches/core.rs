@@ -40,13 +40,30 @@ fn navigator(c: &mut Criterion) {
     let r = Robot::default_robot();
     let obs = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.04, 0.0, 0.15), 0.02)], points: vec![] };
     let mut u = vec![0.0; 9];
-    for m in [Method::Electric, Method::Magnetic] {
+    for m in [Method::Guarded, Method::Electric, Method::Magnetic] {
         let spec = NavigatorConfig { method: m, ..Default::default() };
         let mut nav = Navigator::new(r.clone(), spec, Vector3::new(0.05, 0.0, 0.25), 0.01).unwrap();
         c.bench_function(&format!("navigator command, {}, 15 PSPs, 1 sphere", m.name()), |b| {
             b.iter(|| nav.command(black_box(&Q), &obs, &mut u).map(|i| i.v_goal[0]).unwrap())
         });
     }
+}
+
+fn guarded_three_spheres(c: &mut Criterion) {
+    let r = Robot::default_robot();
+    let obs = Obstacles {
+        spheres: vec![
+            Sphere::new(Vector3::new(0.035, 0.0, 0.15), 0.02),
+            Sphere::new(Vector3::new(-0.03, 0.02, 0.22), 0.015),
+            Sphere::new(Vector3::new(0.0, -0.035, 0.08), 0.015),
+        ],
+        points: vec![],
+    };
+    let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), Vector3::new(0.05, 0.0, 0.25), 0.01).unwrap();
+    let mut u = vec![0.0; 9];
+    c.bench_function("navigator command, guarded, 3 spheres (QP active)", |b| {
+        b.iter(|| nav.command(black_box(&Q), &obs, &mut u).map(|i| i.v_goal[0]).unwrap())
+    });
 }
 
 fn safety_filter(c: &mut Criterion) {
@@ -77,5 +94,5 @@ fn safety_filter(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, kinematics, ekf, navigator, safety_filter);
+criterion_group!(benches, kinematics, ekf, navigator, guarded_three_spheres, safety_filter);
 criterion_main!(benches);

@@ -10,7 +10,7 @@ fn closed_loop(c: &mut Criterion) {
     let sc = Scenario::from_toml(text).unwrap();
     let mut g = c.benchmark_group("simulate 101 ticks (plant, sensors, EKF, navigator, metrics)");
     g.sample_size(20);
-    for m in [Method::Electric, Method::Magnetic] {
+    for m in [Method::Guarded, Method::Electric, Method::Magnetic] {
         for record in [true, false] {
             let label = format!("{}{}", m.name(), if record { "" } else { ", metrics only" });
             let opts = RunOptions { method: Some(m), seed: Some(0), record };
