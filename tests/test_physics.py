@@ -6,11 +6,12 @@ minute on two cores):
 
 * gravity off, small tendon tension: the segment bends into a constant-curvature arc; its bend
   angle is the one the tendon-length model (``cn.Robot.config`` of the deviations measured on the
-  rod) gives, to 1 %, its curvature is uniform to 1 %, equals Rucker-Webster's
-  ``tau d / (EI + tau d^2)`` to 2 %, and its tip lies on the model's tip to 1/(2M) + 1 % of the
+  rod) gives, to 0.1 %, its curvature is uniform to 1 %, equals Rucker-Webster's
+  ``tau d / (EI + tau d^2)`` to 1 %, and its tip lies on the model's tip to 1/(2M) + 1 % of the
   tip deflection (M elements per segment: the free end's discretisation);
-* a cantilever under gravity sags ``w L^4 / (8 E I)`` (Euler-Bernoulli) to 3 %;
-* with damping the energy of a released bent rod decays (and without it, it is conserved).
+* a cantilever under gravity sags ``w L^4 / (8 E I)`` (Euler-Bernoulli) to 2 %;
+* with damping the energy of a released bent rod decays below 5 % in 0.5 s, never rising (and
+  without damping it stays within 5 %).
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ def test_small_tension_bends_a_constant_curvature_arc_matching_the_tendon_length
     # Bend angle of the rod: rotation of the last element against the clamped first one.
     theta_rod = np.arccos(np.clip(d[2, :, -1] @ d[2, :, 0], -1, 1))
     assert theta_rod > 0.005  # it bent
-    assert abs(theta_rod - theta_model) < 0.01 * theta_rod
+    assert abs(theta_rod - theta_model) < 1e-3 * theta_rod
     assert abs(phi) < 1e-3  # toward tendon 0, +x
     # Uniform curvature: turning angle per Voronoi length at every interior node.
     t3 = d[2].T
@@ -69,7 +70,7 @@ def test_small_tension_bends_a_constant_curvature_arc_matching_the_tendon_length
     tau = plant.tensions()
     ei = E_SOFT * np.pi * 0.012**4 / 4
     moment = np.linalg.norm(sum(tau[j] * 0.01 * np.array([np.cos(2 * np.pi * j / 3), np.sin(2 * np.pi * j / 3)]) for j in range(3)))
-    assert abs(k_local.mean() - moment / (ei + tau.sum() * 0.01**2)) < 0.02 * k_local.mean()
+    assert abs(k_local.mean() - moment / (ei + tau.sum() * 0.01**2)) < 0.01 * k_local.mean()
     # The tip lies where the constant-curvature model of the measured deviations puts it, up to
     # the free end's discretisation: on the staggered grid the last half element (1/(2M) of the
     # segment) carries no bend, so the tip deflects 1/(2M) more for the same bend angle.
@@ -98,7 +99,7 @@ def test_cantilever_sags_as_euler_bernoulli_says():
     ei = e_mod * np.pi * r**4 / 4
     expected = w * length**4 / (8 * ei)
     sag = -rod.position_collection[0, -1]
-    assert abs(sag - expected) < 0.03 * expected, (sag, expected)
+    assert abs(sag - expected) < 0.02 * expected, (sag, expected)
     assert np.abs(rod.velocity_collection).max() < 1e-4  # settled: a static sag
 
 
@@ -118,8 +119,8 @@ def test_energy_of_a_released_rod_decays_with_damping_and_is_kept_without(dampin
         assert e[-1] < 0.05 * e[0]
         # Sampled every 20 ms: never above the previous sample by more than rounding.
         assert np.all(np.diff(e) < 1e-3 * e[0])
-    else:
-        assert np.all(np.abs(e - e[0]) < 0.03 * e[0])
+    else:  # the symplectic stepper's energy oscillates by ~3 % at this time step, no drift
+        assert np.all(np.abs(e - e[0]) < 0.05 * e[0])
 
 
 def test_world_ports_follow_the_rust_loop():

@@ -14,13 +14,15 @@ shape (:meth:`CosseratPlant.q_measured`), ``tips_true`` the real segment ends, `
 distance of the rod's real centreline to the sphere surfaces minus the rod radius. Extra metrics:
 ``plant`` ("cosserat"), ``plant_us_per_tick``, ``rod_steps_per_tick``, ``max_penetration`` [m],
 ``max_tension`` [N], ``shape_error_rms`` / ``shape_error_max`` [m] (rod tips against the
-constant-curvature tips of the measured q: the model mismatch the estimator faces).
+constant-curvature tips of the measured q: the model mismatch the estimator faces),
+``body_error_p99`` / ``body_error_max`` [m] (per tick after convergence, the largest distance of
+the estimated backbone from the rod's: what the navigator's safety margin must cover).
 """
 
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -44,6 +46,11 @@ def _ekf(sc: dict[str, Any], robot) -> Any:
         init_state=e.get("init_state", "arc"), outlier_gate=float(e.get("outlier_gate", 30.0)),
         error_smoothing=float(e.get("error_smoothing", 0.95)), all_segments=bool(e.get("all_segments", False)),
         x0=None if q0 is None else np.asarray(q0, dtype=float))
+
+
+def _mover(o: dict[str, Any]) -> Callable[[float], np.ndarray]:
+    """The centre of obstacle o as a function of scenario time."""
+    return lambda t: obstacle_center(o, t)
 
 
 def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int | None = None, **settings: Any) -> Result:
@@ -72,7 +79,7 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
     n, n3 = robot.n_segments, robot.n_tendons
     obstacles = sc.get("obstacles", [])
     q0 = np.asarray(sc.get("initial", {}).get("q") or np.zeros(n3), dtype=float)
-    plant = CosseratPlant(robot, params, q0, [(float(o["radius"]), (lambda t, o=o: obstacle_center(o, t))) for o in obstacles])
+    plant = CosseratPlant(robot, params, q0, [(float(o["radius"]), _mover(o)) for o in obstacles])
 
     rng = np.random.Generator(np.random.PCG64(seed))
     ekf = _ekf(sc, robot)
@@ -101,6 +108,7 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
     last_tip = None
     ready_time = None
     shape_se, shape_max, max_pen, max_tau = 0.0, 0.0, 0.0, 0.0
+    body_err: list[float] = []  # per ready tick: largest distance of estimated from real backbone
     for step in range(ticks):
         t = step * dt
         spheres = spheres_at(obstacles, t)
@@ -118,7 +126,7 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
         if ekf.ready:
             if ready_time is None:
                 ready_time = t
-            seen = [_core.Spheres(seen_s, velocities=vel)] if len(seen_s) else []
+            seen: list[Any] = [_core.Spheres(seen_s, velocities=vel)] if len(seen_s) else []
             if len(seen_p):
                 seen.append(_core.PointCloud(seen_p))
             t1 = time.perf_counter()
@@ -148,8 +156,10 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
         if ekf.ready:
             tip_se += float(((est_tips - tips) ** 2).sum())
             tip_cnt += n
-            bb_se += float(((np.asarray(robot.position(q_hat, rmse_sig)) - plant.backbone(rmse_sig)) ** 2).sum())
+            bb_err = np.asarray(robot.position(q_hat, rmse_sig)) - plant.backbone(rmse_sig)
+            bb_se += float((bb_err ** 2).sum())
             bb_cnt += len(rmse_sig)
+            body_err.append(float(np.linalg.norm(bb_err, axis=1).max()))
         dl = np.abs(np.asarray(robot.arc_lengths(q_true)) - np.asarray(robot.lengths))
         len_max = max(len_max, float(dl.max()))
         len_sum += float(dl.sum())
@@ -205,6 +215,8 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
         "max_tension": max_tau,
         "shape_error_rms": float(np.sqrt(shape_se / max(ticks_run * n, 1))),
         "shape_error_max": shape_max,
+        "body_error_p99": float(np.percentile(body_err, 99)) if body_err else None,
+        "body_error_max": max(body_err) if body_err else None,
     }
     arrays = {k: np.asarray(v, dtype=bool if k == "ready" else (np.uint32 if k == "active_segments" else float))
               for k, v in rec.items()}

@@ -101,7 +101,7 @@ def build_rod(geo: RodGeometry, youngs_modulus: float, poisson_ratio: float, den
         np.array([0.0, 0.0, 1.0]),
         np.array([1.0, 0.0, 0.0]),
         float(position[2, -1] - position[2, 0]),
-        geo.element_radii(),
+        geo.element_radii(),  # type: ignore[arg-type]  # per-element radii: PyElastica takes arrays
         density,
         youngs_modulus=youngs_modulus,
         shear_modulus=shear_modulus,

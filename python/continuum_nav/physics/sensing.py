@@ -33,7 +33,7 @@ class TipSensor:
         outl = rng.random(n)
         e = rng.standard_normal((n, 3))
         o = rng.standard_normal((n, 3))
-        y = tips + e * self.noise + np.where((outl < self.outlier_rate)[:, None], o * self.outlier_scale, 0.0)
+        y = tips + e * self.noise + np.where(np.asarray(outl < self.outlier_rate)[:, None], o * self.outlier_scale, 0.0)
         y[drop < self.dropout] = np.nan
         return y
 
