@@ -10,7 +10,7 @@ Runs the chapter's scenarios (``paper-fig11-*``) and seeded benchmark cases
   (the measured per-tick model residual ``q[k+1] - q[k] - dt u[k]`` of the rod is reported
   beside it),
 * ``cosserat-qm``: as ``cosserat-q`` with the safety filter's margin (``navigator.barrier_margin``,
-  4 mm) widened by the p99 over the ``cosserat-q`` benchmark runs of their per-tick p99
+  4 mm) widened by the p90 over the ``cosserat-q`` benchmark runs of their per-tick p99
   distance of the estimated from the real backbone (a second stage, after the first),
 
 and writes ``docs/physics/summary.json`` and ``docs/physics/summary.md``: per set and plant, the
@@ -19,6 +19,8 @@ shape error of the rod against the constant-curvature model of its own measured 
 deviations, and the plant's cost per control tick.
 
     python benches/bench_physics.py [--per-family 6] [--workers 2] [--variants cc,cosserat,cosserat-q,cosserat-qm]
+        [--reuse docs/physics/summary.json --reuse-variants cc,cosserat,cosserat-q]  # rerun the rest only
+    python benches/bench_physics.py --cost      # the plant's cost per tick alone (docs/physics/cost.json)
 """
 
 from __future__ import annotations
@@ -59,6 +61,7 @@ METRICS = ("collided", "min_clearance", "reached", "goals_reached", "position_go
            "shape_error_rms", "shape_error_max", "max_penetration", "max_tension", "ready_time",
            "body_error_p99", "body_error_max")
 DEFAULT_MARGIN = 0.004  #: [m] the navigator's default barrier_margin
+MARGIN_PERCENTILE = 90  #: cosserat-qm margin: default + this percentile over runs of their p99 body error
 
 
 def _variant(d: dict[str, Any], variant: str, margin: float | None) -> dict[str, Any]:
@@ -162,7 +165,7 @@ def write(rows: list[dict[str, Any]], meta: dict[str, Any]) -> None:
         "# Cosserat-rod plant vs constant-curvature plant",
         "",
         f"Made by `benches/bench_physics.py` ({meta['machine']}, {meta['date']}, {meta['wall_s']:.0f} s wall, "
-        f"{meta['workers']} workers). Rod: {json.dumps(PLANT)}; `cosserat-q` raises the estimator's process noise "
+        f"{meta['workers']} workers{'; rows of ' + meta['reused'] + ' kept from its previous run (--reuse)' if meta.get('reused') else ''}). Rod: {json.dumps(PLANT)}; `cosserat-q` raises the estimator's process noise "
         f"to {PROCESS_NOISE:g} m^2 per tick; `cosserat-qm` also widens the safety margin to "
         f"{_fmt(meta.get('margin_qm'), 1e3)} mm. RMSE after the estimate is ready; shape error = rod segment tips "
         "against the constant-curvature tips of the tendon deviations measured on the rod; body error = per tick, the "
@@ -194,12 +197,42 @@ def write(rows: list[dict[str, Any]], meta: dict[str, Any]) -> None:
     (OUT / "summary.md").write_text("\n".join(lines) + "\n")
 
 
+def cost(repeats: int = 3) -> dict[str, Any]:
+    """The plant's cost per control tick, alone on the machine: paper-fig11-10 (12 s, 1201 ticks)
+    on the Cosserat plant, ``repeats`` times in this process; written to docs/physics/cost.json."""
+    import continuum_nav as cn
+
+    sc = cn.Scenario.from_dict(_variant(cn.scenarios.get("paper-fig11-10").to_dict(), "cosserat-q", None))
+    runs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        r = cn.simulate(sc)
+        wall = time.perf_counter() - t0
+        runs.append({"plant_ms_per_tick": r.metrics["plant_us_per_tick"] / 1e3, "loop_ms_per_tick": 1e3 * wall / r.n_ticks,
+                     "estimator_navigator_us_per_tick": r.metrics["us_per_tick"], "rod_steps_per_tick": r.metrics["rod_steps_per_tick"]})
+    cc = cn.simulate(cn.Scenario.from_dict(_variant(cn.scenarios.get("paper-fig11-10").to_dict(), "cc", None)))
+    out = {"scenario": "paper-fig11-10", "ticks": r.n_ticks, "runs": runs,
+           "plant_ms_per_tick_median": float(np.median([x["plant_ms_per_tick"] for x in runs])),
+           "loop_ms_per_tick_median": float(np.median([x["loop_ms_per_tick"] for x in runs])),
+           "cc_us_per_tick": cc.metrics["us_per_tick"], "load_average_1min": os.getloadavg()[0],
+           "machine": f"{platform.machine()} {os.cpu_count()}-core VM", "date": time.strftime("%Y-%m-%d")}
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "cost.json").write_text(json.dumps(out, indent=1))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--per-family", type=int, default=6)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--variants", default="cc,cosserat,cosserat-q,cosserat-qm")
+    ap.add_argument("--reuse", default="", help="summary.json of an earlier run whose rows to keep")
+    ap.add_argument("--reuse-variants", default="cc,cosserat,cosserat-q", help="which variants' rows --reuse keeps")
+    ap.add_argument("--cost", action="store_true", help="only time the plant per tick (docs/physics/cost.json)")
     a = ap.parse_args()
+    if a.cost:
+        print(json.dumps(cost(), indent=1))
+        return
     variants = [v for v in a.variants.split(",") if v]
     for v in variants:
         if v not in VARIANTS:
@@ -208,22 +241,28 @@ def main() -> None:
         raise SystemExit("--variants: cosserat-qm sizes its margin from the cosserat-q runs; add cosserat-q")
     t0 = time.perf_counter()
     rows: list[dict[str, Any]] = []
+    if a.reuse:  # rows of a previous run (same PLANT and per-family), for the variants not to rerun
+        rows = [r for r in json.loads(Path(a.reuse).read_text())["runs"] if r["variant"] in a.reuse_variants.split(",")]
     margin = None
+    done = {r["variant"] for r in rows}
     with ProcessPoolExecutor(max_workers=a.workers) as pool:
         for stage in ([v for v in variants if v != "cosserat-qm"], [v for v in variants if v == "cosserat-qm"]):
+            stage = [v for v in stage if v not in done]
             if not stage:
                 continue
             if stage == ["cosserat-qm"]:
                 errs = [r["body_error_p99"] for r in rows if r["variant"] == "cosserat-q" and r["set"] == "benchmark"
                         and r["body_error_p99"] is not None]
-                margin = DEFAULT_MARGIN + float(np.percentile(errs, 99))
+                # p90 over runs: a run whose estimate broke down (body error of centimetres) is a
+                # failure that no margin fixes, and must not set the margin of all the others.
+                margin = DEFAULT_MARGIN + float(np.percentile(errs, MARGIN_PERCENTILE))
             todo = jobs(a.per_family, stage, margin)
             # Longest first, so that the pool ends together.
             todo.sort(key=lambda j: (j[3] == "cc", -float(j[2].get("duration", 10.0))))
             rows += list(pool.map(run_case, todo))
     meta = {"machine": f"{platform.machine()} {os.cpu_count()}-core VM", "date": time.strftime("%Y-%m-%d"),
             "wall_s": time.perf_counter() - t0, "workers": a.workers, "per_family": a.per_family, "variants": variants,
-            "margin_qm": margin}
+            "margin_qm": margin, "reused": a.reuse_variants if a.reuse else ""}
     write(rows, meta)
     print((OUT / "summary.md").read_text())
 
