@@ -29,7 +29,7 @@ fn noise_matrix(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<DMatri
 /// The multistage extended Kalman filter of Algorithm 1.
 #[pyclass(name = "MultistageEKF", module = "continuum_nav._core")]
 pub struct PyEkf {
-    inner: core::MultistageEkf,
+    pub inner: core::MultistageEkf,
 }
 
 #[pymethods]

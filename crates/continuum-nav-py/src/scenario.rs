@@ -114,6 +114,22 @@ impl PyScenario {
     fn robot(&self) -> PyResult<PyRobot> {
         Ok(PyRobot { inner: self.inner.robot.build().map_err(err)? })
     }
+    /// The scenario's goal sequence, at its start.
+    fn goal_sequence(&self) -> PyResult<PyGoalSequence> {
+        Ok(PyGoalSequence { inner: continuum_nav_sim::GoalSequence::new(self.inner.goals.clone()).map_err(err)? })
+    }
+    /// The scenario's estimator (its `[estimator]` table, the sensor noise and initial estimate).
+    fn estimator(&self) -> PyResult<crate::estimation::PyEkf> {
+        let robot = self.inner.robot.build().map_err(err)?;
+        Ok(crate::estimation::PyEkf { inner: continuum_nav_sim::build_estimator(&self.inner, &robot).map_err(err)? })
+    }
+    /// The scenario's navigator (its `[navigator]` table), heading for the first goal.
+    fn navigator(&self) -> PyResult<crate::navigation::PyNavigator> {
+        let robot = self.inner.robot.build().map_err(err)?;
+        let goals = continuum_nav_sim::GoalSequence::new(self.inner.goals.clone()).map_err(err)?;
+        let (g0, _) = goals.target(0.0);
+        Ok(crate::navigation::PyNavigator { inner: continuum_nav_core::Navigator::new(robot, self.inner.navigator.clone(), g0, self.inner.dt).map_err(err)? })
+    }
     fn __repr__(&self) -> String {
         format!("Scenario(name={:?}, method={:?}, duration={})", self.inner.name, self.inner.navigator.method.name(), self.inner.duration)
     }
@@ -121,3 +137,38 @@ impl PyScenario {
         other.extract::<PyRef<'_, PyScenario>>().is_ok_and(|o| o.inner == self.inner)
     }
 }
+
+/// The goal sequence of a scenario (its `[[goals]]`), stepped by the caller: for loops that run
+/// outside `simulate` (the ROS 2 sim node, the Cosserat plant, the live view).
+#[pyclass(name = "GoalSequence", module = "continuum_nav._core")]
+pub struct PyGoalSequence {
+    inner: continuum_nav_sim::GoalSequence,
+}
+
+#[pymethods]
+impl PyGoalSequence {
+    /// Position (3,) [m] and velocity (3,) [m/s] of the active goal at time t [s].
+    fn target<'py>(&self, py: Python<'py>, t: f64) -> PyResult<(Bound<'py, numpy::PyArrayDyn<f64>>, Bound<'py, numpy::PyArrayDyn<f64>>)> {
+        let (p, v) = self.inner.target(t);
+        Ok((crate::convert::out(py, p.iter().copied().collect(), &[3])?, crate::convert::out(py, v.iter().copied().collect(), &[3])?))
+    }
+    /// Records this tick's tip error [m] and moves on to the next goal when due.
+    fn advance(&mut self, t: f64, tip_error: f64, tolerance: f64) {
+        self.inner.advance(t, tip_error, tolerance);
+    }
+    /// Whether the run may stop: on the last goal, reached and held.
+    fn finished(&self, t: f64) -> bool {
+        self.inner.finished(t)
+    }
+    /// Index of the active goal.
+    #[getter]
+    fn index(&self) -> usize {
+        self.inner.index()
+    }
+    /// For every goal, the time [s] it was first reached (position goals), or None.
+    #[getter]
+    fn reached(&self) -> Vec<Option<f64>> {
+        self.inner.reached.clone()
+    }
+}
+

@@ -54,14 +54,14 @@ impl Default for PlantSpec {
     fn default() -> Self {
         PlantSpec {
             model: PlantModel::ConstantCurvature,
-            youngs_modulus: 1e7,
+            youngs_modulus: 2e6,
             poisson_ratio: 0.5,
             density: 1100.0,
             rod_radius: 0.0,
-            damping: 2.0,
+            damping: 5.0,
             gravity: true,
-            elements_per_segment: 20,
-            tension_gain: 2000.0,
+            elements_per_segment: 10,
+            tension_gain: 5e4,
             max_tension: 50.0,
         }
     }

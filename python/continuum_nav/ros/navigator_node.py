@@ -92,7 +92,7 @@ def build_navigator(scenario: Any, goal: Any) -> Any:
 
 
 def _first_goal(scenario: Any) -> np.ndarray:
-    from .world import GoalSequence
+    from ..world import GoalSequence
 
     return GoalSequence(scenario.to_dict()["goals"]).target(0.0)[0]
 

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from ..world import GoalSequence
 
 __all__ = ["GoalSequence", "World", "fibonacci_sphere", "obstacle_centers"]
 
@@ -36,63 +37,6 @@ def fibonacci_sphere(n: int) -> np.ndarray:
     r = np.sqrt(1.0 - z * z)
     a = math.pi * (3.0 - math.sqrt(5.0)) * k
     return np.stack([r * np.cos(a), r * np.sin(a), z], axis=1)
-
-
-def _perpendicular(n: np.ndarray, prefer: np.ndarray) -> np.ndarray:
-    p = prefer - n * (n @ prefer)
-    if np.linalg.norm(p) < 1e-9:
-        axis = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        p = axis - n * (n @ axis)
-    return p / np.linalg.norm(p)
-
-
-class GoalSequence:
-    """The scenario's ``[[goals]]``: which goal is active and where it is (a port of the Rust
-    ``GoalSequence``: position or circle goals; move on after ``duration``, or ``hold`` seconds
-    after the tip first came within the tolerance; the last goal stays)."""
-
-    def __init__(self, goals: list[dict[str, Any]]):
-        self.goals = goals
-        self.index = 0
-        self.started = 0.0
-        self.reached_at: float | None = None
-        self.reached: list[float | None] = [None] * len(goals)
-
-    def target(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(position (3,) [m], velocity (3,) [m/s]) of the active goal at time t."""
-        g = self.goals[self.index]
-        if g.get("position") is not None:
-            return np.asarray(g["position"], dtype=np.float64), np.zeros(3)
-        c = g["circle"]
-        n = np.asarray(c.get("normal", (0.0, 0.0, 1.0)), dtype=np.float64)
-        n = n / np.linalg.norm(n)
-        e1 = _perpendicular(n, np.array([1.0, 0.0, 0.0]))
-        e2 = np.cross(n, e1)
-        w = 2.0 * math.pi / float(c["period"])
-        a = w * (t - self.started) + float(c.get("phase", 0.0))
-        r = float(c["radius"])
-        p = np.asarray(c["center"], dtype=np.float64) + (e1 * math.cos(a) + e2 * math.sin(a)) * r
-        return p, (-e1 * math.sin(a) + e2 * math.cos(a)) * (r * w)
-
-    def advance(self, t: float, tip_error: float, tolerance: float) -> None:
-        g = self.goals[self.index]
-        if g.get("position") is not None and tip_error < tolerance and self.reached_at is None:
-            self.reached_at = t
-            if self.reached[self.index] is None:
-                self.reached[self.index] = t
-        if self.index + 1 >= len(self.goals):
-            return
-        by_time = g.get("duration") is not None and t - self.started >= float(g["duration"])
-        by_reach = g.get("hold") is not None and self.reached_at is not None and t - self.reached_at >= float(g["hold"])
-        if by_time or by_reach:
-            self.index += 1
-            self.started = t
-            self.reached_at = None
-
-    def finished(self, t: float) -> bool:
-        g = self.goals[self.index]
-        return (self.index + 1 == len(self.goals) and self.reached_at is not None
-                and t - self.reached_at >= float(g.get("hold") or 0.0))
 
 
 class World:
