@@ -17,7 +17,7 @@ from .plots import new_figure, run_title, scene_legend_handles, set_equal_3d
 from .scene import POINTS_PER_SEGMENT, backbones, scene_limits, segment_colors, segment_slices, sphere_extent_points, sphere_mesh
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .result import Result
+    from .result import AnyResult
 
 __all__ = ["animate", "frame_indices"]
 
@@ -34,7 +34,7 @@ def frame_indices(n_ticks: int, max_frames: int) -> np.ndarray:
 
 
 def animate(
-    result: Result,
+    result: AnyResult,
     path: str | Path,
     fps: float = 20,
     max_frames: int = 100,

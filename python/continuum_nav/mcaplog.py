@@ -40,7 +40,7 @@ import numpy as np
 from .scene import POINTS_PER_SEGMENT, goal_tolerance, hex_rgb, segment_colors, segment_slices
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .result import Result
+    from .result import AnyResult
 
 __all__ = ["write_mcap", "read_mcap_summary", "SCHEMAS", "topics_for"]
 
@@ -169,7 +169,7 @@ def _points(p: np.ndarray) -> list[dict[str, float]]:
     return [{"x": x, "y": y, "z": z} for x, y, z in p.tolist()]
 
 
-def write_mcap(result: Result, path: str | Path, every: int = 1) -> dict[str, int]:
+def write_mcap(result: AnyResult, path: str | Path, every: int = 1) -> dict[str, int]:
     """Write ``result`` as an MCAP file of ROS 2 messages (topics in the module docstring).
 
     Args:

@@ -36,7 +36,7 @@ import numpy as np
 from . import animation, mcaplog, plots, trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .result import Result
+    from .result import AnyResult
 
 __all__ = ["OUTPUTS", "OUTPUT_FILES", "Output", "json_safe", "planned_outputs", "write_run"]
 
@@ -101,19 +101,19 @@ def planned_outputs(animate: bool = False, mcap: bool = True) -> list[str]:
     return [k for k in OUTPUT_FILES if (k != "animation" or animate) and (k != "mcap" or mcap)]
 
 
-def _write_metrics(result: Result, path: Path) -> None:
+def _write_metrics(result: AnyResult, path: Path) -> None:
     text = json.dumps(json_safe(dict(result.metrics)), indent=2, sort_keys=True, allow_nan=False)
     path.write_text(text + "\n")
 
 
-def _write_scenario(result: Result, path: Path) -> None:
+def _write_scenario(result: AnyResult, path: Path) -> None:
     if result.scenario is None:
         raise ValueError("result: expected a scenario attached to the result, got None")
     path.write_text(result.scenario.to_toml())
 
 
 def write_run(
-    result: Result,
+    result: AnyResult,
     out_dir: str | Path,
     animate: bool = False,
     mcap: bool = True,

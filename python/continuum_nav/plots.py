@@ -32,7 +32,7 @@ from .scene import (
 )
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .result import Result
+    from .result import AnyResult
 
 __all__ = [
     "snapshot_figure",
@@ -91,7 +91,7 @@ def not_ready_spans(t: np.ndarray, ready: np.ndarray) -> list[tuple[float, float
 
 
 
-def run_title(result: Result) -> str:
+def run_title(result: AnyResult) -> str:
     sc = getattr(result, "scenario", None)
     name = getattr(sc, "name", "") if sc is not None else ""
     return f"{name or 'run'} ({getattr(result, 'method', '?')}, seed {getattr(result, 'seed', 0)})"
@@ -120,7 +120,7 @@ def _nearest_ticks(t: np.ndarray, times: Sequence[float]) -> np.ndarray:
 
 def draw_scene(
     ax: Any,
-    result: Result,
+    result: AnyResult,
     k: int,
     bt: np.ndarray,
     be: np.ndarray,
@@ -166,7 +166,7 @@ def scene_legend_handles(colors: Sequence[Any]) -> list[Any]:
 
 
 def snapshot_figure(
-    result: Result, times: Sequence[float] | None = None, path: str | Path | None = None
+    result: AnyResult, times: Sequence[float] | None = None, path: str | Path | None = None
 ) -> Figure:
     """Robot, obstacles and goal at a few instants (Figs 11.8-11.11 of the chapter).
 
@@ -207,12 +207,12 @@ def snapshot_figure(
     return fig
 
 
-def _shade_not_ready(ax: Any, result: Result, label: bool) -> None:
+def _shade_not_ready(ax: Any, result: AnyResult, label: bool) -> None:
     for j, (a, b) in enumerate(not_ready_spans(result.t, result.ready)):
         ax.axvspan(a, b, color="0.85", zorder=0, label="estimator not ready" if (label and j == 0) else None)
 
 
-def clearance_figure(result: Result, path: str | Path | None = None) -> Figure:
+def clearance_figure(result: AnyResult, path: str | Path | None = None) -> Figure:
     """Clearance and tip error over time (2 rows, shared time axis).
 
     Top: clearance [mm] (body to nearest obstacle surface minus body radius, true state) with the
@@ -260,7 +260,7 @@ def clearance_figure(result: Result, path: str | Path | None = None) -> Figure:
     return fig
 
 
-def estimation_figure(result: Result, path: str | Path | None = None) -> Figure:
+def estimation_figure(result: AnyResult, path: str | Path | None = None) -> Figure:
     """Estimation quality (Fig 11.7 of the chapter).
 
     (a) top row, one axes per segment: the 3 tendon deviations [mm] over time, true red solid,

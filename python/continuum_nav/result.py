@@ -23,7 +23,7 @@ from ._core import ARRAY_FIELDS, Robot, Scenario, SimResult
 #: A simulated run (the Rust ``SimResult``).
 Result = SimResult
 
-__all__ = ["ARRAY_FIELDS", "RecordedResult", "Result"]
+__all__ = ["ARRAY_FIELDS", "AnyResult", "RecordedResult", "Result"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,3 +60,8 @@ class RecordedResult:
     @property
     def n_ticks(self) -> int:
         return int(self.t.shape[0])
+
+
+#: What every output (figures, Parquet, MCAP, GIF) takes: a run from ``simulate`` or one recorded
+#: outside it.
+AnyResult = Result | RecordedResult

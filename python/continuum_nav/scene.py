@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .result import Result
+    from .result import AnyResult
 
 __all__ = [
     "POINTS_PER_SEGMENT",
@@ -45,7 +45,7 @@ def sphere_mesh(center: Sequence[float], radius: float, nu: int = 18, nv: int = 
     z = center[2] + radius * np.outer(np.cos(v), np.ones_like(u))
     return x, y, z
 
-def backbones(result: Result, idx: np.ndarray, pps: int = POINTS_PER_SEGMENT) -> tuple[np.ndarray, np.ndarray]:
+def backbones(result: AnyResult, idx: np.ndarray, pps: int = POINTS_PER_SEGMENT) -> tuple[np.ndarray, np.ndarray]:
     """True and estimated backbone points at ticks ``idx``: two (len(idx), N*pps+1, 3) arrays [m].
 
     One call of ``robot.backbone`` per state array (no per-tick FFI).
@@ -80,7 +80,7 @@ def sphere_extent_points(spheres: np.ndarray) -> np.ndarray:
     c, r = s[:, :3], s[:, 3:4]
     return np.concatenate([c - r, c + r])
 
-def goal_tolerance(result: Result) -> float:
+def goal_tolerance(result: AnyResult) -> float:
     """The scenario's goal tolerance [m] (5 mm when unknown)."""
     sc = getattr(result, "scenario", None)
     return float(getattr(sc, "goal_tolerance", 5e-3) if sc is not None else 5e-3)

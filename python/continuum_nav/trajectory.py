@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .result import Result
+    from .result import AnyResult
 
 __all__ = ["trajectory_columns", "write_trajectory", "read_trajectory", "read_trajectory_metadata"]
 
@@ -54,7 +54,7 @@ _META_KEY = b"continuum_nav"
 FORMAT_VERSION = 1
 
 
-def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
+def trajectory_columns(result: AnyResult) -> dict[str, np.ndarray]:
     """The columns of :func:`write_trajectory` as a name -> (T,) array dict, in file order."""
     T = int(np.asarray(result.t).shape[0])
     q_true = np.asarray(result.q_true, dtype=np.float64).reshape(T, -1)
@@ -82,7 +82,7 @@ def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
     return cols
 
 
-def _metadata(result: Result) -> dict[str, Any]:
+def _metadata(result: AnyResult) -> dict[str, Any]:
     sc = getattr(result, "scenario", None)
     meta: dict[str, Any] = {
         "format": FORMAT_VERSION,
@@ -101,7 +101,7 @@ def _metadata(result: Result) -> dict[str, Any]:
     return meta
 
 
-def write_trajectory(result: Result, path: str | Path) -> Path:
+def write_trajectory(result: AnyResult, path: str | Path) -> Path:
     """Write the per-tick table of ``result`` (columns in the module docstring).
 
     Args:

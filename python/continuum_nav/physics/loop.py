@@ -209,7 +209,7 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
         "body_error_p99": float(np.percentile(body_err, 99)) if body_err else None,
         "body_error_max": max(body_err) if body_err else None,
     }
-    arrays = {k: np.asarray(v, dtype=bool if k == "ready" else (np.uint32 if k == "active_segments" else float))
+    arrays: dict[str, Any] = {k: np.asarray(v, dtype=bool if k == "ready" else (np.uint32 if k == "active_segments" else float))
               for k, v in rec.items()}
     arrays["spheres"] = arrays["spheres"].reshape(ticks_run, len(obstacles), 4)
     used = dict(sc)

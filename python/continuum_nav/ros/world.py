@@ -189,8 +189,8 @@ class World:
     # ------------------------------------------------------------------------------ results
 
     def metrics(self) -> dict[str, Any]:
-        """The metrics of DESIGN.md that the plant side can judge (on the true state)."""
-        position_goals = sum(1 for g in self.goals.goals if g.get("position") is not None)
+        """The metrics of docs/design.md that the plant side can judge (on the true state)."""
+        position_goals = sum(1 for g in self.d["goals"] if g.get("position") is not None)
         reached_list = self.goals.reached
         goals_reached = sum(1 for r in reached_list if r is not None)
         reached = position_goals > 0 and goals_reached == position_goals
