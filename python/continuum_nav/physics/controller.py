@@ -3,7 +3,7 @@
 The navigator commands tendon rates ``u`` (3N,) [m/s] once per control tick; the actuators
 integrate them into commanded tendon deviations ``q_cmd`` (ramped within the tick, the motors
 move at rate u, clamped to the tendon limits), the deviations of the constant-curvature model
-(DESIGN.md: ``q[3i+j]`` the deviation of tendon j of segment i from L_i). Tendon j of segment i
+(docs/design.md: ``q[3i+j]`` the deviation of tendon j of segment i from L_i). Tendon j of segment i
 runs from the base through segments 0..i, so its commanded length is the sum over those segments
 of the constant-curvature path lengths at its offset; its measured length is the length of its
 path on the rod (:func:`continuum_nav.physics.tendons.tendon_edge_lengths`).

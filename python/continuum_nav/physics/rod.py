@@ -2,7 +2,7 @@
 
 The backbone of all N segments is a single rod of ``N * elements_per_segment`` elements (segment i
 is elements ``[i*M, (i+1)*M)``, ending at node ``(i+1)*M``), straight along +z with the material
-frame d1 = +x, d2 = +y, d3 = +z: the project's frame conventions (DESIGN.md), so a tendon at
+frame d1 = +x, d2 = +y, d3 = +z: the project's frame conventions (docs/design.md), so a tendon at
 material angle ``t_j`` sits where the constant-curvature model puts it. Each segment keeps its own
 length and radius; the material (E, nu, density) is uniform.
 

@@ -127,7 +127,7 @@ class SimNode:
     def run(self, executor: Executor, ticks: int, rate: float = 1.0,
             answer_timeout: float = 0.5) -> dict[str, Any]:
         """Runs ``ticks`` ticks (fewer when the scenario stops at its goal) and returns the
-        metrics: the world's (DESIGN.md, on the true state) plus the loop's timing."""
+        metrics: the world's (docs/design.md, on the true state) plus the loop's timing."""
         w = self.world
         dt = w.dt
         base = time.time()
