@@ -31,8 +31,9 @@ from .simulation import simulate
 NAVIGATION: tuple[str, ...] = ("paper-fig11-8", "paper-fig11-9", "paper-fig11-10", "paper-fig11-11", "local-minimum")
 
 #: The runs of every navigation scenario: (method, profile label, [navigator] overrides). "none"
-#: has no repulsion to profile. The last run is the like-for-like one: the magnetic field acting
-#: on the same point set as the electric method (the closest PSP, ``contact_points = "psp"``).
+#: has no repulsion to profile. The like-for-like run is the magnetic field acting on the same
+#: point set as the electric method (the closest PSP, ``contact_points = "psp"``); the last run
+#: is this project's default navigator.
 RUNS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("none", "-", {}),
     ("electric", "published", {"profile": "published"}),
@@ -40,6 +41,7 @@ RUNS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("magnetic", "published", {"profile": "published"}),
     ("magnetic", "project", {"profile": "project"}),
     ("magnetic", "published, PSPs", {"profile": "published", "contact_points": "psp"}),
+    ("guarded", "project", {"profile": "project"}),
 )
 
 #: The estimation comparison: the same run with the multistage EKF and all segments at once.

@@ -37,11 +37,18 @@ pub fn damped_pinv_apply(jac: &[f64], n: usize, v: &Vector3<f64>, damping: f64, 
 /// limit, and keeping `q + dt*u` within the deviation limits (a state already outside its limits
 /// may still move back inside). Always contains 0.
 pub fn rate_box(robot: &Robot, q: &[f64], dt: f64) -> Vec<(f64, f64)> {
+    rate_box_within(robot, q, dt, 0.0)
+}
+
+/// [`rate_box`] with the deviation limits pulled in by `band` [m]: for commands planned on an
+/// estimate, so that a tendon the estimate puts just short of its limit (and the true robot at
+/// it) is not counted on to move further.
+pub fn rate_box_within(robot: &Robot, q: &[f64], dt: f64, band: f64) -> Vec<(f64, f64)> {
     let mut b = Vec::with_capacity(robot.n_tendons());
     for (i, seg) in robot.segments().iter().enumerate() {
         for j in 3 * i..3 * i + 3 {
-            let lo = ((seg.tendon_min - q[j]) / dt).max(-seg.rate_max).min(0.0);
-            let hi = ((seg.tendon_max - q[j]) / dt).min(seg.rate_max).max(0.0);
+            let lo = ((seg.tendon_min + band - q[j]) / dt).max(-seg.rate_max).min(0.0);
+            let hi = ((seg.tendon_max - band - q[j]) / dt).min(seg.rate_max).max(0.0);
             b.push((lo, hi));
         }
     }

@@ -14,10 +14,14 @@ use nalgebra::Vector3;
 
 pub use config::{ContactPoints, Method, NavigatorConfig, Priority, Profile, MAX_PSP_PER_SEGMENT};
 
-use crate::control::{limit_rates, rate_box};
+use crate::control::{limit_rates, rate_box_within};
 use crate::error::{check_finite, invalid, Error, Result};
 use crate::kinematics::Robot;
 use crate::obstacles::{closest_contacts, Contact, Obstacles};
+
+/// Band at the tendon deviation limits that the guarded navigator's safety filter does not plan
+/// into [m] (about ten times the estimate's tendon error at 1 mm sensor noise).
+pub const LIMIT_BAND: f64 = 2e-4;
 
 /// What one command did, for logging and tests.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -136,12 +140,14 @@ impl Navigator {
         }
 
         if cfg.safety_filter_on() {
-            let guarded = safety::guarded_pairs(&self.robot, &frames, obstacles, &self.dense, &contacts);
+            let every_minimum = cfg.method == Method::Guarded;
+            let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, every_minimum);
             let rows = safety::barriers(&self.robot, &frames, obstacles, cfg, &guarded);
             info.barriers = rows.len();
             if cfg.method == Method::Guarded {
                 limit_rates(&self.robot, q, self.dt, out);
-                let outcome = qp::filter(out, &rows, &rate_box(&self.robot, q, self.dt));
+                // The box leaves a band at the tendon limits: the command is planned on the estimate.
+                let outcome = qp::filter(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND));
                 info.filtered = outcome.filtered;
                 info.infeasible = outcome.infeasible || outcome.failed;
             } else {

@@ -24,18 +24,39 @@ pub struct Barrier {
 /// a point cloud (one group that may hold several objects) every local minimum of its clearance
 /// along the backbone, not only the global one.
 pub fn guarded_pairs(robot: &Robot, frames: &Frames, obstacles: &Obstacles, dense: &[f64], contacts: &[Contact]) -> Vec<(usize, Contact)> {
+    guarded_pairs_with(robot, frames, obstacles, dense, contacts, false)
+}
+
+/// [`guarded_pairs`], and with `every_minimum` also every further local minimum of each sphere's
+/// clearance along the backbone (a body curled round a large sphere approaches it at two places;
+/// guarding only the closest lets the other one close in while the rows swap between them).
+pub fn guarded_pairs_with(robot: &Robot, frames: &Frames, obstacles: &Obstacles, dense: &[f64], contacts: &[Contact], every_minimum: bool) -> Vec<(usize, Contact)> {
     let mut guarded: Vec<(usize, Contact)> = contacts.iter().copied().enumerate().collect();
+    let local_minima = |g: usize| -> Vec<Contact> {
+        let samples: Vec<Contact> = dense.iter().map(|&sg| contact_at(robot, frames, obstacles, g, sg)).collect();
+        (0..samples.len())
+            .filter(|&k| {
+                let left = k == 0 || samples[k - 1].clearance >= samples[k].clearance;
+                let right = k + 1 == samples.len() || samples[k + 1].clearance > samples[k].clearance;
+                left && right
+            })
+            .map(|k| samples[k])
+            .collect()
+    };
+    if every_minimum {
+        for (g, closest) in contacts.iter().enumerate().take(obstacles.spheres.len()) {
+            // The global minimum is guarded already (refined); add the others, away from it.
+            for c in local_minima(g) {
+                if (c.sigma - closest.sigma).abs() > 1.5 * (dense[1] - dense[0]) {
+                    guarded.push((g, c));
+                }
+            }
+        }
+    }
     if !obstacles.points.is_empty() {
         let g = obstacles.spheres.len();
         guarded.retain(|(k, _)| *k != g);
-        let samples: Vec<Contact> = dense.iter().map(|&sg| contact_at(robot, frames, obstacles, g, sg)).collect();
-        for k in 0..samples.len() {
-            let left = k == 0 || samples[k - 1].clearance >= samples[k].clearance;
-            let right = k + 1 == samples.len() || samples[k + 1].clearance > samples[k].clearance;
-            if left && right {
-                guarded.push((g, samples[k]));
-            }
-        }
+        guarded.extend(local_minima(g).into_iter().map(|c| (g, c)));
     }
     guarded
 }
