@@ -27,6 +27,8 @@ nav:
   - Tutorial notebook: tutorial.md
 not_in_nav: |
   bench/*.md
+  bench-hard/*.md
+  physics/*.md
 validation:
   nav:
     omitted_files: warn

@@ -15,9 +15,26 @@ pub fn err(e: core::Error) -> PyErr {
     }
 }
 
-/// A Rust value as plain Python data (dicts, lists, floats; infinity stays infinity).
+/// A Rust value as plain Python data (dicts, lists, floats; infinity stays infinity). Fixed-size
+/// arrays come out as lists, as in the TOML and JSON forms (pythonize makes them tuples).
 pub fn to_py<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
-    pythonize::pythonize(py, value).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    let obj = pythonize::pythonize(py, value).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    as_lists(obj)
+}
+
+fn as_lists(obj: Bound<'_, PyAny>) -> PyResult<Bound<'_, PyAny>> {
+    use pyo3::types::{PyDict, PyList, PyTuple};
+    if let Ok(d) = obj.cast::<PyDict>() {
+        for (k, v) in d.iter() {
+            d.set_item(k, as_lists(v)?)?;
+        }
+        Ok(obj)
+    } else if obj.is_instance_of::<PyTuple>() || obj.is_instance_of::<PyList>() {
+        let items = obj.try_iter()?.map(|v| as_lists(v?)).collect::<PyResult<Vec<_>>>()?;
+        Ok(PyList::new(obj.py(), items)?.into_any())
+    } else {
+        Ok(obj)
+    }
 }
 
 /// A float64 array copied out of any array-like: (shape, row-major data).
