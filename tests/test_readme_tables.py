@@ -39,8 +39,22 @@ def _committed_rows() -> list[dict]:
 
 def test_readme_block_is_rendered_from_the_committed_summary():
     doc = _doc()
-    assert doc["meta"]["script"] == "benches/bench_tables.py"
+    assert doc["meta"]["script"] == "benches/bench_tables.py --suite chapter"
     assert _readme_block() == readme_block(doc)
+
+
+def test_hard_block_is_rendered_from_its_summary_and_the_default_navigator_meets_its_numbers():
+    doc = json.loads((ROOT / "docs" / "bench-hard" / "summary.json").read_text())
+    assert doc["meta"]["script"] == "benches/bench_tables.py --suite hard"
+    text = (ROOT / "README.md").read_text()
+    begin, end = "<!-- hard-table:begin -->\n", "<!-- hard-table:end -->"
+    assert text[text.index(begin) + len(begin) : text.index(end)] == readme_block(doc)
+    guarded = [r for r in doc["summary"] if r["method"] == "guarded"]
+    families = {r["family"] for r in guarded} - {"all"}
+    assert len(families) >= 8 and sum(r["n"] for r in guarded if r["family"] != "all") >= 10_000
+    for r in guarded:
+        assert r["collisions"] == 0 and r["errors"] == 0, r
+        assert r["successes"] >= 0.98 * r["n"], r
 
 
 def test_committed_summary_is_the_summary_of_its_cases():
