@@ -168,17 +168,27 @@ def _run_local(tasks: list[Task], workers: int, advance) -> list[dict[str, Any]]
             done.append(row)
         return done
     rows: list[dict[str, Any] | None] = [None] * len(tasks)
+    # Tasks go to the workers in chunks: one submission per case is mostly pickling and waking
+    # the parent, which shares the cores with the workers.
+    size = max(1, min(16, len(tasks) // (4 * workers)))
+    chunks = [list(range(k, min(k + size, len(tasks)))) for k in range(0, len(tasks), size)]
     with ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context()) as pool:
-        futures = {pool.submit(run_case, case, method): k for k, (case, method) in enumerate(tasks)}
+        futures = {pool.submit(_run_chunk, [tasks[k] for k in ks]): ks for ks in chunks}
         for fut in as_completed(futures):
-            k = futures[fut]
+            ks = futures[fut]
             try:
-                row = fut.result()
+                got = fut.result()
             except Exception as e:  # a worker died (BrokenProcessPool, pickling, ...)
-                row = _error_row(tasks[k][0], tasks[k][1], e)
-            rows[k] = row
-            advance(1, row["error"] is not None)
+                got = [_error_row(tasks[k][0], tasks[k][1], e) for k in ks]
+            for k, row in zip(ks, got):
+                rows[k] = row
+                advance(1, row["error"] is not None)
     return [r for r in rows if r is not None]
+
+
+def _run_chunk(tasks: list[Task]) -> list[dict[str, Any]]:
+    """:func:`run_case` for each task of a chunk (in a worker process)."""
+    return [run_case(case, method) for case, method in tasks]
 
 
 @contextmanager
