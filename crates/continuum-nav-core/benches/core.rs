@@ -49,16 +49,21 @@ fn navigator(c: &mut Criterion) {
     }
 }
 
-fn guarded_three_spheres(c: &mut Criterion) {
-    let r = Robot::default_robot();
-    let obs = Obstacles {
+/// Three spheres around the state `Q`'s body, all within the barrier distance.
+fn three_spheres() -> Obstacles {
+    Obstacles {
         spheres: vec![
             Sphere::new(Vector3::new(0.035, 0.0, 0.15), 0.02),
             Sphere::new(Vector3::new(-0.03, 0.02, 0.22), 0.015),
             Sphere::new(Vector3::new(0.0, -0.035, 0.08), 0.015),
         ],
         points: vec![],
-    };
+    }
+}
+
+fn guarded_three_spheres(c: &mut Criterion) {
+    let r = Robot::default_robot();
+    let obs = three_spheres();
     let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), Vector3::new(0.05, 0.0, 0.25), 0.01).unwrap();
     let mut u = vec![0.0; 9];
     c.bench_function("navigator command, guarded, 3 spheres (QP active)", |b| {
@@ -71,14 +76,7 @@ fn safety_filter(c: &mut Criterion) {
     use continuum_nav_core::obstacles::closest_contacts;
     let r = Robot::default_robot();
     let cfg = NavigatorConfig::default();
-    let obs = Obstacles {
-        spheres: vec![
-            Sphere::new(Vector3::new(0.035, 0.0, 0.15), 0.02),
-            Sphere::new(Vector3::new(-0.03, 0.02, 0.22), 0.015),
-            Sphere::new(Vector3::new(0.0, -0.035, 0.08), 0.015),
-        ],
-        points: vec![],
-    };
+    let obs = three_spheres();
     let dense = r.backbone_sigmas(10);
     let u0 = vec![0.02, -0.01, -0.01, 0.02, -0.01, -0.01, 0.02, -0.01, -0.01];
     c.bench_function("safety filter, 3 spheres (pairs, barriers, enforce)", |b| {

@@ -403,24 +403,47 @@ def _finish(family: str, seed: int, i: int, rng: np.random.Generator, body: _Bod
         return None
     if not _fits(body, draft.q_start, q_goal, draft.obstacles, draft.duration):
         return None
-    sensor = {"noise": 1e-3, "obstacle_range": 0.08, "obstacle_model": "spheres", "points_per_obstacle": 64}
-    sensor.update(draft.sensor)
+    scenario = case_dict(
+        family, seed, i, rng, draft.description, float(t_end), dict(ROBOT_SPEC), draft.q_start, draft.sensor,
+        [{"position": _vec(goal)}], draft.obstacles, navigator={"method": "magnetic"},
+    )
+    return Case(family=family, index=i, scenario=scenario, q_goal=q_goal, q_start=np.asarray(draft.q_start, dtype=float))
+
+
+def case_dict(
+    family: str,
+    seed: int,
+    i: int,
+    rng: np.random.Generator,
+    description: str,
+    duration: float,
+    robot: dict[str, Any],
+    q_start: np.ndarray,
+    sensor: dict[str, Any],
+    goals: list[dict[str, Any]],
+    obstacles: list[dict[str, Any]],
+    navigator: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The scenario dict of a generated case (every family's): name ``family-seed-index``, the
+    benchmark's timing, tolerance and sensor defaults (``sensor`` overrides them); the noise seed is
+    drawn from ``rng``."""
     scenario: dict[str, Any] = {
         "name": f"{family}-{seed}-{i:04d}",
-        "description": f"bench {family}: {draft.description}",
+        "description": f"bench {family}: {description}",
         "dt": DT,
-        "duration": float(t_end),
+        "duration": float(duration),
         "seed": int(rng.integers(0, 2**31 - 1)),
         "goal_tolerance": GOAL_TOLERANCE,
         "stop_at_goal": True,
-        "robot": dict(ROBOT_SPEC),
-        "initial": {"q": _vec(draft.q_start)},
-        "sensor": sensor,
-        "navigator": {"method": "magnetic"},
-        "goals": [{"position": _vec(goal)}],
-        "obstacles": draft.obstacles,
+        "robot": robot,
+        "initial": {"q": _vec(q_start)},
+        "sensor": {"noise": 1e-3, "obstacle_range": 0.08, "obstacle_model": "spheres", "points_per_obstacle": 64, **sensor},
     }
-    return Case(family=family, index=i, scenario=scenario, q_goal=q_goal, q_start=np.asarray(draft.q_start, dtype=float))
+    if navigator is not None:
+        scenario["navigator"] = navigator
+    scenario["goals"] = goals
+    scenario["obstacles"] = obstacles
+    return scenario
 
 
 def generate_cases(family: str, n: int, seed: int = 0, *, robot=None, duration: float | None = None) -> list[Case]:

@@ -37,7 +37,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import _core
-from .families import DT, GOAL_TOLERANCE, MAX_ATTEMPTS, GenerationError, _radius, _sample_goal, case_rng
+from .families import MAX_ATTEMPTS, GenerationError, _radius, _sample_goal, case_dict, case_rng
 from .geometry import _Body, _perpendicular, _static, _vec
 
 #: The hard families, in report order.
@@ -218,21 +218,7 @@ def _case(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body)
                 raise _Reject
         elif not _line_clear(body, q0, qg, obs, times):
             raise _Reject
-    scenario: dict[str, Any] = {
-        "name": f"{family}-{seed}-{i:04d}",
-        "description": f"bench {family}: {text}",
-        "dt": DT,
-        "duration": float(duration),
-        "seed": int(rng.integers(0, 2**31 - 1)),
-        "goal_tolerance": GOAL_TOLERANCE,
-        "stop_at_goal": True,
-        "robot": _robot_spec(family),
-        "initial": {"q": _vec(q0)},
-        "sensor": {"noise": 1e-3, "obstacle_range": 0.08, "obstacle_model": "spheres", "points_per_obstacle": 64, **sensor},
-        "goals": goals,
-        "obstacles": obs,
-    }
-    return scenario
+    return case_dict(family, seed, i, rng, text, duration, _robot_spec(family), q0, sensor, goals, obs)
 
 
 def generate_hard(family: str, n: int, seed: int = 0) -> list[dict[str, Any]]:
