@@ -4,7 +4,7 @@ Commands:
 
 ``continuum-nav list``
     the built-in scenarios with their one-line descriptions.
-``continuum-nav run NAME|FILE|CASE [--method electric|magnetic|none] [--seed N] [--set KEY=VALUE ...] [--out DIR] [--animate] [--no-mcap] [--quiet]``
+``continuum-nav run NAME|FILE|CASE [--method guarded|electric|magnetic|none] [--seed N] [--set KEY=VALUE ...] [--out DIR] [--animate] [--no-mcap] [--quiet]``
     simulate a built-in scenario (by name), a scenario file (.toml or .json) or a benchmark case
     (by id, ``<family>-<seed>-<index>``, regenerated), with scenario keys overridden by ``--set``
     (:mod:`continuum_nav.overrides`), and write its outputs

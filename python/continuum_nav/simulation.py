@@ -13,7 +13,7 @@ def simulate(scenario: Scenario | str, method: str | None = None, seed: int | No
 
     Args:
         scenario: a :class:`Scenario`, or the name of a built-in one.
-        method: "electric", "magnetic" or "none"; default: the scenario's navigator method.
+        method: "guarded", "electric", "magnetic" or "none"; default: the scenario's navigator method.
         seed: seed of the sensor noise; default: the scenario's ``seed``.
         record: keep every per-tick array; ``False`` keeps only the metrics and the clearance
             series (sweeps).

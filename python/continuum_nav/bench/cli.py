@@ -67,10 +67,10 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
 
 def bench_command(
     family: str = typer.Option(
-        ..., "--family", "-f", metavar="FAMILY", help=f"Scenario family: 'all' or one of {', '.join(FAMILIES)} (comma-separated for several)."
+        ..., "--family", "-f", metavar="FAMILY", help=f"Scenario family: 'all', 'chapter' (the chapter's six), 'hard' (feasible by construction) or one of {', '.join(ALL_FAMILIES)} (comma-separated for several)."
     ),
     n: int = typer.Option(100, "--n", "-n", min=1, metavar="N", help="Cases per family."),
-    methods: str = typer.Option("electric,magnetic", "--methods", "-m", metavar="M1,M2", help="Comma-separated navigation methods (electric, magnetic, none)."),
+    methods: str = typer.Option("guarded,electric,magnetic", "--methods", "-m", metavar="M1,M2", help="Comma-separated navigation methods (guarded: the default navigator; the chapter's electric, magnetic; none)."),
     workers: int = typer.Option(1, "--workers", "-w", min=1, metavar="W", help="Local worker processes (1: in this process)."),
     scheduler: Optional[str] = typer.Option(
         None, "--scheduler", metavar="ADDRESS", help="Dask distributed scheduler address, e.g. tcp://127.0.0.1:8786 (overrides --workers)."

@@ -86,7 +86,7 @@ def run_case(case: dict[str, Any], method: str) -> dict[str, Any]:
 
     Args:
         case: a plain scenario dict (see :mod:`continuum_nav.bench.families`).
-        method: "electric", "magnetic" or "none".
+        method: "guarded", "electric", "magnetic" or "none".
 
     Returns:
         a flat row (:data:`ROW_COLUMNS`): success = reached, held (the tip within the tolerance at

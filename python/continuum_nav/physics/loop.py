@@ -49,7 +49,7 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
 
     Args:
         scenario: a validated :class:`continuum_nav.Scenario` (its ``[plant]`` table sets the rod).
-        method: "electric", "magnetic" or "none"; default: the scenario's.
+        method: "guarded", "electric", "magnetic" or "none"; default: the scenario's.
         seed: noise seed; default: the scenario's.
         **settings: extra :class:`PlantParams` settings not in the scenario schema
             (``contact_stiffness``, ``contact_damping``, ``time_step_safety``, ``settle_time``).

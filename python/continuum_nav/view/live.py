@@ -68,7 +68,7 @@ class LiveLoop:
 
     Args:
         scenario: a :class:`continuum_nav.Scenario`.
-        method: "electric", "magnetic" or "none"; default: the scenario's.
+        method: "guarded", "electric", "magnetic" or "none"; default: the scenario's.
         seed: seed of the (numpy) sensor noise; default: the scenario's.
     """
 
