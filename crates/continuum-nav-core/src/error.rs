@@ -49,3 +49,21 @@ pub(crate) fn check_len(name: &str, values: &[f64], len: usize) -> Result<()> {
         Err(invalid(name, format!("{len} values"), format!("{}", values.len())))
     }
 }
+
+/// Fails unless `v` is positive and finite.
+pub(crate) fn check_positive(name: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(name, "a positive finite number", v))
+    }
+}
+
+/// Fails unless `v` is non-negative and finite.
+pub(crate) fn check_non_negative(name: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(name, "a non-negative finite number", v))
+    }
+}

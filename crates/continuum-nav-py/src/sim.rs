@@ -1,10 +1,10 @@
 //! `simulate` and its `SimResult`, built in Rust; the world model the benchmark needs (obstacle
 //! centres over time, body clearance).
 
-use continuum_nav_core::{Method, Sphere};
+use continuum_nav_core::obstacles::closest_contacts;
+use continuum_nav_core::Method;
 use continuum_nav_sim::scenario::ObstacleSpec;
 use continuum_nav_sim::{body_clearance, run, RunOptions, SimResult};
-use nalgebra::Vector3;
 use numpy::{PyArray1, PyArrayDyn};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -237,7 +237,8 @@ pub fn clearance<'py>(py: Python<'py>, robot: &PyRobot, q: &Bound<'py, PyAny>, s
         if refine {
             body_clearance(r, q, &obs.spheres, &sigmas)
         } else {
-            sampled_clearance(r, q, &obs.spheres, &sigmas)
+            let frames = r.frames(q, false);
+            closest_contacts(r, &frames, &obs, &sigmas, false).iter().map(|c| c.clearance).fold(f64::INFINITY, f64::min)
         }
     };
     let values: Vec<f64> = qs.iter().map(|q| one(q)).collect();
@@ -246,14 +247,4 @@ pub fn clearance<'py>(py: Python<'py>, robot: &PyRobot, q: &Bound<'py, PyAny>, s
     } else {
         Ok(out(py, values, &pre)?.into_any())
     }
-}
-
-/// Least clearance over the sampled body points only (no refinement).
-fn sampled_clearance(r: &continuum_nav_core::Robot, q: &[f64], spheres: &[Sphere], sigmas: &[f64]) -> f64 {
-    let frames = r.frames(q, false);
-    let pts: Vec<(Vector3<f64>, f64)> = sigmas.iter().map(|&s| (r.position_at(&frames, s), r.radius_at(s))).collect();
-    spheres
-        .iter()
-        .flat_map(|sp| pts.iter().map(move |(p, rb)| (p - sp.center).norm() - sp.radius - rb))
-        .fold(f64::INFINITY, f64::min)
 }

@@ -18,16 +18,9 @@ import numpy as np
 
 from .. import _core
 from ..world import GoalSequence
+from ..world import spheres_at as obstacle_centers
 
 __all__ = ["GoalSequence", "World", "fibonacci_sphere", "obstacle_centers"]
-
-
-def obstacle_centers(obstacles: list[dict[str, Any]], t: float) -> np.ndarray:
-    """(K, 4) spheres x, y, z, r [m] of all scenario obstacles at time t (the core's obstacle
-    motion, the same as ``cn.simulate``)."""
-    if not obstacles:
-        return np.zeros((0, 4))
-    return np.asarray(_core.spheres_at(obstacles, [float(t)]), dtype=np.float64)[0]
 
 
 def fibonacci_sphere(n: int) -> np.ndarray:

@@ -3,7 +3,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::error::{check_finite, invalid, Result};
+use crate::error::{check_finite, check_positive, invalid, Result};
 
 /// How a segment that joins the estimate is initialised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -68,17 +68,9 @@ impl Default for EstimatorConfig {
     }
 }
 
-fn positive(key: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(key, "a positive finite number", v))
-    }
-}
-
 fn check_scalars(threshold: f64, initial_covariance: f64, outlier_gate: f64, error_smoothing: f64) -> Result<()> {
-    positive("threshold", threshold)?;
-    positive("initial_covariance", initial_covariance)?;
+    check_positive("threshold", threshold)?;
+    check_positive("initial_covariance", initial_covariance)?;
     if !(outlier_gate.is_finite() && outlier_gate >= 0.0) {
         return Err(invalid("outlier_gate", "a non-negative finite number (0 disables)", outlier_gate));
     }
@@ -91,9 +83,9 @@ fn check_scalars(threshold: f64, initial_covariance: f64, outlier_gate: f64, err
 impl EstimatorConfig {
     /// Checks every value; the error names the key (as in the `[estimator]` table).
     pub fn validate(&self) -> Result<()> {
-        positive("process_noise", self.process_noise)?;
+        check_positive("process_noise", self.process_noise)?;
         if let Some(r) = self.measurement_noise {
-            positive("measurement_noise", r)?;
+            check_positive("measurement_noise", r)?;
         }
         check_scalars(self.threshold, self.initial_covariance, self.outlier_gate, self.error_smoothing)
     }

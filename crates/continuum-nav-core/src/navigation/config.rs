@@ -2,7 +2,7 @@
 //! entry point (Rust, Python keyword arguments, scenario files, ROS parameters) gets the same
 //! one-line error naming the key.
 
-use crate::error::{invalid, Result};
+use crate::error::{check_non_negative, check_positive, invalid, Result};
 
 /// Repulsion method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -189,40 +189,24 @@ impl Default for NavigatorConfig {
     }
 }
 
-fn positive(key: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(key, "a positive finite number", v))
-    }
-}
-
-fn non_negative(key: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(key, "a non-negative finite number", v))
-    }
-}
-
 impl NavigatorConfig {
     /// Checks every value; the error names the key (as in the `[navigator]` table).
     pub fn validate(&self) -> Result<()> {
-        non_negative("gain", self.gain)?;
-        positive("max_tip_speed", self.max_tip_speed)?;
-        non_negative("eta", self.eta)?;
-        positive("rho0", self.rho0)?;
+        check_non_negative("gain", self.gain)?;
+        check_positive("max_tip_speed", self.max_tip_speed)?;
+        check_non_negative("eta", self.eta)?;
+        check_positive("rho0", self.rho0)?;
         if !(1..=MAX_PSP_PER_SEGMENT).contains(&self.psp_per_segment) {
             return Err(invalid("psp_per_segment", format!("a count in [1, {MAX_PSP_PER_SEGMENT}]"), self.psp_per_segment));
         }
-        non_negative("c", self.c)?;
-        positive("rb", self.rb)?;
-        positive("max_repulsive_speed", self.max_repulsive_speed)?;
-        non_negative("collinear_tol", self.collinear_tol)?;
-        non_negative("damping", self.damping)?;
-        non_negative("barrier_distance", self.barrier_distance)?;
-        non_negative("barrier_margin", self.barrier_margin)?;
-        non_negative("barrier_rate", self.barrier_rate)?;
+        check_non_negative("c", self.c)?;
+        check_positive("rb", self.rb)?;
+        check_positive("max_repulsive_speed", self.max_repulsive_speed)?;
+        check_non_negative("collinear_tol", self.collinear_tol)?;
+        check_non_negative("damping", self.damping)?;
+        check_non_negative("barrier_distance", self.barrier_distance)?;
+        check_non_negative("barrier_margin", self.barrier_margin)?;
+        check_non_negative("barrier_rate", self.barrier_rate)?;
         if self.profile == Profile::Published && self.method == Method::Guarded {
             return Err(invalid("profile", "\"project\" for method = \"guarded\" (\"published\" runs a chapter method as published)", "\"published\""));
         }
