@@ -7,9 +7,12 @@
 from __future__ import annotations
 
 import json
+import signal
 import sys
+import threading
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Optional
+from typing import Any, Iterator, Optional
 
 import typer
 
@@ -18,8 +21,30 @@ from rich.console import Console
 from .._core import Scenario
 from ..console import PROG
 from .families import ALL_FAMILIES, FAMILIES, HARD_FAMILIES, GenerationError, generate
+from .journal import JOURNAL_NAME, Journal, JournalError
 from .runner import METHODS, timed_run
 from .summary import rich_table, summarize, write_outputs
+
+
+class Terminated(Exception):
+    """SIGTERM arrived (raised in the main thread by :func:`interrupt_on_sigterm`)."""
+
+
+@contextmanager
+def interrupt_on_sigterm() -> Iterator[None]:
+    """Turns SIGTERM into :class:`Terminated` in the main thread (then cleanup code runs), restored after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Terminated()
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def _fail(message: str, code: int = 2) -> typer.Exit:
@@ -85,8 +110,17 @@ def bench_command(
         None, "--export", help="Write the generated cases as scenario files DIR/<case id>.toml and stop (no runs).",
         metavar="DIR",
     ),
+    resume: bool = typer.Option(
+        False, "--resume", help="Continue the sweep recorded in OUT/rows.jsonl (same family, n, seed, methods): keep its finished runs, run the rest."
+    ),
+    retries: int = typer.Option(1, "--retries", min=0, metavar="N", help="Runs of a failed case (an error or a dead worker) before its error stands."),
 ) -> None:
-    """Benchmark navigation methods on seeded families of random scenarios."""
+    """Benchmark navigation methods on seeded families of random scenarios.
+
+    Every finished run is appended to OUT/rows.jsonl as it completes; an interrupted sweep
+    (Ctrl-C, SIGTERM, a kill) keeps them and continues with --resume. Exit status: 0 when every
+    run finished, 1 when runs failed after their retries, 130/143 when interrupted.
+    """
     try:
         families = parse_families(family)
         method_list = parse_methods(methods)
@@ -120,11 +154,26 @@ def bench_command(
         console.print(f"wrote {len(written)} scenario files to {export}/ (replay one: {PROG} run {written[0]})", soft_wrap=True, markup=False)
         return
 
-    rows, throughput = timed_run(cases, method_list, workers=workers, scheduler=scheduler, progress=not quiet)
     meta = {"families": ",".join(families), "n": n, "seed": seed, "methods": ",".join(method_list)}
     if overrides:
         meta["navigator"] = ", ".join(f"{k}={v}" for k, v in overrides.items())
+    runs = len(cases) * len(method_list)
+    try:
+        journal = Journal(Path(out) / JOURNAL_NAME, {**meta, "navigator": overrides}, runs, resume=resume)
+    except (JournalError, OSError) as e:
+        raise _fail(str(e)) from None
+    if resume and not quiet:
+        err_console.print(f"resuming {journal.path}: {len(journal.kept)} of {runs} runs kept", markup=False)
+    try:
+        with journal, interrupt_on_sigterm():
+            rows, throughput = timed_run(cases, method_list, workers=workers, scheduler=scheduler, progress=not quiet,
+                                         journal=journal, retries=retries)
+    except (KeyboardInterrupt, Terminated) as e:
+        code = 143 if isinstance(e, Terminated) else 130
+        typer.echo(f"{PROG}: interrupted: the finished runs are kept in {journal.path}; continue with the same command and --resume", err=True)
+        raise typer.Exit(code) from None
     paths = write_outputs(rows, out, throughput=throughput, meta=meta)
+    paths["journal"] = journal.path
     if not quiet:
         console.print(rich_table(summarize(rows), width=console.width))
         console.print(
@@ -132,9 +181,13 @@ def bench_command(
             f"({throughput['cases_per_s']:.2f} cases/s, {throughput['executor']})"
         )
     n_err = sum(r["error"] is not None for r in rows)
-    if n_err:
-        err_console.print(f"[yellow]{n_err} run(s) failed; see summary.md[/yellow]")
+    n_retried = sum((r.get("attempts") or 1) > 1 for r in rows)
     console.print(f"wrote {Path(out)}/: {', '.join(p.name for p in paths.values())}", soft_wrap=True)
+    if n_retried:
+        err_console.print(f"{n_retried} of {len(rows)} runs were retried ({n_retried - n_err} then finished)", markup=False)
+    if n_err:
+        typer.echo(f"{PROG}: {n_err} of {len(rows)} runs failed (after {retries} retr{'y' if retries == 1 else 'ies'}); see {Path(out) / 'summary.md'}", err=True)
+        raise typer.Exit(1)
 
 
 def main(argv: Optional[list[str]] = None) -> None:

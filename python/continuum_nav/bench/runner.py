@@ -2,7 +2,10 @@
 
 A task is plain data: ``(case dict, method)``. The worker parses the dict with
 ``Scenario.from_dict``, simulates with the case's own seed and returns one flat row
-(:data:`ROW_COLUMNS`). A case that raises is recorded with its error, never dropped. Rows come back
+(:data:`ROW_COLUMNS`). A case that raises is recorded with its error, never dropped; a failed run
+(an error, or a worker that died running it: :mod:`continuum_nav.bench.pool`) is run once more
+before its error stands, and a journal (:mod:`continuum_nav.bench.journal`) keeps every finished
+run on disk as it completes. Rows come back
 sorted by (case, method), so the same cases and methods give the same rows whatever the executor
 (apart from the timing columns, :data:`TIMING_COLUMNS`).
 """
@@ -10,9 +13,7 @@ sorted by (case, method), so the same cases and methods give the same rows whate
 from __future__ import annotations
 
 import math
-import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any, Iterable, Iterator, Sequence
 
@@ -22,6 +23,8 @@ from .. import _core, simulation
 from .._core import Scenario
 from ..console import progress_bar
 from .families import family_of
+from .journal import Journal
+from .pool import run_pool
 
 #: Navigation methods the core knows.
 METHODS: tuple[str, ...] = tuple(_core.METHODS)
@@ -48,11 +51,14 @@ ROW_COLUMNS: tuple[str, ...] = (
     "ticks",
     "us_per_tick",
     "wall_s",
+    "attempts",
     "error",
 )
 
 #: Columns that depend on the machine and load, excluded from equality checks.
 TIMING_COLUMNS: tuple[str, ...] = ("us_per_tick", "wall_s")
+#: Columns that depend on how the sweep went (timing, and how often a run was tried).
+VOLATILE_COLUMNS: tuple[str, ...] = (*TIMING_COLUMNS, "attempts")
 
 
 def _float(v: Any) -> float | None:
@@ -146,49 +152,20 @@ def sort_rows(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def without_timing(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Copies of rows without :data:`TIMING_COLUMNS` (for comparing runs)."""
-    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
+    """Copies of rows without :data:`VOLATILE_COLUMNS` (for comparing runs)."""
+    return [{k: v for k, v in r.items() if k not in VOLATILE_COLUMNS} for r in rows]
 
 
-def _mp_context():
-    """forkserver where available (safe with threads, cheap per worker), else spawn."""
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+class WorkerLost(RuntimeError):
+    """The worker process running a case died (killed, out of memory, a crash in native code)."""
 
 
 Task = tuple[dict[str, Any], str]
 
 
-def _run_local(tasks: list[Task], workers: int, advance) -> list[dict[str, Any]]:
-    if workers <= 1:
-        done = []
-        for case, method in tasks:
-            row = run_case(case, method)
-            advance(1, row["error"] is not None)
-            done.append(row)
-        return done
-    rows: list[dict[str, Any] | None] = [None] * len(tasks)
-    # Tasks go to the workers in chunks: one submission per case is mostly pickling and waking
-    # the parent, which shares the cores with the workers.
-    size = max(1, min(16, len(tasks) // (4 * workers)))
-    chunks = [list(range(k, min(k + size, len(tasks)))) for k in range(0, len(tasks), size)]
-    with ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context()) as pool:
-        futures = {pool.submit(_run_chunk, [tasks[k] for k in ks]): ks for ks in chunks}
-        for fut in as_completed(futures):
-            ks = futures[fut]
-            try:
-                got = fut.result()
-            except Exception as e:  # a worker died (BrokenProcessPool, pickling, ...)
-                got = [_error_row(tasks[k][0], tasks[k][1], e) for k in ks]
-            for k, row in zip(ks, got):
-                rows[k] = row
-                advance(1, row["error"] is not None)
-    return [r for r in rows if r is not None]
-
-
-def _run_chunk(tasks: list[Task]) -> list[dict[str, Any]]:
-    """:func:`run_case` for each task of a chunk (in a worker process)."""
-    return [run_case(case, method) for case, method in tasks]
+def _task_key(task: Task) -> tuple[str, str]:
+    case, method = task
+    return (str(case.get("name", "")) if isinstance(case, dict) else repr(case), str(method))
 
 
 @contextmanager
@@ -206,30 +183,24 @@ def _dask_client(scheduler: Any) -> Iterator[Any]:
         client.close()
 
 
-def _run_dask(tasks: list[Task], scheduler: Any, advance) -> list[dict[str, Any]]:
+def _run_dask(tasks: list[Task], todo: list[int], scheduler: Any, on_row, on_lost) -> None:
     from distributed import as_completed as dask_as_completed
 
     with _dask_client(scheduler) as client:
-        cases = [c for c, _ in tasks]
-        methods = [m for _, m in tasks]
-        futures = client.map(run_case, cases, methods, pure=True)
-        # pure=True gives identical tasks one key (and one future): fill every slot of a key
-        slots: dict[Any, list[int]] = {}
-        unique: dict[Any, Any] = {}
-        for k, f in enumerate(futures):
-            slots.setdefault(f.key, []).append(k)
-            unique.setdefault(f.key, f)
-        rows: list[dict[str, Any] | None] = [None] * len(tasks)
-        for fut in dask_as_completed(list(unique.values())):
-            ks = slots[fut.key]
-            try:
-                row = fut.result()
-            except Exception as e:  # the worker was lost, or the task could not be deserialised
-                row = _error_row(tasks[ks[0]][0], tasks[ks[0]][1], e)
-            for k in ks:
-                rows[k] = dict(row)
-            advance(len(ks), row["error"] is not None)
-    return [r for r in rows if r is not None]
+        while todo:
+            # pure=False: a retry must run again, not return the cached failure
+            futures = {client.submit(run_case, tasks[k][0], tasks[k][1], pure=False): k for k in todo}
+            todo = []
+            for fut in dask_as_completed(list(futures)):
+                k = futures[fut]
+                try:
+                    row = fut.result()
+                except Exception as e:  # the worker was lost, or the task could not be deserialised
+                    again = on_lost(k, f"{type(e).__name__}: {e}")
+                else:
+                    again = on_row(k, row)
+                if again:
+                    todo.append(k)
 
 
 def make_tasks(cases: Sequence[dict[str, Any]], methods: Sequence[str]) -> list[Task]:
@@ -243,6 +214,9 @@ def run_cases(
     workers: int = 1,
     scheduler: Any = None,
     progress: bool = True,
+    *,
+    journal: Journal | None = None,
+    retries: int = 1,
 ) -> list[dict[str, Any]]:
     """Simulates every case with every method.
 
@@ -254,25 +228,65 @@ def run_cases(
             "tcp://HOST:PORT", a ``distributed.Client`` (left open) or a cluster object such as
             ``LocalCluster`` (a client is opened on it and closed afterwards).
         progress: show a rich progress bar on stderr.
+        journal: append every finished run to it as it completes (see
+            :mod:`continuum_nav.bench.journal`); runs it kept from a resumed sweep are not run again.
+        retries: how often a failed run (an error row, or a worker that died running it) is run
+            again before its error row stands; the ``attempts`` column counts the runs.
 
     Returns:
         one row per (case, method) (see :func:`run_case`), sorted by (case, method).
+
+    Raises:
+        KeyboardInterrupt: interrupted (SIGINT, or SIGTERM via the CLI's handler); the workers
+            are stopped and every finished run is already in the journal.
     """
     if isinstance(methods, str):
         methods = [m.strip() for m in methods.split(",") if m.strip()]
-    methods = list(methods)
-    tasks = make_tasks(list(cases), methods)
+    if int(retries) < 0:
+        raise ValueError(f"retries: expected a non-negative integer, got {retries}")
+    tasks = make_tasks(list(cases), list(methods))
+    done: dict[int, dict[str, Any]] = {}
+    if journal is not None:
+        for k, task in enumerate(tasks):
+            row = journal.kept.get(_task_key(task))
+            if row is not None:
+                done[k] = row
+    todo = [k for k in range(len(tasks)) if k not in done]
+    attempts = [0] * len(tasks)
     if scheduler is not None:
         where = scheduler if isinstance(scheduler, str) else type(scheduler).__name__
         label = f"bench (dask {where})"
     else:
         label = f"bench ({workers} worker{'s' if workers != 1 else ''})"
     with progress_bar(len(tasks), label, progress) as advance:
+        if done:
+            advance(len(done), False)
+
+        def on_row(k: int, row: dict[str, Any]) -> bool:
+            attempts[k] += 1
+            row["attempts"] = attempts[k]
+            if journal is not None:
+                journal.append(row)
+            if row.get("error") and attempts[k] <= retries:
+                return True
+            done[k] = row
+            advance(1, row.get("error") is not None)
+            return False
+
+        def on_lost(k: int, reason: str) -> bool:
+            return on_row(k, _error_row(tasks[k][0], tasks[k][1], WorkerLost(reason)))
+
         if scheduler is not None:
-            rows = _run_dask(tasks, scheduler, advance)
+            _run_dask(tasks, todo, scheduler, on_row, on_lost)
+        elif int(workers) <= 1:
+            queue = list(todo)
+            while queue:
+                k = queue.pop(0)
+                if on_row(k, run_case(*tasks[k])):
+                    queue.append(k)
         else:
-            rows = _run_local(tasks, int(workers), advance)
-    return sort_rows(rows)
+            run_pool(tasks, todo, run_case, int(workers), on_row, on_lost)
+    return sort_rows(done.values())
 
 
 def timed_run(
@@ -281,24 +295,30 @@ def timed_run(
     workers: int = 1,
     scheduler: Any = None,
     progress: bool = True,
+    **kwargs: Any,
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
-    """:func:`run_cases` plus a throughput record.
+    """:func:`run_cases` (``kwargs``: journal, retries) plus a throughput record.
 
     Returns:
         (rows, throughput) with throughput keys: cases, runs (case x method), wall_s,
         cases_per_s, runs_per_s, workers, executor ("in-process", "process-pool" or "dask").
     """
     t0 = time.perf_counter()
-    rows = run_cases(cases, methods, workers=workers, scheduler=scheduler, progress=progress)
+    rows = run_cases(cases, methods, workers=workers, scheduler=scheduler, progress=progress, **kwargs)
     wall = time.perf_counter() - t0
     executor = "dask" if scheduler is not None else ("in-process" if int(workers) <= 1 else "process-pool")
+    journal = kwargs.get("journal")
+    kept = len(journal.kept) if journal is not None else 0
+    ran = len(rows) - kept
     n_cases = len({r["case"] for r in rows})
+    ran_cases = n_cases * ran / len(rows) if rows else 0
     info = {
         "cases": n_cases,
         "runs": len(rows),
+        "kept": kept,  # runs taken from a resumed journal (not run, not in the rates below)
         "wall_s": wall,
-        "cases_per_s": n_cases / wall if wall > 0 else None,
-        "runs_per_s": len(rows) / wall if wall > 0 else None,
+        "cases_per_s": ran_cases / wall if wall > 0 else None,
+        "runs_per_s": ran / wall if wall > 0 else None,
         "workers": None if scheduler is not None else int(workers),
         "executor": executor,
         "scheduler": scheduler if isinstance(scheduler, str) else (type(scheduler).__name__ if scheduler is not None else None),

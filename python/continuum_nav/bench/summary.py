@@ -53,6 +53,7 @@ _ROW_TYPES = {
     "case": "string",
     "method": "string",
     "seed": "int64",
+    "attempts": "int64",
     "success": "bool",
     "reached": "bool",
     "held": "bool",
