@@ -55,10 +55,9 @@ pub fn rate_box_within(robot: &Robot, q: &[f64], dt: f64, band: f64) -> Vec<(f64
     b
 }
 
-/// Applies the tendon rate and length limits to `u` (in place) for state `q` over one tick `dt`:
-/// first a uniform scaling so no rate exceeds its limit (keeps the direction), then each rate is
-/// clipped into its [`rate_box`].
-pub fn limit_rates(robot: &Robot, q: &[f64], dt: f64, u: &mut [f64]) {
+/// The largest factor in (0, 1] that brings every rate of `u` within its segment's `rate_max`
+/// (scaling keeps the direction of the command).
+pub fn rate_scale(robot: &Robot, u: &[f64]) -> f64 {
     let mut scale: f64 = 1.0;
     for (i, seg) in robot.segments().iter().enumerate() {
         for v in &u[3 * i..3 * i + 3] {
@@ -68,6 +67,14 @@ pub fn limit_rates(robot: &Robot, q: &[f64], dt: f64, u: &mut [f64]) {
             }
         }
     }
+    scale
+}
+
+/// Applies the tendon rate and length limits to `u` (in place) for state `q` over one tick `dt`:
+/// first a uniform scaling so no rate exceeds its limit (keeps the direction), then each rate is
+/// clipped into its [`rate_box`].
+pub fn limit_rates(robot: &Robot, q: &[f64], dt: f64, u: &mut [f64]) {
+    let scale = rate_scale(robot, u);
     for (v, (lo, hi)) in u.iter_mut().zip(rate_box(robot, q, dt)) {
         *v = (*v * scale).clamp(lo, hi);
     }

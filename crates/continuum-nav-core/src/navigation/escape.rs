@@ -7,7 +7,7 @@
 
 use nalgebra::Vector3;
 
-use crate::control::damped_pinv_apply;
+use crate::control::{damped_pinv_apply, rate_scale};
 use crate::kinematics::Robot;
 use crate::obstacles::{closest_contacts, Obstacles};
 
@@ -157,13 +157,7 @@ pub fn track(robot: &Robot, q: &[f64], target: &[f64], out: &mut [f64]) {
     for ((o, t), x) in out.iter_mut().zip(target).zip(q) {
         *o = TRACK_GAIN * (t - x);
     }
-    let scale = robot
-        .segments()
-        .iter()
-        .enumerate()
-        .flat_map(|(i, s)| (0..3).map(move |j| (3 * i + j, s.rate_max)))
-        .map(|(j, r)| if out[j].abs() > r { r / out[j].abs() } else { 1.0 })
-        .fold(1.0, f64::min);
+    let scale = rate_scale(robot, out);
     out.iter_mut().for_each(|v| *v *= scale);
 }
 
