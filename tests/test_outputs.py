@@ -191,6 +191,75 @@ def test_figures_draw_and_save(result, tmp_path):
             assert im.format == "PNG" and im.size[0] > 200
 
 
+def _fake_run(T: int = 101, dt: float = 0.01, kmin: int = 37, jump: int = 60, ttg: float | None = 0.8):
+    """A result-shaped stand-in with known events: the clearance minimum at tick ``kmin``, the goal
+    jumping 5 cm at tick ``jump``, the goal reached at ``ttg`` [s]."""
+    from types import SimpleNamespace
+
+    t = np.arange(T) * dt
+    clearance = 0.02 + np.abs(np.arange(T) - kmin) * 1e-4
+    goals = np.tile([0.05, 0.0, 0.25], (T, 1))
+    if jump is not None:
+        goals[jump:] = [0.0, 0.05, 0.25]
+    return SimpleNamespace(t=t, clearance=clearance, goals=goals, scenario=None,
+                           metrics={"time_to_goal": ttg})
+
+
+def test_snapshot_instants_come_from_the_events():
+    events = plots.snapshot_events(_fake_run())
+    assert [k for k, _ in events] == [0, 37, 60, 80, 100]
+    labels = dict(events)
+    assert labels[0] == "start" and labels[100] == "end" and labels[60] == "goal switch"
+    assert labels[37] == "closest approach (20.0 mm)" and labels[80] == "goal reached"
+    # events closer than 1.5 % of the run merge into one panel, labels joined
+    merged = plots.snapshot_events(_fake_run(kmin=60))
+    assert merged == [(0, "start"), (60, "closest approach (20.0 mm), goal switch"), (80, "goal reached"), (100, "end")]
+    near = plots.snapshot_events(_fake_run(kmin=61))  # 1 tick = 1 % of the run apart: merged too
+    assert [k for k, _ in near] == [0, 61, 80, 100]
+    # no obstacles, no switch, never reached: start and end topped up to 4 with the middles of gaps
+    bare = _fake_run(jump=None, ttg=None)
+    bare.clearance = np.full(101, np.inf)
+    ticks = [k for k, _ in plots.snapshot_events(bare)]
+    assert ticks == [0, 25, 50, 100]
+    assert plots.snapshot_events(_fake_run(), max_instants=3) == [(0, "start"), (37, "closest approach (20.0 mm)"),
+                                                                 (100, "end")]
+
+
+def test_snapshot_figure_titles_name_the_events(result):
+    fig = plots.snapshot_figure(result)
+    titles = [ax.get_title() for ax in fig.axes if ax.name == "3d"]
+    kmin = int(np.argmin(result.clearance))
+    assert any(f"t = {result.t[kmin]:.2f} s\nclosest approach" in s for s in titles), titles
+    assert titles[0].endswith("start") and titles[-1].endswith("end")
+
+
+def test_scene_legend_styles_are_distinct():
+    handles = plots.scene_legend_handles(plots.segment_colors(3))
+    styles = [(h.get_color(), h.get_linestyle(), h.get_marker(), h.get_markerfacecolor()) for h in handles]
+    assert len(set(styles)) == len(styles)
+    goal = next(h for h in handles if h.get_label() == "goal")
+    assert goal.get_color() not in plots.segment_colors(3)
+
+
+def test_benchmark_bars_write_counts_on_zero_and_tiny_bars():
+    from continuum_nav.bench.summary import rates_figure
+
+    base = {"n": 200, "errors": 0}
+    summary = [
+        base | {"family": "wall", "method": "guarded", "successes": 200, "success_pct": 100.0, "collisions": 0, "collision_pct": 0.0},
+        base | {"family": "wall", "method": "none", "successes": 1, "success_pct": 0.5, "collisions": 120, "collision_pct": 60.0},
+    ]
+    fig = rates_figure(summary)
+    texts = sorted(t.get_text() for ax in fig.axes for t in ax.texts)
+    assert texts == ["0/200", "1/200"]
+    legend = fig.legends[0]
+    assert [t.get_text() for t in legend.get_texts()] == ["guarded", "none"]
+    # the legend is outside both panels: its box does not meet either axes box
+    fig.canvas.draw()
+    box = legend.get_window_extent()
+    assert all(not box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+
+
 def test_animation_frame_count(result, tmp_path):
     n = animation.animate(result, tmp_path / "a.gif", fps=10, max_frames=12)
     assert n == 12

@@ -8,7 +8,7 @@ file                   content
 ``metrics.json``       ``result.metrics`` as JSON (numpy scalars converted, +-inf/NaN -> null)
 ``scenario.toml``      the scenario that was run (``result.scenario.to_toml()``)
 ``trajectory.parquet`` per-tick table (columns: :mod:`continuum_nav.trajectory`)
-``snapshots.png``      robot, obstacles and goal at 4 instants (:func:`plots.snapshot_figure`)
+``snapshots.png``      robot, obstacles and goal at the run's events (:func:`plots.snapshot_figure`)
 ``clearance.png``      clearance and tip error over time (:func:`plots.clearance_figure`)
 ``estimation.png``     true vs estimated tendon states and tips (:func:`plots.estimation_figure`)
 ``animation.gif``      only with ``animate=True`` (:func:`animation.animate`)

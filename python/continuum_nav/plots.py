@@ -35,6 +35,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .result import AnyResult
 
 __all__ = [
+    "snapshot_events",
     "snapshot_figure",
     "clearance_figure",
     "estimation_figure",
@@ -46,6 +47,9 @@ __all__ = [
 
 _TRUE_RED = "#d62728"
 _EST_BLUE = "#1f77b4"
+#: The goal marker: a gold star edged in black, a colour no segment palette uses at this shape.
+_GOAL_STYLE = {"marker": "*", "color": "#ffbf00", "markeredgecolor": "k", "markeredgewidth": 0.8}
+_TIP_PATH_STYLE = {"color": "#7f3f98", "lw": 1.0, "ls": (0, (4, 1.5))}
 
 
 # --------------------------------------------------------------------------------------------
@@ -60,20 +64,54 @@ def new_figure(figsize: tuple[float, float], dpi: float = 100) -> Figure:
     return fig
 
 
-
-
-
-
-
-
 def set_equal_3d(ax: Any, center: np.ndarray, half: float) -> None:
     """Equal aspect on a 3D axes: the same range [m] on x, y and z, cubic box."""
-    for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), center):
-        setter(c - half, c + half)
-    ax.set_box_aspect((1.0, 1.0, 1.0))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+    c = np.asarray(center, dtype=np.float64)
+    set_box_3d(ax, c - half, c + half)
+
+
+def scene_box(points: np.ndarray, margin: float = 0.06, min_ratio: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corners (3,), (3,) [m] of an axis-aligned box around all finite ``points``
+    (..., 3): the data range plus ``margin`` of the largest range on every side; an axis narrower
+    than ``min_ratio`` of the largest range is widened about its centre to that, so that a flat
+    scene still gets a readable axis."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if p.size == 0:
+        return np.full(3, -0.1), np.full(3, 0.1)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    big = max(float(np.max(hi - lo)), 2e-3)
+    half = np.maximum(0.5 * (hi - lo), 0.5 * min_ratio * big) + margin * big
+    mid = 0.5 * (lo + hi)
+    return mid - half, mid + half
+
+
+def set_box_3d(ax: Any, lo: np.ndarray, hi: np.ndarray, zoom: float = 0.92, nticks: int = 4) -> None:
+    """Equal scale on a 3D axes with limits ``lo``..``hi`` [m] per axis: the box is shaped like the
+    data (``set_box_aspect(hi - lo)``), not a cube, so a tall thin scene fills the axes. The axes
+    background is transparent, so that a neighbour's labels are never hidden under it."""
+    from matplotlib.ticker import FixedLocator, MaxNLocator
+
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    for setter, a, b in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), lo, hi):
+        setter(a, b)
+    ax.set_box_aspect(tuple((hi - lo).tolist()), zoom=zoom)
+    span = hi - lo
+    for j, axis in enumerate((ax.xaxis, ax.yaxis, ax.zaxis)):
+        # fewer ticks on a short axis; the x labels end and the y labels start at the same box
+        # corner (default view), so ticks within 15 % of that corner are left out
+        nbins = max(2, int(round(nticks * span[j] / max(float(span.max()), 1e-12))))
+        ticks = MaxNLocator(nbins).tick_values(lo[j], hi[j])
+        keep = (ticks >= lo[j] - 1e-12) & (ticks <= hi[j] + 1e-12)
+        if j == 0:
+            keep &= ticks <= hi[j] - 0.15 * span[j]
+        elif j == 1:
+            keep &= ticks >= lo[j] + 0.15 * span[j]
+        axis.set_major_locator(FixedLocator(ticks[keep]))
+    ax.patch.set_alpha(0.0)
+    ax.set_xlabel("x [m]", labelpad=2)
+    ax.set_ylabel("y [m]", labelpad=2)
+    ax.set_zlabel("z [m]", labelpad=2)
 
 
 def not_ready_spans(t: np.ndarray, ready: np.ndarray) -> list[tuple[float, float]]:
@@ -128,7 +166,8 @@ def draw_scene(
     pps: int = POINTS_PER_SEGMENT,
 ) -> None:
     """Draw tick ``k`` on a 3D axes: true backbone per segment (solid), estimated backbone of the
-    segments in the estimate (dashed), spheres (black wireframe), goal (red dot), tip path so far.
+    segments in the estimate (dashed), spheres (black wireframe), goal (gold star), tip path so
+    far (purple, dashed).
 
     Args:
         bt, be: (N*pps+1, 3) true / estimated backbone points at tick k [m].
@@ -145,24 +184,72 @@ def draw_scene(
         if np.all(np.isfinite(c)) and c[3] > 0:
             ax.plot_wireframe(*sphere_mesh(c[:3], c[3]), color="k", lw=0.35, alpha=0.8)
     tip = np.asarray(result.tips_true, dtype=np.float64)[: k + 1, -1]
-    ax.plot(*tip.T, color="0.45", lw=0.9)
+    ax.plot(*tip.T, **_TIP_PATH_STYLE)
     g = np.asarray(result.goals, dtype=np.float64)[k]
-    ax.scatter([g[0]], [g[1]], [g[2]], color=_TRUE_RED, s=30, depthshade=False)
+    ax.plot([g[0]], [g[1]], [g[2]], ls="", ms=12, zorder=10, **_GOAL_STYLE)
 
 
 def scene_legend_handles(colors: Sequence[Any]) -> list[Any]:
-    """Legend proxies for :func:`draw_scene`."""
+    """Legend proxies for :func:`draw_scene`: one distinct style per element (segment lines,
+    dashed estimate, dashed purple tip path, hollow circle for an obstacle, star for the goal)."""
     n = len(colors)
     handles = [Line2D([], [], color=c, lw=3, label=f"segment {i + 1} (true)") for i, c in enumerate(colors)]
     if n > 6:
         handles = [handles[0], handles[-1]]
     handles += [
         Line2D([], [], color="k", lw=1.2, ls="--", label="estimated backbone"),
-        Line2D([], [], color="0.45", lw=0.9, label="tip path"),
-        Line2D([], [], color="k", lw=0.5, label="obstacle"),
-        Line2D([], [], color=_TRUE_RED, marker="o", ls="", label="goal"),
+        Line2D([], [], label="tip path", **_TIP_PATH_STYLE),
+        Line2D([], [], marker="o", ls="", ms=10, markerfacecolor="none", markeredgecolor="k",
+               markeredgewidth=0.8, label="obstacle"),
+        Line2D([], [], ls="", ms=12, label="goal", **_GOAL_STYLE),
     ]
     return handles
+
+
+def snapshot_events(result: AnyResult, max_instants: int = 6, min_instants: int = 4) -> list[tuple[int, str]]:
+    """The instants worth a snapshot, as (tick, label) pairs in time order.
+
+    Events, most important first: the start, the end, the closest approach (minimum clearance),
+    every goal switch (a jump of the goal by more than the goal tolerance), the goal reached
+    (``metrics["time_to_goal"]``). Events closer than 1.5 % of the run merge (labels joined);
+    at most ``max_instants`` are kept by importance; fewer than ``min_instants`` are topped up
+    with the middles of the longest gaps (label "").
+    """
+    t = np.asarray(result.t, dtype=np.float64)
+    T = len(t)
+    if T == 0:
+        return []
+    events: list[tuple[int, str]] = [(0, "start"), (T - 1, "end")]
+    clr = np.asarray(result.clearance, dtype=np.float64).reshape(T)
+    finite = np.isfinite(clr)
+    if finite.any():
+        kmin = int(np.argmin(np.where(finite, clr, np.inf)))
+        events.append((kmin, f"closest approach ({clr[kmin] * 1e3:.1f} mm)"))
+    goals = np.asarray(result.goals, dtype=np.float64).reshape(T, 3)
+    if T > 1:
+        jumps = np.flatnonzero(np.linalg.norm(np.diff(goals, axis=0), axis=1) > goal_tolerance(result)) + 1
+        events += [(int(k), "goal switch") for k in jumps]
+    ttg = (getattr(result, "metrics", None) or {}).get("time_to_goal")
+    if ttg is not None and np.isfinite(ttg):
+        events.append((int(_nearest_ticks(t, [float(ttg)])[0]), "goal reached"))
+
+    gap = 0.015 * (t[-1] - t[0])
+    kept: list[list[Any]] = []  # [tick, labels]
+    for k, label in events:
+        near = next((e for e in kept if abs(t[e[0]] - t[k]) <= gap), None)
+        if near is not None:
+            if label not in near[1]:
+                near[1].append(label)
+        elif len(kept) < max_instants:
+            kept.append([k, [label]])
+    while len(kept) < min(min_instants, max_instants, T):
+        ticks = sorted(e[0] for e in kept)
+        i = int(np.argmax(np.diff(t[ticks])))
+        mid = int(_nearest_ticks(t, [0.5 * (t[ticks[i]] + t[ticks[i + 1]])])[0])
+        if mid in ticks:
+            break
+        kept.append([mid, [""]])
+    return [(int(k), ", ".join(x for x in labels if x)) for k, labels in sorted(kept, key=lambda e: e[0])]
 
 
 def snapshot_figure(
@@ -172,37 +259,52 @@ def snapshot_figure(
 
     Args:
         result: the run.
-        times: instants [s] to draw (each is snapped to the nearest tick); default 4 instants
-            evenly spread from the first to the last tick. Four give the chapter's 2x2 grid;
-            other counts use 2 columns.
+        times: instants [s] to draw (each is snapped to the nearest tick); default the events of
+            :func:`snapshot_events` (start, closest approach, goal switches, goal reached, end;
+            4 to 6 instants), each titled with its event. Up to 4 panels use 2 columns, more 3.
         path: where to save the figure (PNG), or None.
 
     Returns:
-        The Figure: one 3D axes per instant, equal aspect, shared limits.
+        The Figure: one 3D axes per instant, equal scale, shared limits fitted to the scene.
     """
     t = np.asarray(result.t, dtype=np.float64)
-    want = list(np.linspace(t[0], t[-1], 4)) if times is None else list(times)
-    idx = _nearest_ticks(t, want)
+    if times is None:
+        chosen = snapshot_events(result)
+        idx = np.array([k for k, _ in chosen], dtype=int)
+        labels = [label for _, label in chosen]
+    else:
+        idx = _nearest_ticks(t, list(times))
+        labels = [""] * len(idx)
     n = int(np.asarray(result.tips_true).shape[1])
     colors = segment_colors(n)
     bt, be = backbones(result, idx)
     pts = [bt.reshape(-1, 3), np.asarray(result.tips_true)[:, -1], np.asarray(result.goals),
            sphere_extent_points(np.asarray(result.spheres)[idx]), np.zeros((1, 3))]
-    center, half = scene_limits(np.concatenate(pts))
+    lo, hi = scene_box(np.concatenate(pts))
 
     m = len(idx)
-    cols = 1 if m == 1 else 2
+    cols = 1 if m == 1 else (2 if m <= 4 else 3)
     rows = max(1, int(np.ceil(m / cols)))
-    fig = new_figure((5.0 * cols, 4.6 * rows + 0.6))
+    # a tall, thin scene gets narrower columns (less white between the panels)
+    width = 4.6 * float(np.clip(max(hi[0] - lo[0], hi[1] - lo[1]) / (hi[2] - lo[2]), 0.7, 1.0))
+    fig = new_figure((width * cols, (min(4.6, 1.2 * width) + 0.5) * rows + 0.7))
     for j, k in enumerate(idx):
         ax = fig.add_subplot(rows, cols, j + 1, projection="3d")
         draw_scene(ax, result, int(k), bt[j], be[j], colors)
-        set_equal_3d(ax, center, half)
-        ax.set_title(f"t = {t[k]:.2f} s", fontsize=10)
-        ax.tick_params(labelsize=7)
+        set_box_3d(ax, lo, hi)
+        ax.set_title(f"t = {t[k]:.2f} s" + (f"\n{labels[j]}" if labels[j] else ""), fontsize=10)
+        ax.tick_params(labelsize=7, pad=1)
     fig.suptitle(run_title(result))
-    fig.legend(handles=scene_legend_handles(colors), loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.subplots_adjust(bottom=0.08, top=0.92, wspace=0.05, hspace=0.12)
+    handles = scene_legend_handles(colors)
+    if m < rows * cols:  # a free grid cell holds the legend
+        ax = fig.add_subplot(rows, cols, rows * cols)
+        ax.axis("off")
+        ax.legend(handles=handles, loc="center", fontsize=9, frameon=False)
+        bottom = 0.03
+    else:
+        fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=8, frameon=False)
+        bottom = 0.09
+    fig.subplots_adjust(left=0.02, right=0.95, bottom=bottom, top=0.9, wspace=0.12, hspace=0.08)
     _save(fig, path)
     return fig
 
@@ -301,7 +403,7 @@ def estimation_figure(result: AnyResult, path: str | Path | None = None) -> Figu
                            Line2D([], [], color="0.4", ls=":", label="joins estimate")], fontsize=7)
 
     bottom.suptitle("(b) end-effector position: measured (red) vs estimated (blue)", fontsize=10)
-    gs = bottom.add_gridspec(1, 4, width_ratios=[1, 1, 1, 1.2], wspace=0.4)
+    gs = bottom.add_gridspec(1, 4, width_ratios=[1, 1, 1, 1.4], wspace=0.45)
     for c, name in enumerate("xyz"):
         ax = bottom.add_subplot(gs[0, c])
         _shade_not_ready(ax, result, label=c == 0)
@@ -320,11 +422,12 @@ def estimation_figure(result: AnyResult, path: str | Path | None = None) -> Figu
         ax3.plot(*m.T, ".", color=_TRUE_RED, ms=1.2)
         ax3.plot(*tips_est[:, i].T, color=_EST_BLUE, lw=1.0, ls="--")
         ax3.plot(*tips_true[-1:, i].T, "o", color=colors[i], ms=4)
-    center, half = scene_limits(np.concatenate([meas.reshape(-1, 3), tips_est.reshape(-1, 3),
-                                                np.zeros((1, 3))]), margin=0.05)
-    set_equal_3d(ax3, center, half)
+    lo, hi = scene_box(np.concatenate([meas.reshape(-1, 3), tips_est.reshape(-1, 3), np.zeros((1, 3))]))
+    set_box_3d(ax3, lo, hi, zoom=0.9, nticks=3)
+    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
+        axis.label.set_size(8)
     ax3.set_title("all segment tips", fontsize=9)
-    ax3.tick_params(labelsize=6)
+    ax3.tick_params(labelsize=7, pad=0)
     fig.suptitle(run_title(result), y=1.02)
     _save(fig, path)
     return fig

@@ -200,34 +200,61 @@ def _write_cases(rows: Sequence[dict[str, Any]], out: Path) -> Path:
 
 
 def _plot_rates(summary: Sequence[dict[str, Any]], path: Path) -> Path:
+    rates_figure(summary).savefig(path, dpi=120)
+    return path
+
+
+def rates_figure(summary: Sequence[dict[str, Any]]) -> Any:
+    """The :class:`matplotlib.figure.Figure` of ``success_collision.png``: success and collision rate [%] per family, one bar per method (and profile, when the
+    records have several). A bar below 5 % gets its count written above it ("0/200", "1/1112"),
+    so a panel of zeros reads as measured zeros, not as missing data ("n/a" marks a missing
+    record); the legend sits above the panels, clear of every bar."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     recs = [r for r in summary if r["family"] != "all"]
     families = _ordered(r["family"] for r in recs)
-    methods = _ordered(r["method"] for r in recs)
-    fig = Figure(figsize=(max(6.0, 1.4 * len(families) + 2), 6.0), constrained_layout=True)
+    profiled = len({r.get("profile", "-") for r in recs}) > 1
+    variants = _ordered(f"{r['method']} ({r['profile']})" if profiled and r.get("profile", "-") != "-" else r["method"]
+                        for r in recs)
+
+    def variant(r: dict[str, Any]) -> str:
+        return f"{r['method']} ({r['profile']})" if profiled and r.get("profile", "-") != "-" else r["method"]
+
+    fig = Figure(figsize=(max(7.0, 0.3 * len(families) * len(variants) + 2.5), 6.4), constrained_layout=True)
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, 1, sharex=True)
-    width = 0.8 / max(1, len(methods))
+    width = 0.84 / max(1, len(variants))
     x = np.arange(len(families))
-    for ax, key, label in ((axes[0], "success_pct", "success [%]"), (axes[1], "collision_pct", "collision [%]")):
-        for j, m in enumerate(methods):
-            vals = []
-            for f in families:
-                rec = next((r for r in recs if r["family"] == f and r["method"] == m), None)
-                v = rec.get(key) if rec else None
-                vals.append(np.nan if v is None else v)
-            ax.bar(x + (j - (len(methods) - 1) / 2) * width, vals, width, label=m)
+    panels = ((axes[0], "success_pct", "successes", "success [%]"),
+              (axes[1], "collision_pct", "collisions", "collision [%]"))
+    for ax, key, count, label in panels:
+        for j, v in enumerate(variants):
+            xs = x + (j - (len(variants) - 1) / 2) * width
+            for xi, f in zip(xs, families):
+                rec = next((r for r in recs if r["family"] == f and variant(r) == v), None)
+                val = rec.get(key) if rec else None
+                if val is None:
+                    ax.text(xi, 1.0, "n/a", rotation=90, ha="center", va="bottom", fontsize=6.5, color="0.4")
+                elif val < 5.0:  # a bar too short to see: its count, k/n
+                    ax.text(xi, val + 1.0, f"{rec[count]}/{rec['n'] - rec.get('errors', 0)}", rotation=90,
+                            ha="center", va="bottom", fontsize=6.5, color=f"C{j}")
+            vals = [np.nan] * len(families)
+            for i, f in enumerate(families):
+                rec = next((r for r in recs if r["family"] == f and variant(r) == v), None)
+                if rec and rec.get(key) is not None:
+                    vals[i] = rec[key]
+            ax.bar(xs, vals, width, label=v, color=f"C{j}")
         ax.set_ylabel(label)
         ax.set_ylim(0, 105)
         ax.grid(axis="y", alpha=0.3)
-    axes[0].legend(title="method", loc="upper right", fontsize="small")
-    axes[0].set_title("success (reached, no collision) and collision rate by family")
+    handles, labels = axes[0].get_legend_handles_labels()
+    axes[0].set_title("success (reached, held, no collision) and collision rate by family; k/n: k of n runs")
+    fig.legend(handles, labels, loc="outside upper center", ncol=len(variants) if len(variants) <= 5 else 4,
+               fontsize="small", frameon=False)
     axes[1].set_xticks(x)
     axes[1].set_xticklabels(families, rotation=20, ha="right")
-    fig.savefig(path, dpi=120)
-    return path
+    return fig
 
 
 def _plot_clearance(rows: Sequence[dict[str, Any]], path: Path) -> Path:
