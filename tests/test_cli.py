@@ -8,7 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 import continuum_nav as cn
-from continuum_nav import outputs, plots
+from continuum_nav import animation, outputs, plots
 from continuum_nav.cli import DEMO_SCENARIOS, app
 
 SHORT = """
@@ -112,7 +112,7 @@ def test_run_file_quiet_prints_nothing_and_writes_outputs(short_file, tmp_path):
     assert res.exit_code == 0, res.stderr
     assert res.stdout == "" and res.stderr == ""
     names = {p.name for p in out.iterdir()}
-    assert names == {v for k, v in outputs.OUTPUT_FILES.items() if k not in ("animation", "mcap")}
+    assert names == {v for k, v in outputs.OUTPUT_FILES.items() if k not in ("animation", "video", "mcap")}
     fresh = cn.simulate(cn.Scenario.from_toml(SHORT), seed=5)
     written = json.loads((out / "metrics.json").read_text())
     expect = json.loads(json.dumps(outputs.json_safe(fresh.metrics)))
@@ -122,7 +122,7 @@ def test_run_file_quiet_prints_nothing_and_writes_outputs(short_file, tmp_path):
 
 def test_run_prints_summary_and_where_files_went(short_file, tmp_path):
     out = tmp_path / "loud"
-    res = invoke("run", str(short_file), "--method", "electric", "--out", str(out), "--animate")
+    res = invoke("run", str(short_file), "--method", "electric", "--out", str(out), "--animate", "--format", "gif")
     assert res.exit_code == 0, res.stderr
     assert "min clearance" in res.stdout and "electric" in res.stdout and str(out) in res.stdout
     for name in ("metrics.json", "animation.gif", "run.mcap", "trajectory.parquet"):
@@ -151,13 +151,44 @@ def test_run_whose_writer_fails_leaves_no_out_dir(short_file, tmp_path, monkeypa
     assert not out.exists() and list(tmp_path.iterdir()) == [short_file]
 
 
+def test_run_animate_picks_mp4_only_with_ffmpeg_and_passes_fps_and_speed(short_file, tmp_path, monkeypatch):
+    calls = []
+
+    def fake_animate(result, path, **kw):
+        calls.append((path.name, kw))
+        path.write_bytes(b"x")
+        return 1
+
+    monkeypatch.setattr(animation, "animate", fake_animate)
+    monkeypatch.setattr(animation, "ffmpeg_exe", lambda: None)
+    res = invoke("run", str(short_file), "--out", str(tmp_path / "a"), "--animate", "--fps", "12.5", "--speed", "2",
+                 "--quiet", "--no-mcap")
+    assert res.exit_code == 0, res.stderr
+    assert calls == [("animation.gif", {"fps": 12.5, "speed": 2.0})]
+    assert (tmp_path / "a" / "animation.gif").is_file() and not (tmp_path / "a" / "animation.mp4").exists()
+    err = _single_error_line(invoke("run", str(short_file), "--animate", "--format", "mp4", "--out", str(tmp_path / "b")))
+    assert "ffmpeg" in err and not (tmp_path / "b").exists()
+
+    monkeypatch.setattr(animation, "ffmpeg_exe", lambda: "/opt/ffmpeg")
+    calls.clear()
+    res = invoke("run", str(short_file), "--out", str(tmp_path / "c"), "--animate", "--quiet", "--no-mcap")
+    assert res.exit_code == 0, res.stderr
+    assert calls == [("animation.mp4", {"fps": None, "speed": 1.0})]
+    calls.clear()
+    res = invoke("run", str(short_file), "--out", str(tmp_path / "d"), "--animate", "--format", "gif", "--quiet", "--no-mcap")
+    assert res.exit_code == 0 and calls == [("animation.gif", {"fps": None, "speed": 1.0})]
+    for bad in (["--fps", "0"], ["--speed", "-1"], ["--format", "avi"]):
+        assert bad[0] in _single_error_line(invoke("run", str(short_file), "--animate", *bad, "--out", str(tmp_path / "e")))
+
+
 def test_demo_runs_the_magnetic_paper_scenarios(short_builtins, tmp_path):
     assert set(DEMO_SCENARIOS) <= set(cn.scenarios.names())
     res = invoke("demo", "--out", str(tmp_path / "demo"))
     assert res.exit_code == 0, res.stderr
     for name in DEMO_SCENARIOS:
         d = tmp_path / "demo" / name
-        assert (d / "animation.gif").is_file() and (d / "run.mcap").is_file() and (d / "snapshots.png").is_file()
+        anim = "animation.mp4" if animation.choose_format("auto") == "mp4" else "animation.gif"
+        assert (d / anim).is_file() and (d / "run.mcap").is_file() and (d / "snapshots.png").is_file()
         assert str(d) in res.stdout
         assert json.loads((d / "metrics.json").read_text())["ticks"] > 0
 

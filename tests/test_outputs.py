@@ -260,12 +260,81 @@ def test_benchmark_bars_write_counts_on_zero_and_tiny_bars():
     assert all(not box.overlaps(ax.get_window_extent()) for ax in fig.axes)
 
 
-def test_animation_frame_count(result, tmp_path):
-    n = animation.animate(result, tmp_path / "a.gif", fps=10, max_frames=12)
-    assert n == 12
+def test_animation_is_real_time_with_fps_and_speed(result, tmp_path):
+    duration = float(result.t[-1] - result.t[0])  # 0.99 s of run time
+    n = animation.animate(result, tmp_path / "a.gif", fps=10)
+    assert n == math.floor(duration / 0.1 + 1e-9) + 1
     with Image.open(tmp_path / "a.gif") as im:
-        assert im.format == "GIF" and im.n_frames == 12
+        assert im.format == "GIF" and im.n_frames == n
         assert im.info["duration"] == 100
+        # the frames span the run at playback speed 1: (n - 1) delays = the run's duration
+        assert abs((n - 1) * im.info["duration"] / 1000 - duration) < 0.1
+    n2 = animation.animate(result, tmp_path / "b.gif", fps=10, speed=2.0)
+    assert n2 == math.floor(duration / 0.2 + 1e-9) + 1
+    with Image.open(tmp_path / "b.gif") as im:
+        assert im.n_frames == n2 and im.info["duration"] == 100
+
+
+def test_frame_plan_real_time_rounding_and_cap():
+    t = np.arange(2501) * 0.01  # 25 s
+    idx, fps = animation.frame_plan(t, 10, 1.0, gif=True)
+    assert fps == 10 and len(idx) == 251 and np.array_equal(idx, np.arange(0, 2501, 10))
+    idx, fps = animation.frame_plan(t, 15, 1.0, gif=True)  # 6.67 cs -> 7 cs, frames follow the delay
+    assert fps == pytest.approx(100 / 7) and np.allclose(t[idx][1:] - t[idx][:-1], 0.07, atol=0.006)
+    idx, fps = animation.frame_plan(t, 25, 2.0)  # MP4: exact rate, 0.08 s of run per frame
+    assert fps == 25 and len(idx) == 313 and t[idx[-1]] == pytest.approx(24.96)
+    idx, fps = animation.frame_plan(t, 25, 1.0, max_frames=101, gif=True)  # capped: lower rate, same speed
+    assert len(idx) <= 101 and fps == 4 and (len(idx) - 1) / fps == pytest.approx(25.0)
+    assert np.all(np.diff(idx) > 0) and idx[0] == 0
+    for kw in ({"fps": 0}, {"fps": float("nan")}, {"speed": -1}, {"max_frames": 0}):
+        with pytest.raises(ValueError, match=next(iter(kw))):
+            animation.frame_plan(t, **({"fps": 10} | kw))
+
+
+def test_animation_frames_are_cropped_to_the_content(result, tmp_path):
+    animation.animate(result, tmp_path / "a.gif", fps=10, height=5.0, dpi=80)
+    with Image.open(tmp_path / "a.gif") as im:
+        w, h = im.size
+        rgb = np.asarray(im.convert("RGB"))
+    assert h < 5.0 * 80 and w < (5.0 * 1.2 + 1.9) * 80
+    ink = np.any(rgb < 235, axis=2)
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    # at most the 6 px pad (+1 for anti-aliasing) of white on every side
+    assert rows[0] <= 7 and h - 1 - rows[-1] <= 7 and cols[0] <= 7 and w - 1 - cols[-1] <= 7
+
+
+def test_animation_format_selection(monkeypatch, result, tmp_path):
+    assert animation.choose_format("auto", ffmpeg=None) == "gif"
+    assert animation.choose_format("auto", ffmpeg="/usr/bin/ffmpeg") == "mp4"
+    assert animation.choose_format("GIF", ffmpeg="/usr/bin/ffmpeg") == "gif"
+    assert animation.choose_format("mp4", ffmpeg="/usr/bin/ffmpeg") == "mp4"
+    with pytest.raises(ValueError, match="mp4 needs ffmpeg"):
+        animation.choose_format("mp4", ffmpeg=None)
+    with pytest.raises(ValueError, match="format: expected one of auto, gif, mp4"):
+        animation.choose_format("avi")
+    monkeypatch.setattr(animation.shutil, "which", lambda name: None)
+    monkeypatch.setitem(__import__("sys").modules, "imageio_ffmpeg", None)  # import fails
+    assert animation.ffmpeg_exe() is None and animation.choose_format() == "gif"
+    with pytest.raises(ValueError, match="mp4 needs ffmpeg"):
+        animation.animate(result, tmp_path / "a.mp4")
+    with pytest.raises(ValueError, match="path: expected a .gif or .mp4"):
+        animation.animate(result, tmp_path / "a.avi")
+    monkeypatch.setattr(animation.shutil, "which", lambda name: "/somewhere/ffmpeg")
+    assert animation.ffmpeg_exe() == "/somewhere/ffmpeg" and animation.choose_format() == "mp4"
+    assert outputs.planned_outputs(animate=True, animation_format="auto")[-2:] == ["video", "mcap"]
+    assert "video" not in outputs.planned_outputs(animate=True) and "animation" in outputs.planned_outputs(animate=True)
+
+
+@pytest.mark.skipif(animation.ffmpeg_exe() is None, reason="no ffmpeg (install the [video] extra: imageio-ffmpeg)")
+def test_mp4_encodes_real_time_frames(result, tmp_path):
+    n = animation.animate(result, tmp_path / "a.mp4", fps=20)
+    duration = float(result.t[-1] - result.t[0])
+    assert n == math.floor(duration * 20 + 1e-9) + 1
+    import imageio_ffmpeg
+
+    frames, secs = imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "a.mp4"))
+    assert frames == n and secs == pytest.approx(n / 20, abs=0.06)
+    assert (tmp_path / "a.mp4").read_bytes()[4:8] == b"ftyp"
 
 
 def test_frame_indices_spread_evenly():
@@ -280,10 +349,12 @@ def test_frame_indices_spread_evenly():
 def test_write_run_writes_everything_and_metrics_match_a_fresh_run(scenario, result, tmp_path):
     out = tmp_path / "runs" / "tiny"
     steps = []
-    files = outputs.write_run(result, out, animate=True, progress=lambda d, i, n: steps.append((i, n)))
-    assert set(files) == set(outputs.OUTPUT_FILES)
-    assert sorted(p.name for p in out.iterdir()) == sorted(outputs.OUTPUT_FILES.values())
-    assert all(files[k] == out.absolute() / v for k, v in outputs.OUTPUT_FILES.items())
+    files = outputs.write_run(result, out, animate=True, progress=lambda d, i, n: steps.append((i, n)),
+                              animation_options={"fps": 20})
+    expected = {k: v for k, v in outputs.OUTPUT_FILES.items() if k != "video"}  # GIF by default
+    assert set(files) == set(expected)
+    assert sorted(p.name for p in out.iterdir()) == sorted(expected.values())
+    assert all(files[k] == out.absolute() / v for k, v in expected.items())
     assert steps[-1] == (len(files), len(files))
     assert sorted(p.name for p in out.parent.iterdir()) == ["tiny"]  # no partial folders left
 
@@ -298,7 +369,7 @@ def test_write_run_writes_everything_and_metrics_match_a_fresh_run(scenario, res
     assert back.to_dict() == result.scenario.to_dict()
     assert len(trajectory.read_trajectory(out / "trajectory.parquet")["t"]) == result.n_ticks
     with Image.open(out / "animation.gif") as im:
-        assert im.n_frames == min(100, result.n_ticks)
+        assert im.n_frames == math.floor((result.t[-1] - result.t[0]) * 20 + 1e-9) + 1 and im.info["duration"] == 50
     assert mcaplog.read_mcap_summary(out / "run.mcap")["counts"]["/goal"] == result.n_ticks
 
 
@@ -309,7 +380,7 @@ def test_write_run_options_and_replacing_an_old_folder(result, tmp_path):
     files = outputs.write_run(result, out, animate=False, mcap=False)
     assert "animation" not in files and "mcap" not in files
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(v for k, v in outputs.OUTPUT_FILES.items() if k not in ("animation", "mcap"))
+    assert names == sorted(v for k, v in outputs.OUTPUT_FILES.items() if k not in ("animation", "video", "mcap"))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
 
 

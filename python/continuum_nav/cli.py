@@ -4,7 +4,7 @@ Commands:
 
 ``continuum-nav list``
     the built-in scenarios with their one-line descriptions.
-``continuum-nav run NAME|FILE|CASE [--method guarded|electric|magnetic|none] [--seed N] [--set KEY=VALUE ...] [--out DIR] [--animate] [--no-mcap] [--quiet]``
+``continuum-nav run NAME|FILE|CASE [--method guarded|electric|magnetic|none] [--seed N] [--set KEY=VALUE ...] [--out DIR] [--animate [--format auto|gif|mp4] [--fps F] [--speed S]] [--no-mcap] [--quiet]``
     simulate a built-in scenario (by name), a scenario file (.toml or .json) or a benchmark case
     (by id, ``<family>-<seed>-<index>``, regenerated), with scenario keys overridden by ``--set``
     (:mod:`continuum_nav.overrides`), and write its outputs
@@ -259,10 +259,15 @@ class _Steps:
 
 
 def _run_one(scenario: Any, label: str, method: Optional[str], seed: Optional[int], out_dir: Path,
-             animate: bool, mcap: bool, rep: _Reporter) -> None:
+             animate: bool, mcap: bool, rep: _Reporter, anim: Optional[dict[str, Any]] = None) -> None:
     from .outputs import planned_outputs, write_run
 
-    names = planned_outputs(animate=animate, mcap=mcap)
+    anim = dict(anim or {})
+    fmt = anim.pop("format", "auto")
+    try:
+        names = planned_outputs(animate=animate, mcap=mcap, animation_format=fmt)
+    except ValueError as e:
+        raise Fail(f"--{e}")
     with rep.progress(1 + len(names)) as steps:
         steps.start(f"simulating {label}")
         try:
@@ -278,7 +283,8 @@ def _run_one(scenario: Any, label: str, method: Optional[str], seed: Optional[in
             raise Fail(f"{label}: simulation failed: {one_line(str(e)) or type(e).__name__}", code=1)
         steps.advance()
         try:
-            files = write_run(result, out_dir, animate=animate, mcap=mcap, progress=steps)
+            files = write_run(result, out_dir, animate=animate, mcap=mcap, progress=steps,
+                              animation_format=fmt, animation_options=anim)
         except Exception as e:
             raise Fail(f"{out_dir}: writing the outputs failed ({type(e).__name__}: {one_line(str(e))}); "
                         "nothing was written there", code=1)
@@ -334,7 +340,11 @@ def run_command(
         help="Override a scenario key (dotted, e.g. navigator.gain=2 or goals[0].position=[0.05,0,0.25]); VALUE is JSON or a bare word; repeatable."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", metavar="DIR",
                                        help="Output folder (default: ./continuum-nav-out/NAME or NAME-METHOD)."),
-    animate: bool = typer.Option(False, "--animate", help="Also write animation.gif."),
+    animate: bool = typer.Option(False, "--animate", help="Also write an animation, real time by default: animation.mp4 when ffmpeg is found, else animation.gif (see --format)."),
+    anim_format: str = typer.Option("auto", "--format", metavar="auto|gif|mp4",
+                                    help="Animation format: auto (MP4 when ffmpeg is on PATH or imageio-ffmpeg is installed, else GIF), gif or mp4."),
+    fps: Optional[float] = typer.Option(None, "--fps", metavar="F", help="Animation frames per second (default: 10 for GIF, 25 for MP4)."),
+    speed: float = typer.Option(1.0, "--speed", metavar="S", help="Animation playback speed: run seconds per second (1 = real time)."),
     no_mcap: bool = typer.Option(False, "--no-mcap", help="Skip run.mcap."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:
@@ -352,7 +362,16 @@ def run_command(
         if out is None:
             base = sc.name or Path(scenario).stem
             out = DEFAULT_OUT / (_safe_name(base) + (f"-{m}" if m else ""))
-        _run_one(sc, label, m, seed, out, animate, not no_mcap, _Reporter(quiet))
+        anim = _animation_options(anim_format, fps, speed)
+        _run_one(sc, label, m, seed, out, animate, not no_mcap, _Reporter(quiet), anim)
+
+
+def _animation_options(fmt: str, fps: Optional[float], speed: float) -> dict[str, Any]:
+    if fps is not None and not (fps > 0 and fps < float("inf")):
+        raise Fail(f"--fps: expected a positive number, got {fps:g}")
+    if not (speed > 0 and speed < float("inf")):
+        raise Fail(f"--speed: expected a positive number, got {speed:g}")
+    return {"format": fmt, "fps": fps, "speed": speed}
 
 
 @app.command("demo")

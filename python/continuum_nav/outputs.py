@@ -11,7 +11,8 @@ file                   content
 ``snapshots.png``      robot, obstacles and goal at the run's events (:func:`plots.snapshot_figure`)
 ``clearance.png``      clearance and tip error over time (:func:`plots.clearance_figure`)
 ``estimation.png``     true vs estimated tendon states and tips (:func:`plots.estimation_figure`)
-``animation.gif``      only with ``animate=True`` (:func:`animation.animate`)
+``animation.gif``      only with ``animate=True`` (:func:`animation.animate`; real time)
+``animation.mp4``      instead of the GIF with ``animation_format="mp4"`` (or ``"auto"`` and ffmpeg found)
 ``run.mcap``           ROS 2 MCAP recording unless ``mcap=False`` (:mod:`continuum_nav.mcaplog`)
 =====================  ====================================================================
 
@@ -45,8 +46,8 @@ class Output(NamedTuple):
 
     file: str
     description: str
-    #: ``write(result, path)``
-    write: Callable[[Any, Path], Any]
+    #: ``write(result, path, **options)`` (options only for the animations)
+    write: Callable[..., Any]
 
 
 #: Every output of a run folder, in writing order (the one table behind the CLI, the docs and
@@ -58,7 +59,8 @@ OUTPUTS: dict[str, Output] = {
     "snapshots": Output("snapshots.png", "snapshot figure", lambda r, p: plots.snapshot_figure(r, path=p)),
     "clearance": Output("clearance.png", "clearance figure", lambda r, p: plots.clearance_figure(r, path=p)),
     "estimation": Output("estimation.png", "estimation figure", lambda r, p: plots.estimation_figure(r, path=p)),
-    "animation": Output("animation.gif", "animation", lambda r, p: animation.animate(r, p)),
+    "animation": Output("animation.gif", "animation", lambda r, p, **kw: animation.animate(r, p, **kw)),
+    "video": Output("animation.mp4", "animation (MP4)", lambda r, p, **kw: animation.animate(r, p, **kw)),
     "mcap": Output("run.mcap", "MCAP recording", lambda r, p: mcaplog.write_mcap(r, p)),
 }
 
@@ -96,9 +98,14 @@ def json_safe(obj: Any) -> Any:
     return str(obj)
 
 
-def planned_outputs(animate: bool = False, mcap: bool = True) -> list[str]:
-    """Names (keys of :data:`OUTPUT_FILES`) that :func:`write_run` writes with these options."""
-    return [k for k in OUTPUT_FILES if (k != "animation" or animate) and (k != "mcap" or mcap)]
+def planned_outputs(animate: bool = False, mcap: bool = True, animation_format: str = "gif") -> list[str]:
+    """Names (keys of :data:`OUTPUT_FILES`) that :func:`write_run` writes with these options.
+
+    ``animation_format`` (``gif``, ``mp4`` or ``auto``: :func:`animation.choose_format`) picks
+    ``animation`` (GIF) or ``video`` (MP4) when ``animate``."""
+    anim = ({"gif": "animation", "mp4": "video"}[animation.choose_format(animation_format)] if animate else None)
+    return [k for k in OUTPUT_FILES
+            if (k not in ("animation", "video") or k == anim) and (k != "mcap" or mcap)]
 
 
 def _write_metrics(result: AnyResult, path: Path) -> None:
@@ -118,19 +125,24 @@ def write_run(
     animate: bool = False,
     mcap: bool = True,
     progress: Progress | None = None,
+    animation_format: str = "gif",
+    animation_options: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write all outputs of ``result`` into ``out_dir`` (files in the module docstring).
 
     Args:
         result: the run.
         out_dir: the folder to create (or replace). Its parent is created if needed.
-        animate: also write ``animation.gif`` (slowest output).
+        animate: also write the animation (slowest output).
+        animation_format: ``gif`` (``animation.gif``), ``mp4`` (``animation.mp4``, needs ffmpeg) or
+            ``auto`` (MP4 when ffmpeg is found).
+        animation_options: keyword arguments of :func:`animation.animate` (``fps``, ``speed``, ...).
         mcap: write ``run.mcap``.
         progress: optional ``progress(description, done, total)`` callback (see :data:`Progress`).
 
     Returns:
         Output name (``metrics``, ``scenario``, ``trajectory``, ``snapshots``, ``clearance``,
-        ``estimation``, ``animation``, ``mcap``; those written) -> final path.
+        ``estimation``, ``animation`` or ``video``, ``mcap``; those written) -> final path.
 
     Raises:
         Whatever a writer raised; then nothing is left at ``out_dir`` that was not there before.
@@ -138,13 +150,14 @@ def write_run(
     out_dir = Path(out_dir).absolute()
     parent = out_dir.parent
     parent.mkdir(parents=True, exist_ok=True)
-    names = planned_outputs(animate=animate, mcap=mcap)
+    names = planned_outputs(animate=animate, mcap=mcap, animation_format=animation_format)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=parent))
     try:
         for i, name in enumerate(names):
             if progress is not None:
                 progress(f"writing {OUTPUTS[name].description} ({OUTPUTS[name].file})", i, len(names))
-            OUTPUTS[name].write(result, tmp / OUTPUTS[name].file)
+            kw = dict(animation_options or {}) if name in ("animation", "video") else {}
+            OUTPUTS[name].write(result, tmp / OUTPUTS[name].file, **kw)
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it 0700; give it a normal folder's mode
         _replace_dir(tmp, out_dir)
     except BaseException:
