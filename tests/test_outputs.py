@@ -129,6 +129,12 @@ def test_mcap_round_trips_with_topics_and_counts(result, tmp_path, every):
     present = np.all(np.isfinite(result.measurements[sel]), axis=2)  # (len(sel), N)
     expected = {topic: per_tick for topic in main_topics}
     expected.update({f"/tip_sensor/seg{i}": int(present[:, i].sum()) for i in range(n)})
+    expected["/clearance"] = int(np.isfinite(result.clearance[sel]).sum())
+    expected["/tip_error"] = per_tick
+    expected.update({f"/tendon_rate/seg{i}_tendon{j}": per_tick for i in range(n) for j in range(3)})
+    expected["/tf"] = per_tick
+    expected["/tf_static"] = 1
+    assert set(expected) == set(mcaplog.topics_for(n))
     assert counts == expected
     assert any(v < per_tick for k, v in expected.items() if k.startswith("/tip_sensor"))
 
@@ -138,6 +144,10 @@ def test_mcap_round_trips_with_topics_and_counts(result, tmp_path, every):
     assert summary["schemas"]["/backbone/true"] == "visualization_msgs/msg/MarkerArray"
     assert summary["schemas"]["/tendons/command"] == "sensor_msgs/msg/JointState"
     assert summary["schemas"]["/tip_sensor/seg0"] == "geometry_msgs/msg/PointStamped"
+    assert summary["schemas"]["/clearance"] == "std_msgs/msg/Float64"
+    assert summary["schemas"]["/tendon_rate/seg1_tendon2"] == "std_msgs/msg/Float64"
+    assert summary["schemas"]["/tf"] == "tf2_msgs/msg/TFMessage"
+    assert summary["tf"] == {"base": "world", "seg0": "base"} | {f"seg{i}": f"seg{i - 1}" for i in range(1, n)}
     assert summary["start_time"] == 0
     assert summary["end_time"] == round(result.t[sel[-1]] * 1e9)
 
@@ -165,6 +175,56 @@ def test_mcap_round_trips_with_topics_and_counts(result, tmp_path, every):
     p0 = first["/tip_sensor/seg0"]
     np.testing.assert_allclose([p0.point.x, p0.point.y, p0.point.z], result.measurements[k0, 0])
     assert p0.header.stamp.sec * 10**9 + p0.header.stamp.nanosec == round(result.t[k0] * 1e9)
+    assert first["/clearance"].data == result.clearance[0] and first["/tip_error"].data == result.tip_error[0]
+    assert first["/tendon_rate/seg1_tendon2"].data == result.commands[0, 5]
+
+
+def test_mcap_scalar_topics_and_tf_over_time(result, tmp_path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from scipy.spatial.transform import Rotation
+
+    path = tmp_path / "run.mcap"
+    mcaplog.write_mcap(result, path, every=7)
+    sel = np.arange(0, result.n_ticks, 7)
+    got: dict[str, list] = {}
+    with open(path, "rb") as f:
+        for _, ch, msg, dec in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=["/clearance", "/tip_error", "/tendon_rate/seg0_tendon1", "/tf"]):
+            got.setdefault(ch.topic, []).append((msg.log_time, dec))
+    stamps = [round(t * 1e9) for t in result.t[sel]]
+    assert [ns for ns, _ in got["/tip_error"]] == stamps
+    np.testing.assert_array_equal([m.data for _, m in got["/tip_error"]], result.tip_error[sel])
+    np.testing.assert_array_equal([m.data for _, m in got["/clearance"]], result.clearance[sel])
+    np.testing.assert_array_equal([m.data for _, m in got["/tendon_rate/seg0_tendon1"]], result.commands[sel, 1])
+
+    # chaining base -> seg0 -> ... gives the segment tips (robot.tips) with z along the backbone
+    # tangent (robot.tangent), independent kinematics calls; the quaternions match scipy's
+    robot, n = result.robot, result.robot.n_segments
+    for (ns, msg), k in zip(got["/tf"], sel):
+        T = np.eye(4)
+        for i, tr in enumerate(msg.transforms):
+            assert (tr.header.frame_id, tr.child_frame_id) == mcaplog.frame_names(n)[i]
+            q = [tr.transform.rotation.x, tr.transform.rotation.y, tr.transform.rotation.z, tr.transform.rotation.w]
+            step = np.eye(4)
+            step[:3, :3] = Rotation.from_quat(q).as_matrix()
+            step[:3, 3] = [tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z]
+            T = T @ step
+            np.testing.assert_allclose(T[:3, 3], robot.tips(result.q_true[k])[i], atol=1e-12)
+            np.testing.assert_allclose(T[:3, 2], robot.tangent(result.q_true[k], float(i + 1)), atol=1e-9)
+
+
+def test_quaternions_match_scipy():
+    from scipy.spatial.transform import Rotation
+
+    rots = Rotation.random(500, random_state=1)
+    extra = Rotation.from_rotvec([[np.pi, 0, 0], [0, np.pi, 0], [0, 0, np.pi], [0, 0, 0], [1e-9, 0, 0]])
+    mats = np.concatenate([rots.as_matrix(), extra.as_matrix()])
+    want = Rotation.from_matrix(mats).as_quat()
+    want = np.where(want[:, 3:4] < 0, -want, want)
+    got = mcaplog.quaternions(mats)
+    # q and -q are the same rotation (w = 0 cases): compare up to sign
+    assert np.all(np.minimum(np.abs(got - want).max(axis=1), np.abs(got + want).max(axis=1)) < 1e-12)
 
 
 def test_mcap_schema_text_is_the_concatenated_ros2_format():

@@ -23,8 +23,21 @@ topic                       type                                content
                                                                 (``position`` empty)
 ``/tip_sensor/seg{i}``      geometry_msgs/msg/PointStamped      reading of segment i's tip sensor [m];
                                                                 ticks with a missing reading are skipped
+``/clearance``              std_msgs/msg/Float64                body clearance [m] (true state); ticks
+                                                                without an obstacle (inf) are skipped
+``/tip_error``              std_msgs/msg/Float64                distance of the true tip to the goal [m]
+``/tendon_rate/seg{i}_      std_msgs/msg/Float64                commanded rate of one tendon [m/s]
+tendon{j}``
+``/tf``                     tf2_msgs/msg/TFMessage              the true segment end frames: ``base`` ->
+                                                                ``seg0`` -> ``seg1`` -> ... (each frame
+                                                                relative to the previous one; z along the
+                                                                backbone tangent)
+``/tf_static``              tf2_msgs/msg/TFMessage              ``world`` -> ``base`` (identity), once
 ==========================  ==================================  ==========================================
 
+The Float64 topics are single numbers, what Foxglove's Plot panel graphs directly (message path
+``/clearance.data``). The frames come from the Rust kinematics (``Robot.pose`` at the segment
+ends, one call per written tick: the bindings have no call over many states for poses).
 Joint names are ``seg{i}_tendon{j}`` (0-based). Log, publish and header times are the run's
 ``t`` in nanoseconds (a run starts at t = 0, i.e. the Unix epoch). With ``every = k`` only ticks
 0, k, 2k, ... are written: ``ceil(T / k)`` messages per topic (fewer for the tip sensors).
@@ -42,7 +55,7 @@ from .scene import POINTS_PER_SEGMENT, goal_tolerance, hex_rgb, segment_colors, 
 if TYPE_CHECKING:  # pragma: no cover
     from .result import AnyResult
 
-__all__ = ["write_mcap", "read_mcap_summary", "SCHEMAS", "topics_for"]
+__all__ = ["SCHEMAS", "frame_names", "joint_names", "quaternions", "read_mcap_summary", "segment_frames", "topics_for", "write_mcap"]
 
 _SEP = "=" * 80
 
@@ -58,6 +71,10 @@ _DEFS: dict[str, str] = {
     "geometry_msgs/Pose": "Point position\nQuaternion orientation\n",
     "geometry_msgs/PointStamped": "std_msgs/Header header\nPoint point\n",
     "sensor_msgs/CompressedImage": "std_msgs/Header header\nstring format\nuint8[] data\n",
+    "std_msgs/Float64": "float64 data\n",
+    "geometry_msgs/Transform": "Vector3 translation\nQuaternion rotation\n",
+    "geometry_msgs/TransformStamped": "std_msgs/Header header\nstring child_frame_id\nTransform transform\n",
+    "tf2_msgs/TFMessage": "geometry_msgs/TransformStamped[] transforms\n",
     "sensor_msgs/JointState": (
         "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n"
     ),
@@ -123,6 +140,15 @@ _DEPS: dict[str, list[str]] = {
     ],
     "sensor_msgs/JointState": ["std_msgs/Header", "builtin_interfaces/Time"],
     "geometry_msgs/PointStamped": ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Point"],
+    "std_msgs/Float64": [],
+    "tf2_msgs/TFMessage": [
+        "geometry_msgs/TransformStamped",
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/Transform",
+        "geometry_msgs/Vector3",
+        "geometry_msgs/Quaternion",
+    ],
 }
 
 
@@ -138,6 +164,8 @@ SCHEMAS: dict[str, str] = {
     "visualization_msgs/msg/MarkerArray": _schema_text("visualization_msgs/MarkerArray"),
     "sensor_msgs/msg/JointState": _schema_text("sensor_msgs/JointState"),
     "geometry_msgs/msg/PointStamped": _schema_text("geometry_msgs/PointStamped"),
+    "std_msgs/msg/Float64": _schema_text("std_msgs/Float64"),
+    "tf2_msgs/msg/TFMessage": _schema_text("tf2_msgs/TFMessage"),
 }
 
 _LINE_STRIP, _SPHERE = 4, 2
@@ -157,7 +185,61 @@ def topics_for(n_segments: int) -> dict[str, str]:
         "/tendons/command": "sensor_msgs/msg/JointState",
     }
     topics.update({f"/tip_sensor/seg{i}": "geometry_msgs/msg/PointStamped" for i in range(n_segments)})
+    topics["/clearance"] = "std_msgs/msg/Float64"
+    topics["/tip_error"] = "std_msgs/msg/Float64"
+    topics.update({f"/tendon_rate/{name}": "std_msgs/msg/Float64" for name in joint_names(n_segments)})
+    topics["/tf"] = "tf2_msgs/msg/TFMessage"
+    topics["/tf_static"] = "tf2_msgs/msg/TFMessage"
     return topics
+
+
+def joint_names(n_segments: int) -> list[str]:
+    """``seg{i}_tendon{j}`` for every tendon, base segment first."""
+    return [f"seg{i}_tendon{j}" for i in range(n_segments) for j in range(3)]
+
+
+def frame_names(n_segments: int) -> list[tuple[str, str]]:
+    """(parent, child) of each ``/tf`` transform: ``base`` -> ``seg0`` -> ``seg1`` -> ..."""
+    names = ["base"] + [f"seg{i}" for i in range(n_segments)]
+    return list(zip(names[:-1], names[1:]))
+
+
+def quaternions(rot: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) as (x, y, z, w), w >= 0, of rotation matrices (..., 3, 3)
+    (Shepperd's method: the largest of w, x, y, z is found first, so no branch divides by a
+    small number)."""
+    R = np.asarray(rot, dtype=np.float64)
+    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    cand = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], axis=-1)
+    k = np.argmax(cand, axis=-1)
+    s = 2.0 * np.sqrt(np.maximum(np.take_along_axis(cand, k[..., None], axis=-1)[..., 0], 1e-300))
+    d21, d02, d10 = R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]
+    s21, s02, s10 = R[..., 2, 1] + R[..., 1, 2], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 0] + R[..., 0, 1]
+    q = np.where(
+        (k == 0)[..., None], np.stack([d21 / s, d02 / s, d10 / s, s / 4], axis=-1),
+        np.where((k == 1)[..., None], np.stack([s / 4, s10 / s, s02 / s, d21 / s], axis=-1),
+                 np.where((k == 2)[..., None], np.stack([s10 / s, s / 4, s21 / s, d02 / s], axis=-1),
+                          np.stack([s02 / s, s21 / s, s / 4, d10 / s], axis=-1))))
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., 3:4] < 0, -q, q)
+
+
+def segment_frames(robot: Any, q: np.ndarray) -> np.ndarray:
+    """(F, N, 4, 4) transforms of ``/tf``: segment i's end frame relative to segment i-1's (the
+    base for i = 0), from ``robot.pose`` at sigma = 1..N for each of the F states ``q`` (F, 3N)."""
+    q = np.asarray(q, dtype=np.float64)
+    n = int(robot.n_segments)
+    sig = np.arange(1, n + 1, dtype=np.float64)
+    world = np.stack([np.asarray(robot.pose(qk, sig), dtype=np.float64).reshape(n, 4, 4) for qk in q]) \
+        if len(q) else np.zeros((0, n, 4, 4))
+    parent = np.concatenate([np.broadcast_to(np.eye(4), (len(q), 1, 4, 4)), world[:, :-1]], axis=1)
+    # inverse of a rigid transform: [R^T, -R^T p]
+    inv = np.zeros_like(parent)
+    rt = np.swapaxes(parent[..., :3, :3], -1, -2)
+    inv[..., :3, :3] = rt
+    inv[..., :3, 3] = -np.einsum("...ij,...j->...i", rt, parent[..., :3, 3])
+    inv[..., 3, 3] = 1.0
+    return inv @ world
 
 
 def _rgba(c: str, alpha: float = 1.0) -> dict[str, float]:
@@ -210,7 +292,13 @@ def write_mcap(result: AnyResult, path: str | Path, every: int = 1) -> dict[str,
     stamps = np.round(t[sel] * 1e9).astype(np.int64)
     tol = goal_tolerance(result)
 
-    names = [f"seg{i}_tendon{j}" for i in range(n) for j in range(3)]
+    names = joint_names(n)
+    clearance = np.asarray(result.clearance, dtype=np.float64).reshape(-1)[sel]
+    tip_error = np.asarray(result.tip_error, dtype=np.float64).reshape(-1)[sel]
+    rel = segment_frames(robot, q_true)
+    rel_t = rel[..., :3, 3]
+    rel_q = quaternions(rel[..., :3, :3])
+    links = frame_names(n)
     seg_col = [_rgba(c) for c in segment_colors(n)]
     est_col = _rgba("#222222", 0.9)
     sph_col = _rgba("#303030", 0.55)
@@ -223,10 +311,17 @@ def write_mcap(result: AnyResult, path: str | Path, every: int = 1) -> dict[str,
         schemas = {name: writer.register_msgdef(name, text) for name, text in SCHEMAS.items()}
         ma, js, ps = (schemas["visualization_msgs/msg/MarkerArray"], schemas["sensor_msgs/msg/JointState"],
                       schemas["geometry_msgs/msg/PointStamped"])
+        f64, tf = schemas["std_msgs/msg/Float64"], schemas["tf2_msgs/msg/TFMessage"]
 
         def put(topic: str, schema: Any, msg: dict, ns: int, seq: int) -> None:
             writer.write_message(topic, schema, msg, log_time=ns, publish_time=ns, sequence=seq)
             counts[topic] += 1
+
+        t0 = int(stamps[0]) if len(stamps) else 0
+        static = {"header": {"stamp": {"sec": t0 // 1_000_000_000, "nanosec": t0 % 1_000_000_000}, "frame_id": "world"},
+                  "child_frame_id": "base",
+                  "transform": {"translation": {"x": 0.0, "y": 0.0, "z": 0.0}, "rotation": _IDENTITY_POSE["orientation"]}}
+        put("/tf_static", tf, {"transforms": [static]}, t0, 0)
 
         for f_i, ns in enumerate(stamps.tolist()):
             header = {"stamp": {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}, "frame_id": "world"}
@@ -268,6 +363,19 @@ def write_mcap(result: AnyResult, path: str | Path, every: int = 1) -> dict[str,
             for i in np.flatnonzero(meas_ok[f_i]).tolist():
                 x, y, z = meas[f_i, i].tolist()
                 put(f"/tip_sensor/seg{i}", ps, {"header": header, "point": {"x": x, "y": y, "z": z}}, ns, f_i)
+            if np.isfinite(clearance[f_i]):
+                put("/clearance", f64, {"data": float(clearance[f_i])}, ns, f_i)
+            if np.isfinite(tip_error[f_i]):
+                put("/tip_error", f64, {"data": float(tip_error[f_i])}, ns, f_i)
+            for name, rate in zip(names, u[f_i].tolist()):
+                put(f"/tendon_rate/{name}", f64, {"data": rate}, ns, f_i)
+            transforms = []
+            for i, (parent, child) in enumerate(links):
+                (tx, ty, tz), (qx, qy, qz, qw) = rel_t[f_i, i].tolist(), rel_q[f_i, i].tolist()
+                transforms.append({"header": dict(header, frame_id=parent), "child_frame_id": child,
+                                   "transform": {"translation": {"x": tx, "y": ty, "z": tz},
+                                                 "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}})
+            put("/tf", tf, {"transforms": transforms}, ns, f_i)
         sc = getattr(result, "scenario", None)
         writer.add_metadata("continuum_nav", {
             "scenario": str(getattr(sc, "name", "") if sc is not None else ""),
@@ -285,6 +393,7 @@ def read_mcap_summary(path: str | Path) -> dict[str, Any]:
     Returns:
         ``{"counts": topic -> message count, "schemas": topic -> schema name,
         "first": topic -> first decoded message (a SimpleNamespace tree),
+        "tf": child frame -> parent frame (first ``/tf`` and ``/tf_static`` messages),
         "start_time"/"end_time": log times [ns], "profile": the header profile}``.
     """
     from mcap.reader import make_reader
@@ -306,8 +415,11 @@ def read_mcap_summary(path: str | Path) -> dict[str, Any]:
                 first[ch.topic] = decoded
                 break
         stats = summary.statistics if summary else None
+        tree = {tr.child_frame_id: tr.header.frame_id
+                for topic in ("/tf_static", "/tf") if topic in first for tr in first[topic].transforms}
         return {
             "counts": counts,
+            "tf": tree,
             "schemas": {ch.topic: schemas[ch.schema_id].name for ch in channels.values() if ch.schema_id in schemas},
             "first": first,
             "start_time": stats.message_start_time if stats else None,
