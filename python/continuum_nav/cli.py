@@ -226,6 +226,11 @@ class _Reporter:
         from rich.table import Table
 
         m = dict(result.metrics)
+        if "held" not in m and "reached" in m and "final_tip_error" in m:
+            # the benchmark's definition (bench/runner.py): reached, and the tip still within the
+            # goal tolerance at the end of the run
+            tol = float(getattr(result.scenario, "goal_tolerance", 5e-3))
+            m["held"] = bool(m["reached"]) and float(m["final_tip_error"]) < tol
         from rich.text import Text
 
         self.out.print(Text.assemble((label, "bold"), f": method {result.method}, seed {result.seed}"), soft_wrap=True)
