@@ -166,8 +166,8 @@ def _frames(result: AnyResult, idx: np.ndarray, height: float, dpi: float, even:
     box_w = height * float(np.clip(max(hi[0] - lo[0], hi[1] - lo[1]) / (hi[2] - lo[2]), 0.7, 1.2))
     legend_w = 1.9
     fig = new_figure((box_w + legend_w, height), dpi=dpi)
-    canvas = fig.canvas
-    ax = fig.add_axes((0.0, 0.0, box_w / (box_w + legend_w), 0.93), projection="3d")
+    canvas: Any = fig.canvas
+    ax: Any = fig.add_axes((0.0, 0.0, box_w / (box_w + legend_w), 0.93), projection="3d")
     set_box_3d(ax, lo, hi, zoom=0.95)
     ax.tick_params(labelsize=7, pad=0)
     fig.suptitle(run_title(result), fontsize=10, x=box_w / (box_w + legend_w) / 2 + 0.02)

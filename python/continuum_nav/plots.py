@@ -48,8 +48,8 @@ __all__ = [
 _TRUE_RED = "#d62728"
 _EST_BLUE = "#1f77b4"
 #: The goal marker: a gold star edged in black, a colour no segment palette uses at this shape.
-_GOAL_STYLE = {"marker": "*", "color": "#ffbf00", "markeredgecolor": "k", "markeredgewidth": 0.8}
-_TIP_PATH_STYLE = {"color": "#7f3f98", "lw": 1.0, "ls": (0, (4, 1.5))}
+_GOAL_STYLE: dict[str, Any] = {"marker": "*", "color": "#ffbf00", "markeredgecolor": "k", "markeredgewidth": 0.8}
+_TIP_PATH_STYLE: dict[str, Any] = {"color": "#7f3f98", "lw": 1.0, "ls": (0, (4, 1.5))}
 
 
 # --------------------------------------------------------------------------------------------

@@ -234,7 +234,7 @@ def rates_figure(summary: Sequence[dict[str, Any]]) -> Any:
             for xi, f in zip(xs, families):
                 rec = next((r for r in recs if r["family"] == f and variant(r) == v), None)
                 val = rec.get(key) if rec else None
-                if val is None:
+                if rec is None or val is None:
                     ax.text(xi, 1.0, "n/a", rotation=90, ha="center", va="bottom", fontsize=6.5, color="0.4")
                 elif val < 5.0:  # a bar too short to see: its count, k/n
                     ax.text(xi, val + 1.0, f"{rec[count]}/{rec['n'] - rec.get('errors', 0)}", rotation=90,
