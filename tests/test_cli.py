@@ -151,7 +151,7 @@ def test_run_whose_writer_fails_leaves_no_out_dir(short_file, tmp_path, monkeypa
     assert not out.exists() and list(tmp_path.iterdir()) == [short_file]
 
 
-def test_run_animate_picks_mp4_only_with_ffmpeg_and_passes_fps_and_speed(short_file, tmp_path, monkeypatch):
+def test_run_animate_picks_mp4_only_with_ffmpeg_and_passes_fps_and_speed(short_file, short_builtins, tmp_path, monkeypatch):
     calls = []
 
     def fake_animate(result, path, **kw):
@@ -179,6 +179,11 @@ def test_run_animate_picks_mp4_only_with_ffmpeg_and_passes_fps_and_speed(short_f
     assert res.exit_code == 0 and calls == [("animation.gif", {"fps": None, "speed": 1.0})]
     for bad in (["--fps", "0"], ["--speed", "-1"], ["--format", "avi"]):
         assert bad[0] in _single_error_line(invoke("run", str(short_file), "--animate", *bad, "--out", str(tmp_path / "e")))
+        assert bad[0] in _single_error_line(invoke("demo", *bad, "--out", str(tmp_path / "e")))
+    calls.clear()
+    res = invoke("demo", "--out", str(tmp_path / "f"), "--format", "gif", "--speed", "3", "--quiet")
+    assert res.exit_code == 0, res.stderr
+    assert calls == [("animation.gif", {"fps": None, "speed": 3.0})] * len(DEMO_SCENARIOS)
 
 
 def test_demo_runs_the_magnetic_paper_scenarios(short_builtins, tmp_path):
@@ -188,7 +193,7 @@ def test_demo_runs_the_magnetic_paper_scenarios(short_builtins, tmp_path):
     for name in DEMO_SCENARIOS:
         d = tmp_path / "demo" / name
         anim = "animation.mp4" if animation.choose_format("auto") == "mp4" else "animation.gif"
-        assert (d / anim).is_file() and (d / "run.mcap").is_file() and (d / "snapshots.png").is_file()
+        assert (d / anim).is_file() and not (d / ("animation.gif" if anim.endswith("mp4") else "animation.mp4")).exists() and (d / "run.mcap").is_file() and (d / "snapshots.png").is_file()
         assert str(d) in res.stdout
         assert json.loads((d / "metrics.json").read_text())["ticks"] > 0
 

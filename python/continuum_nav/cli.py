@@ -10,7 +10,7 @@ Commands:
     (:mod:`continuum_nav.overrides`), and write its outputs
     (:func:`continuum_nav.outputs.write_run`) into DIR, by default
     ``./continuum-nav-out/<scenario name>[-<method>]``.
-``continuum-nav demo [--out DIR] [--quiet]``
+``continuum-nav demo [--out DIR] [--format auto|gif|mp4] [--fps F] [--speed S] [--quiet]``
     the chapter's magnetic-field scenarios (``paper-fig11-10``, ``paper-fig11-11``), end to end
     with animations, into ``DIR/<name>`` (default ``./continuum-nav-out/<name>``).
 ``continuum-nav validate FILE|NAME|CASE``
@@ -382,15 +382,20 @@ def _animation_options(fmt: str, fps: Optional[float], speed: float) -> dict[str
 @app.command("demo")
 def demo_command(
     out: Optional[Path] = typer.Option(None, "--out", "-o", metavar="DIR", help="Parent folder (default: ./continuum-nav-out)."),
+    anim_format: str = typer.Option("auto", "--format", metavar="auto|gif|mp4",
+                                    help="Animation format: auto (MP4 when ffmpeg is found, else GIF), gif or mp4."),
+    fps: Optional[float] = typer.Option(None, "--fps", metavar="F", help="Animation frames per second (default: 10 for GIF, 25 for MP4)."),
+    speed: float = typer.Option(1.0, "--speed", metavar="S", help="Animation playback speed: run seconds per second (1 = real time)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:
     """Run the chapter's magnetic-field scenarios (Figs 11.10, 11.11) end to end, with animations."""
     with errors():
         rep = _Reporter(quiet)
         parent = out if out is not None else DEFAULT_OUT
+        anim = _animation_options(anim_format, fps, speed)
         for name in DEMO_SCENARIOS:
             sc, label = load_scenario(name)
-            _run_one(sc, label, None, None, parent / name, True, True, rep)
+            _run_one(sc, label, None, None, parent / name, True, True, rep, anim)
 
 
 @app.command("validate")
