@@ -234,14 +234,13 @@ def test_validate_prints_warnings_and_exits_0(tmp_path):
 # ------------------------------------------------------------------------------ help text
 
 
-@pytest.mark.parametrize("command", ["run", "demo", "validate", "bench", "list"])
+@pytest.mark.parametrize("command", ["run", "demo", "validate", "bench", "list", "view", "ros sim", "ros navigator"])
 def test_help_keeps_brackets_and_shows_no_type_metavars_for_flags(command):
-    res = runner.invoke(app, [command, "--help"], env={"COLUMNS": "200"})
+    res = runner.invoke(app, [*command.split(), "--help"], env={"COLUMNS": "200"})
     assert res.exit_code == 0, res.stderr
     assert "<bool>" not in res.stdout
-    for line in res.stdout.splitlines():  # an option line shows a real metavar, never a type
-        if line.lstrip().startswith("-"):
-            assert not re.search(r"<(str|int range|path|list\[str\])>", line), line
+    # no line (option or argument) shows a Python type where a name belongs
+    assert not re.search(r"<(str|int|float|path|int range|float range|list\[str\])>", res.stdout), res.stdout
     if command == "demo":
         assert "Parent folder (default: ./continuum-nav-out)." in res.stdout
     if command == "bench":

@@ -64,9 +64,29 @@ DEMO_SCENARIOS = ("paper-fig11-10", "paper-fig11-11")
 METHODS = tuple(_core.METHODS)
 
 
+def _plain_argument_names(cmd: Any) -> Any:
+    """Help shows names, not Python types, in ``cmd`` and its subcommands: an argument by its
+    metavar alone (``NAME|FILE|CASE``, not ``NAME|FILE|CASE <str>``, which newer typer versions
+    print), an option without a metavar by its upper-case name (``--port PORT``, not ``--port
+    <int>``)."""
+    for p in getattr(cmd, "params", ()):
+        kind = getattr(p, "param_type_name", "")
+        if kind == "argument" and p.metavar and hasattr(p, "display_type_rich"):
+            p.display_type_rich = lambda ctx: None
+        elif (kind == "option" and p.metavar is None and not getattr(p, "is_flag", False)
+              and not getattr(p, "count", False) and p.name):
+            p.metavar = p.name.upper()
+    for sub in (getattr(cmd, "commands", None) or {}).values():
+        _plain_argument_names(sub)
+    return cmd
+
+
 class _OneLineErrors(TyperGroup):
     """A group whose usage errors (unknown option, missing argument, bad value) are printed as a
     single ``continuum-nav: error: ...`` line on stderr, exit status 2."""
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        return _plain_argument_names(super().get_command(ctx, cmd_name))
 
     def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
              complete_var: str | None = None, standalone_mode: bool = True,
