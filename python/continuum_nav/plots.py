@@ -287,7 +287,7 @@ def snapshot_figure(
     rows = max(1, int(np.ceil(m / cols)))
     # a tall, thin scene gets narrower columns (less white between the panels)
     width = 4.6 * float(np.clip(max(hi[0] - lo[0], hi[1] - lo[1]) / (hi[2] - lo[2]), 0.7, 1.0))
-    fig = new_figure((width * cols, (min(4.6, 1.2 * width) + 0.5) * rows + 0.7))
+    fig = new_figure((width * cols, (min(4.6, 1.05 * width) + 0.5) * rows + 0.7))
     for j, k in enumerate(idx):
         ax = fig.add_subplot(rows, cols, j + 1, projection="3d")
         draw_scene(ax, result, int(k), bt[j], be[j], colors)

@@ -40,7 +40,7 @@ pub fn rate_box(robot: &Robot, q: &[f64], dt: f64) -> Vec<(f64, f64)> {
     rate_box_within(robot, q, dt, 0.0)
 }
 
-/// [`rate_box`] with the deviation limits pulled in by `band` [m]: for commands planned on an
+/// [`rate_box`] with the deviation limits pulled in by `band` \[m\]: for commands planned on an
 /// estimate, so that a tendon the estimate puts just short of its limit (and the true robot at
 /// it) is not counted on to move further.
 pub fn rate_box_within(robot: &Robot, q: &[f64], dt: f64, band: f64) -> Vec<(f64, f64)> {

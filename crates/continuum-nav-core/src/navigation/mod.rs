@@ -20,7 +20,7 @@ use crate::kinematics::Robot;
 use crate::obstacles::{closest_contacts, Contact, Obstacles};
 
 /// Band at the tendon deviation limits that the guarded navigator's safety filter does not plan
-/// into [m] (about ten times the estimate's tendon error at 1 mm sensor noise).
+/// into \[m\] (about ten times the estimate's tendon error at 1 mm sensor noise).
 pub const LIMIT_BAND: f64 = 2e-4;
 
 /// What one command did, for logging and tests.
