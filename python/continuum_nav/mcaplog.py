@@ -1,7 +1,8 @@
 """MCAP recording of a run with ROS 2 messages (CDR), for Foxglove Studio, ``ros2 bag`` and the
 ``mcap`` tools.
 
-Topics (all in ``frame_id = "world"``, the design's world frame: base of segment 1, z up):
+Topics (headers in ``frame_id = "world"``, the design's world frame: base of segment 1, z up;
+the ``/tf`` transforms name their parent frame):
 
 ==========================  ==================================  ==========================================
 topic                       type                                content
@@ -26,8 +27,8 @@ topic                       type                                content
 ``/clearance``              std_msgs/msg/Float64                body clearance [m] (true state); ticks
                                                                 without an obstacle (inf) are skipped
 ``/tip_error``              std_msgs/msg/Float64                distance of the true tip to the goal [m]
-``/tendon_rate/seg{i}_      std_msgs/msg/Float64                commanded rate of one tendon [m/s]
-tendon{j}``
+``/tendon_rate/<joint>``    std_msgs/msg/Float64                commanded rate of one tendon [m/s]
+                                                                (``<joint>`` = ``seg{i}_tendon{j}``)
 ``/tf``                     tf2_msgs/msg/TFMessage              the true segment end frames: ``base`` ->
                                                                 ``seg0`` -> ``seg1`` -> ... (each frame
                                                                 relative to the previous one; z along the
@@ -40,7 +41,8 @@ The Float64 topics are single numbers, what Foxglove's Plot panel graphs directl
 ends, one call per written tick: the bindings have no call over many states for poses).
 Joint names are ``seg{i}_tendon{j}`` (0-based). Log, publish and header times are the run's
 ``t`` in nanoseconds (a run starts at t = 0, i.e. the Unix epoch). With ``every = k`` only ticks
-0, k, 2k, ... are written: ``ceil(T / k)`` messages per topic (fewer for the tip sensors).
+0, k, 2k, ... are written: ``ceil(T / k)`` messages per topic (fewer for the tip sensors and
+``/clearance``; one on ``/tf_static``).
 """
 
 from __future__ import annotations
