@@ -161,6 +161,8 @@ def test_run_animate_picks_mp4_only_with_ffmpeg_and_passes_fps_and_speed(short_f
 
     monkeypatch.setattr(animation, "animate", fake_animate)
     monkeypatch.setattr(animation, "ffmpeg_exe", lambda: None)
+    for name in ("snapshot_figure", "clearance_figure", "estimation_figure"):  # not under test here: quick
+        monkeypatch.setattr(plots, name, lambda result, path=None: path.write_bytes(b"png"))
     res = invoke("run", str(short_file), "--out", str(tmp_path / "a"), "--animate", "--fps", "12.5", "--speed", "2",
                  "--quiet", "--no-mcap")
     assert res.exit_code == 0, res.stderr
