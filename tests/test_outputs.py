@@ -385,6 +385,15 @@ def test_animation_format_selection(monkeypatch, result, tmp_path):
     assert "video" not in outputs.planned_outputs(animate=True) and "animation" in outputs.planned_outputs(animate=True)
 
 
+def test_a_failing_ffmpeg_is_one_clear_error(result, tmp_path, monkeypatch):
+    fake = tmp_path / "ffmpeg"
+    fake.write_text("#!/bin/sh\necho 'Unknown encoder libx264' >&2\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(animation, "ffmpeg_exe", lambda: str(fake))
+    with pytest.raises(RuntimeError, match=r"ffmpeg failed writing .*a\.mp4 \(Unknown encoder libx264\)"):
+        animation.animate(result, tmp_path / "a.mp4", fps=5)
+
+
 @pytest.mark.skipif(animation.ffmpeg_exe() is None, reason="no ffmpeg (install the [video] extra: imageio-ffmpeg)")
 def test_mp4_encodes_real_time_frames(result, tmp_path):
     n = animation.animate(result, tmp_path / "a.mp4", fps=20)

@@ -250,16 +250,24 @@ def _write_mp4(frames: Iterator[np.ndarray], path: Path, fps: float, exe: str, c
            "-r", f"{fps:.6g}", "-i", "-", "-an", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-crf", str(crf),
            "-preset", "medium", "-movflags", "+faststart", str(path)]
     proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    assert proc.stdin is not None
+    assert proc.stdin is not None and proc.stderr is not None
     count = 0
     try:
         for rgb in _chain(first, frames):
             proc.stdin.write(rgb.tobytes())
             count += 1
-        proc.stdin.close()
-    except BrokenPipeError:
+    except BrokenPipeError:  # ffmpeg stopped early: its exit status and message say why
         pass
-    err = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
+    except BaseException:  # a frame failed to render: stop ffmpeg, then re-raise
+        proc.kill()
+        proc.wait()
+        raise
+    finally:
+        try:
+            proc.stdin.close()
+        except BrokenPipeError:
+            pass
+    err = proc.stderr.read().decode(errors="replace")
     if proc.wait() != 0:
         line = next((ln for ln in err.splitlines() if ln.strip()), "no message")
         raise RuntimeError(f"ffmpeg failed writing {path} ({line.strip()})")
