@@ -234,14 +234,13 @@ def test_validate_prints_warnings_and_exits_0(tmp_path):
 # ------------------------------------------------------------------------------ help text
 
 
-@pytest.mark.parametrize("command", ["run", "demo", "validate", "bench", "list"])
+@pytest.mark.parametrize("command", ["run", "demo", "validate", "bench", "list", "view", "ros sim", "ros navigator"])
 def test_help_keeps_brackets_and_shows_no_type_metavars_for_flags(command):
-    res = runner.invoke(app, [command, "--help"], env={"COLUMNS": "200"})
+    res = runner.invoke(app, [*command.split(), "--help"], env={"COLUMNS": "200"})
     assert res.exit_code == 0, res.stderr
     assert "<bool>" not in res.stdout
-    for line in res.stdout.splitlines():  # an option line shows a real metavar, never a type
-        if line.lstrip().startswith("-"):
-            assert not re.search(r"<(str|int range|path|list\[str\])>", line), line
+    # no line (option or argument) shows a Python type where a name belongs
+    assert not re.search(r"<(str|int|float|path|int range|float range|list\[str\])>", res.stdout), res.stdout
     if command == "demo":
         assert "Parent folder (default: ./continuum-nav-out)." in res.stdout
     if command == "bench":
@@ -258,3 +257,27 @@ def test_summary_prints_held_next_to_reached(capsys):
     rows = [ln.split()[0:2] for ln in out]
     i = rows.index(["reached", "goal"])
     assert rows[i + 1] == ["held", "goal"] and out[i + 1].split()[-1] == "no"
+
+
+def test_summary_derives_held_for_a_real_run(capsys):
+    """A run's metrics have no 'held' key: the summary derives it as the benchmark does (reached,
+    and the final tip error below the goal tolerance)."""
+    d = cn.scenarios.get("paper-fig11-10").to_dict()
+    d["duration"] = 3.0
+    result = cn.simulate(cn.Scenario.from_dict(d))
+    assert "held" not in result.metrics
+    cli._Reporter(quiet=False).summary(result, "x", {}, cli.DEFAULT_OUT)
+    out = capsys.readouterr().out.splitlines()
+    row = next(ln for ln in out if ln.startswith("held goal"))
+    m = result.metrics
+    want = bool(m["reached"]) and m["final_tip_error"] < result.scenario.goal_tolerance
+    assert row.split()[-1] == ("yes" if want else "no")
+
+    class Drifted:  # reached, then drifted out of the 5 mm tolerance
+        method, seed, scenario = "magnetic", 0, None
+        metrics = {"reached": True, "final_tip_error": 0.0095, "collided": False}
+
+    cli._Reporter(quiet=False).summary(Drifted(), "x", {}, cli.DEFAULT_OUT)
+    out = capsys.readouterr().out.splitlines()
+    assert next(ln for ln in out if ln.startswith("held goal")).split()[-1] == "no"
+    assert next(ln for ln in out if ln.startswith("reached goal")).split()[-1] == "yes"

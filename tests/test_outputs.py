@@ -129,6 +129,12 @@ def test_mcap_round_trips_with_topics_and_counts(result, tmp_path, every):
     present = np.all(np.isfinite(result.measurements[sel]), axis=2)  # (len(sel), N)
     expected = {topic: per_tick for topic in main_topics}
     expected.update({f"/tip_sensor/seg{i}": int(present[:, i].sum()) for i in range(n)})
+    expected["/clearance"] = int(np.isfinite(result.clearance[sel]).sum())
+    expected["/tip_error"] = per_tick
+    expected.update({f"/tendon_rate/seg{i}_tendon{j}": per_tick for i in range(n) for j in range(3)})
+    expected["/tf"] = per_tick
+    expected["/tf_static"] = 1
+    assert set(expected) == set(mcaplog.topics_for(n))
     assert counts == expected
     assert any(v < per_tick for k, v in expected.items() if k.startswith("/tip_sensor"))
 
@@ -138,6 +144,10 @@ def test_mcap_round_trips_with_topics_and_counts(result, tmp_path, every):
     assert summary["schemas"]["/backbone/true"] == "visualization_msgs/msg/MarkerArray"
     assert summary["schemas"]["/tendons/command"] == "sensor_msgs/msg/JointState"
     assert summary["schemas"]["/tip_sensor/seg0"] == "geometry_msgs/msg/PointStamped"
+    assert summary["schemas"]["/clearance"] == "std_msgs/msg/Float64"
+    assert summary["schemas"]["/tendon_rate/seg1_tendon2"] == "std_msgs/msg/Float64"
+    assert summary["schemas"]["/tf"] == "tf2_msgs/msg/TFMessage"
+    assert summary["tf"] == {"base": "world", "seg0": "base"} | {f"seg{i}": f"seg{i - 1}" for i in range(1, n)}
     assert summary["start_time"] == 0
     assert summary["end_time"] == round(result.t[sel[-1]] * 1e9)
 
@@ -165,6 +175,56 @@ def test_mcap_round_trips_with_topics_and_counts(result, tmp_path, every):
     p0 = first["/tip_sensor/seg0"]
     np.testing.assert_allclose([p0.point.x, p0.point.y, p0.point.z], result.measurements[k0, 0])
     assert p0.header.stamp.sec * 10**9 + p0.header.stamp.nanosec == round(result.t[k0] * 1e9)
+    assert first["/clearance"].data == result.clearance[0] and first["/tip_error"].data == result.tip_error[0]
+    assert first["/tendon_rate/seg1_tendon2"].data == result.commands[0, 5]
+
+
+def test_mcap_scalar_topics_and_tf_over_time(result, tmp_path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from scipy.spatial.transform import Rotation
+
+    path = tmp_path / "run.mcap"
+    mcaplog.write_mcap(result, path, every=7)
+    sel = np.arange(0, result.n_ticks, 7)
+    got: dict[str, list] = {}
+    with open(path, "rb") as f:
+        for _, ch, msg, dec in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=["/clearance", "/tip_error", "/tendon_rate/seg0_tendon1", "/tf"]):
+            got.setdefault(ch.topic, []).append((msg.log_time, dec))
+    stamps = [round(t * 1e9) for t in result.t[sel]]
+    assert [ns for ns, _ in got["/tip_error"]] == stamps
+    np.testing.assert_array_equal([m.data for _, m in got["/tip_error"]], result.tip_error[sel])
+    np.testing.assert_array_equal([m.data for _, m in got["/clearance"]], result.clearance[sel])
+    np.testing.assert_array_equal([m.data for _, m in got["/tendon_rate/seg0_tendon1"]], result.commands[sel, 1])
+
+    # chaining base -> seg0 -> ... gives the segment tips (robot.tips) with z along the backbone
+    # tangent (robot.tangent), independent kinematics calls; the quaternions match scipy's
+    robot, n = result.robot, result.robot.n_segments
+    for (ns, msg), k in zip(got["/tf"], sel):
+        T = np.eye(4)
+        for i, tr in enumerate(msg.transforms):
+            assert (tr.header.frame_id, tr.child_frame_id) == mcaplog.frame_names(n)[i]
+            q = [tr.transform.rotation.x, tr.transform.rotation.y, tr.transform.rotation.z, tr.transform.rotation.w]
+            step = np.eye(4)
+            step[:3, :3] = Rotation.from_quat(q).as_matrix()
+            step[:3, 3] = [tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z]
+            T = T @ step
+            np.testing.assert_allclose(T[:3, 3], robot.tips(result.q_true[k])[i], atol=1e-12)
+            np.testing.assert_allclose(T[:3, 2], robot.tangent(result.q_true[k], float(i + 1)), atol=1e-9)
+
+
+def test_quaternions_match_scipy():
+    from scipy.spatial.transform import Rotation
+
+    rots = Rotation.random(500, random_state=1)
+    extra = Rotation.from_rotvec([[np.pi, 0, 0], [0, np.pi, 0], [0, 0, np.pi], [0, 0, 0], [1e-9, 0, 0]])
+    mats = np.concatenate([rots.as_matrix(), extra.as_matrix()])
+    want = Rotation.from_matrix(mats).as_quat()
+    want = np.where(want[:, 3:4] < 0, -want, want)
+    got = mcaplog.quaternions(mats)
+    # q and -q are the same rotation (w = 0 cases): compare up to sign
+    assert np.all(np.minimum(np.abs(got - want).max(axis=1), np.abs(got + want).max(axis=1)) < 1e-12)
 
 
 def test_mcap_schema_text_is_the_concatenated_ros2_format():
@@ -191,12 +251,159 @@ def test_figures_draw_and_save(result, tmp_path):
             assert im.format == "PNG" and im.size[0] > 200
 
 
-def test_animation_frame_count(result, tmp_path):
-    n = animation.animate(result, tmp_path / "a.gif", fps=10, max_frames=12)
-    assert n == 12
+def _fake_run(T: int = 101, dt: float = 0.01, kmin: int = 37, jump: int = 60, ttg: float | None = 0.8):
+    """A result-shaped stand-in with known events: the clearance minimum at tick ``kmin``, the goal
+    jumping 5 cm at tick ``jump``, the goal reached at ``ttg`` [s]."""
+    from types import SimpleNamespace
+
+    t = np.arange(T) * dt
+    clearance = 0.02 + np.abs(np.arange(T) - kmin) * 1e-4
+    goals = np.tile([0.05, 0.0, 0.25], (T, 1))
+    if jump is not None:
+        goals[jump:] = [0.0, 0.05, 0.25]
+    return SimpleNamespace(t=t, clearance=clearance, goals=goals, scenario=None,
+                           metrics={"time_to_goal": ttg})
+
+
+def test_snapshot_instants_come_from_the_events():
+    events = plots.snapshot_events(_fake_run())
+    assert [k for k, _ in events] == [0, 37, 60, 80, 100]
+    labels = dict(events)
+    assert labels[0] == "start" and labels[100] == "end" and labels[60] == "goal switch"
+    assert labels[37] == "closest approach (20.0 mm)" and labels[80] == "goal reached"
+    # events closer than 1.5 % of the run merge into one panel, labels joined
+    merged = plots.snapshot_events(_fake_run(kmin=60))
+    assert merged == [(0, "start"), (60, "closest approach (20.0 mm), goal switch"), (80, "goal reached"), (100, "end")]
+    near = plots.snapshot_events(_fake_run(kmin=61))  # 1 tick = 1 % of the run apart: merged too
+    assert [k for k, _ in near] == [0, 61, 80, 100]
+    # no obstacles, no switch, never reached: start and end topped up to 4 with the middles of gaps
+    bare = _fake_run(jump=None, ttg=None)
+    bare.clearance = np.full(101, np.inf)
+    ticks = [k for k, _ in plots.snapshot_events(bare)]
+    assert ticks == [0, 25, 50, 100]
+    assert plots.snapshot_events(_fake_run(), max_instants=3) == [(0, "start"), (37, "closest approach (20.0 mm)"),
+                                                                 (100, "end")]
+
+
+def test_snapshot_figure_titles_name_the_events(result):
+    fig = plots.snapshot_figure(result)
+    titles = [ax.get_title() for ax in fig.axes if ax.name == "3d"]
+    kmin = int(np.argmin(result.clearance))
+    assert any(f"t = {result.t[kmin]:.2f} s\nclosest approach" in s for s in titles), titles
+    assert titles[0].endswith("start") and titles[-1].endswith("end")
+
+
+def test_scene_legend_styles_are_distinct():
+    handles = plots.scene_legend_handles(plots.segment_colors(3))
+    styles = [(h.get_color(), h.get_linestyle(), h.get_marker(), h.get_markerfacecolor()) for h in handles]
+    assert len(set(styles)) == len(styles)
+    goal = next(h for h in handles if h.get_label() == "goal")
+    assert goal.get_color() not in plots.segment_colors(3)
+
+
+def test_benchmark_bars_write_counts_on_zero_and_tiny_bars():
+    from continuum_nav.bench.summary import rates_figure
+
+    base = {"n": 200, "errors": 0}
+    summary = [
+        base | {"family": "wall", "method": "guarded", "successes": 200, "success_pct": 100.0, "collisions": 0, "collision_pct": 0.0},
+        base | {"family": "wall", "method": "none", "successes": 1, "success_pct": 0.5, "collisions": 120, "collision_pct": 60.0},
+    ]
+    fig = rates_figure(summary)
+    texts = sorted(t.get_text() for ax in fig.axes for t in ax.texts)
+    assert texts == ["0/200", "1/200"]
+    legend = fig.legends[0]
+    assert [t.get_text() for t in legend.get_texts()] == ["guarded", "none"]
+    # the legend is outside both panels: its box does not meet either axes box
+    fig.canvas.draw()
+    box = legend.get_window_extent()
+    assert all(not box.overlaps(ax.get_window_extent()) for ax in fig.axes)
+
+
+def test_animation_is_real_time_with_fps_and_speed(result, tmp_path):
+    duration = float(result.t[-1] - result.t[0])  # 0.99 s of run time
+    n = animation.animate(result, tmp_path / "a.gif", fps=10)
+    assert n == math.floor(duration / 0.1 + 1e-9) + 1
     with Image.open(tmp_path / "a.gif") as im:
-        assert im.format == "GIF" and im.n_frames == 12
+        assert im.format == "GIF" and im.n_frames == n
         assert im.info["duration"] == 100
+        # the frames span the run at playback speed 1: (n - 1) delays = the run's duration
+        assert abs((n - 1) * im.info["duration"] / 1000 - duration) < 0.1
+    n2 = animation.animate(result, tmp_path / "b.gif", fps=10, speed=2.0)
+    assert n2 == math.floor(duration / 0.2 + 1e-9) + 1
+    with Image.open(tmp_path / "b.gif") as im:
+        assert im.n_frames == n2 and im.info["duration"] == 100
+
+
+def test_frame_plan_real_time_rounding_and_cap():
+    t = np.arange(2501) * 0.01  # 25 s
+    idx, fps = animation.frame_plan(t, 10, 1.0, gif=True)
+    assert fps == 10 and len(idx) == 251 and np.array_equal(idx, np.arange(0, 2501, 10))
+    idx, fps = animation.frame_plan(t, 15, 1.0, gif=True)  # 6.67 cs -> 7 cs, frames follow the delay
+    assert fps == pytest.approx(100 / 7) and np.allclose(t[idx][1:] - t[idx][:-1], 0.07, atol=0.006)
+    idx, fps = animation.frame_plan(t, 25, 2.0)  # MP4: exact rate, 0.08 s of run per frame
+    assert fps == 25 and len(idx) == 313 and t[idx[-1]] == pytest.approx(24.96)
+    idx, fps = animation.frame_plan(t, 25, 1.0, max_frames=101, gif=True)  # capped: lower rate, same speed
+    assert len(idx) <= 101 and fps == 4 and (len(idx) - 1) / fps == pytest.approx(25.0)
+    assert np.all(np.diff(idx) > 0) and idx[0] == 0
+    for kw in ({"fps": 0}, {"fps": float("nan")}, {"speed": -1}, {"max_frames": 0}):
+        with pytest.raises(ValueError, match=next(iter(kw))):
+            animation.frame_plan(t, **({"fps": 10} | kw))
+
+
+def test_animation_frames_are_cropped_to_the_content(result, tmp_path):
+    animation.animate(result, tmp_path / "a.gif", fps=10, height=5.0, dpi=80)
+    with Image.open(tmp_path / "a.gif") as im:
+        w, h = im.size
+        rgb = np.asarray(im.convert("RGB"))
+    assert h < 5.0 * 80 and w < (5.0 * 1.2 + 1.9) * 80
+    ink = np.any(rgb < 235, axis=2)
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    # at most the 6 px pad (+1 for anti-aliasing) of white on every side
+    assert rows[0] <= 7 and h - 1 - rows[-1] <= 7 and cols[0] <= 7 and w - 1 - cols[-1] <= 7
+
+
+def test_animation_format_selection(monkeypatch, result, tmp_path):
+    assert animation.choose_format("auto", ffmpeg=None) == "gif"
+    assert animation.choose_format("auto", ffmpeg="/usr/bin/ffmpeg") == "mp4"
+    assert animation.choose_format("GIF", ffmpeg="/usr/bin/ffmpeg") == "gif"
+    assert animation.choose_format("mp4", ffmpeg="/usr/bin/ffmpeg") == "mp4"
+    with pytest.raises(ValueError, match="mp4 needs ffmpeg"):
+        animation.choose_format("mp4", ffmpeg=None)
+    with pytest.raises(ValueError, match="format: expected one of auto, gif, mp4"):
+        animation.choose_format("avi")
+    monkeypatch.setattr(animation.shutil, "which", lambda name: None)
+    monkeypatch.setitem(__import__("sys").modules, "imageio_ffmpeg", None)  # import fails
+    assert animation.ffmpeg_exe() is None and animation.choose_format() == "gif"
+    with pytest.raises(ValueError, match="mp4 needs ffmpeg"):
+        animation.animate(result, tmp_path / "a.mp4")
+    with pytest.raises(ValueError, match="path: expected a .gif or .mp4"):
+        animation.animate(result, tmp_path / "a.avi")
+    monkeypatch.setattr(animation.shutil, "which", lambda name: "/somewhere/ffmpeg")
+    assert animation.ffmpeg_exe() == "/somewhere/ffmpeg" and animation.choose_format() == "mp4"
+    assert outputs.planned_outputs(animate=True, animation_format="auto")[-2:] == ["video", "mcap"]
+    assert "video" not in outputs.planned_outputs(animate=True) and "animation" in outputs.planned_outputs(animate=True)
+
+
+def test_a_failing_ffmpeg_is_one_clear_error(result, tmp_path, monkeypatch):
+    fake = tmp_path / "ffmpeg"
+    fake.write_text("#!/bin/sh\necho 'Unknown encoder libx264' >&2\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(animation, "ffmpeg_exe", lambda: str(fake))
+    with pytest.raises(RuntimeError, match=r"ffmpeg failed writing .*a\.mp4 \(Unknown encoder libx264\)"):
+        animation.animate(result, tmp_path / "a.mp4", fps=5)
+
+
+@pytest.mark.skipif(animation.ffmpeg_exe() is None, reason="no ffmpeg (install the [video] extra: imageio-ffmpeg)")
+def test_mp4_encodes_real_time_frames(result, tmp_path):
+    n = animation.animate(result, tmp_path / "a.mp4", fps=20)
+    duration = float(result.t[-1] - result.t[0])
+    assert n == math.floor(duration * 20 + 1e-9) + 1
+    import imageio_ffmpeg
+
+    frames, secs = imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "a.mp4"))
+    assert frames == n and secs == pytest.approx(n / 20, abs=0.06)
+    assert (tmp_path / "a.mp4").read_bytes()[4:8] == b"ftyp"
 
 
 def test_frame_indices_spread_evenly():
@@ -211,10 +418,12 @@ def test_frame_indices_spread_evenly():
 def test_write_run_writes_everything_and_metrics_match_a_fresh_run(scenario, result, tmp_path):
     out = tmp_path / "runs" / "tiny"
     steps = []
-    files = outputs.write_run(result, out, animate=True, progress=lambda d, i, n: steps.append((i, n)))
-    assert set(files) == set(outputs.OUTPUT_FILES)
-    assert sorted(p.name for p in out.iterdir()) == sorted(outputs.OUTPUT_FILES.values())
-    assert all(files[k] == out.absolute() / v for k, v in outputs.OUTPUT_FILES.items())
+    files = outputs.write_run(result, out, animate=True, progress=lambda d, i, n: steps.append((i, n)),
+                              animation_options={"fps": 20})
+    expected = {k: v for k, v in outputs.OUTPUT_FILES.items() if k != "video"}  # GIF by default
+    assert set(files) == set(expected)
+    assert sorted(p.name for p in out.iterdir()) == sorted(expected.values())
+    assert all(files[k] == out.absolute() / v for k, v in expected.items())
     assert steps[-1] == (len(files), len(files))
     assert sorted(p.name for p in out.parent.iterdir()) == ["tiny"]  # no partial folders left
 
@@ -229,7 +438,7 @@ def test_write_run_writes_everything_and_metrics_match_a_fresh_run(scenario, res
     assert back.to_dict() == result.scenario.to_dict()
     assert len(trajectory.read_trajectory(out / "trajectory.parquet")["t"]) == result.n_ticks
     with Image.open(out / "animation.gif") as im:
-        assert im.n_frames == min(100, result.n_ticks)
+        assert im.n_frames == math.floor((result.t[-1] - result.t[0]) * 20 + 1e-9) + 1 and im.info["duration"] == 50
     assert mcaplog.read_mcap_summary(out / "run.mcap")["counts"]["/goal"] == result.n_ticks
 
 
@@ -240,7 +449,7 @@ def test_write_run_options_and_replacing_an_old_folder(result, tmp_path):
     files = outputs.write_run(result, out, animate=False, mcap=False)
     assert "animation" not in files and "mcap" not in files
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(v for k, v in outputs.OUTPUT_FILES.items() if k not in ("animation", "mcap"))
+    assert names == sorted(v for k, v in outputs.OUTPUT_FILES.items() if k not in ("animation", "video", "mcap"))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]
 
 

@@ -4,13 +4,13 @@ Commands:
 
 ``continuum-nav list``
     the built-in scenarios with their one-line descriptions.
-``continuum-nav run NAME|FILE|CASE [--method guarded|electric|magnetic|none] [--seed N] [--set KEY=VALUE ...] [--out DIR] [--animate] [--no-mcap] [--quiet]``
+``continuum-nav run NAME|FILE|CASE [--method guarded|electric|magnetic|none] [--seed N] [--set KEY=VALUE ...] [--out DIR] [--animate [--format auto|gif|mp4] [--fps F] [--speed S]] [--no-mcap] [--quiet]``
     simulate a built-in scenario (by name), a scenario file (.toml or .json) or a benchmark case
     (by id, ``<family>-<seed>-<index>``, regenerated), with scenario keys overridden by ``--set``
     (:mod:`continuum_nav.overrides`), and write its outputs
     (:func:`continuum_nav.outputs.write_run`) into DIR, by default
     ``./continuum-nav-out/<scenario name>[-<method>]``.
-``continuum-nav demo [--out DIR] [--quiet]``
+``continuum-nav demo [--out DIR] [--format auto|gif|mp4] [--fps F] [--speed S] [--quiet]``
     the chapter's magnetic-field scenarios (``paper-fig11-10``, ``paper-fig11-11``), end to end
     with animations, into ``DIR/<name>`` (default ``./continuum-nav-out/<name>``).
 ``continuum-nav validate FILE|NAME|CASE``
@@ -64,9 +64,29 @@ DEMO_SCENARIOS = ("paper-fig11-10", "paper-fig11-11")
 METHODS = tuple(_core.METHODS)
 
 
+def _plain_argument_names(cmd: Any) -> Any:
+    """Help shows names, not Python types, in ``cmd`` and its subcommands: an argument by its
+    metavar alone (``NAME|FILE|CASE``, not ``NAME|FILE|CASE <str>``, which newer typer versions
+    print), an option without a metavar by its upper-case name (``--port PORT``, not ``--port
+    <int>``)."""
+    for p in getattr(cmd, "params", ()):
+        kind = getattr(p, "param_type_name", "")
+        if kind == "argument" and p.metavar and hasattr(p, "display_type_rich"):
+            p.display_type_rich = lambda ctx: None
+        elif (kind == "option" and p.metavar is None and not getattr(p, "is_flag", False)
+              and not getattr(p, "count", False) and p.name):
+            p.metavar = p.name.upper()
+    for sub in (getattr(cmd, "commands", None) or {}).values():
+        _plain_argument_names(sub)
+    return cmd
+
+
 class _OneLineErrors(TyperGroup):
     """A group whose usage errors (unknown option, missing argument, bad value) are printed as a
     single ``continuum-nav: error: ...`` line on stderr, exit status 2."""
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        return _plain_argument_names(super().get_command(ctx, cmd_name))
 
     def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
              complete_var: str | None = None, standalone_mode: bool = True,
@@ -226,6 +246,11 @@ class _Reporter:
         from rich.table import Table
 
         m = dict(result.metrics)
+        if "held" not in m and "reached" in m and "final_tip_error" in m:
+            # the benchmark's definition (bench/runner.py): reached, and the tip still within the
+            # goal tolerance at the end of the run
+            tol = float(getattr(result.scenario, "goal_tolerance", 5e-3))
+            m["held"] = bool(m["reached"]) and float(m["final_tip_error"]) < tol
         from rich.text import Text
 
         self.out.print(Text.assemble((label, "bold"), f": method {result.method}, seed {result.seed}"), soft_wrap=True)
@@ -259,10 +284,15 @@ class _Steps:
 
 
 def _run_one(scenario: Any, label: str, method: Optional[str], seed: Optional[int], out_dir: Path,
-             animate: bool, mcap: bool, rep: _Reporter) -> None:
+             animate: bool, mcap: bool, rep: _Reporter, anim: Optional[dict[str, Any]] = None) -> None:
     from .outputs import planned_outputs, write_run
 
-    names = planned_outputs(animate=animate, mcap=mcap)
+    anim = dict(anim or {})
+    fmt = anim.pop("format", "auto")
+    try:
+        names = planned_outputs(animate=animate, mcap=mcap, animation_format=fmt)
+    except ValueError as e:
+        raise Fail(f"--{e}")
     with rep.progress(1 + len(names)) as steps:
         steps.start(f"simulating {label}")
         try:
@@ -278,7 +308,8 @@ def _run_one(scenario: Any, label: str, method: Optional[str], seed: Optional[in
             raise Fail(f"{label}: simulation failed: {one_line(str(e)) or type(e).__name__}", code=1)
         steps.advance()
         try:
-            files = write_run(result, out_dir, animate=animate, mcap=mcap, progress=steps)
+            files = write_run(result, out_dir, animate=animate, mcap=mcap, progress=steps,
+                              animation_format=fmt, animation_options=anim)
         except Exception as e:
             raise Fail(f"{out_dir}: writing the outputs failed ({type(e).__name__}: {one_line(str(e))}); "
                         "nothing was written there", code=1)
@@ -334,7 +365,11 @@ def run_command(
         help="Override a scenario key (dotted, e.g. navigator.gain=2 or goals[0].position=[0.05,0,0.25]); VALUE is JSON or a bare word; repeatable."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", metavar="DIR",
                                        help="Output folder (default: ./continuum-nav-out/NAME or NAME-METHOD)."),
-    animate: bool = typer.Option(False, "--animate", help="Also write animation.gif."),
+    animate: bool = typer.Option(False, "--animate", help="Also write an animation, real time by default: animation.mp4 when ffmpeg is found, else animation.gif (see --format)."),
+    anim_format: str = typer.Option("auto", "--format", metavar="auto|gif|mp4",
+                                    help="Animation format: auto (MP4 when ffmpeg is on PATH or imageio-ffmpeg is installed, else GIF), gif or mp4."),
+    fps: Optional[float] = typer.Option(None, "--fps", metavar="F", help="Animation frames per second (default: 10 for GIF, 25 for MP4)."),
+    speed: float = typer.Option(1.0, "--speed", metavar="S", help="Animation playback speed: run seconds per second (1 = real time)."),
     no_mcap: bool = typer.Option(False, "--no-mcap", help="Skip run.mcap."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:
@@ -352,21 +387,35 @@ def run_command(
         if out is None:
             base = sc.name or Path(scenario).stem
             out = DEFAULT_OUT / (_safe_name(base) + (f"-{m}" if m else ""))
-        _run_one(sc, label, m, seed, out, animate, not no_mcap, _Reporter(quiet))
+        anim = _animation_options(anim_format, fps, speed)
+        _run_one(sc, label, m, seed, out, animate, not no_mcap, _Reporter(quiet), anim)
+
+
+def _animation_options(fmt: str, fps: Optional[float], speed: float) -> dict[str, Any]:
+    if fps is not None and not (fps > 0 and fps < float("inf")):
+        raise Fail(f"--fps: expected a positive number, got {fps:g}")
+    if not (speed > 0 and speed < float("inf")):
+        raise Fail(f"--speed: expected a positive number, got {speed:g}")
+    return {"format": fmt, "fps": fps, "speed": speed}
 
 
 @app.command("demo")
 def demo_command(
     out: Optional[Path] = typer.Option(None, "--out", "-o", metavar="DIR", help="Parent folder (default: ./continuum-nav-out)."),
+    anim_format: str = typer.Option("auto", "--format", metavar="auto|gif|mp4",
+                                    help="Animation format: auto (MP4 when ffmpeg is found, else GIF), gif or mp4."),
+    fps: Optional[float] = typer.Option(None, "--fps", metavar="F", help="Animation frames per second (default: 10 for GIF, 25 for MP4)."),
+    speed: float = typer.Option(1.0, "--speed", metavar="S", help="Animation playback speed: run seconds per second (1 = real time)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:
     """Run the chapter's magnetic-field scenarios (Figs 11.10, 11.11) end to end, with animations."""
     with errors():
         rep = _Reporter(quiet)
         parent = out if out is not None else DEFAULT_OUT
+        anim = _animation_options(anim_format, fps, speed)
         for name in DEMO_SCENARIOS:
             sc, label = load_scenario(name)
-            _run_one(sc, label, None, None, parent / name, True, True, rep)
+            _run_one(sc, label, None, None, parent / name, True, True, rep, anim)
 
 
 @app.command("validate")
