@@ -142,6 +142,8 @@ def test_case_ids_round_trip_to_generated_cases():
     assert parse_case_id("head-on-0-0000") == ("head-on", 0, 0)
     assert parse_case_id("static-clutter-7-12") == ("static-clutter", 7, 12)
     assert parse_case_id("no-such-family-0-0000") is None
+    assert parse_case_id("segments-2-0-0001") == ("segments-2", 0, 1)  # a hard family, digits in its name
+    assert case_scenario("sweep-in-0-0003")["name"] == "sweep-in-0-0003"
     assert parse_case_id("paper-fig11-8") is None
     assert case_scenario("trap-3-0002") == make_case("trap", 3, 2).scenario
     with pytest.raises(ValueError, match="family"):

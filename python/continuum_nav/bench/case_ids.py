@@ -10,20 +10,24 @@ from __future__ import annotations
 import re
 from typing import Any, Optional
 
-from .families import FAMILIES, make_case
+from .families import ALL_FAMILIES, HARD_FAMILIES, make_case
+from .hard import hard_case
 
 __all__ = ["case_scenario", "parse_case_id"]
 
-_ID = re.compile(r"(?P<family>[a-z][a-z-]*?)-(?P<seed>\d+)-(?P<index>\d+)")
+_TAIL = re.compile(r"-(?P<seed>\d+)-(?P<index>\d+)")
 
 
 def parse_case_id(spec: str) -> Optional[tuple[str, int, int]]:
     """``"head-on-0-0000"`` -> ``("head-on", 0, 0)``; None when ``spec`` is not the id of a case
     of a known family (any other text, or an unknown family)."""
-    m = _ID.fullmatch(spec.strip())
-    if m is None or m.group("family") not in FAMILIES:
-        return None
-    return m.group("family"), int(m.group("seed")), int(m.group("index"))
+    spec = spec.strip()
+    # by the known names, longest first: a family may hold digits and dashes ("segments-2")
+    for family in sorted(ALL_FAMILIES, key=len, reverse=True):
+        m = _TAIL.fullmatch(spec[len(family):]) if spec.startswith(family) else None
+        if m is not None:
+            return family, int(m.group("seed")), int(m.group("index"))
+    return None
 
 
 def case_scenario(spec: str) -> dict[str, Any]:
@@ -35,6 +39,8 @@ def case_scenario(spec: str) -> dict[str, Any]:
     """
     parsed = parse_case_id(spec)
     if parsed is None:
-        raise ValueError(f"{spec!r}: expected a benchmark case id <family>-<seed>-<index> with family one of {', '.join(FAMILIES)}")
+        raise ValueError(f"{spec!r}: expected a benchmark case id <family>-<seed>-<index> with family one of {', '.join(ALL_FAMILIES)}")
     family, seed, index = parsed
+    if family in HARD_FAMILIES:
+        return hard_case(family, seed, index)
     return make_case(family, seed, index).scenario

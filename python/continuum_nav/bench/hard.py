@@ -225,17 +225,19 @@ def generate_hard(family: str, n: int, seed: int = 0) -> list[dict[str, Any]]:
     """``n`` feasible cases of a hard family (case i depends only on (family, seed, i))."""
     if family not in HARD_FAMILIES:
         raise ValueError(f"unknown family {family!r}; expected one of {', '.join(HARD_FAMILIES)}")
-    robot = _core.Robot.uniform(**_robot_spec(family))
-    body = _Body(robot)
-    out = []
-    for i in range(int(n)):
-        rng = case_rng(family, seed, i)
-        for _attempt in range(MAX_ATTEMPTS):
-            try:
-                out.append(_case(family, seed, i, rng, body))
-                break
-            except (_Reject, GenerationError):
-                continue
-        else:
-            raise GenerationError(f"family {family!r}, seed {seed}, case {i}: no feasible case after {MAX_ATTEMPTS} attempts")
-    return out
+    body = _Body(_core.Robot.uniform(**_robot_spec(family)))
+    return [hard_case(family, seed, i, body) for i in range(int(n))]
+
+
+def hard_case(family: str, seed: int, i: int, body: _Body | None = None) -> dict[str, Any]:
+    """Case ``i`` of a hard family for ``seed`` (what :func:`generate_hard` gives as its i-th)."""
+    if family not in HARD_FAMILIES:
+        raise ValueError(f"unknown family {family!r}; expected one of {', '.join(HARD_FAMILIES)}")
+    body = body if body is not None else _Body(_core.Robot.uniform(**_robot_spec(family)))
+    rng = case_rng(family, seed, i)
+    for _attempt in range(MAX_ATTEMPTS):
+        try:
+            return _case(family, seed, i, rng, body)
+        except (_Reject, GenerationError):
+            continue
+    raise GenerationError(f"family {family!r}, seed {seed}, case {i}: no feasible case after {MAX_ATTEMPTS} attempts")

@@ -18,6 +18,8 @@ from typing import Any, Optional
 
 import typer
 
+from .. import _core
+
 __all__ = ["view_command", "run_view"]
 
 
@@ -81,8 +83,8 @@ def view_command(
     case: Optional[str] = typer.Option(None, "--case", help="With --bench: the case to show first (name, or 'name / method')."),
     port: int = typer.Option(8080, "--port", "-p", help="Port (0: any free one; a busy port moves on to the next)."),
     host: str = typer.Option("127.0.0.1", "--host", help="Address to bind; 0.0.0.0 exposes the view to the network."),
-    method: Optional[str] = typer.Option(None, "--method", "-m", metavar="electric|magnetic",
-                                         help="Live: repulsion method (default: the scenario's; also 'none')."),
+    method: Optional[str] = typer.Option(None, "--method", "-m", metavar="|".join(_core.METHODS),
+                                         help="Live: navigation method (default: the scenario's)."),
     seed: Optional[int] = typer.Option(None, "--seed", "-s", min=0, help="Live: sensor noise seed (default: the scenario's)."),
     paused: bool = typer.Option(False, "--paused", help="Start paused."),
 ) -> None:
