@@ -131,9 +131,9 @@ def test_per_segment_constructor():
         (lambda: ROBOT.tendons(np.zeros((2, 3))), r"^config: expected shape \(3, 3\)"),
         (lambda: cn.Robot.uniform(segments=3, length=-0.1), r"length: expected a positive"),
         (lambda: cn.Robot.uniform(segments=3, tendon_offset=0.0), r"tendon_offset: expected a positive"),
-        (lambda: cn.Robot.uniform(segments=0), r"^segments: expected a positive"),
+        (lambda: cn.Robot.uniform(segments=0), r"^segments: expected a count in \[1, 100\]"),
         (lambda: cn.Robot([dict(length=0.1, tendon_offset=0.01, radius=0.01, colour=1)]), r'unknown key "colour"'),
-        (lambda: ROBOT.position("abc", 1.0), r"^q: expected an array of numbers"),
+        (lambda: ROBOT.position("abc", 1.0), r"^q: expected an array of real numbers"),
     ],
 )
 def test_bad_input_names_the_argument(call, match):

@@ -33,6 +33,16 @@ pub(crate) fn invalid(name: &str, expected: impl Into<String>, got: impl std::fm
     }
 }
 
+/// A number for a message: plain in the usual range, in exponent form when huge or tiny (a
+/// subnormal would print hundreds of digits).
+pub fn num(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// Fails unless every value of `values` is finite.
 pub(crate) fn check_finite(name: &str, values: &[f64]) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {
@@ -50,20 +60,46 @@ pub(crate) fn check_len(name: &str, values: &[f64], len: usize) -> Result<()> {
     }
 }
 
-/// Fails unless `v` is positive and finite.
+/// Largest value of a gain, speed or distance scale of the navigator and of the field functions:
+/// far above any tuning, and small enough that no product of them overflows.
+pub const MAX_SCALE: f64 = 1e6;
+
+/// Largest coordinate magnitude of a goal or obstacle \[m\] (and of a goal velocity \[m/s\]):
+/// squared distances and sums of them stay far from overflow.
+pub const MAX_COORDINATE: f64 = 1e6;
+
+/// Fails unless `v` is positive, finite and at most [`MAX_SCALE`].
 pub(crate) fn check_positive(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
+    if !(v.is_finite() && v > 0.0) {
+        Err(invalid(name, "a positive finite number", num(v)))
     } else {
-        Err(invalid(name, "a positive finite number", v))
+        check_at_most(name, v, MAX_SCALE)
     }
 }
 
-/// Fails unless `v` is non-negative and finite.
-pub(crate) fn check_non_negative(name: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 {
+/// Fails when `v` exceeds `max`.
+pub(crate) fn check_at_most(name: &str, v: f64, max: f64) -> Result<()> {
+    if v <= max {
         Ok(())
     } else {
-        Err(invalid(name, "a non-negative finite number", v))
+        Err(invalid(name, format!("at most {max:e}"), num(v)))
+    }
+}
+
+/// Fails unless `v` is non-negative, finite and at most [`MAX_SCALE`].
+pub(crate) fn check_non_negative(name: &str, v: f64) -> Result<()> {
+    if !(v.is_finite() && v >= 0.0) {
+        Err(invalid(name, "a non-negative finite number", num(v)))
+    } else {
+        check_at_most(name, v, MAX_SCALE)
+    }
+}
+
+/// Fails unless every value is finite with magnitude at most [`MAX_COORDINATE`].
+pub(crate) fn check_coordinates(name: &str, values: &[f64]) -> Result<()> {
+    check_finite(name, values)?;
+    match values.iter().position(|v| v.abs() > MAX_COORDINATE) {
+        None => Ok(()),
+        Some(i) => Err(invalid(name, format!("coordinates within +-{MAX_COORDINATE:e}"), format!("{} at index {i}", num(values[i])))),
     }
 }

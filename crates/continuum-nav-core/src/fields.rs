@@ -4,6 +4,29 @@
 
 use nalgebra::Vector3;
 
+use crate::error::{check_non_negative, check_positive, invalid, Result};
+
+/// Checks the arguments of [`electric`]: `rho` a clearance (not NaN; below [`MIN_DISTANCE`] it
+/// counts as that), `eta` in [0, 1e6], `rho0` in (0, 1e6], `max_speed` positive (inf: no cap).
+pub fn check_electric(rho: f64, eta: f64, rho0: f64, max_speed: f64) -> Result<()> {
+    if rho.is_nan() {
+        return Err(invalid("rho", "a clearance [m]", rho));
+    }
+    check_non_negative("eta", eta)?;
+    check_positive("rho0", rho0)?;
+    if !(max_speed > 0.0) {
+        return Err(invalid("max_speed", "a positive speed [m/s] (inf: no cap)", max_speed));
+    }
+    Ok(())
+}
+
+/// Checks the scalars of [`magnetic`]: `c` in [0, 1e6], `rb` in (0, 1e6], `collinear_tol` in [0, 1e6].
+pub fn check_magnetic(c: f64, rb: f64, collinear_tol: f64) -> Result<()> {
+    check_non_negative("c", c)?;
+    check_positive("rb", rb)?;
+    check_non_negative("collinear_tol", collinear_tol)
+}
+
 /// Scales `v` down to at most `max` in norm.
 pub fn saturate(v: Vector3<f64>, max: f64) -> Vector3<f64> {
     let n = v.norm();

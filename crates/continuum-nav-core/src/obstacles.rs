@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use crate::error::{check_finite, invalid, Result};
+use crate::error::{check_coordinates, invalid, Result};
 use crate::kinematics::{Frames, Robot};
 
 /// A sphere obstacle.
@@ -52,8 +52,8 @@ impl Obstacles {
         if points.len() % 3 != 0 {
             return Err(invalid("points", "rows of 3 values (x, y, z)", format!("{} values", points.len())));
         }
-        check_finite("spheres", spheres)?;
-        check_finite("points", points)?;
+        check_coordinates("spheres", spheres)?;
+        check_coordinates("points", points)?;
         let spheres = spheres
             .chunks_exact(4)
             .enumerate()

@@ -4,8 +4,9 @@
 use continuum_nav_core as core;
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use nalgebra::Vector3;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyOverflowError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyComplex, PyFloat, PyInt};
 
 /// Core errors as Python exceptions: bad input is a ValueError naming the argument or key.
 pub fn err(e: core::Error) -> PyErr {
@@ -37,6 +38,129 @@ fn as_lists(obj: Bound<'_, PyAny>) -> PyResult<Bound<'_, PyAny>> {
     }
 }
 
+/// The type name of a Python value, for error messages.
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+}
+
+/// Whether `obj` is a numpy scalar or array of dtype kind `kinds` (e.g. "b" bool, "c" complex).
+fn numpy_kind_in(obj: &Bound<'_, PyAny>, kinds: &str) -> bool {
+    obj.getattr("dtype").and_then(|d| d.getattr("kind")).and_then(|k| k.extract::<String>()).is_ok_and(|k| kinds.contains(k.as_str()))
+}
+
+/// A real-number argument: a float, an int or anything with `__float__`, but never a bool
+/// (`True` is not 1.0) nor a complex number. An int too large for a float reads as +-inf, which
+/// the callee's own range check then rejects with its name. Extraction never fails: a value of
+/// the wrong type is kept as its description and [`Real::get`] raises the TypeError naming the
+/// argument (PyO3 would only attach the name as a note).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Real(Result<f64, String>);
+
+impl Real {
+    pub const fn new(v: f64) -> Self {
+        Real(Ok(v))
+    }
+    /// The value, or a TypeError naming `name`.
+    pub fn get(&self, name: &str) -> PyResult<f64> {
+        self.0.clone().map_err(|what| PyTypeError::new_err(format!("{name}: expected a real number, got {what}")))
+    }
+    fn read(obj: &Bound<'_, PyAny>) -> Result<f64, String> {
+        if let Ok(f) = obj.cast::<PyFloat>() {
+            return Ok(f.value());
+        }
+        if obj.is_instance_of::<PyBool>() || numpy_kind_in(obj, "b") {
+            return Err(format!("a bool ({})", type_name(obj)));
+        }
+        if obj.is_instance_of::<PyComplex>() || numpy_kind_in(obj, "c") {
+            return Err(format!("a complex number ({})", type_name(obj)));
+        }
+        match obj.extract::<f64>() {
+            Ok(v) => Ok(v),
+            Err(e) if e.is_instance_of::<PyOverflowError>(obj.py()) && obj.is_instance_of::<PyInt>() => {
+                Ok(if obj.lt(0).unwrap_or(false) { f64::NEG_INFINITY } else { f64::INFINITY })
+            }
+            Err(_) => Err(type_name(obj)),
+        }
+    }
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Real {
+    type Error = PyErr;
+    fn extract(obj: pyo3::Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        Ok(Real(Real::read(&obj)))
+    }
+}
+
+/// An optional real argument (None: the default).
+pub fn opt_real(v: Option<Real>, name: &str) -> PyResult<Option<f64>> {
+    v.map(|r| r.get(name)).transpose()
+}
+
+/// An integer argument (a count, a seed): a Python or numpy int, never a bool nor a float. Its
+/// type and range are checked by [`Int::count`] / [`Int::seed`], with an error that names the
+/// argument: a TypeError for a non-integer, a ValueError out of range (also for ints beyond
+/// 128 bits: no OverflowError).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Int {
+    Value(i128),
+    /// Beyond the i128 range: too large (true) or too small (false).
+    Huge(bool),
+    /// Not an integer: what it was.
+    NotInt(String),
+}
+
+impl Int {
+    pub const fn new(v: i128) -> Self {
+        Int::Value(v)
+    }
+    fn text(&self) -> String {
+        match self {
+            Int::Value(v) => v.to_string(),
+            Int::Huge(true) => "an integer above 2**127".into(),
+            Int::Huge(false) => "an integer below -2**127".into(),
+            Int::NotInt(what) => what.clone(),
+        }
+    }
+    fn check_type(&self, name: &str) -> PyResult<()> {
+        match self {
+            Int::NotInt(what) => Err(PyTypeError::new_err(format!("{name}: expected an integer, got {what}"))),
+            _ => Ok(()),
+        }
+    }
+    /// The value in `[lo, hi]`, else an error naming `name`.
+    pub fn count(&self, name: &str, lo: usize, hi: usize) -> PyResult<usize> {
+        self.check_type(name)?;
+        match self {
+            Int::Value(v) if (lo as i128..=hi as i128).contains(v) => Ok(*v as usize),
+            _ => Err(PyValueError::new_err(format!("{name}: expected a count in [{lo}, {hi}], got {}", self.text()))),
+        }
+    }
+    /// A seed in `[0, 2**64)`, else an error naming `name`.
+    pub fn seed(&self, name: &str) -> PyResult<u64> {
+        self.check_type(name)?;
+        match self {
+            Int::Value(v) if (0..=u64::MAX as i128).contains(v) => Ok(*v as u64),
+            _ => Err(PyValueError::new_err(format!("{name}: expected an integer in [0, 2**64), got {}", self.text()))),
+        }
+    }
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Int {
+    type Error = PyErr;
+    fn extract(obj: pyo3::Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        if obj.is_instance_of::<PyBool>() || numpy_kind_in(&obj, "b") {
+            return Ok(Int::NotInt(format!("a bool ({})", type_name(&obj))));
+        }
+        if !(obj.is_instance_of::<PyInt>() || numpy_kind_in(&obj, "iu")) {
+            return Ok(Int::NotInt(type_name(&obj)));
+        }
+        Ok(match obj.extract::<i128>() {
+            Ok(v) => Int::Value(v),
+            Err(_) => Int::Huge(!obj.lt(0).unwrap_or(false)),
+        })
+    }
+}
+
 /// A float64 array copied out of any array-like: (shape, row-major data).
 pub struct Arr {
     pub shape: Vec<usize>,
@@ -44,6 +168,14 @@ pub struct Arr {
 }
 
 pub fn arr(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Arr> {
+    // A masked array's mask would be dropped silently, a complex array's imaginary part and a
+    // bool array's meaning too: all three are type errors, not numbers.
+    if obj.hasattr("mask")? && obj.hasattr("dtype")? {
+        return Err(PyTypeError::new_err(format!("{name}: expected an array of real numbers, got a masked array (fill or compress it first)")));
+    }
+    if numpy_kind_in(obj, "bc") || obj.is_instance_of::<PyBool>() || obj.is_instance_of::<PyComplex>() {
+        return Err(PyTypeError::new_err(format!("{name}: expected an array of real numbers, got {}", kind_text(obj))));
+    }
     if let Ok(a) = obj.extract::<PyReadonlyArrayDyn<'_, f64>>() {
         let shape = a.shape().to_vec();
         let data = match a.as_slice() {
@@ -53,11 +185,32 @@ pub fn arr(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Arr> {
         return Ok(Arr { shape, data });
     }
     let np = obj.py().import("numpy")?;
+    // Nested lists: look at what numpy makes of them before casting (bools, complex numbers).
+    if let Ok(raw) = np.call_method1("asarray", (obj,)) {
+        if numpy_kind_in(&raw, "bc") {
+            return Err(PyTypeError::new_err(format!("{name}: expected an array of real numbers, got {}", kind_text(&raw))));
+        }
+    }
     let conv = np.call_method1("ascontiguousarray", (obj, "float64")).map_err(|e| {
-        PyValueError::new_err(format!("{name}: expected an array of numbers, got {} ({})", obj.get_type().name().map(|n| n.to_string()).unwrap_or_default(), e))
+        let msg = format!("{name}: expected an array of real numbers, got {} ({})", type_name(obj), e.value(obj.py()).to_string().lines().next().unwrap_or(""));
+        if e.is_instance_of::<PyTypeError>(obj.py()) {
+            PyTypeError::new_err(msg)
+        } else {
+            PyValueError::new_err(msg)
+        }
     })?;
     let a = conv.extract::<PyReadonlyArrayDyn<'_, f64>>()?;
     Ok(Arr { shape: a.shape().to_vec(), data: a.as_slice()?.to_vec() })
+}
+
+fn kind_text(obj: &Bound<'_, PyAny>) -> String {
+    if numpy_kind_in(obj, "b") || obj.is_instance_of::<PyBool>() {
+        "bools".into()
+    } else if numpy_kind_in(obj, "c") || obj.is_instance_of::<PyComplex>() {
+        "complex numbers".into()
+    } else {
+        type_name(obj)
+    }
 }
 
 pub fn shape_str(s: &[usize]) -> String {
@@ -101,7 +254,10 @@ pub fn single_state(robot: &core::Robot, obj: &Bound<'_, PyAny>) -> PyResult<Vec
 
 /// sigma: a float -> scalar, array -> (M,).
 pub fn sigmas(robot: &core::Robot, obj: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, Option<Vec<usize>>)> {
-    if let Ok(v) = obj.extract::<f64>() {
+    if obj.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err("sigma: expected a body coordinate (a float or an array of floats), got a bool"));
+    }
+    if let Ok(v) = Real::read(obj) {
         robot.check_sigma("sigma", v).map_err(err)?;
         return Ok((vec![v], None));
     }

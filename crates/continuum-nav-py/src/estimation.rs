@@ -8,12 +8,12 @@ use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::convert::{arr, bad_shape, err, out, shape_str};
+use crate::convert::{arr, bad_shape, err, out, shape_str, opt_real, Real};
 use crate::robot::PyRobot;
 
 fn noise_matrix(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<DMatrix<f64>> {
-    if let Ok(v) = obj.extract::<f64>() {
-        return Ok(DMatrix::identity(n, n) * v);
+    if obj.extract::<f64>().is_ok() {
+        return Ok(DMatrix::identity(n, n) * obj.extract::<Real>()?.get(name)?);
     }
     let a = arr(obj, name)?;
     let expected = format!("a scalar variance, ({n},) diagonal or ({n}, {n}) matrix");
@@ -35,24 +35,28 @@ pub struct PyEkf {
 #[pymethods]
 impl PyEkf {
     #[new]
-    #[pyo3(signature = (robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state="arc", outlier_gate=None, error_smoothing=None, all_segments=false, clamp=true, x0=None))]
+    #[pyo3(signature = (robot, dt=Real::new(0.01), process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state="arc", outlier_gate=None, error_smoothing=None, all_segments=false, clamp=true, x0=None))]
+    #[pyo3(text_signature = "(robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state='arc', outlier_gate=None, error_smoothing=None, all_segments=False, clamp=True, x0=None)")]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: &PyRobot,
-        dt: f64,
+        dt: Real,
         process_noise: Option<&Bound<'_, PyAny>>,
         measurement_noise: Option<&Bound<'_, PyAny>>,
-        threshold: Option<f64>,
-        initial_covariance: Option<f64>,
+        threshold: Option<Real>,
+        initial_covariance: Option<Real>,
         init_state: &str,
-        outlier_gate: Option<f64>,
-        error_smoothing: Option<f64>,
+        outlier_gate: Option<Real>,
+        error_smoothing: Option<Real>,
         all_segments: bool,
         clamp: bool,
         x0: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         // Every default comes from the estimator's own config (one source of truth).
         let d = EstimatorConfig::default();
+        let dt = dt.get("dt")?;
+        let (threshold, initial_covariance) = (opt_real(threshold, "threshold")?, opt_real(initial_covariance, "initial_covariance")?);
+        let (outlier_gate, error_smoothing) = (opt_real(outlier_gate, "outlier_gate")?, opt_real(error_smoothing, "error_smoothing")?);
         let r = robot.inner.clone();
         let n3 = r.n_tendons();
         let mut s = EkfSettings::new(n3, dt, d.process_noise, DEFAULT_MEASUREMENT_NOISE, threshold.unwrap_or(d.threshold));

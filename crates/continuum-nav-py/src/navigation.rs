@@ -8,7 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{arr, bad_shape, err, out, to_py, vec3};
+use crate::convert::{arr, bad_shape, err, out, to_py, vec3, Real};
 use crate::robot::PyRobot;
 
 /// The navigator's config from keyword arguments (the `[navigator]` keys); unknown keys and bad
@@ -48,8 +48,9 @@ impl PyNavigator {
     #[new]
     /// `method`: "guarded" (the default, this project's navigator), or the chapter's "electric"
     /// or "magnetic", or "none" (attraction only).
-    #[pyo3(signature = (robot, method=None, goal=None, dt=0.01, **gains))]
-    fn new(py: Python<'_>, robot: &PyRobot, method: Option<&str>, goal: Option<&Bound<'_, PyAny>>, dt: f64, gains: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    #[pyo3(signature = (robot, method=None, goal=None, dt=Real::new(0.01), **gains), text_signature = "(robot, method=None, goal=None, dt=0.01, **gains)")]
+    fn new(py: Python<'_>, robot: &PyRobot, method: Option<&str>, goal: Option<&Bound<'_, PyAny>>, dt: Real, gains: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let dt = dt.get("dt")?;
         if let Some(m) = method {
             Method::parse(m).map_err(err)?;
         }
@@ -154,16 +155,19 @@ impl PyNavigator {
 /// The magnetic force of eq. 11.18 with shadow current l_o = -l_a (eq. 11.20) and the
 /// 90-degree special case; r_o: obstacle relative to the robot point (3,), l_a: unit tangent.
 #[pyfunction]
-#[pyo3(signature = (r_o, l_a, c=1.0, rb=0.04, collinear_tol=0.02, prefer=None))]
+#[pyo3(signature = (r_o, l_a, c=Real::new(1.0), rb=Real::new(0.04), collinear_tol=Real::new(0.02), prefer=None))]
+#[pyo3(text_signature = "(r_o, l_a, c=1.0, rb=0.04, collinear_tol=0.02, prefer=None)")]
 pub fn magnetic_force<'py>(
     py: Python<'py>,
     r_o: &Bound<'py, PyAny>,
     l_a: &Bound<'py, PyAny>,
-    c: f64,
-    rb: f64,
-    collinear_tol: f64,
+    c: Real,
+    rb: Real,
+    collinear_tol: Real,
     prefer: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let (c, rb, collinear_tol) = (c.get("c")?, rb.get("rb")?, collinear_tol.get("collinear_tol")?);
+    core::fields::check_magnetic(c, rb, collinear_tol).map_err(err)?;
     let r = vec3(r_o, "r_o")?;
     let l = vec3(l_a, "l_a")?;
     let n = l.norm();
@@ -180,8 +184,11 @@ pub fn magnetic_force<'py>(
 
 /// Electric repulsive velocity of eq. 11.12 at clearance rho along the unit vector `away`.
 #[pyfunction]
-#[pyo3(signature = (rho, away, eta=1.0, rho0=0.04, max_speed=f64::INFINITY))]
-pub fn electric_velocity<'py>(py: Python<'py>, rho: f64, away: &Bound<'py, PyAny>, eta: f64, rho0: f64, max_speed: f64) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+#[pyo3(signature = (rho, away, eta=Real::new(1.0), rho0=Real::new(0.04), max_speed=Real::new(f64::INFINITY)))]
+#[pyo3(text_signature = "(rho, away, eta=1.0, rho0=0.04, max_speed=...)")]
+pub fn electric_velocity<'py>(py: Python<'py>, rho: Real, away: &Bound<'py, PyAny>, eta: Real, rho0: Real, max_speed: Real) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let (rho, eta, rho0, max_speed) = (rho.get("rho")?, eta.get("eta")?, rho0.get("rho0")?, max_speed.get("max_speed")?);
+    core::fields::check_electric(rho, eta, rho0, max_speed).map_err(err)?;
     let a = vec3(away, "away")?;
     let v = core::fields::electric(rho, &a, eta, rho0, max_speed);
     out(py, v.iter().copied().collect(), &[3])

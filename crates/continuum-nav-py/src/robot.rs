@@ -11,15 +11,11 @@ use numpy::PyArrayDyn;
 pub const MAX_POINTS_PER_SEGMENT: usize = 10_000;
 
 /// `points_per_segment` in [1, MAX_POINTS_PER_SEGMENT].
-pub fn check_points_per_segment(points_per_segment: usize) -> PyResult<()> {
-    if (1..=MAX_POINTS_PER_SEGMENT).contains(&points_per_segment) {
-        Ok(())
-    } else {
-        Err(PyValueError::new_err(format!("points_per_segment: expected a count in [1, {MAX_POINTS_PER_SEGMENT}], got {points_per_segment}")))
-    }
+pub fn check_points_per_segment(points_per_segment: Int) -> PyResult<usize> {
+    points_per_segment.count("points_per_segment", 1, MAX_POINTS_PER_SEGMENT)
 }
 
-use crate::convert::{arr, bad_shape, err, out, sigmas, single_state, states};
+use crate::convert::{arr, bad_shape, err, out, sigmas, single_state, states, opt_real, Int, Real};
 
 /// A multi-segment tendon-driven continuum robot (constant-curvature kinematics).
 #[pyclass(name = "Robot", module = "continuum_nav._core", frozen)]
@@ -32,7 +28,7 @@ fn segment_from_dict(d: &Bound<'_, PyAny>, i: usize) -> PyResult<core::Segment> 
     let d = d.cast::<PyDict>().map_err(|_| PyTypeError::new_err(format!("segments[{i}]: expected a dict of segment parameters")))?;
     let get = |k: &str| -> PyResult<Option<f64>> {
         match d.get_item(k)? {
-            Some(v) => Ok(Some(v.extract::<f64>().map_err(|_| PyValueError::new_err(format!("segments[{i}].{k}: expected a number")))?)),
+            Some(v) => Ok(Some(v.extract::<Real>()?.get(&format!("segments[{i}].{k}"))?)),
             None => Ok(None),
         }
     };
@@ -77,6 +73,10 @@ impl PyRobot {
         let list = segments.try_iter().map_err(|_| PyTypeError::new_err("segments: expected a list of dicts"))?;
         let mut segs = Vec::new();
         for (i, s) in list.enumerate() {
+            // Stop reading at the bound (the list may be endless); Robot::new names it.
+            if i > core::kinematics::MAX_SEGMENTS {
+                break;
+            }
             segs.push(segment_from_dict(&s?, i)?);
         }
         Ok(PyRobot { inner: core::Robot::new(segs).map_err(err)? })
@@ -84,24 +84,24 @@ impl PyRobot {
 
     /// N identical segments. Limits default to +-15 % of length and 20 % of length per second.
     #[staticmethod]
-    #[pyo3(signature = (segments=3, length=0.1, tendon_offset=0.01, radius=0.012, tendon_min=None, tendon_max=None, rate_max=None))]
+    #[pyo3(signature = (segments=Int::new(3), length=Real::new(0.1), tendon_offset=Real::new(0.01), radius=Real::new(0.012), tendon_min=None, tendon_max=None, rate_max=None))]
+    #[pyo3(text_signature = "(segments=3, length=0.1, tendon_offset=0.01, radius=0.012, tendon_min=None, tendon_max=None, rate_max=None)")]
     fn uniform(
-        segments: i64,
-        length: f64,
-        tendon_offset: f64,
-        radius: f64,
-        tendon_min: Option<f64>,
-        tendon_max: Option<f64>,
-        rate_max: Option<f64>,
+        segments: Int,
+        length: Real,
+        tendon_offset: Real,
+        radius: Real,
+        tendon_min: Option<Real>,
+        tendon_max: Option<Real>,
+        rate_max: Option<Real>,
     ) -> PyResult<Self> {
-        if segments <= 0 {
-            return Err(PyValueError::new_err(format!("segments: expected a positive number of segments, got {segments}")));
-        }
-        let mut s = core::Segment::new(length, tendon_offset, radius);
-        s.tendon_min = tendon_min.unwrap_or(s.tendon_min);
-        s.tendon_max = tendon_max.unwrap_or(s.tendon_max);
-        s.rate_max = rate_max.unwrap_or(s.rate_max);
-        Ok(PyRobot { inner: core::Robot::new(vec![s; segments as usize]).map_err(err)? })
+        // Checked before the segments are allocated.
+        let n = segments.count("segments", 1, core::kinematics::MAX_SEGMENTS)?;
+        let mut s = core::Segment::new(length.get("length")?, tendon_offset.get("tendon_offset")?, radius.get("radius")?);
+        s.tendon_min = opt_real(tendon_min, "tendon_min")?.unwrap_or(s.tendon_min);
+        s.tendon_max = opt_real(tendon_max, "tendon_max")?.unwrap_or(s.tendon_max);
+        s.rate_max = opt_real(rate_max, "rate_max")?.unwrap_or(s.rate_max);
+        Ok(PyRobot { inner: core::Robot::new(vec![s; n]).map_err(err)? })
     }
 
     #[getter]
@@ -258,18 +258,18 @@ impl PyRobot {
     }
 
     /// Body coordinates of the backbone sampler: N*points_per_segment + 1 values in [0, N].
-    #[pyo3(signature = (points_per_segment=10))]
-    fn backbone_sigmas<'py>(&self, py: Python<'py>, points_per_segment: usize) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        check_points_per_segment(points_per_segment)?;
+    #[pyo3(signature = (points_per_segment=Int::new(10)), text_signature = "($self, points_per_segment=10)")]
+    fn backbone_sigmas<'py>(&self, py: Python<'py>, points_per_segment: Int) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let points_per_segment = check_points_per_segment(points_per_segment)?;
         let s = self.inner.backbone_sigmas(points_per_segment);
         let m = s.len();
         out(py, s, &[m])
     }
 
     /// Backbone points: (M, 3) for q (3N,), (T, M, 3) for q (T, 3N), M = N*pps + 1.
-    #[pyo3(signature = (q, points_per_segment=10))]
-    fn backbone<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, points_per_segment: usize) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        check_points_per_segment(points_per_segment)?;
+    #[pyo3(signature = (q, points_per_segment=Int::new(10)), text_signature = "($self, q, points_per_segment=10)")]
+    fn backbone<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, points_per_segment: Int) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let points_per_segment = check_points_per_segment(points_per_segment)?;
         let (qs, pre) = states(&self.inner, q, "q")?;
         let sg = self.inner.backbone_sigmas(points_per_segment);
         let mut data = Vec::with_capacity(qs.len() * sg.len() * 3);

@@ -4,7 +4,7 @@ use continuum_nav_sim::Scenario;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
-use crate::convert::{err, to_py};
+use crate::convert::{err, to_py, Real};
 use crate::robot::PyRobot;
 
 /// A scenario (the TOML file format), validated.
@@ -138,6 +138,16 @@ impl PyScenario {
     }
 }
 
+/// A time argument \[s\]: finite (a NaN time would give a NaN goal).
+fn time(t: Real) -> PyResult<f64> {
+    let t = t.get("t")?;
+    if t.is_finite() {
+        Ok(t)
+    } else {
+        Err(PyValueError::new_err(format!("t: expected a finite time [s], got {t}")))
+    }
+}
+
 /// The goal sequence of a scenario (its `[[goals]]`), stepped by the caller: for loops that run
 /// outside `simulate` (the ROS 2 sim node, the Cosserat plant, the live view).
 #[pyclass(name = "GoalSequence", module = "continuum_nav._core")]
@@ -148,17 +158,27 @@ pub struct PyGoalSequence {
 #[pymethods]
 impl PyGoalSequence {
     /// Position (3,) [m] and velocity (3,) [m/s] of the active goal at time t [s].
-    fn target<'py>(&self, py: Python<'py>, t: f64) -> PyResult<(Bound<'py, numpy::PyArrayDyn<f64>>, Bound<'py, numpy::PyArrayDyn<f64>>)> {
+    fn target<'py>(&self, py: Python<'py>, t: Real) -> PyResult<(Bound<'py, numpy::PyArrayDyn<f64>>, Bound<'py, numpy::PyArrayDyn<f64>>)> {
+        let t = time(t)?;
         let (p, v) = self.inner.target(t);
         Ok((crate::convert::out(py, p.iter().copied().collect(), &[3])?, crate::convert::out(py, v.iter().copied().collect(), &[3])?))
     }
     /// Records this tick's tip error [m] and moves on to the next goal when due.
-    fn advance(&mut self, t: f64, tip_error: f64, tolerance: f64) {
+    fn advance(&mut self, t: Real, tip_error: Real, tolerance: Real) -> PyResult<()> {
+        let t = time(t)?;
+        let (tip_error, tolerance) = (tip_error.get("tip_error")?, tolerance.get("tolerance")?);
+        if tip_error.is_nan() || tip_error < 0.0 {
+            return Err(PyValueError::new_err(format!("tip_error: expected a non-negative distance [m], got {tip_error}")));
+        }
+        if !(tolerance.is_finite() && tolerance > 0.0) {
+            return Err(PyValueError::new_err(format!("tolerance: expected a positive finite distance [m], got {tolerance}")));
+        }
         self.inner.advance(t, tip_error, tolerance);
+        Ok(())
     }
     /// Whether the run may stop: on the last goal, reached and held.
-    fn finished(&self, t: f64) -> bool {
-        self.inner.finished(t)
+    fn finished(&self, t: Real) -> PyResult<bool> {
+        Ok(self.inner.finished(time(t)?))
     }
     /// Index of the active goal.
     #[getter]

@@ -10,7 +10,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{arr, bad_shape, err, out, states, to_py};
+use crate::convert::{arr, bad_shape, err, out, states, to_py, Int};
 use crate::robot::PyRobot;
 use crate::scenario::PyScenario;
 
@@ -178,7 +178,8 @@ impl PySimResult {
 /// metrics and the clearance series (sweeps).
 #[pyfunction]
 #[pyo3(signature = (scenario, method=None, seed=None, record=true))]
-pub fn simulate(py: Python<'_>, scenario: &PyScenario, method: Option<&str>, seed: Option<u64>, record: bool) -> PyResult<PySimResult> {
+pub fn simulate(py: Python<'_>, scenario: &PyScenario, method: Option<&str>, seed: Option<Int>, record: bool) -> PyResult<PySimResult> {
+    let seed = seed.map(|s| s.seed("seed")).transpose()?;
     let method = method.map(Method::parse).transpose().map_err(err)?;
     let sc = scenario.inner.clone();
     let r = py.detach(move || run(&sc, RunOptions { method, seed, record })).map_err(err)?;
@@ -221,10 +222,11 @@ pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound
 /// Least body clearance \[m\] of state(s) `q` (3N,) or (T, 3N) to `spheres` (K, 4): body points at
 /// `points_per_segment` samples per segment, refined on the continuous backbone when `refine`.
 #[pyfunction]
-#[pyo3(signature = (robot, q, spheres, points_per_segment=20, refine=true))]
-pub fn clearance<'py>(py: Python<'py>, robot: &PyRobot, q: &Bound<'py, PyAny>, spheres: &Bound<'py, PyAny>, points_per_segment: usize, refine: bool) -> PyResult<Bound<'py, PyAny>> {
+#[pyo3(signature = (robot, q, spheres, points_per_segment=Int::new(20), refine=true))]
+#[pyo3(text_signature = "(robot, q, spheres, points_per_segment=20, refine=True)")]
+pub fn clearance<'py>(py: Python<'py>, robot: &PyRobot, q: &Bound<'py, PyAny>, spheres: &Bound<'py, PyAny>, points_per_segment: Int, refine: bool) -> PyResult<Bound<'py, PyAny>> {
     let r = &robot.inner;
-    crate::robot::check_points_per_segment(points_per_segment)?;
+    let points_per_segment = crate::robot::check_points_per_segment(points_per_segment)?;
     let (qs, pre) = states(r, q, "q")?;
     let s = arr(spheres, "spheres")?;
     let rows = match s.shape.as_slice() {

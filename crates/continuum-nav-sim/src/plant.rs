@@ -69,7 +69,10 @@ impl Default for PlantSpec {
 
 impl PlantSpec {
     pub fn validate(&self) -> Result<()> {
-        check_pos("plant.youngs_modulus", self.youngs_modulus)?;
+        // Material constants are not scales of the loop: their own bound (steel is ~2e11 Pa).
+        if !(self.youngs_modulus.is_finite() && self.youngs_modulus > 0.0 && self.youngs_modulus <= 1e12) {
+            return Err(scenario_err("plant.youngs_modulus", "a positive number of pascals up to 1e12", self.youngs_modulus));
+        }
         if !(self.poisson_ratio.is_finite() && (0.0..=0.5).contains(&self.poisson_ratio)) {
             return Err(scenario_err("plant.poisson_ratio", "a number in [0, 0.5]", self.poisson_ratio));
         }

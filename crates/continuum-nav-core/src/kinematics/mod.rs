@@ -13,7 +13,15 @@ mod arc;
 pub use arc::{arc_pose, ArcPose};
 use arc::shape_values;
 
-use crate::error::{check_finite, check_len, invalid, Result};
+use crate::error::{check_at_most, check_finite, check_len, invalid, num, Result};
+
+/// Shortest segment length \[m\] (0.1 mm).
+pub const MIN_LENGTH: f64 = 1e-4;
+/// Longest segment length, tendon offset and body radius \[m\].
+pub const MAX_LENGTH: f64 = 100.0;
+/// Smallest tendon offset \[m\] (1 um): the bend is the tendon difference over the offset, so a
+/// vanishing (or subnormal) offset makes every pose non-finite.
+pub const MIN_TENDON_OFFSET: f64 = 1e-6;
 
 /// Tendon angles in the segment frame: `t_j = 2*pi*j/3`.
 pub const TENDON_ANGLES: [f64; 3] = [0.0, 2.0 * std::f64::consts::PI / 3.0, 4.0 * std::f64::consts::PI / 3.0];
@@ -56,7 +64,7 @@ impl Segment {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(invalid(&name(f), "a positive finite number", v))
+                Err(invalid(&name(f), "a positive finite number", num(v)))
             }
         };
         pos("length", self.length)?;
@@ -65,6 +73,17 @@ impl Segment {
         if !(self.radius.is_finite() && self.radius >= 0.0) {
             return Err(invalid(&name("radius"), "a non-negative finite number", self.radius));
         }
+        if self.length < MIN_LENGTH {
+            return Err(invalid(&name("length"), format!("at least {MIN_LENGTH:e} m"), num(self.length)));
+        }
+        if self.tendon_offset < MIN_TENDON_OFFSET {
+            return Err(invalid(&name("tendon_offset"), format!("at least {MIN_TENDON_OFFSET:e} m"), num(self.tendon_offset)));
+        }
+        for (f, v) in [("length", self.length), ("tendon_offset", self.tendon_offset), ("radius", self.radius)] {
+            check_at_most(&name(f), v, MAX_LENGTH)?;
+        }
+        // Rates beyond 1000 lengths per second are no actuator: bounds dt * u.
+        check_at_most(&name("rate_max"), self.rate_max, 1e3 * self.length)?;
         if !(self.tendon_min.is_finite() && self.tendon_max.is_finite() && self.tendon_min <= 0.0 && self.tendon_max >= 0.0) {
             return Err(invalid(
                 &name("tendon_min/tendon_max"),
@@ -74,6 +93,9 @@ impl Segment {
         }
         if self.tendon_min <= -self.length {
             return Err(invalid(&name("tendon_min"), format!("greater than -length = {}", -self.length), self.tendon_min));
+        }
+        if self.tendon_max > self.length {
+            return Err(invalid(&name("tendon_max"), format!("at most length = {} (a tendon at most doubles)", self.length), self.tendon_max));
         }
         Ok(())
     }
@@ -219,10 +241,19 @@ impl Robot {
         self.segments.iter().map(|s| s.length).sum()
     }
 
-    /// Checks a tendon state: 3N finite values giving positive arc lengths.
+    /// Checks a tendon state: 3N finite values, each deviation in `(-length, length]` of its
+    /// segment (every tendon between zero and twice its nominal length: the model's domain, wider
+    /// than the tendon limits, and where every pose and Jacobian is finite), giving positive arc
+    /// lengths.
     pub fn check_q(&self, name: &str, q: &[f64]) -> Result<()> {
         check_len(name, q, self.n_tendons())?;
         check_finite(name, q)?;
+        for (k, v) in q.iter().enumerate() {
+            let l = self.segments[k / 3].length;
+            if !(*v > -l && *v <= l) {
+                return Err(invalid(name, format!("tendon deviations within (-length, length] = (-{l}, {l}] of their segment"), format!("{} at index {k}", num(*v))));
+            }
+        }
         for (i, seg) in self.segments.iter().enumerate() {
             let s = seg.length + (q[3 * i] + q[3 * i + 1] + q[3 * i + 2]) / 3.0;
             if s <= 0.0 {

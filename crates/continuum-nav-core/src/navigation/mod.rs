@@ -15,7 +15,7 @@ use nalgebra::Vector3;
 pub use config::{ContactPoints, Method, NavigatorConfig, Priority, Profile, MAX_PSP_PER_SEGMENT};
 
 use crate::control::{limit_rates, rate_box_within};
-use crate::error::{check_finite, invalid, Error, Result};
+use crate::error::{check_coordinates, invalid, Error, Result};
 use crate::kinematics::Robot;
 use crate::obstacles::{closest_contacts, Contact, Obstacles};
 
@@ -63,7 +63,7 @@ impl Navigator {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(invalid("dt", "a positive finite tick length [s]", dt));
         }
-        check_finite("goal", goal.as_slice())?;
+        check_coordinates("goal", goal.as_slice())?;
         let n = robot.n_segments();
         // PSPs: `psp_per_segment` points evenly spread along each segment, its tip included.
         let m = config.psp_per_segment;
@@ -93,8 +93,8 @@ impl Navigator {
 
     /// Sets the goal \[m\] and its velocity \[m/s\]; both must be finite.
     pub fn set_goal(&mut self, goal: Vector3<f64>, velocity: Vector3<f64>) -> Result<()> {
-        check_finite("goal", goal.as_slice())?;
-        check_finite("goal_velocity", velocity.as_slice())?;
+        check_coordinates("goal", goal.as_slice())?;
+        check_coordinates("goal_velocity", velocity.as_slice())?;
         self.goal = goal;
         self.goal_velocity = velocity;
         Ok(())

@@ -60,7 +60,7 @@ impl GoalSpec {
 struct GoalFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     position: Option<[f64; 3]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "super::tables::table_opt")]
     circle: Option<CircleSpec>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     duration: Option<f64>,

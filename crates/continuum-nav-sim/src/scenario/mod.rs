@@ -6,6 +6,7 @@
 pub(crate) mod checks;
 mod goals;
 mod obstacles;
+pub(crate) mod tables;
 
 use serde::{Deserialize, Serialize};
 
@@ -17,7 +18,7 @@ pub use obstacles::{Motion, ObstacleSpec, PathMode, SinusoidSpec};
 
 use crate::plant::PlantSpec;
 use crate::sensor::SensorSpec;
-use checks::{check_nonneg, check_pos, check_vec, scenario_err, within};
+use checks::{check_nonneg, check_period, check_pos, check_vec, scenario_err, within};
 
 fn default_dt() -> f64 {
     0.01
@@ -57,7 +58,7 @@ pub struct RobotSpec {
     pub rate_max: Option<f64>,
     /// Per-segment parameters, base first (their number overrides `segments`); a key a
     /// segment leaves out takes the `[robot]` table's value.
-    #[serde(default, skip_serializing_if = "Vec::is_empty", rename = "segment")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty", rename = "segment", deserialize_with = "tables::tables")]
     pub segment: Vec<SegmentSpec>,
 }
 
@@ -176,20 +177,21 @@ pub struct Scenario {
     /// Stop the run once the last goal is reached and held for `hold` (or at once).
     #[serde(default)]
     pub stop_at_goal: bool,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub robot: RobotSpec,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub initial: InitialSpec,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub sensor: SensorSpec,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub estimator: EstimatorConfig,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub navigator: NavigatorConfig,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub plant: PlantSpec,
+    #[serde(deserialize_with = "tables::tables")]
     pub goals: Vec<GoalSpec>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::tables")]
     pub obstacles: Vec<ObstacleSpec>,
 }
 
@@ -310,9 +312,8 @@ impl Scenario {
                 GoalTarget::Circle(c) => {
                     check_vec(&format!("{key}.circle.center"), &c.center)?;
                     check_pos(&format!("{key}.circle.radius"), c.radius)?;
-                    if !(c.period.is_finite() && c.period != 0.0) {
-                        return Err(scenario_err(&format!("{key}.circle.period"), "a non-zero finite number of seconds", c.period));
-                    }
+                    check_period(&format!("{key}.circle.period"), c.period.abs())
+                        .map_err(|_| scenario_err(&format!("{key}.circle.period"), "a number of seconds with 1e-6 <= |period| <= 1e6", c.period))?;
                     check_vec(&format!("{key}.circle.normal"), &c.normal)?;
                     let nn = c.normal.iter().map(|v| v * v).sum::<f64>();
                     if nn < 1e-24 {
@@ -344,7 +345,7 @@ impl Scenario {
                 }
                 Motion::Sinusoid(sn) => {
                     check_vec(&format!("{key}.sinusoid.amplitude"), &sn.amplitude)?;
-                    check_pos(&format!("{key}.sinusoid.period"), sn.period)?;
+                    check_period(&format!("{key}.sinusoid.period"), sn.period)?;
                     if !sn.phase.is_finite() {
                         return Err(scenario_err(&format!("{key}.sinusoid.phase"), "a finite angle", sn.phase));
                     }

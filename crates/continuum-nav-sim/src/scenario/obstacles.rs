@@ -67,7 +67,7 @@ struct ObstacleFile {
     speed: Option<f64>,
     #[serde(default)]
     path: PathMode,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "super::tables::table_opt")]
     sinusoid: Option<SinusoidSpec>,
     #[serde(default)]
     start: f64,
