@@ -23,4 +23,6 @@ def spheres_at(obstacles: list[dict[str, Any]], t: float) -> np.ndarray:
     """(K, 4) spheres (x, y, z, r) [m] of ``[[obstacles]]`` tables at time t [s]."""
     if not obstacles:
         return np.zeros((0, 4))
-    return np.asarray(_core.spheres_at(obstacles, [float(t)]), dtype=np.float64)[0]
+    if not isinstance(t, (int, float, np.integer, np.floating)) or isinstance(t, (bool, np.bool_)):
+        raise TypeError(f"t: expected a time [s], got {type(t).__name__}")
+    return np.asarray(_core.spheres_at(obstacles, [t]), dtype=np.float64)[0]

@@ -190,6 +190,10 @@ pub fn electric_velocity<'py>(py: Python<'py>, rho: Real, away: &Bound<'py, PyAn
     let (rho, eta, rho0, max_speed) = (rho.get("rho")?, eta.get("eta")?, rho0.get("rho0")?, max_speed.get("max_speed")?);
     core::fields::check_electric(rho, eta, rho0, max_speed).map_err(err)?;
     let a = vec3(away, "away")?;
+    let n = a.norm();
+    if (n - 1.0).abs() > 1e-6 {
+        return Err(PyValueError::new_err(format!("away: expected a unit vector, got norm {n}")));
+    }
     let v = core::fields::electric(rho, &a, eta, rho0, max_speed);
     out(py, v.iter().copied().collect(), &[3])
 }

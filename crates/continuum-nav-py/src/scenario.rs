@@ -138,13 +138,13 @@ impl PyScenario {
     }
 }
 
-/// A time argument \[s\]: finite (a NaN time would give a NaN goal).
+/// A time argument \[s\] within +-MAX_TIME (a NaN or huge time would give a NaN goal).
 fn time(t: Real) -> PyResult<f64> {
     let t = t.get("t")?;
-    if t.is_finite() {
+    if t.abs() <= crate::sim::MAX_TIME {
         Ok(t)
     } else {
-        Err(PyValueError::new_err(format!("t: expected a finite time [s], got {t}")))
+        Err(PyValueError::new_err(format!("t: expected a time within +-{:e} s, got {t:e}", crate::sim::MAX_TIME)))
     }
 }
 

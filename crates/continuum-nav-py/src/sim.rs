@@ -186,6 +186,10 @@ pub fn simulate(py: Python<'_>, scenario: &PyScenario, method: Option<&str>, see
     build(py, r)
 }
 
+/// Largest time magnitude \[s\] the world functions take (a periodic motion's phase stays
+/// accurate and finite; a scenario lasts at most 1e6 s).
+pub const MAX_TIME: f64 = 1e9;
+
 /// Spheres of the world at times `t` \[s\]: (T, K, 4) rows x, y, z, r \[m\]. `obstacles`: a
 /// Scenario or a list of `[[obstacles]]` dicts (static, waypoints or sinusoid).
 #[pyfunction]
@@ -200,9 +204,13 @@ pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound
             let path = e.path().to_string();
             PyValueError::new_err(format!("obstacles{}: {}", if path == "." { String::new() } else { path }, e.inner().to_string().replace('`', "'")))
         })?;
+        continuum_nav_sim::Scenario::validate_obstacles(&owned).map_err(err)?;
         &owned
     };
     let ts = arr(t, "t")?;
+    if let Some(bad) = ts.data.iter().find(|v| !(v.abs() <= MAX_TIME)) {
+        return Err(PyValueError::new_err(format!("t: expected times within +-{MAX_TIME:e} s, got {bad:e}")));
+    }
     if ts.shape.len() > 1 {
         return Err(bad_shape("t", "(T,)", &ts.shape));
     }

@@ -245,7 +245,9 @@ impl MultistageEkf {
             self.robot.clamp_to_limits(&mut x);
         }
         if self.robot.check_q("state", &x).is_err() {
-            return Err(Error::Numerical("EKF update left a non-positive arc length".into()));
+            // Only without clamping can readings push the estimate out of the model's domain;
+            // the filter keeps its previous state.
+            return Err(invalid("y", "readings that keep the estimate within the model's domain (tendon deviations within (-length, length]; clamp=True keeps it within the tendon limits)", "readings that leave it"));
         }
 
         // DetermineError on the posterior: smoothed residual of each measured active tip.

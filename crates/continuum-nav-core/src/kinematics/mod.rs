@@ -13,7 +13,7 @@ mod arc;
 pub use arc::{arc_pose, ArcPose};
 use arc::shape_values;
 
-use crate::error::{check_at_most, check_finite, check_len, invalid, num, Result};
+use crate::error::{check_at_most, check_finite, check_len, invalid, num, Error, Result};
 
 /// Shortest segment length \[m\] (0.1 mm).
 pub const MIN_LENGTH: f64 = 1e-4;
@@ -319,6 +319,12 @@ impl Robot {
                 q.push(c.s - seg.length - theta * seg.tendon_offset * (t - c.phi).cos());
             }
         }
+        // A configuration beyond the model's domain (a tendon slack past zero length or over
+        // twice its length, or an overflow) is rejected rather than returned.
+        self.check_q("config", &q).map_err(|e| match e {
+            Error::InvalidArgument { got, .. } => invalid("config", "a configuration whose tendon deviations lie within (-length, length]", got),
+            other => other,
+        })?;
         Ok(q)
     }
 

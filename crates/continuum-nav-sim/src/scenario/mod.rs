@@ -200,7 +200,11 @@ fn keyed(path: &serde_path_to_error::Path, message: &str) -> Error {
     let message = message.replace('`', "'");
     let path = path.to_string();
     if path.is_empty() || path == "." {
-        Error::Scenario(message)
+        // A missing top-level key: name it (`goals: missing field 'goals'`).
+        match message.strip_prefix("missing field '").and_then(|m| m.split('\'').next()) {
+            Some(key) => Error::Scenario(format!("{key}: {message}")),
+            None => Error::Scenario(message),
+        }
     } else if let Some(rest) = message.strip_prefix('.') {
         Error::Scenario(format!("{path}.{rest}"))
     } else {
@@ -211,7 +215,11 @@ fn keyed(path: &serde_path_to_error::Path, message: &str) -> Error {
 impl Scenario {
     /// Parses TOML text and validates it.
     pub fn from_toml(text: &str) -> Result<Scenario> {
-        let de = toml::Deserializer::parse(text).map_err(|e| Error::Scenario(e.message().replace('`', "'") + &span_hint(text, e.span())))?;
+        let de = toml::Deserializer::parse(text).map_err(|e| {
+            let message = e.message().replace('`', "'").replace('\n', "; ");
+            let key = e.span().and_then(|r| key_at(text, r.start));
+            Error::Scenario(key.map_or(String::new(), |k| k + ": ") + message.trim_end_matches("; ") + &span_hint(text, e.span()))
+        })?;
         let s: Scenario = serde_path_to_error::deserialize(de)
             .map_err(|e| match keyed(e.path(), e.inner().message()) {
                 Error::Scenario(m) => Error::Scenario(m + &span_hint(text, e.inner().span())),
@@ -356,9 +364,52 @@ impl Scenario {
         Ok(())
     }
 
+    /// Checks `[[obstacles]]` tables outside a scenario (the world's `spheres_at`) exactly as a
+    /// scenario's validation does; the error names `obstacles[i].key`.
+    pub fn validate_obstacles(obstacles: &[ObstacleSpec]) -> Result<()> {
+        let mut s = Scenario::from_toml("[[goals]]\nposition = [0.0, 0.0, 0.3]\n")?;
+        s.obstacles = obstacles.to_vec();
+        s.validate()
+    }
+
     /// Measurement variance used by the estimator.
     pub fn measurement_variance(&self) -> f64 {
         self.estimator.measurement_noise.unwrap_or(self.sensor.noise * self.sensor.noise)
+    }
+}
+
+/// The key path of the TOML line holding byte `offset`, for syntax errors (which the parser
+/// reports by position only): the table header in effect (`[[goals]]` counted, so
+/// `goals[1]`) and the key before the line's `=`.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next().unwrap_or("");
+    let bare = |k: &str| !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.');
+    let mut table = String::new();
+    let mut counts: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    for l in text[..start].lines() {
+        let l = l.split('#').next().unwrap_or("").trim();
+        if let Some(name) = l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]")) {
+            let n = counts.entry(name.trim().to_string()).or_insert(0);
+            table = format!("{}[{}]", name.trim(), *n);
+            *n += 1;
+        } else if let Some(name) = l.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
+            // `[goals.circle]` belongs to the last `[[goals]]`.
+            let name = name.trim();
+            table = match name.split_once('.') {
+                Some((head, rest)) if counts.contains_key(head) => format!("{head}[{}].{rest}", counts[head] - 1),
+                _ => name.to_string(),
+            };
+        }
+    }
+    let key = line.split('=').next().map(str::trim).filter(|k| line.contains('=') && bare(k));
+    match (table.is_empty(), key) {
+        (_, None) if table.is_empty() => None,
+        (true, Some(k)) => Some(k.to_string()),
+        (false, Some(k)) => Some(format!("{table}.{k}")),
+        (false, None) => Some(table),
+        _ => None,
     }
 }
 
