@@ -49,20 +49,20 @@ DESCRIPTIONS: dict[str, str] = {
     "stop_at_goal": "End the run once the last goal is reached (and held for its `hold`).",
     # [robot]
     "robot.segments": "Number N of uniform segments (at most 100); ignored when `[[robot.segment]]` is given.",
-    "robot.length": "Nominal length L of each segment [m].",
-    "robot.tendon_offset": "Distance d of the tendons from the backbone [m].",
-    "robot.radius": "Body radius [m], for clearance.",
+    "robot.length": "Nominal length L of each segment [m], in [1e-4, 100].",
+    "robot.tendon_offset": "Distance d of the tendons from the backbone [m], in [1e-6, 100] (the bend is the tendon difference over d).",
+    "robot.radius": "Body radius [m], for clearance, in [0, 100].",
     "robot.tendon_min": "Lower limit of each tendon deviation [m]; when absent -0.15 L.",
-    "robot.tendon_max": "Upper limit of each tendon deviation [m]; when absent +0.15 L.",
-    "robot.rate_max": "Largest tendon rate magnitude [m/s]; when absent 0.2 L per second.",
+    "robot.tendon_max": "Upper limit of each tendon deviation [m], at most L; when absent +0.15 L.",
+    "robot.rate_max": "Largest tendon rate magnitude [m/s], at most 1000 L per second; when absent 0.2 L per second.",
     "robot.segment": "Explicit per-segment parameters, one `[[robot.segment]]` table per segment, base first "
                      "(replaces the uniform keys above).",
     # [[robot.segment]]
-    "robot.segment[].length": "Nominal length L_i of this segment [m].",
-    "robot.segment[].tendon_offset": "Distance d_i of its tendons from the backbone [m].",
-    "robot.segment[].radius": "Body radius r_i [m], for clearance.",
+    "robot.segment[].length": "Nominal length L_i of this segment [m], in [1e-4, 100].",
+    "robot.segment[].tendon_offset": "Distance d_i of its tendons from the backbone [m], in [1e-6, 100].",
+    "robot.segment[].radius": "Body radius r_i [m], for clearance, in [0, 100].",
     "robot.segment[].tendon_min": "Lower limit of each tendon deviation [m] (negative: shortening).",
-    "robot.segment[].tendon_max": "Upper limit of each tendon deviation [m].",
+    "robot.segment[].tendon_max": "Upper limit of each tendon deviation [m], at most L_i.",
     "robot.segment[].rate_max": "Largest tendon rate magnitude [m/s].",
     # [initial]
     "initial.q": "True tendon state at t = 0 [m]: 3N deviations, `q[3i+j]` tendon j of segment i; when absent straight.",
@@ -74,7 +74,7 @@ DESCRIPTIONS: dict[str, str] = {
     "sensor.outlier_scale": "Standard deviation of an outlier's error [m].",
     "sensor.obstacle_range": "Obstacles are seen when their surface is within this distance of the body surface [m].",
     "sensor.obstacle_model": '`"spheres"`: whole spheres once seen; `"points"`: only sampled points of their visible surface.',
-    "sensor.points_per_obstacle": "Surface points per sphere for `obstacle_model = \"points\"`.",
+    "sensor.points_per_obstacle": "Surface points per sphere for `obstacle_model = \"points\"`, in [1, 100000].",
     "sensor.obstacle_noise": "Standard deviation of the obstacle sensor's position error [m].",
     # [estimator]
     "estimator.process_noise": "Process noise variance per tendon per tick [m^2].",
@@ -92,7 +92,7 @@ DESCRIPTIONS: dict[str, str] = {
     "navigator.max_tip_speed": "Largest attractive tip speed [m/s].",
     "navigator.eta": "Electric gain eta of eq. 11.12 [m^4/s].",
     "navigator.rho0": "Electric influence distance rho_0 [m].",
-    "navigator.psp_per_segment": "Points subjected to potentials per segment (electric method).",
+    "navigator.psp_per_segment": "Points subjected to potentials per segment (electric method), in [1, 1000].",
     "navigator.c": "Magnetic gain c of eq. 11.18 [m^4/s].",
     "navigator.rb": "Magnetic influence distance r_b of eq. 11.26 [m].",
     "navigator.max_repulsive_speed": "Largest repulsive speed [m/s].",
@@ -118,18 +118,18 @@ DESCRIPTIONS: dict[str, str] = {
     "plant.tension_gain": "Low-level tendon length controller: tension per metre of length error [N/m] (Cosserat plant).",
     "plant.max_tension": "Largest tendon tension [N] (Cosserat plant).",
     # [[goals]]
-    "goals[].position": "A fixed goal for the tip [m]; exactly one of `position` and `circle`.",
+    "goals[].position": "A fixed goal for the tip [m], coordinates within +-1e6; exactly one of `position` and `circle`.",
     "goals[].circle": "A goal moving on a circle (inline table below); exactly one of `position` and `circle`.",
     "goals[].duration": "Move on to the next goal this long [s] after this one began; when absent no time limit.",
     "goals[].hold": "Move on this long [s] after the tip first came within `goal_tolerance`; when absent stay. "
                     "The last goal stays.",
     "goals[].circle.center": "Centre of the circle [m].",
     "goals[].circle.radius": "Radius [m].",
-    "goals[].circle.period": "Seconds per revolution; negative: clockwise about `normal`.",
+    "goals[].circle.period": "Seconds per revolution, 1e-6 <= |period| <= 1e6; negative: clockwise about `normal`.",
     "goals[].circle.normal": "Axis of the circle (any length but zero).",
     "goals[].circle.phase": "Angle at the start of this goal [rad].",
     # [[obstacles]]
-    "obstacles[].center": "Centre of the sphere at t = 0 [m].",
+    "obstacles[].center": "Centre of the sphere at t = 0 [m], coordinates within +-1e6.",
     "obstacles[].radius": "Radius [m].",
     "obstacles[].waypoints": "Points visited after `center`, at `speed` (with `path`); or `sinusoid`, or neither: static.",
     "obstacles[].speed": "Speed along the waypoints [m/s]; required with `waypoints`.",
@@ -138,7 +138,7 @@ DESCRIPTIONS: dict[str, str] = {
                             "`center + amplitude (sin(2 pi t / period + phase) - sin(phase))`.",
     "obstacles[].start": "The motion starts at this time [s].",
     "obstacles[].sinusoid.amplitude": "Amplitude per axis [m].",
-    "obstacles[].sinusoid.period": "Period [s].",
+    "obstacles[].sinusoid.period": "Period [s], in [1e-6, 1e6].",
     "obstacles[].sinusoid.phase": "Phase [rad].",
 }
 
@@ -298,7 +298,10 @@ files). Units are SI (m, rad, s); frames and tendon numbering are in [Convention
 Every key below is optional unless marked *required*. Unknown keys are errors naming the key and
 the expected ones, and every value is validated: errors name the key path, e.g.
 `goals[1].circle.radius` (`continuum-nav validate FILE`, which also warns about goals out of reach
-and obstacles that start in collision).
+and obstacles that start in collision). Tables are read by key only (`robot = [2, 0.5]` is an
+error, not 2 segments of 0.5 m). Counts are bounded (at most 100 segments), every gain, speed,
+distance, time and noise scale is at most 1e6, and coordinates lie within +-1e6 m, so that a
+scenario that validates also runs to finite numbers.
 
 Only `[[goals]]` is needed; this is a whole scenario (the last section shows every default it
 gets):

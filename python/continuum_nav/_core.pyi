@@ -1,4 +1,12 @@
-"""Type stubs of the Rust extension module (crates/continuum-nav-py)."""
+"""Type stubs of the Rust extension module (crates/continuum-nav-py).
+
+Bad input is a one-line ValueError naming the argument (out of range, non-finite, wrong shape) or
+a TypeError (a bool, complex, masked or non-numeric value where a real is expected). Bounds:
+1..100 segments; points_per_segment 1..10000; psp_per_segment 1..1000; segment length in
+[1e-4, 100] m, tendon_offset in [1e-6, 100] m, radius <= 100 m, tendon_max <= length; tendon
+states within (-length, length] per segment; gains, speeds, distances and variances <= 1e6;
+goal/obstacle coordinates within +-1e6 m; world times within +-1e9 s; seeds in [0, 2**64).
+"""
 
 from os import PathLike
 from typing import Any, Sequence, final

@@ -82,7 +82,11 @@ impl PyRobot {
         Ok(PyRobot { inner: core::Robot::new(segs).map_err(err)? })
     }
 
-    /// N identical segments. Limits default to +-15 % of length and 20 % of length per second.
+    /// N identical segments (1 <= N <= 100). Limits default to +-15 % of length and 20 % of
+    /// length per second. Bounds: length in [1e-4, 100] m, tendon_offset in [1e-6, 100] m, radius
+    /// in [0, 100] m, -length < tendon_min <= 0 <= tendon_max <= length, 0 < rate_max <= 1000
+    /// lengths/s. Bad values are a ValueError naming the argument; a bool or a non-number a
+    /// TypeError.
     #[staticmethod]
     #[pyo3(signature = (segments=Int::new(3), length=Real::new(0.1), tendon_offset=Real::new(0.01), radius=Real::new(0.012), tendon_min=None, tendon_max=None, rate_max=None))]
     #[pyo3(text_signature = "(segments=3, length=0.1, tendon_offset=0.01, radius=0.012, tendon_min=None, tendon_max=None, rate_max=None)")]
@@ -241,7 +245,9 @@ impl PyRobot {
         Ok((out(py, poses, &[sg.len(), 4, 4])?, out(py, jac, &[sg.len(), 3, n3])?))
     }
 
-    /// Tip position of every segment: (N, 3) for q (3N,), (T, N, 3) for q (T, 3N).
+    /// Tip position of every segment: (N, 3) for q (3N,), (T, N, 3) for q (T, 3N). Every state
+    /// method takes tendon deviations within (-length, length] of their segment (the model's
+    /// domain; ValueError outside it).
     fn tips<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let (qs, pre) = states(&self.inner, q, "q")?;
         let n = self.inner.n_segments();

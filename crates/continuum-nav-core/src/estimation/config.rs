@@ -3,7 +3,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::error::{check_finite, check_positive, invalid, Result};
+use crate::error::{check_at_most, check_finite, check_positive, invalid, Result};
 
 /// How a segment that joins the estimate is initialised.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -161,6 +161,8 @@ fn check_spd(name: &str, m: &DMatrix<f64>, n: usize) -> Result<()> {
         return Err(invalid(name, format!("a scalar, {n} diagonal values or a {n}x{n} matrix"), format!("{}x{}", m.nrows(), m.ncols())));
     }
     check_finite(name, m.as_slice())?;
+    // Variances above 1e6 m^2 mean nothing for tendons and would overflow P + Q.
+    check_at_most(name, m.amax(), crate::error::MAX_SCALE)?;
     if (m - m.transpose()).amax() > 1e-12 * m.amax().max(1e-300) {
         return Err(invalid(name, "a symmetric matrix", "an asymmetric one"));
     }
