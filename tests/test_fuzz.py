@@ -58,7 +58,7 @@ def test_outcome_classifies_what_it_must_reject():
 def _check_scenario(make):
     try:
         sc = make()
-    except ValueError as e:
+    except (ValueError, TypeError) as e:
         assert fuzz.names_key_path(str(e)), f"no key path in: {e}"
         assert "\n" not in str(e), str(e)
         return "rejected"

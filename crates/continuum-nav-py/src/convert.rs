@@ -161,6 +161,32 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Int {
     }
 }
 
+/// Plain data deserialized through pythonize reads a bool as 1.0 or 0.0 where a number is
+/// expected. Walks the input beside the value it gave (`output`, serialized back): a bool in the
+/// input whose counterpart is not a bool is a TypeError naming its key path.
+pub fn reject_coerced_bools(input: &Bound<'_, PyAny>, output: &Bound<'_, PyAny>, path: &str) -> PyResult<()> {
+    use pyo3::types::{PyDict, PyList, PyTuple};
+    if input.is_instance_of::<PyBool>() {
+        if !output.is_instance_of::<PyBool>() {
+            return Err(PyTypeError::new_err(format!("{}: expected a number, got a bool", if path.is_empty() { "value" } else { path })));
+        }
+        return Ok(());
+    }
+    if let (Ok(a), Ok(b)) = (input.cast::<PyDict>(), output.cast::<PyDict>()) {
+        for (k, v) in a.iter() {
+            if let Some(w) = b.get_item(&k)? {
+                let key = k.str()?.to_string();
+                reject_coerced_bools(&v, &w, &if path.is_empty() { key } else { format!("{path}.{key}") })?;
+            }
+        }
+    } else if (input.is_instance_of::<PyList>() || input.is_instance_of::<PyTuple>()) && output.is_instance_of::<PyList>() {
+        for (i, (v, w)) in input.try_iter()?.zip(output.try_iter()?).enumerate() {
+            reject_coerced_bools(&v?, &w?, &format!("{path}[{i}]"))?;
+        }
+    }
+    Ok(())
+}
+
 /// A float64 array copied out of any array-like: (shape, row-major data).
 pub struct Arr {
     pub shape: Vec<usize>,

@@ -25,15 +25,19 @@ fn config_from_kwargs(py: Python<'_>, method: Option<&str>, gains: Option<&Bound
         d.set_item("method", m)?;
     }
     let mut de = pythonize::Depythonizer::from_object(d.as_any());
-    serde_path_to_error::deserialize::<_, NavigatorConfig>(&mut de).map_err(|e| {
+    let config = serde_path_to_error::deserialize::<_, NavigatorConfig>(&mut de).map_err(|e| {
         let path = e.path().to_string();
         let msg = e.inner().to_string().replace('`', "'");
-        if path.is_empty() || path == "." {
-            PyValueError::new_err(format!("navigator: {msg}"))
+        let text = if path.is_empty() || path == "." { format!("navigator: {msg}") } else { format!("{path}: {msg}") };
+        // A keyword of the wrong type (gain=True, gain="3") is a TypeError, as for the arguments.
+        if msg.starts_with("invalid type") || msg.contains("is not an instance of") {
+            pyo3::exceptions::PyTypeError::new_err(text)
         } else {
-            PyValueError::new_err(format!("{path}: {msg}"))
+            PyValueError::new_err(text)
         }
-    })
+    })?;
+    crate::convert::reject_coerced_bools(d.as_any(), &to_py(py, &config)?, "")?;
+    Ok(config)
 }
 
 /// The reactive navigator: attraction at the tip plus electric or magnetic repulsion.

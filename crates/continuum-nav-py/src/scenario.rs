@@ -61,7 +61,9 @@ impl PyScenario {
             return Err(PyTypeError::new_err(format!("scenario: expected a dict, got {}", d.get_type().name()?)));
         }
         let mut de = pythonize::Depythonizer::from_object(d);
-        Ok(PyScenario { inner: Scenario::deserialize_from(&mut de).map_err(err)? })
+        let inner = Scenario::deserialize_from(&mut de).map_err(err)?;
+        crate::convert::reject_coerced_bools(d, &to_py(d.py(), &inner)?, "").map_err(|e| PyTypeError::new_err(format!("scenario: {}", e.value(d.py()))))?;
+        Ok(PyScenario { inner })
     }
     fn to_json(&self) -> PyResult<String> {
         self.inner.to_json().map_err(err)

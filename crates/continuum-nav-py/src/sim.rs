@@ -205,6 +205,7 @@ pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound
             PyValueError::new_err(format!("obstacles{}: {}", if path == "." { String::new() } else { path }, e.inner().to_string().replace('`', "'")))
         })?;
         continuum_nav_sim::Scenario::validate_obstacles(&owned).map_err(err)?;
+        crate::convert::reject_coerced_bools(obstacles, &to_py(py, &owned)?, "obstacles")?;
         &owned
     };
     let ts = arr(t, "t")?;
