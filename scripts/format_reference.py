@@ -68,7 +68,7 @@ DESCRIPTIONS: dict[str, str] = {
     "initial.q": "True tendon state at t = 0 [m]: 3N deviations, `q[3i+j]` tendon j of segment i; when absent straight.",
     "initial.q_estimate": "Initial estimate [m] of segment 1 (and of the others before they join); when absent straight.",
     # [sensor]
-    "sensor.noise": "Standard deviation of each tip-position coordinate [m].",
+    "sensor.noise": "Standard deviation of each tip-position coordinate [m], at most 1e3 (its square is the default measurement variance).",
     "sensor.dropout": "Probability that a tip reading is missing in a tick.",
     "sensor.outlier_rate": "Probability that a tip reading is an outlier.",
     "sensor.outlier_scale": "Standard deviation of an outlier's error [m].",

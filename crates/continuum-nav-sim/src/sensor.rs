@@ -69,6 +69,10 @@ impl SensorSpec {
     /// Checks every value; the error names the key.
     pub fn validate(&self) -> Result<()> {
         check_nonneg("sensor.noise", self.noise)?;
+        // Its square is the estimator's default measurement variance (at most 1e6 m^2).
+        if self.noise > 1e3 {
+            return Err(scenario_err("sensor.noise", "at most 1e3 m (its square is the estimator's measurement variance)", self.noise));
+        }
         check_prob("sensor.dropout", self.dropout)?;
         check_prob("sensor.outlier_rate", self.outlier_rate)?;
         check_nonneg("sensor.outlier_scale", self.outlier_scale)?;

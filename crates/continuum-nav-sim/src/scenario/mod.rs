@@ -309,6 +309,8 @@ impl Scenario {
             return Err(scenario_err("estimator.measurement_noise", "a positive variance when sensor.noise is 0", "none"));
         }
         self.navigator.validate().map_err(within("navigator"))?;
+        // What the run builds from these tables must build (a scenario that validates runs).
+        crate::build_estimator(self, &robot).map_err(within("estimator"))?;
         self.plant.validate()?;
         if self.goals.is_empty() {
             return Err(scenario_err("goals", "at least one [[goals]] entry", 0));
