@@ -91,8 +91,8 @@ def test_unbounded_sizes_are_value_errors_not_aborts():
         (lambda: cn.MultistageEKF(R, dt=np.bool_(True)), TypeError, r"^dt: expected a real number, got a bool"),
         (lambda: _core.electric_velocity(True, [1, 0, 0]), TypeError, r"^rho: expected a real number"),
         (lambda: cn.Navigator(R, gain=True), TypeError, r"^gain: expected a number, got a bool$"),
-        (lambda: cn.Scenario.from_dict({"dt": True, "goals": [{"position": [0.05, 0, 0.25]}]}), TypeError, r"^scenario: dt: expected a number, got a bool$"),
-        (lambda: _core.spheres_at([{"center": [0, 0, 0.1], "radius": True}], [0.0]), TypeError, r"^obstacles\[0\]\.radius: expected a number"),
+        (lambda: cn.Scenario.from_dict({"dt": True, "goals": [{"position": [0.05, 0, 0.25]}]}), ValueError, r"^scenario: dt: expected a number, got a bool$"),
+        (lambda: _core.spheres_at([{"center": [0, 0, 0.1], "radius": True}], [0.0]), ValueError, r"^obstacles\[0\]\.radius: expected a number"),
     ],
 )
 def test_bad_value_is_a_named_one_line_error(call, exc, match):

@@ -163,7 +163,8 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Int {
 
 /// Plain data deserialized through pythonize reads a bool as 1.0 or 0.0 where a number is
 /// expected. Walks the input beside the value it gave (`output`, serialized back): a bool in the
-/// input whose counterpart is not a bool is a TypeError naming its key path.
+/// input whose counterpart is not a bool is an error naming its key path (a TypeError here; the
+/// scenario tables re-raise it as a ValueError, as every other wrong-typed file key).
 pub fn reject_coerced_bools(input: &Bound<'_, PyAny>, output: &Bound<'_, PyAny>, path: &str) -> PyResult<()> {
     use pyo3::types::{PyDict, PyList, PyTuple};
     if input.is_instance_of::<PyBool>() {

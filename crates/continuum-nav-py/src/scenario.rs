@@ -62,7 +62,7 @@ impl PyScenario {
         }
         let mut de = pythonize::Depythonizer::from_object(d);
         let inner = Scenario::deserialize_from(&mut de).map_err(err)?;
-        crate::convert::reject_coerced_bools(d, &to_py(d.py(), &inner)?, "").map_err(|e| PyTypeError::new_err(format!("scenario: {}", e.value(d.py()))))?;
+        crate::convert::reject_coerced_bools(d, &to_py(d.py(), &inner)?, "").map_err(|e| PyValueError::new_err(format!("scenario: {}", e.value(d.py()))))?;
         Ok(PyScenario { inner })
     }
     fn to_json(&self) -> PyResult<String> {

@@ -205,7 +205,8 @@ pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound
             PyValueError::new_err(format!("obstacles{}: {}", if path == "." { String::new() } else { path }, e.inner().to_string().replace('`', "'")))
         })?;
         continuum_nav_sim::Scenario::validate_obstacles(&owned).map_err(err)?;
-        crate::convert::reject_coerced_bools(obstacles, &to_py(py, &owned)?, "obstacles")?;
+        // A wrong-typed key of a table is a ValueError, as every other file key error.
+        crate::convert::reject_coerced_bools(obstacles, &to_py(py, &owned)?, "obstacles").map_err(|e| PyValueError::new_err(e.value(py).to_string()))?;
         &owned
     };
     let ts = arr(t, "t")?;
