@@ -1,7 +1,7 @@
 """Fuzzes every public entry point of continuum_nav with random, often hostile, arguments.
 
-Each call must end in a ValueError/TypeError with a non-empty one-line message, or return a
-finite result. Outcomes are counted per entry point and in total:
+Each call must end in a ValueError/TypeError with a non-empty one-line message (for a scenario
+file: one that starts with the key path at fault), or return a finite result. Outcomes are counted per entry point and in total:
 
     ok-finite, ValueError, TypeError            fine
     other-exception, non-finite-output          a bug (another exception type, a multi-line or
@@ -504,16 +504,29 @@ def _scenario_dict(rng) -> dict[str, Any]:
     return mutate(rng, d, rng.randint(0, 3))
 
 
+def keyed(make: Callable[[], Any]) -> Any:
+    """A scenario from `make`; an error that names no key path is a defect (an AssertionError,
+    counted as other-exception)."""
+    try:
+        return make()
+    except ValueError as e:
+        if not names_key_path(str(e)):
+            raise AssertionError(f"scenario error without a key path: {e}") from None
+        raise
+
+
 def ep_scenario_from_dict(rng):
     import continuum_nav as cn
 
-    return run_scenario(cn.Scenario.from_dict(_scenario_dict(rng)))
+    d = _scenario_dict(rng)
+    return run_scenario(keyed(lambda: cn.Scenario.from_dict(d)))
 
 
 def ep_scenario_from_json(rng):
     import continuum_nav as cn
 
-    return run_scenario(cn.Scenario.from_json(json.dumps(_scenario_dict(rng))))
+    text = json.dumps(_scenario_dict(rng))
+    return run_scenario(keyed(lambda: cn.Scenario.from_json(text)))
 
 
 def ep_scenario_from_toml(rng):
@@ -522,7 +535,8 @@ def ep_scenario_from_toml(rng):
     _load_builtin()
     text = _BUILTIN_TEXT[rng.choice(sorted(_BUILTIN_TEXT))]
     text = re.sub(r"(?m)^duration\s*=.*$", f"duration = {SHORT}", text)
-    return run_scenario(cn.Scenario.from_toml(mutate_toml(rng, text, rng.randint(0, 3))))
+    text = mutate_toml(rng, text, rng.randint(0, 3))
+    return run_scenario(keyed(lambda: cn.Scenario.from_toml(text)))
 
 
 def ep_scenario_parts(rng):
