@@ -26,6 +26,7 @@ _spec = importlib.util.spec_from_file_location("fuzz", ROOT / "scripts" / "fuzz.
 fuzz = importlib.util.module_from_spec(_spec)
 sys.modules["fuzz"] = fuzz
 _spec.loader.exec_module(fuzz)
+mut = fuzz.mutations  # scripts/fuzz_mutations.py
 
 EXAMPLES = settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck), database=None)
 
@@ -59,10 +60,10 @@ def _check_scenario(make):
     try:
         sc = make()
     except (ValueError, TypeError) as e:
-        assert fuzz.names_key_path(str(e)), f"no key path in: {e}"
+        assert mut.names_key_path(str(e)), f"no key path in: {e}"
         assert "\n" not in str(e), str(e)
         return "rejected"
-    res = fuzz.run_scenario(sc)  # a scenario that passed validation must run
+    res = mut.run_scenario(sc)  # a scenario that passed validation must run
     assert fuzz.finite(res), "non-finite output of a validated scenario"
     return "ran"
 
@@ -70,13 +71,13 @@ def _check_scenario(make):
 @settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck), database=None)
 @given(st.randoms(use_true_random=False), st.sampled_from(["dict", "json", "toml"]), st.integers(1, 4))
 def test_mutated_scenario_files_name_the_key_or_run(rng, form, n):
-    fuzz._load_builtin()
-    name = rng.choice(sorted(fuzz._BUILTIN))
+    mut._load_builtin()
+    name = rng.choice(sorted(mut._BUILTIN))
     if form == "toml":
-        text = re.sub(r"(?m)^duration\s*=.*$", f"duration = {fuzz.SHORT}", fuzz._BUILTIN_TEXT[name])
-        _check_scenario(lambda: cn.Scenario.from_toml(fuzz.mutate_toml(rng, text, n)))
+        text = re.sub(r"(?m)^duration\s*=.*$", f"duration = {mut.SHORT}", mut._BUILTIN_TEXT[name])
+        _check_scenario(lambda: cn.Scenario.from_toml(mut.mutate_toml(rng, text, n)))
     else:
-        d = fuzz.mutate(rng, fuzz.shortened(fuzz._BUILTIN[name]), n)
+        d = mut.mutate(rng, mut.shortened(mut._BUILTIN[name]), n)
         _check_scenario(lambda: cn.Scenario.from_dict(d) if form == "dict" else cn.Scenario.from_json(json.dumps(d)))
 
 
@@ -84,11 +85,11 @@ def test_mutations_both_reject_and_run():
     """The mutation fuzz exercises both branches (it would prove nothing if all were rejected)."""
     import random
 
-    fuzz._load_builtin()
+    mut._load_builtin()
     seen = set()
     for i in range(60):
         rng = random.Random(i)
-        d = fuzz.mutate(rng, fuzz.shortened(fuzz._BUILTIN[rng.choice(sorted(fuzz._BUILTIN))]), 1)
+        d = mut.mutate(rng, mut.shortened(mut._BUILTIN[rng.choice(sorted(mut._BUILTIN))]), 1)
         seen.add(_check_scenario(lambda: cn.Scenario.from_dict(d)))
     assert seen == {"rejected", "ran"}
 
