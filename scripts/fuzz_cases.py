@@ -11,7 +11,6 @@ import os
 import random
 import re
 import time
-import tomllib
 from pathlib import Path
 from typing import Any, Callable
 

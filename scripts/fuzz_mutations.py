@@ -8,9 +8,10 @@ from __future__ import annotations
 import json
 import random
 import re
-import tomllib
 from pathlib import Path
 from typing import Any
+
+from continuum_nav import _core
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -30,7 +31,9 @@ def _load_builtin() -> None:
     if not _BUILTIN:
         for name, text in builtin_scenarios().items():
             _BUILTIN_TEXT[name] = text
-            _BUILTIN[name] = tomllib.loads(text)
+            # Read with the project's own parser (Python 3.10 has no tomllib): every key, defaults
+            # included, so that mutations reach the keys a file leaves out too.
+            _BUILTIN[name] = json.loads(json.dumps(_core.Scenario.from_toml(text).to_dict()))
 
 
 def _paths(x: Any, prefix: tuple = ()) -> list[tuple]:
