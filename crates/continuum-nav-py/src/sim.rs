@@ -10,7 +10,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{arr, bad_shape, err, out, states, to_py};
+use crate::convert::{arr, bad_shape, err, out, states, to_py, Int};
 use crate::robot::PyRobot;
 use crate::scenario::PyScenario;
 
@@ -178,12 +178,17 @@ impl PySimResult {
 /// metrics and the clearance series (sweeps).
 #[pyfunction]
 #[pyo3(signature = (scenario, method=None, seed=None, record=true))]
-pub fn simulate(py: Python<'_>, scenario: &PyScenario, method: Option<&str>, seed: Option<u64>, record: bool) -> PyResult<PySimResult> {
+pub fn simulate(py: Python<'_>, scenario: &PyScenario, method: Option<&str>, seed: Option<Int>, record: bool) -> PyResult<PySimResult> {
+    let seed = seed.map(|s| s.seed("seed")).transpose()?;
     let method = method.map(Method::parse).transpose().map_err(err)?;
     let sc = scenario.inner.clone();
     let r = py.detach(move || run(&sc, RunOptions { method, seed, record })).map_err(err)?;
     build(py, r)
 }
+
+/// Largest time magnitude \[s\] the world functions take (a periodic motion's phase stays
+/// accurate and finite; a scenario lasts at most 1e6 s).
+pub const MAX_TIME: f64 = 1e9;
 
 /// Spheres of the world at times `t` \[s\]: (T, K, 4) rows x, y, z, r \[m\]. `obstacles`: a
 /// Scenario or a list of `[[obstacles]]` dicts (static, waypoints or sinusoid).
@@ -199,9 +204,15 @@ pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound
             let path = e.path().to_string();
             PyValueError::new_err(format!("obstacles{}: {}", if path == "." { String::new() } else { path }, e.inner().to_string().replace('`', "'")))
         })?;
+        continuum_nav_sim::Scenario::validate_obstacles(&owned).map_err(err)?;
+        // A wrong-typed key of a table is a ValueError, as every other file key error.
+        crate::convert::reject_coerced_bools(obstacles, &to_py(py, &owned)?, "obstacles").map_err(|e| PyValueError::new_err(e.value(py).to_string()))?;
         &owned
     };
     let ts = arr(t, "t")?;
+    if let Some(bad) = ts.data.iter().find(|v| !(v.abs() <= MAX_TIME)) {
+        return Err(PyValueError::new_err(format!("t: expected times within +-{MAX_TIME:e} s, got {bad:e}")));
+    }
     if ts.shape.len() > 1 {
         return Err(bad_shape("t", "(T,)", &ts.shape));
     }
@@ -221,10 +232,11 @@ pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound
 /// Least body clearance \[m\] of state(s) `q` (3N,) or (T, 3N) to `spheres` (K, 4): body points at
 /// `points_per_segment` samples per segment, refined on the continuous backbone when `refine`.
 #[pyfunction]
-#[pyo3(signature = (robot, q, spheres, points_per_segment=20, refine=true))]
-pub fn clearance<'py>(py: Python<'py>, robot: &PyRobot, q: &Bound<'py, PyAny>, spheres: &Bound<'py, PyAny>, points_per_segment: usize, refine: bool) -> PyResult<Bound<'py, PyAny>> {
+#[pyo3(signature = (robot, q, spheres, points_per_segment=Int::new(20), refine=true))]
+#[pyo3(text_signature = "(robot, q, spheres, points_per_segment=20, refine=True)")]
+pub fn clearance<'py>(py: Python<'py>, robot: &PyRobot, q: &Bound<'py, PyAny>, spheres: &Bound<'py, PyAny>, points_per_segment: Int, refine: bool) -> PyResult<Bound<'py, PyAny>> {
     let r = &robot.inner;
-    crate::robot::check_points_per_segment(points_per_segment)?;
+    let points_per_segment = crate::robot::check_points_per_segment(points_per_segment)?;
     let (qs, pre) = states(r, q, "q")?;
     let s = arr(spheres, "spheres")?;
     let rows = match s.shape.as_slice() {

@@ -6,6 +6,7 @@
 pub(crate) mod checks;
 mod goals;
 mod obstacles;
+pub(crate) mod tables;
 
 use serde::{Deserialize, Serialize};
 
@@ -17,7 +18,7 @@ pub use obstacles::{Motion, ObstacleSpec, PathMode, SinusoidSpec};
 
 use crate::plant::PlantSpec;
 use crate::sensor::SensorSpec;
-use checks::{check_nonneg, check_pos, check_vec, scenario_err, within};
+use checks::{check_nonneg, check_period, check_pos, check_vec, scenario_err, within};
 
 fn default_dt() -> f64 {
     0.01
@@ -57,7 +58,7 @@ pub struct RobotSpec {
     pub rate_max: Option<f64>,
     /// Per-segment parameters, base first (their number overrides `segments`); a key a
     /// segment leaves out takes the `[robot]` table's value.
-    #[serde(default, skip_serializing_if = "Vec::is_empty", rename = "segment")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty", rename = "segment", deserialize_with = "tables::tables")]
     pub segment: Vec<SegmentSpec>,
 }
 
@@ -176,20 +177,21 @@ pub struct Scenario {
     /// Stop the run once the last goal is reached and held for `hold` (or at once).
     #[serde(default)]
     pub stop_at_goal: bool,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub robot: RobotSpec,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub initial: InitialSpec,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub sensor: SensorSpec,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub estimator: EstimatorConfig,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub navigator: NavigatorConfig,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::table")]
     pub plant: PlantSpec,
+    #[serde(deserialize_with = "tables::tables")]
     pub goals: Vec<GoalSpec>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "tables::tables")]
     pub obstacles: Vec<ObstacleSpec>,
 }
 
@@ -198,7 +200,11 @@ fn keyed(path: &serde_path_to_error::Path, message: &str) -> Error {
     let message = message.replace('`', "'");
     let path = path.to_string();
     if path.is_empty() || path == "." {
-        Error::Scenario(message)
+        // A missing top-level key: name it (`goals: missing field 'goals'`).
+        match message.strip_prefix("missing field '").and_then(|m| m.split('\'').next()) {
+            Some(key) => Error::Scenario(format!("{key}: {message}")),
+            None => Error::Scenario(message),
+        }
     } else if let Some(rest) = message.strip_prefix('.') {
         Error::Scenario(format!("{path}.{rest}"))
     } else {
@@ -209,7 +215,11 @@ fn keyed(path: &serde_path_to_error::Path, message: &str) -> Error {
 impl Scenario {
     /// Parses TOML text and validates it.
     pub fn from_toml(text: &str) -> Result<Scenario> {
-        let de = toml::Deserializer::parse(text).map_err(|e| Error::Scenario(e.message().replace('`', "'") + &span_hint(text, e.span())))?;
+        let de = toml::Deserializer::parse(text).map_err(|e| {
+            let message = e.message().replace('`', "'").replace('\n', "; ");
+            let key = e.span().and_then(|r| key_at(text, r.start));
+            Error::Scenario(key.map_or(String::new(), |k| k + ": ") + message.trim_end_matches("; ") + &span_hint(text, e.span()))
+        })?;
         let s: Scenario = serde_path_to_error::deserialize(de)
             .map_err(|e| match keyed(e.path(), e.inner().message()) {
                 Error::Scenario(m) => Error::Scenario(m + &span_hint(text, e.inner().span())),
@@ -299,6 +309,8 @@ impl Scenario {
             return Err(scenario_err("estimator.measurement_noise", "a positive variance when sensor.noise is 0", "none"));
         }
         self.navigator.validate().map_err(within("navigator"))?;
+        // What the run builds from these tables must build (a scenario that validates runs).
+        crate::build_estimator(self, &robot).map_err(within("estimator"))?;
         self.plant.validate()?;
         if self.goals.is_empty() {
             return Err(scenario_err("goals", "at least one [[goals]] entry", 0));
@@ -310,9 +322,8 @@ impl Scenario {
                 GoalTarget::Circle(c) => {
                     check_vec(&format!("{key}.circle.center"), &c.center)?;
                     check_pos(&format!("{key}.circle.radius"), c.radius)?;
-                    if !(c.period.is_finite() && c.period != 0.0) {
-                        return Err(scenario_err(&format!("{key}.circle.period"), "a non-zero finite number of seconds", c.period));
-                    }
+                    check_period(&format!("{key}.circle.period"), c.period.abs())
+                        .map_err(|_| scenario_err(&format!("{key}.circle.period"), "a number of seconds with 1e-6 <= |period| <= 1e6", c.period))?;
                     check_vec(&format!("{key}.circle.normal"), &c.normal)?;
                     let nn = c.normal.iter().map(|v| v * v).sum::<f64>();
                     if nn < 1e-24 {
@@ -344,7 +355,7 @@ impl Scenario {
                 }
                 Motion::Sinusoid(sn) => {
                     check_vec(&format!("{key}.sinusoid.amplitude"), &sn.amplitude)?;
-                    check_pos(&format!("{key}.sinusoid.period"), sn.period)?;
+                    check_period(&format!("{key}.sinusoid.period"), sn.period)?;
                     if !sn.phase.is_finite() {
                         return Err(scenario_err(&format!("{key}.sinusoid.phase"), "a finite angle", sn.phase));
                     }
@@ -355,9 +366,52 @@ impl Scenario {
         Ok(())
     }
 
+    /// Checks `[[obstacles]]` tables outside a scenario (the world's `spheres_at`) exactly as a
+    /// scenario's validation does; the error names `obstacles[i].key`.
+    pub fn validate_obstacles(obstacles: &[ObstacleSpec]) -> Result<()> {
+        let mut s = Scenario::from_toml("[[goals]]\nposition = [0.0, 0.0, 0.3]\n")?;
+        s.obstacles = obstacles.to_vec();
+        s.validate()
+    }
+
     /// Measurement variance used by the estimator.
     pub fn measurement_variance(&self) -> f64 {
         self.estimator.measurement_noise.unwrap_or(self.sensor.noise * self.sensor.noise)
+    }
+}
+
+/// The key path of the TOML line holding byte `offset`, for syntax errors (which the parser
+/// reports by position only): the table header in effect (`[[goals]]` counted, so
+/// `goals[1]`) and the key before the line's `=`.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next().unwrap_or("");
+    let bare = |k: &str| !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.');
+    let mut table = String::new();
+    let mut counts: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    for l in text[..start].lines() {
+        let l = l.split('#').next().unwrap_or("").trim();
+        if let Some(name) = l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]")) {
+            let n = counts.entry(name.trim().to_string()).or_insert(0);
+            table = format!("{}[{}]", name.trim(), *n);
+            *n += 1;
+        } else if let Some(name) = l.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
+            // `[goals.circle]` belongs to the last `[[goals]]`.
+            let name = name.trim();
+            table = match name.split_once('.') {
+                Some((head, rest)) if counts.contains_key(head) => format!("{head}[{}].{rest}", counts[head] - 1),
+                _ => name.to_string(),
+            };
+        }
+    }
+    let key = line.split('=').next().map(str::trim).filter(|k| line.contains('=') && bare(k));
+    match (table.is_empty(), key) {
+        (_, None) if table.is_empty() => None,
+        (true, Some(k)) => Some(k.to_string()),
+        (false, Some(k)) => Some(format!("{table}.{k}")),
+        (false, None) => Some(table),
+        _ => None,
     }
 }
 
