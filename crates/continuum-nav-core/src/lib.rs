@@ -47,9 +47,11 @@ pub mod fields;
 pub mod kinematics;
 pub mod navigation;
 pub mod obstacles;
+pub mod tracking;
 
 pub use error::{Error, Result};
-pub use estimation::{EkfSettings, EstimatorConfig, InitState, MultistageEkf};
+pub use estimation::{EkfSettings, EstimatorConfig, HealthConfig, HealthFlags, InitState, MultistageEkf};
 pub use kinematics::{Config, Pose, Robot, Segment};
-pub use navigation::{CommandInfo, Method, Navigator, NavigatorConfig, Priority};
+pub use navigation::{CommandInfo, Method, Mode, Navigator, NavigatorConfig, Priority};
 pub use obstacles::{Obstacles, Sphere};
+pub use tracking::{SphereTracker, TrackerConfig};

@@ -18,6 +18,7 @@
 //! # Ok::<(), continuum_nav_core::Error>(())
 //! ```
 
+pub mod faults;
 pub mod metrics;
 pub mod plant;
 pub mod recorder;
@@ -26,6 +27,7 @@ pub mod sensor;
 pub mod simulate;
 pub mod world;
 
+pub use faults::{FaultSpec, Faults};
 pub use metrics::{body_clearance, Metrics};
 pub use plant::{PlantModel, PlantSpec};
 pub use recorder::Recorder;

@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 
 use continuum_nav_core::kinematics::Frames;
 use continuum_nav_core::obstacles::{closest_contacts, Obstacles, Sphere};
+use continuum_nav_core::navigation::Mode;
 use continuum_nav_core::{MultistageEkf, Robot};
 
 use crate::world::GoalSequence;
@@ -36,6 +37,18 @@ pub struct Metrics {
     pub navigator_us_per_tick: f64,
     pub rejected_readings: usize,
     pub filtered_ticks: usize,
+    /// Ticks in safe mode (estimate not trusted): holding, and retreating.
+    pub hold_ticks: usize,
+    pub retreat_ticks: usize,
+    /// Ticks on which each health flag was raised (docs/safety.md "Health monitor").
+    pub health_rejecting: usize,
+    pub health_inconsistent: usize,
+    pub health_stuck_sensor: usize,
+    pub health_biased_sensor: usize,
+    pub health_actuator: usize,
+    pub health_lockout: usize,
+    /// Covariance re-initialisations of the estimator after a lockout.
+    pub reinits: usize,
 }
 
 /// Clearance of the body (true state) to `spheres` \[m\]: dense samples refined on the continuous
@@ -69,6 +82,10 @@ pub struct TickSample<'a> {
     pub clearance: f64,
     pub tip_error: f64,
     pub filtered: bool,
+    /// What the navigator did this tick.
+    pub mode: Mode,
+    /// No health flag raised this tick.
+    pub healthy: bool,
 }
 
 /// Running sums of the metrics.
@@ -92,6 +109,8 @@ pub struct MetricsAccumulator {
     t_est: f64,
     t_nav: f64,
     nav_ticks: usize,
+    hold: usize,
+    retreat: usize,
 }
 
 impl MetricsAccumulator {
@@ -115,6 +134,17 @@ impl MetricsAccumulator {
             t_est: 0.0,
             t_nav: 0.0,
             nav_ticks: 0,
+            hold: 0,
+            retreat: 0,
+        }
+    }
+
+    /// Counts the navigator's mode of one tick.
+    pub fn mode(&mut self, mode: Mode) {
+        match mode {
+            Mode::Navigate => {}
+            Mode::Hold => self.hold += 1,
+            Mode::Retreat => self.retreat += 1,
         }
     }
 
@@ -162,6 +192,7 @@ impl MetricsAccumulator {
         let goals_reached = goals.reached.iter().filter(|x| x.is_some()).count();
         let reached = position_goals > 0 && goals_reached == position_goals;
         let ticks = self.ticks;
+        let h = ekf.health().counts();
         Metrics {
             method: method.to_string(),
             seed,
@@ -186,6 +217,15 @@ impl MetricsAccumulator {
             navigator_us_per_tick: 1e6 * self.t_nav / self.nav_ticks.max(1) as f64,
             rejected_readings: ekf.rejected(),
             filtered_ticks: self.filtered,
+            hold_ticks: self.hold,
+            retreat_ticks: self.retreat,
+            health_rejecting: h[0],
+            health_inconsistent: h[1],
+            health_stuck_sensor: h[2],
+            health_biased_sensor: h[3],
+            health_actuator: h[4],
+            health_lockout: h[5],
+            reinits: ekf.health().reinits(),
         }
     }
 }

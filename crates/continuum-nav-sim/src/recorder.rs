@@ -27,6 +27,10 @@ pub struct Recorder {
     pub tip_error: Vec<f64>,
     pub ready: Vec<bool>,
     pub active_segments: Vec<u32>,
+    /// Navigator mode per tick: 0 navigate, 1 hold, 2 retreat (safe mode).
+    pub mode: Vec<u8>,
+    /// No estimator health flag raised.
+    pub healthy: Vec<bool>,
 }
 
 impl Recorder {
@@ -49,6 +53,8 @@ impl Recorder {
             tip_error: Vec::with_capacity(capacity),
             ready: Vec::with_capacity(capacity),
             active_segments: Vec::with_capacity(capacity),
+            mode: Vec::with_capacity(capacity),
+            healthy: Vec::with_capacity(capacity),
         }
     }
 
@@ -83,5 +89,7 @@ impl Recorder {
         self.tip_error.push(s.tip_error);
         self.ready.push(s.ready);
         self.active_segments.push(active as u32);
+        self.mode.push(s.mode as u8);
+        self.healthy.push(s.healthy);
     }
 }

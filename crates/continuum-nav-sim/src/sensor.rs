@@ -192,34 +192,3 @@ impl ObstacleSensor {
         seen
     }
 }
-
-/// Velocity estimates of the sensed spheres by differencing their centres between ticks (each
-/// sphere matched to the nearest one of the previous tick with the same radius), smoothed
-/// exponentially. The environment stays unknown: only what the sensor reported is used.
-#[derive(Debug, Clone, Default)]
-pub struct SphereTracker {
-    prev: Vec<Sphere>,
-}
-
-impl SphereTracker {
-    /// Fills in `seen.spheres[k].velocity`.
-    pub fn update(&mut self, seen: &mut Obstacles, dt: f64) {
-        const SMOOTHING: f64 = 0.7;
-        for s in &mut seen.spheres {
-            let matched = self
-                .prev
-                .iter()
-                .filter(|p| (p.radius - s.radius).abs() <= 1e-3 * s.radius.max(1e-6))
-                .min_by(|a, b| (a.center - s.center).norm().total_cmp(&(b.center - s.center).norm()));
-            if let Some(p) = matched {
-                let jump = (p.center - s.center).norm();
-                // A match further away than a sphere's radius in one tick is another object.
-                if jump < s.radius {
-                    let raw = (s.center - p.center) / dt;
-                    s.velocity = p.velocity * SMOOTHING + raw * (1.0 - SMOOTHING);
-                }
-            }
-        }
-        self.prev = seen.spheres.clone();
-    }
-}

@@ -1,5 +1,8 @@
 //! The closed loop of Fig. 11.6, whole scenario in one call: plant -> tip sensors -> multistage
-//! EKF -> navigator on the estimate (active once the estimate is ready) -> tendon rates.
+//! EKF -> navigator on the estimate (once the estimate is ready and healthy; before that, and
+//! whenever the health monitor flags it, the navigator's safe mode on the dead-reckoned state)
+//! -> tendon rates -> actuators. `[faults]` corrupt the readings, the detections and the
+//! actuators on the way.
 
 use std::time::Instant;
 
@@ -8,12 +11,14 @@ use rand_chacha::ChaCha8Rng;
 
 use continuum_nav_core::obstacles::Sphere;
 use continuum_nav_core::navigation::config::Profile;
-use continuum_nav_core::{Method, MultistageEkf, Navigator, Result, Robot};
+use continuum_nav_core::navigation::Mode;
+use continuum_nav_core::{Method, MultistageEkf, Navigator, Result, Robot, SphereTracker};
 
+use crate::faults::Faults;
 use crate::metrics::{clearance_from, Metrics, MetricsAccumulator, TickSample};
 use crate::recorder::Recorder;
 use crate::scenario::Scenario;
-use crate::sensor::{ObstacleSensor, SphereTracker, TipSensor};
+use crate::sensor::{ObstacleSensor, TipSensor};
 use crate::world::GoalSequence;
 
 /// What to run: overrides of the scenario's method and seed, and whether to keep the per-tick
@@ -77,7 +82,8 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
     let tip_sensor = TipSensor::from_spec(&sc.sensor);
     let obs_sensor = ObstacleSensor::from_spec(&robot, &sc.sensor);
     let clearance_sigmas = robot.backbone_sigmas(20);
-    let mut tracker = SphereTracker::default();
+    let mut tracker = SphereTracker::new(sc.tracker.clone())?;
+    let mut faults = Faults::new(&sc.faults, n3, sc.dt, sc.seed);
     let mut acc = MetricsAccumulator::new(&robot);
     let ticks = sc.n_ticks();
     let mut rec = Recorder::new(n, sc.obstacles.len(), if options.record { ticks } else { 0 }, options.record);
@@ -87,6 +93,9 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
     let mut u = vec![0.0; n3];
     let mut y = vec![0.0; n3];
     let mut spheres: Vec<Sphere> = Vec::with_capacity(sc.obstacles.len());
+    // Dead reckoning for safe mode: the last trusted estimate (at first the initial one)
+    // integrated with the commanded rates.
+    let mut q_dr = ekf.state().to_vec();
     for step in 0..ticks {
         let t = step as f64 * sc.dt;
         spheres.clear();
@@ -94,6 +103,7 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
         let frames = robot.frames(&q, false);
         let tips = robot.tips_from(&frames);
         tip_sensor.read(&tips, &mut rng, &mut y);
+        faults.tips(t, &mut y);
 
         let t0 = Instant::now();
         ekf.step(&u_prev, &y)?;
@@ -104,17 +114,21 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
         nav.goal = goal;
         nav.goal_velocity = goal_vel;
         let mut seen = obs_sensor.sense(&robot, &frames, &spheres, &mut rng);
-        tracker.update(&mut seen, sc.dt);
-        let mut filtered = false;
+        faults.obstacles(&mut seen);
+        tracker.update(&mut seen, sc.dt, None)?;
         let mut t_nav = None;
-        if ekf.ready() {
+        let info = if ekf.trusted() {
+            q_dr.copy_from_slice(&q_hat);
             let t1 = Instant::now();
-            filtered = nav.command(&q_hat, &seen, &mut u)?.filtered;
+            let info = nav.command(&q_hat, &seen, &mut u)?;
             t_nav = Some(t1.elapsed().as_secs_f64());
+            info
         } else {
-            u.iter_mut().for_each(|v| *v = 0.0);
-        }
+            nav.safe_command(&q_dr, &seen, &mut u)?
+        };
+        let filtered = info.filtered;
         acc.time(t_est, t_nav);
+        acc.mode(info.mode);
 
         let tip_error = (tips[n - 1] - goal).norm();
         let clearance = clearance_from(&robot, &frames, &spheres, &clearance_sigmas);
@@ -131,6 +145,8 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
             clearance,
             tip_error,
             filtered,
+            mode: info.mode,
+            healthy: ekf.healthy(),
         };
         acc.record(&robot, &sample);
         rec.record(&sample, &q_hat, &u, &y, &goal, &spheres, ekf.active_segments());
@@ -139,11 +155,18 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
         if sc.stop_at_goal && goals.finished(t) {
             break;
         }
-        // Plant (eq. 11.8), clamped to the tendon limits.
+        // Plant (eq. 11.8) through the actuators, clamped to the tendon limits.
+        let applied = faults.actuate(t, &u);
         for j in 0..n3 {
-            q[j] += sc.dt * u[j];
+            q[j] += sc.dt * applied[j];
         }
         robot.clamp_to_limits(&mut q);
+        if info.mode != Mode::Navigate {
+            for j in 0..n3 {
+                q_dr[j] += sc.dt * u[j];
+            }
+            robot.clamp_to_limits(&mut q_dr);
+        }
         u_prev.copy_from_slice(&u);
     }
 

@@ -3,6 +3,7 @@
 
 use nalgebra::DMatrix;
 
+use super::health::HealthConfig;
 use crate::error::{check_finite, check_positive, invalid, Result};
 
 /// How a segment that joins the estimate is initialised.
@@ -51,6 +52,8 @@ pub struct EstimatorConfig {
     pub error_smoothing: f64,
     /// Every segment active from the first step (the plain EKF).
     pub all_segments: bool,
+    /// The health monitor's settings (`[estimator.health]`).
+    pub health: HealthConfig,
 }
 
 impl Default for EstimatorConfig {
@@ -64,6 +67,7 @@ impl Default for EstimatorConfig {
             outlier_gate: 30.0,
             error_smoothing: 0.95,
             all_segments: false,
+            health: HealthConfig::default(),
         }
     }
 }
@@ -87,7 +91,8 @@ impl EstimatorConfig {
         if let Some(r) = self.measurement_noise {
             check_positive("measurement_noise", r)?;
         }
-        check_scalars(self.threshold, self.initial_covariance, self.outlier_gate, self.error_smoothing)
+        check_scalars(self.threshold, self.initial_covariance, self.outlier_gate, self.error_smoothing)?;
+        self.health.validate()
     }
 
     /// The filter settings for `n_tendons` states at tick `dt`; `sensor_variance` is used when
@@ -100,6 +105,7 @@ impl EstimatorConfig {
         s.outlier_gate = self.outlier_gate;
         s.error_smoothing = self.error_smoothing;
         s.all_segments = self.all_segments;
+        s.health = self.health.clone();
         s
     }
 }
@@ -125,6 +131,8 @@ pub struct EkfSettings {
     pub all_segments: bool,
     /// Keep the estimate within the tendon limits.
     pub clamp: bool,
+    /// The health monitor's settings.
+    pub health: HealthConfig,
 }
 
 impl EkfSettings {
@@ -142,6 +150,7 @@ impl EkfSettings {
             error_smoothing: d.error_smoothing,
             all_segments: d.all_segments,
             clamp: true,
+            health: d.health,
         }
     }
 
@@ -152,7 +161,8 @@ impl EkfSettings {
         }
         check_spd("process_noise", &self.process_noise, n_tendons)?;
         check_spd("measurement_noise", &self.measurement_noise, n_tendons)?;
-        check_scalars(self.threshold, self.initial_covariance, self.outlier_gate, self.error_smoothing)
+        check_scalars(self.threshold, self.initial_covariance, self.outlier_gate, self.error_smoothing)?;
+        self.health.validate()
     }
 }
 

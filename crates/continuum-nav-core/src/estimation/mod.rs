@@ -6,8 +6,10 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 
 mod config;
+pub mod health;
 
 pub use config::{EkfSettings, EstimatorConfig, InitState, DEFAULT_MEASUREMENT_NOISE};
+pub use health::{HealthConfig, HealthFlags, HealthMonitor, Reading};
 
 use crate::error::{check_finite, check_len, invalid, Error, Result};
 use crate::kinematics::Robot;
@@ -29,6 +31,7 @@ pub struct MultistageEkf {
     ready_step: Option<usize>,
     rejected: usize,
     min_dwell: usize,
+    health: HealthMonitor,
 }
 
 impl MultistageEkf {
@@ -44,6 +47,7 @@ impl MultistageEkf {
             p[(k, k)] = settings.initial_covariance;
         }
         let min_dwell = (1.0 / (1.0 - settings.error_smoothing)).ceil() as usize;
+        let health = HealthMonitor::new(settings.health.clone(), n)?;
         let mut x = x0.to_vec();
         if settings.clamp {
             robot.clamp_to_limits(&mut x);
@@ -63,6 +67,7 @@ impl MultistageEkf {
             ready_step: None,
             rejected: 0,
             min_dwell,
+            health,
         })
     }
 
@@ -106,6 +111,22 @@ impl MultistageEkf {
     pub fn rejected(&self) -> usize {
         self.rejected
     }
+    /// The health monitor (flags, counts, statistics of the accepted readings).
+    pub fn health(&self) -> &HealthMonitor {
+        &self.health
+    }
+    /// No health flag raised on the last tick.
+    pub fn healthy(&self) -> bool {
+        self.health.flags().healthy()
+    }
+    /// Ready and healthy: the estimate may be navigated on.
+    pub fn trusted(&self) -> bool {
+        self.ready && self.healthy()
+    }
+    /// Clears the health monitor's latched flags (after a fault was dealt with).
+    pub fn reset_health(&mut self) {
+        self.health.reset();
+    }
 
     /// Replaces the estimate (e.g. from an external initialisation); clamped to the limits.
     pub fn set_state(&mut self, x: &[f64]) -> Result<()> {
@@ -130,6 +151,7 @@ impl MultistageEkf {
         }
         let dt = self.settings.dt;
         let na = 3 * self.n_active;
+        let mut readings = vec![Reading::Missing; self.robot.n_segments()];
 
         // Predict: A = I, B = dt I.
         let mut x: Vec<f64> = self.x.iter().zip(u).map(|(x, u)| x + dt * u).collect();
@@ -166,6 +188,7 @@ impl MultistageEkf {
                     r.view_mut((3 * a, 3 * b), (3, 3)).copy_from(&self.settings.measurement_noise.view((3 * ia, 3 * ib), (3, 3)));
                 }
             }
+            let stats = innovation_stats(&p, &c, &r, &nu, na);
             // Fast path: every active tip measured and plausible, a fixed-size problem for the
             // usual robot sizes (same algebra, stack-allocated and unrolled by nalgebra).
             if m == na {
@@ -184,7 +207,10 @@ impl MultistageEkf {
                         x[j] += dx[j];
                     }
                     p.view_mut((0, 0), (na, na)).copy_from(&pn);
-                    return self.finish(x, p, y);
+                    for (k, &i) in measured.iter().enumerate() {
+                        readings[i] = stats[k];
+                    }
+                    return self.finish(x, p, y, u, &readings);
                 }
             }
             let pa = p.view((0, 0), (na, na)).into_owned();
@@ -200,8 +226,10 @@ impl MultistageEkf {
                 };
                 if ok {
                     keep.push(k);
+                    readings[measured[k]] = stats[k];
                 } else {
                     self.rejected += 1;
+                    readings[measured[k]] = Reading::Rejected;
                 }
             }
             if keep.len() < measured.len() {
@@ -236,11 +264,13 @@ impl MultistageEkf {
                 p.view_mut((0, 0), (na, na)).copy_from(&pn);
             }
         }
-        self.finish(x, p, y)
+        self.finish(x, p, y, u, &readings)
     }
 
-    /// Clamps, checks and stores the posterior, then DetermineError and the stage switch.
-    fn finish(&mut self, mut x: Vec<f64>, p: DMatrix<f64>, y: &[f64]) -> Result<&[f64]> {
+    /// Clamps, checks and stores the posterior, then DetermineError (on the accepted readings
+    /// only: a rejected outlier says nothing about the estimate), the health monitor (a lockout
+    /// re-initialises the covariance) and the stage switch.
+    fn finish(&mut self, mut x: Vec<f64>, mut p: DMatrix<f64>, y: &[f64], u: &[f64], readings: &[Reading]) -> Result<&[f64]> {
         if self.settings.clamp {
             self.robot.clamp_to_limits(&mut x);
         }
@@ -254,7 +284,7 @@ impl MultistageEkf {
         let a = self.settings.error_smoothing;
         for i in 0..self.n_active {
             let yi = &y[3 * i..3 * i + 3];
-            if yi.iter().any(|v| v.is_nan()) {
+            if !matches!(readings[i], Reading::Accepted { .. }) {
                 continue;
             }
             let e = Vector3::new(yi[0], yi[1], yi[2]) - tips[i];
@@ -266,6 +296,18 @@ impl MultistageEkf {
         self.error = (0..self.n_active)
             .map(|i| self.smoothed[i].map_or(f64::INFINITY, |s| s.norm()))
             .fold(0.0, f64::max);
+        let dt = self.settings.dt;
+        let commanded: Vec<f64> = u.iter().map(|v| dt * v).collect();
+        let moved: Vec<f64> = x.iter().zip(&self.x).map(|(a, b)| a - b).collect();
+        if self.health.update(y, readings, &commanded, &moved, self.ready) {
+            // The gate has rejected the truth for too long: widen the covariance of the active
+            // states again so that the readings can pull the estimate back.
+            let na = 3 * self.n_active;
+            p.view_mut((0, 0), (na, na)).fill(0.0);
+            for k in 0..na {
+                p[(k, k)] = self.settings.initial_covariance;
+            }
+        }
         self.x = x;
         self.p = p;
         self.steps += 1;
@@ -300,6 +342,27 @@ impl MultistageEkf {
         self.stage_start = self.steps;
         self.join_steps.push(self.steps);
     }
+}
+
+/// NIS and whitened innovation of each measured reading (3 rows of `c`/`nu` each) against its
+/// own 3 x 3 block of `S = C P C^T + R`, for the health monitor.
+fn innovation_stats(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, nu: &DVector<f64>, na: usize) -> Vec<Reading> {
+    let pa = p.view((0, 0), (na, na));
+    (0..c.nrows() / 3)
+        .map(|k| {
+            let ck = c.rows(3 * k, 3);
+            let sk = &ck * pa * ck.transpose() + r.view((3 * k, 3 * k), (3, 3));
+            let nk = nu.rows(3 * k, 3).into_owned();
+            match nalgebra::Matrix3::from_fn(|i, j| sk[(i, j)]).cholesky() {
+                Some(ch) => {
+                    let l = ch.l();
+                    let w = l.solve_lower_triangular(&nalgebra::Vector3::new(nk[0], nk[1], nk[2])).unwrap_or_default();
+                    Reading::Accepted { nis: w.norm_squared(), white: [w[0], w[1], w[2]] }
+                }
+                None => Reading::Rejected,
+            }
+        })
+        .collect()
 }
 
 /// The EKF update for D active states with all D/3 readings present: returns None when a reading

@@ -162,6 +162,11 @@ pub struct NavigatorConfig {
     /// Body points of the contributing pair: "chapter" (default: PSPs for electric, continuous
     /// backbone for magnetic), "backbone" or "psp" (the same set for both methods).
     pub contact_points: ContactPoints,
+    /// Guard the body while the estimate is not trusted (docs/safety.md "Safe mode"); false:
+    /// zero rates whatever approaches.
+    pub safe_mode: bool,
+    /// Safe mode retreats from obstacles closer than this to the body \[m\].
+    pub safe_distance: f64,
 }
 
 impl Default for NavigatorConfig {
@@ -185,6 +190,8 @@ impl Default for NavigatorConfig {
             feedforward: true,
             profile: Profile::Project,
             contact_points: ContactPoints::Chapter,
+            safe_mode: true,
+            safe_distance: 0.02,
         }
     }
 }
@@ -207,6 +214,7 @@ impl NavigatorConfig {
         check_non_negative("barrier_distance", self.barrier_distance)?;
         check_non_negative("barrier_margin", self.barrier_margin)?;
         check_non_negative("barrier_rate", self.barrier_rate)?;
+        check_positive("safe_distance", self.safe_distance)?;
         if self.profile == Profile::Published && self.method == Method::Guarded {
             return Err(invalid("profile", "\"project\" for method = \"guarded\" (\"published\" runs a chapter method as published)", "\"published\""));
         }

@@ -8,6 +8,7 @@ pub mod escape;
 pub mod guarded;
 pub mod qp;
 pub mod repulsion;
+pub mod safe;
 pub mod safety;
 
 use nalgebra::Vector3;
@@ -22,6 +23,28 @@ use crate::obstacles::{closest_contacts, Contact, Obstacles};
 /// Band at the tendon deviation limits that the guarded navigator's safety filter does not plan
 /// into [m] (about ten times the estimate's tendon error at 1 mm sensor noise).
 pub const LIMIT_BAND: f64 = 2e-4;
+
+/// What the navigator did with a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Normal navigation on a trusted estimate.
+    #[default]
+    Navigate,
+    /// Safe mode, nothing near: zero rates.
+    Hold,
+    /// Safe mode, an obstacle near: backing the body away (tip task off).
+    Retreat,
+}
+
+impl Mode {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Mode::Navigate => "navigate",
+            Mode::Hold => "hold",
+            Mode::Retreat => "retreat",
+        }
+    }
+}
 
 /// What one command did, for logging and tests.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,6 +63,8 @@ pub struct CommandInfo {
     pub barriers: usize,
     /// The guarded navigator is following an escape plan in tendon space.
     pub escaping: bool,
+    /// Navigate, or safe mode's hold or retreat.
+    pub mode: Mode,
 }
 
 /// Reactive navigator: a validated [`NavigatorConfig`], a goal, and the robot it commands.
@@ -117,7 +142,7 @@ impl Navigator {
         // The closest point of the continuous backbone to each obstacle: the magnetic method's
         // contributing point and what the safety filter guards.
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
-        let mut info = CommandInfo { v_goal: task.v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false, infeasible: false, barriers: 0, escaping: false };
+        let mut info = CommandInfo { v_goal: task.v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false, infeasible: false, barriers: 0, escaping: false, mode: Mode::Navigate };
         if cfg.method == Method::Guarded {
             // A new goal (not one moving along a trajectory) restarts the progress monitor.
             if (self.goal - self.last_goal).norm() > escape::NEAR_GOAL {
@@ -158,6 +183,49 @@ impl Navigator {
         if out.iter().any(|v| !v.is_finite()) {
             out.iter_mut().for_each(|v| *v = 0.0);
             return Err(Error::Numerical("navigator command".into()));
+        }
+        Ok(info)
+    }
+
+    /// Safe mode (docs/safety.md "Safe mode"): the command while the estimate is not trusted,
+    /// on `q`, the dead-reckoned state (the last trusted estimate integrated with the commands
+    /// since). Zero rates (hold) while nothing is near; else the tip task is off and the body
+    /// retreats ([`safe::retreat`]) through the guarded navigator's safety filter. With
+    /// `safe_mode = false`, always zero rates.
+    pub fn safe_command(&mut self, q: &[f64], obstacles: &Obstacles, out: &mut [f64]) -> Result<CommandInfo> {
+        self.robot.check_q("q", q)?;
+        let n3 = self.robot.n_tendons();
+        if out.len() != n3 {
+            return Err(invalid("out", format!("{n3} values"), out.len()));
+        }
+        out.iter_mut().for_each(|v| *v = 0.0);
+        let mut info = CommandInfo { v_goal: Vector3::zeros(), v_obs: Vector3::zeros(), contact: None, filtered: false, infeasible: false, barriers: 0, escaping: false, mode: Mode::Hold };
+        // The progress monitor restarts when navigation resumes.
+        self.escape.reset();
+        if !self.config.safe_mode || obstacles.is_empty() {
+            return Ok(info);
+        }
+        let cfg = &self.config.clone();
+        let frames = self.robot.frames(q, true);
+        let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
+        let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, true);
+        let rows = if cfg.barrier_distance > 0.0 { safety::barriers(&self.robot, &frames, obstacles, cfg, &guarded) } else { Vec::new() };
+        if rows.is_empty() && contacts.iter().all(|c| c.clearance >= cfg.safe_distance) {
+            return Ok(info);
+        }
+        info.mode = Mode::Retreat;
+        info.barriers = rows.len();
+        let (v, c) = safe::retreat(&self.robot, &frames, cfg, &contacts, out);
+        info.v_obs = v;
+        info.contact = c.or_else(|| contacts.iter().copied().min_by(|a, b| a.clearance.total_cmp(&b.clearance)));
+        limit_rates(&self.robot, q, self.dt, out);
+        let outcome = qp::filter(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND));
+        info.filtered = outcome.filtered;
+        info.infeasible = outcome.infeasible || outcome.failed;
+        limit_rates(&self.robot, q, self.dt, out);
+        if out.iter().any(|v| !v.is_finite()) {
+            out.iter_mut().for_each(|v| *v = 0.0);
+            return Err(Error::Numerical("safe-mode command".into()));
         }
         Ok(info)
     }

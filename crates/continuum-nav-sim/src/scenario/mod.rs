@@ -10,11 +10,12 @@ mod obstacles;
 use serde::{Deserialize, Serialize};
 
 use continuum_nav_core::kinematics::MAX_SEGMENTS;
-use continuum_nav_core::{Error, EstimatorConfig, NavigatorConfig, Result, Robot, Segment};
+use continuum_nav_core::{Error, EstimatorConfig, NavigatorConfig, Result, Robot, Segment, TrackerConfig};
 
 pub use goals::{CircleSpec, GoalSpec, GoalTarget};
 pub use obstacles::{Motion, ObstacleSpec, PathMode, SinusoidSpec};
 
+use crate::faults::FaultSpec;
 use crate::plant::PlantSpec;
 use crate::sensor::SensorSpec;
 use checks::{check_nonneg, check_pos, check_vec, scenario_err, within};
@@ -188,9 +189,23 @@ pub struct Scenario {
     pub navigator: NavigatorConfig,
     #[serde(default)]
     pub plant: PlantSpec,
+    /// Obstacle memory of the navigator's sphere tracker.
+    #[serde(default, skip_serializing_if = "is_default_tracker")]
+    pub tracker: TrackerConfig,
+    /// Injected sensor and actuator faults (none by default).
+    #[serde(default, skip_serializing_if = "is_no_fault")]
+    pub faults: FaultSpec,
     pub goals: Vec<GoalSpec>,
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
+}
+
+fn is_default_tracker(t: &TrackerConfig) -> bool {
+    *t == TrackerConfig::default()
+}
+
+fn is_no_fault(f: &FaultSpec) -> bool {
+    !f.any()
 }
 
 /// Joins a deserializer's key path and message: `goals\[1\].circle.radius: invalid type ...`.
@@ -300,6 +315,8 @@ impl Scenario {
         }
         self.navigator.validate().map_err(within("navigator"))?;
         self.plant.validate()?;
+        self.tracker.validate().map_err(within("tracker"))?;
+        self.faults.validate(robot.n_segments())?;
         if self.goals.is_empty() {
             return Err(scenario_err("goals", "at least one [[goals]] entry", 0));
         }

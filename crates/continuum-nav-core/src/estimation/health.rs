@@ -1,0 +1,345 @@
+//! The estimator's health monitor: statistics of the tip readings the multistage EKF accepted and
+//! rejected, and of its estimate against the commanded rates, over a sliding window, with flags
+//! for the faults they reveal.
+//!
+//! - `rejecting`: a tip sensor's rejected-reading rate over the window is above `rejected_rate`.
+//! - `inconsistent`: the mean normalised innovation squared (NIS, 3 dof, expected 3) of the
+//!   accepted readings over the window is above `nis_limit`.
+//! - `stuck_sensor` (latched): a tip sensor reported the same reading `stuck_ticks` ticks in a row
+//!   (a live, noisy sensor never repeats a reading exactly).
+//! - `biased_sensor` (latched): the whitened innovations of one sensor have a persistent mean:
+//!   `|sum w|^2 / k` over the window's k accepted readings (chi-square with 3 dof for a white,
+//!   unbiased sensor) above `bias_limit`.
+//! - `actuator` (latched): over the window, some tendon was commanded to move at least
+//!   `min_motion` but the estimate (which follows the readings) moved less than
+//!   `1 - consistency` of that: the tendon does not do what it is told (stuck, slipping).
+//! - `lockout`: the gate rejected every reading for `lockout_ticks` ticks in a row; the filter
+//!   then re-initialises its covariance so that the truth can get back through the gate.
+//!
+//! The monitor only judges once the estimate is ready (before that the innovations are large by
+//! design), except `stuck_sensor` and `lockout`, which need no converged estimate.
+
+use std::collections::VecDeque;
+
+use crate::error::{check_non_negative, check_positive, invalid, Result};
+
+/// Settings of the health monitor (the `[estimator.health]` table of a scenario file).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(deny_unknown_fields, default))]
+pub struct HealthConfig {
+    /// Window of the statistics \[ticks\].
+    pub window: usize,
+    /// Largest rejected fraction of a sensor's readings over the window.
+    pub rejected_rate: f64,
+    /// Largest mean NIS of the accepted readings over the window (3 when consistent).
+    pub nis_limit: f64,
+    /// Threshold of the bias statistic (chi-square, 3 dof).
+    pub bias_limit: f64,
+    /// Identical readings in a row that mark a sensor as stuck.
+    pub stuck_ticks: usize,
+    /// Least commanded tendon motion over the window for the consistency check \[m\].
+    pub min_motion: f64,
+    /// Fraction of the commanded motion the estimate may miss before the actuator is flagged.
+    pub consistency: f64,
+    /// Ticks in a row with every reading rejected that count as a lockout.
+    pub lockout_ticks: usize,
+}
+
+impl Default for HealthConfig {
+    fn default() -> Self {
+        HealthConfig {
+            window: 100,
+            rejected_rate: 0.5,
+            nis_limit: 12.0,
+            bias_limit: 60.0,
+            stuck_ticks: 10,
+            min_motion: 2e-3,
+            consistency: 0.5,
+            lockout_ticks: 25,
+        }
+    }
+}
+
+/// Longest window \[ticks\] (bounds the allocation).
+pub const MAX_HEALTH_WINDOW: usize = 100_000;
+
+impl HealthConfig {
+    /// Checks every value; the error names the key (as in the `[estimator.health]` table).
+    pub fn validate(&self) -> Result<()> {
+        if !(2..=MAX_HEALTH_WINDOW).contains(&self.window) {
+            return Err(invalid("health.window", format!("a tick count in [2, {MAX_HEALTH_WINDOW}]"), self.window));
+        }
+        if !(self.rejected_rate.is_finite() && (0.0..=1.0).contains(&self.rejected_rate)) {
+            return Err(invalid("health.rejected_rate", "a fraction in [0, 1]", self.rejected_rate));
+        }
+        check_positive("health.nis_limit", self.nis_limit)?;
+        check_positive("health.bias_limit", self.bias_limit)?;
+        if !(2..=MAX_HEALTH_WINDOW).contains(&self.stuck_ticks) {
+            return Err(invalid("health.stuck_ticks", format!("a tick count in [2, {MAX_HEALTH_WINDOW}]"), self.stuck_ticks));
+        }
+        check_non_negative("health.min_motion", self.min_motion)?;
+        if !(self.consistency.is_finite() && self.consistency > 0.0 && self.consistency <= 1.0) {
+            return Err(invalid("health.consistency", "a fraction in (0, 1]", self.consistency));
+        }
+        if !(1..=MAX_HEALTH_WINDOW).contains(&self.lockout_ticks) {
+            return Err(invalid("health.lockout_ticks", format!("a tick count in [1, {MAX_HEALTH_WINDOW}]"), self.lockout_ticks));
+        }
+        Ok(())
+    }
+}
+
+/// The flags of one tick (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct HealthFlags {
+    pub rejecting: bool,
+    pub inconsistent: bool,
+    pub stuck_sensor: bool,
+    pub biased_sensor: bool,
+    pub actuator: bool,
+    pub lockout: bool,
+}
+
+impl HealthFlags {
+    /// The flag names, in the order of [`HealthFlags::values`].
+    pub const NAMES: [&'static str; 6] = ["rejecting", "inconsistent", "stuck_sensor", "biased_sensor", "actuator", "lockout"];
+
+    pub fn values(&self) -> [bool; 6] {
+        [self.rejecting, self.inconsistent, self.stuck_sensor, self.biased_sensor, self.actuator, self.lockout]
+    }
+
+    /// No flag raised.
+    pub fn healthy(&self) -> bool {
+        !self.values().iter().any(|v| *v)
+    }
+}
+
+/// What one tip sensor contributed to one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reading {
+    /// No reading (a NaN row) or the tip is not in the estimate yet.
+    Missing,
+    /// Rejected by the gate.
+    Rejected,
+    /// Accepted, with its NIS and whitened innovation `L^-1 nu` (`S = L L^T`).
+    Accepted { nis: f64, white: [f64; 3] },
+}
+
+#[derive(Debug, Clone, Default)]
+struct SensorStats {
+    /// Per tick of the window: (rejected, nis, whitened innovation) of an available reading.
+    window: VecDeque<Option<(bool, f64, [f64; 3])>>,
+    last: Option<[f64; 3]>,
+    same: usize,
+}
+
+/// The health monitor of one estimator (N tip sensors, 3N tendons).
+#[derive(Debug, Clone)]
+pub struct HealthMonitor {
+    config: HealthConfig,
+    sensors: Vec<SensorStats>,
+    /// Per tick: commanded displacement dt*u and estimate displacement (3N each).
+    motion: VecDeque<(Vec<f64>, Vec<f64>)>,
+    all_rejected: usize,
+    flags: HealthFlags,
+    latched: HealthFlags,
+    counts: [usize; 6],
+    reinits: usize,
+    mean_nis: f64,
+}
+
+impl HealthMonitor {
+    pub fn new(config: HealthConfig, n_segments: usize) -> Result<Self> {
+        config.validate()?;
+        Ok(HealthMonitor {
+            config,
+            sensors: vec![SensorStats::default(); n_segments],
+            motion: VecDeque::new(),
+            all_rejected: 0,
+            flags: HealthFlags::default(),
+            latched: HealthFlags::default(),
+            counts: [0; 6],
+            reinits: 0,
+            mean_nis: f64::NAN,
+        })
+    }
+
+    pub fn config(&self) -> &HealthConfig {
+        &self.config
+    }
+
+    /// The flags of the last tick.
+    pub fn flags(&self) -> HealthFlags {
+        self.flags
+    }
+
+    /// Ticks on which each flag was raised, in the order of [`HealthFlags::NAMES`].
+    pub fn counts(&self) -> [usize; 6] {
+        self.counts
+    }
+
+    /// Covariance re-initialisations after lockouts.
+    pub fn reinits(&self) -> usize {
+        self.reinits
+    }
+
+    /// Mean NIS of the accepted readings over the window (NaN without any).
+    pub fn mean_nis(&self) -> f64 {
+        self.mean_nis
+    }
+
+    /// Clears the latched flags (after the fault was dealt with).
+    pub fn reset(&mut self) {
+        self.latched = HealthFlags::default();
+        for s in &mut self.sensors {
+            s.window.clear();
+            s.same = 0;
+        }
+        self.motion.clear();
+        self.all_rejected = 0;
+    }
+
+    /// One tick: the raw readings `y` (3N, NaN rows missing), what became of each sensor's
+    /// reading, the commanded displacement `dt u` and the estimate's displacement (3N each), and
+    /// whether the estimate is ready. Returns whether the filter should re-initialise (lockout).
+    pub fn update(&mut self, y: &[f64], readings: &[Reading], commanded: &[f64], moved: &[f64], ready: bool) -> bool {
+        let w = self.config.window;
+        let mut flags = HealthFlags::default();
+        let (mut any_available, mut any_accepted) = (false, false);
+        let mut nis_sum = 0.0;
+        let mut nis_n = 0usize;
+        for (i, s) in self.sensors.iter_mut().enumerate() {
+            let yi = &y[3 * i..3 * i + 3];
+            if yi.iter().all(|v| !v.is_nan()) {
+                let r = [yi[0], yi[1], yi[2]];
+                s.same = if s.last == Some(r) { s.same + 1 } else { 0 };
+                s.last = Some(r);
+                if s.same + 1 >= self.config.stuck_ticks {
+                    flags.stuck_sensor = true;
+                }
+            }
+            let entry = match readings.get(i).copied().unwrap_or(Reading::Missing) {
+                Reading::Missing => None,
+                Reading::Rejected => Some((true, 0.0, [0.0; 3])),
+                Reading::Accepted { nis, white } => Some((false, nis, white)),
+            };
+            any_available |= entry.is_some();
+            any_accepted |= matches!(entry, Some((false, _, _)));
+            s.window.push_back(if ready { entry } else { None });
+            if s.window.len() > w {
+                s.window.pop_front();
+            }
+            let (mut avail, mut rej, mut k) = (0usize, 0usize, 0usize);
+            let mut sum = [0.0; 3];
+            for (rejected, nis, white) in s.window.iter().flatten() {
+                avail += 1;
+                if *rejected {
+                    rej += 1;
+                } else {
+                    k += 1;
+                    nis_sum += nis;
+                    nis_n += 1;
+                    (0..3).for_each(|j| sum[j] += white[j]);
+                }
+            }
+            // Judge a sensor only on a well-filled window.
+            if avail >= w / 2 && rej as f64 > self.config.rejected_rate * avail as f64 {
+                flags.rejecting = true;
+            }
+            if k >= w / 2 && sum.iter().map(|v| v * v).sum::<f64>() / k as f64 > self.config.bias_limit {
+                flags.biased_sensor = true;
+            }
+        }
+        self.mean_nis = if nis_n > 0 { nis_sum / nis_n as f64 } else { f64::NAN };
+        if nis_n >= w / 2 && self.mean_nis > self.config.nis_limit {
+            flags.inconsistent = true;
+        }
+
+        self.motion.push_back((commanded.to_vec(), moved.to_vec()));
+        if self.motion.len() > w {
+            self.motion.pop_front();
+        }
+        if ready && self.motion.len() == w {
+            for j in 0..commanded.len() {
+                let (c, e) = self.motion.iter().fold((0.0, 0.0), |(c, e), (cm, mv)| (c + cm[j], e + mv[j]));
+                if c.abs() >= self.config.min_motion && (c - e) / c > self.config.consistency {
+                    flags.actuator = true;
+                }
+            }
+        }
+
+        self.all_rejected = if any_available && !any_accepted { self.all_rejected + 1 } else { 0 };
+        let reinit = self.all_rejected >= self.config.lockout_ticks;
+        flags.lockout = reinit;
+        if reinit {
+            self.reinits += 1;
+            self.all_rejected = 0;
+            for s in &mut self.sensors {
+                s.window.clear();
+            }
+        }
+
+        self.latched.stuck_sensor |= flags.stuck_sensor;
+        self.latched.biased_sensor |= flags.biased_sensor;
+        self.latched.actuator |= flags.actuator;
+        flags.stuck_sensor |= self.latched.stuck_sensor;
+        flags.biased_sensor |= self.latched.biased_sensor;
+        flags.actuator |= self.latched.actuator;
+        for (c, v) in self.counts.iter_mut().zip(flags.values()) {
+            *c += usize::from(v);
+        }
+        self.flags = flags;
+        reinit
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_values_are_named() {
+        HealthConfig::default().validate().unwrap();
+        let e = HealthConfig { window: 0, ..Default::default() }.validate().unwrap_err().to_string();
+        assert!(e.starts_with("health.window: expected"), "{e}");
+        let e = HealthConfig { consistency: 0.0, ..Default::default() }.validate().unwrap_err().to_string();
+        assert!(e.starts_with("health.consistency: expected"), "{e}");
+        let e = HealthConfig { nis_limit: f64::NAN, ..Default::default() }.validate().unwrap_err().to_string();
+        assert!(e.starts_with("health.nis_limit: expected"), "{e}");
+    }
+
+    #[test]
+    fn a_frozen_reading_is_stuck_and_a_full_rejection_streak_is_a_lockout() {
+        let cfg = HealthConfig::default();
+        let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
+        let z = [0.0; 3];
+        for k in 0..cfg.stuck_ticks - 1 {
+            assert!(!h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, false) || k + 1 >= cfg.lockout_ticks);
+            assert_eq!(h.flags().stuck_sensor, k + 2 > cfg.stuck_ticks, "tick {k}");
+        }
+        h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, false);
+        assert!(h.flags().stuck_sensor);
+        let mut reinit = false;
+        for _ in 0..cfg.lockout_ticks {
+            reinit |= h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, false);
+        }
+        assert!(reinit && h.reinits() == 1);
+    }
+
+    #[test]
+    fn a_tendon_that_does_not_follow_its_command_is_flagged() {
+        let cfg = HealthConfig::default();
+        let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
+        let white = [0.1, -0.2, 0.3];
+        let acc = [Reading::Accepted { nis: 3.0, white }];
+        let cmd = [1e-4, 0.0, -1e-4];
+        for k in 0..cfg.window {
+            // A different reading every tick: not stuck.
+            h.update(&[k as f64, 0.0, 0.0], &acc, &cmd, &cmd, true);
+        }
+        assert!(h.flags().healthy(), "{:?}", h.flags());
+        for k in 0..cfg.window {
+            h.update(&[k as f64 + 0.5, 0.0, 0.0], &acc, &cmd, &[1e-4, 0.0, 0.0], true);
+        }
+        assert!(h.flags().actuator && !h.flags().biased_sensor, "{:?}", h.flags());
+    }
+}

@@ -1,0 +1,45 @@
+//! Safe mode: what the navigator commands when the estimate cannot be trusted (not ready, or
+//! flagged by the estimator's health monitor). The tip task is off; the body is guarded on a
+//! dead-reckoned state (the last trusted estimate integrated with the commands since).
+//!
+//! - Hold: nothing within `safe_distance` and no safety barrier active: zero rates, exactly.
+//! - Retreat: otherwise, every body point closer than `safe_distance` to an obstacle is pushed
+//!   straight away from it at up to `max_repulsive_speed` (growing linearly as the clearance
+//!   shrinks), mapped to tendon rates with the damped pseudo-inverse of its Jacobian, and the
+//!   result goes through the guarded navigator's QP safety filter (barriers that account for the
+//!   obstacles' velocities) and the tendon limits: an approaching obstacle is backed away from.
+
+use nalgebra::Vector3;
+
+use super::NavigatorConfig;
+use crate::control::damped_pinv_apply;
+use crate::kinematics::{Frames, Robot};
+use crate::obstacles::Contact;
+
+/// Adds the retreat rates of every contact closer than `safe_distance` to `out`; returns the
+/// summed body velocity and the closest such contact.
+pub fn retreat(robot: &Robot, frames: &Frames, cfg: &NavigatorConfig, contacts: &[Contact], out: &mut [f64]) -> (Vector3<f64>, Option<Contact>) {
+    let n3 = robot.n_tendons();
+    let mut jac = vec![0.0; 3 * n3];
+    let mut tmp = vec![0.0; n3];
+    let mut v_total = Vector3::zeros();
+    let mut closest: Option<Contact> = None;
+    for c in contacts.iter().filter(|c| c.clearance < cfg.safe_distance) {
+        let dir = c.body - c.surface;
+        let dn = dir.norm();
+        if dn < 1e-12 {
+            continue;
+        }
+        // Inside the obstacle the nearest surface point lies outward: away is toward it.
+        let away = if c.clearance < 0.0 { -dir / dn } else { dir / dn };
+        let v = away * cfg.max_repulsive_speed * (1.0 - c.clearance / cfg.safe_distance).clamp(0.0, 1.0);
+        robot.pose_jacobian_at(frames, c.sigma, &mut jac);
+        damped_pinv_apply(&jac, n3, &v, cfg.damping, &mut tmp);
+        out.iter_mut().zip(&tmp).for_each(|(o, t)| *o += t);
+        v_total += v;
+        if closest.is_none_or(|b| c.clearance < b.clearance) {
+            closest = Some(*c);
+        }
+    }
+    (v_total, closest)
+}
