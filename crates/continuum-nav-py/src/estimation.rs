@@ -2,13 +2,14 @@
 
 use continuum_nav_core as core;
 use core::estimation::DEFAULT_MEASUREMENT_NOISE;
-use core::{EkfSettings, EstimatorConfig, InitState};
+use core::{EkfSettings, EstimatorConfig, HealthConfig, HealthFlags, InitState};
 use nalgebra::DMatrix;
 use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
-use crate::convert::{arr, bad_shape, err, out, shape_str};
+use crate::convert::{arr, bad_shape, err, out, shape_str, to_py};
 use crate::robot::PyRobot;
 
 fn noise_matrix(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<DMatrix<f64>> {
@@ -35,7 +36,7 @@ pub struct PyEkf {
 #[pymethods]
 impl PyEkf {
     #[new]
-    #[pyo3(signature = (robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state="arc", outlier_gate=None, error_smoothing=None, all_segments=false, clamp=true, x0=None))]
+    #[pyo3(signature = (robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state="arc", outlier_gate=None, error_smoothing=None, all_segments=false, clamp=true, x0=None, health=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: &PyRobot,
@@ -50,6 +51,7 @@ impl PyEkf {
         all_segments: bool,
         clamp: bool,
         x0: Option<&Bound<'_, PyAny>>,
+        health: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         // Every default comes from the estimator's own config (one source of truth).
         let d = EstimatorConfig::default();
@@ -68,6 +70,14 @@ impl PyEkf {
         s.error_smoothing = error_smoothing.unwrap_or(d.error_smoothing);
         s.all_segments = all_segments;
         s.clamp = clamp;
+        if let Some(h) = health {
+            let mut de = pythonize::Depythonizer::from_object(h.as_any());
+            s.health = serde_path_to_error::deserialize::<_, HealthConfig>(&mut de).map_err(|e| {
+                let path = e.path().to_string();
+                let at = if path.is_empty() || path == "." { String::new() } else { format!(".{path}") };
+                PyValueError::new_err(format!("health{at}: {}", e.inner().to_string().replace('`', "'")))
+            })?;
+        }
         let x0 = match x0 {
             Some(x) => {
                 let a = arr(x, "x0")?;
@@ -150,6 +160,41 @@ impl PyEkf {
     #[getter]
     fn rejected(&self) -> usize {
         self.inner.rejected()
+    }
+    /// No health flag raised on the last step.
+    #[getter]
+    fn healthy(&self) -> bool {
+        self.inner.healthy()
+    }
+    /// Ready and healthy: the estimate may be navigated on (else the navigator's safe mode).
+    #[getter]
+    fn trusted(&self) -> bool {
+        self.inner.trusted()
+    }
+    /// The health monitor: `flags` (name -> raised on the last step), `counts` (name -> steps
+    /// raised), `reinits` (covariance re-initialisations after lockouts), `mean_nis` (mean NIS of
+    /// the accepted readings over the window, NaN without any), `healthy`, `config`.
+    #[getter]
+    fn health<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let h = self.inner.health();
+        let flags = PyDict::new(py);
+        let counts = PyDict::new(py);
+        for ((name, v), c) in HealthFlags::NAMES.iter().zip(h.flags().values()).zip(h.counts()) {
+            flags.set_item(name, v)?;
+            counts.set_item(name, c)?;
+        }
+        let d = PyDict::new(py);
+        d.set_item("healthy", h.flags().healthy())?;
+        d.set_item("flags", flags)?;
+        d.set_item("counts", counts)?;
+        d.set_item("reinits", h.reinits())?;
+        d.set_item("mean_nis", h.mean_nis())?;
+        d.set_item("config", to_py(py, h.config())?)?;
+        Ok(d)
+    }
+    /// Clears the latched health flags (after a fault was dealt with).
+    fn reset_health(&mut self) {
+        self.inner.reset_health();
     }
     fn __repr__(&self) -> String {
         format!(

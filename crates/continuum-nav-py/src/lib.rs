@@ -10,6 +10,7 @@ mod obstacles;
 mod robot;
 mod scenario;
 mod sim;
+mod tracking;
 
 use pyo3::prelude::*;
 
@@ -23,6 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<scenario::PyGoalSequence>()?;
     m.add_class::<sim::PySimResult>()?;
+    m.add_class::<tracking::PySphereTracker>()?;
     m.add_function(wrap_pyfunction!(navigation::magnetic_force, m)?)?;
     m.add_function(wrap_pyfunction!(navigation::electric_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
@@ -30,6 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::clearance, m)?)?;
     m.add("ARRAY_FIELDS", sim::ARRAY_FIELDS.to_vec())?;
     m.add("METHODS", continuum_nav_core::Method::ALL.iter().map(|x| x.name()).collect::<Vec<_>>())?;
+    m.add("HEALTH_FLAGS", continuum_nav_core::HealthFlags::NAMES.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

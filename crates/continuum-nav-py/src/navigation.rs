@@ -107,8 +107,9 @@ impl PyNavigator {
         Ok(self.command_info(py, q, obstacles)?.0)
     }
 
-    /// Like `command`, plus a dict: v_goal, v_obs (3,), contact (sigma, body, surface,
-    /// clearance) or None, filtered (the safety filter acted).
+    /// Like `command`, plus a dict: mode ("navigate"; safe mode: "hold" or "retreat"), v_goal,
+    /// v_obs (3,), contact (sigma, body, surface, clearance) or None, filtered (the safety filter
+    /// acted), infeasible, barriers, escaping.
     #[pyo3(signature = (q, obstacles=None))]
     fn command_info<'py>(
         &mut self,
@@ -124,7 +125,41 @@ impl PyNavigator {
         let obs = crate::obstacles::obstacles(obstacles)?;
         let mut u = vec![0.0; n3];
         let info = self.inner.command(&a.data, &obs, &mut u).map_err(err)?;
+        Ok((out(py, u, &[n3])?, info_dict(py, &info)?))
+    }
+
+    /// Safe mode (docs/safety.md "Safe mode"), for a tick on which the estimate is not trusted:
+    /// `q` the dead-reckoned state (the last trusted estimate integrated with the commands
+    /// since). Zero rates while nothing is near ("hold"); else the body backs away through the
+    /// safety filter, tip task off ("retreat"). Returns (rates (3N,), info) as `command_info`.
+    #[pyo3(signature = (q, obstacles=None))]
+    fn safe_command_info<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        obstacles: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyDict>)> {
+        let n3 = self.inner.robot().n_tendons();
+        let a = arr(q, "q")?;
+        if a.shape != [n3] {
+            return Err(bad_shape("q", &format!("({n3},)"), &a.shape));
+        }
+        let obs = crate::obstacles::obstacles(obstacles)?;
+        let mut u = vec![0.0; n3];
+        let info = self.inner.safe_command(&a.data, &obs, &mut u).map_err(err)?;
+        Ok((out(py, u, &[n3])?, info_dict(py, &info)?))
+    }
+
+    fn __repr__(&self) -> String {
+        let g = self.inner.goal;
+        format!("Navigator(method={:?}, goal=({}, {}, {}))", self.inner.config().method.name(), g[0], g[1], g[2])
+    }
+}
+
+/// The command info as a dict (see `Navigator.command_info`).
+fn info_dict<'py>(py: Python<'py>, info: &core::CommandInfo) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
+        d.set_item("mode", info.mode.name())?;
         d.set_item("v_goal", out(py, info.v_goal.iter().copied().collect(), &[3])?)?;
         d.set_item("v_obs", out(py, info.v_obs.iter().copied().collect(), &[3])?)?;
         d.set_item("filtered", info.filtered)?;
@@ -142,13 +177,7 @@ impl PyNavigator {
             }
             None => d.set_item("contact", py.None())?,
         }
-        Ok((out(py, u, &[n3])?, d))
-    }
-
-    fn __repr__(&self) -> String {
-        let g = self.inner.goal;
-        format!("Navigator(method={:?}, goal=({}, {}, {}))", self.inner.config().method.name(), g[0], g[1], g[2])
-    }
+        Ok(d)
 }
 
 /// The magnetic force of eq. 11.18 with shadow current l_o = -l_a (eq. 11.20) and the

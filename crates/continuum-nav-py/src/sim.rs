@@ -15,8 +15,10 @@ use crate::robot::PyRobot;
 use crate::scenario::PyScenario;
 
 /// Names of the per-tick arrays of a [`PySimResult`], in order.
-pub const ARRAY_FIELDS: [&str; 13] =
-    ["t", "q_true", "q_est", "commands", "measurements", "tips_true", "tips_est", "goals", "spheres", "clearance", "tip_error", "ready", "active_segments"];
+pub const ARRAY_FIELDS: [&str; 15] = [
+    "t", "q_true", "q_est", "commands", "measurements", "tips_true", "tips_est", "goals", "spheres", "clearance", "tip_error", "ready", "active_segments", "mode",
+    "healthy",
+];
 
 /// A simulated run: T ticks, N segments, K spheres of the scenario.
 #[pyclass(name = "SimResult", module = "continuum_nav._core", frozen)]
@@ -47,6 +49,8 @@ fn build<'py>(py: Python<'py>, r: SimResult) -> PyResult<PySimResult> {
         d.set_item("tip_error", out(py, a.tip_error, &[t])?)?;
         d.set_item("ready", PyArray1::from_vec(py, a.ready))?;
         d.set_item("active_segments", PyArray1::from_vec(py, a.active_segments))?;
+        d.set_item("mode", PyArray1::from_vec(py, a.mode))?;
+        d.set_item("healthy", PyArray1::from_vec(py, a.healthy))?;
     }
     let metrics = to_py(py, &r.metrics)?.cast_into::<PyDict>()?.unbind();
     Ok(PySimResult { arrays: d.unbind(), metrics, scenario: Py::new(py, PyScenario { inner: r.scenario })?, recorded: a.full, n_ticks: t })
@@ -127,6 +131,16 @@ impl PySimResult {
     #[getter]
     fn active_segments(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "active_segments")
+    }
+    /// (T,) navigator mode: 0 navigate, 1 hold, 2 retreat (safe mode, docs/safety.md).
+    #[getter]
+    fn mode(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        self.array(py, "mode")
+    }
+    /// (T,) no estimator health flag raised.
+    #[getter]
+    fn healthy(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        self.array(py, "healthy")
     }
     /// The scalar metrics (docs/design.md "Metrics").
     #[getter]

@@ -48,13 +48,15 @@ pub struct HealthConfig {
 impl Default for HealthConfig {
     fn default() -> Self {
         HealthConfig {
-            window: 100,
+            window: 200,
             rejected_rate: 0.5,
             nis_limit: 12.0,
             bias_limit: 60.0,
             stuck_ticks: 10,
-            min_motion: 2e-3,
-            consistency: 0.5,
+            // The estimate of one tendon wanders up to ~3 mm over 2 s in fault-free runs (tip
+            // noise 1 mm): a flag needs 0.6 * 8 = 4.8 mm of missing motion.
+            min_motion: 8e-3,
+            consistency: 0.6,
             lockout_ticks: 25,
         }
     }

@@ -1,0 +1,82 @@
+//! `SphereTracker`: the core's obstacle memory (velocity estimates, persistence of spheres no
+//! longer seen, growing margins).
+
+use continuum_nav_core as core;
+use core::{Obstacles, TrackerConfig};
+use numpy::PyArrayDyn;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{arr, bad_shape, err, out};
+
+/// Velocity estimates and memory of sensed spheres (see `continuum_nav_core::tracking`).
+#[pyclass(name = "SphereTracker", module = "continuum_nav._core")]
+pub struct PySphereTracker {
+    inner: core::SphereTracker,
+}
+
+#[pymethods]
+impl PySphereTracker {
+    /// `memory` \[s\]: how long an unseen sphere is kept; `margin_rate` \[m/s\]: its radius growth
+    /// per second since last seen; `smoothing`: weight of the previous velocity.
+    #[new]
+    #[pyo3(signature = (memory=None, margin_rate=None, smoothing=None))]
+    fn new(memory: Option<f64>, margin_rate: Option<f64>, smoothing: Option<f64>) -> PyResult<Self> {
+        let d = TrackerConfig::default();
+        let cfg = TrackerConfig { memory: memory.unwrap_or(d.memory), margin_rate: margin_rate.unwrap_or(d.margin_rate), smoothing: smoothing.unwrap_or(d.smoothing) };
+        Ok(PySphereTracker { inner: core::SphereTracker::new(cfg).map_err(err)? })
+    }
+
+    /// One update `dt` \[s\] after the previous one with the sensed spheres (K, 4) rows x, y, z, r
+    /// \[m\] and optionally one integer identity per sphere (matched by identity, else by nearest
+    /// centre). Returns (spheres (M, 4), velocities (M, 3) \[m/s\], ages (M,) \[s\]): the K seen
+    /// ones first, then the remembered ones (extrapolated, inflated, age > 0).
+    #[pyo3(signature = (spheres, dt, keys=None))]
+    #[allow(clippy::type_complexity)]
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        spheres: &Bound<'py, PyAny>,
+        dt: f64,
+        keys: Option<Vec<u64>>,
+    ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
+        let a = arr(spheres, "spheres")?;
+        let rows = match a.shape.as_slice() {
+            [_, 4] | [0] => a.data,
+            s => return Err(bad_shape("spheres", "(K, 4) rows x, y, z, r", s)),
+        };
+        let mut seen = Obstacles::from_rows(&rows, &[]).map_err(err)?;
+        self.inner.update(&mut seen, dt, keys.as_deref()).map_err(err)?;
+        let m = seen.spheres.len();
+        let s: Vec<f64> = seen.spheres.iter().flat_map(|s| [s.center.x, s.center.y, s.center.z, s.radius]).collect();
+        let v: Vec<f64> = seen.spheres.iter().flat_map(|s| [s.velocity.x, s.velocity.y, s.velocity.z]).collect();
+        let ages: Vec<f64> = self.inner.tracks().iter().map(|t| t.age).collect();
+        Ok((out(py, s, &[m, 4])?, out(py, v, &[m, 3])?, out(py, ages, &[m])?))
+    }
+
+    /// Forgets every track.
+    fn clear(&mut self) {
+        self.inner.clear();
+    }
+
+    /// Number of tracks (seen and remembered) after the last update.
+    fn __len__(&self) -> usize {
+        self.inner.tracks().len()
+    }
+
+    /// The settings: memory, margin_rate, smoothing.
+    #[getter]
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let c = self.inner.config();
+        d.set_item("memory", c.memory)?;
+        d.set_item("margin_rate", c.margin_rate)?;
+        d.set_item("smoothing", c.smoothing)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let c = self.inner.config();
+        format!("SphereTracker(memory={}, margin_rate={}, smoothing={}, tracks={})", c.memory, c.margin_rate, c.smoothing, self.inner.tracks().len())
+    }
+}
