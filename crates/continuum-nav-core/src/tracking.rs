@@ -24,11 +24,14 @@ pub struct TrackerConfig {
     pub margin_rate: f64,
     /// Weight of the previous velocity in the smoothed estimate.
     pub smoothing: f64,
+    /// Weight of the predicted centre against the sensed one (an alpha-beta filter for noisy
+    /// detections); 0: the sensed centre as it is.
+    pub position_smoothing: f64,
 }
 
 impl Default for TrackerConfig {
     fn default() -> Self {
-        TrackerConfig { memory: 0.5, margin_rate: 0.02, smoothing: 0.7 }
+        TrackerConfig { memory: 0.5, margin_rate: 0.02, smoothing: 0.7, position_smoothing: 0.0 }
     }
 }
 
@@ -45,6 +48,9 @@ impl TrackerConfig {
         check_non_negative("margin_rate", self.margin_rate)?;
         if !(self.smoothing.is_finite() && (0.0..1.0).contains(&self.smoothing)) {
             return Err(invalid("smoothing", "a number in [0, 1)", self.smoothing));
+        }
+        if !(self.position_smoothing.is_finite() && (0.0..1.0).contains(&self.position_smoothing)) {
+            return Err(invalid("position_smoothing", "a number in [0, 1)", self.position_smoothing));
         }
         Ok(())
     }
@@ -142,6 +148,11 @@ impl SphereTracker {
                 if span <= 0.0 {
                     velocity = p.velocity;
                 } else if jump < s.radius {
+                    let ps = self.config.position_smoothing;
+                    if ps > 0.0 {
+                        let predicted = p.center + p.velocity * span;
+                        s.center = predicted * ps + s.center * (1.0 - ps);
+                    }
                     let raw = (s.center - p.center) / span;
                     velocity = p.velocity * a + raw * (1.0 - a);
                 }
@@ -179,6 +190,7 @@ mod tests {
             (TrackerConfig { memory: 1e9, ..Default::default() }, "memory"),
             (TrackerConfig { margin_rate: f64::NAN, ..Default::default() }, "margin_rate"),
             (TrackerConfig { smoothing: 1.0, ..Default::default() }, "smoothing"),
+            (TrackerConfig { position_smoothing: -0.1, ..Default::default() }, "position_smoothing"),
         ] {
             let e = SphereTracker::new(cfg).unwrap_err().to_string();
             assert!(e.starts_with(&format!("{key}: expected")), "{e}");
@@ -190,7 +202,7 @@ mod tests {
 
     #[test]
     fn velocity_persistence_extrapolation_margin_growth_and_expiry() {
-        let cfg = TrackerConfig { memory: 0.3, margin_rate: 0.05, smoothing: 0.0 };
+        let cfg = TrackerConfig { memory: 0.3, margin_rate: 0.05, smoothing: 0.0, ..Default::default() };
         let mut tr = SphereTracker::new(cfg).unwrap();
         let v = Vector3::new(0.02, 0.0, 0.0);
         let dt = 0.01;
@@ -227,6 +239,28 @@ mod tests {
         let mut s = Obstacles::default();
         tr.update(&mut s, dt, None).unwrap();
         assert!(s.spheres.is_empty());
+    }
+
+    #[test]
+    fn position_smoothing_reduces_the_noise_of_the_centre() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let spread = |ps: f64, rng: &mut rand_chacha::ChaCha8Rng| {
+            let mut tr = SphereTracker::new(TrackerConfig { position_smoothing: ps, ..Default::default() }).unwrap();
+            let mut se = 0.0;
+            for k in 0..2000 {
+                let noise = Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5) * 0.01;
+                let mut s = one(noise);
+                tr.update(&mut s, 0.01, None).unwrap();
+                if k > 100 {
+                    se += s.spheres[0].center.norm_squared();
+                }
+            }
+            se
+        };
+        let raw = spread(0.0, &mut rng);
+        let smooth = spread(0.8, &mut rng);
+        assert!(smooth < 0.5 * raw, "{smooth} vs {raw}");
     }
 
     #[test]

@@ -18,12 +18,18 @@ pub struct PySphereTracker {
 #[pymethods]
 impl PySphereTracker {
     /// `memory` \[s\]: how long an unseen sphere is kept; `margin_rate` \[m/s\]: its radius growth
-    /// per second since last seen; `smoothing`: weight of the previous velocity.
+    /// per second since last seen; `smoothing`: weight of the previous velocity;
+    /// `position_smoothing`: weight of the predicted centre against the sensed one.
     #[new]
-    #[pyo3(signature = (memory=None, margin_rate=None, smoothing=None))]
-    fn new(memory: Option<f64>, margin_rate: Option<f64>, smoothing: Option<f64>) -> PyResult<Self> {
+    #[pyo3(signature = (memory=None, margin_rate=None, smoothing=None, position_smoothing=None))]
+    fn new(memory: Option<f64>, margin_rate: Option<f64>, smoothing: Option<f64>, position_smoothing: Option<f64>) -> PyResult<Self> {
         let d = TrackerConfig::default();
-        let cfg = TrackerConfig { memory: memory.unwrap_or(d.memory), margin_rate: margin_rate.unwrap_or(d.margin_rate), smoothing: smoothing.unwrap_or(d.smoothing) };
+        let cfg = TrackerConfig {
+            memory: memory.unwrap_or(d.memory),
+            margin_rate: margin_rate.unwrap_or(d.margin_rate),
+            smoothing: smoothing.unwrap_or(d.smoothing),
+            position_smoothing: position_smoothing.unwrap_or(d.position_smoothing),
+        };
         Ok(PySphereTracker { inner: core::SphereTracker::new(cfg).map_err(err)? })
     }
 
@@ -72,6 +78,7 @@ impl PySphereTracker {
         d.set_item("memory", c.memory)?;
         d.set_item("margin_rate", c.margin_rate)?;
         d.set_item("smoothing", c.smoothing)?;
+        d.set_item("position_smoothing", c.position_smoothing)?;
         Ok(d)
     }
 

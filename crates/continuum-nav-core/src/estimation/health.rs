@@ -13,8 +13,9 @@
 //! - `actuator` (latched): over the window, some tendon was commanded to move at least
 //!   `min_motion` but the estimate (which follows the readings) moved less than
 //!   `1 - consistency` of that: the tendon does not do what it is told (stuck, slipping).
-//! - `lockout`: the gate rejected every reading for `lockout_ticks` ticks in a row; the filter
-//!   then re-initialises its covariance so that the truth can get back through the gate.
+//! - `lockout`: the gate rejected every reading of one sensor for `lockout_ticks` of its readings
+//!   in a row; the filter then re-initialises its covariance so that the truth can get back
+//!   through the gate.
 //!
 //! The monitor only judges once the estimate is ready (before that the innovations are large by
 //! design), except `stuck_sensor` and `lockout`, which need no converged estimate.
@@ -41,7 +42,7 @@ pub struct HealthConfig {
     pub min_motion: f64,
     /// Fraction of the commanded motion the estimate may miss before the actuator is flagged.
     pub consistency: f64,
-    /// Ticks in a row with every reading rejected that count as a lockout.
+    /// Rejected readings of one sensor in a row (none accepted) that count as a lockout.
     pub lockout_ticks: usize,
 }
 
@@ -51,13 +52,13 @@ impl Default for HealthConfig {
             window: 200,
             rejected_rate: 0.5,
             nis_limit: 12.0,
-            bias_limit: 60.0,
+            bias_limit: 25.0,
             stuck_ticks: 10,
             // The estimate of one tendon wanders up to ~3 mm over 2 s in fault-free runs (tip
             // noise 1 mm): a flag needs 0.6 * 8 = 4.8 mm of missing motion.
             min_motion: 8e-3,
             consistency: 0.6,
-            lockout_ticks: 25,
+            lockout_ticks: 20,
         }
     }
 }
@@ -132,6 +133,8 @@ struct SensorStats {
     window: VecDeque<Option<(bool, f64, [f64; 3])>>,
     last: Option<[f64; 3]>,
     same: usize,
+    /// Rejected readings in a row.
+    streak: usize,
 }
 
 /// The health monitor of one estimator (N tip sensors, 3N tendons).
@@ -141,7 +144,6 @@ pub struct HealthMonitor {
     sensors: Vec<SensorStats>,
     /// Per tick: commanded displacement dt*u and estimate displacement (3N each).
     motion: VecDeque<(Vec<f64>, Vec<f64>)>,
-    all_rejected: usize,
     flags: HealthFlags,
     latched: HealthFlags,
     counts: [usize; 6],
@@ -156,7 +158,6 @@ impl HealthMonitor {
             config,
             sensors: vec![SensorStats::default(); n_segments],
             motion: VecDeque::new(),
-            all_rejected: 0,
             flags: HealthFlags::default(),
             latched: HealthFlags::default(),
             counts: [0; 6],
@@ -197,7 +198,9 @@ impl HealthMonitor {
             s.same = 0;
         }
         self.motion.clear();
-        self.all_rejected = 0;
+        for s in &mut self.sensors {
+            s.streak = 0;
+        }
     }
 
     /// One tick: the raw readings `y` (3N, NaN rows missing), what became of each sensor's
@@ -206,7 +209,7 @@ impl HealthMonitor {
     pub fn update(&mut self, y: &[f64], readings: &[Reading], commanded: &[f64], moved: &[f64], ready: bool) -> bool {
         let w = self.config.window;
         let mut flags = HealthFlags::default();
-        let (mut any_available, mut any_accepted) = (false, false);
+        let mut locked = false;
         let mut nis_sum = 0.0;
         let mut nis_n = 0usize;
         for (i, s) in self.sensors.iter_mut().enumerate() {
@@ -224,8 +227,12 @@ impl HealthMonitor {
                 Reading::Rejected => Some((true, 0.0, [0.0; 3])),
                 Reading::Accepted { nis, white } => Some((false, nis, white)),
             };
-            any_available |= entry.is_some();
-            any_accepted |= matches!(entry, Some((false, _, _)));
+            match entry {
+                Some((true, _, _)) => s.streak += 1,
+                Some((false, _, _)) => s.streak = 0,
+                None => {}
+            }
+            locked |= s.streak >= self.config.lockout_ticks;
             s.window.push_back(if ready { entry } else { None });
             if s.window.len() > w {
                 s.window.pop_front();
@@ -269,14 +276,15 @@ impl HealthMonitor {
             }
         }
 
-        self.all_rejected = if any_available && !any_accepted { self.all_rejected + 1 } else { 0 };
-        let reinit = self.all_rejected >= self.config.lockout_ticks;
+        let reinit = locked;
         flags.lockout = reinit;
         if reinit {
             self.reinits += 1;
-            self.all_rejected = 0;
+            // The re-initialised estimate jumps: that is no evidence about the actuators.
+            self.motion.clear();
             for s in &mut self.sensors {
                 s.window.clear();
+                s.streak = 0;
             }
         }
 

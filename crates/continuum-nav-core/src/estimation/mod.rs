@@ -89,7 +89,8 @@ impl MultistageEkf {
     pub fn active_segments(&self) -> usize {
         self.n_active
     }
-    /// All segments in and the smoothed tip error below the threshold (latched).
+    /// All segments in and the smoothed tip error below the threshold (latched until a lockout
+    /// re-initialises the covariance).
     pub fn ready(&self) -> bool {
         self.ready
     }
@@ -302,11 +303,16 @@ impl MultistageEkf {
         if self.health.update(y, readings, &commanded, &moved, self.ready) {
             // The gate has rejected the truth for too long: widen the covariance of the active
             // states again so that the readings can pull the estimate back.
+            // The estimate is not trusted again until it has re-converged (the ready latch and
+            // the smoothed errors restart; the active segments stay in).
             let na = 3 * self.n_active;
             p.view_mut((0, 0), (na, na)).fill(0.0);
             for k in 0..na {
                 p[(k, k)] = self.settings.initial_covariance;
             }
+            self.ready = false;
+            self.smoothed.iter_mut().for_each(|s| *s = None);
+            self.stage_start = self.steps;
         }
         self.x = x;
         self.p = p;

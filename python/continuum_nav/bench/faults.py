@@ -1,0 +1,124 @@
+"""The ``faults`` benchmark family: the chapter's moving-obstacle cases (``moving`` and
+``head-on``, alternating) with one sensor or actuator fault injected each (issue 14's list).
+
+Case ``i`` of ``generate_faults(n, seed, fault=...)`` is base case ``i // 2`` of ``moving`` (even
+``i``) or ``head-on`` (odd ``i``) with the fault applied, so the fault-free baseline on the same
+cases is ``generate_faults(n, seed, fault="none")``. Without ``fault``, case ``i`` takes the
+fault :data:`FAULTS`\\ ``[i % len(FAULTS)]`` (one family mixing them all, for ``continuum-nav
+bench --family faults``). Faults that start late start at :data:`FAULT_START` [s], after the
+estimator is normally ready.
+
+Faults (:data:`FAULTS`; keys of the scenario's ``[sensor]`` and ``[faults]`` tables):
+
+``outliers-10``, ``outliers-30``
+    10 % / 30 % of tip readings are outliers (``sensor.outlier_rate``, 20 mm scale).
+``outlier-bursts``
+    bursts of 20 ticks of outliers on every tip sensor, 0.5 bursts per second.
+``dropout-100``
+    every tip reading missing: the estimator never becomes ready.
+``latency-5``
+    tip readings arrive 5 ticks (50 ms) late.
+``actuator-lag``
+    first-order actuators, time constant 0.1 s.
+``rate-saturation``
+    the actuators saturate at 0.01 m/s (half the rate limit).
+``stuck-sensor``
+    the end tip sensor freezes at :data:`FAULT_START`.
+``biased-sensor``
+    the end tip sensor reads 5 mm off along x from :data:`FAULT_START`.
+``stuck-tendon``
+    the tendon the goal needs most never moves (stuck from the start).
+``missed-30``
+    the obstacle sensor misses each sphere on 30 % of ticks.
+``obstacle-noise-10mm``
+    10 mm standard deviation on every detected sphere centre.
+``obstacle-noise-10mm-smoothed``
+    the same, with the tracker's alpha-beta position filter on (``tracker.position_smoothing =
+    0.8``; the default, 0, passes the sensed centres through).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .families import generate_cases
+
+#: The faults, in report order.
+FAULTS: tuple[str, ...] = (
+    "outliers-10",
+    "outliers-30",
+    "outlier-bursts",
+    "dropout-100",
+    "latency-5",
+    "actuator-lag",
+    "rate-saturation",
+    "stuck-sensor",
+    "biased-sensor",
+    "stuck-tendon",
+    "missed-30",
+    "obstacle-noise-10mm",
+)
+
+#: Faults the health monitor must flag (sensor or actuator faults it can see).
+FLAGGED_FAULTS: tuple[str, ...] = ("stuck-sensor", "biased-sensor", "stuck-tendon")
+
+FAULT_START = 1.5  #: start of the late faults [s]
+
+_BASES = ("moving", "head-on")
+
+#: Tracker settings of the faults that change them.
+_TRACKER: dict[str, dict[str, Any]] = {"obstacle-noise-10mm-smoothed": {"position_smoothing": 0.8}}
+
+
+def fault_tables(fault: str, q_goal: np.ndarray, n_segments: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The ``[sensor]`` overrides and ``[faults]`` table of ``fault`` for a case whose goal tendon
+    state is ``q_goal`` (3N,)."""
+    end = n_segments - 1
+    table: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
+        "none": ({}, {}),
+        "outliers-10": ({"outlier_rate": 0.1}, {}),
+        "outliers-30": ({"outlier_rate": 0.3}, {}),
+        "outlier-bursts": ({}, {"outlier_bursts": {"rate": 0.5, "length": 20, "scale": 0.02}}),
+        "dropout-100": ({"dropout": 1.0}, {}),
+        "latency-5": ({}, {"tip_latency": 5}),
+        "actuator-lag": ({}, {"actuator_lag": 0.1}),
+        "rate-saturation": ({}, {"rate_saturation": 0.01}),
+        "stuck-sensor": ({}, {"stuck_sensor": {"tip": end, "start": FAULT_START}}),
+        "biased-sensor": ({}, {"biased_sensor": {"tip": end, "vector": [0.005, 0.0, 0.0], "start": FAULT_START}}),
+        "stuck-tendon": ({}, {"stuck_tendon": {"index": int(np.argmax(np.abs(q_goal))), "start": 0.0}}),
+        "missed-30": ({}, {"missed_detection": 0.3}),
+        "obstacle-noise-10mm": ({}, {"obstacle_noise": 0.01}),
+        "obstacle-noise-10mm-smoothed": ({}, {"obstacle_noise": 0.01}),
+    }
+    if fault not in table:
+        raise ValueError(f"fault: expected 'none' or one of {', '.join(FAULTS)}, got {fault!r}")
+    return table[fault]
+
+
+def generate_faults(n: int, seed: int = 0, fault: str | None = None) -> list[dict[str, Any]]:
+    """``n`` scenario dicts of the ``faults`` family (see the module documentation), named
+    ``faults-{fault}-{seed}-{i:04d}``."""
+    if int(n) < 0:
+        raise ValueError(f"n: expected a non-negative number of cases, got {n}")
+    if fault is not None:
+        fault_tables(fault, np.zeros(9), 3)  # checks the name
+    n = int(n)
+    per_base = {b: generate_cases(b, (n + 1 - k) // 2, seed) for k, b in enumerate(_BASES)}
+    out = []
+    for i in range(n):
+        case = per_base[_BASES[i % 2]][i // 2]
+        kind = fault if fault is not None else FAULTS[i % len(FAULTS)]
+        sensor, faults = fault_tables(kind, case.q_goal, case.scenario["robot"]["segments"])
+        sc = dict(case.scenario)
+        sc["name"] = f"faults-{kind}-{seed}-{i:04d}"
+        sc["description"] = f"{sc['description']}; fault: {kind}"
+        sc["sensor"] = {**sc["sensor"], **sensor}
+        if faults:
+            sc["faults"] = faults
+        if kind in _TRACKER:
+            sc["tracker"] = _TRACKER[kind]
+        sc.pop("navigator", None)  # the default navigator
+        out.append(sc)
+    return out
