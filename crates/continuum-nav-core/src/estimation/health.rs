@@ -336,19 +336,42 @@ mod tests {
     }
 
     #[test]
+    fn a_persistent_mean_innovation_is_a_bias_and_white_noise_is_not() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let cfg = HealthConfig::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let z = [0.0; 3];
+        let mut run = |offset: f64| {
+            let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
+            let mut raised = false;
+            for k in 0..5 * cfg.window {
+                let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { offset } else { 0.0 });
+                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, true);
+                raised |= h.flags().biased_sensor;
+            }
+            raised
+        };
+        // White, unit-variance innovations: the statistic is chi-square(3), P(> 25) ~ 2e-5.
+        assert!(!run(0.0));
+        // A mean of one standard deviation: the statistic is ~ window = 200.
+        assert!(run(1.0));
+    }
+
+    #[test]
     fn a_tendon_that_does_not_follow_its_command_is_flagged() {
         let cfg = HealthConfig::default();
         let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
-        let white = [0.1, -0.2, 0.3];
-        let acc = [Reading::Accepted { nis: 3.0, white }];
+        // Zero-mean innovations: no bias.
+        let acc = |k: usize| [Reading::Accepted { nis: 3.0, white: if k % 2 == 0 { [1.0, -1.0, 0.5] } else { [-1.0, 1.0, -0.5] } }];
         let cmd = [1e-4, 0.0, -1e-4];
         for k in 0..cfg.window {
             // A different reading every tick: not stuck.
-            h.update(&[k as f64, 0.0, 0.0], &acc, &cmd, &cmd, true);
+            h.update(&[k as f64, 0.0, 0.0], &acc(k), &cmd, &cmd, true);
         }
         assert!(h.flags().healthy(), "{:?}", h.flags());
         for k in 0..cfg.window {
-            h.update(&[k as f64 + 0.5, 0.0, 0.0], &acc, &cmd, &[1e-4, 0.0, 0.0], true);
+            h.update(&[k as f64 + 0.5, 0.0, 0.0], &acc(k), &cmd, &[1e-4, 0.0, 0.0], true);
         }
         assert!(h.flags().actuator && !h.flags().biased_sensor, "{:?}", h.flags());
     }
