@@ -85,6 +85,17 @@ DESCRIPTIONS: dict[str, str] = {
     "estimator.outlier_gate": "Chi-square gate on each reading's normalised innovation; 0 disables it.",
     "estimator.error_smoothing": "Weight of the previous value in the exponentially smoothed tip error.",
     "estimator.all_segments": "Every segment active from the first step (the plain EKF).",
+    # [estimator.health]
+    "estimator.health.window": "Window of the health statistics [ticks].",
+    "estimator.health.rejected_rate": "Flag `rejecting` when a tip sensor's rejected fraction over the window exceeds this.",
+    "estimator.health.nis_limit": "Flag `inconsistent` when the mean NIS of the accepted readings over the window exceeds this (3 when consistent).",
+    "estimator.health.bias_limit": "Flag `biased_sensor` (latched) when a sensor's `|sum of whitened innovations|^2 / k` over the window "
+                                   "(chi-square, 3 dof, for an unbiased sensor) exceeds this.",
+    "estimator.health.stuck_ticks": "Flag `stuck_sensor` (latched) after this many identical readings in a row.",
+    "estimator.health.min_motion": "Least commanded tendon motion over the window for the actuator check [m].",
+    "estimator.health.consistency": "Flag `actuator` (latched) when the estimate missed more than this fraction of a tendon's commanded motion.",
+    "estimator.health.lockout_ticks": "Rejected readings of one sensor in a row that count as a lockout: the covariance is "
+                                      "re-initialised and the estimate must re-converge before it is trusted.",
     # [navigator]
     "navigator.method": f"Repulsion method, one of {_METHODS}.",
     "navigator.priority": '`"sum"`: eq. 11.14; `"nullspace"`: the repulsion in the null space of the tip task.',
@@ -105,6 +116,25 @@ DESCRIPTIONS: dict[str, str] = {
     "navigator.barrier_margin": "Clearance the safety filter keeps [m].",
     "navigator.barrier_rate": "Rate of the barrier's allowed approach [1/s].",
     "navigator.feedforward": "Feed a moving goal's velocity forward.",
+    "navigator.safe_mode": "While the estimate is not trusted (not ready or unhealthy): hold, and back away from obstacles "
+                           "approaching the dead-reckoned body (docs/safety.md \"Safe mode\"); false: zero rates.",
+    "navigator.safe_distance": "Safe mode backs away from obstacles closer than this to the body [m].",
+    # [tracker]
+    "tracker.memory": "How long a sphere the obstacle sensor stopped reporting is kept, extrapolated with its velocity [s]; 0: no memory.",
+    "tracker.margin_rate": "Growth of a remembered sphere's radius per second since it was last seen [m/s].",
+    "tracker.smoothing": "Weight of the previous velocity in the smoothed velocity estimate.",
+    "tracker.position_smoothing": "Weight of the predicted centre against the sensed one (alpha-beta filter); 0: sensed centres as they are.",
+    # [faults]
+    "faults.tip_latency": "Tip readings arrive this many ticks late (missing until the first arrives).",
+    "faults.actuator_lag": "First-order time constant of the tendon actuators [s]; 0: none.",
+    "faults.rate_saturation": "The actuators saturate at this tendon rate [m/s]; 0: no saturation beyond the rate limits.",
+    "faults.stuck_sensor": "`{ tip = i, start = t }`: tip sensor i (0-based) repeats its reading from time t [s] on.",
+    "faults.biased_sensor": "`{ tip = i, vector = [x, y, z], start = t }`: tip sensor i reads offset by the vector [m] from time t [s].",
+    "faults.stuck_tendon": "`{ index = j, start = t }`: tendon j (0..3N) stops moving from time t [s] on.",
+    "faults.outlier_bursts": "`{ rate = r, length = k, scale = s }`: bursts of k ticks in which every tip reading gets an "
+                             "error of standard deviation s [m] (default 0.02), r bursts per second.",
+    "faults.missed_detection": "Probability per tick that the obstacle sensor misses a sphere (or a surface point).",
+    "faults.obstacle_noise": "Standard deviation of an extra position error on every detection [m].",
     # [plant]
     "plant.model": '`"constant-curvature"`: the estimator\'s own model, `q += dt u`; `"cosserat"`: a Cosserat rod '
                    "(the `physics` extra, slow).",
@@ -152,6 +182,10 @@ OPTIONAL_SAMPLES: dict[str, Any] = {
     "initial.q": [0.0] * 9,
     "initial.q_estimate": [0.0] * 9,
     "estimator.measurement_noise": 1e-6,
+    "faults.stuck_sensor": {"tip": 2, "start": 1.0},
+    "faults.biased_sensor": {"tip": 2, "vector": [0.005, 0.0, 0.0], "start": 1.0},
+    "faults.stuck_tendon": {"index": 0, "start": 1.0},
+    "faults.outlier_bursts": {"rate": 0.5, "length": 20},
     "goals[].duration": 2.0,
     "goals[].hold": 1.0,
     "goals[].circle": {"center": [0.0, 0.0, 0.27], "radius": 0.03, "period": 10.0},
@@ -185,7 +219,10 @@ TABLES: tuple[Table, ...] = (
     Table("`[sensor]`", "sensor", MINIMAL, ("sensor",)),
     Table("`[estimator]`", "estimator", MINIMAL, ("estimator",)),
     Table("`[navigator]`", "navigator", MINIMAL, ("navigator",)),
+    Table("`[estimator.health]`", "estimator.health", MINIMAL, ("estimator", "health")),
     Table("`[plant]`", "plant", MINIMAL, ("plant",)),
+    Table("`[tracker]`", "tracker", MINIMAL, ("tracker",)),
+    Table("`[faults]`", "faults", MINIMAL, ("faults",)),
     Table("`[[goals]]`", "goals[]", MINIMAL, ("goals", 0)),
     Table("`[[goals]]` `circle = {...}`", "goals[].circle", {"goals": [_CIRCLE_GOAL]}, ("goals", 0, "circle")),
     Table("`[[obstacles]]`", "obstacles[]", {**MINIMAL, "obstacles": [_OBSTACLE]}, ("obstacles", 0)),
@@ -250,6 +287,8 @@ def table_rows(table: Table) -> list[Row]:
         key = _key(table.prefix, name)
         if _is_table(value) and key in DESCRIPTIONS and key not in OPTIONAL_SAMPLES:
             continue  # an inline table described in its own section (e.g. goals[].circle)
+        if _is_table(value) and any(t.prefix == key for t in TABLES):
+            continue  # a sub-table with its own section (e.g. estimator.health)
         if isinstance(given, dict) and name in given:
             reduced = copy.deepcopy(table.probe)
             del _get(reduced, table.path)[name]

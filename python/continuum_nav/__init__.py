@@ -21,6 +21,7 @@ from ._core import (
     PointCloud,
     Robot,
     Scenario,
+    SphereTracker,
     Spheres,
     __version__,
 )
@@ -34,6 +35,7 @@ __all__ = [
     "Result",
     "Robot",
     "Scenario",
+    "SphereTracker",
     "Spheres",
     "__version__",
     "fields",

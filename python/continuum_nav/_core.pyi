@@ -10,6 +10,7 @@ __version__: str
 __all__ = [
     "ARRAY_FIELDS",
     "GoalSequence",
+    "HEALTH_FLAGS",
     "METHODS",
     "MultistageEKF",
     "Navigator",
@@ -17,6 +18,7 @@ __all__ = [
     "Robot",
     "Scenario",
     "SimResult",
+    "SphereTracker",
     "Spheres",
     "clearance",
     "electric_velocity",
@@ -26,6 +28,7 @@ __all__ = [
     "__version__",
 ]
 ARRAY_FIELDS: list[str]
+HEALTH_FLAGS: list[str]
 METHODS: list[str]
 
 _F = NDArray[np.float64]
@@ -87,6 +90,7 @@ class MultistageEKF:
         all_segments: bool = False,
         clamp: bool = True,
         x0: ArrayLike | None = None,
+        health: dict[str, Any] | None = None,
     ) -> MultistageEKF: ...
     def step(self, u: ArrayLike, y: ArrayLike) -> _F: ...
     @property
@@ -109,6 +113,24 @@ class MultistageEKF:
     def ready_step(self) -> int | None: ...
     @property
     def rejected(self) -> int: ...
+    @property
+    def healthy(self) -> bool: ...
+    @property
+    def trusted(self) -> bool: ...
+    @property
+    def health(self) -> dict[str, Any]: ...
+    def reset_health(self) -> None: ...
+
+@final
+class SphereTracker:
+    def __new__(
+        cls, memory: float | None = None, margin_rate: float | None = None, smoothing: float | None = None, position_smoothing: float | None = None
+    ) -> SphereTracker: ...
+    def update(self, spheres: ArrayLike, dt: float, keys: Sequence[int] | None = None) -> tuple[_F, _F, _F]: ...
+    def clear(self) -> None: ...
+    def __len__(self) -> int: ...
+    @property
+    def config(self) -> dict[str, float]: ...
 
 @final
 class Spheres:
@@ -147,6 +169,7 @@ class Navigator:
     def psp_sigmas(self) -> _F: ...
     def command(self, q: ArrayLike, obstacles: _Obstacles = None) -> _F: ...
     def command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, dict[str, Any]]: ...
+    def safe_command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, dict[str, Any]]: ...
 
 @final
 class Scenario:
@@ -227,6 +250,10 @@ class SimResult:
     def ready(self) -> NDArray[np.bool_]: ...
     @property
     def active_segments(self) -> NDArray[np.uint32]: ...
+    @property
+    def mode(self) -> NDArray[np.uint8]: ...
+    @property
+    def healthy(self) -> NDArray[np.bool_]: ...
     @property
     def metrics(self) -> dict[str, Any]: ...
     @property

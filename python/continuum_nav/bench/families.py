@@ -469,6 +469,12 @@ def generate(family: str, n: int, seed: int = 0, *, duration: float | None = Non
         plain dicts accepted by ``continuum_nav.Scenario.from_dict`` (start straight, one goal,
         ``stop_at_goal = true``, dt = 0.01 s, duration 8-15 s).
     """
+    if family in FAULT_FAMILIES:
+        if duration is not None:
+            raise ValueError("duration: the faults family keeps its base cases' durations")
+        from .faults import generate_faults
+
+        return generate_faults(n, seed)
     if family in HARD_FAMILIES:
         if duration is not None:
             raise ValueError("duration: the hard families size their own runs (hold after reaching)")
@@ -493,5 +499,8 @@ def clearance(robot, q: np.ndarray, spheres: np.ndarray) -> float:
 # The hard families build on the helpers above (imported last: hard.py imports this module).
 from .hard import HARD_FAMILIES, generate_hard  # noqa: E402
 
-#: Every family: the original six, then the hard ones.
-ALL_FAMILIES: tuple[str, ...] = FAMILIES + HARD_FAMILIES
+#: The fault-injection family (continuum_nav.bench.faults).
+FAULT_FAMILIES: tuple[str, ...] = ("faults",)
+
+#: Every family: the original six, the hard ones, then the faults family.
+ALL_FAMILIES: tuple[str, ...] = FAMILIES + HARD_FAMILIES + FAULT_FAMILIES

@@ -16,12 +16,16 @@ topic                       dir   type                                 content
                                                                        position = estimated deviations [m]; stamp of
                                                                        the tip message answered
 ``backbone``                out   visualization_msgs/msg/MarkerArray   estimated body, one LINE_STRIP per segment
-``status``                  out   diagnostic_msgs/msg/DiagnosticArray  ready, active segments, clearance, filter, ...
+``status``                  out   diagnostic_msgs/msg/DiagnosticArray  ready, health flags, mode, clearance, filter...
 ==========================  ====  ===================================  ==============================================
 
 A tick: one ``MultistageEKF.step`` (with the rates sent in the previous answer, which the plant
-applied over the tick), then, once the estimate is ready, one ``Navigator.command_info`` on the
-latest obstacles and goal. The answer never holds a NaN or a rate beyond ``Robot.rate_limits``.
+applied over the tick), then, while the estimate is trusted (ready and no health flag), one
+``Navigator.command_info`` on the latest obstacles and goal; otherwise the navigator's safe mode
+(``Navigator.safe_command_info``, docs/safety.md "Safe mode") on the dead-reckoned state: hold
+while nothing is near, back away from what approaches. Sphere markers go through the core's
+``SphereTracker`` (velocities, and memory of spheres that drop out of a message for the
+scenario's ``[tracker]`` time, with a growing margin). The answer never holds a NaN or a rate beyond ``Robot.rate_limits``.
 A malformed message (wrong count, every reading NaN, wrong frame, a bad marker or cloud) is logged
 once per kind; a malformed tip message is answered with zero rates (the estimator still predicts
 with the last rates), and a malformed obstacle or goal message holds the robot (zero rates) until
@@ -51,7 +55,6 @@ from .messages import (
     positions_from_pose_array,
     spheres_from_markers,
 )
-from .tracking import SphereTracker
 
 __all__ = ["NavigatorNode", "build_estimator", "build_navigator"]
 
@@ -69,7 +72,7 @@ def build_estimator(scenario: Any) -> Any:
         scenario.robot(), dt=scenario.dt, process_noise=e["process_noise"],
         measurement_noise=e.get("measurement_noise") or s["noise"] ** 2, threshold=e["threshold"],
         initial_covariance=e["initial_covariance"], init_state=e["init_state"], outlier_gate=e["outlier_gate"],
-        error_smoothing=e["error_smoothing"], all_segments=e["all_segments"], x0=q_est)
+        error_smoothing=e["error_smoothing"], all_segments=e["all_segments"], x0=q_est, health=e.get("health"))
 
 
 def _default_method() -> str:
@@ -133,7 +136,12 @@ class NavigatorNode:
         self.holds: dict[str, str] = {}
         self.info: dict[str, Any] | None = None
         self._warned: set[tuple[str, str]] = set()
-        self._tracker = SphereTracker()
+        self._tracker = cn.SphereTracker(**(scenario.to_dict().get("tracker") or {}))
+        self._key_ids: dict[tuple[str, int], int] = {}
+        self._spheres_t: float | None = None
+        self.q_dr = np.asarray(self.ekf.state, dtype=np.float64).copy()
+        self.limits = np.asarray(self.robot.tendon_limits, dtype=np.float64)
+        self.mode = "hold"
         self._spheres: Any = None
         self._cloud: Any = None
         self._obstacles: Any = None
@@ -182,7 +190,11 @@ class NavigatorNode:
             self._hold("obstacles/spheres", e)
             return
         self._release("obstacles/spheres")
-        vel = self._tracker.update(keys, rows, self._now() if stamp is None else stamp)
+        t = self._now() if stamp is None else stamp
+        dt = 0.0 if self._spheres_t is None else max(t - self._spheres_t, 0.0)
+        self._spheres_t = t
+        ids = [self._key_ids.setdefault(k, len(self._key_ids)) for k in keys]
+        rows, vel, _ages = self._tracker.update(np.asarray(rows, dtype=np.float64).reshape(-1, 4), dt, keys=ids)
         self._spheres = self._cn.Spheres(rows, velocities=vel) if len(rows) else None
         self._rebuild_obstacles()
 
@@ -239,15 +251,26 @@ class NavigatorNode:
         if not np.isfinite(q).all():
             self._warn_once("estimator", Malformed("estimate", "estimator: non-finite estimate"))
             q, ok = np.nan_to_num(q, nan=0.0, posinf=0.0, neginf=0.0), False
-        if ok and not self.holds and self.ekf.ready:
+        if ok and not self.holds:
+            trusted = bool(self.ekf.trusted)
             try:
-                u, self.info = self.nav.command_info(q, self._obstacles)
+                if trusted:
+                    self.q_dr = q.copy()
+                    u, self.info = self.nav.command_info(q, self._obstacles)
+                else:
+                    u, self.info = self.nav.safe_command_info(self.q_dr, self._obstacles)
+                self.mode = str(self.info["mode"])
             except ValueError as e:  # a numerical failure of the command: hold still
                 self._warn_once("navigator", Malformed("command", f"navigator: {e}"))
-                u = self.zeros
+                u, self.mode = self.zeros, "hold"
             if not np.isfinite(u).all():
                 u = self.zeros
             u = np.clip(u, -self.rate_limits, self.rate_limits)
+        else:
+            self.mode = "hold"
+        if self.mode != "navigate":
+            # Dead reckoning while the estimate is not trusted: integrate what was commanded.
+            self.q_dr = np.clip(self.q_dr + self.dt * u, self.limits[:, 0], self.limits[:, 1])
         self.u_prev = u
         return u, q
 
@@ -259,10 +282,16 @@ class NavigatorNode:
         self.pub_status.publish(self.status(stamp))
 
     def status_values(self) -> dict[str, Any]:
-        info = self.info if self.ekf.ready else None
+        info = self.info
         contact = (info or {}).get("contact")
+        health = self.ekf.health
+        raised = [k for k, v in health["flags"].items() if v]
         return {
             "ready": bool(self.ekf.ready),
+            "healthy": bool(health["healthy"]),
+            "health_flags": ", ".join(raised) or "none",
+            "reinits": int(health["reinits"]),
+            "mode": self.mode,
             "active_segments": int(self.ekf.active_segments),
             "closest_clearance": float(contact["clearance"]) if contact else math.inf,
             "safety_filter_active": bool((info or {}).get("filtered", False)),
@@ -279,7 +308,9 @@ class NavigatorNode:
         if self.holds:
             level, text = DiagnosticStatus.ERROR, "holding: malformed input"
         elif not v["ready"]:
-            level, text = DiagnosticStatus.WARN, f"estimating ({v['active_segments']}/{self.n} segments)"
+            level, text = DiagnosticStatus.WARN, f"estimating ({v['active_segments']}/{self.n} segments), safe mode: {v['mode']}"
+        elif not v["healthy"]:
+            level, text = DiagnosticStatus.ERROR, f"estimator unhealthy ({v['health_flags']}), safe mode: {v['mode']}"
         else:
             level, text = DiagnosticStatus.OK, "navigating"
         return diagnostics(v, stamp, level, text)

@@ -190,22 +190,14 @@ pub struct Scenario {
     #[serde(default)]
     pub plant: PlantSpec,
     /// Obstacle memory of the navigator's sphere tracker.
-    #[serde(default, skip_serializing_if = "is_default_tracker")]
+    #[serde(default)]
     pub tracker: TrackerConfig,
     /// Injected sensor and actuator faults (none by default).
-    #[serde(default, skip_serializing_if = "is_no_fault")]
+    #[serde(default)]
     pub faults: FaultSpec,
     pub goals: Vec<GoalSpec>,
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
-}
-
-fn is_default_tracker(t: &TrackerConfig) -> bool {
-    *t == TrackerConfig::default()
-}
-
-fn is_no_fault(f: &FaultSpec) -> bool {
-    !f.any()
 }
 
 /// Joins a deserializer's key path and message: `goals\[1\].circle.radius: invalid type ...`.
