@@ -24,6 +24,7 @@ nav:
   - The chapter, reproduced: chapter/chapter.md
   - Safety filter: safety.md
   - Benchmark: benchmark.md
+  - Faults: faults.md
   - Tutorial notebook: tutorial.md
 not_in_nav: |
   bench/*.md

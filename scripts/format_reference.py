@@ -91,7 +91,7 @@ DESCRIPTIONS: dict[str, str] = {
     "estimator.health.nis_limit": "Flag `inconsistent` when the mean NIS of the accepted readings over the window exceeds this (3 when consistent).",
     "estimator.health.bias_limit": "Flag `biased_sensor` (latched) when a sensor's `|sum of whitened innovations|^2 / k` over the window "
                                    "(chi-square, 3 dof, for an unbiased sensor) exceeds this.",
-    "estimator.health.stuck_ticks": "Flag `stuck_sensor` (latched) after this many identical readings in a row.",
+    "estimator.health.stuck_ticks": "Flag `stuck_sensor` (latched) after this many identical readings in a row while the tendons are commanded to move.",
     "estimator.health.min_motion": "Least commanded tendon motion over the window for the actuator check [m].",
     "estimator.health.consistency": "Flag `actuator` (latched) when the estimate missed more than this fraction of a tendon's commanded motion.",
     "estimator.health.lockout_ticks": "Rejected readings of one sensor in a row that count as a lockout: the covariance is "

@@ -87,10 +87,13 @@ def test_missing_readings_predict_only_and_no_nan():
 
 def test_multistage_avoids_the_plain_ekf_failure():
     """From a straight estimate of a bent robot, the all-at-once EKF ends in a wrong, limit-bound
-    state; the multistage filter converges (the reason for Algorithm 1)."""
+    state; the multistage filter converges (the reason for Algorithm 1). Both as the chapter
+    has them: without the health monitor's re-initialisation after a lockout (which rescues the
+    plain filter here: tests/test_faults.py)."""
     errs = {}
+    chapter = {"lockout_ticks": 100_000}
     for plain in (True, False):
-        ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6, all_segments=plain)
+        ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6, all_segments=plain, health=chapter)
         run_static(ekf, BENT, 400, np.random.default_rng(7))
         errs[plain] = np.linalg.norm(ROBOT.tips(ekf.state) - ROBOT.tips(BENT), axis=1).max()
     assert errs[False] < 1e-3 < 10e-3 < errs[True]

@@ -47,7 +47,7 @@ def test_estimator_health_flags_a_frozen_sensor_and_is_clean_on_live_readings():
     y0 = tips + rng.normal(0, 1e-3, tips.shape)
     for _ in range(400):
         live.step(np.zeros(9), tips + rng.normal(0, 1e-3, tips.shape))
-        frozen.step(np.zeros(9), y0)
+        frozen.step(np.full(9, 1e-4), y0)  # commanded to move, the reading never changes
     assert live.ready and live.healthy and live.trusted
     assert live.health["counts"] == {f: 0 for f in cn._core.HEALTH_FLAGS}
     assert frozen.health["flags"]["stuck_sensor"] and not frozen.trusted
@@ -131,3 +131,20 @@ def test_readme_fault_table_is_well_formed():
     # A fresh run of the script's row function gives the table's format.
     fresh = fault_table.table([fault_table.run_one(generate_faults(1, 0, fault="none")[0])], ["none"], 1)
     assert fresh.splitlines()[:2] == block.splitlines()[3:5]
+
+
+def test_lockout_reinitialisation_rescues_the_plain_ekf_from_a_wrong_start():
+    """The chapter's failure case of the all-at-once EKF (tests/test_estimation.py): its gate
+    locks the truth out; re-initialising the covariance after a lockout lets it converge."""
+    bent = np.array([-0.006, 0.003, 0.003, 0.002, -0.004, 0.002, 0.003, 0.001, -0.004])  # test_estimation.BENT
+    robot = cn.Robot.uniform()
+    errs = {}
+    for lockout in (20, 100_000):
+        ekf = cn.MultistageEKF(robot, measurement_noise=1e-6, all_segments=True, health={"lockout_ticks": lockout})
+        rng = np.random.default_rng(7)
+        for _ in range(400):
+            ekf.step(np.zeros(9), np.asarray(robot.tips(bent)) + rng.normal(0, 1e-3, (3, 3)))
+        errs[lockout] = np.linalg.norm(np.asarray(robot.tips(ekf.state)) - np.asarray(robot.tips(bent)), axis=1).max()
+        if lockout == 20:
+            assert ekf.health["reinits"] > 0
+    assert errs[20] < 2e-3 < 10e-3 < errs[100_000], errs

@@ -6,7 +6,8 @@
 //! - `inconsistent`: the mean normalised innovation squared (NIS, 3 dof, expected 3) of the
 //!   accepted readings over the window is above `nis_limit`.
 //! - `stuck_sensor` (latched): a tip sensor reported the same reading `stuck_ticks` ticks in a row
-//!   (a live, noisy sensor never repeats a reading exactly).
+//!   while the tendons were commanded to move (a live sensor of a moving robot never repeats a
+//!   reading exactly).
 //! - `biased_sensor` (latched): the whitened innovations of one sensor have a persistent mean:
 //!   `|sum w|^2 / k` over the window's k accepted readings (chi-square with 3 dof for a white,
 //!   unbiased sensor) above `bias_limit`.
@@ -210,13 +211,22 @@ impl HealthMonitor {
         let w = self.config.window;
         let mut flags = HealthFlags::default();
         let mut locked = false;
+        // A still robot's noise-free (or quantised) sensor repeats its reading: only a reading
+        // frozen while the tendons are commanded to move counts.
+        let moving = commanded.iter().any(|v| *v != 0.0);
         let mut nis_sum = 0.0;
         let mut nis_n = 0usize;
         for (i, s) in self.sensors.iter_mut().enumerate() {
             let yi = &y[3 * i..3 * i + 3];
             if yi.iter().all(|v| !v.is_nan()) {
                 let r = [yi[0], yi[1], yi[2]];
-                s.same = if s.last == Some(r) { s.same + 1 } else { 0 };
+                s.same = if s.last != Some(r) {
+                    0
+                } else if moving {
+                    s.same + 1
+                } else {
+                    s.same
+                };
                 s.last = Some(r);
                 if s.same + 1 >= self.config.stuck_ticks {
                     flags.stuck_sensor = true;
@@ -322,6 +332,13 @@ mod tests {
         let cfg = HealthConfig::default();
         let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
         let z = [0.0; 3];
+        // Still: a repeated reading is no evidence.
+        for _ in 0..2 * cfg.stuck_ticks {
+            h.update(&[0.1, 0.2, 0.3], &[Reading::Missing], &z, &z, false);
+        }
+        assert!(!h.flags().stuck_sensor);
+        let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
+        let z = [1e-4, 0.0, 0.0];
         for k in 0..cfg.stuck_ticks - 1 {
             assert!(!h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, false) || k + 1 >= cfg.lockout_ticks);
             assert_eq!(h.flags().stuck_sensor, k + 2 > cfg.stuck_ticks, "tick {k}");
