@@ -132,15 +132,15 @@ def run_pool(
                 while pending and len(w.chunks) < 2:
                     chunk = [pending.popleft() for _ in range(min(size, len(pending)))]
                     w.send([(k, tasks[k][0], tasks[k][1]) for k in chunk])
-            by_conn = {w.conn: w for w in pool}
-            by_sentinel = {w.proc.sentinel: w for w in pool}
-            for ready in wait([*by_conn, *by_sentinel], timeout=1.0):
-                w = by_conn.get(ready) or by_sentinel.get(ready)  # type: ignore[arg-type]
-                if w is None or w not in pool:
+            by_handle: dict[Any, _Worker] = {w.conn: w for w in pool}
+            by_handle.update({w.proc.sentinel: w for w in pool})
+            for ready in wait(list(by_handle), timeout=1.0):
+                found = by_handle.get(ready)
+                if found is None or found not in pool:
                     continue
-                dead = _drain(w, on_row, pending)
-                if dead or not w.proc.is_alive():
-                    _bury(w, pool, pending, on_lost, ctx, fn)
+                dead = _drain(found, on_row, pending)
+                if dead or not found.proc.is_alive():
+                    _bury(found, pool, pending, on_lost, ctx, fn)
         force = False
     finally:
         for w in pool:
