@@ -357,12 +357,15 @@ def test_world_with_the_rust_objects_matches_simulate() -> None:
     w = World(sc, record=True)
     ekf, nav = build_estimator(sc), build_navigator(sc, w.goals.target(0.0)[0])
     assert nav.method == sc.method
+    # the node's loop: the tracker's velocities and memory, then navigation or safe mode
+    supervisor, tracker = cn.Supervisor(ekf.state, sc.dt), cn.SphereTracker(**sc.to_dict()["tracker"])
     u = np.zeros(9)
     for _ in range(sc.n_ticks):
         y, seen, goal, _ = w.observe()
-        q = ekf.step(u, y)
+        ekf.step(u, y)
         nav.goal = goal
-        u = nav.command(q, cn.Spheres(seen)) if ekf.ready else np.zeros(9)
+        rows, vel, _ = tracker.update(seen, sc.dt)
+        u, _ = supervisor.command(ekf, nav, cn.Spheres(rows, velocities=vel))
         w.apply(u)
     m, ref = w.metrics(), cn.simulate(sc).metrics
     assert m["reached"] and ref["reached"] and not m["collided"]

@@ -22,6 +22,7 @@ from ._core import (
     Robot,
     Scenario,
     SphereTracker,
+    Supervisor,
     Spheres,
     __version__,
 )
@@ -36,6 +37,7 @@ __all__ = [
     "Robot",
     "Scenario",
     "SphereTracker",
+    "Supervisor",
     "Spheres",
     "__version__",
     "fields",

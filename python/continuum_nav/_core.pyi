@@ -27,6 +27,7 @@ __all__ = [
     "Scenario",
     "SimResult",
     "SphereTracker",
+    "Supervisor",
     "Spheres",
     "clearance",
     "electric_velocity",
@@ -128,6 +129,16 @@ class MultistageEKF:
     @property
     def health(self) -> dict[str, Any]: ...
     def reset_health(self) -> None: ...
+
+@final
+class Supervisor:
+    """One control tick with its fallback: ``Navigator.command_info`` while the estimator trusts
+    its estimate, else ``Navigator.safe_command_info`` on the dead-reckoned state."""
+
+    def __new__(cls, q0: ArrayLike, dt: float) -> Supervisor: ...
+    @property
+    def dead_reckoned(self) -> _F: ...
+    def command(self, ekf: MultistageEKF, navigator: Navigator, obstacles: Spheres | PointCloud | None = None) -> tuple[_F, dict[str, Any]]: ...
 
 @final
 class SphereTracker:

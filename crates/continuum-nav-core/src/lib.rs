@@ -52,6 +52,6 @@ pub mod tracking;
 pub use error::{Error, Result};
 pub use estimation::{EkfSettings, EstimatorConfig, HealthConfig, HealthFlags, InitState, MultistageEkf};
 pub use kinematics::{Config, Pose, Robot, Segment};
-pub use navigation::{CommandInfo, Method, Mode, Navigator, NavigatorConfig, Priority};
+pub use navigation::{CommandInfo, Method, Mode, Navigator, NavigatorConfig, Priority, Supervisor};
 pub use obstacles::{Obstacles, Sphere};
 pub use tracking::{SphereTracker, TrackerConfig};

@@ -21,6 +21,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<obstacles::PySpheres>()?;
     m.add_class::<obstacles::PyPointCloud>()?;
     m.add_class::<navigation::PyNavigator>()?;
+    m.add_class::<navigation::PySupervisor>()?;
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<scenario::PyGoalSequence>()?;
     m.add_class::<sim::PySimResult>()?;

@@ -231,3 +231,54 @@ pub fn electric_velocity<'py>(py: Python<'py>, rho: Real, away: &Bound<'py, PyAn
     out(py, v.iter().copied().collect(), &[3])
 }
 
+
+/// One control tick with its fallback (see `continuum_nav_core::navigation::supervisor`): the
+/// navigator's command while the estimator trusts its estimate, else safe mode on the
+/// dead-reckoned state. The loop of `simulate` and of the ROS 2 navigator node.
+#[pyclass(name = "Supervisor", module = "continuum_nav._core")]
+pub struct PySupervisor {
+    inner: core::Supervisor,
+}
+
+#[pymethods]
+impl PySupervisor {
+    /// `q0` (3N,) \[m\]: where dead reckoning starts (the estimator's initial state); `dt` \[s\]:
+    /// the control period.
+    #[new]
+    fn new(q0: &Bound<'_, PyAny>, dt: Real) -> PyResult<Self> {
+        let a = arr(q0, "q0")?;
+        if a.shape.len() != 1 {
+            return Err(bad_shape("q0", "(3N,)", &a.shape));
+        }
+        Ok(PySupervisor { inner: core::Supervisor::new(&a.data, dt.get("dt")?).map_err(err)? })
+    }
+
+    /// The dead-reckoned tendon state (3N,) \[m\] (the estimate while it is trusted).
+    #[getter]
+    fn dead_reckoned<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let q = self.inner.dead_reckoned().to_vec();
+        let n = q.len();
+        out(py, q, &[n])
+    }
+
+    /// This tick's command after `ekf.step(...)`: (rates (3N,) \[m/s\], info) as
+    /// `Navigator.command_info`, whose "mode" says navigate, hold or retreat.
+    #[pyo3(signature = (ekf, navigator, obstacles=None))]
+    fn command<'py>(
+        &mut self,
+        py: Python<'py>,
+        ekf: PyRef<'py, crate::estimation::PyEkf>,
+        mut navigator: PyRefMut<'py, PyNavigator>,
+        obstacles: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyDict>)> {
+        let n3 = navigator.inner.robot().n_tendons();
+        let obs = crate::obstacles::obstacles(obstacles)?;
+        let mut u = vec![0.0; n3];
+        let info = self.inner.command(&ekf.inner, &mut navigator.inner, &obs, &mut u).map_err(err)?;
+        Ok((out(py, u, &[n3])?, info_dict(py, &info)?))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Supervisor(tendons={})", self.inner.dead_reckoned().len())
+    }
+}

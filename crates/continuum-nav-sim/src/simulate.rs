@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use continuum_nav_core::obstacles::Sphere;
 use continuum_nav_core::navigation::config::Profile;
 use continuum_nav_core::navigation::Mode;
-use continuum_nav_core::{Method, MultistageEkf, Navigator, Result, Robot, SphereTracker};
+use continuum_nav_core::{Method, MultistageEkf, Navigator, Result, Robot, SphereTracker, Supervisor};
 
 use crate::faults::Faults;
 use crate::metrics::{clearance_from, Metrics, MetricsAccumulator, TickSample};
@@ -93,9 +93,9 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
     let mut u = vec![0.0; n3];
     let mut y = vec![0.0; n3];
     let mut spheres: Vec<Sphere> = Vec::with_capacity(sc.obstacles.len());
-    // Dead reckoning for safe mode: the last trusted estimate (at first the initial one)
-    // integrated with the commanded rates.
-    let mut q_dr = ekf.state().to_vec();
+    // Navigation on a trusted estimate, else safe mode on the dead-reckoned state (at first the
+    // estimator's initial one).
+    let mut supervisor = Supervisor::new(ekf.state(), sc.dt)?;
     for step in 0..ticks {
         let t = step as f64 * sc.dt;
         spheres.clear();
@@ -116,16 +116,9 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
         let mut seen = obs_sensor.sense(&robot, &frames, &spheres, &mut rng);
         faults.obstacles(&mut seen);
         tracker.update(&mut seen, sc.dt, None)?;
-        let mut t_nav = None;
-        let info = if ekf.trusted() {
-            q_dr.copy_from_slice(&q_hat);
-            let t1 = Instant::now();
-            let info = nav.command(&q_hat, &seen, &mut u)?;
-            t_nav = Some(t1.elapsed().as_secs_f64());
-            info
-        } else {
-            nav.safe_command(&q_dr, &seen, &mut u)?
-        };
+        let t1 = Instant::now();
+        let info = supervisor.command(&ekf, &mut nav, &seen, &mut u)?;
+        let t_nav = (info.mode == Mode::Navigate).then(|| t1.elapsed().as_secs_f64());
         let filtered = info.filtered;
         acc.time(t_est, t_nav);
         acc.mode(info.mode);
@@ -161,12 +154,6 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
             q[j] += sc.dt * applied[j];
         }
         robot.clamp_to_limits(&mut q);
-        if info.mode != Mode::Navigate {
-            for j in 0..n3 {
-                q_dr[j] += sc.dt * u[j];
-            }
-            robot.clamp_to_limits(&mut q_dr);
-        }
         u_prev.copy_from_slice(&u);
     }
 

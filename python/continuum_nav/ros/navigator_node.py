@@ -20,9 +20,9 @@ topic                       dir   type                                 content
 ==========================  ====  ===================================  ==============================================
 
 A tick: one ``MultistageEKF.step`` (with the rates sent in the previous answer, which the plant
-applied over the tick), then, while the estimate is trusted (ready and no health flag), one
-``Navigator.command_info`` on the latest obstacles and goal; otherwise the navigator's safe mode
-(``Navigator.safe_command_info``, docs/safety.md "Safe mode") on the dead-reckoned state: hold
+applied over the tick), then one ``Supervisor.command`` (the same as ``simulate``'s): while the
+estimate is trusted (ready and no health flag), the navigator's command on the latest obstacles
+and goal; otherwise its safe mode (docs/safety.md "Safe mode") on the dead-reckoned state: hold
 while nothing is near, back away from what approaches. Sphere markers go through the core's
 ``SphereTracker`` (velocities, and memory of spheres that drop out of a message for the
 scenario's ``[tracker]`` time, with a growing margin). The answer never holds a NaN or a rate beyond ``Robot.rate_limits``.
@@ -139,8 +139,8 @@ class NavigatorNode:
         self._tracker = cn.SphereTracker(**(scenario.to_dict().get("tracker") or {}))
         self._key_ids: dict[tuple[str, int], int] = {}
         self._spheres_t: float | None = None
-        self.q_dr = np.asarray(self.ekf.state, dtype=np.float64).copy()
-        self.limits = np.asarray(self.robot.tendon_limits, dtype=np.float64)
+        # navigation on a trusted estimate, else safe mode on the dead-reckoned state (as simulate)
+        self.supervisor = cn.Supervisor(self.ekf.state, self.dt)
         self.mode = "hold"
         self._spheres: Any = None
         self._cloud: Any = None
@@ -252,13 +252,8 @@ class NavigatorNode:
             self._warn_once("estimator", Malformed("estimate", "estimator: non-finite estimate"))
             q, ok = np.nan_to_num(q, nan=0.0, posinf=0.0, neginf=0.0), False
         if ok and not self.holds:
-            trusted = bool(self.ekf.trusted)
             try:
-                if trusted:
-                    self.q_dr = q.copy()
-                    u, self.info = self.nav.command_info(q, self._obstacles)
-                else:
-                    u, self.info = self.nav.safe_command_info(self.q_dr, self._obstacles)
+                u, self.info = self.supervisor.command(self.ekf, self.nav, self._obstacles)
                 self.mode = str(self.info["mode"])
             except ValueError as e:  # a numerical failure of the command: hold still
                 self._warn_once("navigator", Malformed("command", f"navigator: {e}"))
@@ -268,9 +263,6 @@ class NavigatorNode:
             u = np.clip(u, -self.rate_limits, self.rate_limits)
         else:
             self.mode = "hold"
-        if self.mode != "navigate":
-            # Dead reckoning while the estimate is not trusted: integrate what was commanded.
-            self.q_dr = np.clip(self.q_dr + self.dt * u, self.limits[:, 0], self.limits[:, 1])
         self.u_prev = u
         return u, q
 

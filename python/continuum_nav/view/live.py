@@ -159,8 +159,8 @@ class LiveLoop:
             self.tick = 0
             self.rng = np.random.default_rng(self.seed)
             self._prev_c: np.ndarray | None = None
-            # Dead reckoning for safe mode starts from the initial estimate (as cn.simulate).
-            self._q_dr: np.ndarray | None = self.q_hat.copy()
+            # Navigation or safe mode on the dead-reckoned state, as cn.simulate.
+            self._supervisor = self._cn.Supervisor(self.q_hat, self.dt)
             self._vel = np.zeros((self.n_obstacles, 3))
             self.history.clear()
             self.readings = np.full((self.n, 3), np.nan)
@@ -320,17 +320,9 @@ class LiveLoop:
                 y[drop[k]] = np.nan
                 self.q_hat = np.asarray(self.ekf.step(self.u, y), dtype=np.float64)
                 seen = self._sense(body, spheres)
-                if self.ekf.trusted:
-                    self._q_dr = self.q_hat.copy()
-                    u, info = self._nav.command_info(self.q_hat, seen)
-                    self.u, self.info = np.asarray(u, dtype=np.float64), info
-                else:
-                    # Safe mode on the dead-reckoned state, as cn.simulate (docs/safety.md).
-                    if self._q_dr is None:
-                        self._q_dr = self.q_hat.copy()
-                    u, info = self._nav.safe_command_info(self._q_dr, seen)
-                    self.u, self.info = np.asarray(u, dtype=np.float64), None
-                    self._q_dr = np.clip(self._q_dr + self.dt * self.u, self._lo, self._hi)
+                u, info = self._supervisor.command(self.ekf, self._nav, seen)
+                self.u = np.asarray(u, dtype=np.float64)
+                self.info = info if info["mode"] == "navigate" else None
                 self.readings = y
                 self.clearance = self._true_clearance(self.q, spheres)
                 self.tip_error = float(np.linalg.norm(tips[-1] - self.goal))

@@ -10,9 +10,11 @@ pub mod qp;
 pub mod repulsion;
 pub mod safe;
 pub mod safety;
+pub mod supervisor;
 
 use nalgebra::Vector3;
 
+pub use supervisor::Supervisor;
 pub use config::{ContactPoints, Method, NavigatorConfig, Priority, Profile, MAX_PSP_PER_SEGMENT};
 
 use crate::control::{limit_rates, rate_box_within};

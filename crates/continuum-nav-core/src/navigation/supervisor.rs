@@ -1,0 +1,104 @@
+//! One control tick with its fallback, for every loop that closes on an estimator (the
+//! simulator, the ROS 2 node, Python): the navigator's command on the estimate while the
+//! estimator trusts it (ready, no health flag), otherwise the navigator's safe mode
+//! ([`super::safe`]) on a dead-reckoned state: the last trusted estimate integrated with the
+//! rates commanded since, kept within the tendon limits.
+
+use super::{CommandInfo, Mode, Navigator};
+use crate::error::{check_positive, invalid, Result};
+use crate::estimation::MultistageEkf;
+use crate::obstacles::Obstacles;
+
+/// The dead-reckoned state and the choice between navigation and safe mode.
+#[derive(Debug, Clone)]
+pub struct Supervisor {
+    q_dr: Vec<f64>,
+    dt: f64,
+}
+
+impl Supervisor {
+    /// Starts dead reckoning from `q0` (3N,) \[m\] (usually the estimator's initial state) with the
+    /// control period `dt` \[s\].
+    pub fn new(q0: &[f64], dt: f64) -> Result<Self> {
+        check_positive("dt", dt)?;
+        if let Some((i, v)) = q0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(invalid("q0", format!("finite tendon deviations [m] (index {i})"), v));
+        }
+        Ok(Supervisor { q_dr: q0.to_vec(), dt })
+    }
+
+    /// The dead-reckoned tendon state (3N,) \[m\]: the estimate while it is trusted.
+    pub fn dead_reckoned(&self) -> &[f64] {
+        &self.q_dr
+    }
+
+    /// The command of this tick into `out` (3N,) \[m/s\], from the estimator's state after its
+    /// step of this tick and the sensed `obstacles`; then advances the dead reckoning by the
+    /// command when it was not a navigation command.
+    pub fn command(&mut self, ekf: &MultistageEkf, nav: &mut Navigator, obstacles: &Obstacles, out: &mut [f64]) -> Result<CommandInfo> {
+        let n3 = nav.robot().n_tendons();
+        if self.q_dr.len() != n3 || ekf.state().len() != n3 || out.len() != n3 {
+            return Err(invalid("ekf", format!("an estimator, navigator and supervisor of one robot ({n3} tendons)"), ekf.state().len()));
+        }
+        let info = if ekf.trusted() {
+            self.q_dr.copy_from_slice(ekf.state());
+            nav.command(ekf.state(), obstacles, out)?
+        } else {
+            nav.safe_command(&self.q_dr, obstacles, out)?
+        };
+        if info.mode != Mode::Navigate {
+            for (q, u) in self.q_dr.iter_mut().zip(out.iter()) {
+                *q += self.dt * u;
+            }
+            nav.robot().clamp_to_limits(&mut self.q_dr);
+        }
+        Ok(info)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimation::EkfSettings;
+    use crate::kinematics::Robot;
+    use crate::obstacles::Sphere;
+    use crate::NavigatorConfig;
+    use nalgebra::Vector3;
+
+    fn setup() -> (Robot, MultistageEkf, Navigator) {
+        let r = Robot::default_robot();
+        let ekf = MultistageEkf::new(r.clone(), EkfSettings::new(9, 0.01, 1e-10, 1e-6, 2e-3), &[0.0; 9]).unwrap();
+        let nav = Navigator::new(r.clone(), NavigatorConfig::default(), Vector3::new(0.05, 0.0, 0.2), 0.01).unwrap();
+        (r, ekf, nav)
+    }
+
+    #[test]
+    fn untrusted_holds_while_nothing_is_near_and_retreats_and_reckons_when_something_is() {
+        let (r, ekf, mut nav) = setup();
+        assert!(!ekf.trusted()); // no reading yet
+        let mut sup = Supervisor::new(ekf.state(), 0.01).unwrap();
+        let mut u = [1.0; 9];
+        let info = sup.command(&ekf, &mut nav, &Obstacles::default(), &mut u).unwrap();
+        assert_eq!(info.mode, Mode::Hold);
+        assert_eq!(u, [0.0; 9]);
+        assert_eq!(sup.dead_reckoned(), &[0.0; 9]);
+        // a sphere 5 mm from the middle of the straight arm: back away, and integrate the command
+        let mid = r.pose(&[0.0; 9], 1.5).unwrap().p;
+        let obs = Obstacles { spheres: vec![Sphere::new(mid + Vector3::new(r.segments()[1].radius + 0.015, 0.0, 0.0), 0.01)], ..Default::default() };
+        let info = sup.command(&ekf, &mut nav, &obs, &mut u).unwrap();
+        assert_eq!(info.mode, Mode::Retreat);
+        assert!(u.iter().any(|v| v.abs() > 0.0));
+        for (q, v) in sup.dead_reckoned().iter().zip(&u) {
+            assert!((q - 0.01 * v).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn bad_construction_names_the_argument() {
+        assert!(Supervisor::new(&[0.0; 9], 0.0).unwrap_err().to_string().starts_with("dt:"));
+        assert!(Supervisor::new(&[f64::NAN; 9], 0.01).unwrap_err().to_string().starts_with("q0:"));
+        let (_, ekf, mut nav) = setup();
+        let mut sup = Supervisor::new(&[0.0; 6], 0.01).unwrap();
+        assert!(sup.command(&ekf, &mut nav, &Obstacles::default(), &mut [0.0; 9]).is_err());
+    }
+}
