@@ -38,7 +38,7 @@ fn ekf(c: &mut Criterion) {
 
 fn navigator(c: &mut Criterion) {
     let r = Robot::default_robot();
-    let obs = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.04, 0.0, 0.15), 0.02)], points: vec![] };
+    let obs = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.04, 0.0, 0.15), 0.02)], points: Default::default() };
     let mut u = vec![0.0; 9];
     for m in [Method::Guarded, Method::Electric, Method::Magnetic] {
         let spec = NavigatorConfig { method: m, ..Default::default() };
@@ -57,7 +57,7 @@ fn three_spheres() -> Obstacles {
             Sphere::new(Vector3::new(-0.03, 0.02, 0.22), 0.015),
             Sphere::new(Vector3::new(0.0, -0.035, 0.08), 0.015),
         ],
-        points: vec![],
+        points: Default::default(),
     }
 }
 

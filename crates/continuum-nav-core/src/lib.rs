@@ -24,7 +24,7 @@
 //! let settings = EkfSettings::new(robot.n_tendons(), 0.01, 1e-10, 1e-6, 2e-3);
 //! let mut ekf = MultistageEkf::new(robot.clone(), settings, &[0.0; 9])?;
 //! let mut nav = Navigator::new(robot.clone(), NavigatorConfig::default(), Vector3::new(0.05, 0.0, 0.26), 0.01)?;
-//! let seen = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.05, 0.0, 0.15), 0.02)], points: vec![] };
+//! let seen = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.05, 0.0, 0.15), 0.02)], points: Default::default() };
 //!
 //! let truth = [-0.004, 0.002, 0.002, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
 //! let mut u = vec![0.0; 9];
@@ -40,6 +40,7 @@
 //! # Ok::<(), continuum_nav_core::Error>(())
 //! ```
 
+pub mod cloud;
 pub mod control;
 pub mod error;
 pub mod estimation;

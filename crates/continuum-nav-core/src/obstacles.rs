@@ -1,8 +1,9 @@
 //! Obstacles as the navigator sees them: spheres and point clouds, mixed freely, and the closest
-//! body point to each.
+//! body point to each. Point queries go through the cloud's spatial index ([`PointCloud`]).
 
 use nalgebra::Vector3;
 
+pub use crate::cloud::PointCloud;
 use crate::error::{check_finite, invalid, Result};
 use crate::kinematics::{Frames, Robot};
 
@@ -23,11 +24,11 @@ impl Sphere {
 }
 
 /// What the navigator is handed in one tick: spheres and/or points (each point an obstacle of
-/// zero radius).
+/// zero radius), the points indexed once when the cloud is built.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Obstacles {
     pub spheres: Vec<Sphere>,
-    pub points: Vec<Vector3<f64>>,
+    pub points: PointCloud,
 }
 
 /// Closest approach between the body and one obstacle.
@@ -53,7 +54,7 @@ impl Obstacles {
             return Err(invalid("points", "rows of 3 values (x, y, z)", format!("{} values", points.len())));
         }
         check_finite("spheres", spheres)?;
-        check_finite("points", points)?;
+        let points = PointCloud::from_rows(points, None)?;
         let spheres = spheres
             .chunks_exact(4)
             .enumerate()
@@ -65,8 +66,12 @@ impl Obstacles {
                 }
             })
             .collect::<Result<Vec<_>>>()?;
-        let points = points.chunks_exact(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect();
         Ok(Obstacles { spheres, points })
+    }
+
+    /// Spheres only.
+    pub fn from_spheres(spheres: Vec<Sphere>) -> Self {
+        Obstacles { spheres, points: PointCloud::default() }
     }
 
     pub fn is_empty(&self) -> bool {
@@ -79,31 +84,15 @@ impl Obstacles {
     }
 
     /// The `k` cloud points nearest to `x` (fewer if the cloud is smaller), with their distances,
-    /// in no particular order.
+    /// by increasing distance (ties by point index).
     pub fn nearest_points(&self, x: &Vector3<f64>, k: usize) -> Vec<(f64, Vector3<f64>)> {
-        let mut near: Vec<(f64, Vector3<f64>)> = self.points.iter().map(|p| ((p - x).norm(), *p)).collect();
-        let k = near.len().min(k);
-        if k > 0 {
-            near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
-        }
-        near.truncate(k);
-        near
+        self.points.nearest_k(x, k)
     }
 
     /// Typical spacing of the point cloud near `x` \[m\]: the mean nearest-neighbour distance of the
     /// 6 points closest to `x` (0 without points).
     pub fn point_spacing(&self, x: &Vector3<f64>) -> f64 {
-        if self.points.len() < 2 {
-            return 0.0;
-        }
-        let near = self.nearest_points(x, 6);
-        let k = near.len();
-        let total: f64 = near
-            .iter()
-            .enumerate()
-            .map(|(i, (_, p))| near.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, (_, q))| (p - q).norm()).fold(f64::INFINITY, f64::min))
-            .sum();
-        total / k as f64
+        self.points.spacing(x)
     }
 
     /// Number of separate obstacles (each sphere, and the point cloud as one).
@@ -120,14 +109,7 @@ impl Obstacles {
             let dir = if n > 1e-12 { d / n } else { Vector3::z() };
             (n - s.radius, s.center + dir * s.radius)
         } else {
-            let mut best = (f64::INFINITY, Vector3::zeros());
-            for x in &self.points {
-                let n = (p - x).norm();
-                if n < best.0 {
-                    best = (n, *x);
-                }
-            }
-            best
+            self.points.nearest(p)
         }
     }
 }

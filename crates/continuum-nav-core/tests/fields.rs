@@ -137,7 +137,7 @@ mod penetration {
             let robot = Robot::uniform(3, 0.1, 0.01, 0.012).unwrap();
             let body = robot.pose(&q, sigma).unwrap().p;
             let center = body + offset.normalize() * (depth * radius);
-            let obs = Obstacles { spheres: vec![Sphere::new(center, radius)], points: vec![] };
+            let obs = Obstacles { spheres: vec![Sphere::new(center, radius)], points: Default::default() };
             let tip = robot.pose(&q, 3.0).unwrap().p;
             let cfg = NavigatorConfig { method, profile, ..Default::default() };
             let mut nav = Navigator::new(robot.clone(), cfg, tip, 0.001).unwrap();

@@ -41,7 +41,7 @@ proptest! {
         let n = n.normalize();
         let mut sphere = Sphere::new(p + n * (robot.radius_at(sigma) + gap + radius), radius);
         sphere.velocity = -n * speed;
-        let obs = Obstacles { spheres: vec![sphere], points: vec![] };
+        let obs = Obstacles { spheres: vec![sphere], points: Default::default() };
         let before = clearance(&robot, &q, &obs);
         prop_assume!(before >= cfg.barrier_margin);
 

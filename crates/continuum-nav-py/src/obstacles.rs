@@ -64,50 +64,63 @@ impl PySpheres {
     }
 }
 
-/// Obstacle points, e.g. sampled surfaces: (M, 3) \[m\].
+/// Obstacle points, e.g. sampled surfaces: (M, 3) \[m\], indexed (k-d tree) once on
+/// construction so that every navigator tick queries it in O(log M); `voxel_size` \[m\] keeps
+/// one point per occupied voxel (its centre), which moves the cloud's surface by at most
+/// `clearance_error` = sqrt(3) voxel_size / 2 (the safety filter widens its margin by it).
 #[pyclass(name = "PointCloud", module = "continuum_nav._core", frozen)]
 #[derive(Clone)]
 pub struct PyPointCloud {
-    data: Vec<f64>,
+    cloud: core::obstacles::PointCloud,
 }
 
 #[pymethods]
 impl PyPointCloud {
     #[new]
-    fn new(points: &Bound<'_, PyAny>) -> PyResult<Self> {
+    #[pyo3(signature = (points, voxel_size=None))]
+    fn new(py: Python<'_>, points: &Bound<'_, PyAny>, voxel_size: Option<f64>) -> PyResult<Self> {
         let a = arr(points, "points")?;
         let data = match a.shape.as_slice() {
             [_, 3] => a.data,
             [0] => Vec::new(),
             s => return Err(bad_shape("points", "(M, 3)", s)),
         };
-        core::Obstacles::from_rows(&[], &data).map_err(err)?;
-        Ok(PyPointCloud { data })
+        // The index build of a large frame runs without the GIL (ROS callbacks, the viewer).
+        let cloud = py.detach(|| core::obstacles::PointCloud::from_rows(&data, voxel_size)).map_err(err)?;
+        Ok(PyPointCloud { cloud })
     }
-    /// (M, 3) array.
+    /// (M, 3) array (after down-sampling).
     #[getter]
     fn points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        out(py, self.data.clone(), &[self.data.len() / 3, 3])
+        let data: Vec<f64> = self.cloud.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        out(py, data, &[self.cloud.len(), 3])
+    }
+    /// Bound \[m\] on how much closer the sensed surface may be than the kept points (0 unless
+    /// down-sampled).
+    #[getter]
+    fn clearance_error(&self) -> f64 {
+        self.cloud.distance_error()
     }
     fn __len__(&self) -> usize {
-        self.data.len() / 3
+        self.cloud.len()
     }
     fn __repr__(&self) -> String {
-        format!("PointCloud(<{} points>)", self.data.len() / 3)
+        format!("PointCloud(<{} points>)", self.cloud.len())
     }
 }
 
 /// Collects Spheres / PointCloud / a list of them / None into core obstacles.
 pub fn obstacles(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::Obstacles> {
     let mut spheres = Vec::new();
-    let mut points = Vec::new();
+    let mut clouds = Vec::new();
     let mut vel = Vec::new();
-    fn add(o: &Bound<'_, PyAny>, s: &mut Vec<f64>, p: &mut Vec<f64>, v: &mut Vec<f64>) -> PyResult<()> {
+    type Clouds = Vec<core::obstacles::PointCloud>;
+    fn add(o: &Bound<'_, PyAny>, s: &mut Vec<f64>, p: &mut Clouds, v: &mut Vec<f64>) -> PyResult<()> {
         if let Ok(x) = o.extract::<PyRef<'_, PySpheres>>() {
             s.extend(&x.data);
             v.extend(&x.vel);
         } else if let Ok(x) = o.extract::<PyRef<'_, PyPointCloud>>() {
-            p.extend(&x.data);
+            p.push(x.cloud.clone());
         } else if o.is_none() {
         } else if let Ok(it) = o.try_iter() {
             for e in it {
@@ -123,9 +136,18 @@ pub fn obstacles(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::Obstacles> {
         Ok(())
     }
     if let Some(o) = obj {
-        add(o, &mut spheres, &mut points, &mut vel)?;
+        add(o, &mut spheres, &mut clouds, &mut vel)?;
     }
-    let mut obs = core::Obstacles::from_rows(&spheres, &points).map_err(err)?;
+    let mut obs = core::Obstacles::from_rows(&spheres, &[]).map_err(err)?;
+    // One cloud keeps its index (built once per frame); several are merged and indexed anew.
+    obs.points = match clouds.len() {
+        0 => core::obstacles::PointCloud::default(),
+        1 => clouds.swap_remove(0),
+        _ => {
+            let error = clouds.iter().map(|c| c.distance_error()).fold(0.0, f64::max);
+            core::obstacles::PointCloud::with_error(clouds.iter().flat_map(|c| c.iter().copied()).collect(), error)
+        }
+    };
     for (s, v) in obs.spheres.iter_mut().zip(vel.chunks_exact(3)) {
         s.velocity = Vector3::new(v[0], v[1], v[2]);
     }

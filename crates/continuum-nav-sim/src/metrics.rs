@@ -53,7 +53,7 @@ pub fn clearance_from(robot: &Robot, frames: &Frames, spheres: &[Sphere], sigmas
     if spheres.is_empty() {
         return f64::INFINITY;
     }
-    let obs = Obstacles { spheres: spheres.to_vec(), points: Vec::new() };
+    let obs = Obstacles::from_spheres(spheres.to_vec());
     closest_contacts(robot, frames, &obs, sigmas, true).iter().map(|c| c.clearance).fold(f64::INFINITY, f64::min)
 }
 

@@ -9,7 +9,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use serde::{Deserialize, Serialize};
 
-use continuum_nav_core::obstacles::{Obstacles, Sphere};
+use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::kinematics::Frames;
 use continuum_nav_core::{Result, Robot};
 
@@ -164,6 +164,7 @@ impl ObstacleSensor {
     pub fn sense(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], rng: &mut ChaCha8Rng) -> Obstacles {
         let body: Vec<(Vector3<f64>, f64)> = self.sigmas.iter().map(|&s| (robot.position_at(frames, s), robot.radius_at(s))).collect();
         let mut seen = Obstacles::default();
+        let mut points = Vec::new();
         let clearance = |x: &Vector3<f64>| body.iter().map(|(p, r)| (p - x).norm() - r).fold(f64::INFINITY, f64::min);
         for s in spheres {
             if clearance(&s.center) - s.radius > self.range {
@@ -183,11 +184,14 @@ impl ObstacleSensor {
                         let x = s.center + u * s.radius;
                         // Only the part of the surface within range of the body is seen.
                         if clearance(&x) <= self.range {
-                            seen.points.push(x + jitter());
+                            points.push(x + jitter());
                         }
                     }
                 }
             }
+        }
+        if !points.is_empty() {
+            seen.points = PointCloud::new(points);
         }
         seen
     }

@@ -211,7 +211,7 @@ mod tests {
         let r = Robot::default_robot();
         let q = [0.0; 9];
         let g = r.pose(&[-0.006, 0.003, 0.003, -0.006, 0.003, 0.003, 0.0, 0.0, 0.0], 3.0).unwrap().p;
-        let obs = Obstacles { spheres: vec![crate::obstacles::Sphere::new(Vector3::new(0.05, 0.0, 0.2), 0.02)], points: vec![] };
+        let obs = Obstacles { spheres: vec![crate::obstacles::Sphere::new(Vector3::new(0.05, 0.0, 0.2), 0.02)], points: Default::default() };
         let mut esc = Escape::default();
         if let Some((Some(t), None)) = esc.plan(&r, &q, &g, &obs, 0.003) {
             for i in 0..=20 {

@@ -207,7 +207,7 @@ mod tests {
         // Goal straight above: attraction alone does not move the body sideways.
         let goal = r.pose(&q, 3.0).unwrap().p;
         let sphere = Sphere::new(Vector3::new(0.03, 0.0, 0.15), 0.01);
-        let obs = Obstacles { spheres: vec![sphere], points: vec![] };
+        let obs = Obstacles { spheres: vec![sphere], points: Default::default() };
         for method in [Method::Electric, Method::Magnetic] {
             let cfg = NavigatorConfig { method, ..Default::default() };
             let mut nav = Navigator::new(r.clone(), cfg, goal, 0.01).unwrap();

@@ -72,8 +72,9 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
         let is_cloud = g >= obstacles.spheres.len();
         let spacing = if is_cloud { obstacles.point_spacing(&c.surface) } else { 0.0 };
         // Between samples of spacing h the unseen surface can be up to h/sqrt(3) closer to the
-        // body than the nearest sample (the circumcentre of a lattice triangle).
-        let hidden = spacing / 3f64.sqrt();
+        // body than the nearest sample (the circumcentre of a lattice triangle); a down-sampled
+        // cloud adds its own bound (half a voxel diagonal).
+        let hidden = if is_cloud { spacing / 3f64.sqrt() + obstacles.points.distance_error() } else { spacing / 3f64.sqrt() };
         if c.clearance >= cfg.barrier_distance + hidden + closing.norm() / cfg.barrier_rate.max(1e-9) {
             continue;
         }
@@ -157,7 +158,7 @@ mod tests {
     fn setup(center: Vector3<f64>, radius: f64) -> (Robot, Vec<f64>, Obstacles, NavigatorConfig) {
         let robot = Robot::uniform(3, 0.1, 0.01, 0.012).unwrap();
         let q = vec![-0.004, 0.002, 0.002, 0.001, -0.0005, -0.0005, 0.0, 0.0, 0.0];
-        let obs = Obstacles { spheres: vec![Sphere::new(center, radius)], points: vec![] };
+        let obs = Obstacles { spheres: vec![Sphere::new(center, radius)], points: Default::default() };
         (robot, q, obs, NavigatorConfig::default())
     }
 
@@ -189,7 +190,7 @@ mod tests {
         // The backbone point at sigma 1.5 of the straight robot, 5 mm inside a sphere.
         let (robot, _, _, cfg) = setup(Vector3::zeros(), 0.01);
         let q = vec![0.0; 9];
-        let obs = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.005, 0.0, 0.15), 0.01)], points: vec![] };
+        let obs = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.005, 0.0, 0.15), 0.01)], points: Default::default() };
         let frames = robot.frames(&q, true);
         let dense = robot.backbone_sigmas(10);
         let contacts = vec![closest_contact(&robot, &frames, &obs, 0, &dense, true)];

@@ -1,0 +1,259 @@
+//! Obstacle point clouds with a spatial index: a k-d tree (kiddo's `ImmutableKdTree`) built once
+//! when the cloud is constructed (once per sensor frame), so that every query per tick
+//! (closest point to the backbone, every clearance minimum along it, the nearest samples of the
+//! safety rows) costs O(log M) instead of a scan of all M points.
+//!
+//! The index answers exactly what a linear scan answers: the tree only proposes candidates (its
+//! own squared distances), the distances are then recomputed as the scan computes them
+//! (`(p - x).norm()`) and ties go to the lower point index, so results are bit-identical to
+//! [`brute_nearest`] and [`brute_nearest_k`].
+//!
+//! Optional voxel down-sampling ([`PointCloud::downsampled`]) replaces the points of each cubic
+//! voxel of edge `h` by the voxel's centre; every original point is then within half the voxel
+//! diagonal, `sqrt(3) h / 2`, of a kept point and vice versa, so the distance from any point in
+//! space to the cloud changes by at most that much ([`PointCloud::distance_error`]), and the
+//! safety filter widens its margin by it.
+
+use std::collections::HashMap;
+use std::num::NonZero;
+use std::sync::Arc;
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use nalgebra::Vector3;
+
+use crate::error::{check_finite, invalid, Result};
+
+/// Relative widening of the tree's candidate radius: covers the rounding difference between the
+/// tree's squared distances and the scan's norms (a few ulps), so no tie is missed.
+const CANDIDATE_SLACK: f64 = 1e-9;
+
+/// Clouds smaller than this are scanned (a tree of one or two leaves buys nothing); the answers
+/// are the same either way.
+const SCAN_BELOW: usize = 64;
+
+#[derive(Debug)]
+struct Inner {
+    points: Vec<Vector3<f64>>,
+    tree: Option<ImmutableKdTree<f64, 3>>,
+    distance_error: f64,
+}
+
+/// An immutable obstacle point cloud \[m\] with its index. Cloning is cheap (shared).
+#[derive(Debug, Clone)]
+pub struct PointCloud(Arc<Inner>);
+
+impl Default for PointCloud {
+    fn default() -> Self {
+        PointCloud::new(Vec::new())
+    }
+}
+
+impl PartialEq for PointCloud {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.points == other.0.points && self.0.distance_error == other.0.distance_error
+    }
+}
+
+impl std::ops::Deref for PointCloud {
+    type Target = [Vector3<f64>];
+    fn deref(&self) -> &[Vector3<f64>] {
+        &self.0.points
+    }
+}
+
+impl From<Vec<Vector3<f64>>> for PointCloud {
+    fn from(points: Vec<Vector3<f64>>) -> Self {
+        PointCloud::new(points)
+    }
+}
+
+impl PointCloud {
+    /// Indexes `points` (finite coordinates expected; see [`PointCloud::from_rows`] for checked
+    /// input).
+    pub fn new(points: Vec<Vector3<f64>>) -> Self {
+        Self::with_error(points, 0.0)
+    }
+
+    /// The same cloud without an index: every query scans all points. The reference the
+    /// indexed path is tested and benchmarked against.
+    pub fn unindexed(points: Vec<Vector3<f64>>) -> Self {
+        PointCloud(Arc::new(Inner { points, tree: None, distance_error: 0.0 }))
+    }
+
+    /// Indexes `points` that stand for a surface known only to within `distance_error` \[m\]
+    /// (e.g. the merge of down-sampled clouds).
+    pub fn with_error(points: Vec<Vector3<f64>>, distance_error: f64) -> Self {
+        let tree = (points.len() >= SCAN_BELOW).then(|| {
+            let rows: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
+            ImmutableKdTree::new_from_slice(&rows)
+        });
+        PointCloud(Arc::new(Inner { points, tree, distance_error: distance_error.max(0.0) }))
+    }
+
+    /// From (M, 3) rows `x, y, z` \[m\], row-major; `voxel` \[m\] > 0 down-samples.
+    pub fn from_rows(rows: &[f64], voxel: Option<f64>) -> Result<Self> {
+        if rows.len() % 3 != 0 {
+            return Err(invalid("points", "rows of 3 values (x, y, z)", format!("{} values", rows.len())));
+        }
+        check_finite("points", rows)?;
+        let points = rows.chunks_exact(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect();
+        match voxel {
+            None => Ok(PointCloud::new(points)),
+            Some(h) => PointCloud::downsampled(points, h),
+        }
+    }
+
+    /// One point per occupied voxel of edge `voxel` \[m\] (its centre), in the order the voxels
+    /// are first hit; the distance to the cloud then changes by at most `sqrt(3) voxel / 2`.
+    pub fn downsampled(points: Vec<Vector3<f64>>, voxel: f64) -> Result<Self> {
+        if !(voxel.is_finite() && voxel > 0.0) {
+            return Err(invalid("voxel_size", "a positive finite voxel edge [m]", voxel));
+        }
+        let mut seen: HashMap<[i64; 3], ()> = HashMap::with_capacity(points.len() / 4 + 1);
+        let mut kept = Vec::new();
+        for p in &points {
+            let key = [(p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64];
+            if seen.insert(key, ()).is_none() {
+                kept.push(Vector3::new((key[0] as f64 + 0.5) * voxel, (key[1] as f64 + 0.5) * voxel, (key[2] as f64 + 0.5) * voxel));
+            }
+        }
+        Ok(Self::with_error(kept, 0.5 * 3f64.sqrt() * voxel))
+    }
+
+    /// The points \[m\].
+    pub fn points(&self) -> &[Vector3<f64>] {
+        &self.0.points
+    }
+
+    /// Bound on how much closer the true surface may be to any point than this cloud says
+    /// \[m\] (0 unless down-sampled).
+    pub fn distance_error(&self) -> f64 {
+        self.0.distance_error
+    }
+
+    /// Whether an index (rather than a scan) answers the queries.
+    pub fn indexed(&self) -> bool {
+        self.0.tree.is_some()
+    }
+
+    /// Candidate indices within `r2` (squared, widened) of `x` from the tree.
+    fn candidates(tree: &ImmutableKdTree<f64, 3>, x: &Vector3<f64>, r2: f64) -> Vec<usize> {
+        let r2 = r2 * (1.0 + CANDIDATE_SLACK) + f64::MIN_POSITIVE;
+        tree.within_unsorted::<SquaredEuclidean>(&[x.x, x.y, x.z], r2).into_iter().map(|n| n.item as usize).collect()
+    }
+
+    /// The point nearest to `x` and its distance (`(inf, 0)` for an empty cloud); ties go to the
+    /// lower index, as in [`brute_nearest`].
+    pub fn nearest(&self, x: &Vector3<f64>) -> (f64, Vector3<f64>) {
+        let Some(tree) = &self.0.tree else {
+            return brute_nearest(&self.0.points, x);
+        };
+        let first = tree.nearest_one::<SquaredEuclidean>(&[x.x, x.y, x.z]);
+        let mut best = (f64::INFINITY, usize::MAX);
+        for i in Self::candidates(tree, x, first.distance) {
+            let d = (self.0.points[i] - x).norm();
+            if d < best.0 || (d == best.0 && i < best.1) {
+                best = (d, i);
+            }
+        }
+        match best.1 {
+            usize::MAX => brute_nearest(&self.0.points, x),
+            i => (best.0, self.0.points[i]),
+        }
+    }
+
+    /// The `k` points nearest to `x` (fewer if the cloud is smaller) with their distances, by
+    /// increasing distance, ties by index, as in [`brute_nearest_k`].
+    pub fn nearest_k(&self, x: &Vector3<f64>, k: usize) -> Vec<(f64, Vector3<f64>)> {
+        let Some(tree) = &self.0.tree else {
+            return brute_nearest_k(&self.0.points, x, k);
+        };
+        let Some(nk) = NonZero::new(k.min(self.0.points.len())) else {
+            return Vec::new();
+        };
+        let near = tree.nearest_n::<SquaredEuclidean>(&[x.x, x.y, x.z], nk);
+        let kth = near.iter().map(|n| n.distance).fold(0.0, f64::max);
+        let mut found: Vec<(f64, usize)> = Self::candidates(tree, x, kth).into_iter().map(|i| ((self.0.points[i] - x).norm(), i)).collect();
+        if found.len() < nk.get() {
+            return brute_nearest_k(&self.0.points, x, k);
+        }
+        found.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        found.truncate(nk.get());
+        found.into_iter().map(|(d, i)| (d, self.0.points[i])).collect()
+    }
+
+    /// Typical spacing near `x` \[m\]: the mean nearest-neighbour distance among the 6 points
+    /// closest to `x` (0 with fewer than 2 points).
+    pub fn spacing(&self, x: &Vector3<f64>) -> f64 {
+        if self.0.points.len() < 2 {
+            return 0.0;
+        }
+        let near = self.nearest_k(x, 6);
+        let total: f64 = near
+            .iter()
+            .enumerate()
+            .map(|(i, (_, p))| near.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, (_, q))| (p - q).norm()).fold(f64::INFINITY, f64::min))
+            .sum();
+        total / near.len() as f64
+    }
+}
+
+/// Linear-scan reference: the point of `points` nearest to `x` (first index among ties).
+pub fn brute_nearest(points: &[Vector3<f64>], x: &Vector3<f64>) -> (f64, Vector3<f64>) {
+    let mut best = (f64::INFINITY, Vector3::zeros());
+    for p in points {
+        let n = (x - p).norm();
+        if n < best.0 {
+            best = (n, *p);
+        }
+    }
+    best
+}
+
+/// Linear-scan reference: the `k` points nearest to `x`, by increasing distance, ties by index.
+pub fn brute_nearest_k(points: &[Vector3<f64>], x: &Vector3<f64>, k: usize) -> Vec<(f64, Vector3<f64>)> {
+    let mut near: Vec<(f64, usize)> = points.iter().enumerate().map(|(i, p)| ((p - x).norm(), i)).collect();
+    let k = near.len().min(k);
+    let by = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+    if k > 0 && k < near.len() {
+        near.select_nth_unstable_by(k - 1, by);
+    }
+    near.truncate(k);
+    near.sort_unstable_by(by);
+    near.into_iter().map(|(d, i)| (d, points[i])).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_and_tiny_clouds_answer_like_the_scan() {
+        let c = PointCloud::default();
+        assert_eq!(c.nearest(&Vector3::zeros()).0, f64::INFINITY);
+        assert!(c.nearest_k(&Vector3::zeros(), 4).is_empty());
+        let c = PointCloud::new(vec![Vector3::x(), Vector3::y()]);
+        assert!(!c.indexed());
+        assert_eq!(c.nearest(&Vector3::new(0.9, 0.0, 0.0)).1, Vector3::x());
+    }
+
+    #[test]
+    fn ties_go_to_the_lower_index() {
+        // A lattice queried at cell centres: many exactly equidistant points.
+        let pts: Vec<Vector3<f64>> = (0..1000).map(|i| Vector3::new((i % 10) as f64, ((i / 10) % 10) as f64, (i / 100) as f64)).collect();
+        let c = PointCloud::new(pts.clone());
+        assert!(c.indexed());
+        for q in [Vector3::new(4.5, 4.5, 4.5), Vector3::new(0.5, 0.0, 0.0), Vector3::new(2.0, 3.5, 9.5)] {
+            assert_eq!(c.nearest(&q), brute_nearest(&pts, &q));
+            assert_eq!(c.nearest_k(&q, 6), brute_nearest_k(&pts, &q, 6));
+        }
+    }
+
+    #[test]
+    fn bad_voxel_size_names_the_argument() {
+        let e = PointCloud::from_rows(&[0.0; 3], Some(0.0)).unwrap_err();
+        assert!(e.to_string().starts_with("voxel_size: expected"), "{e}");
+        let e = PointCloud::from_rows(&[0.0; 4], None).unwrap_err();
+        assert!(e.to_string().starts_with("points: expected"), "{e}");
+    }
+}
