@@ -1,12 +1,19 @@
-//! Obstacle point clouds with a spatial index: a k-d tree (kiddo's `ImmutableKdTree`) built once
-//! when the cloud is constructed (once per sensor frame), so that every query per tick
-//! (closest point to the backbone, every clearance minimum along it, the nearest samples of the
-//! safety rows) costs O(log M) instead of a scan of all M points.
+//! Obstacle point clouds with a spatial index built once when the cloud is constructed (once per
+//! sensor frame), so that every query per tick (closest point to the backbone, every clearance
+//! minimum along it, the nearest samples of the safety rows) visits a few leaves instead of all
+//! M points.
 //!
-//! The index answers exactly what a linear scan answers: the tree only proposes candidates (its
-//! own squared distances), the distances are then recomputed as the scan computes them
-//! (`(p - x).norm()`) and ties go to the lower point index, so results are bit-identical to
-//! [`brute_nearest`] and [`brute_nearest_k`].
+//! The index is a k-d tree whose nodes keep the tight bounding box of their points ([`BoxTree`],
+//! median split along the longest box side, leaves of [`LEAF`] points). Sensor clouds are
+//! surfaces, and the backbone is centimetres away from them: a tree that prunes by its splitting
+//! planes only (kiddo's `ImmutableKdTree`) visits the empty space around a curved surface and
+//! measured 20-30 us per query at 10^5 points on spheres, against about 1 us here (criterion
+//! bench `cloud`, group "cloud nearest point").
+//!
+//! The index answers exactly what a linear scan answers: distances are computed as the scan
+//! computes them (`(p - x).norm()`), boxes are pruned only when they are farther than the best
+//! distance by more than rounding, and ties go to the lower point index, so results are
+//! bit-identical to [`brute_nearest`] and [`brute_nearest_k`].
 //!
 //! Optional voxel down-sampling ([`PointCloud::downsampled`]) replaces the points of each cubic
 //! voxel of edge `h` by the voxel's centre; every original point is then within half the voxel
@@ -18,14 +25,16 @@ use std::collections::HashMap;
 use std::num::NonZero;
 use std::sync::Arc;
 
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::Vector3;
 
 use crate::error::{check_finite, invalid, Result};
 
-/// Relative widening of the tree's candidate radius: covers the rounding difference between the
-/// tree's squared distances and the scan's norms (a few ulps), so no tie is missed.
-const CANDIDATE_SLACK: f64 = 1e-9;
+/// Points per leaf of the tree.
+pub const LEAF: usize = 16;
+
+/// A box is skipped only when its squared distance exceeds the best squared distance by this
+/// relative amount: covers the rounding of both (a few ulps), so no tie is missed.
+const PRUNE_SLACK: f64 = 1e-9;
 
 /// Clouds smaller than this are scanned (a tree of one or two leaves buys nothing); the answers
 /// are the same either way.
@@ -34,7 +43,7 @@ const SCAN_BELOW: usize = 64;
 #[derive(Debug)]
 struct Inner {
     points: Vec<Vector3<f64>>,
-    tree: Option<ImmutableKdTree<f64, 3>>,
+    tree: Option<BoxTree>,
     distance_error: f64,
 }
 
@@ -83,10 +92,7 @@ impl PointCloud {
     /// Indexes `points` that stand for a surface known only to within `distance_error` \[m\]
     /// (e.g. the merge of down-sampled clouds).
     pub fn with_error(points: Vec<Vector3<f64>>, distance_error: f64) -> Self {
-        let tree = (points.len() >= SCAN_BELOW).then(|| {
-            let rows: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
-            ImmutableKdTree::new_from_slice(&rows)
-        });
+        let tree = (points.len() >= SCAN_BELOW).then(|| BoxTree::new(&points));
         PointCloud(Arc::new(Inner { points, tree, distance_error: distance_error.max(0.0) }))
     }
 
@@ -136,50 +142,25 @@ impl PointCloud {
         self.0.tree.is_some()
     }
 
-    /// Candidate indices within `r2` (squared, widened) of `x` from the tree.
-    fn candidates(tree: &ImmutableKdTree<f64, 3>, x: &Vector3<f64>, r2: f64) -> Vec<usize> {
-        let r2 = r2 * (1.0 + CANDIDATE_SLACK) + f64::MIN_POSITIVE;
-        tree.within_unsorted::<SquaredEuclidean>(&[x.x, x.y, x.z], r2).into_iter().map(|n| n.item as usize).collect()
-    }
-
     /// The point nearest to `x` and its distance (`(inf, 0)` for an empty cloud); ties go to the
     /// lower index, as in [`brute_nearest`].
     pub fn nearest(&self, x: &Vector3<f64>) -> (f64, Vector3<f64>) {
-        let Some(tree) = &self.0.tree else {
-            return brute_nearest(&self.0.points, x);
-        };
-        let first = tree.nearest_one::<SquaredEuclidean>(&[x.x, x.y, x.z]);
-        let mut best = (f64::INFINITY, usize::MAX);
-        for i in Self::candidates(tree, x, first.distance) {
-            let d = (self.0.points[i] - x).norm();
-            if d < best.0 || (d == best.0 && i < best.1) {
-                best = (d, i);
-            }
-        }
-        match best.1 {
-            usize::MAX => brute_nearest(&self.0.points, x),
-            i => (best.0, self.0.points[i]),
+        match &self.0.tree {
+            None => brute_nearest(&self.0.points, x),
+            Some(tree) => match tree.nearest_k(x, 1).first() {
+                Some(&(d, i)) => (d, self.0.points[i]),
+                None => brute_nearest(&self.0.points, x),
+            },
         }
     }
 
     /// The `k` points nearest to `x` (fewer if the cloud is smaller) with their distances, by
     /// increasing distance, ties by index, as in [`brute_nearest_k`].
     pub fn nearest_k(&self, x: &Vector3<f64>, k: usize) -> Vec<(f64, Vector3<f64>)> {
-        let Some(tree) = &self.0.tree else {
-            return brute_nearest_k(&self.0.points, x, k);
-        };
-        let Some(nk) = NonZero::new(k.min(self.0.points.len())) else {
-            return Vec::new();
-        };
-        let near = tree.nearest_n::<SquaredEuclidean>(&[x.x, x.y, x.z], nk);
-        let kth = near.iter().map(|n| n.distance).fold(0.0, f64::max);
-        let mut found: Vec<(f64, usize)> = Self::candidates(tree, x, kth).into_iter().map(|i| ((self.0.points[i] - x).norm(), i)).collect();
-        if found.len() < nk.get() {
-            return brute_nearest_k(&self.0.points, x, k);
+        match &self.0.tree {
+            None => brute_nearest_k(&self.0.points, x, k),
+            Some(tree) => tree.nearest_k(x, k).into_iter().map(|(d, i)| (d, self.0.points[i])).collect(),
         }
-        found.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        found.truncate(nk.get());
-        found.into_iter().map(|(d, i)| (d, self.0.points[i])).collect()
     }
 
     /// Typical spacing near `x` \[m\]: the mean nearest-neighbour distance among the 6 points
@@ -195,6 +176,120 @@ impl PointCloud {
             .map(|(i, (_, p))| near.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, (_, q))| (p - q).norm()).fold(f64::INFINITY, f64::min))
             .sum();
         total / near.len() as f64
+    }
+}
+
+/// A k-d tree over points with the tight bounding box of every node.
+#[derive(Debug)]
+pub struct BoxTree {
+    /// The points in tree order (each leaf a contiguous range) and their original indices.
+    points: Vec<Vector3<f64>>,
+    index: Vec<usize>,
+    nodes: Vec<Node>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    /// Range of `points` below this node.
+    start: usize,
+    end: usize,
+    /// Children (both 0 for a leaf; the root is node 0 and never a child).
+    left: usize,
+    right: usize,
+}
+
+impl Node {
+    /// Squared distance from `x` to the box (0 inside).
+    fn dist2(&self, x: &Vector3<f64>) -> f64 {
+        let mut d2 = 0.0;
+        for a in 0..3 {
+            let g = (self.lo[a] - x[a]).max(x[a] - self.hi[a]).max(0.0);
+            d2 += g * g;
+        }
+        d2
+    }
+}
+
+impl BoxTree {
+    /// Builds the tree over `points` (finite coordinates): O(M log M).
+    pub fn new(points: &[Vector3<f64>]) -> Self {
+        let mut index: Vec<usize> = (0..points.len()).collect();
+        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 2);
+        if !points.is_empty() {
+            Self::build(points, &mut index, 0, points.len(), &mut nodes);
+        }
+        let ordered = index.iter().map(|&i| points[i]).collect();
+        BoxTree { points: ordered, index, nodes }
+    }
+
+    fn build(points: &[Vector3<f64>], index: &mut [usize], start: usize, end: usize, nodes: &mut Vec<Node>) -> usize {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for &i in &index[start..end] {
+            for a in 0..3 {
+                lo[a] = lo[a].min(points[i][a]);
+                hi[a] = hi[a].max(points[i][a]);
+            }
+        }
+        let id = nodes.len();
+        nodes.push(Node { lo, hi, start, end, left: 0, right: 0 });
+        if end - start > LEAF {
+            let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
+            let mid = (end - start) / 2;
+            index[start..end].select_nth_unstable_by(mid, |&i, &j| points[i][axis].total_cmp(&points[j][axis]));
+            let left = Self::build(points, index, start, start + mid, nodes);
+            let right = Self::build(points, index, start + mid, end, nodes);
+            nodes[id].left = left;
+            nodes[id].right = right;
+        }
+        id
+    }
+
+    /// The `k` nearest points to `x` as (distance, original index), by increasing distance, ties
+    /// by index.
+    pub fn nearest_k(&self, x: &Vector3<f64>, k: usize) -> Vec<(f64, usize)> {
+        let k = k.min(self.points.len());
+        let mut best: Vec<(f64, usize)> = Vec::with_capacity(k + 1);
+        if k == 0 || self.nodes.is_empty() {
+            return best;
+        }
+        let worse = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        // Depth first, nearer child first; a box is skipped once k points are certainly closer.
+        let mut stack: Vec<(usize, f64)> = Vec::with_capacity(64);
+        stack.push((0, self.nodes[0].dist2(x)));
+        while let Some((id, d2)) = stack.pop() {
+            if best.len() == k {
+                let kth = best[k - 1].0;
+                if d2 > kth * kth * (1.0 + PRUNE_SLACK) {
+                    continue;
+                }
+            }
+            let n = &self.nodes[id];
+            if n.left == 0 {
+                for j in n.start..n.end {
+                    let c = ((self.points[j] - x).norm(), self.index[j]);
+                    if best.len() < k || worse(&c, &best[k - 1]).is_lt() {
+                        let at = best.partition_point(|b| worse(b, &c).is_lt());
+                        best.insert(at, c);
+                        best.truncate(k);
+                    }
+                }
+            } else {
+                let (a, b) = (n.left, n.right);
+                let (da, db) = (self.nodes[a].dist2(x), self.nodes[b].dist2(x));
+                // Pushed last, popped first: the nearer child.
+                if da <= db {
+                    stack.push((b, db));
+                    stack.push((a, da));
+                } else {
+                    stack.push((a, da));
+                    stack.push((b, db));
+                }
+            }
+        }
+        best
     }
 }
 
