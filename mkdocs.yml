@@ -23,6 +23,7 @@ nav:
   - ROS 2: ros.md
   - The chapter, reproduced: chapter/chapter.md
   - Safety filter: safety.md
+  - Point clouds: point-clouds.md
   - Benchmark: benchmark.md
   - Tutorial notebook: tutorial.md
 not_in_nav: |

@@ -85,6 +85,7 @@ def measure(m: int, robot: cn.Robot, voxel: float | None = None) -> dict:
         "tick_p99_us": float(np.percentile(us, 99)),
         "tick_max_us": float(us.max()),
         "rows_mean": float(np.mean(rows)),
+        "over_1ms": int((us > 1000.0).sum()),
     }
 
 
@@ -92,13 +93,13 @@ def table(results: list[dict]) -> str:
     lines = [
         f"Machine: {machine()}. Script: `python benches/bench_cloud.py --write`; {TICKS} closed-loop ticks of the default navigator per size.",
         "",
-        "| cloud points | kept (voxel) | index build [ms] | tick median [us] | tick p99 [us] | tick max [us] | safety rows per tick (mean) |",
-        "|---:|---:|---:|---:|---:|---:|---:|",
+        "| cloud points | kept (voxel) | index build [ms] | tick median [us] | tick p99 [us] | tick max [us] | ticks over 1 ms | safety rows per tick (mean) |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in results:
         kept = f"{r['kept']} ({r['voxel'] * 1e3:g} mm)" if r["voxel"] else f"{r['kept']}"
         lines.append(
-            f"| {r['points']:,} | {kept} | {r['build_ms']:.2f} | {r['tick_median_us']:.0f} | {r['tick_p99_us']:.0f} | {r['tick_max_us']:.0f} | {r['rows_mean']:.1f} |"
+            f"| {r['points']:,} | {kept} | {r['build_ms']:.2f} | {r['tick_median_us']:.0f} | {r['tick_p99_us']:.0f} | {r['tick_max_us']:.0f} | {r['over_1ms']}/{TICKS} | {r['rows_mean']:.1f} |"
         )
     return "\n".join(lines)
 

@@ -76,6 +76,7 @@ DESCRIPTIONS: dict[str, str] = {
     "sensor.obstacle_model": '`"spheres"`: whole spheres once seen; `"points"`: only sampled points of their visible surface.',
     "sensor.points_per_obstacle": "Surface points per sphere for `obstacle_model = \"points\"`.",
     "sensor.obstacle_noise": "Standard deviation of the obstacle sensor's position error [m].",
+    "sensor.voxel_size": "Edge of the voxels the sensed points are down-sampled on (one point, the voxel centre, per occupied voxel) [m]; 0: off. The clearance error it adds, at most half a voxel diagonal, is added to the safety margin.",
     # [estimator]
     "estimator.process_noise": "Process noise variance per tendon per tick [m^2].",
     "estimator.measurement_noise": "Measurement noise variance per coordinate [m^2]; when absent `sensor.noise` squared.",

@@ -215,22 +215,24 @@ impl Node {
 impl BoxTree {
     /// Builds the tree over `points` (finite coordinates): O(M log M).
     pub fn new(points: &[Vector3<f64>]) -> Self {
-        let mut index: Vec<usize> = (0..points.len()).collect();
+        // Points and indices move together (contiguous, for the median selections).
+        let mut entries: Vec<(Vector3<f64>, usize)> = points.iter().copied().zip(0..).collect();
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 2);
-        if !points.is_empty() {
-            Self::build(points, &mut index, 0, points.len(), &mut nodes);
+        if !entries.is_empty() {
+            let n = entries.len();
+            Self::build(&mut entries, 0, n, &mut nodes);
         }
-        let ordered = index.iter().map(|&i| points[i]).collect();
-        BoxTree { points: ordered, index, nodes }
+        let (points, index) = entries.into_iter().unzip();
+        BoxTree { points, index, nodes }
     }
 
-    fn build(points: &[Vector3<f64>], index: &mut [usize], start: usize, end: usize, nodes: &mut Vec<Node>) -> usize {
+    fn build(entries: &mut [(Vector3<f64>, usize)], start: usize, end: usize, nodes: &mut Vec<Node>) -> usize {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
-        for &i in &index[start..end] {
+        for (p, _) in &entries[start..end] {
             for a in 0..3 {
-                lo[a] = lo[a].min(points[i][a]);
-                hi[a] = hi[a].max(points[i][a]);
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
             }
         }
         let id = nodes.len();
@@ -238,9 +240,9 @@ impl BoxTree {
         if end - start > LEAF {
             let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
             let mid = (end - start) / 2;
-            index[start..end].select_nth_unstable_by(mid, |&i, &j| points[i][axis].total_cmp(&points[j][axis]));
-            let left = Self::build(points, index, start, start + mid, nodes);
-            let right = Self::build(points, index, start + mid, end, nodes);
+            entries[start..end].select_nth_unstable_by(mid, |p, q| p.0[axis].total_cmp(&q.0[axis]));
+            let left = Self::build(entries, start, start + mid, nodes);
+            let right = Self::build(entries, start + mid, end, nodes);
             nodes[id].left = left;
             nodes[id].right = right;
         }

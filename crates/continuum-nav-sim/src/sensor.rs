@@ -48,6 +48,9 @@ pub struct SensorSpec {
     pub points_per_obstacle: usize,
     /// Standard deviation of the obstacle sensor's position error \[m\].
     pub obstacle_noise: f64,
+    /// Edge of the voxels the sensed points are down-sampled on \[m\] (0: off); the clearance
+    /// error this adds, at most half a voxel diagonal, is added to the safety margin.
+    pub voxel_size: f64,
 }
 
 impl Default for SensorSpec {
@@ -61,6 +64,7 @@ impl Default for SensorSpec {
             obstacle_model: ObstacleModel::Spheres,
             points_per_obstacle: 64,
             obstacle_noise: 0.0,
+            voxel_size: 0.0,
         }
     }
 }
@@ -74,6 +78,7 @@ impl SensorSpec {
         check_nonneg("sensor.outlier_scale", self.outlier_scale)?;
         check_nonneg("sensor.obstacle_range", self.obstacle_range)?;
         check_nonneg("sensor.obstacle_noise", self.obstacle_noise)?;
+        check_nonneg("sensor.voxel_size", self.voxel_size)?;
         if !(1..=MAX_POINTS_PER_OBSTACLE).contains(&self.points_per_obstacle) {
             return Err(scenario_err("sensor.points_per_obstacle", &format!("a count in [1, {MAX_POINTS_PER_OBSTACLE}]"), self.points_per_obstacle));
         }
@@ -139,6 +144,8 @@ pub struct ObstacleSensor {
     pub range: f64,
     pub model: ObstacleModel,
     pub noise: f64,
+    /// Down-sampling voxel edge \[m\] (0: off).
+    pub voxel_size: f64,
     unit: Vec<Vector3<f64>>,
     sigmas: Vec<f64>,
 }
@@ -149,6 +156,7 @@ impl ObstacleSensor {
             range: s.obstacle_range,
             model: s.obstacle_model,
             noise: s.obstacle_noise,
+            voxel_size: s.voxel_size,
             unit: fibonacci_sphere(s.points_per_obstacle),
             sigmas: robot.backbone_sigmas(10),
         }
@@ -191,7 +199,10 @@ impl ObstacleSensor {
             }
         }
         if !points.is_empty() {
-            seen.points = PointCloud::new(points);
+            seen.points = match PointCloud::downsampled(points.clone(), self.voxel_size) {
+                Ok(cloud) if self.voxel_size > 0.0 => cloud,
+                _ => PointCloud::new(points),
+            };
         }
         seen
     }
