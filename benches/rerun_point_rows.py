@@ -1,4 +1,9 @@
-"""Reruns committed point-cloud rows (guarded and others) and reports which differ."""
+"""Reruns committed benchmark rows of one family and reports which differ from the committed
+cases.parquet (used to check which fault-free rows the point-cloud index changes).
+
+Run: python benches/rerun_point_rows.py SUITE FAMILY N METHODS
+     e.g. python benches/rerun_point_rows.py chapter point-cloud 200 guarded
+"""
 import sys, math, pyarrow.parquet as pq
 sys.path.insert(0, "benches")
 import bench_tables

@@ -7,8 +7,8 @@
 //! median split along the longest box side, leaves of [`LEAF`] points). Sensor clouds are
 //! surfaces, and the backbone is centimetres away from them: a tree that prunes by its splitting
 //! planes only (kiddo's `ImmutableKdTree`) visits the empty space around a curved surface and
-//! measured 20-30 us per query at 10^5 points on spheres, against about 1 us here (criterion
-//! bench `cloud`, group "cloud nearest point").
+//! measured about 34 us per backbone query at 10^5 points on spheres, against about 3 us here
+//! (criterion bench `cloud`, group "cloud nearest point"; docs/point-clouds.md).
 //!
 //! The index answers exactly what a linear scan answers: distances are computed as the scan
 //! computes them (`(p - x).norm()`), boxes are pruned only when they are farther than the best
