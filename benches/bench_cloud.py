@@ -77,7 +77,7 @@ def measure(m: int, robot: cn.Robot, voxel: float | None = None) -> dict:
         q = q + DT * u
     us = np.asarray(ticks) * 1e6
     return {
-        "points": m,
+        "points": len(pts),
         "kept": len(cloud),
         "voxel": voxel,
         "build_ms": float(np.median(builds) * 1e3),
