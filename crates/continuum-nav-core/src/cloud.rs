@@ -21,7 +21,7 @@
 //! space to the cloud changes by at most that much ([`PointCloud::distance_error`]), and the
 //! safety filter widens its margin by it.
 
-use std::collections::HashMap;
+use std::collections::HashSet;
 use std::num::NonZero;
 use std::sync::Arc;
 
@@ -115,11 +115,11 @@ impl PointCloud {
         if !(voxel.is_finite() && voxel > 0.0) {
             return Err(invalid("voxel_size", "a positive finite voxel edge [m]", voxel));
         }
-        let mut seen: HashMap<[i64; 3], ()> = HashMap::with_capacity(points.len() / 4 + 1);
+        let mut seen: HashSet<[i64; 3]> = HashSet::with_capacity(points.len() / 4 + 1);
         let mut kept = Vec::new();
         for p in &points {
             let key = [(p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64];
-            if seen.insert(key, ()).is_none() {
+            if seen.insert(key) {
                 kept.push(Vector3::new((key[0] as f64 + 0.5) * voxel, (key[1] as f64 + 0.5) * voxel, (key[2] as f64 + 0.5) * voxel));
             }
         }
