@@ -219,33 +219,55 @@ impl BoxTree {
         let mut entries: Vec<(Vector3<f64>, usize)> = points.iter().copied().zip(0..).collect();
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 2);
         if !entries.is_empty() {
+            let mut region = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for (p, _) in &entries {
+                for a in 0..3 {
+                    region.0[a] = region.0[a].min(p[a]);
+                    region.1[a] = region.1[a].max(p[a]);
+                }
+            }
             let n = entries.len();
-            Self::build(&mut entries, 0, n, &mut nodes);
+            Self::build(&mut entries, 0, n, region, &mut nodes);
         }
         let (points, index) = entries.into_iter().unzip();
         BoxTree { points, index, nodes }
     }
 
-    fn build(entries: &mut [(Vector3<f64>, usize)], start: usize, end: usize, nodes: &mut Vec<Node>) -> usize {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for (p, _) in &entries[start..end] {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
+    /// Builds the subtree of `entries[start..end]` inside the region `lo..hi` (the box the
+    /// splits above leave it); returns its node. The split axis is the region's longest side
+    /// (no pass over the points per level); every node's tight box is the union of its
+    /// children's, the leaves' from their points.
+    fn build(entries: &mut [(Vector3<f64>, usize)], start: usize, end: usize, region: ([f64; 3], [f64; 3]), nodes: &mut Vec<Node>) -> usize {
         let id = nodes.len();
-        nodes.push(Node { lo, hi, start, end, left: 0, right: 0 });
-        if end - start > LEAF {
-            let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
-            let mid = (end - start) / 2;
-            entries[start..end].select_nth_unstable_by(mid, |p, q| p.0[axis].total_cmp(&q.0[axis]));
-            let left = Self::build(entries, start, start + mid, nodes);
-            let right = Self::build(entries, start + mid, end, nodes);
-            nodes[id].left = left;
-            nodes[id].right = right;
+        nodes.push(Node { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], start, end, left: 0, right: 0 });
+        if end - start <= LEAF {
+            let n = &mut nodes[id];
+            for (p, _) in &entries[start..end] {
+                for a in 0..3 {
+                    n.lo[a] = n.lo[a].min(p[a]);
+                    n.hi[a] = n.hi[a].max(p[a]);
+                }
+            }
+            return id;
         }
+        let (lo, hi) = region;
+        let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
+        let mid = (end - start) / 2;
+        entries[start..end].select_nth_unstable_by(mid, |p, q| p.0[axis].total_cmp(&q.0[axis]));
+        let split = entries[start + mid].0[axis];
+        let (mut left_hi, mut right_lo) = (hi, lo);
+        left_hi[axis] = split;
+        right_lo[axis] = split;
+        let left = Self::build(entries, start, start + mid, (lo, left_hi), nodes);
+        let right = Self::build(entries, start + mid, end, (right_lo, hi), nodes);
+        let (l, r) = (nodes[left], nodes[right]);
+        let n = &mut nodes[id];
+        for a in 0..3 {
+            n.lo[a] = l.lo[a].min(r.lo[a]);
+            n.hi[a] = l.hi[a].max(r.hi[a]);
+        }
+        n.left = left;
+        n.right = right;
         id
     }
 
