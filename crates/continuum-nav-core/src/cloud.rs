@@ -4,10 +4,10 @@
 //! M points.
 //!
 //! The index is a k-d tree whose nodes keep the tight bounding box of their points ([`BoxTree`],
-//! median split along the longest box side, leaves of [`LEAF`] points). Sensor clouds are
+//! median split along the longest side of its region, leaves of [`LEAF`] points). Sensor clouds are
 //! surfaces, and the backbone is centimetres away from them: a tree that prunes by its splitting
 //! planes only (kiddo's `ImmutableKdTree`) visits the empty space around a curved surface and
-//! measured about 34 us per backbone query at 10^5 points on spheres, against about 3 us here
+//! measured about 19 us per backbone query at 10^5 points on spheres, against about 2 us here
 //! (criterion bench `cloud`, group "cloud nearest point"; docs/point-clouds.md).
 //!
 //! The index answers exactly what a linear scan answers: distances are computed as the scan
