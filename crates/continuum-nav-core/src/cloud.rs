@@ -22,7 +22,6 @@
 //! safety filter widens its margin by it.
 
 use std::collections::HashSet;
-use std::num::NonZero;
 use std::sync::Arc;
 
 use nalgebra::Vector3;
@@ -98,7 +97,7 @@ impl PointCloud {
 
     /// From (M, 3) rows `x, y, z` \[m\], row-major; `voxel` \[m\] > 0 down-samples.
     pub fn from_rows(rows: &[f64], voxel: Option<f64>) -> Result<Self> {
-        if rows.len() % 3 != 0 {
+        if !rows.len().is_multiple_of(3) {
             return Err(invalid("points", "rows of 3 values (x, y, z)", format!("{} values", rows.len())));
         }
         check_finite("points", rows)?;
