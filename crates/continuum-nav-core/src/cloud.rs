@@ -26,7 +26,7 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 
-use crate::error::{check_finite, invalid, Result};
+use crate::error::{check_coordinates, invalid, Result};
 
 /// Points per leaf of the tree.
 pub const LEAF: usize = 16;
@@ -100,7 +100,7 @@ impl PointCloud {
         if !rows.len().is_multiple_of(3) {
             return Err(invalid("points", "rows of 3 values (x, y, z)", format!("{} values", rows.len())));
         }
-        check_finite("points", rows)?;
+        check_coordinates("points", rows)?;
         let points = rows.chunks_exact(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect();
         match voxel {
             None => Ok(PointCloud::new(points)),

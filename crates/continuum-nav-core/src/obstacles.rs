@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 
 pub use crate::cloud::PointCloud;
-use crate::error::{check_finite, invalid, Result};
+use crate::error::{check_coordinates, invalid, Result};
 use crate::kinematics::{Frames, Robot};
 
 /// A sphere obstacle.
@@ -53,7 +53,7 @@ impl Obstacles {
         if points.len() % 3 != 0 {
             return Err(invalid("points", "rows of 3 values (x, y, z)", format!("{} values", points.len())));
         }
-        check_finite("spheres", spheres)?;
+        check_coordinates("spheres", spheres)?;
         let points = PointCloud::from_rows(points, None)?;
         let spheres = spheres
             .chunks_exact(4)
