@@ -48,3 +48,9 @@ def test_voxel_downsampling_keeps_to_its_stated_bound():
 def test_bad_voxel_size_names_the_argument(voxel):
     with pytest.raises(ValueError, match="^voxel_size: expected"):
         cn.PointCloud(np.zeros((4, 3)), voxel_size=voxel)
+
+
+@pytest.mark.parametrize("voxel", [True, "1", 1j])
+def test_a_voxel_size_of_the_wrong_type_is_a_type_error_naming_it(voxel):
+    with pytest.raises(TypeError, match="^voxel_size: expected a real number"):
+        cn.PointCloud(np.zeros((4, 3)), voxel_size=voxel)

@@ -6,7 +6,7 @@ use numpy::PyArrayDyn;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
-use crate::convert::{arr, bad_shape, err, out};
+use crate::convert::{opt_real, Real, arr, bad_shape, err, out};
 
 /// Spherical obstacles: (K, 4) rows x, y, z, r \[m\], optionally with (K, 3) centre velocities
 /// \[m/s\] (used by the safety filter; zero when unknown).
@@ -78,7 +78,8 @@ pub struct PyPointCloud {
 impl PyPointCloud {
     #[new]
     #[pyo3(signature = (points, voxel_size=None))]
-    fn new(py: Python<'_>, points: &Bound<'_, PyAny>, voxel_size: Option<f64>) -> PyResult<Self> {
+    fn new(py: Python<'_>, points: &Bound<'_, PyAny>, voxel_size: Option<Real>) -> PyResult<Self> {
+        let voxel_size = opt_real(voxel_size, "voxel_size")?;
         let a = arr(points, "points")?;
         let data = match a.shape.as_slice() {
             [_, 3] => a.data,
