@@ -25,6 +25,7 @@ nav:
   - Safety filter: safety.md
   - Point clouds: point-clouds.md
   - Benchmark: benchmark.md
+  - Faults: faults.md
   - Tutorial notebook: tutorial.md
 not_in_nav: |
   bench/*.md

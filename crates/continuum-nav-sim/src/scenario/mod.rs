@@ -11,11 +11,12 @@ pub(crate) mod tables;
 use serde::{Deserialize, Serialize};
 
 use continuum_nav_core::kinematics::MAX_SEGMENTS;
-use continuum_nav_core::{Error, EstimatorConfig, NavigatorConfig, Result, Robot, Segment};
+use continuum_nav_core::{Error, EstimatorConfig, NavigatorConfig, Result, Robot, Segment, TrackerConfig};
 
 pub use goals::{CircleSpec, GoalSpec, GoalTarget};
 pub use obstacles::{Motion, ObstacleSpec, PathMode, SinusoidSpec};
 
+use crate::faults::FaultSpec;
 use crate::plant::PlantSpec;
 use crate::sensor::SensorSpec;
 use checks::{check_nonneg, check_period, check_pos, check_vec, scenario_err, within};
@@ -189,6 +190,12 @@ pub struct Scenario {
     pub navigator: NavigatorConfig,
     #[serde(default, deserialize_with = "tables::table")]
     pub plant: PlantSpec,
+    /// Obstacle memory of the navigator's sphere tracker.
+    #[serde(default, deserialize_with = "tables::table")]
+    pub tracker: TrackerConfig,
+    /// Injected sensor and actuator faults (none by default).
+    #[serde(default, deserialize_with = "tables::table")]
+    pub faults: FaultSpec,
     #[serde(deserialize_with = "tables::tables")]
     pub goals: Vec<GoalSpec>,
     #[serde(default, deserialize_with = "tables::tables")]
@@ -312,6 +319,8 @@ impl Scenario {
         // What the run builds from these tables must build (a scenario that validates runs).
         crate::build_estimator(self, &robot).map_err(within("estimator"))?;
         self.plant.validate()?;
+        self.tracker.validate().map_err(within("tracker"))?;
+        self.faults.validate(robot.n_segments())?;
         if self.goals.is_empty() {
             return Err(scenario_err("goals", "at least one [[goals]] entry", 0));
         }
