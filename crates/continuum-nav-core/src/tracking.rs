@@ -179,7 +179,7 @@ mod tests {
     use super::*;
 
     fn one(c: Vector3<f64>) -> Obstacles {
-        Obstacles { spheres: vec![Sphere::new(c, 0.02)], points: vec![] }
+        Obstacles { spheres: vec![Sphere::new(c, 0.02)], points: Default::default() }
     }
 
     #[test]
@@ -277,9 +277,9 @@ mod tests {
         assert!((s.spheres[0].velocity - v).norm() < 1e-9);
         // By key: two spheres of the same radius keep their identities.
         let mut tr = SphereTracker::default();
-        let mut two = Obstacles { spheres: vec![Sphere::new(Vector3::zeros(), 0.02), Sphere::new(Vector3::new(0.001, 0.0, 0.0), 0.02)], points: vec![] };
+        let mut two = Obstacles { spheres: vec![Sphere::new(Vector3::zeros(), 0.02), Sphere::new(Vector3::new(0.001, 0.0, 0.0), 0.02)], points: Default::default() };
         tr.update(&mut two, 0.01, Some(&[7, 8])).unwrap();
-        let mut swapped = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.002, 0.0, 0.0), 0.02)], points: vec![] };
+        let mut swapped = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.002, 0.0, 0.0), 0.02)], points: Default::default() };
         tr.update(&mut swapped, 0.01, Some(&[7])).unwrap();
         assert_eq!(tr.tracks()[0].key, Some(7));
         assert!((swapped.spheres[0].velocity.x - 0.3 * 0.2).abs() < 1e-9);

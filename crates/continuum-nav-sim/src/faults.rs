@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use continuum_nav_core::obstacles::Obstacles;
+use continuum_nav_core::obstacles::{Obstacles, PointCloud};
 use continuum_nav_core::Result;
 
 use crate::scenario::checks::{check_nonneg, check_prob, check_vec, scenario_err};
@@ -218,10 +218,12 @@ impl Faults {
     /// Drops missed detections from `seen` and adds position noise.
     pub fn obstacles(&mut self, seen: &mut Obstacles) {
         let p = self.spec.missed_detection;
+        // The cloud is immutable (its index is built with it): changed points make a new one.
+        let mut points: Option<Vec<Vector3<f64>>> = None;
         if p > 0.0 {
             let rng = &mut self.rng;
             seen.spheres.retain(|_| rng.random::<f64>() >= p);
-            seen.points.retain(|_| rng.random::<f64>() >= p);
+            points = Some(seen.points.iter().copied().filter(|_| rng.random::<f64>() >= p).collect());
         }
         let sigma = self.spec.obstacle_noise;
         if sigma > 0.0 {
@@ -229,9 +231,12 @@ impl Faults {
             for s in &mut seen.spheres {
                 s.center += jitter(&mut self.rng);
             }
-            for x in &mut seen.points {
+            for x in points.get_or_insert_with(|| seen.points.to_vec()) {
                 *x += jitter(&mut self.rng);
             }
+        }
+        if let Some(points) = points {
+            seen.points = PointCloud::with_error(points, seen.points.distance_error());
         }
     }
 
@@ -339,14 +344,14 @@ mod tests {
         let mut f = Faults::new(&FaultSpec { missed_detection: 0.3, ..spec() }, 9, 0.01, 5);
         let mut kept = 0;
         for _ in 0..10_000 {
-            let mut o = Obstacles { spheres: vec![Sphere::new(Vector3::zeros(), 0.01)], points: vec![] };
+            let mut o = Obstacles { spheres: vec![Sphere::new(Vector3::zeros(), 0.01)], points: Default::default() };
             f.obstacles(&mut o);
             kept += o.spheres.len();
         }
         // Binomial(10000, 0.7): sd 46.
         assert!((6800..7200).contains(&kept), "{kept}");
         let mut f = Faults::new(&FaultSpec { obstacle_noise: 0.01, ..spec() }, 9, 0.01, 5);
-        let mut o = Obstacles { spheres: vec![Sphere::new(Vector3::zeros(), 0.01)], points: vec![] };
+        let mut o = Obstacles { spheres: vec![Sphere::new(Vector3::zeros(), 0.01)], points: Default::default() };
         f.obstacles(&mut o);
         assert!(o.spheres[0].center.norm() > 0.0);
 

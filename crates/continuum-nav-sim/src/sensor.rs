@@ -9,7 +9,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use serde::{Deserialize, Serialize};
 
-use continuum_nav_core::obstacles::{Obstacles, Sphere};
+use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::kinematics::Frames;
 use continuum_nav_core::{Result, Robot};
 
@@ -48,6 +48,9 @@ pub struct SensorSpec {
     pub points_per_obstacle: usize,
     /// Standard deviation of the obstacle sensor's position error \[m\].
     pub obstacle_noise: f64,
+    /// Edge of the voxels the sensed points are down-sampled on \[m\] (0: off); the clearance
+    /// error this adds, at most half a voxel diagonal, is added to the safety margin.
+    pub voxel_size: f64,
 }
 
 impl Default for SensorSpec {
@@ -61,6 +64,7 @@ impl Default for SensorSpec {
             obstacle_model: ObstacleModel::Spheres,
             points_per_obstacle: 64,
             obstacle_noise: 0.0,
+            voxel_size: 0.0,
         }
     }
 }
@@ -78,6 +82,7 @@ impl SensorSpec {
         check_nonneg("sensor.outlier_scale", self.outlier_scale)?;
         check_nonneg("sensor.obstacle_range", self.obstacle_range)?;
         check_nonneg("sensor.obstacle_noise", self.obstacle_noise)?;
+        check_nonneg("sensor.voxel_size", self.voxel_size)?;
         if !(1..=MAX_POINTS_PER_OBSTACLE).contains(&self.points_per_obstacle) {
             return Err(scenario_err("sensor.points_per_obstacle", &format!("a count in [1, {MAX_POINTS_PER_OBSTACLE}]"), self.points_per_obstacle));
         }
@@ -143,6 +148,8 @@ pub struct ObstacleSensor {
     pub range: f64,
     pub model: ObstacleModel,
     pub noise: f64,
+    /// Down-sampling voxel edge \[m\] (0: off).
+    pub voxel_size: f64,
     unit: Vec<Vector3<f64>>,
     sigmas: Vec<f64>,
 }
@@ -153,6 +160,7 @@ impl ObstacleSensor {
             range: s.obstacle_range,
             model: s.obstacle_model,
             noise: s.obstacle_noise,
+            voxel_size: s.voxel_size,
             unit: fibonacci_sphere(s.points_per_obstacle),
             sigmas: robot.backbone_sigmas(10),
         }
@@ -168,6 +176,7 @@ impl ObstacleSensor {
     pub fn sense(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], rng: &mut ChaCha8Rng) -> Obstacles {
         let body: Vec<(Vector3<f64>, f64)> = self.sigmas.iter().map(|&s| (robot.position_at(frames, s), robot.radius_at(s))).collect();
         let mut seen = Obstacles::default();
+        let mut points = Vec::new();
         let clearance = |x: &Vector3<f64>| body.iter().map(|(p, r)| (p - x).norm() - r).fold(f64::INFINITY, f64::min);
         for s in spheres {
             if clearance(&s.center) - s.radius > self.range {
@@ -187,11 +196,17 @@ impl ObstacleSensor {
                         let x = s.center + u * s.radius;
                         // Only the part of the surface within range of the body is seen.
                         if clearance(&x) <= self.range {
-                            seen.points.push(x + jitter());
+                            points.push(x + jitter());
                         }
                     }
                 }
             }
+        }
+        if !points.is_empty() {
+            seen.points = match PointCloud::downsampled(points.clone(), self.voxel_size) {
+                Ok(cloud) if self.voxel_size > 0.0 => cloud,
+                _ => PointCloud::new(points),
+            };
         }
         seen
     }

@@ -1,0 +1,377 @@
+//! Obstacle point clouds with a spatial index built once when the cloud is constructed (once per
+//! sensor frame), so that every query per tick (closest point to the backbone, every clearance
+//! minimum along it, the nearest samples of the safety rows) visits a few leaves instead of all
+//! M points.
+//!
+//! The index is a k-d tree whose nodes keep the tight bounding box of their points ([`BoxTree`],
+//! median split along the longest side of its region, leaves of [`LEAF`] points). Sensor clouds are
+//! surfaces, and the backbone is centimetres away from them: a tree that prunes by its splitting
+//! planes only (kiddo's `ImmutableKdTree`) visits the empty space around a curved surface and
+//! measured about 19 us per backbone query at 10^5 points on spheres, against about 2 us here
+//! (criterion bench `cloud`, group "cloud nearest point"; docs/point-clouds.md).
+//!
+//! The index answers exactly what a linear scan answers: distances are computed as the scan
+//! computes them (`(p - x).norm()`), boxes are pruned only when they are farther than the best
+//! distance by more than rounding, and ties go to the lower point index, so results are
+//! bit-identical to [`brute_nearest`] and [`brute_nearest_k`].
+//!
+//! Optional voxel down-sampling ([`PointCloud::downsampled`]) replaces the points of each cubic
+//! voxel of edge `h` by the voxel's centre; every original point is then within half the voxel
+//! diagonal, `sqrt(3) h / 2`, of a kept point and vice versa, so the distance from any point in
+//! space to the cloud changes by at most that much ([`PointCloud::distance_error`]), and the
+//! safety filter widens its margin by it.
+
+use std::collections::HashSet;
+use std::sync::Arc;
+
+use nalgebra::Vector3;
+
+use crate::error::{check_coordinates, invalid, Result};
+
+/// Points per leaf of the tree.
+pub const LEAF: usize = 16;
+
+/// A box is skipped only when its squared distance exceeds the best squared distance by this
+/// relative amount: covers the rounding of both (a few ulps), so no tie is missed.
+const PRUNE_SLACK: f64 = 1e-9;
+
+/// Clouds smaller than this are scanned (a tree of one or two leaves buys nothing); the answers
+/// are the same either way.
+const SCAN_BELOW: usize = 64;
+
+#[derive(Debug)]
+struct Inner {
+    points: Vec<Vector3<f64>>,
+    tree: Option<BoxTree>,
+    distance_error: f64,
+}
+
+/// An immutable obstacle point cloud \[m\] with its index. Cloning is cheap (shared).
+#[derive(Debug, Clone)]
+pub struct PointCloud(Arc<Inner>);
+
+impl Default for PointCloud {
+    fn default() -> Self {
+        PointCloud::new(Vec::new())
+    }
+}
+
+impl PartialEq for PointCloud {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.points == other.0.points && self.0.distance_error == other.0.distance_error
+    }
+}
+
+impl std::ops::Deref for PointCloud {
+    type Target = [Vector3<f64>];
+    fn deref(&self) -> &[Vector3<f64>] {
+        &self.0.points
+    }
+}
+
+impl From<Vec<Vector3<f64>>> for PointCloud {
+    fn from(points: Vec<Vector3<f64>>) -> Self {
+        PointCloud::new(points)
+    }
+}
+
+impl PointCloud {
+    /// Indexes `points` (finite coordinates expected; see [`PointCloud::from_rows`] for checked
+    /// input).
+    pub fn new(points: Vec<Vector3<f64>>) -> Self {
+        Self::with_error(points, 0.0)
+    }
+
+    /// The same cloud without an index: every query scans all points. The reference the
+    /// indexed path is tested and benchmarked against.
+    pub fn unindexed(points: Vec<Vector3<f64>>) -> Self {
+        PointCloud(Arc::new(Inner { points, tree: None, distance_error: 0.0 }))
+    }
+
+    /// Indexes `points` that stand for a surface known only to within `distance_error` \[m\]
+    /// (e.g. the merge of down-sampled clouds).
+    pub fn with_error(points: Vec<Vector3<f64>>, distance_error: f64) -> Self {
+        let tree = (points.len() >= SCAN_BELOW).then(|| BoxTree::new(&points));
+        PointCloud(Arc::new(Inner { points, tree, distance_error: distance_error.max(0.0) }))
+    }
+
+    /// From (M, 3) rows `x, y, z` \[m\], row-major; `voxel` \[m\] > 0 down-samples.
+    pub fn from_rows(rows: &[f64], voxel: Option<f64>) -> Result<Self> {
+        if !rows.len().is_multiple_of(3) {
+            return Err(invalid("points", "rows of 3 values (x, y, z)", format!("{} values", rows.len())));
+        }
+        check_coordinates("points", rows)?;
+        let points = rows.chunks_exact(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect();
+        match voxel {
+            None => Ok(PointCloud::new(points)),
+            Some(h) => PointCloud::downsampled(points, h),
+        }
+    }
+
+    /// One point per occupied voxel of edge `voxel` \[m\] (its centre), in the order the voxels
+    /// are first hit; the distance to the cloud then changes by at most `sqrt(3) voxel / 2`.
+    pub fn downsampled(points: Vec<Vector3<f64>>, voxel: f64) -> Result<Self> {
+        if !(voxel.is_finite() && voxel > 0.0) {
+            return Err(invalid("voxel_size", "a positive finite voxel edge [m]", voxel));
+        }
+        let mut seen: HashSet<[i64; 3]> = HashSet::with_capacity(points.len() / 4 + 1);
+        let mut kept = Vec::new();
+        for p in &points {
+            let key = [(p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64];
+            if seen.insert(key) {
+                kept.push(Vector3::new((key[0] as f64 + 0.5) * voxel, (key[1] as f64 + 0.5) * voxel, (key[2] as f64 + 0.5) * voxel));
+            }
+        }
+        Ok(Self::with_error(kept, 0.5 * 3f64.sqrt() * voxel))
+    }
+
+    /// The points \[m\].
+    pub fn points(&self) -> &[Vector3<f64>] {
+        &self.0.points
+    }
+
+    /// Bound on how much closer the true surface may be to any point than this cloud says
+    /// \[m\] (0 unless down-sampled).
+    pub fn distance_error(&self) -> f64 {
+        self.0.distance_error
+    }
+
+    /// Whether an index (rather than a scan) answers the queries.
+    pub fn indexed(&self) -> bool {
+        self.0.tree.is_some()
+    }
+
+    /// The point nearest to `x` and its distance (`(inf, 0)` for an empty cloud); ties go to the
+    /// lower index, as in [`brute_nearest`].
+    pub fn nearest(&self, x: &Vector3<f64>) -> (f64, Vector3<f64>) {
+        match &self.0.tree {
+            None => brute_nearest(&self.0.points, x),
+            Some(tree) => match tree.nearest_k(x, 1).first() {
+                Some(&(d, i)) => (d, self.0.points[i]),
+                None => brute_nearest(&self.0.points, x),
+            },
+        }
+    }
+
+    /// The `k` points nearest to `x` (fewer if the cloud is smaller) with their distances, by
+    /// increasing distance, ties by index, as in [`brute_nearest_k`].
+    pub fn nearest_k(&self, x: &Vector3<f64>, k: usize) -> Vec<(f64, Vector3<f64>)> {
+        match &self.0.tree {
+            None => brute_nearest_k(&self.0.points, x, k),
+            Some(tree) => tree.nearest_k(x, k).into_iter().map(|(d, i)| (d, self.0.points[i])).collect(),
+        }
+    }
+
+    /// Typical spacing near `x` \[m\]: the mean nearest-neighbour distance among the 6 points
+    /// closest to `x` (0 with fewer than 2 points).
+    pub fn spacing(&self, x: &Vector3<f64>) -> f64 {
+        if self.0.points.len() < 2 {
+            return 0.0;
+        }
+        let near = self.nearest_k(x, 6);
+        let total: f64 = near
+            .iter()
+            .enumerate()
+            .map(|(i, (_, p))| near.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, (_, q))| (p - q).norm()).fold(f64::INFINITY, f64::min))
+            .sum();
+        total / near.len() as f64
+    }
+}
+
+/// A k-d tree over points with the tight bounding box of every node.
+#[derive(Debug)]
+pub struct BoxTree {
+    /// The points in tree order (each leaf a contiguous range) and their original indices.
+    points: Vec<Vector3<f64>>,
+    index: Vec<usize>,
+    nodes: Vec<Node>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    /// Range of `points` below this node.
+    start: usize,
+    end: usize,
+    /// Children (both 0 for a leaf; the root is node 0 and never a child).
+    left: usize,
+    right: usize,
+}
+
+impl Node {
+    /// Squared distance from `x` to the box (0 inside).
+    fn dist2(&self, x: &Vector3<f64>) -> f64 {
+        let mut d2 = 0.0;
+        for a in 0..3 {
+            let g = (self.lo[a] - x[a]).max(x[a] - self.hi[a]).max(0.0);
+            d2 += g * g;
+        }
+        d2
+    }
+}
+
+impl BoxTree {
+    /// Builds the tree over `points` (finite coordinates): O(M log M).
+    pub fn new(points: &[Vector3<f64>]) -> Self {
+        // Points and indices move together (contiguous, for the median selections).
+        let mut entries: Vec<(Vector3<f64>, usize)> = points.iter().copied().zip(0..).collect();
+        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 2);
+        if !entries.is_empty() {
+            let mut region = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for (p, _) in &entries {
+                for a in 0..3 {
+                    region.0[a] = region.0[a].min(p[a]);
+                    region.1[a] = region.1[a].max(p[a]);
+                }
+            }
+            let n = entries.len();
+            Self::build(&mut entries, 0, n, region, &mut nodes);
+        }
+        let (points, index) = entries.into_iter().unzip();
+        BoxTree { points, index, nodes }
+    }
+
+    /// Builds the subtree of `entries[start..end]` inside the region `lo..hi` (the box the
+    /// splits above leave it); returns its node. The split axis is the region's longest side
+    /// (no pass over the points per level); every node's tight box is the union of its
+    /// children's, the leaves' from their points.
+    fn build(entries: &mut [(Vector3<f64>, usize)], start: usize, end: usize, region: ([f64; 3], [f64; 3]), nodes: &mut Vec<Node>) -> usize {
+        let id = nodes.len();
+        nodes.push(Node { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], start, end, left: 0, right: 0 });
+        if end - start <= LEAF {
+            let n = &mut nodes[id];
+            for (p, _) in &entries[start..end] {
+                for a in 0..3 {
+                    n.lo[a] = n.lo[a].min(p[a]);
+                    n.hi[a] = n.hi[a].max(p[a]);
+                }
+            }
+            return id;
+        }
+        let (lo, hi) = region;
+        let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
+        let mid = (end - start) / 2;
+        entries[start..end].select_nth_unstable_by(mid, |p, q| p.0[axis].total_cmp(&q.0[axis]));
+        let split = entries[start + mid].0[axis];
+        let (mut left_hi, mut right_lo) = (hi, lo);
+        left_hi[axis] = split;
+        right_lo[axis] = split;
+        let left = Self::build(entries, start, start + mid, (lo, left_hi), nodes);
+        let right = Self::build(entries, start + mid, end, (right_lo, hi), nodes);
+        let (l, r) = (nodes[left], nodes[right]);
+        let n = &mut nodes[id];
+        for a in 0..3 {
+            n.lo[a] = l.lo[a].min(r.lo[a]);
+            n.hi[a] = l.hi[a].max(r.hi[a]);
+        }
+        n.left = left;
+        n.right = right;
+        id
+    }
+
+    /// The `k` nearest points to `x` as (distance, original index), by increasing distance, ties
+    /// by index.
+    pub fn nearest_k(&self, x: &Vector3<f64>, k: usize) -> Vec<(f64, usize)> {
+        let k = k.min(self.points.len());
+        let mut best: Vec<(f64, usize)> = Vec::with_capacity(k + 1);
+        if k == 0 || self.nodes.is_empty() {
+            return best;
+        }
+        let worse = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        // Depth first, nearer child first; a box is skipped once k points are certainly closer.
+        let mut stack: Vec<(usize, f64)> = Vec::with_capacity(64);
+        stack.push((0, self.nodes[0].dist2(x)));
+        while let Some((id, d2)) = stack.pop() {
+            if best.len() == k {
+                let kth = best[k - 1].0;
+                if d2 > kth * kth * (1.0 + PRUNE_SLACK) {
+                    continue;
+                }
+            }
+            let n = &self.nodes[id];
+            if n.left == 0 {
+                for j in n.start..n.end {
+                    let c = ((self.points[j] - x).norm(), self.index[j]);
+                    if best.len() < k || worse(&c, &best[k - 1]).is_lt() {
+                        let at = best.partition_point(|b| worse(b, &c).is_lt());
+                        best.insert(at, c);
+                        best.truncate(k);
+                    }
+                }
+            } else {
+                let (a, b) = (n.left, n.right);
+                let (da, db) = (self.nodes[a].dist2(x), self.nodes[b].dist2(x));
+                // Pushed last, popped first: the nearer child.
+                if da <= db {
+                    stack.push((b, db));
+                    stack.push((a, da));
+                } else {
+                    stack.push((a, da));
+                    stack.push((b, db));
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Linear-scan reference: the point of `points` nearest to `x` (first index among ties).
+pub fn brute_nearest(points: &[Vector3<f64>], x: &Vector3<f64>) -> (f64, Vector3<f64>) {
+    let mut best = (f64::INFINITY, Vector3::zeros());
+    for p in points {
+        let n = (x - p).norm();
+        if n < best.0 {
+            best = (n, *p);
+        }
+    }
+    best
+}
+
+/// Linear-scan reference: the `k` points nearest to `x`, by increasing distance, ties by index.
+pub fn brute_nearest_k(points: &[Vector3<f64>], x: &Vector3<f64>, k: usize) -> Vec<(f64, Vector3<f64>)> {
+    let mut near: Vec<(f64, usize)> = points.iter().enumerate().map(|(i, p)| ((p - x).norm(), i)).collect();
+    let k = near.len().min(k);
+    let by = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+    if k > 0 && k < near.len() {
+        near.select_nth_unstable_by(k - 1, by);
+    }
+    near.truncate(k);
+    near.sort_unstable_by(by);
+    near.into_iter().map(|(d, i)| (d, points[i])).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_and_tiny_clouds_answer_like_the_scan() {
+        let c = PointCloud::default();
+        assert_eq!(c.nearest(&Vector3::zeros()).0, f64::INFINITY);
+        assert!(c.nearest_k(&Vector3::zeros(), 4).is_empty());
+        let c = PointCloud::new(vec![Vector3::x(), Vector3::y()]);
+        assert!(!c.indexed());
+        assert_eq!(c.nearest(&Vector3::new(0.9, 0.0, 0.0)).1, Vector3::x());
+    }
+
+    #[test]
+    fn ties_go_to_the_lower_index() {
+        // A lattice queried at cell centres: many exactly equidistant points.
+        let pts: Vec<Vector3<f64>> = (0..1000).map(|i| Vector3::new((i % 10) as f64, ((i / 10) % 10) as f64, (i / 100) as f64)).collect();
+        let c = PointCloud::new(pts.clone());
+        assert!(c.indexed());
+        for q in [Vector3::new(4.5, 4.5, 4.5), Vector3::new(0.5, 0.0, 0.0), Vector3::new(2.0, 3.5, 9.5)] {
+            assert_eq!(c.nearest(&q), brute_nearest(&pts, &q));
+            assert_eq!(c.nearest_k(&q, 6), brute_nearest_k(&pts, &q, 6));
+        }
+    }
+
+    #[test]
+    fn bad_voxel_size_names_the_argument() {
+        let e = PointCloud::from_rows(&[0.0; 3], Some(0.0)).unwrap_err();
+        assert!(e.to_string().starts_with("voxel_size: expected"), "{e}");
+        let e = PointCloud::from_rows(&[0.0; 4], None).unwrap_err();
+        assert!(e.to_string().starts_with("points: expected"), "{e}");
+    }
+}
