@@ -1,8 +1,9 @@
 """The closed loop of Fig. 11.6 on the Cosserat plant (the slow path of ``cn.simulate``).
 
 Per control tick k (length dt): read the tip trackers on the rod's real segment ends, one
-``cn.MultistageEKF.step``, sense the obstacles from the rod's real body, one
-``cn.Navigator.command_info`` on the estimate (once the estimate is ready), record, then hand the
+``cn.MultistageEKF.step``, sense the obstacles from the rod's real body (the core's
+``SphereTracker``: velocities and memory), one ``cn.Supervisor.command`` (the navigator on a
+trusted estimate, else its safe mode on the dead-reckoned state, as ``simulate``), record, then hand the
 tendon rates to the tendon-length controller and integrate the rod over dt (PyElastica, tens to
 hundreds of rod steps). The estimator and navigator are the Rust ones; the per-tick work in
 Python is the plant, the sensors and the bookkeeping, which is why this path is slow (see
@@ -30,7 +31,7 @@ from .. import _core
 from .._core import Scenario
 from ..result import RecordedResult
 from .plant import CosseratPlant, PlantParams
-from .sensing import ObstacleSensor, SphereTracker, TipSensor
+from .sensing import ObstacleSensor, TipSensor
 from .world import GoalSequence, obstacle_center, spheres_at
 
 
@@ -79,7 +80,8 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
     nav = _core.Navigator(robot, method=method, goal=g0, dt=dt, **nav_spec)
     tip_sensor = TipSensor(sc.get("sensor", {}))
     obs_sensor = ObstacleSensor(sc.get("sensor", {}))
-    tracker = SphereTracker()
+    tracker = _core.SphereTracker(**sc.get("tracker", {}))  # velocities and memory, as simulate
+    supervisor = _core.Supervisor(ekf.state, dt)  # navigation, or safe mode while not trusted
     sense_sig = np.asarray(robot.backbone_sigmas(10))
     sense_rad = plant.radius_at(sense_sig)
     rmse_sig = np.asarray(robot.backbone_sigmas(10))
@@ -92,6 +94,7 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
     u_prev = np.zeros(n3)
     t_est = t_nav = t_plant = 0.0
     nav_ticks = filtered = 0
+    modes = {"navigate": 0, "hold": 0, "retreat": 0}
     tip_se = bb_se = 0.0
     tip_cnt = bb_cnt = 0
     len_max = len_sum = 0.0
@@ -113,21 +116,20 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
         nav.goal_velocity = goal_vel
         body = plant.backbone(sense_sig)
         seen_s, seen_p = obs_sensor.sense(body, sense_rad, spheres, rng)
-        vel = tracker.update(seen_s, dt)
-        if ekf.ready:
-            if ready_time is None:
-                ready_time = t
-            seen: list[Any] = [_core.Spheres(seen_s, velocities=vel)] if len(seen_s) else []
-            if len(seen_p):
-                seen.append(_core.PointCloud(seen_p))
-            t1 = time.perf_counter()
-            u, info = nav.command_info(q_hat, seen or None)
+        rows, vel, _ages = tracker.update(seen_s, dt)
+        if ekf.ready and ready_time is None:
+            ready_time = t
+        seen: list[Any] = [_core.Spheres(rows, velocities=vel)] if len(rows) else []
+        if len(seen_p):
+            seen.append(_core.PointCloud(seen_p))
+        t1 = time.perf_counter()
+        u, info = supervisor.command(ekf, nav, seen or None)
+        u = np.asarray(u)
+        modes[str(info["mode"])] += 1
+        if info["mode"] == "navigate":
             t_nav += time.perf_counter() - t1
-            u = np.asarray(u)
             filtered += int(bool(info["filtered"]))
             nav_ticks += 1
-        else:
-            u = np.zeros(n3)
 
         q_true = plant.q_measured()
         tip = tips[-1]
@@ -175,6 +177,7 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
     reached = position_goals > 0 and goals_reached == position_goals
     time_to_goal = next((r for r in reversed(goals.reached) if r is not None), None) if reached else None
     ready_step = ekf.ready_step
+    health = ekf.health
     metrics = {
         "method": method,
         "seed": seed,
@@ -199,6 +202,10 @@ def simulate_cosserat(scenario: Scenario, method: str | None = None, seed: int |
         "navigator_us_per_tick": 1e6 * t_nav / max(nav_ticks, 1),
         "rejected_readings": int(ekf.rejected),
         "filtered_ticks": filtered,
+        "hold_ticks": modes["hold"],
+        "retreat_ticks": modes["retreat"],
+        **{f"health_{k}": int(c) for k, c in health["counts"].items()},
+        "reinits": int(health["reinits"]),
         "plant": "cosserat",
         "plant_us_per_tick": 1e6 * t_plant / max(ticks_run - 1, 1),
         "rod_steps_per_tick": plant.steps_per(dt),

@@ -1,7 +1,7 @@
 """Sensors of the Cosserat loop: tip trackers on the rod's real segment ends, the range-limited
-obstacle sensor and the sphere velocity tracker.
+obstacle sensor (velocities and memory come from the core's ``SphereTracker``).
 
-Same models as the Rust sensors (crates/continuum-nav-core/src/sensor.rs): Gaussian tip noise
+Same models as the Rust sensors (crates/continuum-nav-sim/src/sensor.rs): Gaussian tip noise
 (``sensor.noise``), missing readings (``dropout``), outliers (``outlier_rate``, ``outlier_scale``);
 obstacles reported as spheres or as surface points once within ``obstacle_range`` of the body
 surface. The random streams come from ``numpy.random.Generator(PCG64(seed))``, not ChaCha8 as in
@@ -84,31 +84,3 @@ class ObstacleSensor:
             else:
                 seen_s.append(np.concatenate([c + jitter(1)[0], [r]]))
         return (np.array(seen_s).reshape(-1, 4), np.concatenate(seen_p) if seen_p else np.zeros((0, 3)))
-
-
-class SphereTracker:
-    """Velocity estimates of the sensed spheres by differencing their centres between ticks
-    (matched by radius and nearest centre), exponentially smoothed (as in Rust)."""
-
-    SMOOTHING = 0.7
-
-    def __init__(self) -> None:
-        self.prev = np.zeros((0, 4))
-        self.prev_vel = np.zeros((0, 3))
-
-    def update(self, seen: np.ndarray, dt: float) -> np.ndarray:
-        """(K', 3) velocities [m/s] of the seen spheres (K', 4)."""
-        vel = np.zeros((len(seen), 3))
-        for k, s in enumerate(seen):
-            same = np.abs(self.prev[:, 3] - s[3]) <= 1e-3 * max(s[3], 1e-6)
-            if not same.any():
-                continue
-            idx = np.flatnonzero(same)
-            d = np.linalg.norm(self.prev[idx, :3] - s[:3], axis=1)
-            j = idx[int(np.argmin(d))]
-            if d.min() < s[3]:  # further than a radius in one tick: another object
-                raw = (s[:3] - self.prev[j, :3]) / dt
-                vel[k] = self.prev_vel[j] * self.SMOOTHING + raw * (1.0 - self.SMOOTHING)
-        self.prev = seen.copy()
-        self.prev_vel = vel
-        return vel
