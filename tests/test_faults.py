@@ -102,6 +102,35 @@ def test_missed_detections_collide_without_memory_and_not_with_it():
     assert not with_memory["collided"] and with_memory["min_clearance"] > 0.0
 
 
+def test_noisy_obstacle_collides_without_the_noise_rule_and_not_with_it():
+    # 10 mm detection noise: without the tracker's noise rule (noise_sigmas = 0) the differenced
+    # noise reads as ~0.5 m/s of obstacle velocity and no margin covers the centre error.
+    case = generate_faults(9, 0, fault="obstacle-noise-10mm")[8]
+
+    def run(k):
+        sc = cn.Scenario.from_dict({**case, "tracker": {"noise_sigmas": k}})
+        return cn.simulate(sc, seed=case["seed"], record=False).metrics
+
+    off, on = run(0.0), run(3.0)
+    assert off["collided"], off["min_clearance"]
+    assert not on["collided"] and on["min_clearance"] > 0.0
+
+
+def test_tracker_noise_estimate_from_python():
+    rng = np.random.default_rng(2)
+    tr = cn.SphereTracker(noise_floor=0.0)
+    for _ in range(1500):
+        c = rng.normal(0.0, 0.004, 3)
+        spheres, vel, _ = tr.update(np.array([[*c, 0.2]]), 0.01)
+    assert abs(tr.noise[0] / 0.004 - 1.0) < 0.25
+    assert spheres[0, 3] == 0.2 + 3.0 * tr.noise[0]
+    assert tr.config["noise_sigmas"] == 3.0 and tr.config["noise_window"] == 50
+    with pytest.raises(ValueError, match="noise_window"):
+        cn.SphereTracker(noise_window=0)
+    with pytest.raises(ValueError, match="noise_sigmas"):
+        cn.Scenario.from_dict({"goals": [{"position": [0.05, 0.0, 0.26]}], "tracker": {"noise_sigmas": -1.0}})
+
+
 def test_recorded_run_has_mode_and_health_arrays():
     sc = cn.Scenario.from_dict({"duration": 1.0, "sensor": {"dropout": 1.0}, "goals": [{"position": [0.05, 0.0, 0.26]}]})
     r = cn.simulate(sc, seed=1)

@@ -132,13 +132,22 @@ class MultistageEKF:
 @final
 class SphereTracker:
     def __new__(
-        cls, memory: float | None = None, margin_rate: float | None = None, smoothing: float | None = None, position_smoothing: float | None = None
+        cls,
+        memory: float | None = None,
+        margin_rate: float | None = None,
+        smoothing: float | None = None,
+        position_smoothing: float | None = None,
+        noise_sigmas: float | None = None,
+        noise_floor: float | None = None,
+        noise_window: int | None = None,
     ) -> SphereTracker: ...
     def update(self, spheres: ArrayLike, dt: float, keys: Sequence[int] | None = None) -> tuple[_F, _F, _F]: ...
     def clear(self) -> None: ...
     def __len__(self) -> int: ...
     @property
     def config(self) -> dict[str, float]: ...
+    @property
+    def noise(self) -> _F: ...
 
 @final
 class Spheres:

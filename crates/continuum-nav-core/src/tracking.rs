@@ -8,6 +8,20 @@
 //! `margin_rate` per second since last seen (what the sensor would have shown may have moved
 //! that much more than the extrapolation says). The environment stays unknown: only what the
 //! sensor reported is used.
+//!
+//! Noisy detections: each track keeps a running mean square of its innovation, the sensed centre
+//! minus the one predicted at constant velocity from the two previous sensed centres (a second
+//! difference: white noise of standard deviation sigma per axis gives an innovation of variance
+//! sigma^2 (1 + (1 + r)^2 + r^2) per axis, r the ratio of the two time steps, 6 sigma^2 at a
+//! constant step; the running mean is normalised by that factor, so it estimates sigma^2). The
+//! part of that scatter above `noise_floor` (in quadrature: the floor is what the
+//! constant-velocity model itself leaves, a velocity change dv in one tick gives dv dt) is taken
+//! as sensor noise, sigma_n. The navigator then sees every sphere of the track with its radius
+//! inflated by `noise_sigmas` sigma_n (the centre error) and its velocity shrunk toward zero by
+//! `noise_sigmas` times the velocity's standard error (a soft threshold: the differenced,
+//! smoothed noise alone reads sigma_n (1 - a) / dt sqrt(2 / (1 + a)) per axis, `a` the velocity
+//! smoothing, about 0.33 m/s per axis for 10 mm at dt 0.01 s and a = 0.7, which the barrier rows
+//! would otherwise take for motion). Zero scatter (or scatter under the floor) changes nothing.
 
 use nalgebra::Vector3;
 
@@ -27,13 +41,34 @@ pub struct TrackerConfig {
     /// Weight of the predicted centre against the sensed one (an alpha-beta filter for noisy
     /// detections); 0: the sensed centre as it is.
     pub position_smoothing: f64,
+    /// Standard deviations of estimated detection noise added to the radius, and subtracted
+    /// (in velocity standard errors) from the speed; 0: the noise estimate is not used.
+    pub noise_sigmas: f64,
+    /// Scatter of the detections attributed to the constant-velocity model, not to noise \[m\]
+    /// (subtracted in quadrature).
+    pub noise_floor: f64,
+    /// Effective number of updates in the running mean square of the innovations.
+    pub noise_window: u32,
 }
 
 impl Default for TrackerConfig {
     fn default() -> Self {
-        TrackerConfig { memory: 0.5, margin_rate: 0.02, smoothing: 0.7, position_smoothing: 0.0 }
+        TrackerConfig {
+            memory: 0.5,
+            margin_rate: 0.02,
+            smoothing: 0.7,
+            position_smoothing: 0.0,
+            noise_sigmas: 3.0,
+            noise_floor: 5e-4,
+            noise_window: 50,
+        }
     }
 }
+
+/// Largest `noise_sigmas` (beyond it every sphere would be inflated out of all proportion).
+pub const MAX_NOISE_SIGMAS: f64 = 10.0;
+/// Largest `noise_window` \[updates\].
+pub const MAX_NOISE_WINDOW: u32 = 1_000_000;
 
 /// Longest memory \[s\] (a remembered sphere is extrapolated open loop: beyond this it means nothing).
 pub const MAX_MEMORY: f64 = 3600.0;
@@ -52,6 +87,17 @@ impl TrackerConfig {
         if !(self.position_smoothing.is_finite() && (0.0..1.0).contains(&self.position_smoothing)) {
             return Err(invalid("position_smoothing", "a number in [0, 1)", self.position_smoothing));
         }
+        check_non_negative("noise_sigmas", self.noise_sigmas)?;
+        if self.noise_sigmas > MAX_NOISE_SIGMAS {
+            return Err(invalid("noise_sigmas", format!("at most {MAX_NOISE_SIGMAS}"), self.noise_sigmas));
+        }
+        check_non_negative("noise_floor", self.noise_floor)?;
+        if self.noise_floor > 1.0 {
+            return Err(invalid("noise_floor", "at most 1 m", self.noise_floor));
+        }
+        if !(1..=MAX_NOISE_WINDOW).contains(&self.noise_window) {
+            return Err(invalid("noise_window", format!("a number of updates in [1, {MAX_NOISE_WINDOW}]"), self.noise_window));
+        }
         Ok(())
     }
 }
@@ -69,6 +115,19 @@ pub struct Track {
     pub age: f64,
     /// The sensor's identity of the sphere, if it gives one.
     pub key: Option<u64>,
+    /// Centre as sensed when last seen (before any position smoothing) \[m\].
+    pub sensed: Vector3<f64>,
+    /// The previous sensed step (centre difference \[m\], its time span \[s\]), if the last
+    /// update matched this track.
+    pub step: Option<(Vector3<f64>, f64)>,
+    /// Running mean square of the normalised innovations, an estimate of sigma^2 per axis \[m^2\].
+    pub scatter: f64,
+    /// Number of innovations in `scatter`.
+    pub samples: u32,
+    /// Detection noise sigma_n (scatter above the floor) \[m\].
+    pub noise: f64,
+    /// The velocity the navigator sees (shrunk toward zero by its noise) \[m/s\].
+    pub reported_velocity: Vector3<f64>,
 }
 
 impl Track {
@@ -79,6 +138,40 @@ impl Track {
         } else {
             self.center
         }
+    }
+
+    /// The centre the navigator sees for a remembered track (extrapolated with the reported
+    /// velocity) \[m\].
+    pub fn reported_center(&self) -> Vector3<f64> {
+        if self.age > 0.0 {
+            self.center + self.reported_velocity * self.age
+        } else {
+            self.center
+        }
+    }
+}
+
+/// Standard error per axis \[m/s\] of the smoothed velocity (weight `a` of the previous one) of
+/// centres with white noise `sigma` \[m\] per axis, differenced over `dt` \[s\]: the smoothed
+/// difference is (1 - a) / dt (n_k - (1 - a) sum_j a^(j-1) n_(k-j)), of variance
+/// sigma^2 (1 - a)^2 / dt^2 (1 + (1 - a) / (1 + a)).
+pub fn velocity_standard_error(sigma: f64, a: f64, dt: f64) -> f64 {
+    if sigma <= 0.0 || dt <= 0.0 {
+        return 0.0;
+    }
+    sigma * (1.0 - a) / dt * (2.0 / (1.0 + a)).sqrt()
+}
+
+/// `v` shrunk toward zero by `by` in norm (a soft threshold; unchanged when `by` is 0).
+fn soft_threshold(v: Vector3<f64>, by: f64) -> Vector3<f64> {
+    if by <= 0.0 {
+        return v;
+    }
+    let n = v.norm();
+    if n <= by {
+        Vector3::zeros()
+    } else {
+        v * ((n - by) / n)
     }
 }
 
@@ -123,6 +216,9 @@ impl SphereTracker {
             }
         }
         let a = self.config.smoothing;
+        let k = self.config.noise_sigmas;
+        let floor2 = self.config.noise_floor * self.config.noise_floor;
+        let window = self.config.noise_window;
         let mut used = vec![false; self.tracks.len()];
         let mut next: Vec<Track> = Vec::with_capacity(self.tracks.len() + seen.spheres.len());
         for (idx, s) in seen.spheres.iter_mut().enumerate() {
@@ -137,17 +233,37 @@ impl SphereTracker {
                     .min_by(|(_, a), (_, b)| (a.predicted() - s.center).norm().total_cmp(&(b.predicted() - s.center).norm()))
                     .map(|(i, _)| i),
             };
+            let sensed = s.center;
             let mut velocity = Vector3::zeros();
+            let (mut step, mut scatter, mut samples) = (None, 0.0, 0u32);
             if let Some(i) = matched {
                 let p = &self.tracks[i];
                 used[i] = true;
+                // The noise is the sensor's: it outlives a broken match.
+                (scatter, samples) = (p.scatter, p.samples);
                 let jump = (p.predicted() - s.center).norm();
                 let span = p.age + dt;
-                // A match further away than a sphere's radius from where it was predicted is
-                // another object; an update at the same instant keeps the estimate.
+                // Raw scatter (no floor) widens the gate: two noisy centres differ by about
+                // sqrt(2 * 3) sigma in norm.
+                let gate = s.radius + k * (6.0 * p.scatter).sqrt();
+                // A match further away than a sphere's radius (plus the noise) from where it was
+                // predicted is another object; an update at the same instant keeps the estimate.
                 if span <= 0.0 {
                     velocity = p.velocity;
-                } else if jump < s.radius {
+                    step = p.step;
+                } else if jump < gate {
+                    let d = sensed - p.sensed;
+                    if let Some((d_prev, span_prev)) = p.step {
+                        if span_prev > 0.0 {
+                            let r = span / span_prev;
+                            let innovation = d - d_prev * r;
+                            let gain = 1.0 + (1.0 + r) * (1.0 + r) + r * r;
+                            let x = innovation.norm_squared() / (3.0 * gain);
+                            samples = samples.saturating_add(1);
+                            scatter += (x - scatter) / f64::from(samples.min(window));
+                        }
+                    }
+                    step = Some((d, span));
                     let ps = self.config.position_smoothing;
                     if ps > 0.0 {
                         let predicted = p.center + p.velocity * span;
@@ -157,15 +273,31 @@ impl SphereTracker {
                     velocity = p.velocity * a + raw * (1.0 - a);
                 }
             }
-            s.velocity = velocity;
-            next.push(Track { center: s.center, radius: s.radius, velocity, age: 0.0, key });
+            let noise = (scatter - floor2).max(0.0).sqrt();
+            let reported = soft_threshold(velocity, k * velocity_standard_error(noise, a, dt));
+            s.velocity = reported;
+            let radius = s.radius;
+            s.radius += k * noise;
+            next.push(Track {
+                center: s.center,
+                radius,
+                velocity,
+                age: 0.0,
+                key,
+                sensed,
+                step,
+                scatter,
+                samples,
+                noise,
+                reported_velocity: reported,
+            });
         }
         for (t, u) in self.tracks.iter().zip(&used) {
             let age = t.age + dt;
             if !u && age <= self.config.memory && self.config.memory > 0.0 {
                 let kept = Track { age, ..*t };
-                let grown = kept.radius + self.config.margin_rate * age;
-                seen.spheres.push(Sphere { center: kept.predicted(), radius: grown, velocity: kept.velocity });
+                let grown = kept.radius + self.config.margin_rate * age + k * kept.noise;
+                seen.spheres.push(Sphere { center: kept.reported_center(), radius: grown, velocity: kept.reported_velocity });
                 next.push(kept);
             }
         }
@@ -191,6 +323,10 @@ mod tests {
             (TrackerConfig { margin_rate: f64::NAN, ..Default::default() }, "margin_rate"),
             (TrackerConfig { smoothing: 1.0, ..Default::default() }, "smoothing"),
             (TrackerConfig { position_smoothing: -0.1, ..Default::default() }, "position_smoothing"),
+            (TrackerConfig { noise_sigmas: -1.0, ..Default::default() }, "noise_sigmas"),
+            (TrackerConfig { noise_sigmas: 11.0, ..Default::default() }, "noise_sigmas"),
+            (TrackerConfig { noise_floor: f64::INFINITY, ..Default::default() }, "noise_floor"),
+            (TrackerConfig { noise_window: 0, ..Default::default() }, "noise_window"),
         ] {
             let e = SphereTracker::new(cfg).unwrap_err().to_string();
             assert!(e.starts_with(&format!("{key}: expected")), "{e}");
@@ -284,5 +420,113 @@ mod tests {
         assert_eq!(tr.tracks()[0].key, Some(7));
         assert!((swapped.spheres[0].velocity.x - 0.3 * 0.2).abs() < 1e-9);
         assert_eq!(tr.tracks()[1].key, Some(8));
+    }
+
+    fn gaussian(rng: &mut rand_chacha::ChaCha8Rng, sigma: f64) -> Vector3<f64> {
+        use rand_distr::{Distribution, StandardNormal};
+        Vector3::new(StandardNormal.sample(rng), StandardNormal.sample(rng), StandardNormal.sample(rng)) * sigma
+    }
+
+    #[test]
+    fn scatter_converges_to_the_injected_sigma() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let v = Vector3::new(0.02, -0.01, 0.0);
+        let dt = 0.01;
+        for sigma in [0.002, 0.01] {
+            let mut tr = SphereTracker::new(TrackerConfig { noise_floor: 0.0, ..Default::default() }).unwrap();
+            // Averaged over the last 1000 of 3000 updates (the window is 50: single values
+            // scatter by about 15 %); the sphere is big enough that every match is gated.
+            let mut sum = 0.0;
+            for k in 0..3000 {
+                let mut s = Obstacles { spheres: vec![Sphere::new(v * (k as f64 * dt) + gaussian(&mut rng, sigma), 0.2)], points: vec![] };
+                tr.update(&mut s, dt, None).unwrap();
+                if k >= 2000 {
+                    sum += tr.tracks()[0].noise;
+                }
+            }
+            let est = sum / 1000.0;
+            assert!((est / sigma - 1.0).abs() < 0.05, "sigma {sigma}: estimated {est}");
+            // With the floor, the noise is the scatter above it in quadrature.
+            let t = tr.tracks()[0];
+            let floor = 0.5 * sigma;
+            let mut with_floor = SphereTracker::new(TrackerConfig { noise_floor: floor, ..Default::default() }).unwrap();
+            with_floor.tracks = vec![Track { noise: 0.0, ..t }];
+            let mut s = Obstacles { spheres: vec![Sphere::new(t.sensed + t.step.unwrap().0, 0.2)], points: vec![] };
+            with_floor.update(&mut s, dt, None).unwrap();
+            let u = with_floor.tracks()[0];
+            assert!((u.noise - (u.scatter - floor * floor).sqrt()).abs() < 1e-15);
+            assert!((s.spheres[0].radius - (0.2 + 3.0 * u.noise)).abs() < 1e-15, "inflated by 3 sigma");
+        }
+    }
+
+    #[test]
+    fn velocity_standard_error_matches_a_monte_carlo() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let (sigma, a, dt) = (0.01, 0.7, 0.01);
+        let (mut v, mut prev, mut ss, mut n) = (0.0, 0.0, 0.0, 0.0);
+        for k in 0..200_000 {
+            let c = gaussian(&mut rng, sigma).x;
+            v = a * v + (1.0 - a) * (c - prev) / dt;
+            prev = c;
+            if k > 100 {
+                ss += v * v;
+                n += 1.0;
+            }
+        }
+        let mc = (ss / n).sqrt();
+        let se = velocity_standard_error(sigma, a, dt);
+        assert!((mc / se - 1.0).abs() < 0.02, "{mc} vs {se}");
+    }
+
+    #[test]
+    fn without_noise_the_noise_rule_changes_nothing() {
+        // A sphere that waits, then moves at constant speed, turns, is missed for a while: the
+        // outputs with the rule on are bit-identical to those with it off.
+        let run = |k: f64| {
+            let mut tr = SphereTracker::new(TrackerConfig { noise_sigmas: k, ..Default::default() }).unwrap();
+            let mut out = Vec::new();
+            let mut c = Vector3::new(0.1, 0.0, 0.2);
+            for step in 0..300 {
+                let v = match step {
+                    0..=49 => Vector3::zeros(),
+                    50..=149 => Vector3::new(-0.03, 0.0, 0.0),
+                    _ => Vector3::new(0.0, 0.02, -0.01),
+                };
+                c += v * 0.01;
+                let mut s = if (200..230).contains(&step) { Obstacles::default() } else { one(c) };
+                tr.update(&mut s, 0.01, None).unwrap();
+                out.extend(s.spheres.iter().map(|x| (x.center, x.radius, x.velocity)));
+                if k > 0.0 {
+                    assert!(tr.tracks().iter().all(|t| t.noise == 0.0), "step {step}: {:?}", tr.tracks());
+                }
+            }
+            out
+        };
+        assert_eq!(run(3.0), run(0.0));
+    }
+
+    #[test]
+    fn noisy_velocity_is_shrunk_and_the_radius_inflated() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let sigma = 0.01;
+        let mut speeds = [0.0, 0.0];
+        for (j, k) in [0.0, 3.0].into_iter().enumerate() {
+            let mut tr = SphereTracker::new(TrackerConfig { noise_sigmas: k, ..Default::default() }).unwrap();
+            for step in 0..1000 {
+                let mut s = Obstacles { spheres: vec![Sphere::new(gaussian(&mut rng, sigma), 0.2)], points: vec![] };
+                tr.update(&mut s, 0.01, None).unwrap();
+                if step >= 200 {
+                    speeds[j] += s.spheres[0].velocity.norm() / 800.0;
+                    let expected = 0.2 + k * tr.tracks()[0].noise;
+                    assert_eq!(s.spheres[0].radius, expected);
+                }
+            }
+        }
+        // Off: the differenced noise reads as about 0.5 m/s; on: nearly all of it is removed.
+        assert!(speeds[0] > 0.3, "{speeds:?}");
+        assert!(speeds[1] < 0.05 * speeds[0], "{speeds:?}");
     }
 }

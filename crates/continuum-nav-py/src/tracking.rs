@@ -19,16 +19,31 @@ pub struct PySphereTracker {
 impl PySphereTracker {
     /// `memory` \[s\]: how long an unseen sphere is kept; `margin_rate` \[m/s\]: its radius growth
     /// per second since last seen; `smoothing`: weight of the previous velocity;
-    /// `position_smoothing`: weight of the predicted centre against the sensed one.
+    /// `position_smoothing`: weight of the predicted centre against the sensed one;
+    /// `noise_sigmas`: radius inflation and velocity shrinkage in standard deviations of the
+    /// estimated detection noise; `noise_floor` \[m\]: scatter left to the motion model;
+    /// `noise_window`: updates in the running mean square of the innovations.
     #[new]
-    #[pyo3(signature = (memory=None, margin_rate=None, smoothing=None, position_smoothing=None))]
-    fn new(memory: Option<f64>, margin_rate: Option<f64>, smoothing: Option<f64>, position_smoothing: Option<f64>) -> PyResult<Self> {
+    #[pyo3(signature = (memory=None, margin_rate=None, smoothing=None, position_smoothing=None, noise_sigmas=None, noise_floor=None, noise_window=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        memory: Option<f64>,
+        margin_rate: Option<f64>,
+        smoothing: Option<f64>,
+        position_smoothing: Option<f64>,
+        noise_sigmas: Option<f64>,
+        noise_floor: Option<f64>,
+        noise_window: Option<u32>,
+    ) -> PyResult<Self> {
         let d = TrackerConfig::default();
         let cfg = TrackerConfig {
             memory: memory.unwrap_or(d.memory),
             margin_rate: margin_rate.unwrap_or(d.margin_rate),
             smoothing: smoothing.unwrap_or(d.smoothing),
             position_smoothing: position_smoothing.unwrap_or(d.position_smoothing),
+            noise_sigmas: noise_sigmas.unwrap_or(d.noise_sigmas),
+            noise_floor: noise_floor.unwrap_or(d.noise_floor),
+            noise_window: noise_window.unwrap_or(d.noise_window),
         };
         Ok(PySphereTracker { inner: core::SphereTracker::new(cfg).map_err(err)? })
     }
@@ -65,12 +80,21 @@ impl PySphereTracker {
         self.inner.clear();
     }
 
+    /// Estimated detection noise sigma_n of each track after the last update (M,) \[m\].
+    #[getter]
+    fn noise<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n: Vec<f64> = self.inner.tracks().iter().map(|t| t.noise).collect();
+        let m = n.len();
+        out(py, n, &[m])
+    }
+
     /// Number of tracks (seen and remembered) after the last update.
     fn __len__(&self) -> usize {
         self.inner.tracks().len()
     }
 
-    /// The settings: memory, margin_rate, smoothing.
+    /// The settings: memory, margin_rate, smoothing, position_smoothing, noise_sigmas,
+    /// noise_floor, noise_window.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
@@ -79,6 +103,9 @@ impl PySphereTracker {
         d.set_item("margin_rate", c.margin_rate)?;
         d.set_item("smoothing", c.smoothing)?;
         d.set_item("position_smoothing", c.position_smoothing)?;
+        d.set_item("noise_sigmas", c.noise_sigmas)?;
+        d.set_item("noise_floor", c.noise_floor)?;
+        d.set_item("noise_window", c.noise_window)?;
         Ok(d)
     }
 
