@@ -94,6 +94,7 @@ DESCRIPTIONS: dict[str, str] = {
     "estimator.health.stuck_ticks": "Flag `stuck_sensor` (latched) after this many identical readings in a row while the tendons are commanded to move.",
     "estimator.health.min_motion": "Least commanded tendon motion over the window for the actuator check [m].",
     "estimator.health.consistency": "Flag `actuator` (latched) when the estimate missed more than this fraction of a tendon's commanded motion.",
+    "estimator.health.actuator_sigmas": "... and the missing motion exceeds this many posterior standard deviations of the tendon's estimate.",
     "estimator.health.lockout_ticks": "Rejected readings of one sensor in a row that count as a lockout: the covariance is "
                                       "re-initialised and the estimate must re-converge before it is trusted.",
     # [navigator]

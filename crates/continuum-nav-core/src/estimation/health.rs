@@ -11,9 +11,13 @@
 //! - `biased_sensor` (latched): the whitened innovations of one sensor have a persistent mean:
 //!   `|sum w|^2 / k` over the window's k accepted readings (chi-square with 3 dof for a white,
 //!   unbiased sensor) above `bias_limit`.
-//! - `actuator` (latched): over the window, some tendon was commanded to move at least
-//!   `min_motion` but the estimate (which follows the readings) moved less than
-//!   `1 - consistency` of that: the tendon does not do what it is told (stuck, slipping).
+//! - `actuator` (latched): over the last `window` ticks on which the readings were heard (some
+//!   accepted, none rejected: on the other ticks the estimate follows the command by
+//!   construction, and a rejected outlier is no evidence), some tendon was commanded to move at
+//!   least `min_motion` but the estimate (which follows the readings) moved less than
+//!   `1 - consistency` of that, and the missing motion exceeds `actuator_sigmas` posterior
+//!   standard deviations of that tendon's estimate: the tendon does not do what it is told
+//!   (stuck, slipping).
 //! - `lockout`: the gate rejected every reading of one sensor for `lockout_ticks` of its readings
 //!   in a row; the filter then re-initialises its covariance so that the truth can get back
 //!   through the gate.
@@ -43,6 +47,9 @@ pub struct HealthConfig {
     pub min_motion: f64,
     /// Fraction of the commanded motion the estimate may miss before the actuator is flagged.
     pub consistency: f64,
+    /// The missing motion must also exceed this many posterior standard deviations of the
+    /// tendon's estimate.
+    pub actuator_sigmas: f64,
     /// Rejected readings of one sensor in a row (none accepted) that count as a lockout.
     pub lockout_ticks: usize,
 }
@@ -59,6 +66,7 @@ impl Default for HealthConfig {
             // noise 1 mm): a flag needs 0.6 * 8 = 4.8 mm of missing motion.
             min_motion: 8e-3,
             consistency: 0.6,
+            actuator_sigmas: 3.0,
             lockout_ticks: 20,
         }
     }
@@ -85,6 +93,7 @@ impl HealthConfig {
         if !(self.consistency.is_finite() && self.consistency > 0.0 && self.consistency <= 1.0) {
             return Err(invalid("health.consistency", "a fraction in (0, 1]", self.consistency));
         }
+        check_non_negative("health.actuator_sigmas", self.actuator_sigmas)?;
         if !(1..=MAX_HEALTH_WINDOW).contains(&self.lockout_ticks) {
             return Err(invalid("health.lockout_ticks", format!("a tick count in [1, {MAX_HEALTH_WINDOW}]"), self.lockout_ticks));
         }
@@ -207,7 +216,9 @@ impl HealthMonitor {
     /// One tick: the raw readings `y` (3N, NaN rows missing), what became of each sensor's
     /// reading, the commanded displacement `dt u` and the estimate's displacement (3N each), and
     /// whether the estimate is ready. Returns whether the filter should re-initialise (lockout).
-    pub fn update(&mut self, y: &[f64], readings: &[Reading], commanded: &[f64], moved: &[f64], ready: bool) -> bool {
+    /// `spread`: the posterior standard deviation of each state (3N; empty: none).
+    #[allow(clippy::too_many_arguments)]
+    pub fn update(&mut self, y: &[f64], readings: &[Reading], commanded: &[f64], moved: &[f64], spread: &[f64], ready: bool) -> bool {
         let w = self.config.window;
         let mut flags = HealthFlags::default();
         let mut locked = false;
@@ -273,14 +284,21 @@ impl HealthMonitor {
             flags.inconsistent = true;
         }
 
-        self.motion.push_back((commanded.to_vec(), moved.to_vec()));
-        if self.motion.len() > w {
-            self.motion.pop_front();
+        // Only ticks on which the readings were heard (some accepted, none rejected) say how
+        // the tendons moved: on the others the estimate follows the command by construction.
+        let heard = readings.iter().any(|r| matches!(r, Reading::Accepted { .. })) && !readings.iter().any(|r| matches!(r, Reading::Rejected));
+        if heard {
+            self.motion.push_back((commanded.to_vec(), moved.to_vec()));
+            if self.motion.len() > w {
+                self.motion.pop_front();
+            }
         }
         if ready && self.motion.len() == w {
             for j in 0..commanded.len() {
                 let (c, e) = self.motion.iter().fold((0.0, 0.0), |(c, e), (cm, mv)| (c + cm[j], e + mv[j]));
-                if c.abs() >= self.config.min_motion && (c - e) / c > self.config.consistency {
+                let missing = (c - e) * c.signum();
+                let sd = spread.get(j).copied().unwrap_or(0.0);
+                if c.abs() >= self.config.min_motion && missing > self.config.consistency * c.abs() && missing > self.config.actuator_sigmas * sd {
                     flags.actuator = true;
                 }
             }
@@ -334,20 +352,20 @@ mod tests {
         let z = [0.0; 3];
         // Still: a repeated reading is no evidence.
         for _ in 0..2 * cfg.stuck_ticks {
-            h.update(&[0.1, 0.2, 0.3], &[Reading::Missing], &z, &z, false);
+            h.update(&[0.1, 0.2, 0.3], &[Reading::Missing], &z, &z, &[], false);
         }
         assert!(!h.flags().stuck_sensor);
         let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
         let z = [1e-4, 0.0, 0.0];
         for k in 0..cfg.stuck_ticks - 1 {
-            assert!(!h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, false) || k + 1 >= cfg.lockout_ticks);
+            assert!(!h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, &[], false) || k + 1 >= cfg.lockout_ticks);
             assert_eq!(h.flags().stuck_sensor, k + 2 > cfg.stuck_ticks, "tick {k}");
         }
-        h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, false);
+        h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, &[], false);
         assert!(h.flags().stuck_sensor);
         let mut reinit = false;
         for _ in 0..cfg.lockout_ticks {
-            reinit |= h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, false);
+            reinit |= h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, &[], false);
         }
         assert!(reinit && h.reinits() == 1);
     }
@@ -364,7 +382,7 @@ mod tests {
             let mut raised = false;
             for k in 0..5 * cfg.window {
                 let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { offset } else { 0.0 });
-                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, true);
+                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], true);
                 raised |= h.flags().biased_sensor;
             }
             raised
@@ -384,12 +402,41 @@ mod tests {
         let cmd = [1e-4, 0.0, -1e-4];
         for k in 0..cfg.window {
             // A different reading every tick: not stuck.
-            h.update(&[k as f64, 0.0, 0.0], &acc(k), &cmd, &cmd, true);
+            h.update(&[k as f64, 0.0, 0.0], &acc(k), &cmd, &cmd, &[], true);
         }
         assert!(h.flags().healthy(), "{:?}", h.flags());
         for k in 0..cfg.window {
-            h.update(&[k as f64 + 0.5, 0.0, 0.0], &acc(k), &cmd, &[1e-4, 0.0, 0.0], true);
+            h.update(&[k as f64 + 0.5, 0.0, 0.0], &acc(k), &cmd, &[1e-4, 0.0, 0.0], &[], true);
         }
         assert!(h.flags().actuator && !h.flags().biased_sensor, "{:?}", h.flags());
+    }
+
+    #[test]
+    fn ticks_with_rejected_readings_and_uncertain_estimates_are_no_actuator_evidence() {
+        let cfg = HealthConfig::default();
+        let acc = |k: usize| Reading::Accepted { nis: 3.0, white: if k % 2 == 0 { [1.0, -1.0, 0.5] } else { [-1.0, 1.0, -0.5] } };
+        let cmd = [1e-4, 0.0, -1e-4];
+        let still = [1e-4, 0.0, 0.0];
+        // Two sensors; the estimate misses tendon 2's motion on 3 ticks in 4, the ticks where
+        // sensor 1's reading was rejected: not flagged (the same ticks with both accepted are).
+        for rejected in [true, false] {
+            let mut h = HealthMonitor::new(cfg.clone(), 2).unwrap();
+            for k in 0..5 * cfg.window {
+                let second = if rejected && k % 4 != 0 { Reading::Rejected } else { acc(k) };
+                let moved = if k % 4 != 0 { &still } else { &cmd };
+                h.update(&[k as f64, 0.0, 0.0, 0.0, k as f64, 0.0], &[acc(k), second], &[cmd, [0.0; 3]].concat(), &[*moved, [0.0; 3]].concat(), &[], true);
+            }
+            assert_eq!(h.flags().actuator, !rejected, "{:?}", h.flags());
+        }
+        // All of tendon 2's commanded 2e-2 m over the window missing: within 3 posterior standard
+        // deviations of its estimate (8 mm: 2.4e-2 m) not flagged, beyond them (5 mm) flagged.
+        for (sd, flagged) in [(8e-3, false), (5e-3, true)] {
+            let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
+            for k in 0..2 * cfg.window {
+                let moved = if k < cfg.window { cmd } else { still };
+                h.update(&[k as f64, 0.0, 0.0], &[acc(k)], &cmd, &moved, &[1e-3, 1e-3, sd], true);
+            }
+            assert_eq!(h.flags().actuator, flagged, "sd {sd}: {:?}", h.flags());
+        }
     }
 }

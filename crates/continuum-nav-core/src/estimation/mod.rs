@@ -302,7 +302,8 @@ impl MultistageEkf {
         let dt = self.settings.dt;
         let commanded: Vec<f64> = u.iter().map(|v| dt * v).collect();
         let moved: Vec<f64> = x.iter().zip(&self.x).map(|(a, b)| a - b).collect();
-        if self.health.update(y, readings, &commanded, &moved, self.ready) {
+        let spread: Vec<f64> = (0..x.len()).map(|j| p[(j, j)].max(0.0).sqrt()).collect();
+        if self.health.update(y, readings, &commanded, &moved, &spread, self.ready) {
             // The gate has rejected the truth for too long: widen the covariance of the active
             // states again so that the readings can pull the estimate back.
             // The estimate is not trusted again until it has re-converged (the ready latch and
