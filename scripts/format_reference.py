@@ -95,6 +95,7 @@ DESCRIPTIONS: dict[str, str] = {
     "estimator.health.stuck_ticks": "Flag `stuck_sensor` (latched) after this many identical readings in a row while the tendons are commanded to move.",
     "estimator.health.min_motion": "Least commanded tendon motion over the window for the actuator check [m].",
     "estimator.health.consistency": "Flag `actuator` (latched) when the estimate missed more than this fraction of a tendon's commanded motion.",
+    "estimator.health.actuator_sigmas": "... and the missing motion exceeds this many posterior standard deviations of the tendon's estimate.",
     "estimator.health.lockout_ticks": "Rejected readings of one sensor in a row that count as a lockout: the covariance is "
                                       "re-initialised and the estimate must re-converge before it is trusted.",
     # [navigator]
@@ -125,6 +126,10 @@ DESCRIPTIONS: dict[str, str] = {
     "tracker.margin_rate": "Growth of a remembered sphere's radius per second since it was last seen [m/s].",
     "tracker.smoothing": "Weight of the previous velocity in the smoothed velocity estimate.",
     "tracker.position_smoothing": "Weight of the predicted centre against the sensed one (alpha-beta filter); 0: sensed centres as they are.",
+    "tracker.noise_sigmas": "Detection noise rule (docs/safety.md \"Noisy detections\"): radius inflated by this many standard deviations "
+                            "of the estimated centre noise, speed shrunk by as many velocity standard errors; 0: off.",
+    "tracker.noise_floor": "Scatter of the sensed centres left to the constant-velocity model, not taken as noise (in quadrature) [m].",
+    "tracker.noise_window": "Effective number of updates in each track's running mean square of innovations (integer >= 1).",
     # [faults]
     "faults.tip_latency": "Tip readings arrive this many ticks late (missing until the first arrives).",
     "faults.actuator_lag": "First-order time constant of the tendon actuators [s]; 0: none.",
