@@ -18,6 +18,7 @@
 //! # Ok::<(), continuum_nav_core::Error>(())
 //! ```
 
+pub mod camera;
 pub mod faults;
 pub mod metrics;
 pub mod plant;
@@ -27,6 +28,7 @@ pub mod sensor;
 pub mod simulate;
 pub mod world;
 
+pub use camera::{CameraSpec, DepthCamera};
 pub use faults::{FaultSpec, Faults};
 pub use metrics::{body_clearance, Metrics};
 pub use plant::{PlantModel, PlantSpec};

@@ -13,6 +13,7 @@ use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::kinematics::Frames;
 use continuum_nav_core::{Result, Robot};
 
+use crate::camera::CameraSpec;
 use crate::scenario::checks::{check_nonneg, check_prob, scenario_err};
 
 /// How the obstacle sensor reports what it sees.
@@ -51,6 +52,10 @@ pub struct SensorSpec {
     /// Edge of the voxels the sensed points are down-sampled on \[m\] (0: off); the clearance
     /// error this adds, at most half a voxel diagonal, is added to the safety margin.
     pub voxel_size: f64,
+    /// `[sensor.camera]`: when present the obstacles are what this depth camera sees (a point
+    /// cloud), not `obstacle_model`'s.
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "crate::scenario::tables::table_opt")]
+    pub camera: Option<CameraSpec>,
 }
 
 impl Default for SensorSpec {
@@ -65,6 +70,7 @@ impl Default for SensorSpec {
             points_per_obstacle: 64,
             obstacle_noise: 0.0,
             voxel_size: 0.0,
+            camera: None,
         }
     }
 }
@@ -85,6 +91,9 @@ impl SensorSpec {
         check_nonneg("sensor.voxel_size", self.voxel_size)?;
         if !(1..=MAX_POINTS_PER_OBSTACLE).contains(&self.points_per_obstacle) {
             return Err(scenario_err("sensor.points_per_obstacle", &format!("a count in [1, {MAX_POINTS_PER_OBSTACLE}]"), self.points_per_obstacle));
+        }
+        if let Some(c) = &self.camera {
+            c.validate()?;
         }
         Ok(())
     }

@@ -14,12 +14,16 @@ use continuum_nav_core::navigation::config::Profile;
 use continuum_nav_core::navigation::Mode;
 use continuum_nav_core::{Method, MultistageEkf, Navigator, Result, Robot, SphereTracker, Supervisor};
 
+use crate::camera::DepthCamera;
 use crate::faults::Faults;
 use crate::metrics::{clearance_from, Metrics, MetricsAccumulator, TickSample};
 use crate::recorder::Recorder;
 use crate::scenario::Scenario;
 use crate::sensor::{ObstacleSensor, TipSensor};
 use crate::world::GoalSequence;
+
+/// Seed offset of the depth camera's noise stream.
+const CAMERA_STREAM: u64 = 0xCA3E_7A00_D3F7_0001;
 
 /// What to run: overrides of the scenario's method and seed, and whether to keep the per-tick
 /// arrays (sweeps need only the metrics and the clearance series).
@@ -81,6 +85,9 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
     let mut nav = Navigator::new(robot.clone(), sc.navigator.clone(), g0, sc.dt)?;
     let tip_sensor = TipSensor::from_spec(&sc.sensor);
     let obs_sensor = ObstacleSensor::from_spec(&robot, &sc.sensor);
+    let camera = sc.sensor.camera.as_ref().map(|c| DepthCamera::new(&robot, c)).transpose()?;
+    // The camera's own noise stream: the tip readings stay those of the same seed without it.
+    let mut camera_rng = ChaCha8Rng::seed_from_u64(sc.seed ^ CAMERA_STREAM);
     let clearance_sigmas = robot.backbone_sigmas(20);
     let mut tracker = SphereTracker::new(sc.tracker.clone())?;
     let mut faults = Faults::new(&sc.faults, n3, sc.dt, sc.seed);
@@ -113,7 +120,10 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
         let (goal, goal_vel) = goals.target(t);
         nav.goal = goal;
         nav.goal_velocity = goal_vel;
-        let mut seen = obs_sensor.sense(&robot, &frames, &spheres, &mut rng);
+        let mut seen = match &camera {
+            Some(cam) => cam.sense(&robot, &frames, &spheres, sc.sensor.voxel_size, &mut camera_rng)?,
+            None => obs_sensor.sense(&robot, &frames, &spheres, &mut rng),
+        };
         faults.obstacles(&mut seen);
         tracker.update(&mut seen, sc.dt, None)?;
         let t1 = Instant::now();

@@ -1,0 +1,321 @@
+//! Simulated depth camera (`[sensor.camera]`): a fixed pinhole camera casting one ray per pixel
+//! against the scene's spheres and the robot's own body. The navigator gets only the visible
+//! surface, as a point cloud: what lies behind a nearer sphere, or behind the robot's tube, is not
+//! seen (and reappears as things move).
+//!
+//! Geometry per tick: the robot's backbone, sampled at [`CameraSpec::body_samples`] points per
+//! segment with [`Robot::position_at`], is a chain of capsules of the body radius; each ray is
+//! intersected in closed form with every sphere and, when it hits one, with the capsules (a ray
+//! that hits nothing cannot be masked, so the body costs only where there is something to see).
+
+use nalgebra::Vector3;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use continuum_nav_core::error::num;
+use continuum_nav_core::kinematics::Frames;
+use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
+use continuum_nav_core::{Result, Robot};
+
+use crate::scenario::checks::{check_nonneg, check_pos, check_prob, check_vec, scenario_err};
+
+/// Most pixels of a camera (bounds the per-tick work and allocation).
+pub const MAX_PIXELS: usize = 1 << 22;
+
+/// `[sensor.camera]`: a depth camera fixed in the world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraSpec {
+    /// Optical centre \[m\].
+    pub position: [f64; 3],
+    /// A point on the optical axis \[m\].
+    pub look_at: [f64; 3],
+    /// World direction that appears up in the image (not parallel to the optical axis).
+    pub up: [f64; 3],
+    /// Image columns.
+    pub width: usize,
+    /// Image rows.
+    pub height: usize,
+    /// Horizontal field of view \[deg\], in (0, 180); square pixels.
+    pub horizontal_fov: f64,
+    /// Nearest range measured along a ray \[m\]; a nearer surface gives no point (and still
+    /// occludes).
+    pub min_range: f64,
+    /// Farthest range measured along a ray \[m\].
+    pub max_range: f64,
+    /// Standard deviation of the range error along each ray \[m\].
+    pub noise: f64,
+    /// Probability that a pixel gives no reading.
+    pub dropout: f64,
+    /// Capsules per segment of the robot's body used to mask it out.
+    pub body_samples: usize,
+}
+
+impl Default for CameraSpec {
+    fn default() -> Self {
+        CameraSpec {
+            position: [0.4, 0.0, 0.15],
+            look_at: [0.0, 0.0, 0.15],
+            up: [0.0, 0.0, 1.0],
+            width: 160,
+            height: 120,
+            horizontal_fov: 60.0,
+            min_range: 0.02,
+            max_range: 1.0,
+            noise: 0.0,
+            dropout: 0.0,
+            body_samples: 10,
+        }
+    }
+}
+
+impl CameraSpec {
+    /// Checks every value; the error names the key path (`sensor.camera.width`).
+    pub fn validate(&self) -> Result<()> {
+        let key = |k: &str| format!("sensor.camera.{k}");
+        check_vec(&key("position"), &self.position)?;
+        check_vec(&key("look_at"), &self.look_at)?;
+        check_vec(&key("up"), &self.up)?;
+        for (k, v) in [("width", self.width), ("height", self.height)] {
+            if !(1..=4096).contains(&v) {
+                return Err(scenario_err(&key(k), "a pixel count in [1, 4096]", v));
+            }
+        }
+        if self.width * self.height > MAX_PIXELS {
+            return Err(scenario_err(&key("height"), &format!("width * height at most {MAX_PIXELS}"), self.width * self.height));
+        }
+        let fov = self.horizontal_fov;
+        if !(fov.is_finite() && fov > 0.0 && fov < 180.0) {
+            return Err(scenario_err(&key("horizontal_fov"), "an angle in (0, 180) degrees", num(fov)));
+        }
+        check_nonneg(&key("min_range"), self.min_range)?;
+        check_pos(&key("max_range"), self.max_range)?;
+        if self.max_range <= self.min_range {
+            return Err(scenario_err(&key("max_range"), &format!("more than min_range = {}", num(self.min_range)), num(self.max_range)));
+        }
+        check_nonneg(&key("noise"), self.noise)?;
+        check_prob(&key("dropout"), self.dropout)?;
+        if !(1..=100).contains(&self.body_samples) {
+            return Err(scenario_err(&key("body_samples"), "a count in [1, 100]", self.body_samples));
+        }
+        let forward = v3(self.look_at) - v3(self.position);
+        if forward.norm() < 1e-9 {
+            return Err(scenario_err(&key("look_at"), "a point other than position", "position"));
+        }
+        let up = v3(self.up);
+        if up.norm() < 1e-12 || forward.normalize().cross(&up.normalize()).norm() < 1e-6 {
+            return Err(scenario_err(&key("up"), "a direction not parallel to look_at - position", format!("{:?}", self.up)));
+        }
+        Ok(())
+    }
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+/// A capsule of the body: the segment `a + t (b - a)`, t in [0, 1], grown by `radius`; with its
+/// bounding sphere for a quick rejection.
+#[derive(Debug, Clone, Copy)]
+struct Capsule {
+    a: Vector3<f64>,
+    b: Vector3<f64>,
+    radius: f64,
+    center: Vector3<f64>,
+    bound: f64,
+}
+
+/// Nearest ray parameter t >= 0 at which `origin + t dir` (|dir| = 1) meets the sphere (the far
+/// root when the origin is inside it), if any.
+pub fn ray_sphere(origin: &Vector3<f64>, dir: &Vector3<f64>, center: &Vector3<f64>, radius: f64) -> Option<f64> {
+    let oc = origin - center;
+    hit_sphere(dir, &oc, oc.norm_squared() - radius * radius)
+}
+
+/// [`ray_sphere`] with `oc = origin - center` and `c = |oc|^2 - r^2` precomputed per tick.
+#[inline]
+fn hit_sphere(dir: &Vector3<f64>, oc: &Vector3<f64>, c: f64) -> Option<f64> {
+    let b = dir.dot(oc);
+    let disc = b * b - c;
+    if disc < 0.0 {
+        return None;
+    }
+    let s = disc.sqrt();
+    // Stable near root: t1 t2 = c, so t1 = c / (-b + s) when b < 0.
+    let (t1, t2) = if b < 0.0 { (c / (-b + s), -b + s) } else { (-b - s, -b + s) };
+    // t1 t2 = c: outside (c > 0) both roots share a sign; inside (c < 0) the surface is met on
+    // the way out, at t2.
+    if t1 >= 0.0 {
+        Some(t1)
+    } else if t2 >= 0.0 {
+        Some(t2)
+    } else {
+        None
+    }
+}
+
+/// Nearest t >= 0 at which the ray meets the capsule (0 when the origin is inside it), if any.
+fn ray_capsule(origin: &Vector3<f64>, dir: &Vector3<f64>, cap: &Capsule) -> Option<f64> {
+    let ba = cap.b - cap.a;
+    let oa = origin - cap.a;
+    let baba = ba.norm_squared();
+    let r2 = cap.radius * cap.radius;
+    // Origin inside: everything is hidden.
+    let t0 = if baba > 0.0 { (oa.dot(&ba) / baba).clamp(0.0, 1.0) } else { 0.0 };
+    if (oa - ba * t0).norm_squared() <= r2 {
+        return Some(0.0);
+    }
+    let mut best = f64::INFINITY;
+    if baba > 0.0 {
+        // Infinite cylinder about the axis, kept where the foot lies within the segment.
+        let bard = ba.dot(dir);
+        let baoa = ba.dot(&oa);
+        let rdoa = dir.dot(&oa);
+        let oaoa = oa.norm_squared();
+        let a = baba - bard * bard;
+        let b = baba * rdoa - baoa * bard;
+        let c = baba * oaoa - baoa * baoa - r2 * baba;
+        let h = b * b - a * c;
+        if a > 0.0 && h >= 0.0 {
+            let t = (-b - h.sqrt()) / a;
+            let y = baoa + t * bard;
+            if t >= 0.0 && y > 0.0 && y < baba {
+                best = t;
+            }
+        }
+    }
+    // End caps (spheres at a and b).
+    for p in [&cap.a, &cap.b] {
+        let oc = origin - p;
+        if let Some(t) = hit_sphere(dir, &oc, oc.norm_squared() - r2) {
+            best = best.min(t);
+        }
+    }
+    best.is_finite().then_some(best)
+}
+
+/// The depth camera, with its ray directions computed once.
+#[derive(Debug, Clone)]
+pub struct DepthCamera {
+    pub spec: CameraSpec,
+    origin: Vector3<f64>,
+    /// Unit ray per pixel, row-major (row 0 at the top of the image).
+    dirs: Vec<Vector3<f64>>,
+    sigmas: Vec<f64>,
+}
+
+impl DepthCamera {
+    /// The camera of a validated `spec` on `robot`.
+    pub fn new(robot: &Robot, spec: &CameraSpec) -> Result<Self> {
+        spec.validate()?;
+        let origin = v3(spec.position);
+        let forward = (v3(spec.look_at) - origin).normalize();
+        let right = forward.cross(&v3(spec.up)).normalize();
+        let up = right.cross(&forward);
+        let (w, h) = (spec.width, spec.height);
+        let focal = 0.5 * w as f64 / (0.5 * spec.horizontal_fov.to_radians()).tan();
+        let mut dirs = Vec::with_capacity(w * h);
+        for j in 0..h {
+            let y = (0.5 * h as f64 - (j as f64 + 0.5)) / focal;
+            for i in 0..w {
+                let x = (i as f64 + 0.5 - 0.5 * w as f64) / focal;
+                dirs.push((forward + right * x + up * y).normalize());
+            }
+        }
+        Ok(DepthCamera { spec: spec.clone(), origin, dirs, sigmas: robot.backbone_sigmas(spec.body_samples) })
+    }
+
+    /// Unit ray of every pixel, row-major from the top-left.
+    pub fn directions(&self) -> &[Vector3<f64>] {
+        &self.dirs
+    }
+
+    /// Optical centre \[m\].
+    pub fn origin(&self) -> Vector3<f64> {
+        self.origin
+    }
+
+    /// Range along each pixel's ray to the nearest surface it sees (spheres and the robot's
+    /// body), NaN where it sees nothing, the body, or a surface outside the range limits; no noise
+    /// and no dropout. Row-major, `width * height` values \[m\].
+    pub fn ranges(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere]) -> Vec<f64> {
+        let mut out = vec![f64::NAN; self.dirs.len()];
+        self.cast(robot, frames, spheres, |k, t| out[k] = t);
+        out
+    }
+
+    /// Calls `hit(pixel, range)` for every pixel whose nearest surface is a sphere within the
+    /// range limits and not behind the robot's body.
+    fn cast(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], mut hit: impl FnMut(usize, f64)) {
+        let o = self.origin;
+        let pre: Vec<(Vector3<f64>, f64)> = spheres
+            .iter()
+            .map(|s| {
+                let oc = o - s.center;
+                (oc, oc.norm_squared() - s.radius * s.radius)
+            })
+            .collect();
+        let joints: Vec<(Vector3<f64>, f64)> = self.sigmas.iter().map(|&s| (robot.position_at(frames, s), robot.radius_at(s))).collect();
+        let capsules: Vec<Capsule> = joints
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (w[0].0, w[1].0);
+                let radius = w[0].1.max(w[1].1);
+                Capsule { a, b, radius, center: 0.5 * (a + b), bound: 0.5 * (b - a).norm() + radius }
+            })
+            .collect();
+        let (lo, hi) = (self.spec.min_range, self.spec.max_range);
+        for (k, d) in self.dirs.iter().enumerate() {
+            let mut t = f64::INFINITY;
+            for (oc, c) in &pre {
+                if let Some(ts) = hit_sphere(d, oc, *c) {
+                    t = t.min(ts);
+                }
+            }
+            if t > hi || t < lo {
+                continue;
+            }
+            // The body in front of the sphere hides it.
+            let masked = capsules.iter().any(|cap| {
+                let oc = o - cap.center;
+                match hit_sphere(d, &oc, oc.norm_squared() - cap.bound * cap.bound) {
+                    Some(tb) if tb <= t => ray_capsule(&o, d, cap).is_some_and(|tc| tc <= t),
+                    _ => false,
+                }
+            });
+            if !masked {
+                hit(k, t);
+            }
+        }
+    }
+
+    /// What the camera sees of `spheres` from the true body (`frames` of the true state): one
+    /// point per pixel that sees a sphere, moved along its ray by the range noise, less the
+    /// dropped pixels; down-sampled on `voxel` \[m\] when positive. Points only, no spheres.
+    pub fn sense(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], voxel: f64, rng: &mut ChaCha8Rng) -> Result<Obstacles> {
+        let (sigma, drop) = (self.spec.noise, self.spec.dropout);
+        let mut points = Vec::new();
+        let o = self.origin;
+        self.cast(robot, frames, spheres, |k, t| {
+            // Variates are drawn only for pixels that see something, in pixel order: the same
+            // scene and seed give the same cloud.
+            if drop > 0.0 && rng.random::<f64>() < drop {
+                return;
+            }
+            let r = if sigma > 0.0 {
+                let e: f64 = StandardNormal.sample(rng);
+                t + sigma * e
+            } else {
+                t
+            };
+            points.push(o + self.dirs[k] * r.max(0.0));
+        });
+        let mut seen = Obstacles::default();
+        if !points.is_empty() {
+            seen.points = if voxel > 0.0 { PointCloud::downsampled(points, voxel)? } else { PointCloud::new(points) };
+        }
+        Ok(seen)
+    }
+}
