@@ -77,6 +77,21 @@ DESCRIPTIONS: dict[str, str] = {
     "sensor.points_per_obstacle": "Surface points per sphere for `obstacle_model = \"points\"`, in [1, 100000].",
     "sensor.obstacle_noise": "Standard deviation of the obstacle sensor's position error [m].",
     "sensor.voxel_size": "Edge of the voxels the sensed points are down-sampled on (one point, the voxel centre, per occupied voxel) [m]; 0: off. The clearance error it adds, at most half a voxel diagonal, is added to the safety margin.",
+    "sensor.camera": "A depth camera (table below); when present the obstacles are what it sees, a point cloud of the visible "
+                     "surface (occluded parts and whatever the robot's own body hides are not seen), down-sampled on `voxel_size`; "
+                     "`obstacle_model`, `points_per_obstacle` and `obstacle_range` then do not apply.",
+    # [sensor.camera]
+    "sensor.camera.position": "Optical centre, fixed in the world [m].",
+    "sensor.camera.look_at": "A point on the optical axis [m], other than `position`.",
+    "sensor.camera.up": "World direction that is up in the image; not parallel to the optical axis.",
+    "sensor.camera.width": "Image columns, in [1, 4096] (one ray per pixel; width * height at most 4194304).",
+    "sensor.camera.height": "Image rows, in [1, 4096].",
+    "sensor.camera.horizontal_fov": "Horizontal field of view [deg], in (0, 180); square pixels.",
+    "sensor.camera.min_range": "Nearest range measured along a ray [m]; a nearer surface gives no point but still hides what is behind it.",
+    "sensor.camera.max_range": "Farthest range measured along a ray [m], more than `min_range`.",
+    "sensor.camera.noise": "Standard deviation of the range error along each ray [m] (the camera's own seeded stream).",
+    "sensor.camera.dropout": "Probability that a pixel gives no reading.",
+    "sensor.camera.body_samples": "Capsules per segment of the chain that stands for the robot's body when it hides what is behind it, in [1, 100].",
     # [estimator]
     "estimator.process_noise": "Process noise variance per tendon per tick [m^2].",
     "estimator.measurement_noise": "Measurement noise variance per coordinate [m^2]; when absent `sensor.noise` squared.",
@@ -183,6 +198,7 @@ OPTIONAL_SAMPLES: dict[str, Any] = {
     "initial.q": [0.0] * 9,
     "initial.q_estimate": [0.0] * 9,
     "estimator.measurement_noise": 1e-6,
+    "sensor.camera": {},
     "faults.stuck_sensor": {"tip": 2, "start": 1.0},
     "faults.biased_sensor": {"tip": 2, "vector": [0.005, 0.0, 0.0], "start": 1.0},
     "faults.stuck_tendon": {"index": 0, "start": 1.0},
@@ -218,6 +234,7 @@ TABLES: tuple[Table, ...] = (
     Table("`[[robot.segment]]`", "robot.segment[]", {**MINIMAL, "robot": {"segment": [_SEGMENT]}}, ("robot", "segment", 0)),
     Table("`[initial]`", "initial", MINIMAL, ("initial",)),
     Table("`[sensor]`", "sensor", MINIMAL, ("sensor",)),
+    Table("`[sensor.camera]`", "sensor.camera", {**MINIMAL, "sensor": {"camera": {}}}, ("sensor", "camera")),
     Table("`[estimator]`", "estimator", MINIMAL, ("estimator",)),
     Table("`[navigator]`", "navigator", MINIMAL, ("navigator",)),
     Table("`[estimator.health]`", "estimator.health", MINIMAL, ("estimator", "health")),
