@@ -11,6 +11,7 @@ import re
 from typing import Any, Optional
 
 from .families import ALL_FAMILIES, HARD_FAMILIES, make_case
+from .camera import CAMERA_FAMILIES, camera_case
 from .hard import hard_case
 
 __all__ = ["case_scenario", "parse_case_id"]
@@ -43,4 +44,6 @@ def case_scenario(spec: str) -> dict[str, Any]:
     family, seed, index = parsed
     if family in HARD_FAMILIES:
         return hard_case(family, seed, index)
+    if family in CAMERA_FAMILIES:
+        return camera_case(family, seed, index)
     return make_case(family, seed, index).scenario

@@ -479,6 +479,10 @@ def generate(family: str, n: int, seed: int = 0, *, duration: float | None = Non
         if duration is not None:
             raise ValueError("duration: the hard families size their own runs (hold after reaching)")
         return generate_hard(family, n, seed)
+    if family in CAMERA_FAMILIES:
+        if duration is not None:
+            raise ValueError("duration: the camera family sizes its own runs (hold after reaching)")
+        return generate_camera(family, n, seed)
     return [c.scenario for c in generate_cases(family, n, seed, duration=duration)]
 
 
@@ -499,8 +503,10 @@ def clearance(robot, q: np.ndarray, spheres: np.ndarray) -> float:
 # The hard families build on the helpers above (imported last: hard.py imports this module).
 from .hard import HARD_FAMILIES, generate_hard  # noqa: E402
 
+from .camera import CAMERA_FAMILIES, generate_camera  # noqa: E402
+
 #: The fault-injection family (continuum_nav.bench.faults).
 FAULT_FAMILIES: tuple[str, ...] = ("faults",)
 
-#: Every family: the original six, the hard ones, then the faults family.
-ALL_FAMILIES: tuple[str, ...] = FAMILIES + HARD_FAMILIES + FAULT_FAMILIES
+#: Every family: the original six, the hard ones, the faults family, then the depth camera's.
+ALL_FAMILIES: tuple[str, ...] = FAMILIES + HARD_FAMILIES + FAULT_FAMILIES + CAMERA_FAMILIES
