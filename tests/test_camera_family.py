@@ -1,0 +1,97 @@
+"""The depth-camera benchmark family and its table: cases are reproducible, feasible and sensed
+only by the camera; the camera's cloud is what the navigator avoids; the committed
+``camera-table`` blocks are well formed and the same in README.md and docs/point-clouds.md."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import continuum_nav as cn
+from continuum_nav.bench import ALL_FAMILIES, generate
+from continuum_nav.bench.camera import CAMERA_FAMILIES, without_camera
+from continuum_nav.bench.hard import LINE_MARGIN
+from continuum_nav.bench.case_ids import case_scenario
+from continuum_nav.bench.runner import run_case
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("camera_table", ROOT / "benches" / "camera_table.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+ct = _load()
+
+
+def test_family_is_registered_reproducible_and_camera_only():
+    assert "depth-camera" in ALL_FAMILIES and CAMERA_FAMILIES == ("depth-camera",)
+    a = generate("depth-camera", 6, 3)
+    assert a == generate("depth-camera", 6, 3)
+    assert a[:2] == generate("depth-camera", 2, 3)
+    for c in a:
+        assert case_scenario(c["name"]) == c
+        sc = cn.Scenario.from_dict(c).to_dict()
+        assert sc["sensor"]["camera"]["width"] == 160
+        assert 2 <= len(c["obstacles"]) <= 4
+        assert "camera" not in without_camera(c)["sensor"]
+    with pytest.raises(ValueError, match="duration"):
+        generate("depth-camera", 1, 0, duration=5.0)
+
+
+def test_cases_start_clear_and_are_reached_with_whole_spheres():
+    robot = cn._core.Robot.uniform(segments=3, length=0.1, tendon_offset=0.01, radius=0.012)
+    for c in generate("depth-camera", 4, 0):
+        spheres = np.array([[*o["center"], o["radius"]] for o in c["obstacles"]])
+        assert float(cn._core.clearance(robot, np.zeros(9), spheres, 20, refine=False)) >= LINE_MARGIN
+        assert run_case(without_camera(c), "guarded")["success"]
+
+
+def test_the_navigator_avoids_what_the_camera_sees():
+    cases = generate("depth-camera", 24, 0)
+    guarded = sum(run_case(c, "guarded")["collided"] for c in cases)
+    blind = sum(run_case(c, "none")["collided"] for c in cases)
+    # Without avoidance the same cases collide more often than with the camera's cloud.
+    assert guarded < blind, (guarded, blind)
+
+
+def _blocks(text: str) -> list[str]:
+    return re.findall(re.escape(ct.BEGIN) + r"\n(.*?)" + re.escape(ct.END), text, re.S)
+
+
+@pytest.mark.parametrize("path", ["README.md", "docs/point-clouds.md"])
+def test_committed_block_is_well_formed(path):
+    blocks = _blocks((ROOT / path).read_text())
+    assert len(blocks) == 1, f"{path}: expected one camera-table block"
+    block = blocks[0]
+    m = re.search(r"family, (\d+) cases \(seed (\d+)\).*`python benches/camera_table.py --n (\d+) --seed (\d+) --workers \d+`", block)
+    assert m and m.group(1) == m.group(3) and m.group(2) == m.group(4), block
+    n = int(m.group(1))
+    rows = [line for line in block.splitlines() if line.startswith("| ") and not line.startswith("| obstacle sensor")]
+    assert len(rows) == len(ct.VARIANTS)
+    for row, (label, _sensor, method) in zip(rows, ct.VARIANTS):
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert cells[:2] == [label, method]
+        for k in (cells[2], cells[3], cells[6]):
+            got, of = k.split("/")
+            assert int(of) == n and 0 <= int(got) <= n
+        float(cells[4]), float(cells[5])
+    assert blocks == _blocks((ROOT / "README.md").read_text())
+
+
+def test_table_of_a_small_run_has_one_line_per_variant():
+    cases = generate("depth-camera", 1, 0)
+    rows = [ct.run_one((c, s, m)) for _l, s, m in ct.VARIANTS for c in cases]
+    text = ct.block(rows, 1, 0, 1, 0.5)
+    assert len(_blocks(f"{ct.BEGIN}\n{text}{ct.END}")) == 1
+    assert text.count("/1 |") == 3 * len(ct.VARIANTS)
