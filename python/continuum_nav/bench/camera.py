@@ -40,7 +40,7 @@ CAMERA: dict[str, Any] = {
 
 VIEW_DISTANCE = 0.3  #: camera to the middle of the scene [m]
 GAP = (0.007, 0.015)  #: each sphere this far from the body of a configuration on the line [m]
-_ROBOT = {"segments": 3, "length": 0.1, "tendon_offset": 0.01, "radius": 0.012}
+_ROBOT: dict[str, Any] = {"segments": 3, "length": 0.1, "tendon_offset": 0.01, "radius": 0.012}
 
 
 class _Reject(Exception):
