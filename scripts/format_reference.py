@@ -86,7 +86,7 @@ DESCRIPTIONS: dict[str, str] = {
     "sensor.camera.up": "World direction that is up in the image; not parallel to the optical axis.",
     "sensor.camera.width": "Image columns, in [1, 4096] (one ray per pixel; width * height at most 4194304).",
     "sensor.camera.height": "Image rows, in [1, 4096].",
-    "sensor.camera.horizontal_fov": "Horizontal field of view [deg], in (0, 180); square pixels.",
+    "sensor.camera.horizontal_fov": "Horizontal field of view [rad], in (0, pi); square pixels.",
     "sensor.camera.min_range": "Nearest range measured along a ray [m]; a nearer surface gives no point but still hides what is behind it.",
     "sensor.camera.max_range": "Farthest range measured along a ray [m], more than `min_range`.",
     "sensor.camera.noise": "Standard deviation of the range error along each ray [m] (the camera's own seeded stream).",

@@ -19,6 +19,7 @@ use continuum_nav_core::kinematics::Frames;
 use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::{Result, Robot};
 
+use crate::shapes::Shape;
 use crate::scenario::checks::{check_nonneg, check_pos, check_prob, check_vec, scenario_err};
 
 /// Most pixels of a camera (bounds the per-tick work and allocation).
@@ -38,7 +39,7 @@ pub struct CameraSpec {
     pub width: usize,
     /// Image rows.
     pub height: usize,
-    /// Horizontal field of view \[deg\], in (0, 180); square pixels.
+    /// Horizontal field of view \[rad\], in (0, pi); square pixels.
     pub horizontal_fov: f64,
     /// Nearest range measured along a ray \[m\]; a nearer surface gives no point (and still
     /// occludes).
@@ -61,7 +62,7 @@ impl Default for CameraSpec {
             up: [0.0, 0.0, 1.0],
             width: 160,
             height: 120,
-            horizontal_fov: 60.0,
+            horizontal_fov: 1.0,
             min_range: 0.02,
             max_range: 1.0,
             noise: 0.0,
@@ -87,8 +88,8 @@ impl CameraSpec {
             return Err(scenario_err(&key("height"), &format!("width * height at most {MAX_PIXELS}"), self.width * self.height));
         }
         let fov = self.horizontal_fov;
-        if !(fov.is_finite() && fov > 0.0 && fov < 180.0) {
-            return Err(scenario_err(&key("horizontal_fov"), "an angle in (0, 180) degrees", num(fov)));
+        if !(fov.is_finite() && fov > 0.0 && fov < std::f64::consts::PI) {
+            return Err(scenario_err(&key("horizontal_fov"), "an angle in (0, pi) rad", num(fov)));
         }
         check_nonneg(&key("min_range"), self.min_range)?;
         check_pos(&key("max_range"), self.max_range)?;
@@ -215,7 +216,7 @@ impl DepthCamera {
         let right = forward.cross(&v3(spec.up)).normalize();
         let up = right.cross(&forward);
         let (w, h) = (spec.width, spec.height);
-        let focal = 0.5 * w as f64 / (0.5 * spec.horizontal_fov.to_radians()).tan();
+        let focal = 0.5 * w as f64 / (0.5 * spec.horizontal_fov).tan();
         let mut dirs = Vec::with_capacity(w * h);
         for j in 0..h {
             let y = (0.5 * h as f64 - (j as f64 + 0.5)) / focal;
@@ -237,18 +238,18 @@ impl DepthCamera {
         self.origin
     }
 
-    /// Range along each pixel's ray to the nearest surface it sees (spheres and the robot's
-    /// body), NaN where it sees nothing, the body, or a surface outside the range limits; no noise
+    /// Range along each pixel's ray to the nearest surface it sees (spheres, shapes and the
+    /// robot's body), NaN where it sees nothing, the body, or a surface outside the range limits; no noise
     /// and no dropout. Row-major, `width * height` values \[m\].
-    pub fn ranges(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere]) -> Vec<f64> {
+    pub fn ranges(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], shapes: &[Shape]) -> Vec<f64> {
         let mut out = vec![f64::NAN; self.dirs.len()];
-        self.cast(robot, frames, spheres, |k, t| out[k] = t);
+        self.cast(robot, frames, spheres, shapes, |k, t| out[k] = t);
         out
     }
 
-    /// Calls `hit(pixel, range)` for every pixel whose nearest surface is a sphere within the
+    /// Calls `hit(pixel, range)` for every pixel whose nearest surface is an obstacle within the
     /// range limits and not behind the robot's body.
-    fn cast(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], mut hit: impl FnMut(usize, f64)) {
+    fn cast(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], shapes: &[Shape], mut hit: impl FnMut(usize, f64)) {
         let o = self.origin;
         let pre: Vec<(Vector3<f64>, f64)> = spheres
             .iter()
@@ -274,6 +275,11 @@ impl DepthCamera {
                     t = t.min(ts);
                 }
             }
+            for shape in shapes {
+                if let Some(ts) = shape.ray(&o, d) {
+                    t = t.min(ts);
+                }
+            }
             if t > hi || t < lo {
                 continue;
             }
@@ -291,14 +297,14 @@ impl DepthCamera {
         }
     }
 
-    /// What the camera sees of `spheres` from the true body (`frames` of the true state): one
+    /// What the camera sees of `spheres` and `shapes` from the true body (`frames` of the true state): one
     /// point per pixel that sees a sphere, moved along its ray by the range noise, less the
     /// dropped pixels; down-sampled on `voxel` \[m\] when positive. Points only, no spheres.
-    pub fn sense(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], voxel: f64, rng: &mut ChaCha8Rng) -> Result<Obstacles> {
+    pub fn sense(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], shapes: &[Shape], voxel: f64, rng: &mut ChaCha8Rng) -> Result<Obstacles> {
         let (sigma, drop) = (self.spec.noise, self.spec.dropout);
         let mut points = Vec::new();
         let o = self.origin;
-        self.cast(robot, frames, spheres, |k, t| {
+        self.cast(robot, frames, spheres, shapes, |k, t| {
             // Variates are drawn only for pixels that see something, in pixel order: the same
             // scene and seed give the same cloud.
             if drop > 0.0 && rng.random::<f64>() < drop {

@@ -25,6 +25,7 @@ pub mod plant;
 pub mod recorder;
 pub mod scenario;
 pub mod sensor;
+pub mod shapes;
 pub mod simulate;
 pub mod world;
 

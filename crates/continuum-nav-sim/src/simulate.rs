@@ -15,6 +15,7 @@ use continuum_nav_core::navigation::Mode;
 use continuum_nav_core::{Method, MultistageEkf, Navigator, Result, Robot, SphereTracker, Supervisor};
 
 use crate::camera::DepthCamera;
+use crate::shapes::{shapes_clearance, shapes_of};
 use crate::faults::Faults;
 use crate::metrics::{clearance_from, Metrics, MetricsAccumulator, TickSample};
 use crate::recorder::Recorder;
@@ -88,6 +89,7 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
     let camera = sc.sensor.camera.as_ref().map(|c| DepthCamera::new(&robot, c)).transpose()?;
     // The camera's own noise stream: the tip readings stay those of the same seed without it.
     let mut camera_rng = ChaCha8Rng::seed_from_u64(sc.seed ^ CAMERA_STREAM);
+    let shapes = shapes_of(&sc.boxes, &sc.planes);
     let clearance_sigmas = robot.backbone_sigmas(20);
     let mut tracker = SphereTracker::new(sc.tracker.clone())?;
     let mut faults = Faults::new(&sc.faults, n3, sc.dt, sc.seed);
@@ -121,7 +123,7 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
         nav.goal = goal;
         nav.goal_velocity = goal_vel;
         let mut seen = match &camera {
-            Some(cam) => cam.sense(&robot, &frames, &spheres, sc.sensor.voxel_size, &mut camera_rng)?,
+            Some(cam) => cam.sense(&robot, &frames, &spheres, &shapes, sc.sensor.voxel_size, &mut camera_rng)?,
             None => obs_sensor.sense(&robot, &frames, &spheres, &mut rng),
         };
         faults.obstacles(&mut seen);
@@ -134,7 +136,10 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
         acc.mode(info.mode);
 
         let tip_error = (tips[n - 1] - goal).norm();
-        let clearance = clearance_from(&robot, &frames, &spheres, &clearance_sigmas);
+        let mut clearance = clearance_from(&robot, &frames, &spheres, &clearance_sigmas);
+        if !shapes.is_empty() {
+            clearance = clearance.min(shapes_clearance(&robot, &frames, &shapes, &clearance_sigmas));
+        }
         let est_frames = robot.frames(&q_hat, false);
         let est_tips = robot.tips_from(&est_frames);
         let sample = TickSample {

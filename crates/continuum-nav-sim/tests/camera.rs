@@ -31,7 +31,7 @@ fn centre_pixel_sees_distance_minus_radius_and_every_pixel_matches_the_closed_fo
     // The robot (along z through the origin) is behind the sphere as seen from the camera.
     let s = Sphere::new(Vector3::new(0.25, 0.0, 0.15), 0.03);
     let cam = DepthCamera::new(&robot, &spec([0.5, 0.0, 0.15], [0.0, 0.0, 0.15], 31, 21)).unwrap();
-    let r = cam.ranges(&robot, &frames, &[s]);
+    let r = cam.ranges(&robot, &frames, &[s], &[]);
     let centre = 10 * 31 + 15;
     assert!((r[centre] - (0.25 - 0.03)).abs() < 1e-12, "{}", r[centre]);
     let o = cam.origin();
@@ -60,11 +60,11 @@ fn range_limits_drop_surfaces_outside_them() {
     let mut sp = spec([0.5, 0.0, 0.15], [0.0, 0.0, 0.15], 31, 21);
     sp.max_range = 0.2;
     let cam = DepthCamera::new(&robot, &sp).unwrap();
-    assert!(cam.ranges(&robot, &frames, &[s]).iter().all(|r| r.is_nan()));
+    assert!(cam.ranges(&robot, &frames, &[s], &[]).iter().all(|r| r.is_nan()));
     sp.max_range = 1.0;
     sp.min_range = 0.23;
     let cam = DepthCamera::new(&robot, &sp).unwrap();
-    let r = cam.ranges(&robot, &frames, &[s]);
+    let r = cam.ranges(&robot, &frames, &[s], &[]);
     assert!(r.iter().filter(|v| !v.is_nan()).all(|&v| v >= 0.23));
     assert!(r[10 * 31 + 15].is_nan());
 }
@@ -78,9 +78,9 @@ fn a_sphere_behind_a_nearer_larger_one_gives_no_points() {
     let near = Sphere::new(Vector3::new(0.3, 0.0, 0.15), 0.05);
     let on = |p: &Vector3<f64>, s: &Sphere| ((p - s.center).norm() - s.radius).abs() < 1e-9;
     let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let alone = cam.sense(&robot, &frames, &[far], 0.0, &mut rng).unwrap();
+    let alone = cam.sense(&robot, &frames, &[far], &[], 0.0, &mut rng).unwrap();
     assert!(alone.points.len() > 10 && alone.points.iter().all(|p| on(p, &far)), "{}", alone.points.len());
-    let both = cam.sense(&robot, &frames, &[far, near], 0.0, &mut rng).unwrap();
+    let both = cam.sense(&robot, &frames, &[far, near], &[], 0.0, &mut rng).unwrap();
     assert!(!both.points.is_empty() && both.spheres.is_empty());
     assert!(both.points.iter().all(|p| on(p, &near)));
     assert_eq!(both.points.iter().filter(|p| on(p, &far)).count(), 0);
@@ -112,8 +112,8 @@ fn the_robot_hides_what_is_behind_it_and_no_point_lies_on_its_tube() {
     let behind = Sphere::new(mid + (mid - o).normalize() * 0.04, 0.025);
     let pierced = Sphere::new(robot.position_at(&frames, 2.5), 0.02);
     let cam = DepthCamera::new(&robot, &spec(o.into(), mid.into(), 80, 60)).unwrap();
-    let ranges = cam.ranges(&robot, &frames, &[behind, pierced]);
-    let seen = cam.sense(&robot, &frames, &[behind, pierced], 0.0, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    let ranges = cam.ranges(&robot, &frames, &[behind, pierced], &[]);
+    let seen = cam.sense(&robot, &frames, &[behind, pierced], &[], 0.0, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
     // Pixels that see the sphere behind: the closed form without the body, minus those whose line
     // of sight the body cuts (by dense sampling; pixels within sampling error of the silhouette
     // are not judged).
@@ -152,7 +152,7 @@ fn noise_and_dropout_are_reproducible_from_the_seed() {
     sp.noise = 0.002;
     sp.dropout = 0.3;
     let noisy = DepthCamera::new(&robot, &sp).unwrap();
-    let see = |cam: &DepthCamera, seed| cam.sense(&robot, &frames, &[s], 0.0, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
+    let see = |cam: &DepthCamera, seed| cam.sense(&robot, &frames, &[s], &[], 0.0, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
     let (a, b, c) = (see(&noisy, 7), see(&noisy, 7), see(&noisy, 8));
     assert_eq!(a.points.points(), b.points.points());
     assert_ne!(a.points.points(), c.points.points());
@@ -181,7 +181,7 @@ fn bad_camera_values_name_their_key() {
     let cases = [
         ("width = 0", "sensor.camera.width"),
         ("height = 5000", "sensor.camera.height"),
-        ("horizontal_fov = 180.0", "sensor.camera.horizontal_fov"),
+        ("horizontal_fov = 3.2", "sensor.camera.horizontal_fov"),
         ("min_range = -0.1", "sensor.camera.min_range"),
         ("min_range = 0.5\nmax_range = 0.4", "sensor.camera.max_range"),
         ("noise = nan", "sensor.camera.noise"),

@@ -1,7 +1,7 @@
 """The ``depth-camera`` benchmark family: a few static spheres between the start and the goal,
 sensed only through the simulated depth camera (``[sensor.camera]``), occlusion included.
 
-The navigator sees what a fixed pinhole camera (160 x 120 rays, 70 deg horizontal field of view,
+The navigator sees what a fixed pinhole camera (160 x 120 rays, 1.2 rad (69 deg) horizontal field of view,
 0.5 mm range noise, 2 % pixel dropout) sees: one point per pixel on the visible side of each
 sphere; the far sides, spheres behind nearer ones and whatever the robot's own tube hides are not
 seen until the robot or the view changes. The camera looks at the middle of the scene from 0.3 m
@@ -31,7 +31,7 @@ CAMERA_FAMILIES: tuple[str, ...] = ("depth-camera",)
 CAMERA: dict[str, Any] = {
     "width": 160,
     "height": 120,
-    "horizontal_fov": 70.0,
+    "horizontal_fov": 1.2,
     "min_range": 0.02,
     "max_range": 1.0,
     "noise": 5e-4,

@@ -19,6 +19,7 @@ pub use obstacles::{Motion, ObstacleSpec, PathMode, SinusoidSpec};
 use crate::faults::FaultSpec;
 use crate::plant::PlantSpec;
 use crate::sensor::SensorSpec;
+use crate::shapes::{BoxSpec, PlaneSpec};
 use checks::{check_nonneg, check_period, check_pos, check_vec, scenario_err, within};
 
 fn default_dt() -> f64 {
@@ -200,6 +201,12 @@ pub struct Scenario {
     pub goals: Vec<GoalSpec>,
     #[serde(default, deserialize_with = "tables::tables")]
     pub obstacles: Vec<ObstacleSpec>,
+    /// Static boxes (seen only by `[sensor.camera]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty", deserialize_with = "tables::tables")]
+    pub boxes: Vec<BoxSpec>,
+    /// Static planes, walls (seen only by `[sensor.camera]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty", deserialize_with = "tables::tables")]
+    pub planes: Vec<PlaneSpec>,
 }
 
 /// Joins a deserializer's key path and message: `goals\[1\].circle.radius: invalid type ...`.
@@ -371,6 +378,12 @@ impl Scenario {
                 }
             }
             check_nonneg(&format!("{key}.start"), o.start)?;
+        }
+        for (i, b) in self.boxes.iter().enumerate() {
+            b.validate(&format!("boxes[{i}]"))?;
+        }
+        for (i, p) in self.planes.iter().enumerate() {
+            p.validate(&format!("planes[{i}]"))?;
         }
         Ok(())
     }

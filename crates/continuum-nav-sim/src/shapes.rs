@@ -1,0 +1,176 @@
+//! Static obstacles beyond spheres: boxes (`[[boxes]]`) and planes (`[[planes]]`, a wall: the
+//! half-space behind the plane is solid). Exact signed distances (the clearance metric) and closed
+//! form ray casts (the depth camera). They are sensed only through the camera: the range-limited
+//! obstacle sensor reports spheres.
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use continuum_nav_core::kinematics::Frames;
+use continuum_nav_core::{Result, Robot};
+
+use crate::scenario::checks::{check_pos, check_vec, scenario_err};
+
+/// `[[boxes]]`: a box, rotated by `yaw` about the world z axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    /// Centre \[m\].
+    pub center: [f64; 3],
+    /// Half the edge lengths along the box's own x, y, z \[m\].
+    pub half_extents: [f64; 3],
+    /// Rotation about the world z axis \[rad\].
+    #[serde(default)]
+    pub yaw: f64,
+}
+
+/// `[[planes]]`: a plane through `point`; the side `normal` points to is free, the other solid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSpec {
+    /// A point of the plane \[m\].
+    pub point: [f64; 3],
+    /// Direction into free space (any length but zero).
+    pub normal: [f64; 3],
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+impl BoxSpec {
+    /// Checks every value; the error names `boxes[i].key`.
+    pub fn validate(&self, key: &str) -> Result<()> {
+        check_vec(&format!("{key}.center"), &self.center)?;
+        for (k, &h) in self.half_extents.iter().enumerate() {
+            check_pos(&format!("{key}.half_extents[{k}]"), h)?;
+        }
+        if !self.yaw.is_finite() {
+            return Err(scenario_err(&format!("{key}.yaw"), "a finite angle", self.yaw));
+        }
+        Ok(())
+    }
+
+    /// World-from-box rotation.
+    fn rotation(&self) -> Matrix3<f64> {
+        let (s, c) = self.yaw.sin_cos();
+        Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+    }
+}
+
+impl PlaneSpec {
+    /// Checks every value; the error names `planes[i].key`.
+    pub fn validate(&self, key: &str) -> Result<()> {
+        check_vec(&format!("{key}.point"), &self.point)?;
+        check_vec(&format!("{key}.normal"), &self.normal)?;
+        if v3(self.normal).norm() < 1e-12 {
+            return Err(scenario_err(&format!("{key}.normal"), "a non-zero vector", "zero"));
+        }
+        Ok(())
+    }
+}
+
+/// A static obstacle shape in the form the queries use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// Centre, world-from-box rotation, half extents.
+    Box { center: Vector3<f64>, rot: Matrix3<f64>, half: Vector3<f64> },
+    /// A point and the unit normal into free space.
+    Plane { point: Vector3<f64>, normal: Vector3<f64> },
+}
+
+impl From<&BoxSpec> for Shape {
+    fn from(b: &BoxSpec) -> Self {
+        Shape::Box { center: v3(b.center), rot: b.rotation(), half: v3(b.half_extents) }
+    }
+}
+
+impl From<&PlaneSpec> for Shape {
+    fn from(p: &PlaneSpec) -> Self {
+        Shape::Plane { point: v3(p.point), normal: v3(p.normal).normalize() }
+    }
+}
+
+impl Shape {
+    /// Exact signed distance from `x` to the surface \[m\]: positive outside, negative inside.
+    pub fn signed_distance(&self, x: &Vector3<f64>) -> f64 {
+        match self {
+            Shape::Box { center, rot, half } => {
+                let local = rot.transpose() * (x - center);
+                let q = local.abs() - half;
+                let outside = q.map(|v| v.max(0.0)).norm();
+                outside + q.max().min(0.0)
+            }
+            Shape::Plane { point, normal } => normal.dot(&(x - point)),
+        }
+    }
+
+    /// Nearest t >= 0 at which `origin + t dir` (|dir| = 1) meets the surface, if any; 0 when
+    /// the origin is inside.
+    pub fn ray(&self, origin: &Vector3<f64>, dir: &Vector3<f64>) -> Option<f64> {
+        match self {
+            Shape::Box { center, rot, half } => {
+                let o = rot.transpose() * (origin - center);
+                let d = rot.transpose() * dir;
+                // Slabs: the ray is inside the box for t in [t_near, t_far].
+                let (mut t_near, mut t_far) = (f64::NEG_INFINITY, f64::INFINITY);
+                for k in 0..3 {
+                    if d[k].abs() < 1e-300 {
+                        if o[k].abs() > half[k] {
+                            return None;
+                        }
+                    } else {
+                        let (a, b) = ((-half[k] - o[k]) / d[k], (half[k] - o[k]) / d[k]);
+                        t_near = t_near.max(a.min(b));
+                        t_far = t_far.min(a.max(b));
+                    }
+                }
+                if t_near > t_far || t_far < 0.0 {
+                    None
+                } else {
+                    Some(t_near.max(0.0))
+                }
+            }
+            Shape::Plane { point, normal } => {
+                let h = normal.dot(&(origin - point));
+                if h <= 0.0 {
+                    return Some(0.0);
+                }
+                let dn = normal.dot(dir);
+                (dn < 0.0).then(|| h / -dn)
+            }
+        }
+    }
+}
+
+/// The shapes of a scenario's `[[boxes]]` and `[[planes]]`.
+pub fn shapes_of(boxes: &[BoxSpec], planes: &[PlaneSpec]) -> Vec<Shape> {
+    boxes.iter().map(Shape::from).chain(planes.iter().map(Shape::from)).collect()
+}
+
+/// Least clearance \[m\] between the body (the backbone at `sigmas`, refined between the best
+/// sample's neighbours by golden-section search, grown by the body radius) and `shapes`;
+/// infinity without shapes. Per shape the distance is exact at every point it is evaluated at.
+pub fn shapes_clearance(robot: &Robot, frames: &Frames, shapes: &[Shape], sigmas: &[f64]) -> f64 {
+    let mut best = f64::INFINITY;
+    for shape in shapes {
+        let f = |s: f64| shape.signed_distance(&robot.position_at(frames, s)) - robot.radius_at(s);
+        let vals: Vec<f64> = sigmas.iter().map(|&s| f(s)).collect();
+        let Some((k, &v)) = vals.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) else { continue };
+        let (mut a, mut b) = (sigmas[k.saturating_sub(1)], sigmas[(k + 1).min(sigmas.len() - 1)]);
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let mut m = v;
+        for _ in 0..40 {
+            let (c, d) = (b - g * (b - a), a + g * (b - a));
+            let (fc, fd) = (f(c), f(d));
+            m = m.min(fc).min(fd);
+            if fc < fd {
+                b = d;
+            } else {
+                a = c;
+            }
+        }
+        best = best.min(m);
+    }
+    best
+}
