@@ -186,6 +186,14 @@ DESCRIPTIONS: dict[str, str] = {
     "obstacles[].sinusoid.amplitude": "Amplitude per axis [m].",
     "obstacles[].sinusoid.period": "Period [s], in [1e-6, 1e6].",
     "obstacles[].sinusoid.phase": "Phase [rad].",
+    # [[boxes]], [[planes]]
+    "boxes": "Static boxes (table below): in the clearance metric and seen by `[sensor.camera]` only (not by the sphere obstacle sensor).",
+    "planes": "Static planes, e.g. walls (table below): in the clearance metric and seen by `[sensor.camera]` only.",
+    "boxes[].center": "Centre of the box [m].",
+    "boxes[].half_extents": "Half the edge lengths along the box's own x, y, z [m], each positive.",
+    "boxes[].yaw": "Rotation of the box about the world z axis [rad].",
+    "planes[].point": "A point of the plane [m].",
+    "planes[].normal": "Direction into free space (any length but zero); the other side of the plane is solid.",
 }
 
 #: Keys that a default scenario leaves out (no default value): a valid sample each, so that the test
@@ -209,6 +217,8 @@ OPTIONAL_SAMPLES: dict[str, Any] = {
     "obstacles[].waypoints": [[0.1, 0.0, 0.1]],
     "obstacles[].speed": 0.01,
     "obstacles[].sinusoid": {"amplitude": [0.02, 0.0, 0.0], "period": 4.0},
+    "boxes": [{"center": [0.1, 0.0, 0.1], "half_extents": [0.01, 0.02, 0.03]}],
+    "planes": [{"point": [-0.1, 0.0, 0.0], "normal": [1.0, 0.0, 0.0]}],
 }
 
 
@@ -246,6 +256,8 @@ TABLES: tuple[Table, ...] = (
     Table("`[[obstacles]]`", "obstacles[]", {**MINIMAL, "obstacles": [_OBSTACLE]}, ("obstacles", 0)),
     Table("`[[obstacles]]` `sinusoid = {...}`", "obstacles[].sinusoid", {**MINIMAL, "obstacles": [_SINUSOID]},
           ("obstacles", 0, "sinusoid")),
+    Table("`[[boxes]]`", "boxes[]", {**MINIMAL, "boxes": OPTIONAL_SAMPLES["boxes"]}, ("boxes", 0)),
+    Table("`[[planes]]`", "planes[]", {**MINIMAL, "planes": OPTIONAL_SAMPLES["planes"]}, ("planes", 0)),
 )
 
 
