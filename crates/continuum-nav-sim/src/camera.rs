@@ -157,6 +157,16 @@ fn hit_sphere(dir: &Vector3<f64>, oc: &Vector3<f64>, c: f64) -> Option<f64> {
     }
 }
 
+/// Where the ray enters the (bounding) sphere: 0 when the origin is inside it. For culling.
+#[inline]
+fn enter_sphere(dir: &Vector3<f64>, oc: &Vector3<f64>, c: f64) -> Option<f64> {
+    if c <= 0.0 {
+        Some(0.0)
+    } else {
+        hit_sphere(dir, oc, c)
+    }
+}
+
 /// Nearest t >= 0 at which the ray meets the capsule (0 when the origin is inside it), if any.
 fn ray_capsule(origin: &Vector3<f64>, dir: &Vector3<f64>, cap: &Capsule) -> Option<f64> {
     let ba = cap.b - cap.a;
@@ -267,6 +277,11 @@ impl DepthCamera {
                 Capsule { a, b, radius, center: 0.5 * (a + b), bound: 0.5 * (b - a).norm() + radius }
             })
             .collect();
+        // One sphere around the whole body: most rays that see something pass far from it.
+        let body_center = joints.iter().map(|j| j.0).sum::<Vector3<f64>>() / joints.len().max(1) as f64;
+        let body_bound = capsules.iter().map(|c| (c.center - body_center).norm() + c.bound).fold(0.0, f64::max);
+        let body_oc = o - body_center;
+        let body_c = body_oc.norm_squared() - body_bound * body_bound;
         let (lo, hi) = (self.spec.min_range, self.spec.max_range);
         for (k, d) in self.dirs.iter().enumerate() {
             let mut t = f64::INFINITY;
@@ -284,9 +299,10 @@ impl DepthCamera {
                 continue;
             }
             // The body in front of the sphere hides it.
-            let masked = capsules.iter().any(|cap| {
+            let near_body = enter_sphere(d, &body_oc, body_c).is_some_and(|tb| tb <= t);
+            let masked = near_body && capsules.iter().any(|cap| {
                 let oc = o - cap.center;
-                match hit_sphere(d, &oc, oc.norm_squared() - cap.bound * cap.bound) {
+                match enter_sphere(d, &oc, oc.norm_squared() - cap.bound * cap.bound) {
                     Some(tb) if tb <= t => ray_capsule(&o, d, cap).is_some_and(|tc| tc <= t),
                     _ => false,
                 }
