@@ -18,15 +18,18 @@
 //! # Ok::<(), continuum_nav_core::Error>(())
 //! ```
 
+pub mod camera;
 pub mod faults;
 pub mod metrics;
 pub mod plant;
 pub mod recorder;
 pub mod scenario;
 pub mod sensor;
+pub mod shapes;
 pub mod simulate;
 pub mod world;
 
+pub use camera::{CameraSpec, DepthCamera};
 pub use faults::{FaultSpec, Faults};
 pub use metrics::{body_clearance, Metrics};
 pub use plant::{PlantModel, PlantSpec};
