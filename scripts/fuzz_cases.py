@@ -279,6 +279,49 @@ def ep_navigator_goal(rng):
     return n.command(state(rng, r))
 
 
+def ep_navigator_safe(rng):
+    r = robot(rng)
+    n = _navigator(rng, r)
+    u, info = n.safe_command_info(state(rng, r), obstacles(rng))
+    return u, info["v_obs"]
+
+
+def _tracker(rng):
+    import continuum_nav as cn
+
+    kw = {k: positive(rng, t) for k, t in [("memory", 0.5), ("margin_rate", 0.02)] if rng.random() < 0.2}
+    for k in ("smoothing", "position_smoothing"):
+        if rng.random() < 0.2:
+            kw[k] = rng.choice([0.0, 0.5, 0.99, 1.0, -0.1, float("nan"), True])
+    return cn.SphereTracker(**kw)
+
+
+def ep_tracker_update(rng):
+    t = _tracker(rng)
+    out = None
+    for _ in range(rng.randint(1, 5)):
+        dt = 0.01 if rng.random() < 0.8 else real(rng)
+        keys = None if rng.random() < 0.7 else [rng.randint(0, 3) for _ in range(rng.randint(0, 3))]
+        out = t.update(spheres_array(rng), dt, keys)
+    return out
+
+
+def ep_supervisor_command(rng):
+    import continuum_nav as cn
+
+    r = robot(rng)
+    f = _ekf(rng, r)
+    n = _navigator(rng, r)
+    sup = cn.Supervisor(state(rng, r) if rng.random() < 0.9 else floats(rng, (r.n_tendons,), 0.01), 0.01 if rng.random() < 0.8 else real(rng))
+    q = r.tendon_limits.mean(axis=1)
+    out = None
+    for _ in range(rng.randint(1, 4)):
+        f.step(np.zeros(r.n_tendons), r.tips(q) if rng.random() < 0.7 else floats(rng, (r.n_segments, 3), 0.3))
+        u, info = sup.command(f, n, obstacles(rng))
+        out = (u, sup.dead_reckoned, info["v_obs"])
+    return out
+
+
 def ep_spheres(rng):
     import continuum_nav as cn
 
@@ -290,7 +333,9 @@ def ep_pointcloud(rng):
     import continuum_nav as cn
 
     m = rng.randint(0, 5)
-    return cn.PointCloud(floats(rng, (m, 3), 0.2)).points
+    voxel = None if rng.random() < 0.7 else positive(rng, 0.002)
+    c = cn.PointCloud(floats(rng, (m, 3), 0.2), voxel_size=voxel)
+    return c.points, c.clearance_error
 
 
 def ep_electric(rng):
@@ -436,6 +481,9 @@ ENTRY_POINTS: dict[str, Callable[[random.Random], Any]] = {
     "Navigator": ep_navigator_new,
     "Navigator.command_info": ep_navigator_command,
     "Navigator.goal": ep_navigator_goal,
+    "Navigator.safe_command_info": ep_navigator_safe,
+    "SphereTracker.update": ep_tracker_update,
+    "Supervisor.command": ep_supervisor_command,
     "Spheres": ep_spheres,
     "PointCloud": ep_pointcloud,
     "fields.electric_velocity": ep_electric,

@@ -93,6 +93,18 @@ def test_unbounded_sizes_are_value_errors_not_aborts():
         (lambda: cn.Navigator(R, gain=True), TypeError, r"^gain: expected a number, got a bool$"),
         (lambda: cn.Scenario.from_dict({"dt": True, "goals": [{"position": [0.05, 0, 0.25]}]}), ValueError, r"^scenario: dt: expected a number, got a bool$"),
         (lambda: _core.spheres_at([{"center": [0, 0, 0.1], "radius": True}], [0.0]), ValueError, r"^obstacles\[0\]\.radius: expected a number"),
+        # plain-data values: numpy's complex and bool scalars would convert silently
+        (lambda: cn.Navigator(R, gain=np.complex128(2 + 1j)), TypeError, r"^gain: expected a real number, got a complex number$"),
+        (lambda: cn.Navigator(R, gain=2 + 0j), TypeError, r"^gain: expected a real number, got a complex number$"),
+        (lambda: cn.Navigator(R, gain=np.bool_(True)), TypeError, r"^gain: expected a number, got a bool$"),
+        (lambda: cn.Scenario.from_dict({"dt": np.complex128(0.01), "goals": [{"position": [0.05, 0, 0.25]}]}), ValueError, r"^scenario: dt: expected a real number, got a complex number$"),
+        # the tracker and the supervisor
+        (lambda: cn.SphereTracker(memory=np.complex128(0.5)), TypeError, r"^memory: expected a real number"),
+        (lambda: cn.SphereTracker(noise_window=2.5), TypeError, r"^noise_window: expected an integer, got float$"),
+        (lambda: cn.SphereTracker().update([[0, 0, 0.1, 0.01]], 0.01, keys=[-1]), ValueError, r"^keys\[0\]: expected an integer in \[0, 2\*\*64\)"),
+        (lambda: cn.SphereTracker().update([[0, 0, 0.1, 0.01]], True), TypeError, r"^dt: expected a real number, got a bool"),
+        (lambda: cn.Supervisor(np.zeros(9), 0.0), ValueError, r"^dt: expected a positive"),
+        (lambda: cn.Supervisor(np.zeros(9) + 1j, 0.01), TypeError, r"^q0: expected an array of real numbers"),
     ],
 )
 def test_bad_value_is_a_named_one_line_error(call, exc, match):

@@ -161,12 +161,38 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Int {
     }
 }
 
-/// Plain data deserialized through pythonize reads a bool as 1.0 or 0.0 where a number is
-/// expected. Walks the input beside the value it gave (`output`, serialized back): a bool in the
+/// Complex numbers (Python's or numpy's) anywhere in plain data, before it is deserialized:
+/// pythonize would read numpy's as their real part and fail on Python's with a message that
+/// names no key. A TypeError naming the key path.
+pub fn reject_complex(input: &Bound<'_, PyAny>, path: &str) -> PyResult<()> {
+    use pyo3::types::{PyDict, PyList, PyTuple};
+    if input.is_instance_of::<PyComplex>() || numpy_kind_in(input, "c") {
+        let name = if path.is_empty() { "value" } else { path };
+        return Err(PyTypeError::new_err(format!("{name}: expected a real number, got a complex number")));
+    }
+    if let Ok(d) = input.cast::<PyDict>() {
+        for (k, v) in d.iter() {
+            let key = k.str()?.to_string();
+            reject_complex(&v, &if path.is_empty() { key } else { format!("{path}.{key}") })?;
+        }
+    } else if input.is_instance_of::<PyList>() || input.is_instance_of::<PyTuple>() {
+        for (i, v) in input.try_iter()?.enumerate() {
+            reject_complex(&v?, &format!("{path}[{i}]"))?;
+        }
+    }
+    Ok(())
+}
+
+/// Plain data deserialized through pythonize reads a bool (Python's or numpy's) as 1.0 or 0.0
+/// where a number is expected. Walks the input beside the value it gave (`output`, serialized back): a bool in the
 /// input whose counterpart is not a bool is an error naming its key path (a TypeError here; the
 /// scenario tables re-raise it as a ValueError, as every other wrong-typed file key).
 pub fn reject_coerced_bools(input: &Bound<'_, PyAny>, output: &Bound<'_, PyAny>, path: &str) -> PyResult<()> {
     use pyo3::types::{PyDict, PyList, PyTuple};
+    let name = || if path.is_empty() { "value".to_string() } else { path.to_string() };
+    if numpy_kind_in(input, "b") && !input.hasattr("__len__")? && !output.is_instance_of::<PyBool>() {
+        return Err(PyTypeError::new_err(format!("{}: expected a number, got a bool", name())));
+    }
     if input.is_instance_of::<PyBool>() {
         if !output.is_instance_of::<PyBool>() {
             return Err(PyTypeError::new_err(format!("{}: expected a number, got a bool", if path.is_empty() { "value" } else { path })));

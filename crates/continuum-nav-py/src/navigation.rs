@@ -24,6 +24,7 @@ fn config_from_kwargs(py: Python<'_>, method: Option<&str>, gains: Option<&Bound
     if let Some(m) = method {
         d.set_item("method", m)?;
     }
+    crate::convert::reject_complex(d.as_any(), "")?;
     let mut de = pythonize::Depythonizer::from_object(d.as_any());
     let config = serde_path_to_error::deserialize::<_, NavigatorConfig>(&mut de).map_err(|e| {
         let path = e.path().to_string();

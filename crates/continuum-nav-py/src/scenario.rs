@@ -60,6 +60,7 @@ impl PyScenario {
         if !d.is_instance_of::<pyo3::types::PyDict>() {
             return Err(PyTypeError::new_err(format!("scenario: expected a dict, got {}", d.get_type().name()?)));
         }
+        crate::convert::reject_complex(d, "").map_err(|e| PyValueError::new_err(format!("scenario: {}", e.value(d.py()))))?;
         let mut de = pythonize::Depythonizer::from_object(d);
         let inner = Scenario::deserialize_from(&mut de).map_err(err)?;
         crate::convert::reject_coerced_bools(d, &to_py(d.py(), &inner)?, "").map_err(|e| PyValueError::new_err(format!("scenario: {}", e.value(d.py()))))?;

@@ -213,6 +213,7 @@ pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound
         owned = sc.get().inner.obstacles.clone();
         &owned
     } else {
+        crate::convert::reject_complex(obstacles, "obstacles").map_err(|e| PyValueError::new_err(e.value(py).to_string()))?;
         let mut de = pythonize::Depythonizer::from_object(obstacles);
         owned = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let path = e.path().to_string();

@@ -7,7 +7,7 @@ use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{arr, bad_shape, err, out};
+use crate::convert::{arr, bad_shape, err, opt_real, out, Int, Real};
 
 /// Velocity estimates and memory of sensed spheres (see `continuum_nav_core::tracking`).
 #[pyclass(name = "SphereTracker", module = "continuum_nav._core")]
@@ -27,23 +27,27 @@ impl PySphereTracker {
     #[pyo3(signature = (memory=None, margin_rate=None, smoothing=None, position_smoothing=None, noise_sigmas=None, noise_floor=None, noise_window=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        memory: Option<f64>,
-        margin_rate: Option<f64>,
-        smoothing: Option<f64>,
-        position_smoothing: Option<f64>,
-        noise_sigmas: Option<f64>,
-        noise_floor: Option<f64>,
-        noise_window: Option<u32>,
+        memory: Option<Real>,
+        margin_rate: Option<Real>,
+        smoothing: Option<Real>,
+        position_smoothing: Option<Real>,
+        noise_sigmas: Option<Real>,
+        noise_floor: Option<Real>,
+        noise_window: Option<Int>,
     ) -> PyResult<Self> {
         let d = TrackerConfig::default();
         let cfg = TrackerConfig {
-            memory: memory.unwrap_or(d.memory),
-            margin_rate: margin_rate.unwrap_or(d.margin_rate),
-            smoothing: smoothing.unwrap_or(d.smoothing),
-            position_smoothing: position_smoothing.unwrap_or(d.position_smoothing),
-            noise_sigmas: noise_sigmas.unwrap_or(d.noise_sigmas),
-            noise_floor: noise_floor.unwrap_or(d.noise_floor),
-            noise_window: noise_window.unwrap_or(d.noise_window),
+            memory: opt_real(memory, "memory")?.unwrap_or(d.memory),
+            margin_rate: opt_real(margin_rate, "margin_rate")?.unwrap_or(d.margin_rate),
+            smoothing: opt_real(smoothing, "smoothing")?.unwrap_or(d.smoothing),
+            position_smoothing: opt_real(position_smoothing, "position_smoothing")?.unwrap_or(d.position_smoothing),
+            noise_sigmas: opt_real(noise_sigmas, "noise_sigmas")?.unwrap_or(d.noise_sigmas),
+            noise_floor: opt_real(noise_floor, "noise_floor")?.unwrap_or(d.noise_floor),
+            // the range is checked by TrackerConfig::validate; this only bounds the cast
+            noise_window: match noise_window {
+                Some(w) => w.count("noise_window", 0, u32::MAX as usize)? as u32,
+                None => d.noise_window,
+            },
         };
         Ok(PySphereTracker { inner: core::SphereTracker::new(cfg).map_err(err)? })
     }
@@ -58,8 +62,8 @@ impl PySphereTracker {
         &mut self,
         py: Python<'py>,
         spheres: &Bound<'py, PyAny>,
-        dt: f64,
-        keys: Option<Vec<u64>>,
+        dt: Real,
+        keys: Option<Vec<Int>>,
     ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
         let a = arr(spheres, "spheres")?;
         let rows = match a.shape.as_slice() {
@@ -67,6 +71,8 @@ impl PySphereTracker {
             s => return Err(bad_shape("spheres", "(K, 4) rows x, y, z, r", s)),
         };
         let mut seen = Obstacles::from_rows(&rows, &[]).map_err(err)?;
+        let dt = dt.get("dt")?;
+        let keys = keys.map(|k| k.iter().enumerate().map(|(i, v)| v.seed(&format!("keys[{i}]"))).collect::<PyResult<Vec<u64>>>()).transpose()?;
         self.inner.update(&mut seen, dt, keys.as_deref()).map_err(err)?;
         let m = seen.spheres.len();
         let s: Vec<f64> = seen.spheres.iter().flat_map(|s| [s.center.x, s.center.y, s.center.z, s.radius]).collect();
