@@ -439,7 +439,7 @@ mod tests {
             // scatter by about 15 %); the sphere is big enough that every match is gated.
             let mut sum = 0.0;
             for k in 0..3000 {
-                let mut s = Obstacles { spheres: vec![Sphere::new(v * (k as f64 * dt) + gaussian(&mut rng, sigma), 0.2)], points: vec![] };
+                let mut s = Obstacles { spheres: vec![Sphere::new(v * (k as f64 * dt) + gaussian(&mut rng, sigma), 0.2)], points: Default::default() };
                 tr.update(&mut s, dt, None).unwrap();
                 if k >= 2000 {
                     sum += tr.tracks()[0].noise;
@@ -452,7 +452,7 @@ mod tests {
             let floor = 0.5 * sigma;
             let mut with_floor = SphereTracker::new(TrackerConfig { noise_floor: floor, ..Default::default() }).unwrap();
             with_floor.tracks = vec![Track { noise: 0.0, ..t }];
-            let mut s = Obstacles { spheres: vec![Sphere::new(t.sensed + t.step.unwrap().0, 0.2)], points: vec![] };
+            let mut s = Obstacles { spheres: vec![Sphere::new(t.sensed + t.step.unwrap().0, 0.2)], points: Default::default() };
             with_floor.update(&mut s, dt, None).unwrap();
             let u = with_floor.tracks()[0];
             assert!((u.noise - (u.scatter - floor * floor).sqrt()).abs() < 1e-15);
@@ -516,7 +516,7 @@ mod tests {
         for (j, k) in [0.0, 3.0].into_iter().enumerate() {
             let mut tr = SphereTracker::new(TrackerConfig { noise_sigmas: k, ..Default::default() }).unwrap();
             for step in 0..1000 {
-                let mut s = Obstacles { spheres: vec![Sphere::new(gaussian(&mut rng, sigma), 0.2)], points: vec![] };
+                let mut s = Obstacles { spheres: vec![Sphere::new(gaussian(&mut rng, sigma), 0.2)], points: Default::default() };
                 tr.update(&mut s, 0.01, None).unwrap();
                 if step >= 200 {
                     speeds[j] += s.spheres[0].velocity.norm() / 800.0;

@@ -123,15 +123,7 @@ impl PyNavigator {
         q: &Bound<'py, PyAny>,
         obstacles: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyDict>)> {
-        let n3 = self.inner.robot().n_tendons();
-        let a = arr(q, "q")?;
-        if a.shape != [n3] {
-            return Err(bad_shape("q", &format!("({n3},)"), &a.shape));
-        }
-        let obs = crate::obstacles::obstacles(obstacles)?;
-        let mut u = vec![0.0; n3];
-        let info = self.inner.command(&a.data, &obs, &mut u).map_err(err)?;
-        Ok((out(py, u, &[n3])?, info_dict(py, &info)?))
+        self.tick(py, q, obstacles, false)
     }
 
     /// Safe mode (docs/safety.md "Safe mode"), for a tick on which the estimate is not trusted:
@@ -145,6 +137,24 @@ impl PyNavigator {
         q: &Bound<'py, PyAny>,
         obstacles: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyDict>)> {
+        self.tick(py, q, obstacles, true)
+    }
+
+    fn __repr__(&self) -> String {
+        let g = self.inner.goal;
+        format!("Navigator(method={:?}, goal=({}, {}, {}))", self.inner.config().method.name(), g[0], g[1], g[2])
+    }
+}
+
+impl PyNavigator {
+    /// One command (`safe`: the safe mode's) on state `q` (3N,) with the sensed obstacles.
+    fn tick<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        obstacles: Option<&Bound<'py, PyAny>>,
+        safe: bool,
+    ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyDict>)> {
         let n3 = self.inner.robot().n_tendons();
         let a = arr(q, "q")?;
         if a.shape != [n3] {
@@ -152,13 +162,8 @@ impl PyNavigator {
         }
         let obs = crate::obstacles::obstacles(obstacles)?;
         let mut u = vec![0.0; n3];
-        let info = self.inner.safe_command(&a.data, &obs, &mut u).map_err(err)?;
+        let info = if safe { self.inner.safe_command(&a.data, &obs, &mut u) } else { self.inner.command(&a.data, &obs, &mut u) }.map_err(err)?;
         Ok((out(py, u, &[n3])?, info_dict(py, &info)?))
-    }
-
-    fn __repr__(&self) -> String {
-        let g = self.inner.goal;
-        format!("Navigator(method={:?}, goal=({}, {}, {}))", self.inner.config().method.name(), g[0], g[1], g[2])
     }
 }
 
