@@ -191,7 +191,7 @@ DESCRIPTIONS: dict[str, str] = {
     "obstacles[].sinusoid.amplitude": "Amplitude per axis [m].",
     "obstacles[].sinusoid.period": "Period [s], in [1e-6, 1e6].",
     "obstacles[].sinusoid.phase": "Phase [rad].",
-    # [[boxes]], [[planes]]
+    # [[boxes]], [[planes]], [[capsules]]
     "boxes": "Static boxes (table below): in the clearance metric and seen by `[sensor.camera]` only (not by the sphere obstacle sensor).",
     "planes": "Static planes, e.g. walls (table below): in the clearance metric and seen by `[sensor.camera]` only.",
     "boxes[].center": "Centre of the box [m].",
@@ -199,6 +199,10 @@ DESCRIPTIONS: dict[str, str] = {
     "boxes[].yaw": "Rotation of the box about the world z axis [rad].",
     "planes[].point": "A point of the plane [m].",
     "planes[].normal": "Direction into free space (any length but zero); the other side of the plane is solid.",
+    "capsules": "Static capsules, e.g. pipes or rods (table below): in the clearance metric and seen by `[sensor.camera]` only.",
+    "capsules[].a": "One end of the capsule's axis [m].",
+    "capsules[].b": "The other end of the axis [m] (equal to `a`: a sphere).",
+    "capsules[].radius": "Radius [m]: the capsule is every point within it of the axis segment.",
 }
 
 #: Keys that a default scenario leaves out (no default value): a valid sample each, so that the test
@@ -224,6 +228,7 @@ OPTIONAL_SAMPLES: dict[str, Any] = {
     "obstacles[].sinusoid": {"amplitude": [0.02, 0.0, 0.0], "period": 4.0},
     "boxes": [{"center": [0.1, 0.0, 0.1], "half_extents": [0.01, 0.02, 0.03]}],
     "planes": [{"point": [-0.1, 0.0, 0.0], "normal": [1.0, 0.0, 0.0]}],
+    "capsules": [{"a": [0.1, -0.05, 0.1], "b": [0.1, 0.05, 0.1], "radius": 0.01}],
 }
 
 
@@ -263,6 +268,7 @@ TABLES: tuple[Table, ...] = (
           ("obstacles", 0, "sinusoid")),
     Table("`[[boxes]]`", "boxes[]", {**MINIMAL, "boxes": OPTIONAL_SAMPLES["boxes"]}, ("boxes", 0)),
     Table("`[[planes]]`", "planes[]", {**MINIMAL, "planes": OPTIONAL_SAMPLES["planes"]}, ("planes", 0)),
+    Table("`[[capsules]]`", "capsules[]", {**MINIMAL, "capsules": OPTIONAL_SAMPLES["capsules"]}, ("capsules", 0)),
 )
 
 

@@ -1,4 +1,5 @@
-//! Static obstacles beyond spheres: boxes (`[[boxes]]`) and planes (`[[planes]]`, a wall: the
+//! Static obstacles beyond spheres: boxes (`[[boxes]]`), capsules (`[[capsules]]`: the points
+//! within `radius` of a segment, e.g. a pipe or a rod) and planes (`[[planes]]`, a wall: the
 //! half-space behind the plane is solid). Exact signed distances (the clearance metric) and closed
 //! form ray casts (the depth camera). They are sensed only through the camera: the range-limited
 //! obstacle sensor reports spheres.
@@ -32,6 +33,27 @@ pub struct PlaneSpec {
     pub point: [f64; 3],
     /// Direction into free space (any length but zero).
     pub normal: [f64; 3],
+}
+
+/// `[[capsules]]`: every point within `radius` of the segment from `a` to `b`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CapsuleSpec {
+    /// One end of the axis \[m\].
+    pub a: [f64; 3],
+    /// The other end of the axis \[m\] (may equal `a`: a sphere).
+    pub b: [f64; 3],
+    /// Radius \[m\].
+    pub radius: f64,
+}
+
+impl CapsuleSpec {
+    /// Checks every value; the error names `capsules[i].key`.
+    pub fn validate(&self, key: &str) -> Result<()> {
+        check_vec(&format!("{key}.a"), &self.a)?;
+        check_vec(&format!("{key}.b"), &self.b)?;
+        check_pos(&format!("{key}.radius"), self.radius)
+    }
 }
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
@@ -77,6 +99,26 @@ pub enum Shape {
     Box { center: Vector3<f64>, rot: Matrix3<f64>, half: Vector3<f64> },
     /// A point and the unit normal into free space.
     Plane { point: Vector3<f64>, normal: Vector3<f64> },
+    /// Axis end points and radius.
+    Capsule { a: Vector3<f64>, b: Vector3<f64>, radius: f64 },
+}
+
+impl From<&CapsuleSpec> for Shape {
+    fn from(c: &CapsuleSpec) -> Self {
+        Shape::Capsule { a: v3(c.a), b: v3(c.b), radius: c.radius }
+    }
+}
+
+/// Nearest t >= 0 at which `origin + t dir` (|dir| = 1, origin outside) meets the sphere.
+fn ray_sphere(origin: &Vector3<f64>, dir: &Vector3<f64>, center: &Vector3<f64>, r: f64) -> Option<f64> {
+    let oc = origin - center;
+    let b = oc.dot(dir);
+    let h = b * b - (oc.norm_squared() - r * r);
+    if h < 0.0 {
+        return None;
+    }
+    let t = -b - h.sqrt();
+    (t >= 0.0).then_some(t)
 }
 
 impl From<&BoxSpec> for Shape {
@@ -102,6 +144,12 @@ impl Shape {
                 outside + q.max().min(0.0)
             }
             Shape::Plane { point, normal } => normal.dot(&(x - point)),
+            Shape::Capsule { a, b, radius } => {
+                let ab = b - a;
+                let l2 = ab.norm_squared();
+                let t = if l2 > 0.0 { ((x - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+                (x - (a + ab * t)).norm() - radius
+            }
         }
     }
 
@@ -139,13 +187,38 @@ impl Shape {
                 let dn = normal.dot(dir);
                 (dn < 0.0).then(|| h / -dn)
             }
+            Shape::Capsule { a, b, radius } => {
+                if self.signed_distance(origin) <= 0.0 {
+                    return Some(0.0);
+                }
+                // The capsule is the union of the finite cylinder and the two end spheres, and
+                // the origin is outside all three: the first hit is the least of their first hits.
+                let mut best = ray_sphere(origin, dir, a, *radius).into_iter().chain(ray_sphere(origin, dir, b, *radius)).fold(f64::INFINITY, f64::min);
+                let ab = b - a;
+                let l2 = ab.norm_squared();
+                if l2 > 0.0 {
+                    let (oa, bard) = (origin - a, ab.dot(dir));
+                    let qa = l2 - bard * bard;
+                    let qb = l2 * dir.dot(&oa) - ab.dot(&oa) * bard;
+                    let qc = l2 * oa.norm_squared() - ab.dot(&oa).powi(2) - radius * radius * l2;
+                    let h = qb * qb - qa * qc;
+                    if qa > 1e-300 && h >= 0.0 {
+                        let t = (-qb - h.sqrt()) / qa;
+                        let y = ab.dot(&oa) + t * bard;
+                        if t >= 0.0 && y > 0.0 && y < l2 {
+                            best = best.min(t);
+                        }
+                    }
+                }
+                best.is_finite().then_some(best)
+            }
         }
     }
 }
 
-/// The shapes of a scenario's `[[boxes]]` and `[[planes]]`.
-pub fn shapes_of(boxes: &[BoxSpec], planes: &[PlaneSpec]) -> Vec<Shape> {
-    boxes.iter().map(Shape::from).chain(planes.iter().map(Shape::from)).collect()
+/// The shapes of a scenario's `[[boxes]]`, `[[planes]]` and `[[capsules]]`.
+pub fn shapes_of(boxes: &[BoxSpec], planes: &[PlaneSpec], capsules: &[CapsuleSpec]) -> Vec<Shape> {
+    boxes.iter().map(Shape::from).chain(planes.iter().map(Shape::from)).chain(capsules.iter().map(Shape::from)).collect()
 }
 
 /// Least clearance \[m\] between the body (the backbone at `sigmas`, refined between the best

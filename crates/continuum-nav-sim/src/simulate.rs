@@ -89,7 +89,7 @@ pub fn run(sc: &Scenario, options: RunOptions) -> Result<SimResult> {
     let camera = sc.sensor.camera.as_ref().map(|c| DepthCamera::new(&robot, c)).transpose()?;
     // The camera's own noise stream: the tip readings stay those of the same seed without it.
     let mut camera_rng = ChaCha8Rng::seed_from_u64(sc.seed ^ CAMERA_STREAM);
-    let shapes = shapes_of(&sc.boxes, &sc.planes);
+    let shapes = shapes_of(&sc.boxes, &sc.planes, &sc.capsules);
     let clearance_sigmas = robot.backbone_sigmas(20);
     let mut tracker = SphereTracker::new(sc.tracker.clone())?;
     let mut faults = Faults::new(&sc.faults, n3, sc.dt, sc.seed);

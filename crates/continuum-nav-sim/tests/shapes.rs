@@ -1,10 +1,10 @@
-//! Boxes and planes: signed distances against closed forms and brute-force surface sampling, ray
+//! Boxes, capsules and planes: signed distances against closed forms and brute-force surface sampling, ray
 //! casts against the signed distance (a march along the ray), the body clearance metric in a
 //! closed-loop run, what the camera sees of them, and validation errors that name the key.
 
 use continuum_nav_core::Robot;
 use continuum_nav_sim::camera::{CameraSpec, DepthCamera};
-use continuum_nav_sim::shapes::{shapes_clearance, BoxSpec, PlaneSpec, Shape};
+use continuum_nav_sim::shapes::{shapes_clearance, BoxSpec, CapsuleSpec, PlaneSpec, Shape};
 use continuum_nav_sim::{run, RunOptions, Scenario};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
@@ -35,6 +35,29 @@ fn box_surface_distance(x: &Vector3<f64>, center: Vector3<f64>, yaw: f64, h: [f6
     best
 }
 
+fn a_capsule() -> Shape {
+    Shape::from(&CapsuleSpec { a: [0.08, -0.05, 0.1], b: [0.12, 0.01, 0.2], radius: 0.015 })
+}
+
+#[test]
+fn capsule_signed_distance_is_the_distance_to_densely_sampled_axis_points_minus_the_radius() {
+    let c = a_capsule();
+    let (a, b) = (Vector3::new(0.08, -0.05, 0.1), Vector3::new(0.12, 0.01, 0.2));
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..300 {
+        let x = Vector3::new(rng.random_range(0.0..0.2), rng.random_range(-0.1..0.06), rng.random_range(0.05..0.25));
+        // 20001 points of the axis: the least distance to them is within half a spacing of exact
+        let brute = (0..=20_000).map(|k| (x - (a + (b - a) * (k as f64 / 20_000.0))).norm()).fold(f64::INFINITY, f64::min) - 0.015;
+        let sd = c.signed_distance(&x);
+        assert!(sd <= brute + 1e-15 && brute - sd < 1e-5, "{sd} vs {brute}");
+    }
+    // a degenerate capsule is a sphere
+    let s = Shape::from(&CapsuleSpec { a: [0.0, 0.0, 0.1], b: [0.0, 0.0, 0.1], radius: 0.01 });
+    assert!((s.signed_distance(&Vector3::new(0.03, 0.0, 0.14)) - 0.04).abs() < 1e-15);
+    let hit = s.ray(&Vector3::new(0.0, 0.0, 0.0), &Vector3::new(0.0, 0.0, 1.0)).unwrap();
+    assert!((hit - 0.09).abs() < 1e-15);
+}
+
 #[test]
 fn box_signed_distance_is_the_surface_distance_with_the_inside_negative() {
     let b = a_box();
@@ -63,7 +86,7 @@ fn plane_signed_distance_and_rays_match_closed_forms() {
 
 #[test]
 fn rays_hit_where_the_signed_distance_first_changes_sign() {
-    let shapes = [a_box(), Shape::from(&PlaneSpec { point: [0.0, 0.2, 0.0], normal: [0.0, -1.0, 0.3] })];
+    let shapes = [a_box(), Shape::from(&PlaneSpec { point: [0.0, 0.2, 0.0], normal: [0.0, -1.0, 0.3] }), a_capsule()];
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let o = Vector3::new(0.3, -0.15, 0.2);
     let (mut hits, mut misses) = (0, 0);
@@ -137,6 +160,11 @@ fn a_box_in_the_scenario_enters_the_clearance_metric() {
     let r = run(&sc, opts).unwrap();
     assert!(r.metrics.collided && r.metrics.min_clearance < -0.01, "{}", r.metrics.min_clearance);
     assert!(!plain.metrics.collided);
+    // a capsule across the body's path too
+    let sc = Scenario::from_toml(&format!("{BASE}[[capsules]]\na = [-0.05, 0.0, 0.15]\nb = [0.05, 0.0, 0.15]\nradius = 0.01\n")).unwrap();
+    assert_eq!(Scenario::from_toml(&sc.to_toml().unwrap()).unwrap(), sc);
+    let r = run(&sc, opts).unwrap();
+    assert!(r.metrics.collided && r.metrics.min_clearance < -0.01, "{}", r.metrics.min_clearance);
 }
 
 #[test]
@@ -148,6 +176,9 @@ fn bad_shape_values_name_their_key() {
         ("[[boxes]]\ncenter = [0.0, 0.0, 0.1]\n", "half_extents"),
         ("[[planes]]\npoint = [0.0, 0.0, 0.1]\nnormal = [0.0, 0.0, 0.0]\n", "planes[0].normal"),
         ("[[planes]]\npoint = [0.0, 0.0, 0.1]\nnormal = [0.0, 0.0, 1.0]\nradius = 1.0\n", "radius"),
+        ("[[capsules]]\na = [0.0, 0.0, 0.1]\nb = [0.0, 0.1, 0.1]\nradius = 0.0\n", "capsules[0].radius"),
+        ("[[capsules]]\na = [0.0, 0.0, 0.1]\nb = [0.0, inf, 0.1]\nradius = 0.01\n", "capsules[0].b[1]"),
+        ("capsules = [1, 2]\n", "capsules"),
     ];
     for (text, key) in cases {
         let e = Scenario::from_toml(&format!("{BASE}{text}")).unwrap_err().to_string();

@@ -19,7 +19,7 @@ pub use obstacles::{Motion, ObstacleSpec, PathMode, SinusoidSpec};
 use crate::faults::FaultSpec;
 use crate::plant::PlantSpec;
 use crate::sensor::SensorSpec;
-use crate::shapes::{BoxSpec, PlaneSpec};
+use crate::shapes::{BoxSpec, CapsuleSpec, PlaneSpec};
 use checks::{check_nonneg, check_period, check_pos, check_vec, scenario_err, within};
 
 fn default_dt() -> f64 {
@@ -207,6 +207,9 @@ pub struct Scenario {
     /// Static planes, walls (seen only by `[sensor.camera]`).
     #[serde(default, skip_serializing_if = "Vec::is_empty", deserialize_with = "tables::tables")]
     pub planes: Vec<PlaneSpec>,
+    /// Static capsules, e.g. pipes or rods (seen only by `[sensor.camera]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty", deserialize_with = "tables::tables")]
+    pub capsules: Vec<CapsuleSpec>,
 }
 
 /// Joins a deserializer's key path and message: `goals\[1\].circle.radius: invalid type ...`.
@@ -381,6 +384,9 @@ impl Scenario {
         }
         for (i, b) in self.boxes.iter().enumerate() {
             b.validate(&format!("boxes[{i}]"))?;
+        }
+        for (i, c) in self.capsules.iter().enumerate() {
+            c.validate(&format!("capsules[{i}]"))?;
         }
         for (i, p) in self.planes.iter().enumerate() {
             p.validate(&format!("planes[{i}]"))?;
