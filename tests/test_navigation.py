@@ -199,10 +199,10 @@ def test_point_cloud_barrier_keeps_clear_of_the_unseen_surface():
 
 
 @pytest.mark.parametrize("name", cn.scenarios.names())
-def test_every_builtin_scenario_is_safe_with_both_methods(name):
+def test_every_builtin_scenario_is_safe_with_every_method(name):
     sc = cn.scenarios.get(name)
     assert sc.name == name and sc.description
-    for method in ("electric", "magnetic"):
+    for method in ("guarded", "electric", "magnetic"):
         m = cn.simulate(sc, method=method).metrics
         assert not m["collided"], (name, method)
         if m["position_goals"] and not (name == "local-minimum" and method == "electric"):
