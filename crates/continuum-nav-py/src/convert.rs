@@ -2,8 +2,8 @@
 //! states, body coordinates, 3-vectors, and plain data through serde (pythonize).
 
 use continuum_nav_core as core;
-use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use nalgebra::Vector3;
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyOverflowError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyComplex, PyFloat, PyInt};
@@ -334,4 +334,3 @@ pub fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vector3<f64>> {
     }
     Ok(Vector3::new(a.data[0], a.data[1], a.data[2]))
 }
-

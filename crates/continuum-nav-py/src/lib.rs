@@ -9,6 +9,7 @@ mod navigation;
 mod obstacles;
 mod robot;
 mod scenario;
+mod session;
 mod sim;
 mod tracking;
 
@@ -25,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<scenario::PyGoalSequence>()?;
     m.add_class::<sim::PySimResult>()?;
+    m.add_class::<session::PySession>()?;
     m.add_class::<tracking::PySphereTracker>()?;
     m.add_function(wrap_pyfunction!(navigation::magnetic_force, m)?)?;
     m.add_function(wrap_pyfunction!(navigation::electric_velocity, m)?)?;

@@ -194,4 +194,3 @@ impl PyGoalSequence {
         self.inner.reached.clone()
     }
 }
-

@@ -16,7 +16,20 @@ use crate::scenario::PyScenario;
 
 /// Names of the per-tick arrays of a [`PySimResult`], in order.
 pub const ARRAY_FIELDS: [&str; 15] = [
-    "t", "q_true", "q_est", "commands", "measurements", "tips_true", "tips_est", "goals", "spheres", "clearance", "tip_error", "ready", "active_segments", "mode",
+    "t",
+    "q_true",
+    "q_est",
+    "commands",
+    "measurements",
+    "tips_true",
+    "tips_est",
+    "goals",
+    "spheres",
+    "clearance",
+    "tip_error",
+    "ready",
+    "active_segments",
+    "mode",
     "healthy",
 ];
 
@@ -30,7 +43,8 @@ pub struct PySimResult {
     n_ticks: usize,
 }
 
-fn build<'py>(py: Python<'py>, r: SimResult) -> PyResult<PySimResult> {
+/// The Python result of a finished run.
+pub fn build_result(py: Python<'_>, r: SimResult) -> PyResult<PySimResult> {
     let a = r.arrays;
     let t = a.len();
     let (n, k) = (a.n_segments, a.n_spheres);
@@ -197,7 +211,7 @@ pub fn simulate(py: Python<'_>, scenario: &PyScenario, method: Option<&str>, see
     let method = method.map(Method::parse).transpose().map_err(err)?;
     let sc = scenario.inner.clone();
     let r = py.detach(move || run(&sc, RunOptions { method, seed, record })).map_err(err)?;
-    build(py, r)
+    build_result(py, r)
 }
 
 /// Largest time magnitude \[s\] the world functions take (a periodic motion's phase stays
@@ -249,7 +263,14 @@ pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound
 #[pyfunction]
 #[pyo3(signature = (robot, q, spheres, points_per_segment=Int::new(20), refine=true))]
 #[pyo3(text_signature = "(robot, q, spheres, points_per_segment=20, refine=True)")]
-pub fn clearance<'py>(py: Python<'py>, robot: &PyRobot, q: &Bound<'py, PyAny>, spheres: &Bound<'py, PyAny>, points_per_segment: Int, refine: bool) -> PyResult<Bound<'py, PyAny>> {
+pub fn clearance<'py>(
+    py: Python<'py>,
+    robot: &PyRobot,
+    q: &Bound<'py, PyAny>,
+    spheres: &Bound<'py, PyAny>,
+    points_per_segment: Int,
+    refine: bool,
+) -> PyResult<Bound<'py, PyAny>> {
     let r = &robot.inner;
     let points_per_segment = crate::robot::check_points_per_segment(points_per_segment)?;
     let (qs, pre) = states(r, q, "q")?;

@@ -15,12 +15,12 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use continuum_nav_core::error::num;
-use continuum_nav_core::kinematics::Frames;
 use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::{Result, Robot};
 
-use crate::shapes::Shape;
+use crate::body::Backbone;
 use crate::scenario::checks::{check_nonneg, check_pos, check_prob, check_vec, scenario_err};
+use crate::shapes::Shape;
 
 /// Most pixels of a camera (bounds the per-tick work and allocation).
 pub const MAX_PIXELS: usize = 1 << 22;
@@ -251,15 +251,15 @@ impl DepthCamera {
     /// Range along each pixel's ray to the nearest surface it sees (spheres, shapes and the
     /// robot's body), NaN where it sees nothing, the body, or a surface outside the range limits; no noise
     /// and no dropout. Row-major, `width * height` values \[m\].
-    pub fn ranges(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], shapes: &[Shape]) -> Vec<f64> {
+    pub fn ranges<B: Backbone + ?Sized>(&self, robot: &Robot, body: &B, spheres: &[Sphere], shapes: &[Shape]) -> Vec<f64> {
         let mut out = vec![f64::NAN; self.dirs.len()];
-        self.cast(robot, frames, spheres, shapes, |k, t| out[k] = t);
+        self.cast(robot, body, spheres, shapes, |k, t| out[k] = t);
         out
     }
 
     /// Calls `hit(pixel, range)` for every pixel whose nearest surface is an obstacle within the
     /// range limits and not behind the robot's body.
-    fn cast(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], shapes: &[Shape], mut hit: impl FnMut(usize, f64)) {
+    fn cast<B: Backbone + ?Sized>(&self, robot: &Robot, body: &B, spheres: &[Sphere], shapes: &[Shape], mut hit: impl FnMut(usize, f64)) {
         let o = self.origin;
         let pre: Vec<(Vector3<f64>, f64)> = spheres
             .iter()
@@ -268,7 +268,7 @@ impl DepthCamera {
                 (oc, oc.norm_squared() - s.radius * s.radius)
             })
             .collect();
-        let joints: Vec<(Vector3<f64>, f64)> = self.sigmas.iter().map(|&s| (robot.position_at(frames, s), robot.radius_at(s))).collect();
+        let joints: Vec<(Vector3<f64>, f64)> = self.sigmas.iter().map(|&s| (body.point(robot, s), robot.radius_at(s))).collect();
         let capsules: Vec<Capsule> = joints
             .windows(2)
             .map(|w| {
@@ -300,27 +300,36 @@ impl DepthCamera {
             }
             // The body in front of the sphere hides it.
             let near_body = enter_sphere(d, &body_oc, body_c).is_some_and(|tb| tb <= t);
-            let masked = near_body && capsules.iter().any(|cap| {
-                let oc = o - cap.center;
-                match enter_sphere(d, &oc, oc.norm_squared() - cap.bound * cap.bound) {
-                    Some(tb) if tb <= t => ray_capsule(&o, d, cap).is_some_and(|tc| tc <= t),
-                    _ => false,
-                }
-            });
+            let masked = near_body
+                && capsules.iter().any(|cap| {
+                    let oc = o - cap.center;
+                    match enter_sphere(d, &oc, oc.norm_squared() - cap.bound * cap.bound) {
+                        Some(tb) if tb <= t => ray_capsule(&o, d, cap).is_some_and(|tc| tc <= t),
+                        _ => false,
+                    }
+                });
             if !masked {
                 hit(k, t);
             }
         }
     }
 
-    /// What the camera sees of `spheres` and `shapes` from the true body (`frames` of the true state): one
+    /// What the camera sees of `spheres` and `shapes` from the true `body`: one
     /// point per pixel that sees a sphere, moved along its ray by the range noise, less the
     /// dropped pixels; down-sampled on `voxel` \[m\] when positive. Points only, no spheres.
-    pub fn sense(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], shapes: &[Shape], voxel: f64, rng: &mut ChaCha8Rng) -> Result<Obstacles> {
+    pub fn sense<B: Backbone + ?Sized>(
+        &self,
+        robot: &Robot,
+        body: &B,
+        spheres: &[Sphere],
+        shapes: &[Shape],
+        voxel: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Obstacles> {
         let (sigma, drop) = (self.spec.noise, self.spec.dropout);
         let mut points = Vec::new();
         let o = self.origin;
-        self.cast(robot, frames, spheres, shapes, |k, t| {
+        self.cast(robot, body, spheres, shapes, |k, t| {
             // Variates are drawn only for pixels that see something, in pixel order: the same
             // scene and seed give the same cloud.
             if drop > 0.0 && rng.random::<f64>() < drop {

@@ -3,8 +3,9 @@
 //! The simulation layer of continuum-nav, above the numerics of `continuum-nav-core`: scenario
 //! files composed from the algorithms' own configs and validated once ([`scenario`]), simulated
 //! sensors ([`sensor`]), the world of moving spheres and goal sequences ([`world`]), the metrics
-//! ([`metrics`]), the recorded arrays ([`recorder`]) and the closed loop of Fig. 11.6
-//! ([`simulate()`]).
+//! ([`metrics`]), the recorded arrays ([`recorder`]) and the closed loop of Fig. 11.6 as a
+//! steppable [`Session`] (controller half [`Controller`], world half [`SimWorld`], the
+//! [`Plant`] as the seam), run to the end by [`simulate()`].
 //!
 //! Data flows one way: scenario file -> [`Scenario`] -> [`run`] -> [`SimResult`] -> outputs.
 //!
@@ -18,22 +19,30 @@
 //! # Ok::<(), continuum_nav_core::Error>(())
 //! ```
 
+pub mod body;
 pub mod camera;
+pub mod controller;
 pub mod faults;
 pub mod metrics;
 pub mod plant;
 pub mod recorder;
 pub mod scenario;
 pub mod sensor;
+pub mod session;
 pub mod shapes;
 pub mod simulate;
 pub mod world;
+pub mod world_loop;
 
+pub use body::{Backbone, SampledBody, TrueBody};
 pub use camera::{CameraSpec, DepthCamera};
+pub use controller::{ControlTick, Controller};
 pub use faults::{FaultSpec, Faults};
 pub use metrics::{body_clearance, Metrics};
-pub use plant::{PlantModel, PlantSpec};
+pub use plant::{ConstantCurvaturePlant, Plant, PlantModel, PlantSpec};
 pub use recorder::Recorder;
 pub use scenario::Scenario;
-pub use simulate::{build_estimator, run, simulate, RunOptions, SimResult};
+pub use session::{RunOptions, Session, SimResult};
+pub use simulate::{build_estimator, run, simulate};
 pub use world::GoalSequence;
+pub use world_loop::{Observation, SimWorld};

@@ -2,8 +2,11 @@
 
 use serde::{Deserialize, Serialize};
 
+use std::collections::BTreeMap;
+
+use crate::body::TrueBody;
 use crate::scenario::checks::{check_nonneg, check_pos, scenario_err};
-use continuum_nav_core::Result;
+use continuum_nav_core::{Result, Robot};
 
 /// Which plant the closed loop drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -84,6 +87,63 @@ impl PlantSpec {
         }
         check_nonneg("plant.tension_gain", self.tension_gain)?;
         check_pos("plant.max_tension", self.max_tension)?;
+        Ok(())
+    }
+}
+
+/// The seam between the closed loop and the robot it drives (ros2_control's read()/write()):
+/// the loop reads the true body once per tick and writes the tendon rates. The
+/// constant-curvature plant is [`ConstantCurvaturePlant`]; a physical plant (the PyElastica
+/// rod) implements this in Python through the binding.
+pub trait Plant: Send + Sync {
+    /// The plant's name in the metrics ("constant-curvature", "cosserat", ...).
+    fn name(&self) -> &str;
+    /// Tendon deviations of the true robot (3N) \[m\], as measured on it.
+    fn q(&self) -> &[f64];
+    /// The true body now (the tip trackers, the obstacle sensor, the camera and the clearance
+    /// metric look at it).
+    fn body(&mut self, robot: &Robot) -> Result<TrueBody>;
+    /// Moves the robot under the tendon rates `u` (3N) \[m/s\] for `dt` \[s\].
+    fn advance(&mut self, robot: &Robot, u: &[f64], dt: f64) -> Result<()>;
+    /// The plant's own figures, added to the run's metrics by name.
+    fn metrics(&mut self) -> Result<BTreeMap<String, f64>> {
+        Ok(BTreeMap::new())
+    }
+}
+
+/// The estimator's own model (eq. 11.8): `q += dt*u`, clamped to the tendon limits; the body is
+/// the exact constant-curvature arcs of q.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConstantCurvaturePlant {
+    q: Vec<f64>,
+}
+
+impl ConstantCurvaturePlant {
+    /// Starts at the tendon state `q0` (3N) \[m\] of `robot`.
+    pub fn new(robot: &Robot, q0: &[f64]) -> Result<Self> {
+        robot.check_q("initial.q", q0)?;
+        Ok(ConstantCurvaturePlant { q: q0.to_vec() })
+    }
+}
+
+impl Plant for ConstantCurvaturePlant {
+    fn name(&self) -> &str {
+        PlantModel::ConstantCurvature.name()
+    }
+
+    fn q(&self) -> &[f64] {
+        &self.q
+    }
+
+    fn body(&mut self, robot: &Robot) -> Result<TrueBody> {
+        Ok(TrueBody::Arcs(robot.frames(&self.q, false)))
+    }
+
+    fn advance(&mut self, robot: &Robot, u: &[f64], dt: f64) -> Result<()> {
+        for (q, u) in self.q.iter_mut().zip(u) {
+            *q += dt * u;
+        }
+        robot.clamp_to_limits(&mut self.q);
         Ok(())
     }
 }

@@ -67,29 +67,45 @@ impl Recorder {
         self.clearance.is_empty()
     }
 
-    #[allow(clippy::too_many_arguments)]
-    pub fn record(&mut self, s: &TickSample<'_>, q_est: &[f64], u: &[f64], y: &[f64], goal: &Vector3<f64>, spheres: &[Sphere], active: usize) {
+    /// Records one tick: the sample, the command `u` (3N) \[m/s\], the readings `y` (3N) \[m\],
+    /// the goal and the true spheres. Without an estimate (the controller ran elsewhere) the
+    /// estimated arrays are NaN, `ready` false and `mode` navigate.
+    pub fn record(&mut self, s: &TickSample<'_>, u: &[f64], y: &[f64], goal: &Vector3<f64>, spheres: &[Sphere]) {
         self.clearance.push(s.clearance);
         if !self.full {
             return;
         }
         self.t.push(s.t);
         self.q_true.extend_from_slice(s.q);
-        self.q_est.extend_from_slice(q_est);
         self.commands.extend_from_slice(u);
         self.measurements.extend_from_slice(y);
-        for (p, e) in s.tips.iter().zip(s.est_tips) {
+        for p in s.tips {
             self.tips_true.extend_from_slice(p.as_slice());
-            self.tips_est.extend_from_slice(e.as_slice());
+        }
+        match &s.estimate {
+            Some(e) => {
+                self.q_est.extend_from_slice(e.q);
+                for p in e.tips {
+                    self.tips_est.extend_from_slice(p.as_slice());
+                }
+                self.ready.push(e.ready);
+                self.active_segments.push(e.active_segments as u32);
+                self.mode.push(e.mode as u8);
+                self.healthy.push(e.healthy);
+            }
+            None => {
+                self.q_est.extend(std::iter::repeat_n(f64::NAN, s.q.len()));
+                self.tips_est.extend(std::iter::repeat_n(f64::NAN, 3 * s.tips.len()));
+                self.ready.push(false);
+                self.active_segments.push(0);
+                self.mode.push(0);
+                self.healthy.push(true);
+            }
         }
         self.goals.extend_from_slice(goal.as_slice());
         for sp in spheres {
             self.spheres.extend_from_slice(&[sp.center.x, sp.center.y, sp.center.z, sp.radius]);
         }
         self.tip_error.push(s.tip_error);
-        self.ready.push(s.ready);
-        self.active_segments.push(active as u32);
-        self.mode.push(s.mode as u8);
-        self.healthy.push(s.healthy);
     }
 }

@@ -10,9 +10,9 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
-use continuum_nav_core::kinematics::Frames;
 use continuum_nav_core::{Result, Robot};
 
+use crate::body::Backbone;
 use crate::camera::CameraSpec;
 use crate::scenario::checks::{check_nonneg, check_prob, scenario_err};
 
@@ -180,10 +180,9 @@ impl ObstacleSensor {
         &self.sigmas
     }
 
-    /// What the sensor reports of the true `spheres`, seen from the true body (`frames` of the
-    /// true state), at each of [`ObstacleSensor::sigmas`].
-    pub fn sense(&self, robot: &Robot, frames: &Frames, spheres: &[Sphere], rng: &mut ChaCha8Rng) -> Obstacles {
-        let body: Vec<(Vector3<f64>, f64)> = self.sigmas.iter().map(|&s| (robot.position_at(frames, s), robot.radius_at(s))).collect();
+    /// What the sensor reports of the true `spheres`, seen from the true body, at each of [`ObstacleSensor::sigmas`].
+    pub fn sense<B: Backbone + ?Sized>(&self, robot: &Robot, true_body: &B, spheres: &[Sphere], rng: &mut ChaCha8Rng) -> Obstacles {
+        let body: Vec<(Vector3<f64>, f64)> = self.sigmas.iter().map(|&s| (true_body.point(robot, s), robot.radius_at(s))).collect();
         let mut seen = Obstacles::default();
         let mut points = Vec::new();
         let clearance = |x: &Vector3<f64>| body.iter().map(|(p, r)| (p - x).norm() - r).fold(f64::INFINITY, f64::min);

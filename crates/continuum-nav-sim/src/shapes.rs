@@ -7,9 +7,9 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use continuum_nav_core::kinematics::Frames;
 use continuum_nav_core::{Result, Robot};
 
+use crate::body::{golden_min, Backbone};
 use crate::scenario::checks::{check_pos, check_vec, scenario_err};
 
 /// `[[boxes]]`: a box, rotated by `yaw` about the world z axis.
@@ -224,26 +224,6 @@ pub fn shapes_of(boxes: &[BoxSpec], planes: &[PlaneSpec], capsules: &[CapsuleSpe
 /// Least clearance \[m\] between the body (the backbone at `sigmas`, refined between the best
 /// sample's neighbours by golden-section search, grown by the body radius) and `shapes`;
 /// infinity without shapes. Per shape the distance is exact at every point it is evaluated at.
-pub fn shapes_clearance(robot: &Robot, frames: &Frames, shapes: &[Shape], sigmas: &[f64]) -> f64 {
-    let mut best = f64::INFINITY;
-    for shape in shapes {
-        let f = |s: f64| shape.signed_distance(&robot.position_at(frames, s)) - robot.radius_at(s);
-        let vals: Vec<f64> = sigmas.iter().map(|&s| f(s)).collect();
-        let Some((k, &v)) = vals.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) else { continue };
-        let (mut a, mut b) = (sigmas[k.saturating_sub(1)], sigmas[(k + 1).min(sigmas.len() - 1)]);
-        let g = 0.5 * (5f64.sqrt() - 1.0);
-        let mut m = v;
-        for _ in 0..40 {
-            let (c, d) = (b - g * (b - a), a + g * (b - a));
-            let (fc, fd) = (f(c), f(d));
-            m = m.min(fc).min(fd);
-            if fc < fd {
-                b = d;
-            } else {
-                a = c;
-            }
-        }
-        best = best.min(m);
-    }
-    best
+pub fn shapes_clearance<B: Backbone + ?Sized>(robot: &Robot, body: &B, shapes: &[Shape], sigmas: &[f64]) -> f64 {
+    shapes.iter().map(|shape| golden_min(sigmas, |s| shape.signed_distance(&body.point(robot, s)) - robot.radius_at(s))).fold(f64::INFINITY, f64::min)
 }
