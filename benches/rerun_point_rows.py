@@ -4,7 +4,10 @@ cases.parquet (used to check which fault-free rows the point-cloud index changes
 Run: python benches/rerun_point_rows.py SUITE FAMILY N METHODS
      e.g. python benches/rerun_point_rows.py chapter point-cloud 200 guarded
 """
-import sys, math, pyarrow.parquet as pq
+import math
+import sys
+
+import pyarrow.parquet as pq
 sys.path.insert(0, "benches")
 import bench_tables
 from continuum_nav.bench import generate

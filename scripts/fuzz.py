@@ -34,8 +34,8 @@ from typing import Any, Callable
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import fuzz_cases as cases  # noqa: E402 - beside this script
-import fuzz_mutations as mutations  # noqa: E402
+import fuzz_cases as cases  # noqa: E402,F401 - beside this script
+import fuzz_mutations as mutations  # noqa: E402,F401
 from fuzz_cases import ENTRY_POINTS, FINE, NAMES, OUTCOMES, ROOT  # noqa: E402,F401
 
 

@@ -169,7 +169,7 @@ def test_client_with_its_own_plant_drives_the_navigator(ros_env: dict[str, str])
         sphere_markers,
         stamp_from_seconds,
     )
-    from sensor_msgs.msg import PointCloud2, PointField
+    from sensor_msgs.msg import PointField
 
     nav = _start_navigator(ros_env, "paper-fig11-10", "--ros-args", "-p", "publish_every:=1")
     client = _Client()

@@ -24,7 +24,6 @@ from .scene import (
     POINTS_PER_SEGMENT,
     backbones,
     goal_tolerance,
-    scene_limits,
     segment_colors,
     segment_slices,
     sphere_extent_points,

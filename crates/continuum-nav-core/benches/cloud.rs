@@ -5,8 +5,8 @@
 
 use continuum_nav_core::obstacles::{Obstacles, PointCloud};
 use continuum_nav_core::{Navigator, NavigatorConfig, Robot};
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion};
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::Vector3;
 use std::hint::black_box;
 
@@ -80,7 +80,9 @@ fn nearest(c: &mut Criterion) {
         // The alternative measured: kiddo's k-d tree (prunes by splitting planes only).
         let rows: Vec<[f64; 3]> = pts.iter().map(|p| [p.x, p.y, p.z]).collect();
         let kd: ImmutableKdTree<f64, 3> = ImmutableKdTree::new_from_slice(&rows);
-        g.bench_with_input(BenchmarkId::new("kiddo", m), &kd, |b, kd| b.iter(|| body.iter().map(|x| kd.nearest_one::<SquaredEuclidean>(black_box(&[x.x, x.y, x.z])).distance.sqrt()).sum::<f64>()));
+        g.bench_with_input(BenchmarkId::new("kiddo", m), &kd, |b, kd| {
+            b.iter(|| body.iter().map(|x| kd.nearest_one::<SquaredEuclidean>(black_box(&[x.x, x.y, x.z])).distance.sqrt()).sum::<f64>())
+        });
     }
     g.finish();
 }

@@ -5,8 +5,8 @@ use continuum_nav_core::estimation::{EkfSettings, MultistageEkf};
 use continuum_nav_core::obstacles::{Obstacles, Sphere};
 use continuum_nav_core::{Method, Navigator, NavigatorConfig, Robot};
 use criterion::{criterion_group, criterion_main, Criterion};
-use std::hint::black_box;
 use nalgebra::Vector3;
+use std::hint::black_box;
 
 const Q: [f64; 9] = [0.004, -0.002, -0.001, -0.003, 0.001, 0.002, 0.001, 0.002, -0.003];
 

@@ -8,11 +8,7 @@ use thiserror::Error;
 pub enum Error {
     /// An argument had the wrong shape, range or value.
     #[error("{name}: expected {expected}, got {got}")]
-    InvalidArgument {
-        name: String,
-        expected: String,
-        got: String,
-    },
+    InvalidArgument { name: String, expected: String, got: String },
     /// A scenario file or dictionary could not be parsed or failed validation.
     #[error("scenario: {0}")]
     Scenario(String),
@@ -26,11 +22,7 @@ pub type Result<T> = std::result::Result<T, Error>;
 
 /// Shorthand for an [`Error::InvalidArgument`].
 pub(crate) fn invalid(name: &str, expected: impl Into<String>, got: impl std::fmt::Display) -> Error {
-    Error::InvalidArgument {
-        name: name.to_string(),
-        expected: expected.into(),
-        got: got.to_string(),
-    }
+    Error::InvalidArgument { name: name.to_string(), expected: expected.into(), got: got.to_string() }
 }
 
 /// A number for a message: plain in the usual range, in exponent form when huge or tiny (a

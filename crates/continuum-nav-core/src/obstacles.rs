@@ -47,10 +47,10 @@ pub struct Contact {
 impl Obstacles {
     /// From (K, 4) rows `x, y, z, r` and (M, 3) rows of points, row-major.
     pub fn from_rows(spheres: &[f64], points: &[f64]) -> Result<Self> {
-        if spheres.len() % 4 != 0 {
+        if !spheres.len().is_multiple_of(4) {
             return Err(invalid("spheres", "rows of 4 values (x, y, z, r)", format!("{} values", spheres.len())));
         }
-        if points.len() % 3 != 0 {
+        if !points.len().is_multiple_of(3) {
             return Err(invalid("points", "rows of 3 values (x, y, z)", format!("{} values", points.len())));
         }
         check_coordinates("spheres", spheres)?;

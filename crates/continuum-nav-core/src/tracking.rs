@@ -53,15 +53,7 @@ pub struct TrackerConfig {
 
 impl Default for TrackerConfig {
     fn default() -> Self {
-        TrackerConfig {
-            memory: 0.5,
-            margin_rate: 0.02,
-            smoothing: 0.7,
-            position_smoothing: 0.0,
-            noise_sigmas: 3.0,
-            noise_floor: 5e-4,
-            noise_window: 50,
-        }
+        TrackerConfig { memory: 0.5, margin_rate: 0.02, smoothing: 0.7, position_smoothing: 0.0, noise_sigmas: 3.0, noise_floor: 5e-4, noise_window: 50 }
     }
 }
 
@@ -278,19 +270,7 @@ impl SphereTracker {
             s.velocity = reported;
             let radius = s.radius;
             s.radius += k * noise;
-            next.push(Track {
-                center: s.center,
-                radius,
-                velocity,
-                age: 0.0,
-                key,
-                sensed,
-                step,
-                scatter,
-                samples,
-                noise,
-                reported_velocity: reported,
-            });
+            next.push(Track { center: s.center, radius, velocity, age: 0.0, key, sensed, step, scatter, samples, noise, reported_velocity: reported });
         }
         for (t, u) in self.tracks.iter().zip(&used) {
             let age = t.age + dt;
@@ -413,7 +393,8 @@ mod tests {
         assert!((s.spheres[0].velocity - v).norm() < 1e-9);
         // By key: two spheres of the same radius keep their identities.
         let mut tr = SphereTracker::default();
-        let mut two = Obstacles { spheres: vec![Sphere::new(Vector3::zeros(), 0.02), Sphere::new(Vector3::new(0.001, 0.0, 0.0), 0.02)], points: Default::default() };
+        let mut two =
+            Obstacles { spheres: vec![Sphere::new(Vector3::zeros(), 0.02), Sphere::new(Vector3::new(0.001, 0.0, 0.0), 0.02)], points: Default::default() };
         tr.update(&mut two, 0.01, Some(&[7, 8])).unwrap();
         let mut swapped = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.002, 0.0, 0.0), 0.02)], points: Default::default() };
         tr.update(&mut swapped, 0.01, Some(&[7])).unwrap();

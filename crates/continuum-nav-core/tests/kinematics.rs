@@ -95,7 +95,7 @@ proptest! {
     }
 
     #[test]
-    fn continuity_through_straight(dir in 0.0f64..6.283, sigma in 0.1f64..=3.0) {
+    fn continuity_through_straight(dir in 0.0f64..std::f64::consts::TAU, sigma in 0.1f64..=3.0) {
         // Poses and Jacobians approach the straight values linearly in the bend, from any
         // direction: no jump, no NaN at theta -> 0.
         let r = robot();

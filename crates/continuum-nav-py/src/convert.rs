@@ -2,8 +2,8 @@
 //! states, body coordinates, 3-vectors, and plain data through serde (pythonize).
 
 use continuum_nav_core as core;
-use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use nalgebra::Vector3;
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyOverflowError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyComplex, PyFloat, PyInt};
@@ -101,6 +101,7 @@ pub fn opt_real(v: Option<Real>, name: &str) -> PyResult<Option<f64>> {
 /// argument: a TypeError for a non-integer, a ValueError out of range (also for ints beyond
 /// 128 bits: no OverflowError).
 #[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::enum_variant_names)] // `Int::NotInt` reads as what it holds
 pub enum Int {
     Value(i128),
     /// Beyond the i128 range: too large (true) or too small (false).
@@ -334,4 +335,3 @@ pub fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vector3<f64>> {
     }
     Ok(Vector3::new(a.data[0], a.data[1], a.data[2]))
 }
-

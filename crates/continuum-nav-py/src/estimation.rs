@@ -37,7 +37,9 @@ pub struct PyEkf {
 impl PyEkf {
     #[new]
     #[pyo3(signature = (robot, dt=Real::new(0.01), process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state="arc", outlier_gate=None, error_smoothing=None, all_segments=false, clamp=true, x0=None, health=None))]
-    #[pyo3(text_signature = "(robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state='arc', outlier_gate=None, error_smoothing=None, all_segments=False, clamp=True, x0=None, health=None)")]
+    #[pyo3(
+        text_signature = "(robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state='arc', outlier_gate=None, error_smoothing=None, all_segments=False, clamp=True, x0=None, health=None)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: &PyRobot,
@@ -210,4 +212,3 @@ impl PyEkf {
         )
     }
 }
-

@@ -54,7 +54,14 @@ impl PyNavigator {
     /// `method`: "guarded" (the default, this project's navigator), or the chapter's "electric"
     /// or "magnetic", or "none" (attraction only).
     #[pyo3(signature = (robot, method=None, goal=None, dt=Real::new(0.01), **gains), text_signature = "(robot, method=None, goal=None, dt=0.01, **gains)")]
-    fn new(py: Python<'_>, robot: &PyRobot, method: Option<&str>, goal: Option<&Bound<'_, PyAny>>, dt: Real, gains: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        robot: &PyRobot,
+        method: Option<&str>,
+        goal: Option<&Bound<'_, PyAny>>,
+        dt: Real,
+        gains: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
         let dt = dt.get("dt")?;
         if let Some(m) = method {
             Method::parse(m).map_err(err)?;
@@ -169,26 +176,26 @@ impl PyNavigator {
 
 /// The command info as a dict (see `Navigator.command_info`).
 fn info_dict<'py>(py: Python<'py>, info: &core::CommandInfo) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        d.set_item("mode", info.mode.name())?;
-        d.set_item("v_goal", out(py, info.v_goal.iter().copied().collect(), &[3])?)?;
-        d.set_item("v_obs", out(py, info.v_obs.iter().copied().collect(), &[3])?)?;
-        d.set_item("filtered", info.filtered)?;
-        d.set_item("infeasible", info.infeasible)?;
-        d.set_item("barriers", info.barriers)?;
-        d.set_item("escaping", info.escaping)?;
-        match info.contact {
-            Some(c) => {
-                let cd = PyDict::new(py);
-                cd.set_item("sigma", c.sigma)?;
-                cd.set_item("body", out(py, c.body.iter().copied().collect(), &[3])?)?;
-                cd.set_item("surface", out(py, c.surface.iter().copied().collect(), &[3])?)?;
-                cd.set_item("clearance", c.clearance)?;
-                d.set_item("contact", cd)?;
-            }
-            None => d.set_item("contact", py.None())?,
+    let d = PyDict::new(py);
+    d.set_item("mode", info.mode.name())?;
+    d.set_item("v_goal", out(py, info.v_goal.iter().copied().collect(), &[3])?)?;
+    d.set_item("v_obs", out(py, info.v_obs.iter().copied().collect(), &[3])?)?;
+    d.set_item("filtered", info.filtered)?;
+    d.set_item("infeasible", info.infeasible)?;
+    d.set_item("barriers", info.barriers)?;
+    d.set_item("escaping", info.escaping)?;
+    match info.contact {
+        Some(c) => {
+            let cd = PyDict::new(py);
+            cd.set_item("sigma", c.sigma)?;
+            cd.set_item("body", out(py, c.body.iter().copied().collect(), &[3])?)?;
+            cd.set_item("surface", out(py, c.surface.iter().copied().collect(), &[3])?)?;
+            cd.set_item("clearance", c.clearance)?;
+            d.set_item("contact", cd)?;
         }
-        Ok(d)
+        None => d.set_item("contact", py.None())?,
+    }
+    Ok(d)
 }
 
 /// The magnetic force of eq. 11.18 with shadow current l_o = -l_a (eq. 11.20) and the
@@ -225,7 +232,14 @@ pub fn magnetic_force<'py>(
 #[pyfunction]
 #[pyo3(signature = (rho, away, eta=Real::new(1.0), rho0=Real::new(0.04), max_speed=Real::new(f64::INFINITY)))]
 #[pyo3(text_signature = "(rho, away, eta=1.0, rho0=0.04, max_speed=...)")]
-pub fn electric_velocity<'py>(py: Python<'py>, rho: Real, away: &Bound<'py, PyAny>, eta: Real, rho0: Real, max_speed: Real) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+pub fn electric_velocity<'py>(
+    py: Python<'py>,
+    rho: Real,
+    away: &Bound<'py, PyAny>,
+    eta: Real,
+    rho0: Real,
+    max_speed: Real,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let (rho, eta, rho0, max_speed) = (rho.get("rho")?, eta.get("eta")?, rho0.get("rho0")?, max_speed.get("max_speed")?);
     core::fields::check_electric(rho, eta, rho0, max_speed).map_err(err)?;
     let a = vec3(away, "away")?;
@@ -236,7 +250,6 @@ pub fn electric_velocity<'py>(py: Python<'py>, rho: Real, away: &Bound<'py, PyAn
     let v = core::fields::electric(rho, &a, eta, rho0, max_speed);
     out(py, v.iter().copied().collect(), &[3])
 }
-
 
 /// One control tick with its fallback (see `continuum_nav_core::navigation::supervisor`): the
 /// navigator's command while the estimator trusts its estimate, else safe mode on the

@@ -6,7 +6,7 @@ use numpy::PyArrayDyn;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
-use crate::convert::{opt_real, Real, arr, bad_shape, err, out};
+use crate::convert::{arr, bad_shape, err, opt_real, out, Real};
 
 /// Spherical obstacles: (K, 4) rows x, y, z, r \[m\], optionally with (K, 3) centre velocities
 /// \[m/s\] (used by the safety filter; zero when unknown).
@@ -154,4 +154,3 @@ pub fn obstacles(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::Obstacles> {
     }
     Ok(obs)
 }
-

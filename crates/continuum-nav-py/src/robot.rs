@@ -2,10 +2,10 @@
 
 use continuum_nav_core as core;
 use core::kinematics::Config;
+use numpy::PyArrayDyn;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use numpy::PyArrayDyn;
 
 /// Most backbone samples per segment (bounds the allocation).
 pub const MAX_POINTS_PER_SEGMENT: usize = 10_000;
@@ -15,7 +15,7 @@ pub fn check_points_per_segment(points_per_segment: Int) -> PyResult<usize> {
     points_per_segment.count("points_per_segment", 1, MAX_POINTS_PER_SEGMENT)
 }
 
-use crate::convert::{arr, bad_shape, err, out, sigmas, single_state, states, opt_real, Int, Real};
+use crate::convert::{arr, bad_shape, err, opt_real, out, sigmas, single_state, states, Int, Real};
 
 /// A multi-segment tendon-driven continuum robot (constant-curvature kinematics).
 #[pyclass(name = "Robot", module = "continuum_nav._core", frozen)]
@@ -139,7 +139,8 @@ impl PyRobot {
     /// (3N, 2) tendon deviation limits, rows (min, max) \[m\].
     #[getter]
     fn tendon_limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let v: Vec<f64> = self.inner.segments().iter().flat_map(|s| [s.tendon_min, s.tendon_max, s.tendon_min, s.tendon_max, s.tendon_min, s.tendon_max]).collect();
+        let v: Vec<f64> =
+            self.inner.segments().iter().flat_map(|s| [s.tendon_min, s.tendon_max, s.tendon_min, s.tendon_max, s.tendon_min, s.tendon_max]).collect();
         out(py, v, &[self.inner.n_tendons(), 2])
     }
     /// (3N,) tendon rate limits \[m/s\].
@@ -226,6 +227,7 @@ impl PyRobot {
     }
 
     /// Poses (M, 4, 4) and Jacobians (M, 3, 3N) at an array of sigmas, in one call.
+    #[allow(clippy::type_complexity)]
     fn pose_jacobian<'py>(
         &self,
         py: Python<'py>,
@@ -302,13 +304,7 @@ impl PyRobot {
     fn __repr__(&self) -> String {
         let s = self.inner.segments();
         if s.windows(2).all(|w| w[0] == w[1]) {
-            format!(
-                "Robot.uniform(segments={}, length={}, tendon_offset={}, radius={})",
-                s.len(),
-                s[0].length,
-                s[0].tendon_offset,
-                s[0].radius
-            )
+            format!("Robot.uniform(segments={}, length={}, tendon_offset={}, radius={})", s.len(), s[0].length, s[0].tendon_offset, s[0].radius)
         } else {
             format!("Robot(<{} segments>)", s.len())
         }
@@ -318,4 +314,3 @@ impl PyRobot {
         other.extract::<PyRef<'_, PyRobot>>().is_ok_and(|o| o.inner == self.inner)
     }
 }
-

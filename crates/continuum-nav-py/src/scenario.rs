@@ -161,6 +161,7 @@ pub struct PyGoalSequence {
 #[pymethods]
 impl PyGoalSequence {
     /// Position (3,) [m] and velocity (3,) [m/s] of the active goal at time t [s].
+    #[allow(clippy::type_complexity)]
     fn target<'py>(&self, py: Python<'py>, t: Real) -> PyResult<(Bound<'py, numpy::PyArrayDyn<f64>>, Bound<'py, numpy::PyArrayDyn<f64>>)> {
         let t = time(t)?;
         let (p, v) = self.inner.target(t);
@@ -194,4 +195,3 @@ impl PyGoalSequence {
         self.inner.reached.clone()
     }
 }
-

@@ -16,7 +16,20 @@ use crate::scenario::PyScenario;
 
 /// Names of the per-tick arrays of a [`PySimResult`], in order.
 pub const ARRAY_FIELDS: [&str; 15] = [
-    "t", "q_true", "q_est", "commands", "measurements", "tips_true", "tips_est", "goals", "spheres", "clearance", "tip_error", "ready", "active_segments", "mode",
+    "t",
+    "q_true",
+    "q_est",
+    "commands",
+    "measurements",
+    "tips_true",
+    "tips_est",
+    "goals",
+    "spheres",
+    "clearance",
+    "tip_error",
+    "ready",
+    "active_segments",
+    "mode",
     "healthy",
 ];
 
@@ -249,7 +262,14 @@ pub fn spheres_at<'py>(py: Python<'py>, obstacles: &Bound<'py, PyAny>, t: &Bound
 #[pyfunction]
 #[pyo3(signature = (robot, q, spheres, points_per_segment=Int::new(20), refine=true))]
 #[pyo3(text_signature = "(robot, q, spheres, points_per_segment=20, refine=True)")]
-pub fn clearance<'py>(py: Python<'py>, robot: &PyRobot, q: &Bound<'py, PyAny>, spheres: &Bound<'py, PyAny>, points_per_segment: Int, refine: bool) -> PyResult<Bound<'py, PyAny>> {
+pub fn clearance<'py>(
+    py: Python<'py>,
+    robot: &PyRobot,
+    q: &Bound<'py, PyAny>,
+    spheres: &Bound<'py, PyAny>,
+    points_per_segment: Int,
+    refine: bool,
+) -> PyResult<Bound<'py, PyAny>> {
     let r = &robot.inner;
     let points_per_segment = crate::robot::check_points_per_segment(points_per_segment)?;
     let (qs, pre) = states(r, q, "q")?;

@@ -27,15 +27,20 @@ fn camera_frame(c: &mut Criterion) {
     ];
     let mut g = c.benchmark_group("depth camera frame (4 spheres, body masked)");
     for (w, h) in [(160, 120), (320, 240)] {
-        let spec = CameraSpec { position: [0.35, 0.05, 0.18], look_at: [0.0, 0.0, 0.15], width: w, height: h, noise: 0.001, dropout: 0.05, ..Default::default() };
+        let spec =
+            CameraSpec { position: [0.35, 0.05, 0.18], look_at: [0.0, 0.0, 0.15], width: w, height: h, noise: 0.001, dropout: 0.05, ..Default::default() };
         let cam = DepthCamera::new(&robot, &spec).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let n = cam.ranges(&robot, &frames, &spheres, &[]).iter().filter(|r| !r.is_nan()).count();
         g.bench_function(format!("{w}x{h} rays ({n} points), ranges only"), |b| b.iter(|| cam.ranges(&robot, &frames, &spheres, &[])));
-        g.bench_function(format!("{w}x{h} rays ({n} points), cloud + index"), |b| b.iter(|| cam.sense(&robot, &frames, &spheres, &[], 0.0, &mut rng).unwrap().points.len()));
+        g.bench_function(format!("{w}x{h} rays ({n} points), cloud + index"), |b| {
+            b.iter(|| cam.sense(&robot, &frames, &spheres, &[], 0.0, &mut rng).unwrap().points.len())
+        });
         let m = cam.ranges(&robot, &frames, &spheres, &shapes).iter().filter(|r| !r.is_nan()).count();
         g.bench_function(format!("{w}x{h} rays, + wall and box ({m} points), ranges only"), |b| b.iter(|| cam.ranges(&robot, &frames, &spheres, &shapes)));
-        g.bench_function(format!("{w}x{h} rays, + wall and box ({m} points), cloud + index"), |b| b.iter(|| cam.sense(&robot, &frames, &spheres, &shapes, 0.0, &mut rng).unwrap().points.len()));
+        g.bench_function(format!("{w}x{h} rays, + wall and box ({m} points), cloud + index"), |b| {
+            b.iter(|| cam.sense(&robot, &frames, &spheres, &shapes, 0.0, &mut rng).unwrap().points.len())
+        });
     }
     g.finish();
 }

@@ -19,8 +19,8 @@ use continuum_nav_core::kinematics::Frames;
 use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::{Result, Robot};
 
-use crate::shapes::Shape;
 use crate::scenario::checks::{check_nonneg, check_pos, check_prob, check_vec, scenario_err};
+use crate::shapes::Shape;
 
 /// Most pixels of a camera (bounds the per-tick work and allocation).
 pub const MAX_PIXELS: usize = 1 << 22;
@@ -300,13 +300,14 @@ impl DepthCamera {
             }
             // The body in front of the sphere hides it.
             let near_body = enter_sphere(d, &body_oc, body_c).is_some_and(|tb| tb <= t);
-            let masked = near_body && capsules.iter().any(|cap| {
-                let oc = o - cap.center;
-                match enter_sphere(d, &oc, oc.norm_squared() - cap.bound * cap.bound) {
-                    Some(tb) if tb <= t => ray_capsule(&o, d, cap).is_some_and(|tc| tc <= t),
-                    _ => false,
-                }
-            });
+            let masked = near_body
+                && capsules.iter().any(|cap| {
+                    let oc = o - cap.center;
+                    match enter_sphere(d, &oc, oc.norm_squared() - cap.bound * cap.bound) {
+                        Some(tb) if tb <= t => ray_capsule(&o, d, cap).is_some_and(|tc| tc <= t),
+                        _ => false,
+                    }
+                });
             if !masked {
                 hit(k, t);
             }

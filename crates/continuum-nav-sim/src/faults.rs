@@ -227,7 +227,9 @@ impl Faults {
         }
         let sigma = self.spec.obstacle_noise;
         if sigma > 0.0 {
-            let jitter = |rng: &mut ChaCha8Rng| -> Vector3<f64> { Vector3::new(StandardNormal.sample(rng), StandardNormal.sample(rng), StandardNormal.sample(rng)) * sigma };
+            let jitter = |rng: &mut ChaCha8Rng| -> Vector3<f64> {
+                Vector3::new(StandardNormal.sample(rng), StandardNormal.sample(rng), StandardNormal.sample(rng)) * sigma
+            };
             for s in &mut seen.spheres {
                 s.center += jitter(&mut self.rng);
             }
@@ -356,7 +358,12 @@ mod tests {
         assert!(o.spheres[0].center.norm() > 0.0);
 
         let tau = 0.1;
-        let mut f = Faults::new(&FaultSpec { actuator_lag: tau, rate_saturation: 0.015, stuck_tendon: Some(StuckTendon { index: 4, start: 0.5 }), ..spec() }, 9, 0.01, 5);
+        let mut f = Faults::new(
+            &FaultSpec { actuator_lag: tau, rate_saturation: 0.015, stuck_tendon: Some(StuckTendon { index: 4, start: 0.5 }), ..spec() },
+            9,
+            0.01,
+            5,
+        );
         let u = [0.01, 0.02, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0];
         let mut last = vec![];
         for k in 0..10 {

@@ -4,8 +4,8 @@
 use nalgebra::Vector3;
 
 use continuum_nav_core::kinematics::Frames;
-use continuum_nav_core::obstacles::{closest_contacts, Obstacles, Sphere};
 use continuum_nav_core::navigation::Mode;
+use continuum_nav_core::obstacles::{closest_contacts, Obstacles, Sphere};
 use continuum_nav_core::{MultistageEkf, Robot};
 
 use crate::world::GoalSequence;
@@ -188,6 +188,7 @@ impl MetricsAccumulator {
     }
 
     /// The metrics of the finished run.
+    #[allow(clippy::too_many_arguments)]
     pub fn finish(&self, method: &str, seed: u64, dt: f64, n_segments: usize, ekf: &MultistageEkf, goals: &GoalSequence, position_goals: usize) -> Metrics {
         let goals_reached = goals.reached.iter().filter(|x| x.is_some()).count();
         let reached = position_goals > 0 && goals_reached == position_goals;

@@ -9,8 +9,8 @@ use rand_distr::{Distribution, StandardNormal};
 
 use serde::{Deserialize, Serialize};
 
-use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::kinematics::Frames;
+use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::{Result, Robot};
 
 use crate::camera::CameraSpec;

@@ -9,18 +9,18 @@ use std::time::Instant;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use continuum_nav_core::obstacles::Sphere;
 use continuum_nav_core::navigation::config::Profile;
 use continuum_nav_core::navigation::Mode;
+use continuum_nav_core::obstacles::Sphere;
 use continuum_nav_core::{Method, MultistageEkf, Navigator, Result, Robot, SphereTracker, Supervisor};
 
 use crate::camera::DepthCamera;
-use crate::shapes::{shapes_clearance, shapes_of};
 use crate::faults::Faults;
 use crate::metrics::{clearance_from, Metrics, MetricsAccumulator, TickSample};
 use crate::recorder::Recorder;
 use crate::scenario::Scenario;
 use crate::sensor::{ObstacleSensor, TipSensor};
+use crate::shapes::{shapes_clearance, shapes_of};
 use crate::world::GoalSequence;
 
 /// Seed offset of the depth camera's noise stream.

@@ -34,16 +34,18 @@ fn syntax_errors_and_missing_keys_name_the_key_path() {
 #[test]
 fn bounds_fail_in_validate_and_what_validates_runs() {
     assert!(err(&format!("[robot]\ntendon_offset = 5e-324\n{MINIMAL}")).starts_with("scenario: robot.segments[0].tendon_offset: expected at least 1e-6 m"));
-    assert!(err(&format!("{MINIMAL}[[obstacles]]\ncenter = [0.0, 0.0, 0.1]\nradius = 0.01\nsinusoid = {{ amplitude = [0.01, 0, 0], period = 1.0, phase = nan }}\n"))
-        .starts_with("scenario: obstacles[0].sinusoid.phase: expected a finite angle"));
+    assert!(err(&format!(
+        "{MINIMAL}[[obstacles]]\ncenter = [0.0, 0.0, 0.1]\nradius = 0.01\nsinusoid = {{ amplitude = [0.01, 0, 0], period = 1.0, phase = nan }}\n"
+    ))
+    .starts_with("scenario: obstacles[0].sinusoid.phase: expected a finite angle"));
     assert!(err(&format!("{MINIMAL}[[obstacles]]\ncenter = [0.0, 0.0, 0.1]\nradius = 0.01\nsinusoid = {{ amplitude = [0.01, 0, 0], period = 1e-300 }}\n"))
         .starts_with("scenario: obstacles[0].sinusoid.period: expected a period of at least 1e-6 s"));
-    assert!(err(&format!("[[goals]]\nposition = [1e300, 0.0, 0.25]\n")).starts_with("scenario: goals[0].position[0]: expected a coordinate within +-1e6"));
+    assert!(err("[[goals]]\nposition = [1e300, 0.0, 0.25]\n").starts_with("scenario: goals[0].position[0]: expected a coordinate within +-1e6"));
     assert!(err(&format!("[sensor]\nnoise = 1e6\n{MINIMAL}")).starts_with("scenario: sensor.noise: expected at most 1e3 m"));
     // The extremes that validate still run to finite numbers.
-    let s = Scenario::from_toml(&format!(
+    let s = Scenario::from_toml(
         "duration = 0.05\n[robot]\nlength = 1e-4\ntendon_offset = 1e-6\nradius = 0.0\n[sensor]\nnoise = 1e3\n[[goals]]\nposition = [1e6, -1e6, 1e6]\n[[obstacles]]\ncenter = [0.0, 0.0, 1e-4]\nradius = 1e6\n"
-    ))
+    )
     .unwrap();
     let r = run(&s, RunOptions { method: None, seed: None, record: true }).unwrap();
     assert!(r.arrays.q_true.iter().chain(&r.arrays.commands).chain(&r.arrays.q_est).all(|v| v.is_finite()));

@@ -73,7 +73,10 @@ fn obstacle_motion_follows_its_path() {
 
 #[test]
 fn per_segment_tables_take_the_uniform_keys_they_leave_out() {
-    let s = Scenario::from_toml(&format!("[robot]\nradius = 0.01\n[[robot.segment]]\nlength = 0.12\n[[robot.segment]]\nlength = 0.08\ntendon_max = 0.005\n{MINIMAL}")).unwrap();
+    let s = Scenario::from_toml(&format!(
+        "[robot]\nradius = 0.01\n[[robot.segment]]\nlength = 0.12\n[[robot.segment]]\nlength = 0.08\ntendon_max = 0.005\n{MINIMAL}"
+    ))
+    .unwrap();
     let r = s.robot.build().unwrap();
     let segs = r.segments();
     assert_eq!(segs.len(), 2);

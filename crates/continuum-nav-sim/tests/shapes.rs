@@ -126,7 +126,11 @@ fn body_clearance_to_shapes_is_the_exact_minimum_along_the_backbone() {
     let shapes = [a_box(), Shape::from(&PlaneSpec { point: [-0.05, 0.0, 0.0], normal: [1.0, 0.2, 0.0] })];
     for s in &shapes {
         let got = shapes_clearance(&robot, &frames, std::slice::from_ref(s), &robot.backbone_sigmas(20));
-        let dense = robot.backbone_sigmas(20_000).iter().map(|&sg| s.signed_distance(&robot.position_at(&frames, sg)) - robot.radius_at(sg)).fold(f64::INFINITY, f64::min);
+        let dense = robot
+            .backbone_sigmas(20_000)
+            .iter()
+            .map(|&sg| s.signed_distance(&robot.position_at(&frames, sg)) - robot.radius_at(sg))
+            .fold(f64::INFINITY, f64::min);
         assert!(got <= dense + 1e-12 && dense - got < 1e-7, "{got} vs {dense}");
     }
     assert_eq!(shapes_clearance(&robot, &frames, &[], &robot.backbone_sigmas(20)), f64::INFINITY);

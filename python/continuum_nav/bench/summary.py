@@ -384,4 +384,4 @@ def write_outputs(
 
 
 # The tables live in tables.py (imported last: it imports `columns` from here).
-from .tables import findings, format_cell, format_pct, markdown_table, readme_block, rich_table, table_rows  # noqa: E402
+from .tables import findings, format_cell, format_pct, markdown_table, readme_block, rich_table, table_rows  # noqa: E402,F401 - re-exported

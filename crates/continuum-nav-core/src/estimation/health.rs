@@ -398,7 +398,7 @@ mod tests {
         let cfg = HealthConfig::default();
         let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
         // Zero-mean innovations: no bias.
-        let acc = |k: usize| [Reading::Accepted { nis: 3.0, white: if k % 2 == 0 { [1.0, -1.0, 0.5] } else { [-1.0, 1.0, -0.5] } }];
+        let acc = |k: usize| [Reading::Accepted { nis: 3.0, white: if k.is_multiple_of(2) { [1.0, -1.0, 0.5] } else { [-1.0, 1.0, -0.5] } }];
         let cmd = [1e-4, 0.0, -1e-4];
         for k in 0..cfg.window {
             // A different reading every tick: not stuck.
@@ -414,7 +414,7 @@ mod tests {
     #[test]
     fn ticks_with_rejected_readings_and_uncertain_estimates_are_no_actuator_evidence() {
         let cfg = HealthConfig::default();
-        let acc = |k: usize| Reading::Accepted { nis: 3.0, white: if k % 2 == 0 { [1.0, -1.0, 0.5] } else { [-1.0, 1.0, -0.5] } };
+        let acc = |k: usize| Reading::Accepted { nis: 3.0, white: if k.is_multiple_of(2) { [1.0, -1.0, 0.5] } else { [-1.0, 1.0, -0.5] } };
         let cmd = [1e-4, 0.0, -1e-4];
         let still = [1e-4, 0.0, 0.0];
         // Two sensors; the estimate misses tendon 2's motion on 3 ticks in 4, the ticks where

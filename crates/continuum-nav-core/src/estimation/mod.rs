@@ -296,9 +296,7 @@ impl MultistageEkf {
                 None => e,
             });
         }
-        self.error = (0..self.n_active)
-            .map(|i| self.smoothed[i].map_or(f64::INFINITY, |s| s.norm()))
-            .fold(0.0, f64::max);
+        self.error = (0..self.n_active).map(|i| self.smoothed[i].map_or(f64::INFINITY, |s| s.norm())).fold(0.0, f64::max);
         let dt = self.settings.dt;
         let commanded: Vec<f64> = u.iter().map(|v| dt * v).collect();
         let moved: Vec<f64> = x.iter().zip(&self.x).map(|(a, b)| a - b).collect();
@@ -360,7 +358,7 @@ fn innovation_stats(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, nu: &D
     (0..c.nrows() / 3)
         .map(|k| {
             let ck = c.rows(3 * k, 3);
-            let sk = &ck * pa * ck.transpose() + r.view((3 * k, 3 * k), (3, 3));
+            let sk = ck * pa * ck.transpose() + r.view((3 * k, 3 * k), (3, 3));
             let nk = nu.rows(3 * k, 3).into_owned();
             match nalgebra::Matrix3::from_fn(|i, j| sk[(i, j)]).cholesky() {
                 Some(ch) => {
@@ -376,13 +374,7 @@ fn innovation_stats(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, nu: &D
 
 /// The EKF update for D active states with all D/3 readings present: returns None when a reading
 /// fails the gate (the general path then drops it) or S is not positive definite.
-fn fixed_update<const D: usize>(
-    p: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    nu: &DVector<f64>,
-    gate: f64,
-) -> Option<(Vec<f64>, DMatrix<f64>)> {
+fn fixed_update<const D: usize>(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, nu: &DVector<f64>, gate: f64) -> Option<(Vec<f64>, DMatrix<f64>)> {
     use nalgebra::{SMatrix, SVector};
     let pa = SMatrix::<f64, D, D>::from_fn(|i, j| p[(i, j)]);
     let c = SMatrix::<f64, D, D>::from_fn(|i, j| c[(i, j)]);

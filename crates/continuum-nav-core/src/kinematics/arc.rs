@@ -64,12 +64,7 @@ fn shape(u: f64) -> Shape {
     } else {
         let t = u.sqrt();
         let (s, c) = t.sin_cos();
-        Shape {
-            f1: (1.0 - c) / u,
-            f2: s / t,
-            df1: (t * s - 2.0 * (1.0 - c)) / (2.0 * u * u),
-            df2: (t * c - s) / (2.0 * u * t),
-        }
+        Shape { f1: (1.0 - c) / u, f2: s / t, df1: (t * s - 2.0 * (1.0 - c)) / (2.0 * u * u), df2: (t * c - s) / (2.0 * u * t) }
     }
 }
 
@@ -116,7 +111,6 @@ pub fn arc_pose(bx: f64, by: f64, s: f64, with_derivatives: bool) -> ArcPose {
     let dry = w * (2.0 * by * sh.df2) + dw_y * sh.f2 + w2 * (2.0 * by * sh.df1) + dw2_y * sh.f1;
     ArcPose { pose, dp, dr: [drx, dry] }
 }
-
 
 #[cfg(test)]
 mod tests {

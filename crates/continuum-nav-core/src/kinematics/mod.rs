@@ -10,8 +10,8 @@ use nalgebra::{Matrix3, Vector3};
 
 mod arc;
 
-pub use arc::{arc_pose, ArcPose};
 use arc::shape_values;
+pub use arc::{arc_pose, ArcPose};
 
 use crate::error::{check_at_most, check_finite, check_len, invalid, num, Error, Result};
 
@@ -48,14 +48,7 @@ impl Segment {
     /// A segment with the default limits: deviations within +-15 % of `length`, rates up to
     /// 20 % of `length` per second.
     pub fn new(length: f64, tendon_offset: f64, radius: f64) -> Self {
-        Segment {
-            length,
-            tendon_offset,
-            radius,
-            tendon_min: -0.15 * length,
-            tendon_max: 0.15 * length,
-            rate_max: 0.2 * length,
-        }
+        Segment { length, tendon_offset, radius, tendon_min: -0.15 * length, tendon_max: 0.15 * length, rate_max: 0.2 * length }
     }
 
     fn validate(&self, i: usize) -> Result<()> {
@@ -251,7 +244,11 @@ impl Robot {
         for (k, v) in q.iter().enumerate() {
             let l = self.segments[k / 3].length;
             if !(*v > -l && *v <= l) {
-                return Err(invalid(name, format!("tendon deviations within (-length, length] = (-{l}, {l}] of their segment"), format!("{} at index {k}", num(*v))));
+                return Err(invalid(
+                    name,
+                    format!("tendon deviations within (-length, length] = (-{l}, {l}] of their segment"),
+                    format!("{} at index {k}", num(*v)),
+                ));
             }
         }
         for (i, seg) in self.segments.iter().enumerate() {

@@ -26,9 +26,10 @@ impl Method {
     pub const ALL: [Method; 4] = [Method::Guarded, Method::Electric, Method::Magnetic, Method::None];
 
     pub fn parse(s: &str) -> Result<Method> {
-        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
-            invalid("method", "one of \"guarded\", \"electric\", \"magnetic\", \"none\"", format!("{s:?}"))
-        })
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| invalid("method", "one of \"guarded\", \"electric\", \"magnetic\", \"none\"", format!("{s:?}")))
     }
 
     pub fn name(&self) -> &'static str {

@@ -84,10 +84,7 @@ impl Escape {
             self.since_best = 0;
             self.best_error = tip_error;
             self.plans += 1;
-            let (target, then) = match self.plan(robot, q, goal, obstacles, clear) {
-                Some(path) => path,
-                None => (None, None),
-            };
+            let (target, then) = self.plan(robot, q, goal, obstacles, clear).unwrap_or_default();
             self.target = target;
             self.then = then;
         }

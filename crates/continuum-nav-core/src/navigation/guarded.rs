@@ -22,7 +22,15 @@ use crate::obstacles::Contact;
 
 /// Adds the null-space avoidance of every contact within `rb` to `out`; returns the summed
 /// repulsive velocity and the closest contributing contact.
-pub fn avoid(robot: &Robot, frames: &Frames, cfg: &NavigatorConfig, task: &TipTask, goal: &Vector3<f64>, contacts: &[Contact], out: &mut [f64]) -> (Vector3<f64>, Option<Contact>) {
+pub fn avoid(
+    robot: &Robot,
+    frames: &Frames,
+    cfg: &NavigatorConfig,
+    task: &TipTask,
+    goal: &Vector3<f64>,
+    contacts: &[Contact],
+    out: &mut [f64],
+) -> (Vector3<f64>, Option<Contact>) {
     let n3 = robot.n_tendons();
     let mut jac = vec![0.0; 3 * n3];
     let mut sum = vec![0.0; n3];

@@ -14,8 +14,8 @@ pub mod supervisor;
 
 use nalgebra::Vector3;
 
-pub use supervisor::Supervisor;
 pub use config::{ContactPoints, Method, NavigatorConfig, Priority, Profile, MAX_PSP_PER_SEGMENT};
+pub use supervisor::Supervisor;
 
 use crate::control::{limit_rates, rate_box_within};
 use crate::error::{check_coordinates, invalid, Error, Result};
@@ -144,7 +144,16 @@ impl Navigator {
         // The closest point of the continuous backbone to each obstacle: the magnetic method's
         // contributing point and what the safety filter guards.
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
-        let mut info = CommandInfo { v_goal: task.v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false, infeasible: false, barriers: 0, escaping: false, mode: Mode::Navigate };
+        let mut info = CommandInfo {
+            v_goal: task.v_goal,
+            v_obs: Vector3::zeros(),
+            contact: None,
+            filtered: false,
+            infeasible: false,
+            barriers: 0,
+            escaping: false,
+            mode: Mode::Navigate,
+        };
         if cfg.method == Method::Guarded {
             // A new goal (not one moving along a trajectory) restarts the progress monitor.
             if (self.goal - self.last_goal).norm() > escape::NEAR_GOAL {
@@ -201,7 +210,16 @@ impl Navigator {
             return Err(invalid("out", format!("{n3} values"), out.len()));
         }
         out.iter_mut().for_each(|v| *v = 0.0);
-        let mut info = CommandInfo { v_goal: Vector3::zeros(), v_obs: Vector3::zeros(), contact: None, filtered: false, infeasible: false, barriers: 0, escaping: false, mode: Mode::Hold };
+        let mut info = CommandInfo {
+            v_goal: Vector3::zeros(),
+            v_obs: Vector3::zeros(),
+            contact: None,
+            filtered: false,
+            infeasible: false,
+            barriers: 0,
+            escaping: false,
+            mode: Mode::Hold,
+        };
         // The progress monitor restarts when navigation resumes.
         self.escape.reset();
         if !self.config.safe_mode || obstacles.is_empty() {

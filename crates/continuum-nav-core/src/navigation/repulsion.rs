@@ -15,7 +15,14 @@ use crate::obstacles::{closest_contacts, Contact, Obstacles};
 /// The pair the method's field acts on: the closest point subjected to potentials, or the closest
 /// continuous backbone point (taken from `backbone_contacts`, one per obstacle group), as
 /// `cfg.contact_points` selects (by default PSPs for electric, the backbone for magnetic).
-pub fn contributing_pair(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &NavigatorConfig, psp: &[f64], backbone_contacts: &[Contact]) -> Option<Contact> {
+pub fn contributing_pair(
+    robot: &Robot,
+    frames: &Frames,
+    obstacles: &Obstacles,
+    cfg: &NavigatorConfig,
+    psp: &[f64],
+    backbone_contacts: &[Contact],
+) -> Option<Contact> {
     let closest = |cs: &[Contact]| cs.iter().copied().min_by(|a, b| a.clearance.total_cmp(&b.clearance));
     match cfg.method {
         Method::None | Method::Guarded => None,

@@ -30,7 +30,14 @@ pub fn guarded_pairs(robot: &Robot, frames: &Frames, obstacles: &Obstacles, dens
 /// [`guarded_pairs`], and with `every_minimum` also every further local minimum of each sphere's
 /// clearance along the backbone (a body curled round a large sphere approaches it at two places;
 /// guarding only the closest lets the other one close in while the rows swap between them).
-pub fn guarded_pairs_with(robot: &Robot, frames: &Frames, obstacles: &Obstacles, dense: &[f64], contacts: &[Contact], every_minimum: bool) -> Vec<(usize, Contact)> {
+pub fn guarded_pairs_with(
+    robot: &Robot,
+    frames: &Frames,
+    obstacles: &Obstacles,
+    dense: &[f64],
+    contacts: &[Contact],
+    every_minimum: bool,
+) -> Vec<(usize, Contact)> {
     let mut guarded: Vec<(usize, Contact)> = contacts.iter().copied().enumerate().collect();
     let local_minima = |g: usize| -> Vec<Contact> {
         let samples: Vec<Contact> = dense.iter().map(|&sg| contact_at(robot, frames, obstacles, g, sg)).collect();

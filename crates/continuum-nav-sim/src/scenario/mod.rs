@@ -84,16 +84,7 @@ pub struct SegmentSpec {
 
 impl Default for RobotSpec {
     fn default() -> Self {
-        RobotSpec {
-            segments: 3,
-            length: 0.1,
-            tendon_offset: 0.01,
-            radius: 0.012,
-            tendon_min: None,
-            tendon_max: None,
-            rate_max: None,
-            segment: Vec::new(),
-        }
+        RobotSpec { segments: 3, length: 0.1, tendon_offset: 0.01, radius: 0.012, tendon_min: None, tendon_max: None, rate_max: None, segment: Vec::new() }
     }
 }
 
@@ -237,11 +228,10 @@ impl Scenario {
             let key = e.span().and_then(|r| key_at(text, r.start));
             Error::Scenario(key.map_or(String::new(), |k| k + ": ") + message.trim_end_matches("; ") + &span_hint(text, e.span()))
         })?;
-        let s: Scenario = serde_path_to_error::deserialize(de)
-            .map_err(|e| match keyed(e.path(), e.inner().message()) {
-                Error::Scenario(m) => Error::Scenario(m + &span_hint(text, e.inner().span())),
-                other => other,
-            })?;
+        let s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| match keyed(e.path(), e.inner().message()) {
+            Error::Scenario(m) => Error::Scenario(m + &span_hint(text, e.inner().span())),
+            other => other,
+        })?;
         s.validate()?;
         Ok(s)
     }
@@ -481,9 +471,7 @@ mod tests {
     fn bad_value_is_named() {
         let e = Scenario::from_toml(&format!("dt = -0.1\n{MINIMAL}")).unwrap_err().to_string();
         assert!(e.contains("dt: expected a positive"), "{e}");
-        let e = Scenario::from_toml("[[goals]]\nposition = [0.0, 0.0, 0.2]\n[[obstacles]]\ncenter = [0.0, 0.0, 0.1]\nradius = 0.0\n")
-            .unwrap_err()
-            .to_string();
+        let e = Scenario::from_toml("[[goals]]\nposition = [0.0, 0.0, 0.2]\n[[obstacles]]\ncenter = [0.0, 0.0, 0.1]\nradius = 0.0\n").unwrap_err().to_string();
         assert!(e.contains("obstacles[0].radius"), "{e}");
     }
 }

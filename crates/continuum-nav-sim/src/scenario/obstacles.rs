@@ -31,7 +31,11 @@ pub struct SinusoidSpec {
 pub enum Motion {
     Static,
     /// Through `points` after the centre at `speed` \[m/s\].
-    Waypoints { points: Vec<[f64; 3]>, speed: f64, path: PathMode },
+    Waypoints {
+        points: Vec<[f64; 3]>,
+        speed: f64,
+        path: PathMode,
+    },
     Sinusoid(SinusoidSpec),
 }
 
