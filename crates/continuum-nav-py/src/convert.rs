@@ -101,6 +101,7 @@ pub fn opt_real(v: Option<Real>, name: &str) -> PyResult<Option<f64>> {
 /// argument: a TypeError for a non-integer, a ValueError out of range (also for ints beyond
 /// 128 bits: no OverflowError).
 #[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::enum_variant_names)] // `Int::NotInt` reads as what it holds
 pub enum Int {
     Value(i128),
     /// Beyond the i128 range: too large (true) or too small (false).

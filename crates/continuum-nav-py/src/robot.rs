@@ -227,6 +227,7 @@ impl PyRobot {
     }
 
     /// Poses (M, 4, 4) and Jacobians (M, 3, 3N) at an array of sigmas, in one call.
+    #[allow(clippy::type_complexity)]
     fn pose_jacobian<'py>(
         &self,
         py: Python<'py>,
