@@ -175,11 +175,7 @@ impl PyNavigator {
 }
 
 /// The command info as a dict (see `Navigator.command_info`).
-<<<<<<< HEAD
 pub(crate) fn info_dict<'py>(py: Python<'py>, info: &core::CommandInfo) -> PyResult<Bound<'py, PyDict>> {
-=======
-fn info_dict<'py>(py: Python<'py>, info: &core::CommandInfo) -> PyResult<Bound<'py, PyDict>> {
->>>>>>> 7ae0c0a
     let d = PyDict::new(py);
     d.set_item("mode", info.mode.name())?;
     d.set_item("v_goal", out(py, info.v_goal.iter().copied().collect(), &[3])?)?;

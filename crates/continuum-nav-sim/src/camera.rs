@@ -18,10 +18,7 @@ use continuum_nav_core::error::num;
 use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::{Result, Robot};
 
-<<<<<<< HEAD
 use crate::body::Backbone;
-=======
->>>>>>> 7ae0c0a
 use crate::scenario::checks::{check_nonneg, check_pos, check_prob, check_vec, scenario_err};
 use crate::shapes::Shape;
 

@@ -5,11 +5,7 @@ use nalgebra::Vector3;
 
 use continuum_nav_core::kinematics::Frames;
 use continuum_nav_core::navigation::Mode;
-<<<<<<< HEAD
 use continuum_nav_core::obstacles::Sphere;
-=======
-use continuum_nav_core::obstacles::{closest_contacts, Obstacles, Sphere};
->>>>>>> 7ae0c0a
 use continuum_nav_core::{MultistageEkf, Robot};
 
 use crate::body::{Backbone, TrueBody};
@@ -238,13 +234,8 @@ impl MetricsAccumulator {
     }
 
     /// The metrics of the finished run.
-<<<<<<< HEAD
     pub fn finish(&self, run: &RunSummary<'_>) -> Metrics {
         let goals = run.goals;
-=======
-    #[allow(clippy::too_many_arguments)]
-    pub fn finish(&self, method: &str, seed: u64, dt: f64, n_segments: usize, ekf: &MultistageEkf, goals: &GoalSequence, position_goals: usize) -> Metrics {
->>>>>>> 7ae0c0a
         let goals_reached = goals.reached.iter().filter(|x| x.is_some()).count();
         let reached = run.position_goals > 0 && goals_reached == run.position_goals;
         let ticks = self.ticks;
