@@ -228,20 +228,20 @@ def test_client_with_its_own_plant_drives_the_navigator(ros_env: dict[str, str])
         part[1] = np.nan
         assert np.abs(tick(tips=part)).max() > 1e-3
 
-        # Obstacles in the wrong frame hold the robot until valid ones come again.
+        # Obstacles in the wrong frame are dropped: the last good world stays (still moving).
         stamp = stamp_from_seconds(2000.0)
         bad = sphere_markers(sphere, stamp, frame="camera")
         client.spheres.publish(bad)
         client.spin(0.05)
-        assert (tick(send_world=False) == 0).all() and (tick(send_world=False) == 0).all()
+        assert np.abs(tick(send_world=False)).max() > 1e-3 and np.abs(tick(send_world=False)).max() > 1e-3
         assert np.abs(tick()).max() > 1e-3
-        # A cloud of float64 fields is malformed too; an empty cloud clears (moves again).
+        # A cloud of float64 fields is malformed too: dropped, the robot keeps moving; an empty cloud is valid.
         cloud = cloud_from_points(np.zeros((4, 3)), stamp)
         cloud.fields = [PointField(name=n, offset=8 * i, datatype=PointField.FLOAT64, count=1) for i, n in enumerate("xyz")]
         cloud.point_step, cloud.row_step, cloud.width = 24, 48, 2
         client.points.publish(cloud)
         client.spin(0.05)
-        assert (tick() == 0).all()
+        assert np.abs(tick()).max() > 1e-3
         client.points.publish(cloud_from_points(np.zeros((0, 3)), stamp))
         client.spin(0.05)
         assert np.abs(tick()).max() > 1e-3
@@ -420,7 +420,7 @@ def test_overrides_reach_the_scenario() -> None:
     sc = cn.scenarios.get("paper-fig11-8")
     node, over = split_parameters({"navigator.gain": 2, "use_sim_time": False, "frame_id": "/base",
                                    "goals": '[{"position": [0.01, 0.02, 0.25]}]', "sensor.noise": 0.002})
-    assert node == {"frame_id": "base", "publish_every": 5}
+    assert node == {"frame_id": "base", "publish_every": 5, "goal": None, "watchdog_timeout": None}
     d = apply_overrides(sc, over).to_dict()
     assert d["navigator"]["gain"] == 2.0 and d["sensor"]["noise"] == 0.002
     assert d["goals"] == [{"position": [0.01, 0.02, 0.25]}]

@@ -62,20 +62,32 @@ def _scenario(spec: Optional[str]) -> Any:
         raise _fail(str(e), e.code)
 
 
-def _start(node_name: str, ros_args: list[str], scenario: Any) -> tuple[Any, Any, dict[str, Any], Any]:
-    """rclpy up, node created, parameters applied -> (rclpy, node, node settings, scenario)."""
+def _start(node_name: str, ros_args: list[str], scenario: Any, network: bool = False,
+           own_signals: bool = False) -> tuple[Any, Any, dict[str, Any], Any]:
+    """rclpy up, node created, parameters applied -> (rclpy, node, node settings, scenario).
+
+    ``network``: leave Fast DDS its defaults instead of the localhost profile (:mod:`.dds`).
+    ``own_signals``: rclpy installs no SIGINT/SIGTERM handler (the caller does, so that it can
+    still publish after a signal: rclpy's handler shuts the context down first)."""
+    from .dds import select_profile
     from .env import RosUnavailable, ensure_ros_environment
 
+    try:
+        select_profile(network)
+    except ValueError as e:
+        raise _fail(str(e))
     try:
         ensure_ros_environment()  # may re-execute this process once (LD_LIBRARY_PATH)
         import rclpy
         from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
     except (RosUnavailable, ImportError) as e:
         raise _fail(" ".join(str(e).split()), 1)
     from .params import OverrideError, apply_overrides, split_parameters
 
     try:
-        rclpy.init(args=["continuum-nav", *ros_args])
+        rclpy.init(args=["continuum-nav", *ros_args],
+                   signal_handler_options=SignalHandlerOptions.NO if own_signals else None)
     except Exception as e:  # rclpy's RCLError: a malformed --ros-args rule
         msg = " ".join(str(e).split())
         raise _fail(f"--ros-args: {msg.split(', at ')[0]}")
@@ -92,27 +104,66 @@ def _start(node_name: str, ros_args: list[str], scenario: Any) -> tuple[Any, Any
     return rclpy, node, settings, scenario
 
 
-def make_executor() -> Any:
-    """A SingleThreadedExecutor (rclpy's experimental EventsExecutor delivered no callbacks to
-    these nodes with the Jazzy wheels, so it is not used)."""
+#: Executors the nodes can run on (``--executor``); the default is the fastest measured by
+#: benches/bench_ros.py (docs/ros.md "Real time").
+EXECUTORS = ("single", "events")
+DEFAULT_EXECUTOR = "single"
+
+
+def make_executor(kind: str = DEFAULT_EXECUTOR) -> Any:
+    """``single``: rclpy's SingleThreadedExecutor; ``events``: its EventsExecutor (experimental,
+    C++ event queue)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if kind != "single":
+        raise ValueError(f"--executor: expected one of {', '.join(EXECUTORS)}, got {kind!r}")
     from rclpy.executors import SingleThreadedExecutor
 
     return SingleThreadedExecutor()
 
 
-def _spin_forever(rclpy: Any, node: Any) -> None:
+class _Stop:
+    """SIGINT/SIGTERM -> a flag the spin loop polls (the handler itself only sets it)."""
+
+    def __init__(self) -> None:
+        import signal
+
+        self.signal: int | None = None
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._set)
+
+    def _set(self, signum: int, _frame: Any) -> None:
+        self.signal = signum
+
+
+def _spin_navigator(rclpy: Any, node: Any, nav: Any, executor_kind: str) -> None:
+    """Spins until SIGINT/SIGTERM or an error; zero rates go out before the node goes."""
     from rclpy.executors import ExternalShutdownException
 
-    executor = make_executor()
+    stop = _Stop()
+    executor = make_executor(executor_kind)
     executor.add_node(node)
     try:
-        executor.spin()
+        while stop.signal is None and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s to see the flag
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        try:
+            nav.stop()
+            node.get_logger().info("stopped: zero rates sent")
+        except Exception as e:  # noqa: BLE001 - the context may be gone already
+            typer.echo(f"continuum-nav: could not send zero rates on exit ({type(e).__name__}: {e})", err=True)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+_NETWORK_HELP = ("Let DDS use every network interface (Fast DDS's defaults); without it the nodes load a "
+                 "localhost-only profile (also: CONTINUUM_NAV_DDS=network).")
+_EXECUTOR_HELP = "rclpy executor: single (SingleThreadedExecutor) or events (EventsExecutor)."
 
 
 @ros_app.command("navigator", context_settings=_CTX)
@@ -120,22 +171,27 @@ def navigator_command(
     ctx: typer.Context,
     scenario: Optional[str] = typer.Argument(None, metavar="[SCENARIO|FILE]",
                                              help="Robot, estimator and navigator settings: a built-in scenario or a .toml file."),
+    network: bool = typer.Option(False, "--network", help=_NETWORK_HELP),
+    executor: str = typer.Option(DEFAULT_EXECUTOR, "--executor", help=_EXECUTOR_HELP),
 ) -> None:
     """Run the live navigator node `continuum_nav` (parameters: -p KEY:=VALUE after --ros-args)."""
     spec, ros_args = _split(scenario, ctx.args)
+    if executor not in EXECUTORS:
+        raise _fail(f"--executor: expected one of {', '.join(EXECUTORS)}, got {executor!r}")
     sc = _scenario(spec)
-    rclpy, node, settings, sc = _start("continuum_nav", ros_args, sc)
+    rclpy, node, settings, sc = _start("continuum_nav", ros_args, sc, network=network, own_signals=True)
     from .navigator_node import NavigatorNode
 
     try:
-        nav = NavigatorNode(node, sc, frame_id=settings["frame_id"], publish_every=settings["publish_every"])
+        nav = NavigatorNode(node, sc, frame_id=settings["frame_id"], publish_every=settings["publish_every"],
+                            watchdog_timeout=settings["watchdog_timeout"], goal=settings["goal"])
     except ValueError as e:
         node.destroy_node()
         rclpy.try_shutdown()
         raise _fail(" ".join(str(e).split()))
     node.get_logger().info(f"scenario {sc.name or '(unnamed)'}: {nav.n} segments, method {nav.nav.method}, dt {sc.dt:g} s; "
                            "waiting for tip_sensors")
-    _spin_forever(rclpy, node)
+    _spin_navigator(rclpy, node, nav, executor)
 
 
 @ros_app.command("sim", context_settings=_CTX)
@@ -150,11 +206,17 @@ def sim_command(
     wait: float = typer.Option(10.0, "--wait", min=0.0, help="Seconds to wait for a navigator before starting."),
     answer_timeout: float = typer.Option(0.5, "--answer-timeout", min=0.001, help="Lockstep: seconds a tick waits for its answer."),
     quiet: bool = typer.Option(False, "--quiet", help="No summary on stdout."),
+    network: bool = typer.Option(False, "--network", help=_NETWORK_HELP),
+    executor: str = typer.Option(DEFAULT_EXECUTOR, "--executor",
+                                 help=_EXECUTOR_HELP + " thread: the executor spins in a thread of its own, "
+                                      "the tick loop waits on an event."),
 ) -> None:
     """Run the simulated robot node `continuum_nav_sim` (plant, sensors, obstacles, goals)."""
     spec, ros_args = _split(scenario, ctx.args)
+    if executor not in EXECUTORS + ("thread",):
+        raise _fail(f"--executor: expected one of {', '.join(EXECUTORS + ('thread',))}, got {executor!r}")
     sc = _scenario(spec)
-    rclpy, node, settings, sc = _start("continuum_nav_sim", ros_args, sc)
+    rclpy, node, settings, sc = _start("continuum_nav_sim", ros_args, sc, network=network)
     from rclpy.executors import ExternalShutdownException
 
     from .sim_node import SimNode
@@ -162,22 +224,23 @@ def sim_command(
 
     world = World(sc, seed=seed, record=mcap is not None)
     sim = SimNode(node, world, frame_id=settings["frame_id"], publish_every=settings["publish_every"])
-    executor = make_executor()
-    executor.add_node(node)
+    ex = make_executor("single" if executor == "thread" else executor)
+    ex.add_node(node)
     secs = sc.duration if duration is None else duration
     ticks = int(round(secs / sc.dt)) + 1
     log = node.get_logger()
     try:
-        if not sim.wait_for_navigator(executor, wait):
+        if not sim.wait_for_navigator(ex, wait):
             log.warning(f"no navigator after {wait:g} s (nothing answers tendon_rates); running anyway")
         log.info(f"scenario {sc.name or '(unnamed)'}: {ticks} ticks of {sc.dt:g} s at "
                  + ("lockstep" if rate <= 0 else f"{rate:g}x real time"))
-        metrics = sim.run(executor, ticks, rate=rate, answer_timeout=answer_timeout)
+        metrics = sim.run(ex, ticks, rate=rate, answer_timeout=answer_timeout, threaded=executor == "thread")
+        metrics["executor"] = executor
     except (KeyboardInterrupt, ExternalShutdownException):
         typer.echo("continuum-nav: interrupted", err=True)
         raise typer.Exit(130)
     finally:
-        executor.shutdown()
+        ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     metrics["scenario"] = sc.name

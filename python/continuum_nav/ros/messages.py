@@ -17,7 +17,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseArray
 from sensor_msgs.msg import JointState, PointCloud2, PointField
-from std_msgs.msg import ColorRGBA
+from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
 __all__ = [
@@ -25,12 +25,14 @@ __all__ = [
     "backbone_markers",
     "cloud_from_points",
     "diagnostics",
+    "float64_array",
     "goal_from_point",
     "joint_names",
     "joint_state",
     "point_stamped",
     "points_from_cloud",
     "pose_array",
+    "segment_poses",
     "positions_from_pose_array",
     "sphere_markers",
     "spheres_from_markers",
@@ -183,7 +185,9 @@ def points_from_cloud(msg: PointCloud2, frame: str = "world") -> np.ndarray:
     ``numpy.frombuffer`` over the whole buffer (any point_step, row_step padding, endianness).
 
     Raises:
-        Malformed: kind ``frame``, or ``cloud`` (no float32 x, y, z fields, or a buffer too short).
+        Malformed: kind ``frame``, ``cloud`` (no float32 x, y, z fields, or a buffer too short) or
+            ``cloud layout`` (a field that does not fit in ``point_step``). Coordinates beyond the
+            core's range are left for ``PointCloud`` to reject (its bound is the one source).
     """
     _check_frame(msg.header.frame_id, frame, "obstacles/points")
     n = int(msg.width) * int(msg.height)
@@ -194,6 +198,13 @@ def points_from_cloud(msg: PointCloud2, frame: str = "world") -> np.ndarray:
         have = ", ".join(f"{f.name}:{f.datatype}" for f in msg.fields) or "none"
         raise Malformed("cloud", f"obstacles/points: expected float32 x, y, z fields, got {have}")
     step = int(msg.point_step)
+    # Each of x, y, z must lie inside a point (a field past point_step would read the next point,
+    # and numpy refuses such a record layout with an error of its own).
+    for k in "xyz":
+        off = int(fields[k].offset)
+        if off < 0 or off + 4 > step:
+            raise Malformed("cloud layout", f"obstacles/points: field {k} at offset {off} does not fit in a "
+                                            f"{step}-byte point (point_step)")
     row = int(msg.row_step) or step * int(msg.width)
     buf = memoryview(msg.data).cast("B")
     if step < 12 or row < step * int(msg.width) or len(buf) < row * (int(msg.height) - 1) + step * int(msg.width):
@@ -279,7 +290,64 @@ def joint_state(names: list[str], position: np.ndarray, velocity: np.ndarray, st
     return msg
 
 
+def float64_array(values: np.ndarray, label: str = "tendon_rates") -> Float64MultiArray:
+    """(3N,) values -> a Float64MultiArray with one dimension named ``label`` (for drivers that
+    take a plain array: ``tendon_rates/array`` carries the rates [m/s] in joint order)."""
+    v = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=int(v.size), stride=int(v.size))]
+    msg.data = _doubles(v)
+    return msg
+
+
 # ------------------------------------------------------------------------------------ backbone
+
+
+def _quaternions(rot: np.ndarray) -> np.ndarray:
+    """(M, 3, 3) rotation matrices -> (M, 4) unit quaternions x, y, z, w (Shepperd's method,
+    vectorised: the largest of w, x, y, z is computed first, so no branch divides by ~0)."""
+    r = np.asarray(rot, dtype=np.float64).reshape(-1, 3, 3)
+    t = np.stack([r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2], r[:, 0, 0], r[:, 1, 1], r[:, 2, 2]], axis=1)
+    k = t.argmax(axis=1)
+    out = np.empty((len(r), 4))
+    for case in range(4):
+        m = k == case
+        if not m.any():
+            continue
+        a = r[m]
+        if case == 0:
+            s = 2.0 * np.sqrt(1.0 + t[m, 0])
+            q = [(a[:, 2, 1] - a[:, 1, 2]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s, (a[:, 1, 0] - a[:, 0, 1]) / s, 0.25 * s]
+        elif case == 1:
+            s = 2.0 * np.sqrt(1.0 + 2.0 * t[m, 1] - t[m, 0])
+            q = [0.25 * s, (a[:, 0, 1] + a[:, 1, 0]) / s, (a[:, 0, 2] + a[:, 2, 0]) / s, (a[:, 2, 1] - a[:, 1, 2]) / s]
+        elif case == 2:
+            s = 2.0 * np.sqrt(1.0 + 2.0 * t[m, 2] - t[m, 0])
+            q = [(a[:, 0, 1] + a[:, 1, 0]) / s, 0.25 * s, (a[:, 1, 2] + a[:, 2, 1]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s]
+        else:
+            s = 2.0 * np.sqrt(1.0 + 2.0 * t[m, 3] - t[m, 0])
+            q = [(a[:, 0, 2] + a[:, 2, 0]) / s, (a[:, 1, 2] + a[:, 2, 1]) / s, 0.25 * s, (a[:, 1, 0] - a[:, 0, 1]) / s]
+        out[m] = np.stack(q, axis=1)
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def segment_poses(poses: np.ndarray, stamp: Time, frame: str = "world") -> PoseArray:
+    """(N, 4, 4) homogeneous segment-tip poses (``Robot.pose(q, [1, ..., N])``) -> a PoseArray,
+    base to end: position [m] and orientation of each segment's tip frame in ``frame`` (the
+    shape as TF would carry it, base -> segment tips, for installs without tf2_msgs)."""
+    h = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+    quat = _quaternions(h[:, :3, :3])
+    msg = PoseArray()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame
+    out = []
+    for (x, y, z), (qx, qy, qz, qw) in zip(h[:, :3, 3].tolist(), quat.tolist()):
+        p = Pose()
+        p.position.x, p.position.y, p.position.z = x, y, z
+        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = qx, qy, qz, qw
+        out.append(p)
+    msg.poses = out
+    return msg
 
 
 def backbone_markers(points: np.ndarray, radii: np.ndarray, stamp: Time, frame: str = "world",

@@ -1,23 +1,5 @@
 """The live navigator node ``continuum_nav``: tip readings in, tendon rates out, one control tick
-per ``tip_sensors`` message.
-
-Topics (relative names: a namespace or remapping places them):
-
-==========================  ====  ===================================  ==============================================
-topic                       dir   type                                 content
-==========================  ====  ===================================  ==============================================
-``tip_sensors``             in    geometry_msgs/msg/PoseArray          N segment-tip readings [m], base to end, frame
-                                                                       ``world``; a NaN position = missing reading
-``obstacles/spheres``       in    visualization_msgs/msg/MarkerArray   SPHERE markers: pose.position = centre,
-                                                                       scale.x = diameter, (ns, id) = identity
-``obstacles/points``        in    sensor_msgs/msg/PointCloud2          float32 x, y, z: sampled obstacle surfaces
-``goal``                    in    geometry_msgs/msg/PointStamped       tip goal [m]
-``tendon_rates``            out   sensor_msgs/msg/JointState           ``seg{i}_tendon{j}``: velocity = rates [m/s],
-                                                                       position = estimated deviations [m]; stamp of
-                                                                       the tip message answered
-``backbone``                out   visualization_msgs/msg/MarkerArray   estimated body, one LINE_STRIP per segment
-``status``                  out   diagnostic_msgs/msg/DiagnosticArray  ready, health flags, mode, clearance, filter...
-==========================  ====  ===================================  ==============================================
+per ``tip_sensors`` message. The topic, service and parameter tables are in docs/ros.md.
 
 A tick: one ``MultistageEKF.step`` (with the rates sent in the previous answer, which the plant
 applied over the tick), then one ``Supervisor.command`` (the same as ``simulate``'s): while the
@@ -25,40 +7,59 @@ estimate is trusted (ready and no health flag), the navigator's command on the l
 and goal; otherwise its safe mode (docs/safety.md "Safe mode") on the dead-reckoned state: hold
 while nothing is near, back away from what approaches. Sphere markers go through the core's
 ``SphereTracker`` (velocities, and memory of spheres that drop out of a message for the
-scenario's ``[tracker]`` time, with a growing margin). The answer never holds a NaN or a rate beyond ``Robot.rate_limits``.
-A malformed message (wrong count, every reading NaN, wrong frame, a bad marker or cloud) is logged
-once per kind; a malformed tip message is answered with zero rates (the estimator still predicts
-with the last rates), and a malformed obstacle or goal message holds the robot (zero rates) until
-that topic sends a valid one again: the node never moves on a world it could not read.
+scenario's ``[tracker]`` time, with a growing margin).
+
+No input stops the node, and none reaches the core unchecked:
+
+- every message is validated (frame, count, finite, layout; ranges by the core types it builds:
+  ``Spheres``, ``PointCloud``, the navigator's goal), and a bad one is logged (at most once per
+  kind every 10 s) and dropped: the last good obstacles and goal stay in force; a bad tip message
+  is answered with zero rates (the estimator still predicts with the last rates);
+- an unexpected error in a callback is logged with its type, answered with zero rates at once,
+  and holds the robot (zero rates) until that topic delivers a good message again;
+- the watchdog publishes zero rates while no tip reading has come for ``watchdog_timeout``
+  seconds, and the node publishes zero rates before it stops (:meth:`NavigatorNode.stop`).
+
+The answer never holds a NaN or a rate beyond ``Robot.rate_limits``.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
+import time
+from typing import Any, Callable
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from .messages import (
     Malformed,
     backbone_markers,
     diagnostics,
+    float64_array,
     goal_from_point,
     joint_names,
     joint_state,
     points_from_cloud,
     positions_from_pose_array,
+    segment_poses,
     spheres_from_markers,
+    stamp_from_seconds,
 )
+from .ratelog import RateLimitedLog
 
 __all__ = ["NavigatorNode", "build_estimator", "build_navigator"]
 
 QOS_DEPTH = 10
+#: Sphere identities remembered before the tracker starts afresh (bounds the memory).
+MAX_SPHERE_KEYS = 100_000
+#: Seconds between two log lines of one kind of bad input.
+LOG_PERIOD = 10.0
 
 
 def build_estimator(scenario: Any) -> Any:
@@ -94,24 +95,30 @@ def build_navigator(scenario: Any, goal: Any) -> Any:
     return cn.Navigator(scenario.robot(), **kwargs)
 
 
-def _first_goal(scenario: Any) -> np.ndarray:
+def first_goal(scenario: Any) -> np.ndarray:
+    """(3,) the scenario's first goal [m]."""
     from ..world import GoalSequence
 
     return GoalSequence(scenario.to_dict()["goals"]).target(0.0)[0]
 
 
 class NavigatorNode:
-    """The navigator's subscriptions, publishers and per-tick logic on an rclpy ``node``.
+    """The navigator's subscriptions, publishers, services and per-tick logic on an rclpy ``node``.
 
     Args:
         node: the rclpy node (named ``continuum_nav`` by the CLI).
         scenario: robot, estimator and navigator settings; its first goal is the goal until a
-            ``goal`` message arrives.
+            ``goal`` message (or the ``goal`` parameter) sets another.
         frame_id: the frame every input must be in.
-        publish_every: ``backbone`` and ``status`` every this many ticks (0: never).
+        publish_every: ``backbone``, ``shape`` and ``status`` every this many ticks (0: never).
+        watchdog_timeout: seconds without a tip reading after which zero rates are published
+            (every that many seconds while it lasts); None: 10 ticks; 0: no watchdog.
+        goal: (3,) initial goal [m] instead of the scenario's first.
+        services: offer the reset, pause and parameter services (docs/ros.md).
     """
 
-    def __init__(self, node: Node, scenario: Any, frame_id: str = "world", publish_every: int = 5):
+    def __init__(self, node: Node, scenario: Any, frame_id: str = "world", publish_every: int = 5,
+                 watchdog_timeout: float | None = None, goal: Any = None, services: bool = True):
         import continuum_nav as cn
 
         self._cn = cn
@@ -122,22 +129,29 @@ class NavigatorNode:
         self.dt = float(scenario.dt)
         self.frame = frame_id
         self.publish_every = int(publish_every)
+        self.watchdog_timeout = 10.0 * self.dt if watchdog_timeout is None else float(watchdog_timeout)
         self.ekf = build_estimator(scenario)
-        self.nav = build_navigator(scenario, _first_goal(scenario))
+        self.nav = build_navigator(scenario, first_goal(scenario) if goal is None else np.asarray(goal, dtype=np.float64))
         self.max_tip_speed = float(self.nav.gains["max_tip_speed"])
         self.rate_limits = np.asarray(self.robot.rate_limits, dtype=np.float64)
         self.radii = np.asarray(self.robot.radii, dtype=np.float64)
+        self.sigmas = np.arange(1, self.n + 1, dtype=np.float64)
         self.names = joint_names(self.n)
         self.zeros = np.zeros(3 * self.n)
         self.nan_tips = np.full((self.n, 3), np.nan)
         self.u_prev = self.zeros.copy()
+        self.q_last = self.zeros.copy()
         self.ticks = 0
         self.malformed = 0
+        self.faults = 0
+        self.paused = False
+        self.stale = False
         self.holds: dict[str, str] = {}
         self.info: dict[str, Any] | None = None
-        self._warned: set[tuple[str, str]] = set()
-        self._tracker = cn.SphereTracker(**(scenario.to_dict().get("tracker") or {}))
+        self.log = RateLimitedLog(node.get_logger(), LOG_PERIOD)
+        self.tracker = cn.SphereTracker(**(scenario.to_dict().get("tracker") or {}))
         self._key_ids: dict[tuple[str, int], int] = {}
+        self._next_id = 0
         self._spheres_t: float | None = None
         # navigation on a trusted estimate, else safe mode on the dead-reckoned state (as simulate)
         self.supervisor = cn.Supervisor(self.ekf.state, self.dt)
@@ -146,27 +160,60 @@ class NavigatorNode:
         self._cloud: Any = None
         self._obstacles: Any = None
         self._goal_prev: tuple[np.ndarray, float] | None = None
+        self._last_tip: float | None = None  # monotonic time of the last tip message
         # Obstacle and goal subscriptions first: when a tick's messages are ready together the
         # executor serves them in creation order, so the tick uses this tick's obstacles.
-        node.create_subscription(MarkerArray, "obstacles/spheres", self._on_spheres, QOS_DEPTH)
-        node.create_subscription(PointCloud2, "obstacles/points", self._on_points, QOS_DEPTH)
-        node.create_subscription(PointStamped, "goal", self._on_goal, QOS_DEPTH)
+        node.create_subscription(MarkerArray, "obstacles/spheres", self._guard("obstacles/spheres", self._on_spheres), QOS_DEPTH)
+        node.create_subscription(PointCloud2, "obstacles/points", self._guard("obstacles/points", self._on_points), QOS_DEPTH)
+        node.create_subscription(PointStamped, "goal", self._guard("goal", self._on_goal), QOS_DEPTH)
         node.create_subscription(PoseArray, "tip_sensors", self._on_tips, QOS_DEPTH)
         self.pub_rates = node.create_publisher(JointState, "tendon_rates", QOS_DEPTH)
+        self.pub_array = node.create_publisher(Float64MultiArray, "tendon_rates/array", QOS_DEPTH)
         self.pub_backbone = node.create_publisher(MarkerArray, "backbone", QOS_DEPTH)
+        self.pub_shape = node.create_publisher(PoseArray, "shape", QOS_DEPTH)
         self.pub_status = node.create_publisher(DiagnosticArray, "status", QOS_DEPTH)
+        self.watchdog = (node.create_timer(self.watchdog_timeout, self._guard("watchdog", self._on_watchdog))
+                         if self.watchdog_timeout > 0 else None)
+        self.services = None
+        if services:
+            from .services import NavigatorServices
+
+            self.services = NavigatorServices(self)
 
     # ------------------------------------------------------------------------------ helpers
 
-    def _warn_once(self, topic: str, e: Malformed) -> None:
+    def _drop(self, topic: str, e: Malformed) -> None:
+        """A message that cannot be used: counted, logged (rate-limited), dropped."""
         self.malformed += 1
-        if (topic, e.kind) not in self._warned:
-            self._warned.add((topic, e.kind))
-            self.node.get_logger().warning(f"{e} (logged once per kind; answered with zero rates)")
+        self.log.warning((topic, e.kind), f"{e} (dropped)")
 
-    def _hold(self, topic: str, e: Malformed) -> None:
-        self.holds[topic] = str(e)
-        self._warn_once(topic, e)
+    def _fault(self, topic: str, e: BaseException) -> None:
+        """An unexpected error in a callback: zero rates now, and on every tick until ``topic``
+        delivers a good message again (the watchdog's faults hold nothing: it runs again)."""
+        self.faults += 1
+        self.log.warning(("fault", topic, type(e).__name__),
+                         f"{topic}: unexpected {type(e).__name__}: {' '.join(str(e).split())[:300]}; holding (zero rates)")
+        if topic not in ("watchdog", "tip_sensors"):
+            self.holds[topic] = f"internal error ({type(e).__name__})"
+        self.u_prev = self.zeros
+        self.mode = "hold"
+        self.publish_zero()
+
+    def _guard(self, topic: str, fn: Callable[[Any], None]) -> Callable[[Any], None]:
+        """``fn`` as a callback that never raises: Malformed -> dropped, anything else -> _fault."""
+
+        def callback(msg: Any = None) -> None:
+            try:
+                fn(msg)
+            except Malformed as e:
+                self._drop(topic, e)
+            except Exception as e:  # noqa: BLE001 - the node must outlive any bug or input
+                try:
+                    self._fault(topic, e)
+                except Exception:  # pragma: no cover - publishing failed too (shutdown)
+                    pass
+
+        return callback
 
     def _release(self, topic: str) -> None:
         if self.holds.pop(topic, None) is not None:
@@ -179,44 +226,84 @@ class NavigatorNode:
     def _now(self) -> float:
         return self.node.get_clock().now().nanoseconds * 1e-9
 
+    def publish_zero(self) -> None:
+        """Zero rates on both command topics, stamped now (the watchdog, a fault, a stop)."""
+        stamp = self.node.get_clock().now().to_msg()
+        self.pub_rates.publish(joint_state(self.names, self.q_last, self.zeros, stamp))
+        self.pub_array.publish(float64_array(self.zeros))
+
+    def stop(self, timeout: float = 0.5) -> None:
+        """Publishes zero rates and waits (at most ``timeout`` s) until the matched subscribers
+        have them: call before the node is destroyed."""
+        self.u_prev = self.zeros
+        self.publish_zero()
+        for pub in (self.pub_rates, self.pub_array):
+            pub.wait_for_all_acked(timeout=_duration(timeout))
+
+    def reset_world(self) -> None:
+        """Forgets the tracked spheres and their identities (a new tracker of the same settings)."""
+        self.tracker = self._cn.SphereTracker(**(self.scenario.to_dict().get("tracker") or {}))
+        self._key_ids.clear()
+        self._next_id = 0
+        self._spheres_t = None
+
+    def set_goal(self, g: np.ndarray, velocity: np.ndarray | None = None) -> None:
+        """Sets the navigator's goal [m] (and its velocity [m/s], default zero); the core's
+        ranges apply (ValueError names the bad one), and nothing changes when it raises."""
+        v = np.zeros(3) if velocity is None else velocity
+        old = np.asarray(self.nav.goal, dtype=np.float64)
+        self.nav.goal = g
+        try:
+            self.nav.goal_velocity = v
+        except ValueError:
+            self.nav.goal = old
+            raise
+
     # ---------------------------------------------------------------------------- callbacks
 
     def _on_spheres(self, msg: MarkerArray) -> None:
+        keys, rows, stamp = spheres_from_markers(msg, self.frame)
         try:
-            keys, rows, stamp = spheres_from_markers(msg, self.frame)
-        except Malformed as e:
-            self._spheres = None
-            self._rebuild_obstacles()
-            self._hold("obstacles/spheres", e)
-            return
-        self._release("obstacles/spheres")
+            spheres = self._cn.Spheres(rows) if len(rows) else None  # the core's ranges, before the tracker
+        except ValueError as e:
+            raise Malformed("sphere range", f"obstacles/spheres: {' '.join(str(e).split())}") from None
+        # (ns, id) -> the tracker's integer key: known keys keep theirs, new ones count on
+        ids, new, nxt = [], {}, self._next_id
+        for k in keys:
+            if k in new or (k in self._key_ids and self._key_ids[k] in ids):
+                raise Malformed("sphere key", f"obstacles/spheres: two markers are {k[0]}/{k[1]} (ns/id)")
+            if k not in self._key_ids:
+                new[k], nxt = nxt, nxt + 1
+            ids.append(self._key_ids.get(k, new.get(k)))
         t = self._now() if stamp is None else stamp
-        dt = 0.0 if self._spheres_t is None else max(t - self._spheres_t, 0.0)
+        dt = 0.0 if self._spheres_t is None else min(max(t - self._spheres_t, 0.0), 1e6)
+        try:
+            rows_t, vel, _ages = self.tracker.update(rows, dt, keys=ids)
+            tracked = self._cn.Spheres(rows_t, velocities=vel) if len(rows_t) else None
+        except ValueError as e:
+            raise Malformed("sphere tracking", f"obstacles/spheres: {' '.join(str(e).split())}") from None
+        self._key_ids.update(new)
+        self._next_id = nxt
+        if len(self._key_ids) > MAX_SPHERE_KEYS:  # a sender that renumbers every message: start afresh
+            self.reset_world()
         self._spheres_t = t
-        ids = [self._key_ids.setdefault(k, len(self._key_ids)) for k in keys]
-        rows, vel, _ages = self._tracker.update(np.asarray(rows, dtype=np.float64).reshape(-1, 4), dt, keys=ids)
-        self._spheres = self._cn.Spheres(rows, velocities=vel) if len(rows) else None
+        self._spheres = tracked
+        del spheres
+        self._release("obstacles/spheres")
         self._rebuild_obstacles()
 
     def _on_points(self, msg: PointCloud2) -> None:
+        pts = points_from_cloud(msg, self.frame)
         try:
-            pts = points_from_cloud(msg, self.frame)
-        except Malformed as e:
-            self._cloud = None
-            self._rebuild_obstacles()
-            self._hold("obstacles/points", e)
-            return
+            cloud = self._cn.PointCloud(pts) if len(pts) else None
+        except ValueError as e:
+            raise Malformed("cloud range", f"obstacles/points: {' '.join(str(e).split())}") from None
+        self._cloud = cloud
         self._release("obstacles/points")
-        self._cloud = self._cn.PointCloud(pts) if len(pts) else None
         self._rebuild_obstacles()
 
     def _on_goal(self, msg: PointStamped) -> None:
-        try:
-            g, stamp = goal_from_point(msg, self.frame)
-        except Malformed as e:
-            self._hold("goal", e)
-            return
-        self._release("goal")
+        g, stamp = goal_from_point(msg, self.frame)
         t = self._now() if stamp is None else stamp
         v = np.zeros(3)
         # A goal that moves no faster than the tip may is a moving goal: feed its velocity
@@ -226,15 +313,37 @@ class NavigatorNode:
             dtg = t - tp
             if 0.0 < dtg <= 5.0 * self.dt and np.linalg.norm(g - gp) <= self.max_tip_speed * dtg:
                 v = (g - gp) / dtg
+        try:
+            self.set_goal(g, v)
+        except ValueError as e:
+            raise Malformed("goal range", f"goal: {' '.join(str(e).split())}") from None
         self._goal_prev = (g, t)
-        self.nav.goal = g
-        self.nav.goal_velocity = v
+        self._release("goal")
+
+    def _on_watchdog(self, _msg: Any = None) -> None:
+        if self._last_tip is None or time.monotonic() - self._last_tip < self.watchdog_timeout:
+            return
+        if not self.stale:
+            self.stale = True
+            self.node.get_logger().warning(f"tip_sensors: none for {self.watchdog_timeout:g} s; zero rates until they resume")
+        self.u_prev = self.zeros  # the actuators hold still: the next prediction must know
+        self.mode = "hold"
+        self.publish_zero()
 
     def _on_tips(self, msg: PoseArray) -> None:
-        u, q = self.tick(msg)
+        self._last_tip = time.monotonic()
+        if self.stale:
+            self.stale = False
+            self.node.get_logger().info("tip_sensors: resumed")
+        try:
+            u, q = self.tick(msg)
+        except Exception as e:  # noqa: BLE001 - an unexpected failure: answer zero, stay up
+            self._fault("tip_sensors", e)
+            u, q = self.zeros, self.q_last
         self.pub_rates.publish(joint_state(self.names, q, u, msg.header.stamp))
+        self.pub_array.publish(float64_array(u))
         if self.publish_every and self.ticks % self.publish_every == 0:
-            self._publish_views(q, msg)
+            self._guard("views", lambda m: self._publish_views(q, m))(msg)
 
     def tick(self, msg: PoseArray) -> tuple[np.ndarray, np.ndarray]:
         """One control tick on a tip message -> (rates (3N,) [m/s], estimate (3N,) [m]), both
@@ -244,26 +353,29 @@ class NavigatorNode:
         try:
             y = positions_from_pose_array(msg, self.n, self.frame)
         except Malformed as e:
-            self._warn_once("tip_sensors", e)
+            self._drop("tip_sensors", e)
             y, ok = self.nan_tips, False
+        self.u_prev = np.asarray(self.u_prev, dtype=np.float64)
         q = np.asarray(self.ekf.step(self.u_prev, y), dtype=np.float64)
         u = self.zeros
         if not np.isfinite(q).all():
-            self._warn_once("estimator", Malformed("estimate", "estimator: non-finite estimate"))
+            self._drop("estimator", Malformed("estimate", "estimator: non-finite estimate"))
             q, ok = np.nan_to_num(q, nan=0.0, posinf=0.0, neginf=0.0), False
-        if ok and not self.holds:
+        if ok and not self.holds and not self.paused:
             try:
                 u, self.info = self.supervisor.command(self.ekf, self.nav, self._obstacles)
                 self.mode = str(self.info["mode"])
             except ValueError as e:  # a numerical failure of the command: hold still
-                self._warn_once("navigator", Malformed("command", f"navigator: {e}"))
+                self._drop("navigator", Malformed("command", f"navigator: {e}"))
                 u, self.mode = self.zeros, "hold"
+            u = np.asarray(u, dtype=np.float64)
             if not np.isfinite(u).all():
                 u = self.zeros
             u = np.clip(u, -self.rate_limits, self.rate_limits)
         else:
-            self.mode = "hold"
+            self.mode = "paused" if self.paused and ok and not self.holds else "hold"
         self.u_prev = u
+        self.q_last = q
         return u, q
 
     def _publish_views(self, q: np.ndarray, msg: PoseArray) -> None:
@@ -271,6 +383,7 @@ class NavigatorNode:
         pts = np.asarray(self.robot.backbone(q, points_per_segment=10), dtype=np.float64)
         self.pub_backbone.publish(backbone_markers(pts, self.radii, stamp, self.frame, ns="backbone",
                                                    active=int(self.ekf.active_segments)))
+        self.pub_shape.publish(segment_poses(np.asarray(self.robot.pose(q, self.sigmas)), stamp, self.frame))
         self.pub_status.publish(self.status(stamp))
 
     def status_values(self) -> dict[str, Any]:
@@ -290,19 +403,35 @@ class NavigatorNode:
             "qp_infeasible": bool((info or {}).get("infeasible", False)),
             "rejected_readings": int(self.ekf.rejected),
             "malformed_messages": self.malformed,
+            "internal_errors": self.faults,
             "holding": "; ".join(f"{k}: {v}" for k, v in sorted(self.holds.items())) or "no",
+            "paused": self.paused,
+            "tips_stale": self.stale,
             "ticks": self.ticks,
             "method": self.nav.method,
         }
 
-    def status(self, stamp: Any) -> DiagnosticArray:
+    def status(self, stamp: Any = None) -> DiagnosticArray:
+        if stamp is None:
+            stamp = stamp_from_seconds(max(self._now(), 0.0))
         v = self.status_values()
         if self.holds:
-            level, text = DiagnosticStatus.ERROR, "holding: malformed input"
+            level, text = DiagnosticStatus.ERROR, "holding: " + v["holding"]
+        elif self.stale:
+            level, text = DiagnosticStatus.ERROR, "holding: tip_sensors stale (watchdog)"
+        elif self.paused:
+            level, text = DiagnosticStatus.WARN, "paused (zero rates)"
         elif not v["ready"]:
             level, text = DiagnosticStatus.WARN, f"estimating ({v['active_segments']}/{self.n} segments), safe mode: {v['mode']}"
         elif not v["healthy"]:
-            level, text = DiagnosticStatus.ERROR, f"estimator unhealthy ({v['health_flags']}), safe mode: {v['mode']}"
+            level, text = DiagnosticStatus.ERROR, (f"estimator unhealthy ({v['health_flags']}), safe mode: {v['mode']} "
+                                                   "(service reset_health clears the flags)")
         else:
             level, text = DiagnosticStatus.OK, "navigating"
         return diagnostics(v, stamp, level, text)
+
+
+def _duration(seconds: float) -> Any:
+    from rclpy.duration import Duration
+
+    return Duration(nanoseconds=int(seconds * 1e9))

@@ -11,15 +11,18 @@ that broke it. A few names are the node's own settings, not scenario keys (:data
 from __future__ import annotations
 
 import json
+import math
 import re
 from typing import Any, Mapping
 
-__all__ = ["NODE_PARAMETERS", "OverrideError", "apply_overrides", "split_parameters"]
+__all__ = ["NODE_PARAMETERS", "OverrideError", "apply_overrides", "check_goal", "split_parameters"]
 
 #: Parameters of the node itself, with their defaults; everything else is a scenario key.
 NODE_PARAMETERS: dict[str, Any] = {
-    "frame_id": "world",   # the frame every message is in (tip readings, obstacles, goal)
-    "publish_every": 5,    # backbone and status every this many ticks (the reply is every tick)
+    "frame_id": "world",      # the frame every message is in (tip readings, obstacles, goal)
+    "publish_every": 5,       # backbone, shape and status every this many ticks (the reply is every tick)
+    "goal": None,             # [x, y, z] tip goal [m] (the navigator; default: the scenario's first)
+    "watchdog_timeout": None,  # seconds without tip readings before zero rates (navigator; default 10 dt; 0: off)
 }
 #: Parameters that rclpy declares by itself.
 _RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
@@ -30,11 +33,16 @@ class OverrideError(ValueError):
     """A parameter that is not a scenario key, or a value the scenario rejects (one line)."""
 
 
-def split_parameters(params: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+def split_parameters(params: Mapping[str, Any], defaults: Mapping[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
     """ROS parameters (name -> value) -> (node settings with defaults filled, scenario overrides).
 
-    rclpy's own parameters are dropped."""
-    node = dict(NODE_PARAMETERS)
+    rclpy's own parameters are dropped; ``defaults`` (e.g. the running node's settings) replace
+    :data:`NODE_PARAMETERS`'s.
+
+    Raises:
+        OverrideError: a node setting of the wrong kind (one line naming it).
+    """
+    node = {**NODE_PARAMETERS, **(defaults or {})}
     overrides: dict[str, Any] = {}
     for name, value in params.items():
         if name in _RCLPY_PARAMETERS or name.startswith(_RCLPY_PREFIXES):
@@ -49,7 +57,28 @@ def split_parameters(params: Mapping[str, Any]) -> tuple[dict[str, Any], dict[st
     pe = node["publish_every"]
     if isinstance(pe, bool) or not isinstance(pe, int) or pe < 0:
         raise OverrideError(f"parameter publish_every: expected a tick count >= 0 (0: never), got {pe!r}")
+    if node["goal"] is not None:
+        node["goal"] = check_goal(node["goal"])
+    wd = node["watchdog_timeout"]
+    if wd is not None and (isinstance(wd, bool) or not isinstance(wd, (int, float)) or not math.isfinite(wd) or wd < 0):
+        raise OverrideError(f"parameter watchdog_timeout: expected seconds >= 0 (0: off), got {wd!r}")
     return node, overrides
+
+
+def check_goal(value: Any) -> list[float]:
+    """The ``goal`` parameter -> [x, y, z] floats [m] (the core checks its range when it is set).
+
+    Raises:
+        OverrideError: not three finite numbers.
+    """
+    try:
+        g = [float(v) for v in value]
+    except (TypeError, ValueError):
+        g = []
+    if isinstance(value, (str, bytes)) or len(g) != 3 or not all(math.isfinite(v) for v in g):
+        raise OverrideError(f"parameter goal: expected three finite numbers [x, y, z] in m "
+                            f"(goal:=[0.05,0.0,0.25]), got {value!r}")
+    return g
 
 
 def _clean(message: str) -> str:

@@ -15,6 +15,7 @@ tip message: then the loop runs as fast as the pair can and every tick is answer
 from __future__ import annotations
 
 import math
+import threading
 import time
 from typing import Any
 
@@ -64,6 +65,7 @@ class SimNode:
         self._pending: int | None = None
         self._t_pub = 0.0
         self._reply: tuple[np.ndarray, np.ndarray] | None = None
+        self._answered = threading.Event()
         self.latencies: list[float] = []
         self.stale = 0
         self.bad_replies = 0
@@ -81,6 +83,14 @@ class SimNode:
             self.node.get_logger().warning(text + " (logged once)")
 
     def _on_rates(self, msg: JointState) -> None:
+        try:
+            self._take_rates(msg)
+        except Exception as e:  # noqa: BLE001 - a bad answer is a missing command, never a crash
+            self.bad_replies += 1
+            self._warn_once("reply error", f"tendon_rates: unusable answer ({type(e).__name__}: {e}); "
+                                           "treated as a missing command")
+
+    def _take_rates(self, msg: JointState) -> None:
         t_rx = time.perf_counter()
         s = msg.header.stamp
         if self._pending is None or s.sec * 1_000_000_000 + s.nanosec != self._pending:
@@ -94,17 +104,31 @@ class SimNode:
             self._warn_once("reply", f"tendon_rates: expected {n3} rates named seg{{i}}_tendon{{j}}, got {len(u)} "
                                      f"({list(msg.name)[:3]}...); treated as a missing command")
             return
+        if not np.isfinite(u).all():
+            self.bad_replies += 1
+            self._warn_once("reply nan", "tendon_rates: a non-finite rate; treated as a missing command")
+            return
         self._reply = (u, q if len(q) == n3 else np.full(n3, np.nan))
         self.latencies.append(t_rx - self._t_pub)
         self._pending = None
+        self._answered.set()
 
     def _on_status(self, msg: DiagnosticArray) -> None:
+        # Only the navigator's status, and only values that read as what they should be: a
+        # status from another node (or a garbled one) changes nothing here.
         for st in msg.status:
+            if st.name != "continuum_nav: navigator":
+                continue
             for kv in st.values:
-                if kv.key == "ready":
+                if kv.key == "ready" and kv.value in ("true", "false"):
                     self.ready = kv.value == "true"
                 elif kv.key == "active_segments":
-                    self.active_segments = int(kv.value)
+                    v = kv.value.strip()
+                    if v.isdigit() and int(v) <= self.world.n:
+                        self.active_segments = int(v)
+                    else:
+                        self._warn_once("status", f"status: active_segments {kv.value[:40]!r} is not a segment "
+                                                  f"count 0..{self.world.n}; ignored")
 
     # --------------------------------------------------------------------------------- loop
 
@@ -125,9 +149,29 @@ class SimNode:
         return False
 
     def run(self, executor: Executor, ticks: int, rate: float = 1.0,
-            answer_timeout: float = 0.5) -> dict[str, Any]:
+            answer_timeout: float = 0.5, threaded: bool = False) -> dict[str, Any]:
         """Runs ``ticks`` ticks (fewer when the scenario stops at its goal) and returns the
-        metrics: the world's (docs/design.md, on the true state) plus the loop's timing."""
+        metrics: the world's (docs/design.md, on the true state) plus the loop's timing.
+
+        ``threaded``: the executor spins in a thread of its own and the tick loop waits for the
+        answer on an event (else the loop spins the executor itself until the deadline)."""
+        if threaded:
+            from rclpy.task import Future
+
+            done = Future()
+            spinner = threading.Thread(target=executor.spin_until_future_complete, args=(done,),
+                                       kwargs={"timeout_sec": None}, name="continuum_nav_sim executor", daemon=True)
+            spinner.start()
+            try:
+                return self._run(executor, ticks, rate, answer_timeout, threaded)
+            finally:
+                done.set_result(True)
+                executor.wake()
+                spinner.join(timeout=5.0)
+        return self._run(executor, ticks, rate, answer_timeout, threaded)
+
+    def _run(self, executor: Executor, ticks: int, rate: float, answer_timeout: float,
+             threaded: bool) -> dict[str, Any]:
         w = self.world
         dt = w.dt
         base = time.time()
@@ -152,6 +196,7 @@ class SimNode:
                 pts = np.asarray(w.robot.backbone(w.q, points_per_segment=10), dtype=np.float64)
                 self.pub_truth.publish(backbone_markers(pts, self.radii, stamp, self.frame, ns="backbone_true", alpha=0.5))
             self._reply = None
+            self._answered.clear()
             self._pending = stamp.sec * 1_000_000_000 + stamp.nanosec
             self._t_pub = time.perf_counter()
             self.pub_tips.publish(pose_array(y, stamp, self.frame))
@@ -160,7 +205,12 @@ class SimNode:
                 left = deadline - time.perf_counter()
                 if left <= 0 or (rate <= 0 and self._reply is not None):
                     break
-                executor.spin_once(timeout_sec=left)
+                if threaded:
+                    if self._answered.wait(timeout=left) and rate > 0:
+                        time.sleep(max(deadline - time.perf_counter(), 0.0))  # keep the tick's slot
+                        break
+                else:
+                    executor.spin_once(timeout_sec=left)
             self._pending = None
             reply = self._reply
             self.q_est.append(reply[1] if reply is not None else np.full(n3, np.nan))
