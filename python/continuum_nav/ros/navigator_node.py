@@ -163,10 +163,16 @@ class NavigatorNode:
         self._last_tip: float | None = None  # monotonic time of the last tip message
         # Obstacle and goal subscriptions first: when a tick's messages are ready together the
         # executor serves them in creation order, so the tick uses this tick's obstacles.
-        node.create_subscription(MarkerArray, "obstacles/spheres", self._guard("obstacles/spheres", self._on_spheres), QOS_DEPTH)
-        node.create_subscription(PointCloud2, "obstacles/points", self._guard("obstacles/points", self._on_points), QOS_DEPTH)
-        node.create_subscription(PointStamped, "goal", self._guard("goal", self._on_goal), QOS_DEPTH)
-        node.create_subscription(PoseArray, "tip_sensors", self._on_tips, QOS_DEPTH)
+        #: topic -> the callback its subscription runs (each catches everything it can raise)
+        self.callbacks: dict[str, Callable[[Any], None]] = {
+            "obstacles/spheres": self._guard("obstacles/spheres", self._on_spheres),
+            "obstacles/points": self._guard("obstacles/points", self._on_points),
+            "goal": self._guard("goal", self._on_goal),
+            "tip_sensors": self._on_tips,
+        }
+        for topic, kind in (("obstacles/spheres", MarkerArray), ("obstacles/points", PointCloud2),
+                            ("goal", PointStamped), ("tip_sensors", PoseArray)):
+            node.create_subscription(kind, topic, self.callbacks[topic], QOS_DEPTH)
         self.pub_rates = node.create_publisher(JointState, "tendon_rates", QOS_DEPTH)
         self.pub_array = node.create_publisher(Float64MultiArray, "tendon_rates/array", QOS_DEPTH)
         self.pub_backbone = node.create_publisher(MarkerArray, "backbone", QOS_DEPTH)
@@ -305,18 +311,17 @@ class NavigatorNode:
     def _on_goal(self, msg: PointStamped) -> None:
         g, stamp = goal_from_point(msg, self.frame)
         t = self._now() if stamp is None else stamp
-        v = np.zeros(3)
+        try:
+            self.set_goal(g)  # the core's range first: the arithmetic below then stays finite
+        except ValueError as e:
+            raise Malformed("goal range", " ".join(str(e).split())) from None  # the core's line names the goal
         # A goal that moves no faster than the tip may is a moving goal: feed its velocity
         # forward (as cn.simulate does for circle goals); a larger jump is a new goal.
         if self._goal_prev is not None:
             gp, tp = self._goal_prev
             dtg = t - tp
             if 0.0 < dtg <= 5.0 * self.dt and np.linalg.norm(g - gp) <= self.max_tip_speed * dtg:
-                v = (g - gp) / dtg
-        try:
-            self.set_goal(g, v)
-        except ValueError as e:
-            raise Malformed("goal range", f"goal: {' '.join(str(e).split())}") from None
+                self.nav.goal_velocity = (g - gp) / dtg  # at most max_tip_speed
         self._goal_prev = (g, t)
         self._release("goal")
 
