@@ -19,10 +19,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+import continuum_nav as cn
 import numpy as np
 import pytest
-
-import continuum_nav as cn
 from continuum_nav.ros.params import OverrideError, apply_overrides, split_parameters
 from continuum_nav.ros.world import GoalSequence, World, obstacle_centers
 
@@ -169,7 +168,7 @@ def test_client_with_its_own_plant_drives_the_navigator(ros_env: dict[str, str])
         sphere_markers,
         stamp_from_seconds,
     )
-    from sensor_msgs.msg import PointCloud2, PointField
+    from sensor_msgs.msg import PointField
 
     nav = _start_navigator(ros_env, "paper-fig11-10", "--ros-args", "-p", "publish_every:=1")
     client = _Client()
@@ -393,7 +392,12 @@ def test_sensor_faults_follow_the_sensor_table() -> None:
 
 
 def test_point_cloud_decoding_is_vectorised_and_exact() -> None:
-    from continuum_nav.ros.messages import Malformed, cloud_from_points, points_from_cloud, stamp_from_seconds
+    from continuum_nav.ros.messages import (
+        Malformed,
+        cloud_from_points,
+        points_from_cloud,
+        stamp_from_seconds,
+    )
     from sensor_msgs.msg import PointCloud2, PointField
 
     pts = np.random.default_rng(0).normal(size=(500, 3))

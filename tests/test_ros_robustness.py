@@ -19,10 +19,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+import continuum_nav as cn
 import numpy as np
 import pytest
-
-import continuum_nav as cn
 
 pytest.importorskip("rclpy")
 pytest.importorskip("std_srvs")
@@ -56,7 +55,6 @@ class _Pub:
 def nav(ros_env: dict[str, str]) -> Any:
     """A NavigatorNode on an in-process node (its own context), publishers replaced by _Pub."""
     import rclpy
-
     from continuum_nav.ros.navigator_node import NavigatorNode
 
     ctx = rclpy.Context()
@@ -104,7 +102,11 @@ def _last_rates(nav: Any) -> np.ndarray:
 
 
 def _issue_messages() -> list[tuple[str, Any]]:
-    from continuum_nav.ros.messages import cloud_from_points, point_stamped, sphere_markers
+    from continuum_nav.ros.messages import (
+        cloud_from_points,
+        point_stamped,
+        sphere_markers,
+    )
 
     s = _stamp(0)
     past = cloud_from_points(np.zeros((2, 3)), s)
@@ -146,13 +148,12 @@ _INTS = [0, 1, 2, 3, 4, 7, 8, 11, 12, 13, 16, 24, 255, 65535, 2**31 - 1, 2**32 -
 
 def _fuzz_message(rng: random.Random, k: int) -> tuple[str, Any]:
     """A message for one of the four inputs, each field drawn from extremes or sane values."""
+    from continuum_nav.ros.messages import point_stamped, pose_array
     from geometry_msgs.msg import Pose
     from sensor_msgs.msg import PointCloud2, PointField
     from visualization_msgs.msg import Marker, MarkerArray
 
-    from continuum_nav.ros.messages import point_stamped, pose_array
-
-    f = lambda: rng.choice(_FLOATS) if rng.random() < 0.4 else rng.uniform(-0.3, 0.3)  # noqa: E731
+    f = lambda: rng.choice(_FLOATS) if rng.random() < 0.4 else rng.uniform(-0.3, 0.3)
     stamp = _stamp(k) if rng.random() < 0.8 else _stamp(rng.randrange(0, 10**6))
     frame = "world" if rng.random() < 0.9 else rng.choice(["", "/world", "map", "w\u00f6rld"])
     topic = rng.choice(["goal", "obstacles/spheres", "obstacles/points", "tip_sensors"])
@@ -350,9 +351,9 @@ def test_rate_limited_log() -> None:
 
     now = [0.0]
     log = RateLimitedLog(L(), period=10.0, clock=lambda: now[0])
-    assert log.warning("a", "first") and not log.warning("a", "again") and log.warning("b", "other")
+    assert log.report("a", "first") and not log.report("a", "again") and log.report("b", "other")
     now[0] = 10.5
-    assert log.warning("a", "later")
+    assert log.report("a", "later")
     assert len(lines) == 3 and "(1 more since the last such line)" in lines[2]
 
 
@@ -411,7 +412,7 @@ def test_zero_rates_on_exit_and_issue_inputs_over_dds(ros_env: dict[str, str], s
         for k in range(300):  # the default goal: ready, then moving
             n0 = len(answers)
             pub.publish(pose_array(robot.tips(q), _stamp(k)))
-            assert _spin_until(ex, lambda: len(answers) > n0, 5), f"no answer at tick {k}"
+            assert _spin_until(ex, lambda n0=n0: len(answers) > n0, 5), f"no answer at tick {k}"
             q = q + 0.01 * np.asarray(answers[-1].velocity)
             if k == 200:
                 for topic, msg in _issue_messages():
@@ -458,7 +459,7 @@ def _udp_binds(pid: int) -> list[str]:
 def test_dds_binds_loopback_only_unless_network(ros_env: dict[str, str], network: bool) -> None:
     args = ["navigator", SCENARIO] + (["--network"] if network else [])
     proc = subprocess.Popen(_cmd(*args), env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    ctx, node, ex, pub, sub, answers = _client(int(ros_env["ROS_DOMAIN_ID"]))
+    ctx, node, ex, pub, sub, _answers = _client(int(ros_env["ROS_DOMAIN_ID"]))
     try:
         assert _spin_until(ex, lambda: pub.get_subscription_count() and sub.get_publisher_count(), 30), "navigator not up"
         addrs = _udp_binds(proc.pid)

@@ -13,8 +13,9 @@ participant is made).
 from __future__ import annotations
 
 import os
+from collections.abc import MutableMapping
 from importlib import resources
-from typing import MutableMapping, Optional
+from typing import Optional
 
 __all__ = ["ENV_SWITCH", "PROFILE_VARS", "RANGE_VAR", "localhost_profile", "select_profile"]
 

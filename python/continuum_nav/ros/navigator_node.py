@@ -27,7 +27,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -191,13 +192,13 @@ class NavigatorNode:
     def _drop(self, topic: str, e: Malformed) -> None:
         """A message that cannot be used: counted, logged (rate-limited), dropped."""
         self.malformed += 1
-        self.log.warning((topic, e.kind), f"{e} (dropped)")
+        self.log.report((topic, e.kind), f"{e} (dropped)")
 
     def _fault(self, topic: str, e: BaseException) -> None:
         """An unexpected error in a callback: zero rates now, and on every tick until ``topic``
         delivers a good message again (the watchdog's faults hold nothing: it runs again)."""
         self.faults += 1
-        self.log.warning(("fault", topic, type(e).__name__),
+        self.log.report(("fault", topic, type(e).__name__),
                          f"{topic}: unexpected {type(e).__name__}: {' '.join(str(e).split())[:300]}; holding (zero rates)")
         if topic not in ("watchdog", "tip_sensors"):
             self.holds[topic] = f"internal error ({type(e).__name__})"
@@ -216,8 +217,8 @@ class NavigatorNode:
             except Exception as e:  # noqa: BLE001 - the node must outlive any bug or input
                 try:
                     self._fault(topic, e)
-                except Exception:  # pragma: no cover - publishing failed too (shutdown)
-                    pass
+                except Exception:  # noqa: BLE001, S110 - publishing failed too (shutdown): nothing left to do
+                    pass  # pragma: no cover
 
         return callback
 
@@ -274,13 +275,15 @@ class NavigatorNode:
         except ValueError as e:
             raise Malformed("sphere range", f"obstacles/spheres: {' '.join(str(e).split())}") from None
         # (ns, id) -> the tracker's integer key: known keys keep theirs, new ones count on
-        ids, new, nxt = [], {}, self._next_id
+        ids: list[int] = []
+        new: dict[tuple[str, int], int] = {}
+        nxt = self._next_id
         for k in keys:
             if k in new or (k in self._key_ids and self._key_ids[k] in ids):
                 raise Malformed("sphere key", f"obstacles/spheres: two markers are {k[0]}/{k[1]} (ns/id)")
             if k not in self._key_ids:
                 new[k], nxt = nxt, nxt + 1
-            ids.append(self._key_ids.get(k, new.get(k)))
+            ids.append(self._key_ids[k] if k in self._key_ids else new[k])
         t = self._now() if stamp is None else stamp
         dt = 0.0 if self._spheres_t is None else min(max(t - self._spheres_t, 0.0), 1e6)
         try:

@@ -7,7 +7,8 @@ Pure Python, no rclpy: the logger is anything with ``warning`` and ``info`` (rcl
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 __all__ = ["RateLimitedLog"]
 
@@ -31,7 +32,7 @@ class RateLimitedLog:
         self._last: dict[Any, float] = {}
         self._suppressed: dict[Any, int] = {}
 
-    def warning(self, key: Any, text: str) -> bool:
+    def report(self, key: Any, text: str) -> bool:
         """Logs ``text`` unless ``key`` was logged less than ``period`` ago; True when logged."""
         now = self.clock()
         last = self._last.get(key)

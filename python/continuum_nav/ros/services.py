@@ -41,7 +41,7 @@ LIVE_KEYS = ("goals",)
 class NavigatorServices:
     """Creates the services on ``nav.node`` and the run-time parameter callback."""
 
-    def __init__(self, nav: "NavigatorNode"):
+    def __init__(self, nav: NavigatorNode):
         self.nav = nav
         node = nav.node
         self.srv_reset = node.create_service(Trigger, "reset_estimator", self._reset_estimator)
@@ -63,7 +63,7 @@ class NavigatorServices:
             nav.u_prev = nav.zeros
             nav.info = None
             nav.mode = "hold"
-        except Exception as e:  # noqa: BLE001 - a service never takes the node down
+        except Exception as e:  # noqa: BLE001 - a callback never takes the node down
             res.success, res.message = False, f"reset_estimator: {type(e).__name__}: {e}"
             return res
         nav.node.get_logger().info("reset_estimator: a fresh estimator (zero rates until it is ready)")
@@ -76,7 +76,7 @@ class NavigatorServices:
         held = sorted(k for k, v in nav.holds.items() if v.startswith("internal error"))
         try:
             nav.ekf.reset_health()
-        except Exception as e:  # noqa: BLE001
+        except Exception as e:  # noqa: BLE001 - a callback never takes the node down
             res.success, res.message = False, f"reset_health: {type(e).__name__}: {e}"
             return res
         for k in held:
@@ -127,7 +127,7 @@ class NavigatorServices:
         if "goals" in overrides:
             goal = first_goal(scenario)
         if settings.get("goal") is not None:
-            goal = check_goal(settings["goal"])
+            goal = np.asarray(check_goal(settings["goal"]), dtype=np.float64)
         new_nav = build_navigator(scenario, goal) if any(k.startswith("navigator.") for k in overrides) else None
         # -- everything valid so far; the goal setter is the last check, before anything changes
         if new_nav is not None:
