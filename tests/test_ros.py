@@ -431,3 +431,35 @@ def test_overrides_reach_the_scenario() -> None:
     assert d["navigator"]["method"] == "electric"  # the rest stays the scenario's
     with pytest.raises(OverrideError, match=r"^parameter goals: expected JSON"):
         apply_overrides(sc, {"goals": "[{"})
+
+
+# ------------------------------------------------------------------------ examples as typed
+
+
+def _bash_block(path: Path, after: str) -> str:
+    text = path.read_text()
+    start = text.index("```bash\n", text.index(after)) + len("```bash\n")
+    return text[start:text.index("```", start)]
+
+
+def test_ros_examples_work_as_typed(ros_env: dict[str, str], tmp_path: Path) -> None:
+    """The README's ROS block and docs/ros.md's are the same lines, and they run as typed (in a
+    domain of this test's own and with `continuum-nav` on PATH): both sims reach every goal."""
+    root = Path(__file__).resolve().parents[1]
+    block = _bash_block(root / "README.md", "## ROS 2")
+    assert block == _bash_block(root / "docs" / "ros.md", "# ROS 2 interface")
+    assert "ROS_DOMAIN_ID=42" in block
+    script = block.replace("ROS_DOMAIN_ID=42", f"ROS_DOMAIN_ID={ros_env['ROS_DOMAIN_ID']}")
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    shim = bindir / "continuum-nav"
+    shim.write_text(f"#!/bin/sh\nexec {sys.executable} -m continuum_nav.cli \"$@\"\n")
+    shim.chmod(0o755)
+    env = dict(ros_env, PATH=f"{bindir}{os.pathsep}{ros_env.get('PATH', '')}",
+               PYTHONPATH=os.pathsep.join([str(root / "python"), ros_env.get("PYTHONPATH", "")]))
+    r = subprocess.run(["bash", "-e", "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=400)
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert m["reached"] and not m["collided"] and m["scenario"] == "paper-fig11-8"
+    assert (tmp_path / "run.mcap").stat().st_size > 0
+    assert "cluttered-points: " in r.stdout and "reached True, collided False" in r.stdout.split("cluttered-points: ")[1]
