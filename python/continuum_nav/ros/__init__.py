@@ -5,7 +5,9 @@
 
 Modules: :mod:`.env` (the environment the pip-installed ROS 2 needs), :mod:`.messages`
 (message <-> numpy), :mod:`.params` (ROS parameters as scenario overrides), :mod:`.tracking`
-(sphere velocities by marker id), :mod:`.navigator_node`, :mod:`.world` (plant, sensors,
-obstacles and goals of the simulated robot), :mod:`.sim_node`, :mod:`.cli`.
-Only :mod:`.env`, :mod:`.params`, :mod:`.world` and :mod:`.tracking` import without rclpy.
+(sphere velocities by marker id), :mod:`.navigator_node`, :mod:`.services` (its services and
+run-time parameters), :mod:`.ratelog` (rate-limited logging), :mod:`.dds` (the localhost-only
+Fast DDS profile), :mod:`.world` (plant, sensors, obstacles and goals of the simulated robot),
+:mod:`.sim_node`, :mod:`.cli`.
+Only :mod:`.env`, :mod:`.params`, :mod:`.dds`, :mod:`.ratelog`, :mod:`.world` and :mod:`.tracking` import without rclpy.
 """
