@@ -475,3 +475,35 @@ def test_dds_binds_loopback_only_unless_network(ros_env: dict[str, str], network
         ex.shutdown()
         node.destroy_node()
         ctx.try_shutdown()
+
+
+def test_sim_node_ignores_garbled_status_and_answers(ros_env: dict[str, str]) -> None:
+    import rclpy
+    from continuum_nav.ros.sim_node import SimNode
+    from continuum_nav.ros.world import World
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from sensor_msgs.msg import JointState
+
+    ctx = rclpy.Context()
+    ctx.init(domain_id=int(ros_env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node("continuum_nav_sim_fuzz", context=ctx)
+    try:
+        sim = SimNode(node, World(cn.scenarios.get(SCENARIO)))
+        for value in ("2.5", "x", "", "-1", "99", "1e3", "\u0663"):
+            st = DiagnosticStatus(name="continuum_nav: navigator", values=[KeyValue(key="active_segments", value=value),
+                                                                          KeyValue(key="ready", value="maybe")])
+            sim._on_status(DiagnosticArray(status=[st]))
+            assert sim.active_segments == 0 and sim.ready is False
+        st = DiagnosticStatus(name="continuum_nav: navigator", values=[KeyValue(key="active_segments", value="2"),
+                                                                      KeyValue(key="ready", value="true")])
+        sim._on_status(DiagnosticArray(status=[st]))
+        assert sim.active_segments == 2 and sim.ready is True
+        sim._pending = 5
+        bad = JointState()
+        bad.header.stamp.nanosec = 5
+        bad.velocity = [float("nan")] * 9
+        sim._on_rates(bad)
+        assert sim._reply is None and sim.bad_replies == 1
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()

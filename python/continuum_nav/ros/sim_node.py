@@ -124,7 +124,7 @@ class SimNode:
                     self.ready = kv.value == "true"
                 elif kv.key == "active_segments":
                     v = kv.value.strip()
-                    if v.isdigit() and int(v) <= self.world.n:
+                    if v.isascii() and v.isdigit() and int(v) <= self.world.n:
                         self.active_segments = int(v)
                     else:
                         self._warn_once("status", f"status: active_segments {kv.value[:40]!r} is not a segment "
