@@ -19,10 +19,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+import continuum_nav as cn
 import numpy as np
 import pytest
-
-import continuum_nav as cn
 from continuum_nav.ros.params import OverrideError, apply_overrides, split_parameters
 from continuum_nav.ros.world import GoalSequence, World, obstacle_centers
 
@@ -228,20 +227,20 @@ def test_client_with_its_own_plant_drives_the_navigator(ros_env: dict[str, str])
         part[1] = np.nan
         assert np.abs(tick(tips=part)).max() > 1e-3
 
-        # Obstacles in the wrong frame hold the robot until valid ones come again.
+        # Obstacles in the wrong frame are dropped: the last good world stays (still moving).
         stamp = stamp_from_seconds(2000.0)
         bad = sphere_markers(sphere, stamp, frame="camera")
         client.spheres.publish(bad)
         client.spin(0.05)
-        assert (tick(send_world=False) == 0).all() and (tick(send_world=False) == 0).all()
+        assert np.abs(tick(send_world=False)).max() > 1e-3 and np.abs(tick(send_world=False)).max() > 1e-3
         assert np.abs(tick()).max() > 1e-3
-        # A cloud of float64 fields is malformed too; an empty cloud clears (moves again).
+        # A cloud of float64 fields is malformed too: dropped, the robot keeps moving; an empty cloud is valid.
         cloud = cloud_from_points(np.zeros((4, 3)), stamp)
         cloud.fields = [PointField(name=n, offset=8 * i, datatype=PointField.FLOAT64, count=1) for i, n in enumerate("xyz")]
         cloud.point_step, cloud.row_step, cloud.width = 24, 48, 2
         client.points.publish(cloud)
         client.spin(0.05)
-        assert (tick() == 0).all()
+        assert np.abs(tick()).max() > 1e-3
         client.points.publish(cloud_from_points(np.zeros((0, 3)), stamp))
         client.spin(0.05)
         assert np.abs(tick()).max() > 1e-3
@@ -393,7 +392,12 @@ def test_sensor_faults_follow_the_sensor_table() -> None:
 
 
 def test_point_cloud_decoding_is_vectorised_and_exact() -> None:
-    from continuum_nav.ros.messages import Malformed, cloud_from_points, points_from_cloud, stamp_from_seconds
+    from continuum_nav.ros.messages import (
+        Malformed,
+        cloud_from_points,
+        points_from_cloud,
+        stamp_from_seconds,
+    )
     from sensor_msgs.msg import PointCloud2, PointField
 
     pts = np.random.default_rng(0).normal(size=(500, 3))
@@ -420,10 +424,42 @@ def test_overrides_reach_the_scenario() -> None:
     sc = cn.scenarios.get("paper-fig11-8")
     node, over = split_parameters({"navigator.gain": 2, "use_sim_time": False, "frame_id": "/base",
                                    "goals": '[{"position": [0.01, 0.02, 0.25]}]', "sensor.noise": 0.002})
-    assert node == {"frame_id": "base", "publish_every": 5}
+    assert node == {"frame_id": "base", "publish_every": 5, "goal": None, "watchdog_timeout": None}
     d = apply_overrides(sc, over).to_dict()
     assert d["navigator"]["gain"] == 2.0 and d["sensor"]["noise"] == 0.002
     assert d["goals"] == [{"position": [0.01, 0.02, 0.25]}]
     assert d["navigator"]["method"] == "electric"  # the rest stays the scenario's
     with pytest.raises(OverrideError, match=r"^parameter goals: expected JSON"):
         apply_overrides(sc, {"goals": "[{"})
+
+
+# ------------------------------------------------------------------------ examples as typed
+
+
+def _bash_block(path: Path, after: str) -> str:
+    text = path.read_text()
+    start = text.index("```bash\n", text.index(after)) + len("```bash\n")
+    return text[start:text.index("```", start)]
+
+
+def test_ros_examples_work_as_typed(ros_env: dict[str, str], tmp_path: Path) -> None:
+    """The README's ROS block and docs/ros.md's are the same lines, and they run as typed (in a
+    domain of this test's own and with `continuum-nav` on PATH): both sims reach every goal."""
+    root = Path(__file__).resolve().parents[1]
+    block = _bash_block(root / "README.md", "## ROS 2")
+    assert block == _bash_block(root / "docs" / "ros.md", "# ROS 2 interface")
+    assert "ROS_DOMAIN_ID=42" in block
+    script = block.replace("ROS_DOMAIN_ID=42", f"ROS_DOMAIN_ID={ros_env['ROS_DOMAIN_ID']}")
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    shim = bindir / "continuum-nav"
+    shim.write_text(f"#!/bin/sh\nexec {sys.executable} -m continuum_nav.cli \"$@\"\n")
+    shim.chmod(0o755)
+    env = dict(ros_env, PATH=f"{bindir}{os.pathsep}{ros_env.get('PATH', '')}",
+               PYTHONPATH=os.pathsep.join([str(root / "python"), ros_env.get("PYTHONPATH", "")]))
+    r = subprocess.run(["bash", "-e", "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=400)
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert m["reached"] and not m["collided"] and m["scenario"] == "paper-fig11-8"
+    assert (tmp_path / "run.mcap").stat().st_size > 0
+    assert "cluttered-points: " in r.stdout and "reached True, collided False" in r.stdout.split("cluttered-points: ")[1]
