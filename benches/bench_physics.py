@@ -1,7 +1,7 @@
 """The Cosserat-rod plant against the constant-curvature plant: estimation, navigation, cost.
 
 Runs the chapter's scenarios (``paper-fig11-*``) and seeded benchmark cases
-(:func:`continuum_nav.bench.families.generate`, ``--per-family`` of each family) on
+(:func:`continuum_nav.bench.generate`, ``--per-family`` of each family) on
 
 * ``cc``: the constant-curvature plant (the Rust loop; the estimator's own model),
 * ``cosserat``: the Cosserat rod (gravity on, the material below) with the scenario's estimator
@@ -98,14 +98,14 @@ def run_case(job: tuple[str, str, dict[str, Any], str, float | None]) -> dict[st
 
 def jobs(per_family: int, variants: list[str], margin: float | None = None) -> list[tuple[str, str, dict[str, Any], str, float | None]]:
     import continuum_nav as cn
-    from continuum_nav.bench import families
+    from continuum_nav import bench
 
     out = []
     for name in CHAPTER:
         d = cn.scenarios.get(name).to_dict()
         out += [("chapter", name, d, v, margin) for v in variants]
-    for fam in families.FAMILIES:
-        for i, d in enumerate(families.generate(fam, per_family, seed=0)):
+    for fam in bench.FAMILIES:
+        for i, d in enumerate(bench.generate(fam, per_family, seed=0)):
             out += [("benchmark", f"{fam}-{i}", d, v, margin) for v in variants if v != "cosserat"]
     return out
 

@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_physics as b  # noqa: E402
 
 import continuum_nav as cn  # noqa: E402
-from continuum_nav.bench import families  # noqa: E402
+from continuum_nav import bench  # noqa: E402
 
 
 def probe(label: str, d: dict, variant: str, margin: float | None) -> str:
@@ -42,4 +42,4 @@ if __name__ == "__main__":
     import json
 
     margin = json.loads((b.OUT / "summary.json").read_text())["meta"]["margin_qm"]
-    print(probe("static-clutter-2", families.generate("static-clutter", 6, seed=0)[2], "cosserat-qm", margin))
+    print(probe("static-clutter-2", bench.generate("static-clutter", 6, seed=0)[2], "cosserat-qm", margin))

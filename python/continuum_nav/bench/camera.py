@@ -8,9 +8,9 @@ seen until the robot or the view changes. The camera looks at the middle of the 
 away, from a random azimuth, slightly from above.
 
 Every case is feasible like the hard families' (:mod:`continuum_nav.bench.hard`): the straight
-tendon-space line from the start to the goal keeps the body :data:`~continuum_nav.bench.hard.LINE_MARGIN`
+tendon-space line from the start to the goal keeps the body :data:`~continuum_nav.bench.sampling.LINE_MARGIN`
 from every sphere, with 2-4 spheres placed 7-15 mm (:data:`GAP`) from the body of configurations on that line. The run
-goes on for :data:`~continuum_nav.bench.hard.HOLD` seconds after the goal is reached.
+goes on for :data:`~continuum_nav.bench.sampling.HOLD` seconds after the goal is reached.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from .families import MAX_ATTEMPTS, GenerationError, _radius, _sample_goal, case_dict, case_rng
 from .geometry import _Body, _static, _vec
-from .hard import HOLD, _line_clear, _near_body
+from .registry import Family, register
+from .sampling import HOLD, MAX_ATTEMPTS, GenerationError, _line_clear, _near_body, _radius, _sample_goal, case_dict, case_rng
 
 #: The camera families, in report order.
 CAMERA_FAMILIES: tuple[str, ...] = ("depth-camera",)
@@ -103,3 +103,13 @@ def without_camera(case: dict[str, Any]) -> dict[str, Any]:
     sphere within range seen whole: the oracle baseline)."""
     sensor = {k: v for k, v in case["sensor"].items() if k != "camera"}
     return {**case, "sensor": sensor}
+
+
+for _name in CAMERA_FAMILIES:
+    register(Family(
+        name=_name,
+        group="camera",
+        generate=lambda n, seed, _duration, name=_name: generate_camera(name, n, seed),
+        case=lambda seed, i, name=_name: camera_case(name, seed, i),
+        fixed_duration="the camera family sizes its own runs (hold after reaching)",
+    ))

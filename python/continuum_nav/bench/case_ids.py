@@ -10,13 +10,16 @@ from __future__ import annotations
 import re
 from typing import Any, Optional
 
-from .families import ALL_FAMILIES, HARD_FAMILIES, make_case
-from .camera import CAMERA_FAMILIES, camera_case
-from .hard import hard_case
+from . import registry
 
 __all__ = ["case_scenario", "parse_case_id"]
 
 _TAIL = re.compile(r"-(?P<seed>\d+)-(?P<index>\d+)")
+
+
+def _with_ids() -> tuple[str, ...]:
+    """The families whose cases can be rebuilt from their id (every one with a ``case`` function)."""
+    return tuple(f for f in registry.names() if registry.family(f).case is not None)
 
 
 def parse_case_id(spec: str) -> Optional[tuple[str, int, int]]:
@@ -24,7 +27,7 @@ def parse_case_id(spec: str) -> Optional[tuple[str, int, int]]:
     of a known family (any other text, or an unknown family)."""
     spec = spec.strip()
     # by the known names, longest first: a family may hold digits and dashes ("segments-2")
-    for family in sorted(ALL_FAMILIES, key=len, reverse=True):
+    for family in sorted(_with_ids(), key=len, reverse=True):
         m = _TAIL.fullmatch(spec[len(family):]) if spec.startswith(family) else None
         if m is not None:
             return family, int(m.group("seed")), int(m.group("index"))
@@ -40,10 +43,8 @@ def case_scenario(spec: str) -> dict[str, Any]:
     """
     parsed = parse_case_id(spec)
     if parsed is None:
-        raise ValueError(f"{spec!r}: expected a benchmark case id <family>-<seed>-<index> with family one of {', '.join(ALL_FAMILIES)}")
+        raise ValueError(f"{spec!r}: expected a benchmark case id <family>-<seed>-<index> with family one of {', '.join(_with_ids())}")
     family, seed, index = parsed
-    if family in HARD_FAMILIES:
-        return hard_case(family, seed, index)
-    if family in CAMERA_FAMILIES:
-        return camera_case(family, seed, index)
-    return make_case(family, seed, index).scenario
+    case = registry.family(family).case
+    assert case is not None  # parse_case_id only knows families with ids
+    return case(seed, index)

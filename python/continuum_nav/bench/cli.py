@@ -20,7 +20,9 @@ from rich.console import Console
 
 from .._core import Scenario
 from ..console import PROG
-from .families import ALL_FAMILIES, FAMILIES, HARD_FAMILIES, GenerationError, generate
+from . import registry
+from .registry import generate
+from .sampling import GenerationError
 from .journal import JOURNAL_NAME, Journal, JournalError
 from .runner import METHODS, timed_run
 from .summary import rich_table, summarize, write_outputs
@@ -56,12 +58,13 @@ def _fail(message: str, code: int = 2) -> typer.Exit:
 def parse_families(family: str) -> list[str]:
     """``all``, one family or a comma-separated list -> family names (ValueError when unknown)."""
     names = [f.strip() for f in family.split(",") if f.strip()]
-    groups = {"all": ALL_FAMILIES, "chapter": FAMILIES, "hard": HARD_FAMILIES}
+    every = registry.names()
+    groups = {"all": every, "chapter": registry.names("chapter"), "hard": registry.names("hard")}
     expanded = [x for f in names for x in groups.get(f, (f,))]
-    bad = [f for f in expanded if f not in ALL_FAMILIES]
+    bad = [f for f in expanded if f not in every]
     if bad or not expanded:
         raise ValueError(
-            f"unknown family {', '.join(map(repr, bad)) or repr(family)}; expected 'all', 'chapter', 'hard' or one of {', '.join(ALL_FAMILIES)}"
+            f"unknown family {', '.join(map(repr, bad)) or repr(family)}; expected 'all', 'chapter', 'hard' or one of {', '.join(every)}"
         )
     return list(dict.fromkeys(expanded))
 
@@ -92,7 +95,7 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
 
 def bench_command(
     family: str = typer.Option(
-        ..., "--family", "-f", metavar="FAMILY", help=f"Scenario family: 'all', 'chapter' (the chapter's six), 'hard' (feasible by construction) or one of {', '.join(ALL_FAMILIES)} (comma-separated for several)."
+        ..., "--family", "-f", metavar="FAMILY", help=f"Scenario family: 'all', 'chapter' (the chapter's six), 'hard' (feasible by construction) or one of {', '.join(registry.names())} (comma-separated for several)."
     ),
     n: int = typer.Option(100, "--n", "-n", min=1, metavar="N", help="Cases per family."),
     methods: str = typer.Option("guarded,electric,magnetic", "--methods", "-m", metavar="M1,M2", help="Comma-separated navigation methods (guarded: the default navigator; the chapter's electric, magnetic; none)."),

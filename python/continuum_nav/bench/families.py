@@ -36,7 +36,6 @@ Families (see :data:`FAMILIES`):
 
 from __future__ import annotations
 
-import zlib
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -44,6 +43,18 @@ import numpy as np
 
 from .. import _core
 from .geometry import _Body, _perpendicular, _static, _tangent, _unit, _vec
+from .registry import Family, register
+from .sampling import (  # noqa: F401 - DT, GOAL_TOLERANCE and RADIUS_RANGE: the families' constants, read here too
+    DT,
+    GOAL_TOLERANCE,
+    MAX_ATTEMPTS,
+    RADIUS_RANGE,
+    GenerationError,
+    _radius,
+    _sample_goal,
+    case_dict,
+    case_rng,
+)
 
 #: The family names, in the order ``--family all`` runs them.
 FAMILIES: tuple[str, ...] = (
@@ -58,18 +69,10 @@ FAMILIES: tuple[str, ...] = (
 #: The robot of every case: the chapter's default (3 segments of 0.1 m, d = 10 mm, body radius 12 mm).
 ROBOT_SPEC: dict[str, Any] = {"segments": 3, "length": 0.1, "tendon_offset": 0.01, "radius": 0.012}
 
-DT = 0.01  #: tick length [s]
-GOAL_TOLERANCE = 0.005  #: tip distance that counts as reached [m]
-RADIUS_RANGE = (0.015, 0.04)  #: obstacle radii [m]
 START_MARGIN = 0.01  #: least start-configuration clearance [m]
 GOAL_MARGIN = 0.008  #: least goal-configuration clearance [m]
 SETTLE_TIME = 2.0  #: the start configuration must stay clear of moving spheres this long [s]
 TIP_SPEED = 0.03  #: the navigator's default largest attractive tip speed [m/s] (for timing)
-MAX_ATTEMPTS = 400  #: rejection-sampling attempts per case before giving up
-
-
-class GenerationError(RuntimeError):
-    """A family could not produce a valid case within :data:`MAX_ATTEMPTS` attempts."""
 
 
 @dataclass(frozen=True)
@@ -114,27 +117,6 @@ class _Draft:
     sensor: dict[str, Any] = field(default_factory=dict)
 
 
-def _sample_goal(
-    rng: np.random.Generator,
-    body: _Body,
-    q_start: np.ndarray,
-    frac: float = 0.6,
-    dist: tuple[float, float] = (0.05, 0.14),
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """A tendon state within ``frac`` of the limits whose tip is ``dist`` [m] from the start tip.
-
-    Returns (q_goal (3N,), goal (3,), distance [m]).
-    """
-    tip0 = body.tip(q_start)
-    for _ in range(200):
-        q = rng.uniform(body.lo * frac, body.hi * frac)
-        g = body.tip(q)
-        d = float(np.linalg.norm(g - tip0))
-        if dist[0] <= d <= dist[1] and g[2] > 0.08:
-            return q, g, d
-    raise GenerationError(f"no goal tendon state with tip distance in {dist} m from the start")
-
-
 def _travel_time(distance: float) -> float:
     """Rough time [s] for the tip to travel ``distance`` [m]: estimator convergence + approach."""
     return 1.5 + distance / TIP_SPEED + 1.5
@@ -143,10 +125,6 @@ def _travel_time(distance: float) -> float:
 def _duration(distance: float, extra: float = 0.0) -> float:
     """Simulated time [s], 8-15 s, from the start-goal tip distance [m]."""
     return float(np.clip(round(5.0 + 1.5 * distance / TIP_SPEED + extra), 8.0, 15.0))
-
-
-def _radius(rng: np.random.Generator) -> float:
-    return float(rng.uniform(*RADIUS_RANGE))
 
 
 def _interp(q0: np.ndarray, q1: np.ndarray, u: float) -> np.ndarray:
@@ -345,12 +323,6 @@ _BUILDERS: dict[str, Callable[[np.random.Generator, _Body], _Draft]] = {
 # --------------------------------------------------------------------------------- public API
 
 
-def case_rng(family: str, seed: int, i: int) -> np.random.Generator:
-    """The generator of case ``i``: PCG64 seeded by (seed, crc32(family), i); independent of n."""
-    fam = zlib.crc32(family.encode("utf-8"))
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), fam, int(i)])))
-
-
 def _check_args(family: str, n: int, seed: int) -> None:
     if family not in _BUILDERS:
         raise ValueError(f"unknown family {family!r}; expected one of {', '.join(FAMILIES)}")
@@ -410,42 +382,6 @@ def _finish(family: str, seed: int, i: int, rng: np.random.Generator, body: _Bod
     return Case(family=family, index=i, scenario=scenario, q_goal=q_goal, q_start=np.asarray(draft.q_start, dtype=float))
 
 
-def case_dict(
-    family: str,
-    seed: int,
-    i: int,
-    rng: np.random.Generator,
-    description: str,
-    duration: float,
-    robot: dict[str, Any],
-    q_start: np.ndarray,
-    sensor: dict[str, Any],
-    goals: list[dict[str, Any]],
-    obstacles: list[dict[str, Any]],
-    navigator: dict[str, Any] | None = None,
-) -> dict[str, Any]:
-    """The scenario dict of a generated case (every family's): name ``family-seed-index``, the
-    benchmark's timing, tolerance and sensor defaults (``sensor`` overrides them); the noise seed is
-    drawn from ``rng``."""
-    scenario: dict[str, Any] = {
-        "name": f"{family}-{seed}-{i:04d}",
-        "description": f"bench {family}: {description}",
-        "dt": DT,
-        "duration": float(duration),
-        "seed": int(rng.integers(0, 2**31 - 1)),
-        "goal_tolerance": GOAL_TOLERANCE,
-        "stop_at_goal": True,
-        "robot": robot,
-        "initial": {"q": _vec(q_start)},
-        "sensor": {"noise": 1e-3, "obstacle_range": 0.08, "obstacle_model": "spheres", "points_per_obstacle": 64, **sensor},
-    }
-    if navigator is not None:
-        scenario["navigator"] = navigator
-    scenario["goals"] = goals
-    scenario["obstacles"] = obstacles
-    return scenario
-
-
 def generate_cases(family: str, n: int, seed: int = 0, *, robot=None, duration: float | None = None) -> list[Case]:
     """``n`` validated :class:`Case` objects (scenario dict plus the goal tendon state).
 
@@ -456,57 +392,20 @@ def generate_cases(family: str, n: int, seed: int = 0, *, robot=None, duration: 
     return [make_case(family, seed, i, robot=robot, duration=duration) for i in range(int(n))]
 
 
-def generate(family: str, n: int, seed: int = 0, *, duration: float | None = None) -> list[dict[str, Any]]:
-    """``n`` scenario dicts of ``family``, named ``f"{family}-{seed}-{i:04d}"``.
-
-    Args:
-        family: one of :data:`FAMILIES`.
-        n: number of cases.
-        seed: non-negative base seed; case i depends only on (family, seed, i).
-        duration: overrides every case's simulated time [s] (quick tests).
-
-    Returns:
-        plain dicts accepted by ``continuum_nav.Scenario.from_dict`` (start straight, one goal,
-        ``stop_at_goal = true``, dt = 0.01 s, duration 8-15 s).
-    """
-    if family in FAULT_FAMILIES:
-        if duration is not None:
-            raise ValueError("duration: the faults family keeps its base cases' durations")
-        from .faults import generate_faults
-
-        return generate_faults(n, seed)
-    if family in HARD_FAMILIES:
-        if duration is not None:
-            raise ValueError("duration: the hard families size their own runs (hold after reaching)")
-        return generate_hard(family, n, seed)
-    if family in CAMERA_FAMILIES:
-        if duration is not None:
-            raise ValueError("duration: the camera family sizes its own runs (hold after reaching)")
-        return generate_camera(family, n, seed)
-    return [c.scenario for c in generate_cases(family, n, seed, duration=duration)]
-
-
-def family_of(case: dict[str, Any]) -> str:
-    """The family of a generated case (from its name), or its name for any other scenario."""
-    name = str(case.get("name", ""))
-    for f in sorted(ALL_FAMILIES, key=len, reverse=True):
-        if name.startswith(f + "-"):
-            return f
-    return name or "custom"
-
-
 def clearance(robot, q: np.ndarray, spheres: np.ndarray) -> float:
     """Least body clearance [m] of tendon state q (3N,) against spheres (K, 4) rows (x, y, z, r)."""
     return _Body(robot).clearance(q, spheres)
 
 
-# The hard families build on the helpers above (imported last: hard.py imports this module).
-from .hard import HARD_FAMILIES, generate_hard  # noqa: E402
+def _register() -> None:
+    for name in FAMILIES:
+        register(Family(
+            name=name,
+            group="chapter",
+            generate=lambda n, seed, duration, name=name: [c.scenario for c in generate_cases(name, n, seed, duration=duration)],
+            case=lambda seed, i, name=name: make_case(name, seed, i).scenario,
+            cases=lambda n, seed, name=name: generate_cases(name, n, seed),
+        ))
 
-from .camera import CAMERA_FAMILIES, generate_camera  # noqa: E402
 
-#: The fault-injection family (continuum_nav.bench.faults).
-FAULT_FAMILIES: tuple[str, ...] = ("faults",)
-
-#: Every family: the original six, the hard ones, the faults family, then the depth camera's.
-ALL_FAMILIES: tuple[str, ...] = FAMILIES + HARD_FAMILIES + FAULT_FAMILIES + CAMERA_FAMILIES
+_register()

@@ -43,7 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from .families import generate_cases
+from . import registry
+from .registry import Family, register
 
 #: The faults, in report order.
 FAULTS: tuple[str, ...] = (
@@ -105,7 +106,8 @@ def generate_faults(n: int, seed: int = 0, fault: str | None = None) -> list[dic
     if fault is not None:
         fault_tables(fault, np.zeros(9), 3)  # checks the name
     n = int(n)
-    per_base = {b: generate_cases(b, (n + 1 - k) // 2, seed) for k, b in enumerate(_BASES)}
+    # the base families come from the registry (their Case objects carry the goal tendon state)
+    per_base = {b: registry.family(b).cases(n=(n + 1 - k) // 2, seed=seed) for k, b in enumerate(_BASES)}
     out = []
     for i in range(n):
         case = per_base[_BASES[i % 2]][i // 2]
@@ -122,3 +124,14 @@ def generate_faults(n: int, seed: int = 0, fault: str | None = None) -> list[dic
         sc.pop("navigator", None)  # the default navigator
         out.append(sc)
     return out
+
+
+#: The fault-injection family.
+FAULT_FAMILIES: tuple[str, ...] = ("faults",)
+
+register(Family(
+    name=FAULT_FAMILIES[0],
+    group="faults",
+    generate=lambda n, seed, _duration: generate_faults(n, seed),
+    fixed_duration="the faults family keeps its base cases' durations",
+))

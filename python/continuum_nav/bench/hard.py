@@ -37,8 +37,11 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import _core
-from .families import MAX_ATTEMPTS, GenerationError, _radius, _sample_goal, case_dict, case_rng
 from .geometry import _Body, _perpendicular, _static, _vec
+from .registry import Family, register
+from .sampling import HOLD, LINE_MARGIN, MAX_ATTEMPTS, GenerationError, _line_clear, _near_body, _radius, _sample_goal, case_dict, case_rng
+
+__all__ = ["HARD_FAMILIES", "HOLD", "LINE_MARGIN", "generate_hard", "hard_case"]
 
 #: The hard families, in report order.
 HARD_FAMILIES: tuple[str, ...] = (
@@ -52,10 +55,6 @@ HARD_FAMILIES: tuple[str, ...] = (
     "segments-2",
     "segments-4",
 )
-
-LINE_MARGIN = 0.006  #: least clearance of the straight tendon-space line to the goal [m]
-LINE_POINTS = 24  #: configurations checked on the line
-HOLD = 1.0  #: the run goes on this long after the last goal is reached [s]
 
 _ROBOTS = {"segments-2": 2, "segments-4": 4}
 
@@ -75,27 +74,6 @@ def _path_clear(body: _Body, path: list[np.ndarray], obstacles: list[dict[str, A
 
 #: Families whose obstacle blocks the straight tendon-space line: feasible through a via state.
 _VIA = ("wall", "chord")
-
-
-def _line_clear(body: _Body, q0: np.ndarray, qg: np.ndarray, obstacles: list[dict[str, Any]], times: np.ndarray, margin: float = LINE_MARGIN) -> bool:
-    """Whether every configuration on the straight line q0 -> qg clears every obstacle by
-    ``margin`` at every one of ``times`` (so any timing along the line is collision-free)."""
-    if not obstacles:
-        return True
-    spheres = np.asarray(_core.spheres_at(obstacles, times), dtype=float)  # (T, K, 4)
-    rows = spheres.reshape(-1, 4)
-    line = np.stack([(1 - s) * q0 + s * qg for s in np.linspace(0.0, 1.0, LINE_POINTS + 1)])
-    clearance = np.asarray(_core.clearance(body.robot, line, rows, body.pps, refine=False))
-    return bool(np.all(clearance >= margin))
-
-
-def _near_body(rng: np.random.Generator, body: _Body, q: np.ndarray, sigma_range: tuple[float, float], gap: tuple[float, float], r: float) -> np.ndarray:
-    """A sphere centre at ``gap`` [m] from the body of configuration q, beside a random point."""
-    sigma = float(rng.uniform(*sigma_range))
-    p = body.point(q, sigma)
-    tangent = np.asarray(body.robot.tangent(q, sigma), dtype=float)
-    n = _perpendicular(rng, tangent)
-    return p + n * (r + body.body_radius + float(rng.uniform(*gap)))
 
 
 def _wall(rng, body, q0, qg):
@@ -241,3 +219,13 @@ def hard_case(family: str, seed: int, i: int, body: _Body | None = None) -> dict
         except (_Reject, GenerationError):
             continue
     raise GenerationError(f"family {family!r}, seed {seed}, case {i}: no feasible case after {MAX_ATTEMPTS} attempts")
+
+
+for _name in HARD_FAMILIES:
+    register(Family(
+        name=_name,
+        group="hard",
+        generate=lambda n, seed, _duration, name=_name: generate_hard(name, n, seed),
+        case=lambda seed, i, name=_name: hard_case(name, seed, i),
+        fixed_duration="the hard families size their own runs (hold after reaching)",
+    ))

@@ -22,7 +22,7 @@ import numpy as np
 from .. import _core, simulation
 from .._core import Scenario
 from ..console import progress_bar
-from .families import family_of
+from .registry import family_of
 from .journal import Journal
 from .pool import run_pool
 

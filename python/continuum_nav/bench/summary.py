@@ -25,27 +25,18 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from .runner import ROW_COLUMNS
-
-#: Keys of a summary record, in table order.
-SUMMARY_COLUMNS: tuple[str, ...] = (
-    "family",
-    "method",
-    "n",
-    "errors",
-    "successes",
-    "success_pct",
-    "collisions",
-    "collision_pct",
-    "worst_penetration",
-    "failures",
-    "reached_pct",
-    "clearance_p5",
-    "clearance_p50",
-    "time_to_goal_mean",
-    "time_to_goal_median",
-    "path_length_mean",
-    "max_length_change_mean",
-    "us_per_tick_mean",
+# The tables are formatted in tables.py (which knows the summary's columns); the names are re-exported
+# here because callers read a summary and its table from one module.
+from .tables import (  # noqa: F401
+    SUMMARY_COLUMNS,
+    columns,
+    findings,
+    format_cell,
+    format_pct,
+    markdown_table,
+    readme_block,
+    rich_table,
+    table_rows,
 )
 
 _ROW_TYPES = {
@@ -145,16 +136,6 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             out.append(_record("all", m, group(None, m, p), p))
     return out
 
-
-def columns(summary: Sequence[dict[str, Any]]) -> tuple[str, ...]:
-    """The table columns of a summary: :data:`SUMMARY_COLUMNS`, with ``profile`` after ``method``
-    when the records have one."""
-    if any("profile" in r for r in summary):
-        return SUMMARY_COLUMNS[:2] + ("profile",) + SUMMARY_COLUMNS[2:]
-    return SUMMARY_COLUMNS
-
-
-# ------------------------------------------------------------------------------------ tables
 
 def _json_safe(v: Any) -> Any:
     """Plain JSON values: non-finite floats -> None, numpy scalars -> Python."""
@@ -381,7 +362,3 @@ def write_outputs(
         paths["plot_rates"] = _plot_rates(summary, out / "success_collision.png")
         paths["plot_clearance"] = _plot_clearance(rows, out / "clearance.png")
     return paths
-
-
-# The tables live in tables.py (imported last: it imports `columns` from here).
-from .tables import findings, format_cell, format_pct, markdown_table, readme_block, rich_table, table_rows  # noqa: E402

@@ -8,7 +8,36 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .summary import columns
+#: Keys of a summary record, in table order.
+SUMMARY_COLUMNS: tuple[str, ...] = (
+    "family",
+    "method",
+    "n",
+    "errors",
+    "successes",
+    "success_pct",
+    "collisions",
+    "collision_pct",
+    "worst_penetration",
+    "failures",
+    "reached_pct",
+    "clearance_p5",
+    "clearance_p50",
+    "time_to_goal_mean",
+    "time_to_goal_median",
+    "path_length_mean",
+    "max_length_change_mean",
+    "us_per_tick_mean",
+)
+
+
+def columns(summary: Sequence[dict[str, Any]]) -> tuple[str, ...]:
+    """The table columns of a summary: :data:`SUMMARY_COLUMNS`, with ``profile`` after ``method``
+    when the records have one."""
+    if any("profile" in r for r in summary):
+        return SUMMARY_COLUMNS[:2] + ("profile",) + SUMMARY_COLUMNS[2:]
+    return SUMMARY_COLUMNS
+
 
 _HEADERS = {
     "family": "family",

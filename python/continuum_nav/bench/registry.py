@@ -1,0 +1,109 @@
+"""The one registry of benchmark families: every family module registers its families here.
+
+A family module (:mod:`.families`, :mod:`.hard`, :mod:`.faults`, :mod:`.camera`) ends with
+:func:`register` calls and imports nothing of the other family modules; everything that looks a
+family up by name (:func:`generate`, :func:`family_of`, the case ids of :mod:`.case_ids`, the
+CLI's ``--family``) asks this module. The package ``continuum_nav.bench`` imports the family
+modules (in report order: the chapter's six, the hard ones, the faults family, the depth camera's)
+before anything can reach this module, so the registry is complete whenever it is used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Optional
+
+__all__ = ["Family", "family", "family_of", "generate", "names", "register"]
+
+
+@dataclass(frozen=True)
+class Family:
+    """One registered family.
+
+    Attributes:
+        name: the family name (case names are ``f"{name}-{seed}-{i:04d}"``, the faults family's
+            ``f"faults-{fault}-{seed}-{i:04d}"``).
+        group: "chapter", "hard", "faults" or "camera" (``--family chapter`` / ``hard`` select one).
+        generate: ``generate(n, seed, duration) -> [scenario dict, ...]``; ``duration`` [s] is None
+            unless the family accepts an override (``fixed_duration`` is None).
+        case: ``case(seed, i) -> scenario dict``, the i-th case alone (what makes a case id
+            ``<family>-<seed>-<index>`` replayable); None when the family has no such ids.
+        cases: ``cases(n, seed) -> [Case, ...]`` with the goal tendon state of each case, for
+            families another family builds on (the faults family's bases); None otherwise.
+        fixed_duration: why the family sizes its own runs (the error for a ``duration``
+            override), or None when ``duration`` may be overridden.
+    """
+
+    name: str
+    group: str
+    generate: Callable[[int, int, Optional[float]], list[dict[str, Any]]]
+    case: Optional[Callable[[int, int], dict[str, Any]]] = None
+    cases: Optional[Callable[[int, int], list[Any]]] = None
+    fixed_duration: Optional[str] = None
+
+
+_FAMILIES: dict[str, Family] = {}
+
+
+def register(entry: Family) -> None:
+    """Adds a family (at import of its module).
+
+    Raises:
+        ValueError: a family of that name is registered already.
+    """
+    if entry.name in _FAMILIES:
+        raise ValueError(f"family {entry.name!r} is registered twice")
+    _FAMILIES[entry.name] = entry
+
+
+def names(group: str | None = None) -> tuple[str, ...]:
+    """The registered family names in registration (report) order, only ``group``'s when given."""
+    return tuple(f.name for f in _FAMILIES.values() if group is None or f.group == group)
+
+
+def family(name: str) -> Family:
+    """The registered family ``name``.
+
+    Raises:
+        ValueError: no family of that name (the message lists them).
+    """
+    try:
+        return _FAMILIES[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown family {name!r}; expected one of {', '.join(names())}") from None
+
+
+def generate(family_name: str, n: int, seed: int = 0, *, duration: float | None = None) -> list[dict[str, Any]]:
+    """``n`` scenario dicts of a family, named ``f"{family}-{seed}-{i:04d}"``.
+
+    Args:
+        family_name: one of :func:`names`.
+        n: number of cases (>= 0).
+        seed: non-negative base seed; case i depends only on (family, seed, i).
+        duration: overrides every case's simulated time [s] (quick tests); only the chapter's
+            six families accept it (the others size their runs to hold after reaching).
+
+    Returns:
+        plain dicts accepted by ``continuum_nav.Scenario.from_dict``.
+
+    Raises:
+        ValueError: an unknown family, a negative ``n`` or ``seed``, or a ``duration`` the family
+            does not accept.
+    """
+    entry = family(family_name)
+    if int(n) < 0:
+        raise ValueError(f"n: expected a non-negative number of cases, got {n}")
+    if int(seed) < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed}")
+    if duration is not None and entry.fixed_duration is not None:
+        raise ValueError(f"duration: {entry.fixed_duration}")
+    return entry.generate(int(n), int(seed), duration)
+
+
+def family_of(case: dict[str, Any]) -> str:
+    """The family of a generated case (from its name), or its name for any other scenario."""
+    name = str(case.get("name", ""))
+    for f in sorted(names(), key=len, reverse=True):  # longest first: "segments-2" before a shorter prefix
+        if name.startswith(f + "-"):
+            return f
+    return name or "custom"
