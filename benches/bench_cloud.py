@@ -18,13 +18,13 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import re
 import time
 from pathlib import Path
 
 import numpy as np
 
 import continuum_nav as cn
+from continuum_nav.bench.blocks import write_block
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZES = (1_000, 10_000, 100_000, 1_000_000)
@@ -106,12 +106,9 @@ def table(results: list[dict]) -> str:
 
 
 def write(block: str) -> None:
+    """The table into the blocks of README.md and docs/point-clouds.md."""
     for path in (ROOT / "README.md", ROOT / "docs" / "point-clouds.md"):
-        text = path.read_text()
-        new = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: f"{BEGIN}\n{block}\n{END}", text, flags=re.S)
-        if new == text and BEGIN not in text:
-            raise SystemExit(f"{path}: no {BEGIN} block")
-        path.write_text(new)
+        write_block(path, block + "\n", BEGIN, END)
 
 
 def main() -> None:

@@ -8,21 +8,24 @@ seeded cases, with exact counts.
 Writes into --out: cases.parquet (one row per case, method and profile), summary.json, summary.md
 and the two plots; with --readme (default) it replaces the README block between
 ``<!-- bench-table:begin -->`` and ``<!-- bench-table:end -->`` by
-:func:`continuum_nav.bench.summary.readme_block` of that summary.json.
+:func:`continuum_nav.bench.summary.readme_block` of that summary.json
+(:func:`continuum_nav.bench.blocks.write_block`). The runs go through the benchmark's runner
+(:func:`continuum_nav.bench.table_runs.run_variant`: process pool, retries, and with
+``--journal DIR`` a journal per variant that ``--resume`` continues).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 from pathlib import Path
 from typing import Any
 
 from continuum_nav.bench import FAMILIES, HARD_FAMILIES, generate
-from continuum_nav.bench.runner import timed_run
+from continuum_nav.bench.blocks import write_block
 from continuum_nav.bench.summary import readme_block, write_outputs
+from continuum_nav.bench.table_runs import run_variant
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -51,7 +54,16 @@ SUITES = {
 BEGIN, END = SUITES["chapter"][3]
 
 
-def run(n: int, workers: int, seed: int = 0, families: tuple[str, ...] = FAMILIES, progress: bool = True, variants=VARIANTS) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def run(
+    n: int,
+    workers: int,
+    seed: int = 0,
+    families: tuple[str, ...] = FAMILIES,
+    progress: bool = True,
+    variants=VARIANTS,
+    journal_dir: Path | None = None,
+    resume: bool = False,
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """All rows (tagged with their ``profile``) and the summed throughput."""
     cases = [c for f in families for c in generate(f, n, seed)]
     rows: list[dict[str, Any]] = []
@@ -60,7 +72,8 @@ def run(n: int, workers: int, seed: int = 0, families: tuple[str, ...] = FAMILIE
         for method in methods:
             # The method goes into the case too: a profile is validated with the case's method.
             variant = [{**c, "navigator": {**c.get("navigator", {}), **overrides, "method": method}} for c in cases]
-            got, info = timed_run(variant, [method], workers=workers, progress=progress)
+            got, info = run_variant(f"{label}-{method}", variant, [method], workers=workers, progress=progress,
+                                    journal_dir=journal_dir, resume=resume)
             for r in got:
                 r["profile"] = label
             rows += got
@@ -69,14 +82,6 @@ def run(n: int, workers: int, seed: int = 0, families: tuple[str, ...] = FAMILIE
     throughput = {"cases": len(cases), "runs": runs, "wall_s": wall, "cases_per_s": len(cases) / wall, "runs_per_s": runs / wall,
                   "workers": workers, "executor": "in-process" if workers <= 1 else "process-pool"}
     return rows, throughput
-
-
-def replace_block(text: str, block: str, begin: str = BEGIN, end: str = END) -> str:
-    """``text`` with the part between the begin and end markers replaced by ``block``."""
-    pattern = re.compile(re.escape(begin) + r".*?" + re.escape(end), re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"README: markers {begin} ... {end} not found")
-    return pattern.sub(lambda _: f"{begin}\n{block}{end}", text)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -88,18 +93,19 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", type=Path, default=None, help="output folder (default docs/bench or docs/bench-hard)")
     ap.add_argument("--no-readme", dest="readme", action="store_false", help="leave README.md alone")
     ap.add_argument("--from-json", action="store_true", help="no sweep: rewrite the README block from OUT/summary.json")
+    ap.add_argument("--journal", type=Path, default=None, metavar="DIR", help="journal every run into DIR/<variant>.jsonl")
+    ap.add_argument("--resume", action="store_true", help="with --journal: keep the finished runs of the journals, run the rest")
     a = ap.parse_args(argv)
     families, variants, folder, (begin, end) = SUITES[a.suite]
     a.out = a.out if a.out is not None else ROOT / "docs" / folder
     if not a.from_json:
-        rows, throughput = run(a.n, a.workers, a.seed, families=families, variants=variants)
+        rows, throughput = run(a.n, a.workers, a.seed, families=families, variants=variants, journal_dir=a.journal, resume=a.resume)
         meta = {"families": ",".join(families), "n": a.n, "seed": a.seed, "script": f"benches/bench_tables.py --suite {a.suite}"}
         write_outputs(rows, a.out, throughput=throughput, meta=meta)
         print(f"{throughput['runs']} runs in {throughput['wall_s']:.1f} s; wrote {a.out}", file=sys.stderr)
     doc = json.loads((a.out / "summary.json").read_text())
     if a.readme:
-        readme = ROOT / "README.md"
-        readme.write_text(replace_block(readme.read_text(), readme_block(doc), begin, end))
+        write_block(ROOT / "README.md", readme_block(doc), begin, end)
     print(readme_block(doc))
 
 

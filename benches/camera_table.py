@@ -8,16 +8,17 @@ docs/point-clouds.md.
     python benches/camera_table.py --n 4 --dry                 # print only
 
 Per variant and n cases: successes k/n (goal reached and held, no collision, the bench's
-definition), collisions k/n, the worst and the median of the runs' least clearance [mm].
+definition), collisions k/n, the worst and the median of the runs' least clearance [mm]. The runs go
+through the benchmark's runner (:func:`continuum_nav.bench.table_runs.run_variant`: process pool,
+retries, ``--journal DIR`` / ``--resume``); the blocks are written by
+:func:`continuum_nav.bench.blocks.write_block`.
 """
 
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -33,15 +34,32 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
 )
 
 
+def table_row(row: dict[str, Any], sensor: str) -> dict[str, Any]:
+    """The table's row of a bench row (:func:`continuum_nav.bench.runner.run_case`) of ``sensor``."""
+    return {"case": row["case"], "sensor": sensor, "method": row["method"], "success": bool(row["success"]),
+            "collided": bool(row.get("collided")), "min_clearance": row.get("min_clearance"), "error": row.get("error")}
+
+
 def run_one(task: tuple[dict[str, Any], str, str]) -> dict[str, Any]:
-    """One run -> a row (never raises: an error is a row with ``error`` set)."""
+    """One run in this process -> a row (never raises: an error is a row with ``error`` set)."""
     from continuum_nav.bench.camera import without_camera
     from continuum_nav.bench.runner import run_case
 
     case, sensor, method = task
-    row = run_case(case if sensor == "camera" else without_camera(case), method)
-    return {"case": case["name"], "sensor": sensor, "method": method, "success": bool(row["success"]),
-            "collided": bool(row.get("collided")), "min_clearance": row.get("min_clearance"), "error": row.get("error")}
+    return table_row(run_case(case if sensor == "camera" else without_camera(case), method), sensor)
+
+
+def run_all(cases: list[dict[str, Any]], workers: int, journal_dir: Path | None = None, resume: bool = False) -> list[dict[str, Any]]:
+    """Every variant's rows, in :data:`VARIANTS` order (each variant's sorted by case)."""
+    from continuum_nav.bench.camera import without_camera
+    from continuum_nav.bench.table_runs import run_variant
+
+    rows: list[dict[str, Any]] = []
+    for label, sensor, method in VARIANTS:
+        variant = cases if sensor == "camera" else [without_camera(c) for c in cases]
+        got, _ = run_variant(f"{label}-{method}", variant, [method], workers=workers, journal_dir=journal_dir, resume=resume)
+        rows += [table_row(r, sensor) for r in got]
+    return rows
 
 
 def table(rows: list[dict[str, Any]], n: int) -> str:
@@ -71,35 +89,26 @@ def block(rows: list[dict[str, Any]], n: int, seed: int, workers: int, wall: flo
     return head + "\n\n" + table(rows, n)
 
 
-def replace_block(text: str, new: str) -> str:
-    pattern = re.compile(re.escape(BEGIN) + r".*?" + re.escape(END), re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"markers {BEGIN} ... {END} not found")
-    return pattern.sub(lambda _: f"{BEGIN}\n{new}{END}", text)
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=40, help="cases")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--dry", action="store_true", help="print the block only")
+    ap.add_argument("--journal", type=Path, default=None, metavar="DIR", help="journal every run into DIR/<variant>.jsonl")
+    ap.add_argument("--resume", action="store_true", help="with --journal: keep the finished runs of the journals, run the rest")
     a = ap.parse_args(argv)
     from continuum_nav.bench import generate
+    from continuum_nav.bench.blocks import write_block
 
     cases = generate("depth-camera", a.n, a.seed)
-    tasks = [(c, s, m) for _label, s, m in VARIANTS for c in cases]
     t0 = time.perf_counter()
-    if a.workers > 1:
-        with ProcessPoolExecutor(a.workers) as ex:
-            rows = list(ex.map(run_one, tasks, chunksize=4))
-    else:
-        rows = [run_one(t) for t in tasks]
+    rows = run_all(cases, a.workers, a.journal, a.resume)
     text = block(rows, a.n, a.seed, a.workers, time.perf_counter() - t0)
     print(text)
     if not a.dry:
         for path in (ROOT / "README.md", ROOT / "docs" / "point-clouds.md"):
-            path.write_text(replace_block(path.read_text(), text))
+            write_block(path, text, BEGIN, END)
             print(f"wrote {path.relative_to(ROOT)}", file=sys.stderr)
     return 0
 

@@ -14,13 +14,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 from continuum_nav import chapter
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_tables import replace_block  # noqa: E402
+from continuum_nav.bench.blocks import write_block
 
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- chapter-table:begin -->", "<!-- chapter-table:end -->"
@@ -37,8 +34,7 @@ def main(argv: list[str] | None = None) -> None:
     block = chapter.markdown(data)
     (a.out / "chapter.md").write_text("# The chapter's experiments (benches/chapter_table.py)\n\n" + block)
     if a.readme:
-        readme = ROOT / "README.md"
-        readme.write_text(replace_block(readme.read_text(), block, BEGIN, END))
+        write_block(ROOT / "README.md", block, BEGIN, END)
     print(block)
 
 

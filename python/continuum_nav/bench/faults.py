@@ -43,6 +43,8 @@ from typing import Any
 
 import numpy as np
 
+from .. import simulation
+from .._core import Scenario
 from . import registry
 from .registry import Family, register
 
@@ -124,6 +126,47 @@ def generate_faults(n: int, seed: int = 0, fault: str | None = None) -> list[dic
         sc.pop("navigator", None)  # the default navigator
         out.append(sc)
     return out
+
+
+#: The estimator's health flags (metrics ``health_<flag>``: ticks the flag was raised).
+FLAGS: tuple[str, ...] = ("rejecting", "inconsistent", "stuck_sensor", "biased_sensor", "actuator", "lockout")
+#: The method of :func:`fault_row` that runs the scenario's own navigator (the faults cases keep
+#: the default one).
+DEFAULT = "default"
+
+
+def fault_of(name: str) -> str:
+    """The fault of a case name ``faults-<fault>-<seed>-<index>``."""
+    return name.split("-", 1)[1].rsplit("-", 2)[0]
+
+
+def fault_row(case: dict[str, Any], method: str = DEFAULT) -> dict[str, Any]:
+    """One run -> the fault table's row (benches/fault_table.py); never raises.
+
+    Args:
+        case: a case of :func:`generate_faults`.
+        method: a navigation method, or :data:`DEFAULT` for the scenario's own navigator.
+
+    Returns:
+        fault, case, method, error (None or "ExceptionType: message"; then nothing else), and
+        collided, reached, min_clearance [m], flags (the :data:`FLAGS` raised at least once) and
+        retreat_ticks.
+    """
+    base = {"fault": fault_of(case["name"]), "case": case["name"], "method": method}
+    try:
+        sc = Scenario.from_dict(case)
+        m = simulation.simulate(sc, method=None if method == DEFAULT else method, seed=case["seed"], record=False).metrics
+    except Exception as e:  # noqa: BLE001 - a failing case is a result
+        return {**base, "error": f"{type(e).__name__}: {e}"}
+    return {
+        **base,
+        "error": None,
+        "collided": bool(m["collided"]),
+        "reached": bool(m["reached"]),
+        "min_clearance": float(m["min_clearance"]),
+        "flags": [f for f in FLAGS if m[f"health_{f}"] > 0],
+        "retreat_ticks": int(m["retreat_ticks"]),
+    }
 
 
 #: The fault-injection family.

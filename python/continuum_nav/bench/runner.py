@@ -24,7 +24,7 @@ from .._core import Scenario
 from ..console import progress_bar
 from .registry import family_of
 from .journal import Journal
-from .pool import run_pool
+from .pool import RunFn, run_pool
 
 #: Navigation methods the core knows.
 METHODS: tuple[str, ...] = tuple(_core.METHODS)
@@ -183,13 +183,13 @@ def _dask_client(scheduler: Any) -> Iterator[Any]:
         client.close()
 
 
-def _run_dask(tasks: list[Task], todo: list[int], scheduler: Any, on_row, on_lost) -> None:
+def _run_dask(tasks: list[Task], todo: list[int], scheduler: Any, on_row, on_lost, fn: RunFn = run_case) -> None:
     from distributed import as_completed as dask_as_completed
 
     with _dask_client(scheduler) as client:
         while todo:
             # pure=False: a retry must run again, not return the cached failure
-            futures = {client.submit(run_case, tasks[k][0], tasks[k][1], pure=False): k for k in todo}
+            futures = {client.submit(fn, tasks[k][0], tasks[k][1], pure=False): k for k in todo}
             todo = []
             for fut in dask_as_completed(list(futures)):
                 k = futures[fut]
@@ -217,6 +217,7 @@ def run_cases(
     *,
     journal: Journal | None = None,
     retries: int = 1,
+    fn: RunFn = run_case,
 ) -> list[dict[str, Any]]:
     """Simulates every case with every method.
 
@@ -232,6 +233,9 @@ def run_cases(
             :mod:`continuum_nav.bench.journal`); runs it kept from a resumed sweep are not run again.
         retries: how often a failed run (an error row, or a worker that died running it) is run
             again before its error row stands; the ``attempts`` column counts the runs.
+        fn: what runs one task, ``fn(case, method) -> row``: :func:`run_case` (the default) or
+            another top-level (picklable) function that never raises and returns a row with at
+            least ``case``, ``method`` and ``error`` (a table script's own columns).
 
     Returns:
         one row per (case, method) (see :func:`run_case`), sorted by (case, method).
@@ -277,15 +281,15 @@ def run_cases(
             return on_row(k, _error_row(tasks[k][0], tasks[k][1], WorkerLost(reason)))
 
         if scheduler is not None:
-            _run_dask(tasks, todo, scheduler, on_row, on_lost)
+            _run_dask(tasks, todo, scheduler, on_row, on_lost, fn)
         elif int(workers) <= 1:
             queue = list(todo)
             while queue:
                 k = queue.pop(0)
-                if on_row(k, run_case(*tasks[k])):
+                if on_row(k, fn(*tasks[k])):
                     queue.append(k)
         else:
-            run_pool(tasks, todo, run_case, int(workers), on_row, on_lost)
+            run_pool(tasks, todo, fn, int(workers), on_row, on_lost)
     return sort_rows(done.values())
 
 

@@ -1,0 +1,83 @@
+"""Generated blocks in README.md and the docs: the one writer every table script uses.
+
+A block is the text between a begin and an end marker (HTML comments, invisible on the rendered
+page), written as ``begin + "\\n" + body + end`` with ``body`` ending in a newline, so that
+rewriting a block with the body it holds leaves the file byte-identical. Each marker must occur
+exactly once; a file without them is an error, or, with ``append=True``, gets the block at its end
+(a docs page the script creates).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["BlockError", "read_block", "replace_block", "write_block"]
+
+
+class BlockError(ValueError):
+    """The markers of a block are missing, repeated or out of order (the message names the file)."""
+
+
+def _span(text: str, begin: str, end: str, where: str) -> tuple[int, int] | None:
+    """(start of begin, end of end marker), None when neither occurs."""
+    nb, ne = text.count(begin), text.count(end)
+    if nb == 0 and ne == 0:
+        return None
+    if nb != 1 or ne != 1:
+        raise BlockError(f"{where}: expected the markers {begin} and {end} once each, found {nb} and {ne}")
+    a, b = text.index(begin), text.index(end)
+    if b < a:
+        raise BlockError(f"{where}: the marker {end} comes before {begin}")
+    return a, b + len(end)
+
+
+def read_block(text: str, begin: str, end: str, *, where: str = "text") -> str:
+    """The body of the block (between ``begin + "\\n"`` and ``end``).
+
+    Raises:
+        BlockError: the markers are missing, repeated or out of order.
+    """
+    span = _span(text, begin, end, where)
+    if span is None:
+        raise BlockError(f"{where}: markers {begin} ... {end} not found")
+    inner = text[span[0] + len(begin) : span[1] - len(end)]
+    return inner[1:] if inner.startswith("\n") else inner
+
+
+def replace_block(text: str, body: str, begin: str, end: str, *, where: str = "text", append: bool = False) -> str:
+    """``text`` with the block between ``begin`` and ``end`` holding ``body``.
+
+    Args:
+        text: the file's text.
+        body: the new content; a missing final newline is added (the end marker starts a line).
+        begin, end: the markers.
+        where: the file's name, for the error message.
+        append: add the block at the end of ``text`` when it has neither marker.
+
+    Raises:
+        BlockError: the markers are missing (without ``append``), repeated or out of order.
+    """
+    if not body.endswith("\n"):
+        body += "\n"
+    block = f"{begin}\n{body}{end}"
+    span = _span(text, begin, end, where)
+    if span is None:
+        if not append:
+            raise BlockError(f"{where}: markers {begin} ... {end} not found")
+        return text.rstrip("\n") + "\n\n" + block + "\n"
+    return text[: span[0]] + block + text[span[1] :]
+
+
+def write_block(path: str | Path, body: str, begin: str, end: str, *, append: bool = False) -> Path:
+    """Rewrites the block of the file ``path`` (see :func:`replace_block`) and returns the path.
+
+    Raises:
+        BlockError: the markers are missing (without ``append``), repeated or out of order.
+        OSError: the file cannot be read or written.
+    """
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    new = replace_block(text, body, begin, end, where=str(path), append=append)
+    if new != text:
+        path.write_text(new, encoding="utf-8")
+    return path
