@@ -9,10 +9,12 @@ goal/obstacle coordinates within +-1e6 m; world times within +-1e9 s; seeds in [
 """
 
 from os import PathLike
-from typing import Any, Sequence, final
+from typing import Any, Literal, Sequence, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from continuum_nav.records import CommandInfo, Health, Metrics
 
 __version__: str
 __all__ = [
@@ -41,9 +43,20 @@ HEALTH_FLAGS: list[str]
 METHODS: list[str]
 
 _F = NDArray[np.float64]
+#: The navigation methods (``METHODS``).
+_Method = Literal["guarded", "electric", "magnetic", "none"]
+#: The estimator's initial state: the arc through the first tip readings, or straight.
+_InitState = Literal["arc", "straight"]
+#: The simulated plant.
+_Plant = Literal["constant-curvature", "cosserat"]
+#: Gain profiles: the chapter's equations as published, or with this project's additions.
+_Profile = Literal["published", "project"]
+#: How the obstacle task combines with the tip task: summed, or in the tip task's null space.
+_Priority = Literal["sum", "nullspace"]
 
 @final
 class Robot:
+    """A multi-segment tendon-driven continuum robot (constant-curvature kinematics)."""
     def __new__(cls, segments: Sequence[dict[str, float]]) -> Robot: ...
     @staticmethod
     def uniform(
@@ -54,36 +67,64 @@ class Robot:
         tendon_min: float | None = None,
         tendon_max: float | None = None,
         rate_max: float | None = None,
-    ) -> Robot: ...
+    ) -> Robot:
+        """N identical segments (1 <= N <= 100). Limits default to +-15 % of length and 20 % of
+        length per second. Bounds: length in [1e-4, 100] m, tendon_offset in [1e-6, 100] m, radius
+        in [0, 100] m, -length < tendon_min <= 0 <= tendon_max <= length, 0 < rate_max <= 1000
+        lengths/s. Bad values are a ValueError naming the argument; a bool or a non-number a
+        TypeError.
+        """
     @property
-    def n_segments(self) -> int: ...
+    def n_segments(self) -> int:
+        """Number of segments N."""
     @property
-    def n_tendons(self) -> int: ...
+    def n_tendons(self) -> int:
+        """Number of tendons, 3N (three per segment)."""
     @property
-    def segments(self) -> list[dict[str, float]]: ...
+    def segments(self) -> list[dict[str, float]]:
+        """Per-segment parameters as a list of dicts."""
     @property
-    def lengths(self) -> _F: ...
+    def lengths(self) -> _F:
+        """(N,) nominal segment lengths \\[m\\]."""
     @property
-    def radii(self) -> _F: ...
+    def radii(self) -> _F:
+        """(N,) body radii \\[m\\]."""
     @property
-    def tendon_limits(self) -> _F: ...
+    def tendon_limits(self) -> _F:
+        """(3N, 2) tendon deviation limits, rows (min, max) \\[m\\]."""
     @property
-    def rate_limits(self) -> _F: ...
-    def config(self, q: ArrayLike) -> _F: ...
-    def tendons(self, config: ArrayLike) -> _F: ...
-    def position(self, q: ArrayLike, sigma: float | ArrayLike) -> _F: ...
-    def tangent(self, q: ArrayLike, sigma: float | ArrayLike) -> _F: ...
-    def pose(self, q: ArrayLike, sigma: float | ArrayLike) -> _F: ...
-    def jacobian(self, q: ArrayLike, sigma: float | ArrayLike) -> _F: ...
-    def pose_jacobian(self, q: ArrayLike, sigma: ArrayLike) -> tuple[_F, _F]: ...
-    def tips(self, q: ArrayLike) -> _F: ...
-    def backbone_sigmas(self, points_per_segment: int = 10) -> _F: ...
-    def backbone(self, q: ArrayLike, points_per_segment: int = 10) -> _F: ...
-    def arc_lengths(self, q: ArrayLike) -> _F: ...
+    def rate_limits(self) -> _F:
+        """(3N,) tendon rate limits \\[m/s\\]."""
+    def config(self, q: ArrayLike) -> _F:
+        """Configuration of every segment: (N, 3) rows [kappa (1/m), phi (rad), s (m)]."""
+    def tendons(self, config: ArrayLike) -> _F:
+        """Tendon deviations (3N,) realising a configuration (N, 3) [kappa, phi, s]."""
+    def position(self, q: ArrayLike, sigma: float | ArrayLike) -> _F:
+        """Position of body point(s) sigma in [0, N]: (3,) for a float, (M, 3) for an array."""
+    def tangent(self, q: ArrayLike, sigma: float | ArrayLike) -> _F:
+        """Backbone tangent(s) (unit, third column of R) at sigma: (3,) or (M, 3)."""
+    def pose(self, q: ArrayLike, sigma: float | ArrayLike) -> _F:
+        """Homogeneous pose(s) at sigma: (4, 4) or (M, 4, 4)."""
+    def jacobian(self, q: ArrayLike, sigma: float | ArrayLike) -> _F:
+        """Position Jacobian dp/dq at sigma: (3, 3N) or (M, 3, 3N)."""
+    def pose_jacobian(self, q: ArrayLike, sigma: ArrayLike) -> tuple[_F, _F]:
+        """Poses (M, 4, 4) and Jacobians (M, 3, 3N) at an array of sigmas, in one call."""
+    def tips(self, q: ArrayLike) -> _F:
+        """Tip position of every segment: (N, 3) for q (3N,), (T, N, 3) for q (T, 3N). Every state
+        method takes tendon deviations within (-length, length] of their segment (the model's
+        domain; ValueError outside it).
+        """
+    def backbone_sigmas(self, points_per_segment: int = 10) -> _F:
+        """Body coordinates of the backbone sampler: N*points_per_segment + 1 values in [0, N]."""
+    def backbone(self, q: ArrayLike, points_per_segment: int = 10) -> _F:
+        """Backbone points: (M, 3) for q (3N,), (T, M, 3) for q (T, 3N), M = N*pps + 1."""
+    def arc_lengths(self, q: ArrayLike) -> _F:
+        """Arc lengths s_i (N,) for q (3N,), (T, N) for q (T, 3N) \\[m\\]."""
     def __eq__(self, other: object, /) -> bool: ...
 
 @final
 class MultistageEKF:
+    """The multistage extended Kalman filter of Algorithm 1."""
     def __new__(
         cls,
         robot: Robot,
@@ -93,7 +134,7 @@ class MultistageEKF:
         threshold: float | None = None,
         *,
         initial_covariance: float | None = None,
-        init_state: str = "arc",
+        init_state: _InitState = "arc",
         outlier_gate: float | None = None,
         error_smoothing: float | None = None,
         all_segments: bool = False,
@@ -101,47 +142,75 @@ class MultistageEKF:
         x0: ArrayLike | None = None,
         health: dict[str, Any] | None = None,
     ) -> MultistageEKF: ...
-    def step(self, u: ArrayLike, y: ArrayLike) -> _F: ...
+    def step(self, u: ArrayLike, y: ArrayLike) -> _F:
+        """One tick: u (3N,) the rate applied over the last tick \\[m/s\\]; y (N, 3) tip readings \\[m\\]
+        (a NaN row is a missing reading). Returns the new estimate (3N,).
+        """
     @property
-    def state(self) -> _F: ...
+    def state(self) -> _F:
+        """Estimated tendon deviations (3N,) \\[m\\]."""
     @state.setter
     def state(self, x: ArrayLike) -> None: ...
     @property
-    def covariance(self) -> _F: ...
+    def covariance(self) -> _F:
+        """Covariance (3N, 3N) \\[m^2\\]; zero outside the active block."""
     @property
-    def active_segments(self) -> int: ...
+    def active_segments(self) -> int:
+        """Segments in the estimate so far (Algorithm 1 adds one at a time): 1..N."""
     @property
-    def ready(self) -> bool: ...
+    def ready(self) -> bool:
+        """All segments in and the smoothed tip error below the threshold (latched until a lockout
+        re-initialises the covariance); the navigator acts from then on.
+        """
     @property
-    def error(self) -> float: ...
+    def error(self) -> float:
+        """Max over active tips of the smoothed tip residual \\[m\\] (inf before the first reading)."""
     @property
-    def steps(self) -> int: ...
+    def steps(self) -> int:
+        """Number of `step` calls so far."""
     @property
-    def join_steps(self) -> list[int]: ...
+    def join_steps(self) -> list[int]:
+        """Step counts at which each segment joined."""
     @property
-    def ready_step(self) -> int | None: ...
+    def ready_step(self) -> int | None:
+        """The step count at which the estimate became ready, None before."""
     @property
-    def rejected(self) -> int: ...
+    def rejected(self) -> int:
+        """Readings rejected by the outlier gate."""
     @property
-    def healthy(self) -> bool: ...
+    def healthy(self) -> bool:
+        """No health flag raised on the last step."""
     @property
-    def trusted(self) -> bool: ...
+    def trusted(self) -> bool:
+        """Ready and healthy: the estimate may be navigated on (else the navigator's safe mode)."""
     @property
-    def health(self) -> dict[str, Any]: ...
-    def reset_health(self) -> None: ...
+    def health(self) -> Health:
+        """The health monitor: `flags` (name -> raised on the last step), `counts` (name -> steps
+        raised), `reinits` (covariance re-initialisations after lockouts), `mean_nis` (mean NIS of
+        the accepted readings over the window, NaN without any), `healthy`, `config`.
+        """
+    def reset_health(self) -> None:
+        """Clears the latched health flags (after a fault was dealt with)."""
 
 @final
 class Supervisor:
-    """One control tick with its fallback: ``Navigator.command_info`` while the estimator trusts
-    its estimate, else ``Navigator.safe_command_info`` on the dead-reckoned state."""
+    """One control tick with its fallback (see `continuum_nav_core::navigation::supervisor`): the
+    navigator's command while the estimator trusts its estimate, else safe mode on the
+    dead-reckoned state. The loop of `simulate` and of the ROS 2 navigator node.
+    """
 
     def __new__(cls, q0: ArrayLike, dt: float) -> Supervisor: ...
     @property
-    def dead_reckoned(self) -> _F: ...
-    def command(self, ekf: MultistageEKF, navigator: Navigator, obstacles: _Obstacles = None) -> tuple[_F, dict[str, Any]]: ...
+    def dead_reckoned(self) -> _F:
+        """The dead-reckoned tendon state (3N,) \\[m\\] (the estimate while it is trusted)."""
+    def command(self, ekf: MultistageEKF, navigator: Navigator, obstacles: _Obstacles = None) -> tuple[_F, CommandInfo]:
+        """This tick's command after `ekf.step(...)`: (rates (3N,) \\[m/s\\], info) as
+        `Navigator.command_info`, whose "mode" says navigate, hold or retreat.
+        """
 
 @final
 class SphereTracker:
+    """Velocity estimates and memory of sensed spheres (see `continuum_nav_core::tracking`)."""
     def __new__(
         cls,
         memory: float | None = None,
@@ -152,153 +221,268 @@ class SphereTracker:
         noise_floor: float | None = None,
         noise_window: int | None = None,
     ) -> SphereTracker: ...
-    def update(self, spheres: ArrayLike, dt: float, keys: Sequence[int] | None = None) -> tuple[_F, _F, _F]: ...
-    def clear(self) -> None: ...
+    def update(self, spheres: ArrayLike, dt: float, keys: Sequence[int] | None = None) -> tuple[_F, _F, _F]:
+        """One update `dt` \\[s\\] after the previous one with the sensed spheres (K, 4) rows x, y, z, r
+        \\[m\\] and optionally one integer identity per sphere (matched by identity, else by nearest
+        centre). Returns (spheres (M, 4), velocities (M, 3) \\[m/s\\], ages (M,) \\[s\\]): the K seen
+        ones first, then the remembered ones (extrapolated, inflated, age > 0).
+        """
+    def clear(self) -> None:
+        """Forgets every track."""
     def __len__(self) -> int: ...
     @property
-    def config(self) -> dict[str, float]: ...
+    def config(self) -> dict[str, float]:
+        """The settings: memory, margin_rate, smoothing, position_smoothing, noise_sigmas,
+        noise_floor, noise_window.
+        """
     @property
-    def noise(self) -> _F: ...
+    def noise(self) -> _F:
+        """Estimated detection noise sigma_n of each track after the last update (M,) \\[m\\]."""
 
 @final
 class Spheres:
+    """Spherical obstacles: (K, 4) rows x, y, z, r \\[m\\], optionally with (K, 3) centre velocities
+    \\[m/s\\] (used by the safety filter; zero when unknown).
+    """
     def __new__(cls, spheres: ArrayLike, velocities: ArrayLike | None = None) -> Spheres: ...
     @property
-    def array(self) -> _F: ...
+    def array(self) -> _F:
+        """(K, 4) array."""
     @property
-    def velocities(self) -> _F: ...
+    def velocities(self) -> _F:
+        """(K, 3) centre velocities \\[m/s\\]."""
     def __len__(self) -> int: ...
 
 @final
 class PointCloud:
+    """Obstacle points, e.g. sampled surfaces: (M, 3) \\[m\\], indexed (k-d tree) once on
+    construction so that every navigator tick queries it in O(log M); `voxel_size` \\[m\\] keeps
+    one point per occupied voxel (its centre), which moves the cloud's surface by at most
+    `clearance_error` = sqrt(3) voxel_size / 2 (the safety filter widens its margin by it).
+    """
     def __new__(cls, points: ArrayLike, voxel_size: float | None = None) -> PointCloud: ...
     @property
-    def points(self) -> _F: ...
+    def points(self) -> _F:
+        """(M, 3) array (after down-sampling)."""
     @property
-    def clearance_error(self) -> float: ...
+    def clearance_error(self) -> float:
+        """Bound \\[m\\] on how much closer the sensed surface may be than the kept points (0 unless
+        down-sampled).
+        """
     def __len__(self) -> int: ...
 
 _Obstacles = Spheres | PointCloud | Sequence[Spheres | PointCloud] | None
 
 @final
 class Navigator:
-    def __new__(cls, robot: Robot, method: str | None = None, goal: ArrayLike | None = None, dt: float = 0.01, **gains: Any) -> Navigator: ...
+    """The reactive navigator: attraction at the tip plus electric or magnetic repulsion."""
+    def __new__(
+        cls,
+        robot: Robot,
+        method: _Method | None = None,
+        goal: ArrayLike | None = None,
+        dt: float = 0.01,
+        *,
+        profile: _Profile = ...,
+        priority: _Priority = ...,
+        **gains: Any,
+    ) -> Navigator: ...
     @property
-    def goal(self) -> _F: ...
+    def goal(self) -> _F:
+        """Goal of the tip (3,) \\[m\\]."""
     @goal.setter
     def goal(self, g: ArrayLike) -> None: ...
     @property
-    def goal_velocity(self) -> _F: ...
+    def goal_velocity(self) -> _F:
+        """Velocity of the goal (3,) \\[m/s\\], fed forward when `feedforward` is on."""
     @goal_velocity.setter
     def goal_velocity(self, g: ArrayLike) -> None: ...
     @property
-    def method(self) -> str: ...
+    def method(self) -> _Method:
+        """The navigation method: "guarded", "electric", "magnetic" or "none"."""
     @property
-    def gains(self) -> dict[str, Any]: ...
+    def gains(self) -> dict[str, Any]:
+        """The navigator's settings as a dict (the [navigator] keys)."""
     @property
-    def psp_sigmas(self) -> _F: ...
-    def command(self, q: ArrayLike, obstacles: _Obstacles = None) -> _F: ...
-    def command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, dict[str, Any]]: ...
-    def safe_command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, dict[str, Any]]: ...
+    def psp_sigmas(self) -> _F:
+        """Body coordinates of the points subjected to potentials."""
+    def command(self, q: ArrayLike, obstacles: _Obstacles = None) -> _F:
+        """Tendon rates (3N,) \\[m/s\\] for the state q among obstacles (Spheres, PointCloud, a list, None)."""
+    def command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, CommandInfo]:
+        """Like `command`, plus a dict: mode ("navigate"; safe mode: "hold" or "retreat"), v_goal,
+        v_obs (3,), contact (sigma, body, surface, clearance) or None, filtered (the safety filter
+        acted), infeasible, barriers, escaping.
+        """
+    def safe_command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, CommandInfo]:
+        """Safe mode (docs/safety.md "Safe mode"), for a tick on which the estimate is not trusted:
+        `q` the dead-reckoned state (the last trusted estimate integrated with the commands
+        since). Zero rates while nothing is near ("hold"); else the body backs away through the
+        safety filter, tip task off ("retreat"). Returns (rates (3N,), info) as `command_info`.
+        """
 
 @final
 class Scenario:
+    """A scenario (the TOML file format), validated."""
     @staticmethod
-    def from_toml(source: str | PathLike[str]) -> Scenario: ...
+    def from_toml(source: str | PathLike[str]) -> Scenario:
+        """From TOML text, or from the path of a TOML file."""
     @staticmethod
-    def from_json(text: str) -> Scenario: ...
+    def from_json(text: str) -> Scenario:
+        """From JSON text (the plain-data form)."""
     @staticmethod
-    def from_file(source: str | PathLike[str]) -> Scenario: ...
+    def from_file(source: str | PathLike[str]) -> Scenario:
+        """From a scenario file, TOML or JSON (by its first character), or from such text."""
     @staticmethod
-    def from_dict(d: dict[str, Any]) -> Scenario: ...
-    def to_json(self) -> str: ...
-    def to_toml(self) -> str: ...
-    def to_dict(self) -> dict[str, Any]: ...
+    def from_dict(d: dict[str, Any]) -> Scenario:
+        """From a dict with the keys of the TOML format."""
+    def to_json(self) -> str:
+        """The scenario as JSON text (the keys of the scenario files, docs/scenario-format.md)."""
+    def to_toml(self) -> str:
+        """The scenario as TOML text (a scenario file that `Scenario.from_toml` reads back)."""
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict with every key, defaults filled in."""
     @property
-    def name(self) -> str: ...
+    def name(self) -> str:
+        """The scenario's name."""
     @property
-    def description(self) -> str: ...
+    def description(self) -> str:
+        """The scenario's one-line description."""
     @property
-    def dt(self) -> float: ...
+    def dt(self) -> float:
+        """Tick length \\[s\\]."""
     @property
-    def duration(self) -> float: ...
+    def duration(self) -> float:
+        """Simulated time \\[s\\] (a run may stop earlier with `stop_at_goal`)."""
     @property
-    def seed(self) -> int: ...
+    def seed(self) -> int:
+        """Seed of the sensor noise."""
     @property
-    def method(self) -> str: ...
+    def method(self) -> _Method:
+        """The navigator's method: "guarded", "electric", "magnetic" or "none"."""
     @property
-    def plant(self) -> str: ...
+    def plant(self) -> _Plant:
+        """The simulated plant: "constant-curvature" or "cosserat"."""
     @property
-    def goal_tolerance(self) -> float: ...
+    def goal_tolerance(self) -> float:
+        """Tip distance that counts as reaching a position goal \\[m\\]."""
     @property
-    def n_ticks(self) -> int: ...
-    def robot(self) -> Robot: ...
-    def goal_sequence(self) -> GoalSequence: ...
-    def estimator(self) -> MultistageEKF: ...
-    def navigator(self) -> Navigator: ...
+    def n_ticks(self) -> int:
+        """Number of ticks a full run has."""
+    def robot(self) -> Robot:
+        """The scenario's robot (built from its `[robot]` table)."""
+    def goal_sequence(self) -> GoalSequence:
+        """The scenario's goal sequence, at its start."""
+    def estimator(self) -> MultistageEKF:
+        """The scenario's estimator (its `[estimator]` table, the sensor noise and initial estimate)."""
+    def navigator(self) -> Navigator:
+        """The scenario's navigator (its `[navigator]` table), heading for the first goal."""
     def __eq__(self, other: object, /) -> bool: ...
 
 @final
 class GoalSequence:
-    def target(self, t: float) -> tuple[_F, _F]: ...
-    def advance(self, t: float, tip_error: float, tolerance: float) -> None: ...
-    def finished(self, t: float) -> bool: ...
+    """The goal sequence of a scenario (its `[[goals]]`), stepped by the caller: for loops that run
+    outside `simulate` (the ROS 2 sim node, the Cosserat plant, the live view).
+    """
+    def target(self, t: float) -> tuple[_F, _F]:
+        """Position (3,) [m] and velocity (3,) [m/s] of the active goal at time t [s]."""
+    def advance(self, t: float, tip_error: float, tolerance: float) -> None:
+        """Records this tick's tip error [m] and moves on to the next goal when due."""
+    def finished(self, t: float) -> bool:
+        """Whether the run may stop: on the last goal, reached and held."""
     @property
-    def index(self) -> int: ...
+    def index(self) -> int:
+        """Index of the active goal."""
     @property
-    def reached(self) -> list[float | None]: ...
+    def reached(self) -> list[float | None]:
+        """For every goal, the time [s] it was first reached (position goals), or None."""
 
 def magnetic_force(
     r_o: ArrayLike, l_a: ArrayLike, c: float = 1.0, rb: float = 0.04, collinear_tol: float = 0.02, prefer: ArrayLike | None = None
-) -> _F: ...
-def electric_velocity(rho: float, away: ArrayLike, eta: float = 1.0, rho0: float = 0.04, max_speed: float = ...) -> _F: ...
+) -> _F:
+    """The magnetic force of eq. 11.18 with shadow current l_o = -l_a (eq. 11.20) and the
+    90-degree special case; r_o: obstacle relative to the robot point (3,), l_a: unit tangent.
+    """
+def electric_velocity(rho: float, away: ArrayLike, eta: float = 1.0, rho0: float = 0.04, max_speed: float = ...) -> _F:
+    """Electric repulsive velocity of eq. 11.12 at clearance rho along the unit vector `away`."""
 @final
 class SimResult:
+    """A simulated run: T ticks, N segments, K spheres of the scenario."""
     @property
-    def t(self) -> _F: ...
+    def t(self) -> _F:
+        """(T,) time \\[s\\]."""
     @property
-    def q_true(self) -> _F: ...
+    def q_true(self) -> _F:
+        """(T, 3N) true tendon deviations \\[m\\] at the start of each tick."""
     @property
-    def q_est(self) -> _F: ...
+    def q_est(self) -> _F:
+        """(T, 3N) estimated tendon deviations \\[m\\] after the tick's EKF step."""
     @property
-    def commands(self) -> _F: ...
+    def commands(self) -> _F:
+        """(T, 3N) tendon rates u_k \\[m/s\\] applied during the tick."""
     @property
-    def measurements(self) -> _F: ...
+    def measurements(self) -> _F:
+        """(T, N, 3) tip sensor readings \\[m\\]; a NaN row is a missing reading."""
     @property
-    def tips_true(self) -> _F: ...
+    def tips_true(self) -> _F:
+        """(T, N, 3) true tip positions \\[m\\]."""
     @property
-    def tips_est(self) -> _F: ...
+    def tips_est(self) -> _F:
+        """(T, N, 3) estimated tip positions \\[m\\]."""
     @property
-    def goals(self) -> _F: ...
+    def goals(self) -> _F:
+        """(T, 3) active goal \\[m\\]."""
     @property
-    def spheres(self) -> _F: ...
+    def spheres(self) -> _F:
+        """(T, K, 4) obstacle spheres (x, y, z, r) \\[m\\], ground truth."""
     @property
-    def clearance(self) -> _F: ...
+    def clearance(self) -> _F:
+        """(T,) least body clearance \\[m\\] on the true state (+inf without obstacles); always kept."""
     @property
-    def tip_error(self) -> _F: ...
+    def tip_error(self) -> _F:
+        """(T,) |p_tip(q_true) - goal| \\[m\\]."""
     @property
-    def ready(self) -> NDArray[np.bool_]: ...
+    def ready(self) -> NDArray[np.bool_]:
+        """(T,) whether the estimator had converged (navigation active)."""
     @property
-    def active_segments(self) -> NDArray[np.uint32]: ...
+    def active_segments(self) -> NDArray[np.uint32]:
+        """(T,) number of segments in the estimate."""
     @property
-    def mode(self) -> NDArray[np.uint8]: ...
+    def mode(self) -> NDArray[np.uint8]:
+        """(T,) navigator mode: 0 navigate, 1 hold, 2 retreat (safe mode, docs/safety.md)."""
     @property
-    def healthy(self) -> NDArray[np.bool_]: ...
+    def healthy(self) -> NDArray[np.bool_]:
+        """(T,) no estimator health flag raised."""
     @property
-    def metrics(self) -> dict[str, Any]: ...
+    def metrics(self) -> Metrics:
+        """The scalar metrics (docs/design.md "Metrics")."""
     @property
-    def scenario(self) -> Scenario: ...
+    def scenario(self) -> Scenario:
+        """The scenario that ran (with the method and seed actually used)."""
     @property
-    def method(self) -> str: ...
+    def method(self) -> _Method:
+        """The navigation method of the run."""
     @property
-    def seed(self) -> int: ...
+    def seed(self) -> int:
+        """The seed of the sensor noise of the run."""
     @property
-    def recorded(self) -> bool: ...
+    def recorded(self) -> bool:
+        """Whether every array was recorded (else only `clearance`)."""
     @property
-    def n_ticks(self) -> int: ...
+    def n_ticks(self) -> int:
+        """Number of ticks simulated (T)."""
     @property
-    def robot(self) -> Robot: ...
+    def robot(self) -> Robot:
+        """The robot of the scenario."""
 
-def simulate(scenario: Scenario, method: str | None = None, seed: int | None = None, record: bool = True) -> SimResult: ...
-def spheres_at(obstacles: Scenario | Sequence[dict[str, Any]], t: ArrayLike) -> _F: ...
-def clearance(robot: Robot, q: ArrayLike, spheres: ArrayLike, points_per_segment: int = 20, refine: bool = True) -> float | _F: ...
+def simulate(scenario: Scenario, method: _Method | None = None, seed: int | None = None, record: bool = True) -> SimResult:
+    """Runs a scenario in Rust (no per-tick FFI, the GIL released); `record=False` keeps only the
+    metrics and the clearance series (sweeps).
+    """
+def spheres_at(obstacles: Scenario | Sequence[dict[str, Any]], t: ArrayLike) -> _F:
+    """Spheres of the world at times `t` \\[s\\]: (T, K, 4) rows x, y, z, r \\[m\\]. `obstacles`: a
+    Scenario or a list of `[[obstacles]]` dicts (static, waypoints or sinusoid).
+    """
+def clearance(robot: Robot, q: ArrayLike, spheres: ArrayLike, points_per_segment: int = 20, refine: bool = True) -> float | _F:
+    """Least body clearance \\[m\\] of state(s) `q` (3N,) or (T, 3N) to `spheres` (K, 4): body points at
+    `points_per_segment` samples per segment, refined on the continuous backbone when `refine`.
+    """
