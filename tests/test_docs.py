@@ -36,5 +36,9 @@ def test_site_builds_strict_with_every_page(tmp_path):
     # mkdocstrings rendered the API from the package (docstrings of Python and of the Rust extension)
     for name in ("simulate", "MultistageEKF", "Scenario", "apply_overrides", "scenario_warnings"):
         assert name in pages["python-api"], name
+    # the core classes are not bare headings: their docstrings (from the stub) and the records show
+    for text in ("A multi-segment tendon-driven continuum robot", "The multistage extended Kalman filter",
+                 "The reactive navigator", "Number of segments N", "time_to_goal", "Literal['navigate', 'hold', 'retreat']"):
+        assert text in pages["python-api"], text
     assert "cargo doc -p continuum-nav-core -p continuum-nav-sim" in pages["rust-api"]
     assert (site / "tutorial.ipynb").is_file()

@@ -14,7 +14,7 @@ from typing import Any, Literal, Sequence, final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from continuum_nav.records import CommandInfo, Health, Metrics
+from continuum_nav.records import Health, Metrics
 
 __version__: str
 __all__ = [
@@ -203,7 +203,7 @@ class Supervisor:
     @property
     def dead_reckoned(self) -> _F:
         """The dead-reckoned tendon state (3N,) \\[m\\] (the estimate while it is trusted)."""
-    def command(self, ekf: MultistageEKF, navigator: Navigator, obstacles: _Obstacles = None) -> tuple[_F, CommandInfo]:
+    def command(self, ekf: MultistageEKF, navigator: Navigator, obstacles: _Obstacles = None) -> tuple[_F, dict[str, Any]]:
         """This tick's command after `ekf.step(...)`: (rates (3N,) \\[m/s\\], info) as
         `Navigator.command_info`, whose "mode" says navigate, hold or retreat.
         """
@@ -279,7 +279,7 @@ class Navigator:
     def __new__(
         cls,
         robot: Robot,
-        method: _Method | None = None,
+        method: str | None = None,
         goal: ArrayLike | None = None,
         dt: float = 0.01,
         *,
@@ -308,12 +308,12 @@ class Navigator:
         """Body coordinates of the points subjected to potentials."""
     def command(self, q: ArrayLike, obstacles: _Obstacles = None) -> _F:
         """Tendon rates (3N,) \\[m/s\\] for the state q among obstacles (Spheres, PointCloud, a list, None)."""
-    def command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, CommandInfo]:
+    def command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, dict[str, Any]]:
         """Like `command`, plus a dict: mode ("navigate"; safe mode: "hold" or "retreat"), v_goal,
         v_obs (3,), contact (sigma, body, surface, clearance) or None, filtered (the safety filter
         acted), infeasible, barriers, escaping.
         """
-    def safe_command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, CommandInfo]:
+    def safe_command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, dict[str, Any]]:
         """Safe mode (docs/safety.md "Safe mode"), for a tick on which the estimate is not trusted:
         `q` the dead-reckoned state (the last trusted estimate integrated with the commands
         since). Zero rates while nothing is near ("hold"); else the body backs away through the
@@ -474,7 +474,7 @@ class SimResult:
     def robot(self) -> Robot:
         """The robot of the scenario."""
 
-def simulate(scenario: Scenario, method: _Method | None = None, seed: int | None = None, record: bool = True) -> SimResult:
+def simulate(scenario: Scenario, method: str | None = None, seed: int | None = None, record: bool = True) -> SimResult:
     """Runs a scenario in Rust (no per-tick FFI, the GIL released); `record=False` keeps only the
     metrics and the clearance series (sweeps).
     """

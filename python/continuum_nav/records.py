@@ -14,48 +14,64 @@ from numpy.typing import NDArray
 
 __all__ = ["CommandInfo", "Contact", "Health", "HealthFlags", "Metrics", "Mode"]
 
-#: What a control tick did: navigate (goal attraction plus repulsion), or, in safe mode, hold
-#: (zero rates) or retreat (back away from the nearest obstacle, tip task off).
 Mode = Literal["navigate", "hold", "retreat"]
+"""What a control tick did: navigate (goal attraction plus repulsion), or, in safe mode, hold
+(zero rates) or retreat (back away from the nearest obstacle, tip task off)."""
 
 
 class Contact(TypedDict):
-    """The contributing body-point/obstacle pair of a tick."""
+    """The contributing body-point/obstacle pair of a tick.
 
-    #: body coordinate of the body point, in [0, N]
+    Attributes:
+        sigma (float): body coordinate of the body point, in [0, N]
+        body (NDArray[np.float64]): (3,) the body point on the backbone [m]
+        surface (NDArray[np.float64]): (3,) the nearest obstacle surface point [m]
+        clearance (float): distance from the body surface to the obstacle surface [m] (below 0: penetration)
+    """
+
     sigma: float
-    #: (3,) the body point on the backbone [m]
     body: NDArray[np.float64]
-    #: (3,) the nearest obstacle surface point [m]
     surface: NDArray[np.float64]
-    #: distance from the body surface to the obstacle surface [m] (below 0: penetration)
     clearance: float
 
 
 class CommandInfo(TypedDict):
     """The info dict of ``Navigator.command_info``, ``Navigator.safe_command_info`` and
-    ``Supervisor.command``."""
+    ``Supervisor.command``.
 
-    #: what the tick did
+    Attributes:
+        mode (Mode): what the tick did
+        v_goal (NDArray[np.float64]): (3,) attractive tip velocity [m/s]
+        v_obs (NDArray[np.float64]): (3,) repulsive velocity at the contributing body point [m/s]
+        contact (Contact | None): the contributing pair, None without an obstacle in range
+        filtered (bool): the safety filter changed the command
+        infeasible (bool): the barrier rows could not all hold: the command is the least-violating one
+        barriers (int): number of barrier rows the safety filter wrote this tick
+        escaping (bool): the command tracks an escape plan in tendon space (after a stall far from the goal)
+    """
+
     mode: Mode
-    #: (3,) attractive tip velocity [m/s]
     v_goal: NDArray[np.float64]
-    #: (3,) repulsive velocity at the contributing body point [m/s]
     v_obs: NDArray[np.float64]
-    #: the contributing pair, None without an obstacle in range
     contact: Contact | None
-    #: the safety filter changed the command
     filtered: bool
-    #: the barrier rows could not all hold: the command is the least-violating one
     infeasible: bool
-    #: number of barrier rows the safety filter wrote this tick
     barriers: int
-    #: the command tracks an escape plan in tendon space (after a stall far from the goal)
     escaping: bool
 
 
 class HealthFlags(TypedDict):
-    """One bool (or count) per health flag (``continuum_nav._core.HEALTH_FLAGS``)."""
+    """One bool (or count) per health flag (``continuum_nav._core.HEALTH_FLAGS``; the thresholds and
+    their defaults: docs/safety.md).
+
+    Attributes:
+        rejecting (bool | int): a sensor's rejected fraction over the window exceeds ``rejected_rate``
+        inconsistent (bool | int): the mean NIS of the accepted readings exceeds ``nis_limit``
+        stuck_sensor (bool | int): a sensor repeats the same reading while the tendons are commanded to move
+        biased_sensor (bool | int): one sensor's whitened innovations sum exceeds ``bias_limit``
+        actuator (bool | int): a commanded tendon motion is missing from the estimate
+        lockout (bool | int): one sensor's readings rejected ``lockout_ticks`` times in a row
+    """
 
     rejecting: bool | int
     inconsistent: bool | int
@@ -66,50 +82,79 @@ class HealthFlags(TypedDict):
 
 
 class Health(TypedDict):
-    """``MultistageEKF.health``: the estimator's health monitor (docs/safety.md)."""
+    """``MultistageEKF.health``: the estimator's health monitor (docs/safety.md).
 
-    #: no flag raised on the last step
+    Attributes:
+        healthy (bool): no flag raised on the last step
+        flags (HealthFlags): flag -> raised on the last step
+        counts (HealthFlags): flag -> number of steps it was raised
+        reinits (int): covariance re-initialisations after lockouts
+        mean_nis (float): mean normalised innovation squared of the accepted readings over the window (NaN without any)
+        config (dict[str, float]): the monitor's settings (window [steps], limits; the scenario's ``[estimator.health]`` keys)
+    """
+
     healthy: bool
-    #: flag -> raised on the last step
     flags: HealthFlags
-    #: flag -> number of steps it was raised
     counts: HealthFlags
-    #: covariance re-initialisations after lockouts
     reinits: int
-    #: mean normalised innovation squared of the accepted readings over the window (NaN without any)
     mean_nis: float
-    #: the monitor's settings (window [steps], limits; the scenario's ``[estimator.health]`` keys)
     config: dict[str, float]
 
 
 class Metrics(TypedDict):
     """``SimResult.metrics`` / ``Result.metrics``: one definition everywhere (docs/design.md
-    "Metrics"). Times in s, lengths in m, ``*_us_per_tick`` in microseconds per tick."""
+    "Metrics"). Times in s, lengths in m, ``*_us_per_tick`` in microseconds per tick.
+
+    Attributes:
+        method (str): the navigation method of the run
+        seed (int): seed of the sensor noise
+        ticks (int): ticks simulated
+        duration (float): simulated time [s]
+        collided (bool): min clearance < 0
+        min_clearance (float): least body clearance over the run [m] (+inf without obstacles)
+        reached (bool): every position goal reached
+        goals_reached (int): position goals reached
+        position_goals (int): position goals of the scenario
+        time_to_goal (float | None): when the last position goal was first reached [s]; None when not reached
+        final_tip_error (float): tip distance to the goal at the end [m]
+        path_length (float): length of the tip's path [m]
+        ready_time (float | None): when the estimate became ready [s]; None when it never did
+        stage_times (list[float | None]): when each segment joined the estimate [s]
+        tip_rmse (float | None): RMSE of the estimated tip positions after ready [m]; None before
+        backbone_rmse (float | None): RMSE of the estimated backbone after ready [m]; None before
+        max_length_change (float): largest |s_i - L_i| over the run [m]
+        mean_length_change (float): mean |s_i - L_i| [m]
+        us_per_tick (float): estimator + navigator time per tick [us] (machine dependent)
+        estimator_us_per_tick (float): estimator time per tick [us]
+        navigator_us_per_tick (float): navigator time per tick [us]
+        rejected_readings (int): tip readings rejected by the outlier gate
+        filtered_ticks (int): ticks in which the safety filter changed the command
+        hold_ticks (int): safe-mode ticks that held (zero rates)
+        retreat_ticks (int): safe-mode ticks that retreated
+        health_rejecting (int): ticks the health flag was raised (one key per flag of HEALTH_FLAGS)
+        health_inconsistent (int): as health_rejecting
+        health_stuck_sensor (int): as health_rejecting
+        health_biased_sensor (int): as health_rejecting
+        health_actuator (int): as health_rejecting
+        health_lockout (int): as health_rejecting
+        reinits (int): covariance re-initialisations after lockouts
+    """
 
     method: str
     seed: int
     ticks: int
-    #: simulated time [s]
     duration: float
-    #: min clearance < 0
     collided: bool
-    #: least body clearance over the run [m] (+inf without obstacles)
     min_clearance: float
-    #: every position goal reached
     reached: bool
     goals_reached: int
     position_goals: int
-    #: when the last position goal was first reached [s]; None when not reached
     time_to_goal: float | None
     final_tip_error: float
     path_length: float
-    #: when the estimate became ready [s]; None when it never did
     ready_time: float | None
-    #: when each segment joined the estimate [s]
     stage_times: list[float | None]
-    #: RMSE of the estimated tip positions after ready [m]; None before
     tip_rmse: float | None
-    #: RMSE of the estimated backbone after ready [m]; None before
     backbone_rmse: float | None
     max_length_change: float
     mean_length_change: float

@@ -59,6 +59,7 @@ class RecordedResult:
 
     @property
     def n_ticks(self) -> int:
+        """Number of ticks recorded (T)."""
         return int(self.t.shape[0])
 
 

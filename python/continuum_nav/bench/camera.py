@@ -105,11 +105,18 @@ def without_camera(case: dict[str, Any]) -> dict[str, Any]:
     return {**case, "sensor": sensor}
 
 
+def _entry(name: str) -> Family:
+    """The registry entry of one camera family."""
+
+    def generate(n: int, seed: int, _duration: float | None) -> list[dict[str, Any]]:
+        return generate_camera(name, n, seed)
+
+    def case(seed: int, i: int) -> dict[str, Any]:
+        return camera_case(name, seed, i)
+
+    return Family(name=name, group="camera", generate=generate, case=case,
+                  fixed_duration="the camera family sizes its own runs (hold after reaching)")
+
+
 for _name in CAMERA_FAMILIES:
-    register(Family(
-        name=_name,
-        group="camera",
-        generate=lambda n, seed, _duration, name=_name: generate_camera(name, n, seed),
-        case=lambda seed, i, name=_name: camera_case(name, seed, i),
-        fixed_duration="the camera family sizes its own runs (hold after reaching)",
-    ))
+    register(_entry(_name))

@@ -397,15 +397,20 @@ def clearance(robot, q: np.ndarray, spheres: np.ndarray) -> float:
     return _Body(robot).clearance(q, spheres)
 
 
-def _register() -> None:
-    for name in FAMILIES:
-        register(Family(
-            name=name,
-            group="chapter",
-            generate=lambda n, seed, duration, name=name: [c.scenario for c in generate_cases(name, n, seed, duration=duration)],
-            case=lambda seed, i, name=name: make_case(name, seed, i).scenario,
-            cases=lambda n, seed, name=name: generate_cases(name, n, seed),
-        ))
+def _entry(name: str) -> Family:
+    """The registry entry of one of the chapter's families."""
+
+    def generate(n: int, seed: int, duration: float | None) -> list[dict[str, Any]]:
+        return [c.scenario for c in generate_cases(name, n, seed, duration=duration)]
+
+    def case(seed: int, i: int) -> dict[str, Any]:
+        return make_case(name, seed, i).scenario
+
+    def cases(n: int, seed: int) -> list[Case]:
+        return generate_cases(name, n, seed)
+
+    return Family(name=name, group="chapter", generate=generate, case=case, cases=cases)
 
 
-_register()
+for _name in FAMILIES:
+    register(_entry(_name))

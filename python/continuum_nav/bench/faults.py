@@ -100,6 +100,14 @@ def fault_tables(fault: str, q_goal: np.ndarray, n_segments: int) -> tuple[dict[
     return table[fault]
 
 
+def _base_cases(family: str, n: int, seed: int) -> list[Any]:
+    """The first ``n`` Case objects of a base family, from the registry."""
+    cases = registry.family(family).cases
+    if cases is None:
+        raise ValueError(f"family {family!r} gives no Case objects to build faults on")
+    return cases(n, seed)
+
+
 def generate_faults(n: int, seed: int = 0, fault: str | None = None) -> list[dict[str, Any]]:
     """``n`` scenario dicts of the ``faults`` family (see the module documentation), named
     ``faults-{fault}-{seed}-{i:04d}``."""
@@ -109,7 +117,7 @@ def generate_faults(n: int, seed: int = 0, fault: str | None = None) -> list[dic
         fault_tables(fault, np.zeros(9), 3)  # checks the name
     n = int(n)
     # the base families come from the registry (their Case objects carry the goal tendon state)
-    per_base = {b: registry.family(b).cases(n=(n + 1 - k) // 2, seed=seed) for k, b in enumerate(_BASES)}
+    per_base = {b: _base_cases(b, (n + 1 - k) // 2, seed) for k, b in enumerate(_BASES)}
     out = []
     for i in range(n):
         case = per_base[_BASES[i % 2]][i // 2]
@@ -155,7 +163,7 @@ def fault_row(case: dict[str, Any], method: str = DEFAULT) -> dict[str, Any]:
     base = {"fault": fault_of(case["name"]), "case": case["name"], "method": method}
     try:
         sc = Scenario.from_dict(case)
-        m = simulation.simulate(sc, method=None if method == DEFAULT else method, seed=case["seed"], record=False).metrics
+        m: dict[str, Any] = dict(simulation.simulate(sc, method=None if method == DEFAULT else method, seed=case["seed"], record=False).metrics)
     except Exception as e:  # noqa: BLE001 - a failing case is a result
         return {**base, "error": f"{type(e).__name__}: {e}"}
     return {
@@ -172,9 +180,9 @@ def fault_row(case: dict[str, Any], method: str = DEFAULT) -> dict[str, Any]:
 #: The fault-injection family.
 FAULT_FAMILIES: tuple[str, ...] = ("faults",)
 
-register(Family(
-    name=FAULT_FAMILIES[0],
-    group="faults",
-    generate=lambda n, seed, _duration: generate_faults(n, seed),
-    fixed_duration="the faults family keeps its base cases' durations",
-))
+def _generate(n: int, seed: int, _duration: float | None) -> list[dict[str, Any]]:
+    return generate_faults(n, seed)
+
+
+register(Family(name=FAULT_FAMILIES[0], group="faults", generate=_generate,
+                fixed_duration="the faults family keeps its base cases' durations"))

@@ -221,11 +221,18 @@ def hard_case(family: str, seed: int, i: int, body: _Body | None = None) -> dict
     raise GenerationError(f"family {family!r}, seed {seed}, case {i}: no feasible case after {MAX_ATTEMPTS} attempts")
 
 
+def _entry(name: str) -> Family:
+    """The registry entry of one hard family."""
+
+    def generate(n: int, seed: int, _duration: float | None) -> list[dict[str, Any]]:
+        return generate_hard(name, n, seed)
+
+    def case(seed: int, i: int) -> dict[str, Any]:
+        return hard_case(name, seed, i)
+
+    return Family(name=name, group="hard", generate=generate, case=case,
+                  fixed_duration="the hard families size their own runs (hold after reaching)")
+
+
 for _name in HARD_FAMILIES:
-    register(Family(
-        name=_name,
-        group="hard",
-        generate=lambda n, seed, _duration, name=_name: generate_hard(name, n, seed),
-        case=lambda seed, i, name=_name: hard_case(name, seed, i),
-        fixed_duration="the hard families size their own runs (hold after reaching)",
-    ))
+    register(_entry(_name))
