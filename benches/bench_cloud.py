@@ -21,9 +21,8 @@ import platform
 import time
 from pathlib import Path
 
-import numpy as np
-
 import continuum_nav as cn
+import numpy as np
 from continuum_nav.bench.blocks import write_block
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -12,10 +12,9 @@ import pkgutil
 import typing
 from pathlib import Path
 
+import continuum_nav as cn
 import numpy as np
 import pytest
-
-import continuum_nav as cn
 from continuum_nav import _core, records
 
 ROOT = Path(__file__).resolve().parents[1]

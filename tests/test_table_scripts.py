@@ -10,9 +10,13 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from continuum_nav.bench import generate
-from continuum_nav.bench.blocks import BlockError, read_block, replace_block, write_block
+from continuum_nav.bench.blocks import (
+    BlockError,
+    read_block,
+    replace_block,
+    write_block,
+)
 from continuum_nav.bench.faults import generate_faults
 from continuum_nav.bench.journal import read_journal
 from continuum_nav.bench.runner import without_timing

@@ -9,13 +9,22 @@ Runs go through a local process pool (``workers``) or Dask distributed (``schedu
 same rows either way (apart from :data:`TIMING_COLUMNS`).
 """
 
-# The family modules register their families in report order (see registry.py).
-from .families import FAMILIES, Case, GenerationError, generate_cases, make_case
-from .hard import HARD_FAMILIES
-from .faults import FAULT_FAMILIES
+# Importing the family modules registers their families (registry.py).
 from .camera import CAMERA_FAMILIES
+from .families import FAMILIES, Case, GenerationError, generate_cases, make_case
+from .faults import FAULT_FAMILIES
+from .hard import HARD_FAMILIES
 from .registry import family_of, generate, names
-from .runner import METHODS, ROW_COLUMNS, TIMING_COLUMNS, run_case, run_cases, sort_rows, timed_run, without_timing
+from .runner import (
+    METHODS,
+    ROW_COLUMNS,
+    TIMING_COLUMNS,
+    run_case,
+    run_cases,
+    sort_rows,
+    timed_run,
+    without_timing,
+)
 from .summary import SUMMARY_COLUMNS, markdown_table, summarize, write_outputs
 
 #: Every family: the chapter's six, the hard ones, the faults family, then the depth camera's.

@@ -41,7 +41,7 @@ def read_block(text: str, begin: str, end: str, *, where: str = "text") -> str:
     if span is None:
         raise BlockError(f"{where}: markers {begin} ... {end} not found")
     inner = text[span[0] + len(begin) : span[1] - len(end)]
-    return inner[1:] if inner.startswith("\n") else inner
+    return inner.removeprefix("\n")
 
 
 def replace_block(text: str, body: str, begin: str, end: str, *, where: str = "text", append: bool = False) -> str:

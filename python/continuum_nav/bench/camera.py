@@ -22,7 +22,17 @@ import numpy as np
 from .. import _core
 from .geometry import _Body, _static, _vec
 from .registry import Family, register
-from .sampling import HOLD, MAX_ATTEMPTS, GenerationError, _line_clear, _near_body, _radius, _sample_goal, case_dict, case_rng
+from .sampling import (
+    HOLD,
+    MAX_ATTEMPTS,
+    GenerationError,
+    _line_clear,
+    _near_body,
+    _radius,
+    _sample_goal,
+    case_dict,
+    case_rng,
+)
 
 #: The camera families, in report order.
 CAMERA_FAMILIES: tuple[str, ...] = ("depth-camera",)

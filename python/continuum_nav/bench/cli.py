@@ -15,16 +15,15 @@ from pathlib import Path
 from typing import Any, Iterator, Optional
 
 import typer
-
 from rich.console import Console
 
 from .._core import Scenario
 from ..console import PROG
 from . import registry
-from .registry import generate
-from .sampling import GenerationError
 from .journal import JOURNAL_NAME, Journal, JournalError
+from .registry import generate
 from .runner import METHODS, timed_run
+from .sampling import GenerationError
 from .summary import rich_table, summarize, write_outputs
 
 

@@ -39,7 +39,18 @@ import numpy as np
 from .. import _core
 from .geometry import _Body, _perpendicular, _static, _vec
 from .registry import Family, register
-from .sampling import HOLD, LINE_MARGIN, MAX_ATTEMPTS, GenerationError, _line_clear, _near_body, _radius, _sample_goal, case_dict, case_rng
+from .sampling import (
+    HOLD,
+    LINE_MARGIN,
+    MAX_ATTEMPTS,
+    GenerationError,
+    _line_clear,
+    _near_body,
+    _radius,
+    _sample_goal,
+    case_dict,
+    case_rng,
+)
 
 __all__ = ["HARD_FAMILIES", "HOLD", "LINE_MARGIN", "generate_hard", "hard_case"]
 

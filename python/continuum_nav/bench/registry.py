@@ -4,14 +4,16 @@ A family module (:mod:`.families`, :mod:`.hard`, :mod:`.faults`, :mod:`.camera`)
 :func:`register` calls and imports nothing of the other family modules; everything that looks a
 family up by name (:func:`generate`, :func:`family_of`, the case ids of :mod:`.case_ids`, the
 CLI's ``--family``) asks this module. The package ``continuum_nav.bench`` imports the family
-modules (in report order: the chapter's six, the hard ones, the faults family, the depth camera's)
-before anything can reach this module, so the registry is complete whenever it is used.
+modules before anything can reach this module, so the registry is complete whenever it is used;
+:func:`names` lists the families in report order (the chapter's six, the hard ones, the faults
+family, the depth camera's), whatever the order of the imports.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Optional
+from typing import Any
 
 __all__ = ["Family", "family", "family_of", "generate", "names", "register"]
 
@@ -36,13 +38,15 @@ class Family:
 
     name: str
     group: str
-    generate: Callable[[int, int, Optional[float]], list[dict[str, Any]]]
-    case: Optional[Callable[[int, int], dict[str, Any]]] = None
-    cases: Optional[Callable[[int, int], list[Any]]] = None
-    fixed_duration: Optional[str] = None
+    generate: Callable[[int, int, float | None], list[dict[str, Any]]]
+    case: Callable[[int, int], dict[str, Any]] | None = None
+    cases: Callable[[int, int], list[Any]] | None = None
+    fixed_duration: str | None = None
 
 
 _FAMILIES: dict[str, Family] = {}
+#: Report order of the groups; within a group, families keep their registration order.
+GROUPS: tuple[str, ...] = ("chapter", "hard", "faults", "camera")
 
 
 def register(entry: Family) -> None:
@@ -53,12 +57,16 @@ def register(entry: Family) -> None:
     """
     if entry.name in _FAMILIES:
         raise ValueError(f"family {entry.name!r} is registered twice")
+    if entry.group not in GROUPS:
+        raise ValueError(f"family {entry.name!r}: group expected one of {', '.join(GROUPS)}, got {entry.group!r}")
     _FAMILIES[entry.name] = entry
 
 
 def names(group: str | None = None) -> tuple[str, ...]:
-    """The registered family names in registration (report) order, only ``group``'s when given."""
-    return tuple(f.name for f in _FAMILIES.values() if group is None or f.group == group)
+    """The registered family names in report order (:data:`GROUPS`, then registration order), only
+    ``group``'s when given."""
+    ordered = sorted(_FAMILIES.values(), key=lambda f: GROUPS.index(f.group))  # stable: keeps registration order
+    return tuple(f.name for f in ordered if group is None or f.group == group)
 
 
 def family(name: str) -> Family:

@@ -22,9 +22,9 @@ import numpy as np
 from .. import _core, simulation
 from .._core import Scenario
 from ..console import progress_bar
-from .registry import family_of
 from .journal import Journal
 from .pool import RunFn, run_pool
+from .registry import family_of
 
 #: Navigation methods the core knows.
 METHODS: tuple[str, ...] = tuple(_core.METHODS)
@@ -183,7 +183,7 @@ def _dask_client(scheduler: Any) -> Iterator[Any]:
         client.close()
 
 
-def _run_dask(tasks: list[Task], todo: list[int], scheduler: Any, on_row, on_lost, fn: RunFn = run_case) -> None:
+def _run_dask(tasks: list[Task], todo: list[int], scheduler: Any, on_row, on_lost, fn: RunFn) -> None:
     from distributed import as_completed as dask_as_completed
 
     with _dask_client(scheduler) as client:
@@ -217,7 +217,7 @@ def run_cases(
     *,
     journal: Journal | None = None,
     retries: int = 1,
-    fn: RunFn = run_case,
+    fn: RunFn | None = None,
 ) -> list[dict[str, Any]]:
     """Simulates every case with every method.
 
@@ -233,7 +233,7 @@ def run_cases(
             :mod:`continuum_nav.bench.journal`); runs it kept from a resumed sweep are not run again.
         retries: how often a failed run (an error row, or a worker that died running it) is run
             again before its error row stands; the ``attempts`` column counts the runs.
-        fn: what runs one task, ``fn(case, method) -> row``: :func:`run_case` (the default) or
+        fn: what runs one task, ``fn(case, method) -> row``: :func:`run_case` (None, the default) or
             another top-level (picklable) function that never raises and returns a row with at
             least ``case``, ``method`` and ``error`` (a table script's own columns).
 
@@ -248,6 +248,7 @@ def run_cases(
         methods = [m.strip() for m in methods.split(",") if m.strip()]
     if int(retries) < 0:
         raise ValueError(f"retries: expected a non-negative integer, got {retries}")
+    fn = fn if fn is not None else run_case  # looked up now: a patched run_case is the one that runs
     tasks = make_tasks(list(cases), list(methods))
     done: dict[int, dict[str, Any]] = {}
     if journal is not None:

@@ -25,11 +25,11 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from .runner import ROW_COLUMNS
+
 # The tables are formatted in tables.py (which knows the summary's columns); the names are re-exported
 # here because callers read a summary and its table from one module.
 from .tables import (  # noqa: F401
     SUMMARY_COLUMNS,
-    columns,
     findings,
     format_cell,
     format_pct,

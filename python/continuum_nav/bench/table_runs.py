@@ -12,13 +12,14 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+from collections.abc import Sequence
 from contextlib import nullcontext
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from .journal import Journal
 from .pool import RunFn
-from .runner import run_case, timed_run
+from .runner import timed_run
 
 __all__ = ["journal_path", "run_variant"]
 
@@ -40,7 +41,7 @@ def run_variant(
     methods: Sequence[str],
     *,
     workers: int = 1,
-    fn: RunFn = run_case,
+    fn: RunFn | None = None,
     journal_dir: str | Path | None = None,
     resume: bool = False,
     retries: int = 1,
@@ -53,7 +54,8 @@ def run_variant(
         cases: plain scenario dicts.
         methods: method names (each task's second argument of ``fn``).
         workers: local worker processes (1: in this process).
-        fn: the row function, a top-level ``fn(case, method) -> row`` that never raises.
+        fn: the row function, a top-level ``fn(case, method) -> row`` that never raises
+            (None: :func:`runner.run_case`).
         journal_dir: write the journal there (None: no journal).
         resume: keep the rows of an existing journal of the same variant and run the rest.
         retries: how often a run that ended in an error is run again.
