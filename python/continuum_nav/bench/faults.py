@@ -43,7 +43,10 @@ from typing import Any
 
 import numpy as np
 
-from .families import generate_cases
+from .. import simulation
+from .._core import Scenario
+from . import registry
+from .registry import Family, register
 
 #: The faults, in report order.
 FAULTS: tuple[str, ...] = (
@@ -97,6 +100,14 @@ def fault_tables(fault: str, q_goal: np.ndarray, n_segments: int) -> tuple[dict[
     return table[fault]
 
 
+def _base_cases(family: str, n: int, seed: int) -> list[Any]:
+    """The first ``n`` Case objects of a base family, from the registry."""
+    cases = registry.family(family).cases
+    if cases is None:
+        raise ValueError(f"family {family!r} gives no Case objects to build faults on")
+    return cases(n, seed)
+
+
 def generate_faults(n: int, seed: int = 0, fault: str | None = None) -> list[dict[str, Any]]:
     """``n`` scenario dicts of the ``faults`` family (see the module documentation), named
     ``faults-{fault}-{seed}-{i:04d}``."""
@@ -105,7 +116,8 @@ def generate_faults(n: int, seed: int = 0, fault: str | None = None) -> list[dic
     if fault is not None:
         fault_tables(fault, np.zeros(9), 3)  # checks the name
     n = int(n)
-    per_base = {b: generate_cases(b, (n + 1 - k) // 2, seed) for k, b in enumerate(_BASES)}
+    # the base families come from the registry (their Case objects carry the goal tendon state)
+    per_base = {b: _base_cases(b, (n + 1 - k) // 2, seed) for k, b in enumerate(_BASES)}
     out = []
     for i in range(n):
         case = per_base[_BASES[i % 2]][i // 2]
@@ -122,3 +134,55 @@ def generate_faults(n: int, seed: int = 0, fault: str | None = None) -> list[dic
         sc.pop("navigator", None)  # the default navigator
         out.append(sc)
     return out
+
+
+#: The estimator's health flags (metrics ``health_<flag>``: ticks the flag was raised).
+FLAGS: tuple[str, ...] = ("rejecting", "inconsistent", "stuck_sensor", "biased_sensor", "actuator", "lockout")
+#: The method of :func:`fault_row` that runs the scenario's own navigator (the faults cases keep
+#: the default one).
+DEFAULT = "default"
+
+
+def fault_of(name: str) -> str:
+    """The fault of a case name ``faults-<fault>-<seed>-<index>``."""
+    return name.split("-", 1)[1].rsplit("-", 2)[0]
+
+
+def fault_row(case: dict[str, Any], method: str = DEFAULT) -> dict[str, Any]:
+    """One run -> the fault table's row (benches/fault_table.py); never raises.
+
+    Args:
+        case: a case of :func:`generate_faults`.
+        method: a navigation method, or :data:`DEFAULT` for the scenario's own navigator.
+
+    Returns:
+        fault, case, method, error (None or "ExceptionType: message"; then nothing else), and
+        collided, reached, min_clearance [m], flags (the :data:`FLAGS` raised at least once) and
+        retreat_ticks.
+    """
+    base = {"fault": fault_of(case["name"]), "case": case["name"], "method": method}
+    try:
+        sc = Scenario.from_dict(case)
+        m: dict[str, Any] = dict(simulation.simulate(sc, method=None if method == DEFAULT else method, seed=case["seed"], record=False).metrics)
+    except Exception as e:  # noqa: BLE001 - a failing case is a result
+        return {**base, "error": f"{type(e).__name__}: {e}"}
+    return {
+        **base,
+        "error": None,
+        "collided": bool(m["collided"]),
+        "reached": bool(m["reached"]),
+        "min_clearance": float(m["min_clearance"]),
+        "flags": [f for f in FLAGS if m[f"health_{f}"] > 0],
+        "retreat_ticks": int(m["retreat_ticks"]),
+    }
+
+
+#: The fault-injection family.
+FAULT_FAMILIES: tuple[str, ...] = ("faults",)
+
+def _generate(n: int, seed: int, _duration: float | None) -> list[dict[str, Any]]:
+    return generate_faults(n, seed)
+
+
+register(Family(name=FAULT_FAMILIES[0], group="faults", generate=_generate,
+                fixed_duration="the faults family keeps its base cases' durations"))
