@@ -32,7 +32,6 @@ import elastica as ea  # noqa: E402
 
 from continuum_nav.physics import CosseratPlant, PlantParams  # noqa: E402
 from continuum_nav.physics.rod import RobotSimulator, build_rod, geometry, stable_time_step  # noqa: E402
-from continuum_nav.physics.world import GoalSequence, spheres_at  # noqa: E402
 from continuum_nav.cli import app  # noqa: E402
 
 E_SOFT = 2e6  # [Pa] the material of the closed-loop runs (see README "Physics plant")
@@ -123,20 +122,6 @@ def test_energy_of_a_released_rod_decays_with_damping_and_is_kept_without(dampin
         assert np.all(np.abs(e - e[0]) < 0.05 * e[0])
 
 
-def test_world_ports_follow_the_rust_loop():
-    """Goals and sphere motion of the Python loop are those of the Rust loop."""
-    for name in ("paper-fig11-7", "paper-fig11-10", "paper-fig11-11", "sinusoid-crossing"):
-        sc = cn.scenarios.get(name)
-        r = cn.simulate(sc)
-        d = sc.to_dict()
-        goals = GoalSequence(d["goals"])
-        for k, t in enumerate(r.t):
-            g, _ = goals.target(float(t))
-            np.testing.assert_allclose(g, r.goals[k], atol=1e-12, err_msg=f"{name} t={t}")
-            np.testing.assert_allclose(spheres_at(d.get("obstacles", []), float(t)).reshape(r.spheres[k].shape), r.spheres[k], atol=1e-12)
-            goals.advance(float(t), float(r.tip_error[k]), sc.goal_tolerance)
-
-
 def _short(duration=2.0, obstacles=None, method="magnetic", **plant):
     d = cn.scenarios.get("paper-fig11-10").to_dict()
     d["duration"] = duration
@@ -175,13 +160,13 @@ def test_a_sphere_driven_through_the_rod_collides_physically():
     r = cn.simulate(_short(duration=1.2, obstacles=hit, method="none"))
     free = cn.simulate(_short(duration=1.2, obstacles=[], method="none"))
     m = r.metrics
-    assert m["collided"] is True and m["min_clearance"] < 0 and m["max_penetration"] > 0
+    assert m["collided"] is True and m["min_clearance"] < 0
     # Contact is force, not a ghost: the rod is pushed aside (the sphere passes x = 0 at 0.8 s).
     k = int(0.8 / 0.01)
     push = np.linalg.norm(r.tips_true[k, 1] - free.tips_true[k, 1])
     assert push > 0.005
     # ... and a stiff contact keeps the sphere from passing through the 12 mm rod unopposed.
-    assert m["max_penetration"] < 0.012
+    assert -m["min_clearance"] < 0.012
 
 
 def test_cli_runs_a_cosserat_scenario(tmp_path):

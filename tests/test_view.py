@@ -153,12 +153,12 @@ def test_live_method_gains_and_estimator_settings():
     loop = LiveLoop(cn.scenarios.get("paper-fig11-10"))
     assert loop.method == "magnetic"
     loop.set_method("electric")
-    assert loop._nav.method == "electric"
+    assert loop.session.navigator["method"] == "electric"
     with pytest.raises(ValueError):
         loop.set_method("gravity")
     assert loop.method == "electric"
     loop.set_gain("gain", 1.5)
-    assert loop._nav.gains["gain"] == 1.5
+    assert loop.session.navigator["gain"] == 1.5 and loop.session.navigator["method"] == "electric"
     with pytest.raises(ValueError):
         loop.set_gain("no_such_gain", 1.0)
     assert "no_such_gain" not in loop.gains
@@ -254,7 +254,7 @@ def test_live_viewer_controls_reach_the_loop():
         v.render(0.5)
         assert loop.tick == 0  # paused
         v.panel.method.value = "electric"
-        assert loop.method == "electric" and loop._nav.method == "electric"
+        assert loop.method == "electric" and loop.session.navigator["method"] == "electric"
         v.panel._step(25)
         v.render(0.0)
         assert loop.tick == 25

@@ -109,6 +109,12 @@ impl PyScenario {
     fn goal_tolerance(&self) -> f64 {
         self.inner.goal_tolerance
     }
+    /// The estimator's measurement variance R \[m^2\]: `estimator.measurement_noise`, or the
+    /// tip sensor's noise squared when unset.
+    #[getter]
+    fn measurement_variance(&self) -> f64 {
+        self.inner.measurement_variance()
+    }
     /// Number of ticks a full run has.
     #[getter]
     fn n_ticks(&self) -> usize {

@@ -263,6 +263,21 @@ impl PySession {
     fn scenario(&self) -> PyScenario {
         PyScenario { inner: self.inner.world().scenario().clone() }
     }
+    /// The navigator's settings now: the [navigator] keys, method included.
+    #[getter]
+    fn navigator<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, self.inner.controller().nav.config())
+    }
+    /// The [sensor] settings now.
+    #[getter]
+    fn sensor<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.inner.world().scenario().sensor)
+    }
+    /// Body coordinates of the navigator's potential surface points (PSPs).
+    #[getter]
+    fn psp_sigmas(&self) -> Vec<f64> {
+        self.inner.controller().nav.psp_sigmas().to_vec()
+    }
     /// The robot.
     #[getter]
     fn robot(&self) -> PyRobot {
@@ -364,7 +379,9 @@ impl PySession {
         let mut de = pythonize::Depythonizer::from_object(d.as_any());
         let spec: SensorSpec = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let path = e.path().to_string();
-            PyValueError::new_err(format!("sensor.{}: {}", path.trim_start_matches('.'), e.inner().to_string().replace('`', "'")))
+            let key = path.trim_start_matches('.');
+            let msg = e.inner().to_string().replace('`', "'");
+            PyValueError::new_err(if key.is_empty() { format!("sensor: {msg}") } else { format!("sensor.{key}: {msg}") })
         })?;
         crate::convert::reject_coerced_bools(d.as_any(), &to_py(py, &spec)?, "sensor")?;
         self.inner.set_sensor(spec).map_err(err)

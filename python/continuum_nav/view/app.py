@@ -107,7 +107,7 @@ def open_live(scenario: Any, host: str = "127.0.0.1", port: int = 8080, method: 
     """A live view of ``scenario`` (a :class:`continuum_nav.Scenario`)."""
     loop = LiveLoop(scenario, method=method, seed=seed)
     server = _server(host, port)
-    drawer = SceneDrawer(server, loop.robot, loop.obstacle_radii, loop.tolerance, loop._nav.psp_sigmas,
+    drawer = SceneDrawer(server, loop.robot, loop.obstacle_radii, loop.tolerance, loop.psp_sigmas,
                          on_goal=loop.set_goal, on_obstacle=loop.place_obstacle, point_obstacles=loop.point_model)
     panel = LivePanel(server, loop, METHODS, playing=playing)
     acc = [0.0]

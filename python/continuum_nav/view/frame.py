@@ -77,6 +77,19 @@ class History:
         self._u[i] = u
         self._n += 1
 
+    def extend(self, t: np.ndarray, clearance: np.ndarray, tip_error: np.ndarray, u: np.ndarray) -> None:
+        """Appends a chunk of ticks: t, clearance, tip_error (L,), u (L, 3N)."""
+        t = np.asarray(t, dtype=np.float64)[-self.capacity:]
+        k = t.shape[0]
+        if k == 0:
+            return
+        idx = (self._n + np.arange(k)) % self.capacity
+        self._t[idx] = t
+        self._clear[idx] = np.asarray(clearance, dtype=np.float64)[-k:]
+        self._err[idx] = np.asarray(tip_error, dtype=np.float64)[-k:]
+        self._u[idx] = np.asarray(u, dtype=np.float64).reshape(-1, self.n_tendons)[-k:]
+        self._n += k
+
     def __len__(self) -> int:
         return min(self._n, self.capacity)
 

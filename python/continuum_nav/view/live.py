@@ -1,22 +1,16 @@
-"""The live closed loop of the 3D view: plant -> tip sensors -> multistage EKF -> navigator.
+"""The live closed loop of the 3D view: the Rust ``cn.Session`` stepped in chunks.
 
-Per tick the loop makes a handful of Rust calls (``Robot.position`` for the true body,
-``MultistageEKF.step``, ``Navigator.command_info`` on the estimate and once more on the true
-state for the true clearance); the sensor noise is drawn with numpy for a whole chunk of ticks
-at once, and the plant ``q += dt * u`` (clamped to the tendon limits, as in the core's
-constant-curvature plant) is one vector operation. The view asks for ticks in chunks
-(:meth:`LiveLoop.advance`), so nothing here runs per drawn point.
+The loop is the one of ``cn.simulate`` (plant, sensors, faults, tracker, estimator, supervisor,
+navigator, metrics), so a live run of a scenario is the simulated run tick for tick until the user
+changes something. What the panel may change goes to the session: the navigator's method and gains
+(from the next tick), the sensor settings (from the next tick), a dragged goal or obstacle; the
+estimator settings take effect at the next :meth:`LiveLoop.reset` (a new filter restarts the
+multistage convergence). Goal sequences advance live as in a run.
 
-The obstacle motion of the scenario (waypoints, sinusoids) and a moving (circle) goal are
-tabulated by one ``cn.simulate`` call (method "none", so it is quick) over
-:data:`TRACK_SECONDS`; past its end they hold their last position. The navigator's feed-forward
-goal velocity is the central difference of that table. An obstacle the user dragged stays where
-it was dropped; so does a dragged goal (until :meth:`LiveLoop.follow_scenario_goal`). Goal
-sequences are not advanced live: the goal stays on the first one unless the user picks another.
-
-Slow path, documented: the obstacle sensor (range limit, surface sampling for the point model,
-velocity differencing of the spheres, like the core's ``ObstacleSensor`` and ``SphereTracker``)
-is a few numpy operations per tick, since no Rust binding exposes it on its own.
+A scenario on the Cosserat plant runs on the PyElastica rod (the ``physics`` extra), as in a run:
+slow, but the same loop. Live, the session runs on past the scenario's duration (up to
+:data:`LIVE_SECONDS`) and does not stop at the goal. A dragged obstacle moves in the sensors and the clearance metric; the
+rod's contact model keeps the scenario's motion.
 """
 
 from __future__ import annotations
@@ -26,39 +20,20 @@ from typing import Any
 
 import numpy as np
 
+from ..world import spheres_at
 from .frame import Frame, History
-from .geometry import fibonacci_sphere, segment_of
 
-__all__ = ["LiveLoop", "NAV_GAINS", "TRACK_SECONDS"]
+__all__ = ["LIVE_SECONDS", "LiveLoop", "NAV_GAINS"]
 
-#: Seconds of scenario obstacle motion tabulated at start (at least the scenario's duration).
-TRACK_SECONDS = 60.0
-#: Smoothing of the differenced sphere velocities (the core's SphereTracker constant).
-_VEL_SMOOTHING = 0.7
 #: Navigator keys the panel offers as sliders (all numeric [navigator] keys).
 NAV_GAINS = ("gain", "max_tip_speed", "c", "rb", "eta", "rho0", "max_repulsive_speed",
              "damping", "barrier_distance", "barrier_margin", "barrier_rate")
-
-
-def _tracks(cn: Any, scenario: Any, d: dict[str, Any]) -> tuple[np.ndarray, np.ndarray | None]:
-    """Ground truth per tick from the core (one simulate call, only when something moves):
-    spheres (T, K, 4) and, when a goal moves (circle goals), the goal (T, 3), else None."""
-    obs = d.get("obstacles") or []
-    moving = any(o.get("waypoints") or o.get("sinusoid") for o in obs)
-    circling = any(g.get("circle") is not None for g in (d.get("goals") or []))
-    if not moving and not circling:
-        row = np.array([[*o["center"], o["radius"]] for o in obs], dtype=np.float64).reshape(len(obs), 4)
-        return row[None], None
-    track = dict(d)
-    track["duration"] = max(float(d.get("duration", 0.0)), TRACK_SECONDS)
-    track["stop_at_goal"] = False
-    if "plant" in track:  # the fast plant: only the tables are wanted
-        track["plant"] = {**track["plant"], "model": "constant-curvature"}
-    res = cn.simulate(cn.Scenario.from_dict(track), method="none")
-    spheres = np.asarray(res.spheres, dtype=np.float64)
-    if spheres.shape[1] == 0:
-        spheres = np.zeros((1, 0, 4))
-    return spheres, (np.asarray(res.goals, dtype=np.float64) if circling else None)
+#: Seconds a live session runs before it stops (at least the scenario's duration).
+LIVE_SECONDS = 3600.0
+#: [estimator] keys the panel may change (applied at the next reset).
+ESTIMATOR_KEYS = ("process_noise", "measurement_noise", "threshold")
+#: [sensor] keys the panel may change (applied from the next tick).
+SENSOR_KEYS = ("noise", "dropout", "outlier_rate", "outlier_scale", "obstacle_range", "obstacle_noise")
 
 
 class LiveLoop:
@@ -69,7 +44,7 @@ class LiveLoop:
     Args:
         scenario: a :class:`continuum_nav.Scenario`.
         method: "guarded", "electric", "magnetic" or "none"; default: the scenario's.
-        seed: seed of the (numpy) sensor noise; default: the scenario's.
+        seed: seed of the sensor noise; default: the scenario's.
     """
 
     def __init__(self, scenario: Any, method: str | None = None, seed: int | None = None):
@@ -86,65 +61,46 @@ class LiveLoop:
         self.n = self.robot.n_segments
         self.n3 = self.robot.n_tendons
         self.seed = int(scenario.seed if seed is None else seed)
-        self.method = str(method or (d.get("navigator") or {}).get("method", "magnetic"))
         nav = dict(d.get("navigator") or {})
+        self.method = str(method or nav.pop("method", "guarded"))
         nav.pop("method", None)
         self.gains: dict[str, Any] = nav
         s = d.get("sensor") or {}
-        self.sensor = {
-            "noise": float(s.get("noise", 1e-3)),
-            "dropout": float(s.get("dropout", 0.0)),
-            "outlier_rate": float(s.get("outlier_rate", 0.0)),
-            "outlier_scale": float(s.get("outlier_scale", 0.02)),
-            "obstacle_range": float(s.get("obstacle_range", 0.08)),
-            "obstacle_noise": float(s.get("obstacle_noise", 0.0)),
-        }
-        self.point_model = s.get("obstacle_model", "spheres") == "points"
-        self._unit = fibonacci_sphere(int(s.get("points_per_obstacle", 64)))
+        self.sensor = {k: float(s[k]) for k in SENSOR_KEYS if k in s}
+        self.point_model = s.get("obstacle_model", "spheres") == "points" or s.get("camera") is not None
         e = d.get("estimator") or {}
-        self.estimator = {
-            "process_noise": float(e.get("process_noise", 1e-10)),
-            # the core's default R: the sensor noise squared
-            "measurement_noise": float(e.get("measurement_noise") or self.sensor["noise"] ** 2),
-            "threshold": float(e.get("threshold", 2e-3)),
-        }
-        self._ekf_fixed = {k: e[k] for k in ("initial_covariance", "init_state", "outlier_gate",
-                                              "error_smoothing", "all_segments") if k in e}
-        init = d.get("initial") or {}
-        self._q0 = np.asarray(init.get("q") or np.zeros(self.n3), dtype=np.float64)
-        self._x0 = np.asarray(init.get("q_estimate") or np.zeros(self.n3), dtype=np.float64)
+        self.estimator: dict[str, float | None] = {k: e.get(k) for k in ESTIMATOR_KEYS}
+        self.estimator["measurement_noise"] = float(scenario.measurement_variance)  # the core's default R
         self.goals = [np.asarray(g["position"] if g.get("position") is not None else g["circle"]["center"], dtype=np.float64)
                       for g in (d.get("goals") or [])]
-        self.goal = self.goals[0].copy() if self.goals else np.asarray(self.robot.tips(np.zeros(self.n3))[-1])
-        self._track, self._goal_track = _tracks(cn, scenario, d)
-        self._goal_vel = (np.gradient(self._goal_track, self.dt, axis=0)
-                          if self._goal_track is not None and self._goal_track.shape[0] > 1 else None)
-        self.goal_scripted = self._goal_track is not None
-        if self._goal_track is not None:
-            self.goal = self._goal_track[0].copy()
-        self.n_obstacles = self._track.shape[1]
-        self.obstacle_radii = self._track[0, :, 3].copy() if self.n_obstacles else np.zeros(0)
-        self._override: dict[int, np.ndarray] = {}
-        self._sig = np.asarray(self.robot.backbone_sigmas(10), dtype=np.float64)
-        self._tip_idx = np.array([int(np.argmin(np.abs(self._sig - (i + 1)))) for i in range(self.n)])
-        self._sig_r = np.asarray(self.robot.radii)[segment_of(self._sig, self.n)]
-        lim = np.asarray(self.robot.tendon_limits, dtype=np.float64)
-        self._lo, self._hi = lim[:, 0], lim[:, 1]
-        self._probe = cn.Navigator(self.robot, "magnetic", goal=self.goal, dt=self.dt)
+        self.obstacle_radii = np.asarray([o["radius"] for o in d.get("obstacles") or []], dtype=np.float64)
+        self.n_obstacles = len(self.obstacle_radii)
+        self._placed: dict[int, np.ndarray] = {}
+        self._goal_override: np.ndarray | None = None
         self.history = History(self.n3)
-        self._nav = self._make_nav(self.method, self.gains)
         self.reset()
 
     # ---------------------------------------------------------------- construction helpers
 
-    def _make_nav(self, method: str, gains: dict[str, Any]) -> Any:
-        return self._cn.Navigator(self.robot, method, goal=self.goal, dt=self.dt, **gains)
+    def _scenario(self, estimator: dict[str, float | None] | None = None) -> Any:
+        """The scenario with the panel's estimator and sensor settings (validated by the core)."""
+        d = dict(self._d)
+        est = {**(d.get("estimator") or {}), **{k: v for k, v in (estimator or self.estimator).items() if v is not None}}
+        d["estimator"] = est
+        d["sensor"] = {**(d.get("sensor") or {}), **self.sensor}
+        d["navigator"] = {**self.gains, "method": self.method}
+        # Live, the loop runs on after the scenario's end (the user is still there).
+        d["duration"] = max(float(d.get("duration", 0.0)), LIVE_SECONDS)
+        d["stop_at_goal"] = False
+        return self._cn.Scenario.from_dict(d)
 
-    def _make_ekf(self) -> Any:
-        e = self.estimator
-        return self._cn.MultistageEKF(self.robot, dt=self.dt, process_noise=e["process_noise"],
-                                      measurement_noise=e["measurement_noise"], threshold=e["threshold"],
-                                      x0=self._x0, **self._ekf_fixed)
+    def _session(self, scenario: Any) -> Any:
+        plant = None
+        if scenario.plant == "cosserat":
+            from ..physics import RodPlant
+
+            plant = RodPlant(scenario)
+        return self._cn.Session(scenario, method=self.method, seed=self.seed, record=False, plant=plant)
 
     # ---------------------------------------------------------------- controls
 
@@ -152,202 +108,154 @@ class LiveLoop:
         """Back to the scenario's start: initial state, a new estimator (with the current estimator
         settings), the noise seed, time 0. Goal, obstacle placements and gains are kept."""
         with self.lock:
-            self.ekf = self._make_ekf()
-            self.q = self._q0.copy()
-            self.q_hat = np.asarray(self.ekf.state, dtype=np.float64)
-            self.u = np.zeros(self.n3)
-            self.tick = 0
-            self.rng = np.random.default_rng(self.seed)
-            self._prev_c: np.ndarray | None = None
-            # Navigation or safe mode on the dead-reckoned state, as cn.simulate.
-            self._supervisor = self._cn.Supervisor(self.q_hat, self.dt)
-            self._vel = np.zeros((self.n_obstacles, 3))
+            self.session = self._session(self._scenario())
+            for k, c in self._placed.items():
+                self.session.place_obstacle(k, c)
+            if self._goal_override is not None:
+                self.session.set_goal(self._goal_override)
             self.history.clear()
-            self.readings = np.full((self.n, 3), np.nan)
-            self.cloud = np.zeros((0, 3))
-            self.info: dict[str, Any] | None = None
-            self.clearance = self._true_clearance(self.q, self.spheres_at(0))
-            if self.goal_scripted and self._goal_track is not None:
-                self.goal = self._goal_track[0].copy()
-            self.tip_error = float(np.linalg.norm(np.asarray(self.robot.tips(self.q))[-1] - self.goal))
+            self._state = self.session.state()
+
+    @property
+    def goal_scripted(self) -> bool:
+        """The goal follows the scenario's goals (not one set by hand)."""
+        return self._goal_override is None
+
+    @property
+    def psp_sigmas(self) -> np.ndarray:
+        """Body coordinates of the navigator's potential surface points."""
+        return np.asarray(self.session.psp_sigmas, dtype=np.float64)
 
     def set_method(self, method: str) -> None:
-        """Switch the repulsion method ("electric", "magnetic", "none"); ValueError if unknown."""
+        """Switch the navigator method ("guarded", "electric", "magnetic", "none") from the next
+        tick; ValueError if unknown (the old navigator stays)."""
         with self.lock:
-            nav = self._make_nav(method, self.gains)
-            self._nav, self.method = nav, method
+            self.session.set_navigator(method, **self.gains)
+            self.method = method
 
     def set_gain(self, key: str, value: float) -> None:
-        """Change one [navigator] key; the navigator is rebuilt at once (it has no state). Raises
-        ValueError (naming the key) and keeps the old navigator when the core rejects the value."""
+        """Change one [navigator] key from the next tick. Raises ValueError (naming the key) and
+        keeps the old navigator when the core rejects the value."""
         with self.lock:
             gains = {**self.gains, key: value}
-            nav = self._make_nav(self.method, gains)
-            self._nav, self.gains = nav, gains
+            self.session.set_navigator(self.method, **gains)
+            self.gains = gains
 
     def set_estimator(self, key: str, value: float) -> None:
         """Change process_noise [m^2], measurement_noise [m^2] or threshold [m]; takes effect at the
-        next :meth:`reset` (a new filter restarts the multistage convergence). Validated now."""
+        next :meth:`reset`. Validated now (ValueError naming the key)."""
         with self.lock:
             if key not in self.estimator:
                 raise ValueError(f"estimator: unknown key {key!r}; expected one of {', '.join(self.estimator)}")
-            old = self.estimator[key]
-            self.estimator[key] = float(value)
-            try:
-                self._make_ekf()
-            except ValueError:
-                self.estimator[key] = old
-                raise
+            est = {**self.estimator, key: float(value)}
+            self._scenario(est)  # the core validates
+            self.estimator = est
 
     def set_sensor(self, key: str, value: float) -> None:
-        """Change a tip-sensor setting (noise [m], dropout, outlier_rate, outlier_scale [m]) or the
-        obstacle sensor's obstacle_range / obstacle_noise [m]; takes effect from the next tick."""
+        """Change a [sensor] key (noise [m], dropout, outlier_rate, outlier_scale [m],
+        obstacle_range [m], obstacle_noise [m]) from the next tick; validated by the core."""
         with self.lock:
-            if key not in self.sensor:
-                raise ValueError(f"sensor: unknown key {key!r}; expected one of {', '.join(self.sensor)}")
-            v = float(value)
-            if not np.isfinite(v) or v < 0 or (key in ("dropout", "outlier_rate") and v > 1):
-                raise ValueError(f"sensor.{key}: expected a non-negative number{' <= 1' if key in ('dropout', 'outlier_rate') else ''}, got {value!r}")
-            self.sensor[key] = v
+            if key not in SENSOR_KEYS:
+                raise ValueError(f"sensor: unknown key {key!r}; expected one of {', '.join(SENSOR_KEYS)}")
+            self.session.set_sensor(**{key: value})
+            self.sensor[key] = float(value)
 
     def set_goal(self, position: Any) -> None:
-        """Move the goal (3,) [m]; the navigator follows from the next tick."""
-        g = np.asarray(position, dtype=np.float64).reshape(3)
+        """Hold the goal at ``position`` (3,) [m]; the navigator follows from the next tick."""
         with self.lock:
-            self.goal_scripted = False
-            self._nav.goal = g
-            self._nav.goal_velocity = np.zeros(3)
-            self.goal = g.copy()
+            g = np.asarray(position, dtype=np.float64).reshape(3).copy()
+            self.session.set_goal(g)
+            self._goal_override = g
 
     def follow_scenario_goal(self) -> None:
-        """Let the goal follow the scenario's moving goal again (no-op without one)."""
+        """Let the goal follow the scenario's goals again."""
         with self.lock:
-            self.goal_scripted = self._goal_track is not None
+            self.session.set_goal(None)
+            self._goal_override = None
 
     def place_obstacle(self, k: int, center: Any) -> None:
         """Put obstacle k at ``center`` (3,) [m]; it stays there (its scripted motion stops)."""
         with self.lock:
-            if not 0 <= k < self.n_obstacles:
-                raise ValueError(f"obstacle: expected an index below {self.n_obstacles}, got {k}")
-            self._override[k] = np.asarray(center, dtype=np.float64).reshape(3).copy()
+            c = np.asarray(center, dtype=np.float64).reshape(3).copy()
+            self.session.place_obstacle(int(k), c)
+            self._placed[int(k)] = c
 
     def restore_obstacles(self) -> None:
         """Give every obstacle back its scripted motion."""
         with self.lock:
-            self._override.clear()
+            self.session.restore_obstacles()
+            self._placed.clear()
 
     # ---------------------------------------------------------------- the loop
 
     def spheres_at(self, tick: int) -> np.ndarray:
-        """(K, 4) true spheres at ``tick`` (scripted track or the user's placement)."""
-        s = self._track[min(tick, self._track.shape[0] - 1)].copy()
-        for k, c in self._override.items():
+        """(K, 4) true spheres at ``tick`` (scripted motion or the user's placement)."""
+        s = np.asarray(spheres_at(self._d.get("obstacles") or [], tick * self.dt), dtype=np.float64).reshape(self.n_obstacles, 4)
+        for k, c in self._placed.items():
             s[k, :3] = c
         return s
 
-    def _true_clearance(self, q: np.ndarray, spheres: np.ndarray) -> float:
-        if spheres.shape[0] == 0:
-            return float("inf")
-        _, info = self._probe.command_info(q, self._cn.Spheres(spheres))
-        c = info.get("contact")
-        return float(c["clearance"]) if c is not None else float("inf")
-
-    def _clearance_to(self, x: np.ndarray, body: np.ndarray) -> np.ndarray:
-        """(P,) least distance of points x (P, 3) to the body surface sampled at ``body`` (M, 3)."""
-        # |x - b|^2 = |x|^2 + |b|^2 - 2 x.b: one matrix product instead of a (P, M, 3) temporary
-        sq = (x * x).sum(1)[:, None] + (body * body).sum(1)[None, :] - 2.0 * (x @ body.T)
-        return (np.sqrt(np.maximum(sq, 0.0)) - self._sig_r[None, :]).min(axis=1)
-
-    def _sense(self, body: np.ndarray, spheres: np.ndarray) -> Any:
-        """What the range-limited obstacle sensor reports (Spheres, PointCloud or None)."""
-        rng_ = self.sensor["obstacle_range"]
-        noise = self.sensor["obstacle_noise"]
-        self.cloud = np.zeros((0, 3))
-        if spheres.shape[0] == 0:
-            return None
-        centre = self._clearance_to(spheres[:, :3], body)
-        near = centre - spheres[:, 3] <= rng_
-        c = spheres[:, :3]
-        if noise > 0:
-            c = c + self.rng.standard_normal(c.shape) * noise
-        # velocity by differencing the sensed centres (sphere identity is known here)
-        if self._prev_c is not None:
-            raw = (c - self._prev_c) / self.dt
-            self._vel = self._vel * _VEL_SMOOTHING + raw * (1.0 - _VEL_SMOOTHING)
-            # a jump of more than a radius in one tick (a drop after a drag) is no motion
-            jumped = np.linalg.norm(c - self._prev_c, axis=1) >= spheres[:, 3]
-            self._vel[jumped] = 0.0
-        self._prev_c = c.copy()
-        if not near.any():
-            return None
-        if not self.point_model:
-            return self._cn.Spheres(np.column_stack([c[near], spheres[near, 3]]), self._vel[near])
-        parts = []
-        for k in np.flatnonzero(near):
-            pts = spheres[k, :3] + self._unit * spheres[k, 3]
-            # a sphere wholly within range needs no per-point test
-            if centre[k] + spheres[k, 3] > rng_:
-                pts = pts[self._clearance_to(pts, body) <= rng_]
-            parts.append(pts)
-        pts = np.concatenate(parts)
-        if noise > 0:
-            pts = pts + self.rng.standard_normal(pts.shape) * noise
-        self.cloud = pts
-        return self._cn.PointCloud(pts) if pts.shape[0] else None
-
     def advance(self, ticks: int) -> int:
-        """Run ``ticks`` ticks of the closed loop; returns the ticks run."""
+        """Run up to ``ticks`` ticks of the closed loop; returns the ticks run."""
         ticks = int(ticks)
         if ticks <= 0:
             return 0
         with self.lock:
-            n, s = self.n, self.sensor
-            # sensor noise for the whole chunk in one go
-            noise = self.rng.standard_normal((ticks, n, 3)) * s["noise"]
-            drop = self.rng.random((ticks, n)) < s["dropout"]
-            outl = self.rng.random((ticks, n)) < s["outlier_rate"]
-            big = self.rng.standard_normal((ticks, n, 3)) * s["outlier_scale"] * outl[..., None]
-            for k in range(ticks):
-                if self.goal_scripted and self._goal_track is not None and self._goal_vel is not None:
-                    i = min(self.tick, self._goal_track.shape[0] - 1)
-                    self.goal = self._goal_track[i].copy()
-                    self._nav.goal = self.goal
-                    self._nav.goal_velocity = self._goal_vel[i]
-                spheres = self.spheres_at(self.tick)
-                body = np.asarray(self.robot.position(self.q, self._sig), dtype=np.float64)
-                tips = body[self._tip_idx]
-                y = tips + noise[k] + big[k]
-                y[drop[k]] = np.nan
-                self.q_hat = np.asarray(self.ekf.step(self.u, y), dtype=np.float64)
-                seen = self._sense(body, spheres)
-                u, info = self._supervisor.command(self.ekf, self._nav, seen)
-                self.u = np.asarray(u, dtype=np.float64)
-                self.info = info if info["mode"] == "navigate" else None
-                self.readings = y
-                self.clearance = self._true_clearance(self.q, spheres)
-                self.tip_error = float(np.linalg.norm(tips[-1] - self.goal))
-                self.history.push(self.tick * self.dt, self.clearance, self.tip_error, self.u)
-                self.q = np.clip(self.q + self.dt * self.u, self._lo, self._hi)
-                self.tick += 1
-        return ticks
+            h = self.session.advance(ticks, history=True)
+            self.history.extend(h["t"], h["clearance"], h["tip_error"], h["commands"])
+            self._state = self.session.state()
+            return len(h["t"])
+
+    @property
+    def tick(self) -> int:
+        return int(self._state["tick"])
+
+    @property
+    def q(self) -> np.ndarray:
+        """(3N,) true tendon deviations now [m]."""
+        return self._state["q_true"]
+
+    @property
+    def q_hat(self) -> np.ndarray:
+        return self._state["q_est"]
+
+    @property
+    def readings(self) -> np.ndarray:
+        """(N, 3) tip readings of the last tick [m]."""
+        return self._state["readings"]
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self._state["goal"]
+
+    @property
+    def clearance(self) -> float:
+        return float(self._state["clearance"])
+
+    @property
+    def tip_error(self) -> float:
+        return float(self._state["tip_error"])
 
     def frame(self) -> Frame:
         """The current state (what the view draws). The true state is the one after the last
         tick's plant update; readings, estimate, command and metrics are those of that tick."""
         with self.lock:
+            s = self._state
+            info = s["info"] if s["info"] is not None and s["info"]["mode"] == "navigate" else None
+            spheres = s["spheres"] if s["tick"] > 0 else self.spheres_at(0)
             return Frame(
-                t=self.tick * self.dt,
-                tick=self.tick,
-                q_true=self.q.copy(),
-                q_est=self.q_hat.copy(),
-                readings=np.array(self.readings, copy=True),
-                spheres=self.spheres_at(self.tick),
-                cloud=np.array(self.cloud, copy=True),
-                goal=self.goal.copy(),
-                u=self.u.copy(),
-                info=self.info,
-                ready=bool(self.ekf.ready),
-                active_segments=int(self.ekf.active_segments),
-                clearance=self.clearance,
-                tip_error=self.tip_error,
+                t=float(s["t"]),
+                tick=int(s["tick"]),
+                q_true=s["q_true"].copy(),
+                q_est=s["q_est"].copy(),
+                readings=np.array(s["readings"], copy=True),
+                spheres=np.array(spheres, copy=True),
+                cloud=np.array(s["cloud"], copy=True),
+                goal=s["goal"].copy(),
+                u=s["command"].copy(),
+                info=info,
+                ready=bool(s["ready"]),
+                active_segments=int(s["active_segments"]),
+                clearance=float(s["clearance"]),
+                tip_error=float(s["tip_error"]),
             )
