@@ -370,7 +370,28 @@ def test_world_with_the_rust_objects_matches_simulate() -> None:
     assert m["reached"] and ref["reached"] and not m["collided"]
     assert abs(m["min_clearance"] - ref["min_clearance"]) < 1e-3
     assert abs(m["time_to_goal"] - ref["time_to_goal"]) < 0.2
-    assert len(w.rec["t"]) == sc.n_ticks
+    assert w.result().n_ticks == sc.n_ticks
+
+
+@pytest.mark.parametrize("name", ["paper-fig11-11", "cluttered-points", "paper-fig11-8"])
+def test_world_closed_by_the_controller_half_is_the_simulated_run(name: str) -> None:
+    """The sim node's world and cn.Controller (the session's controller half) closed in-process
+    are cn.simulate, bit for bit: one loop, split in two."""
+    sc = cn.scenarios.get(name)
+    w, ctrl = World(sc, record=True), cn.Controller(sc)
+    while not w.finished:
+        o = w.session.observe()
+        seen = cn.PointCloud(o["points"]) if len(o["points"]) else cn.Spheres(o["spheres"])
+        u, _ = ctrl.tick(o["readings"], seen, o["goal"], o["goal_velocity"])
+        w.apply(u)
+    ref = cn.simulate(sc)
+    r = w.result()
+    np.testing.assert_array_equal(r.q_true, ref.q_true)
+    np.testing.assert_array_equal(r.commands, ref.commands)
+    np.testing.assert_array_equal(r.clearance, ref.clearance)
+    m = w.metrics()
+    for k in ("collided", "reached", "min_clearance", "final_tip_error", "ticks", "held", "success"):
+        assert m[k] == ref.metrics[k], k
 
 
 def test_sensor_faults_follow_the_sensor_table() -> None:

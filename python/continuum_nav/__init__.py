@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from . import fields, scenarios
 from ._core import (
+    Controller,
     MultistageEKF,
     Navigator,
     PointCloud,
@@ -31,6 +32,7 @@ from .result import Result
 from .simulation import simulate
 
 __all__ = [
+    "Controller",
     "MultistageEKF",
     "Navigator",
     "PointCloud",

@@ -9,7 +9,7 @@ goal/obstacle coordinates within +-1e6 m; world times within +-1e9 s; seeds in [
 """
 
 from os import PathLike
-from typing import Any, Literal, Sequence, final
+from typing import Any, Literal, Sequence, final, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -19,6 +19,7 @@ from continuum_nav.records import Health, Metrics
 __version__: str
 __all__ = [
     "ARRAY_FIELDS",
+    "Controller",
     "GoalSequence",
     "HEALTH_FLAGS",
     "METHODS",
@@ -27,6 +28,7 @@ __all__ = [
     "PointCloud",
     "Robot",
     "Scenario",
+    "Session",
     "SimResult",
     "SphereTracker",
     "Supervisor",
@@ -366,6 +368,10 @@ class Scenario:
     def goal_tolerance(self) -> float:
         """Tip distance that counts as reaching a position goal \\[m\\]."""
     @property
+    def measurement_variance(self) -> float:
+        """The estimator's measurement variance R \\[m^2\\]: `estimator.measurement_noise`, or the
+        tip sensor's noise squared when unset."""
+    @property
     def n_ticks(self) -> int:
         """Number of ticks a full run has."""
     def robot(self) -> Robot:
@@ -473,6 +479,147 @@ class SimResult:
     @property
     def robot(self) -> Robot:
         """The robot of the scenario."""
+
+@final
+class Session:
+    """A closed-loop run stepped from Python (the live view, a Python plant, a notebook)."""
+    def __new__(
+        cls, scenario: Scenario, method: str | None = None, seed: int | None = None, record: bool = True, plant: Any | None = None
+    ) -> Session: ...
+    def step(self) -> bool:
+        """One tick; returns whether a tick is left."""
+    @overload
+    def advance(self, ticks: int, history: Literal[False] = False) -> int:
+        """Up to `ticks` ticks (fewer when the run ends); returns how many ran. With `history`,
+        returns instead a dict of the ticks run: t (T,), clearance (T,), tip_error (T,),
+        commands (T, 3N).
+        """
+    @overload
+    def advance(self, ticks: int, history: Literal[True]) -> dict[str, _F]:
+        """Up to `ticks` ticks (fewer when the run ends); returns how many ran. With `history`,
+        returns instead a dict of the ticks run: t (T,), clearance (T,), tip_error (T,),
+        commands (T, 3N).
+        """
+    def run(self) -> SimResult:
+        """Runs the remaining ticks; returns the result of the whole run."""
+    def result(self) -> SimResult:
+        """The result of the ticks run so far (the recorded arrays are handed over: a later call
+        returns the ticks after this one).
+        """
+    def metrics(self) -> Metrics:
+        """The metrics of the ticks run so far (the keys of `SimResult.metrics`)."""
+    @property
+    def done(self) -> bool:
+        """No tick left (the duration is over, or the goals were reached and held with stop_at_goal)."""
+    @property
+    def tick(self) -> int:
+        """Ticks run so far."""
+    @property
+    def t(self) -> float:
+        """Time of the next tick \\[s\\]."""
+    @property
+    def dt(self) -> float:
+        """Control period \\[s\\]."""
+    @property
+    def plant(self) -> str:
+        """The plant's name ("constant-curvature", "cosserat", ...)."""
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario that runs (method and seed applied)."""
+    @property
+    def navigator(self) -> dict[str, Any]:
+        """The navigator's settings now: the [navigator] keys, method included."""
+    @property
+    def sensor(self) -> dict[str, Any]:
+        """The [sensor] settings now."""
+    @property
+    def psp_sigmas(self) -> list[float]:
+        """Body coordinates of the navigator's potential surface points (PSPs)."""
+    @property
+    def robot(self) -> Robot:
+        """The robot."""
+    def state(self) -> dict[str, Any]:
+        """The state after the last tick, for drawing: t [s], tick, q_true (3N,) [m] (as the plant
+        measures it, after the last tick's motion), q_est (3N,), readings (N, 3) of the last tick
+        (NaN rows missing), tips_true (N, 3) of the last tick, spheres (K, 4) true, seen_spheres
+        (K', 4) and cloud (M, 3) as the controller saw them, goal (3,), command (3N,) [m/s],
+        info (the navigator's command info, None before the first tick), ready, active_segments,
+        healthy, clearance [m] and tip_error [m] of the last tick.
+        """
+    def place_obstacle(self, k: int, center: ArrayLike | None = None) -> None:
+        """Puts sphere `k` at `center` (3,) [m] from the next tick on (its scripted motion stops);
+        None gives it back its motion.
+        """
+    def restore_obstacles(self) -> None:
+        """Gives every sphere back its scripted motion."""
+    def set_goal(self, goal: ArrayLike | None = None) -> None:
+        """Holds the goal at `goal` (3,) [m] from the next tick on; None follows the scenario's
+        goals again.
+        """
+    def set_navigator(self, method: str | None = None, **gains: Any) -> None:
+        """Replaces the navigator: `method` (default: the current one) and the [navigator] keys as
+        keywords (the others keep the scenario's values). Validated; on an error the old
+        navigator stays.
+        """
+    def set_sensor(self, **keys: Any) -> None:
+        """Changes `[sensor]` keys (noise, dropout, outlier_rate, outlier_scale, obstacle_range,
+        obstacle_noise, ...) from the next tick on; validated, named on an error.
+        """
+    def observe(self) -> dict[str, Any]:
+        """The world half alone, for a controller elsewhere (the ROS 2 sim node): what the sensors
+        report this tick, as a dict t [s], readings (N, 3) [m] (NaN rows missing), spheres
+        (K', 4) seen, points (M, 3) seen, goal (3,), goal_velocity (3,). Then `apply(u)`.
+        """
+    def apply(self, u: ArrayLike | None = None) -> bool:
+        """Applies the tendon rates `u` (3N,) [m/s] of an external controller to the observed tick
+        (judged without an estimate), each clipped to its segment's rate limit (an external
+        command is not trusted to respect it); None: no command arrived (zero rates). Returns
+        whether a tick is left.
+        """
+
+@final
+class Controller:
+    """Estimator, sphere tracker, supervisor and navigator of a scenario, stepped once per tick:
+    the same objects, in the same order, as in `Session.step`.
+    """
+    def __new__(cls, scenario: Scenario, method: str | None = None) -> Controller: ...
+    def tick(
+        self, y: ArrayLike, obstacles: Spheres | PointCloud | Sequence[Spheres | PointCloud] | None = None, goal: ArrayLike | None = None, goal_velocity: ArrayLike | None = None
+    ) -> tuple[_F, dict[str, Any]]:
+        """One tick: readings `y` (N, 3) [m] (NaN rows missing), the sensed `obstacles` (Spheres,
+        PointCloud, a list of them, or None), the goal (3,) [m] and its velocity (3,) [m/s]
+        (default: the current goal, at rest). Returns (u (3N,) [m/s], command info).
+        """
+    @property
+    def state(self) -> _F:
+        """Estimated tendon deviations (3N,) [m]."""
+    @property
+    def command(self) -> _F:
+        """The command of the last tick (3N,) [m/s]."""
+    @property
+    def ready(self) -> bool:
+        """The estimate has converged over every segment."""
+    @property
+    def healthy(self) -> bool:
+        """No health flag is raised."""
+    @property
+    def active_segments(self) -> int:
+        """Segments in the estimate."""
+    @property
+    def goal(self) -> _F:
+        """The navigator's goal [m]."""
+    @property
+    def navigator(self) -> dict[str, Any]:
+        """The navigator's settings (the [navigator] keys, method included)."""
+    @property
+    def health(self) -> Health:
+        """The estimator's health report (flags, counts, re-initialisations)."""
+    def reset_health(self) -> None:
+        """Clears the estimator's health flags and their evidence (the estimate is kept)."""
+    def set_navigator(self, method: str | None = None, **gains: Any) -> None:
+        """Replaces the navigator: `method` (default: the current one) and [navigator] keys as
+        keywords (the others keep their values); validated, the old one stays on an error.
+        """
 
 def simulate(scenario: Scenario, method: str | None = None, seed: int | None = None, record: bool = True) -> SimResult:
     """Runs a scenario in Rust (no per-tick FFI, the GIL released); `record=False` keeps only the

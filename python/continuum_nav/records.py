@@ -111,6 +111,8 @@ class Metrics(TypedDict):
         ticks (int): ticks simulated
         duration (float): simulated time [s]
         collided (bool): min clearance < 0
+        held (bool): reached, and still within the goal tolerance at the end
+        success (bool): reached, held and not collided (the one success of every table)
         min_clearance (float): least body clearance over the run [m] (+inf without obstacles)
         reached (bool): every position goal reached
         goals_reached (int): position goals reached
@@ -138,6 +140,16 @@ class Metrics(TypedDict):
         health_actuator (int): as health_rejecting
         health_lockout (int): as health_rejecting
         reinits (int): covariance re-initialisations after lockouts
+        plant (str): the plant that was driven ("constant-curvature", "cosserat", ...)
+        shape_error_rms (float | None): physical plants: RMS distance of the real segment ends
+            from the constant-curvature tips of the measured q [m]; None on constant curvature
+        shape_error_max (float | None): as shape_error_rms, largest [m]
+        body_error_p99 (float | None): physical plants: 99th percentile over ready ticks of the
+            largest estimated-vs-real backbone distance [m]; None on constant curvature
+        body_error_max (float | None): as body_error_p99, largest [m]
+
+    A plant's own figures (``Plant.metrics()``, e.g. the rod's ``plant_us_per_tick``) are added
+    by name.
     """
 
     method: str
@@ -145,6 +157,8 @@ class Metrics(TypedDict):
     ticks: int
     duration: float
     collided: bool
+    held: bool
+    success: bool
     min_clearance: float
     reached: bool
     goals_reached: int
@@ -172,3 +186,8 @@ class Metrics(TypedDict):
     health_actuator: int
     health_lockout: int
     reinits: int
+    plant: str
+    shape_error_rms: float | None
+    shape_error_max: float | None
+    body_error_p99: float | None
+    body_error_max: float | None

@@ -182,21 +182,7 @@ impl PyEkf {
     /// the accepted readings over the window, NaN without any), `healthy`, `config`.
     #[getter]
     fn health<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let h = self.inner.health();
-        let flags = PyDict::new(py);
-        let counts = PyDict::new(py);
-        for ((name, v), c) in HealthFlags::NAMES.iter().zip(h.flags().values()).zip(h.counts()) {
-            flags.set_item(name, v)?;
-            counts.set_item(name, c)?;
-        }
-        let d = PyDict::new(py);
-        d.set_item("healthy", h.flags().healthy())?;
-        d.set_item("flags", flags)?;
-        d.set_item("counts", counts)?;
-        d.set_item("reinits", h.reinits())?;
-        d.set_item("mean_nis", h.mean_nis())?;
-        d.set_item("config", to_py(py, h.config())?)?;
-        Ok(d)
+        health_dict(py, &self.inner)
     }
     /// Clears the latched health flags (after a fault was dealt with).
     fn reset_health(&mut self) {
@@ -211,4 +197,23 @@ impl PyEkf {
             self.inner.steps()
         )
     }
+}
+
+/// The health report of `ekf` as a dict (see `MultistageEKF.health`).
+pub(crate) fn health_dict<'py>(py: Python<'py>, ekf: &continuum_nav_core::MultistageEkf) -> PyResult<Bound<'py, PyDict>> {
+let h = ekf.health();
+    let flags = PyDict::new(py);
+    let counts = PyDict::new(py);
+    for ((name, v), c) in HealthFlags::NAMES.iter().zip(h.flags().values()).zip(h.counts()) {
+        flags.set_item(name, v)?;
+        counts.set_item(name, c)?;
+    }
+    let d = PyDict::new(py);
+    d.set_item("healthy", h.flags().healthy())?;
+    d.set_item("flags", flags)?;
+    d.set_item("counts", counts)?;
+    d.set_item("reinits", h.reinits())?;
+    d.set_item("mean_nis", h.mean_nis())?;
+    d.set_item("config", to_py(py, h.config())?)?;
+    Ok(d)
 }

@@ -3,6 +3,7 @@
 //! Only glue lives here, one module per concern: conversions ([`convert`]), the robot, the
 //! estimator, obstacles, the navigator, scenarios and the simulation. No numerics.
 
+mod controller;
 mod convert;
 mod estimation;
 mod navigation;
@@ -27,6 +28,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyGoalSequence>()?;
     m.add_class::<sim::PySimResult>()?;
     m.add_class::<session::PySession>()?;
+    m.add_class::<controller::PyController>()?;
     m.add_class::<tracking::PySphereTracker>()?;
     m.add_function(wrap_pyfunction!(navigation::magnetic_force, m)?)?;
     m.add_function(wrap_pyfunction!(navigation::electric_velocity, m)?)?;

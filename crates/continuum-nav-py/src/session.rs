@@ -406,10 +406,28 @@ impl PySession {
     }
 
     /// Applies the tendon rates `u` (3N,) [m/s] of an external controller to the observed tick
-    /// (judged without an estimate); returns whether a tick is left.
-    fn apply(&mut self, u: &Bound<'_, PyAny>) -> PyResult<bool> {
-        let a = arr(u, "u")?;
-        self.inner.world_mut().apply(&a.data, None).map_err(|e| self.fail(e))
+    /// (judged without an estimate), each clipped to its segment's rate limit (an external
+    /// command is not trusted to respect it); None: no command arrived (zero rates). Returns
+    /// whether a tick is left.
+    #[pyo3(signature = (u=None))]
+    fn apply(&mut self, u: Option<&Bound<'_, PyAny>>) -> PyResult<bool> {
+        let robot = self.inner.world().robot();
+        let n3 = robot.n_tendons();
+        let mut rates = match u {
+            Some(u) => {
+                let a = arr(u, "u")?;
+                if a.shape != [n3] {
+                    return Err(bad_shape("u", &format!("({n3},) tendon rates [m/s]"), &a.shape));
+                }
+                a.data
+            }
+            None => vec![0.0; n3],
+        };
+        for (j, v) in rates.iter_mut().enumerate() {
+            let lim = robot.segments()[j / 3].rate_max;
+            *v = v.clamp(-lim, lim);
+        }
+        self.inner.world_mut().apply(&rates, None).map_err(|e| self.fail(e))
     }
 
     fn __repr__(&self) -> String {

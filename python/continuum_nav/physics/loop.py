@@ -18,7 +18,7 @@ measured q: the model mismatch the estimator faces) and ``body_error_p99`` / ``b
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -27,6 +27,11 @@ from ..world import spheres_at
 from .plant import CosseratPlant, PlantParams
 
 __all__ = ["RodPlant", "simulate_cosserat"]
+
+
+def _mover(o: dict[str, Any]) -> Callable[[float], np.ndarray]:
+    """The centre [m] of obstacle ``o`` (an ``[[obstacles]]`` entry) at scenario time t [s]."""
+    return lambda t: spheres_at([o], t)[0, :3]
 
 
 class RodPlant:
@@ -47,7 +52,7 @@ class RodPlant:
         params = PlantParams.from_scenario(sc.get("plant", {}), **settings)
         obstacles = sc.get("obstacles", [])
         q0 = np.asarray(sc.get("initial", {}).get("q") or np.zeros(robot.n_tendons), dtype=float)
-        movers = [(float(o["radius"]), lambda t, o=o: spheres_at([o], t)[0, :3]) for o in obstacles]
+        movers = [(float(o["radius"]), _mover(o)) for o in obstacles]
         self.rod = CosseratPlant(robot, params, q0, movers)
         self._wall = 0.0
         self._ticks = 0

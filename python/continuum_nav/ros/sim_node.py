@@ -258,20 +258,16 @@ class SimNode:
         from ..result import RecordedResult
 
         w = self.world
-        if not w.record:
-            raise RuntimeError("the world was not recording")
-        rec = {k: np.asarray(v) for k, v in w.rec.items()}
-        t = len(rec["t"])
+        r = w.result()
+        t = int(r.n_ticks)
         n3 = 3 * w.n
         q_est = np.asarray(self.q_est[:t], dtype=np.float64).reshape(t, n3)
         filled = np.where(np.isfinite(q_est), q_est, 0.0)
-        tips_est = np.stack([np.asarray(w.robot.tips(q)) for q in filled]).reshape(t, w.n, 3)  # at the end, not per tick
-        ready = np.array([r for r, _ in self.ready_log[:t]], dtype=bool)
+        tips_est = np.asarray(w.robot.tips(filled)).reshape(t, w.n, 3)
+        ready = np.array([rd for rd, _ in self.ready_log[:t]], dtype=bool)
         active = np.array([a for _, a in self.ready_log[:t]], dtype=np.uint32)
         return RecordedResult(
-            t=rec["t"], q_true=rec["q_true"].reshape(t, n3), q_est=filled, commands=rec["commands"].reshape(t, n3),
-            measurements=rec["measurements"].reshape(t, w.n, 3), tips_true=rec["tips_true"].reshape(t, w.n, 3),
-            tips_est=tips_est, goals=rec["goals"].reshape(t, 3),
-            spheres=rec["spheres"].reshape(t, len(w.obstacles), 4), clearance=rec["clearance"],
-            tip_error=rec["tip_error"], ready=ready, active_segments=active, metrics=w.metrics(),
+            t=r.t, q_true=r.q_true, q_est=filled, commands=r.commands, measurements=r.measurements,
+            tips_true=r.tips_true, tips_est=tips_est, goals=r.goals, spheres=r.spheres, clearance=r.clearance,
+            tip_error=r.tip_error, ready=ready, active_segments=active, metrics=w.metrics(),
             scenario=w.scenario, method=str(w.d["navigator"]["method"]), seed=w.seed)
