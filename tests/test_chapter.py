@@ -40,7 +40,7 @@ def test_the_figures_method_as_published_avoids_with_the_body_pushed(data, name)
     own = _rows(data, name)[(sc.method, "published")]
     assert not own["collided"] and own["min_clearance"] > 0
     assert own["body_displacement"] >= 0.01  # visibly pushed: >= 1 cm against the no-avoidance run
-    assert own["goals_reached"] == own["position_goals"] and own["at_goal_at_end"]
+    assert own["goals_reached"] == own["position_goals"] and own["held"]
 
 
 @pytest.mark.parametrize("name", FIGS)

@@ -126,6 +126,8 @@ def _short(duration=2.0, obstacles=None, method="magnetic", **plant):
     d = cn.scenarios.get("paper-fig11-10").to_dict()
     d["duration"] = duration
     d["navigator"]["method"] = method
+    if method == "guarded":
+        d["navigator"]["profile"] = "project"
     d["estimator"]["process_noise"] = 1e-8
     d["plant"] = {**PLANT, **plant}
     if obstacles is not None:
@@ -167,6 +169,20 @@ def test_a_sphere_driven_through_the_rod_collides_physically():
     assert push > 0.005
     # ... and a stiff contact keeps the sphere from passing through the 12 mm rod unopposed.
     assert -m["min_clearance"] < 0.012
+
+
+def test_the_default_navigator_shapes_and_faults_run_on_the_rod():
+    """Every scenario feature on the physical plant: the default navigator, a slab through the body
+    (a collision judged on the rod's real centreline), a biased tip sensor."""
+    d = _short(duration=0.5).to_dict()
+    d["navigator"].update(method="guarded", profile="project")
+    d["boxes"] = [{"center": [0.0, 0.0, 0.15], "half_extents": [0.05, 0.05, 0.005]}]
+    d["faults"] = {"biased_sensor": {"tip": 2, "vector": [0.01, 0.0, 0.0], "start": 0.2}}
+    r = cn.simulate(cn.Scenario.from_dict(d))
+    m = r.metrics
+    assert m["method"] == "guarded" and m["plant"] == "cosserat"
+    assert m["collided"] and m["min_clearance"] < -0.005
+    assert m["shape_error_max"] is not None and m["shape_error_max"] > 0
 
 
 def test_cli_runs_a_cosserat_scenario(tmp_path):

@@ -47,7 +47,6 @@ RUNS: tuple[tuple[str, str, dict[str, Any]], ...] = (
 #: The estimation comparison: the same run with the multistage EKF and all segments at once.
 ESTIMATION = "estimation-plain-vs-multistage"
 
-END_WINDOW = 1.0  #: "at goal at the end": within tolerance over this last stretch of the run [s]
 
 
 def variant(scenario: Scenario, method: str, **navigator: Any) -> Scenario:
@@ -103,15 +102,6 @@ def goal_holding(result: Any) -> list[dict[str, Any]]:
     return out
 
 
-def at_goal_at_end(result: Any, window: float = END_WINDOW) -> bool:
-    """Whether the tip was within ``goal_tolerance`` over the last ``window`` seconds of the run."""
-    t = np.asarray(result.t)
-    te = np.asarray(result.tip_error)
-    if te.size == 0:
-        return False
-    return bool((te[t >= t[-1] - window + 1e-9] < result.scenario.goal_tolerance).all())
-
-
 def run_row(result: Any, baseline: Any, profile: str) -> dict[str, Any]:
     """The chapter-table record of one run against the no-avoidance run (lengths in m)."""
     m = result.metrics
@@ -125,8 +115,9 @@ def run_row(result: Any, baseline: Any, profile: str) -> dict[str, Any]:
         "body_displacement": body_displacement(result.robot, result.q_true, baseline.q_true),
         "goals_reached": int(m["goals_reached"]),
         "position_goals": int(m["position_goals"]),
-        "held": bool(goals) and all(gl["held"] for gl in goals),
-        "at_goal_at_end": at_goal_at_end(result),
+        "held_throughout": bool(goals) and all(gl["held"] for gl in goals),
+        # the one definition of held (the Rust metrics): reached, and at the goal at the end
+        "held": bool(m["held"]),
         "worst_excursion": max(excursions) if excursions else None,
         "max_length_change": float(m["max_length_change"]),
         "time_to_goal": m.get("time_to_goal"),
@@ -191,7 +182,7 @@ def _yn(v: bool) -> str:
 
 
 NAV_HEADER = (
-    "| scenario | run | collided | min clearance [mm] | body displacement [mm] | goals reached | held | at goal at end"
+    "| scenario | run | collided | min clearance [mm] | body displacement [mm] | goals reached | held throughout | held"
     " | worst tip excursion [mm] | max length change [mm] |"
 )
 
@@ -206,7 +197,7 @@ def navigation_table(rows: Sequence[dict[str, Any]]) -> str:
         disp = "-" if r["method"] == "none" else _mm(r["body_displacement"])
         lines.append(
             f"| `{r['scenario']}` | {run} | {_yn(r['collided'])} | {_mm(r['min_clearance'])} | {disp} "
-            f"| {r['goals_reached']} of {r['position_goals']} | {_yn(r['held'])} | {_yn(r['at_goal_at_end'])} "
+            f"| {r['goals_reached']} of {r['position_goals']} | {_yn(r['held_throughout'])} | {_yn(r['held'])} "
             f"| {_mm(r['worst_excursion'])} | {_mm(r['max_length_change'])} |"
         )
     return "\n".join(lines) + "\n"
@@ -242,9 +233,9 @@ def findings(data: dict[str, Any]) -> list[str]:
             f"min clearance {_mm(own['min_clearance'])} mm, body displaced up to {_mm(own['body_displacement'])} mm "
             f"from the no-avoidance run, {own['goals_reached']} of {own['position_goals']} goals reached"
             + ("" if own["goals_reached"] == own["position_goals"] else " (stuck)")
-            + f", {'held' if own['held'] else 'not held throughout'}"
+            + f", {'held throughout' if own['held_throughout'] else 'not held throughout'}"
             + ("" if own["worst_excursion"] is None else f" (worst excursion after reaching {_mm(own['worst_excursion'])} mm)")
-            + f", {'at the goal' if own['at_goal_at_end'] else 'off the goal'} at the end."
+            + f", {'held (at the goal at the end)' if own['held'] else 'not held (off the goal at the end)'}."
         )
     both = [
         n
@@ -294,7 +285,6 @@ __all__ = [
     "ESTIMATION",
     "NAVIGATION",
     "RUNS",
-    "at_goal_at_end",
     "body_displacement",
     "collect",
     "estimation_rows",

@@ -208,6 +208,7 @@ _SUMMARY_ROWS = (
     ("min_clearance", "min clearance", 1e3, "mm", 3),
     ("reached", "reached goal", 1.0, "", 3),
     ("held", "held goal", 1.0, "", 3),
+    ("success", "success (reached, held, no collision)", 1.0, "", 3),
     ("time_to_goal", "time to goal", 1.0, "s", 4),
     ("final_tip_error", "final tip error", 1e3, "mm", 3),
     ("tip_rmse", "tip RMSE (estimate)", 1e3, "mm", 3),
@@ -245,12 +246,7 @@ class _Reporter:
             return
         from rich.table import Table
 
-        m = dict(result.metrics)
-        if "held" not in m and "reached" in m and "final_tip_error" in m:
-            # the benchmark's definition (bench/runner.py): reached, and the tip still within the
-            # goal tolerance at the end of the run
-            tol = float(getattr(result.scenario, "goal_tolerance", 5e-3))
-            m["held"] = bool(m["reached"]) and float(m["final_tip_error"]) < tol
+        m = dict(result.metrics)  # reached / held / success: the Rust metrics' one definition
         from rich.text import Text
 
         self.out.print(Text.assemble((label, "bold"), f": method {result.method}, seed {result.seed}"), soft_wrap=True)

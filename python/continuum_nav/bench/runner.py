@@ -109,15 +109,12 @@ def run_case(case: dict[str, Any], method: str) -> dict[str, Any]:
         res = simulation.simulate(scenario, method=method, seed=row["seed"] if row["seed"] is not None else 0, record=False)
         m = res.metrics
         clearance = np.asarray(res.clearance, dtype=float)
-        reached = bool(m["reached"])
-        collided = bool(m["collided"])
-        # Held: still within the tolerance at the end (runs stop `hold` seconds after reaching).
-        held = reached and float(m["final_tip_error"]) < scenario.goal_tolerance
+        # One definition of reached / held / success: the Rust metrics'.
         row.update(
-            success=reached and held and not collided,
-            reached=reached,
-            held=held,
-            collided=collided,
+            success=bool(m["success"]),
+            reached=bool(m["reached"]),
+            held=bool(m["held"]),
+            collided=bool(m["collided"]),
             min_clearance=_float(m["min_clearance"]),
             clearance_p5=_percentile(clearance, 5),
             clearance_p50=_percentile(clearance, 50),

@@ -16,6 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .. import _core
 from .live import LiveLoop
 from .panels import LivePanel, ReplayPanel
 from .replay import Replay, bench_cases, load_bench_case
@@ -33,7 +34,7 @@ MAX_TICKS_PER_FRAME = 200
 MAX_CATCH_UP = 1.5
 #: Plots are refreshed every this many frames.
 PLOT_EVERY = 5
-METHODS = ("electric", "magnetic", "none")
+METHODS = tuple(_core.METHODS)  # the core's method names (the default navigator included)
 
 
 def _server(host: str, port: int) -> Any:
