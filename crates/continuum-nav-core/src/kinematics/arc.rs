@@ -8,6 +8,26 @@ use super::Pose;
 /// Below this `u = theta^2` the shape functions are summed as series (no cancellation).
 const SERIES_BELOW: f64 = 0.25;
 
+/// Terms of the series.
+const TERMS: usize = 9;
+
+/// The series coefficients `(c1_n, c2_n)` = `((-1)^n/(2n+2)!, (-1)^n/(2n+1)!)`, computed at
+/// compile time by the recurrence the series used to run per call (the same divisions, so the
+/// same bits): a position costs no division.
+const COEFFS: [(f64, f64); TERMS] = {
+    let mut out = [(0.0, 0.0); TERMS];
+    let (mut c1, mut c2) = (0.5, 1.0);
+    let mut n = 0;
+    while n < TERMS {
+        out[n] = (c1, c2);
+        let nf = n as f64;
+        c1 /= -((2.0 * nf + 3.0) * (2.0 * nf + 4.0));
+        c2 /= -((2.0 * nf + 2.0) * (2.0 * nf + 3.0));
+        n += 1;
+    }
+    out
+};
+
 /// Shape functions of `u = theta^2` and their u-derivatives:
 /// `f1 = (1 - cos theta)/theta^2`, `f2 = sin theta / theta`.
 #[derive(Debug, Clone, Copy)]
@@ -22,16 +42,11 @@ struct Shape {
 pub(super) fn shape_values(u: f64) -> (f64, f64) {
     if u < SERIES_BELOW {
         let (mut f1, mut f2) = (0.0, 0.0);
-        let mut c1 = 0.5;
-        let mut c2 = 1.0;
         let mut un = 1.0;
-        for n in 0..9 {
+        for &(c1, c2) in &COEFFS {
             f1 += c1 * un;
             f2 += c2 * un;
-            let nf = n as f64;
             un *= u;
-            c1 /= -((2.0 * nf + 3.0) * (2.0 * nf + 4.0));
-            c2 /= -((2.0 * nf + 2.0) * (2.0 * nf + 3.0));
         }
         (f1, f2)
     } else {
@@ -45,20 +60,15 @@ fn shape(u: f64) -> Shape {
     if u < SERIES_BELOW {
         // f1 = sum (-u)^n/(2n+2)!, f2 = sum (-u)^n/(2n+1)!; 9 terms reach ~1e-19 at u = 0.25.
         let (mut f1, mut f2, mut df1, mut df2) = (0.0, 0.0, 0.0, 0.0);
-        let mut c1 = 0.5; // 1/(2n+2)! (-1)^n
-        let mut c2 = 1.0; // 1/(2n+1)! (-1)^n
         let mut un = 1.0; // u^n
         let mut un1 = 0.0; // n u^(n-1)
-        for n in 0..9 {
+        for (n, &(c1, c2)) in COEFFS.iter().enumerate() {
             f1 += c1 * un;
             f2 += c2 * un;
             df1 += c1 * un1;
             df2 += c2 * un1;
-            let nf = n as f64;
-            un1 = (nf + 1.0) * un;
+            un1 = (n as f64 + 1.0) * un;
             un *= u;
-            c1 /= -((2.0 * nf + 3.0) * (2.0 * nf + 4.0));
-            c2 /= -((2.0 * nf + 2.0) * (2.0 * nf + 3.0));
         }
         Shape { f1, f2, df1, df2 }
     } else {

@@ -272,7 +272,9 @@ impl Robot {
 
     fn body_point(&self, sigma: f64) -> BodyPoint {
         let n = self.n_segments();
-        let seg = (sigma.floor() as usize).min(n - 1);
+        // `as usize` truncates and saturates (negative and NaN to 0): floor for every sigma,
+        // without a libm call.
+        let seg = (sigma as usize).min(n - 1);
         BodyPoint { seg, xi: (sigma - seg as f64).clamp(0.0, 1.0) }
     }
 
