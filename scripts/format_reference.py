@@ -43,7 +43,7 @@ DESCRIPTIONS: dict[str, str] = {
     "name": "Scenario name (`continuum-nav list`, output folder names).",
     "description": "One-line description (`continuum-nav list`, `validate`).",
     "dt": "Tick length [s]: plant, sensors, estimator and navigator all run once per tick.",
-    "duration": "Simulated time [s] (at most 1e6 ticks of `dt`).",
+    "duration": "Simulated time [s] (at most 1e6 ticks of `dt`, and a full record of at most 2 GiB: about 0.5 kB per tick for 3 segments plus 32 B per obstacle).",
     "seed": "Seed of the sensor noise; `simulate(seed=...)` and `run --seed` override it.",
     "goal_tolerance": "Tip distance [m] below which a position goal counts as reached.",
     "stop_at_goal": "End the run once the last goal is reached (and held for its `hold`).",
@@ -159,7 +159,7 @@ DESCRIPTIONS: dict[str, str] = {
     # [plant]
     "plant.model": '`"constant-curvature"`: the estimator\'s own model, `q += dt u`; `"cosserat"`: a Cosserat rod '
                    "(the `physics` extra, slow).",
-    "plant.youngs_modulus": "Young's modulus of the rod [Pa] (Cosserat plant).",
+    "plant.youngs_modulus": "Young's modulus of the rod [Pa] (Cosserat plant), at most 1e12.",
     "plant.poisson_ratio": "Poisson ratio in [0, 0.5]; shear modulus E / (2 (1 + nu)) (Cosserat plant).",
     "plant.density": "Density of the rod [kg/m^3] (Cosserat plant).",
     "plant.rod_radius": "Radius of the rod's cross-section [m]; 0: each segment's body radius (Cosserat plant).",

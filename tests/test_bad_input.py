@@ -56,7 +56,7 @@ def test_unbounded_sizes_are_value_errors_not_aborts():
         (lambda: cn.Robot.uniform(length=1e9), ValueError, r"^segments\[0\]\.length: expected at most 1e2"),
         (lambda: cn.Robot.uniform(radius=float("nan")), ValueError, r"^segments\[0\]\.radius"),
         (lambda: cn.Robot.uniform(tendon_max=0.5), ValueError, r"^segments\[0\]\.tendon_max: expected at most length"),
-        (lambda: cn.Scenario.from_toml("[robot]\ntendon_offset = 5e-324\n" + MINIMAL), ValueError, r"^scenario: robot\.segments\[0\]\.tendon_offset"),
+        (lambda: cn.Scenario.from_toml("[robot]\ntendon_offset = 5e-324\n" + MINIMAL), ValueError, r"^scenario: robot\.tendon_offset: expected at least 1e-6 m"),
         # NaN/inf never out
         (lambda: R.tips([1e300, -1e300, 0, 0, 0, 0, 0, 0, 0]), ValueError, r"^q: expected tendon deviations within \(-length, length\]"),
         (lambda: R.position(np.full(9, 0.2), 3.0), ValueError, r"^q: expected tendon deviations within"),

@@ -1,8 +1,9 @@
 """The browser 3D view (continuum-nav view): live loop, replay, CLI, and the page in Chromium.
 
-The browser tests use the system Chromium (Debian package ``chromium``, installed by .ci/run)
-with software WebGL; they fail, rather than skip, when it is missing, unless
-CONTINUUM_NAV_NO_BROWSER=1 is set deliberately.
+The browser tests use a system Chromium (``chromium``, ``chromium-browser`` or ``google-chrome`` on
+PATH) with software WebGL; where none exists they are skipped with the reason and how to install
+one. .ci/run installs Chromium and sets CONTINUUM_NAV_REQUIRE_BROWSER=1, which makes a missing
+browser a failure there.
 """
 
 from __future__ import annotations
@@ -299,13 +300,18 @@ def test_view_bad_folder_and_bad_file(tmp_path):
 # ------------------------------------------------------------------------------ in the browser
 
 
+#: Why a browser test is skipped where no system browser exists, and how to get one.
+NO_BROWSER = ("needs a system Chromium for the page tests (none of chromium, chromium-browser, google-chrome "
+              "is on PATH): install one, e.g. `apt-get install chromium` (Debian/Ubuntu) or `dnf install chromium` (Fedora)")
+
+
 def _need_browser():
     from continuum_nav.view.browser import find_chromium
 
     if find_chromium() is None:
-        if os.environ.get("CONTINUUM_NAV_NO_BROWSER") == "1":
-            pytest.skip("CONTINUUM_NAV_NO_BROWSER=1")
-        pytest.fail("chromium is not installed (apt-get install chromium); .ci/run installs it")
+        if os.environ.get("CONTINUUM_NAV_REQUIRE_BROWSER") == "1":
+            pytest.fail(f"{NO_BROWSER} (CONTINUUM_NAV_REQUIRE_BROWSER=1: a missing browser is a failure)")
+        pytest.skip(NO_BROWSER)
 
 
 def _hue_mask(png: bytes, rgb, region, tol_deg=12.0, min_sat=0.35):
@@ -437,3 +443,19 @@ def test_page_replays_a_run_folder(run_dir, tmp_path):
         assert _hue_mask(png, OBSTACLE, region).sum() > 500
     finally:
         served.kill()
+
+
+def test_browser_tests_skip_with_how_to_install_where_no_browser(monkeypatch):
+    """No system browser: the page tests are skipped, and the reason says how to install one; with
+    CONTINUUM_NAV_REQUIRE_BROWSER=1 (.ci/run) a missing browser is a failure instead."""
+    import continuum_nav.view.browser as browser
+
+    monkeypatch.setattr(browser, "find_chromium", lambda: None)
+    monkeypatch.delenv("CONTINUUM_NAV_REQUIRE_BROWSER", raising=False)
+    with pytest.raises(pytest.skip.Exception) as skipped:
+        _need_browser()
+    assert str(skipped.value) == NO_BROWSER and "apt-get install chromium" in NO_BROWSER
+    monkeypatch.setenv("CONTINUUM_NAV_REQUIRE_BROWSER", "1")
+    with pytest.raises(pytest.fail.Exception) as failed:
+        _need_browser()
+    assert NO_BROWSER in str(failed.value)

@@ -13,10 +13,11 @@ Commands:
 ``continuum-nav demo [--out DIR] [--format auto|gif|mp4] [--fps F] [--speed S] [--quiet]``
     the chapter's magnetic-field scenarios (``paper-fig11-10``, ``paper-fig11-11``), end to end
     with animations, into ``DIR/<name>`` (default ``./continuum-nav-out/<name>``).
-``continuum-nav validate FILE|NAME|CASE``
+``continuum-nav validate FILE|NAME|CASE [--strict]``
     parse and validate a scenario file (or a built-in or benchmark case); prints ``OK``, a summary
     and warnings (:mod:`continuum_nav.scenario_checks`: unreachable goals, obstacles that start in
-    collision), which do not change the exit status.
+    collision), which do not change the exit status unless ``--strict`` (then status 2). ``run``
+    prints the same warnings on stderr before it simulates.
 ``continuum-nav --version``
     the package version.
 ``continuum-nav bench ...``
@@ -33,7 +34,6 @@ writer fails.
 
 from __future__ import annotations
 
-import os
 import sys
 from contextlib import contextmanager
 from pathlib import Path
@@ -42,9 +42,10 @@ from typing import Any, Callable, Iterator, Optional, Sequence
 import typer
 from typer.core import TyperGroup
 
-from . import _core, scenarios, simulation
-from ._core import Scenario
+from . import scenarios, simulation
 from .console import PROG, Fail, core_message, errors, one_line
+from .loading import METHODS, load_scenario
+from .loading import check_method as _check_method
 
 # Usage errors and aborts: typer >= 0.20 vendors click (typer._click), older versions use click.
 _USAGE_ERRORS: tuple[type[BaseException], ...] = (typer.TyperException,) if hasattr(typer, "TyperException") else ()
@@ -57,11 +58,10 @@ try:
 except ImportError:  # pragma: no cover
     pass
 
-__all__ = ["app", "main"]
+__all__ = ["app", "main", "load_scenario"]
 
 DEFAULT_OUT = Path("continuum-nav-out")
 DEMO_SCENARIOS = ("paper-fig11-10", "paper-fig11-11")
-METHODS = tuple(_core.METHODS)
 
 
 def _plain_argument_names(cmd: Any) -> Any:
@@ -131,54 +131,15 @@ app = typer.Typer(
 # --------------------------------------------------------------------------------------------
 
 
-def _looks_like_file(spec: str) -> bool:
-    p = Path(spec)
-    return p.suffix.lower() in (".toml", ".json") or os.sep in spec or (os.altsep or "\0") in spec or p.is_file()
+def _print_warnings(scenario: Any, label: str) -> int:
+    """Prints the scenario's warnings (:func:`continuum_nav.scenario_checks.scenario_warnings`:
+    unreachable goals, obstacles in collision at the start) on stderr; returns their number."""
+    from .scenario_checks import scenario_warnings
 
-
-def load_scenario(spec: str, file: bool | None = None) -> tuple[Any, str]:
-    """A built-in scenario name or a path to a .toml or .json file -> (Scenario, label for messages).
-
-    ``file`` forces (True) or forbids (False) reading ``spec`` as a path; by default a spec is a
-    file when it ends in .toml, contains a path separator or names an existing file.
-
-    Raises:
-        _Fail: (status 2) unreadable file, invalid scenario (message prefixed with the file name),
-            or unknown name (listing the known ones).
-    """
-    if file or (file is None and _looks_like_file(spec)):
-        path = Path(spec)
-        try:
-            text = path.read_text()
-        except FileNotFoundError:
-            raise Fail(f"{spec}: no such scenario file")
-        except (OSError, UnicodeDecodeError) as e:
-            raise Fail(f"{spec}: cannot read the scenario file ({getattr(e, 'strerror', None) or e})")
-        try:
-            return Scenario.from_file(text), spec
-        except ValueError as e:
-            raise Fail(f"{spec}: {core_message(e)}")
-    names = list(scenarios.names())
-    if spec not in names:
-        from .bench.case_ids import case_scenario, parse_case_id
-
-        if parse_case_id(spec) is not None:  # a benchmark case id: regenerate the case
-            try:
-                return Scenario.from_dict(case_scenario(spec)), spec
-            except (ValueError, RuntimeError) as e:
-                raise Fail(f"{spec}: {core_message(e)}", code=1)
-        raise Fail(f"unknown scenario {spec!r}; known scenarios: {', '.join(names)} (or give a path to a .toml or "
-                   ".json file, or a benchmark case id <family>-<seed>-<index> such as head-on-0-0000)")
-    return scenarios.get(spec), spec
-
-
-def _check_method(method: Optional[str]) -> Optional[str]:
-    if method is None:
-        return None
-    m = method.strip().lower()
-    if m not in METHODS:
-        raise Fail(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
-    return m
+    warnings = scenario_warnings(scenario)
+    for warning in warnings:
+        typer.echo(f"{PROG}: warning: {label}: {warning}", err=True)
+    return len(warnings)
 
 
 def _safe_name(name: str) -> str:
@@ -384,6 +345,8 @@ def run_command(
                 sc = apply_overrides(sc, set_)
             except OverrideError as e:
                 raise Fail(f"{label}: {e}")
+        if not quiet:
+            _print_warnings(sc, label)
         if out is None:
             base = sc.name or Path(scenario).stem
             out = DEFAULT_OUT / (_safe_name(base) + (f"-{m}" if m else ""))
@@ -422,12 +385,11 @@ def demo_command(
 def validate_command(
     file: str = typer.Argument(..., metavar="FILE|NAME|CASE",
                                help="Scenario file (.toml or .json), built-in scenario name or benchmark case id."),
+    strict: bool = typer.Option(False, "--strict", help="Treat warnings as errors: exit status 2 when there is any."),
 ) -> None:
     """Parse and validate a scenario; warn about unreachable goals and obstacles in collision at the start."""
     with errors():
         spec = file
-        if _looks_like_file(spec) and not Path(spec).is_file():
-            raise Fail(f"{spec}: no such scenario file")
         sc, _ = load_scenario(spec)
         try:
             robot = sc.robot()
@@ -440,10 +402,10 @@ def validate_command(
         typer.echo(f"OK {spec}: scenario {sc.name!r}" + (f" - {sc.description.strip().splitlines()[0]}" if sc.description.strip() else ""))
         typer.echo(f"   {robot.n_segments} segments, {n_obs} obstacle{'s' * (n_obs != 1)}, {n_goals} goal{'s' * (n_goals != 1)}, "
                    f"method {method}, dt {sc.dt:g} s, duration {sc.duration:g} s")
-        from .scenario_checks import scenario_warnings
-
-        for warning in scenario_warnings(sc):
-            typer.echo(f"{PROG}: warning: {spec}: {warning}", err=True)
+        n_warnings = _print_warnings(sc, spec)
+        if strict and n_warnings:
+            raise Fail(f"{spec}: {n_warnings} warning{'s' * (n_warnings != 1)} (--strict): change the scenario as they say, "
+                       "or drop --strict")
 
 
 bench_command: Optional[Callable[..., Any]]

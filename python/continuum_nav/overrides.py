@@ -56,9 +56,28 @@ def parse_assignment(item: str) -> tuple[list[str | int], Any]:
         raise OverrideError(f"--set {item}: {e}") from None
     text = value.strip()
     try:
-        return path, json.loads(text)
+        parsed = json.loads(text)
     except json.JSONDecodeError:
         return path, text
+    except RecursionError:
+        parsed = None
+    if (parsed is None and text != "null") or _depth(parsed) > MAX_DEPTH:
+        raise OverrideError(f"--set {key.strip()}=...: expected a VALUE nested at most {MAX_DEPTH} lists or tables deep")
+    return path, parsed
+
+
+#: Deepest nesting of lists and tables a ``--set`` value may have (a scenario needs 3).
+MAX_DEPTH = 16
+
+
+def _depth(value: Any, limit: int = MAX_DEPTH + 1) -> int:
+    """Nesting depth of lists and dicts in ``value`` (0 for a scalar), counted up to ``limit``."""
+    if not isinstance(value, (list, dict)):
+        return 0
+    if limit <= 1:
+        return 1
+    items = value.values() if isinstance(value, dict) else value
+    return 1 + max((_depth(v, limit - 1) for v in items), default=0)
 
 
 def _label(path: Sequence[str | int]) -> str:

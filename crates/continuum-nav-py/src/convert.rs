@@ -185,14 +185,19 @@ pub fn reject_complex(input: &Bound<'_, PyAny>, path: &str) -> PyResult<()> {
 }
 
 /// Plain data deserialized through pythonize reads a bool (Python's or numpy's) as 1.0 or 0.0
-/// where a number is expected. Walks the input beside the value it gave (`output`, serialized back): a bool in the
-/// input whose counterpart is not a bool is an error naming its key path (a TypeError here; the
-/// scenario tables re-raise it as a ValueError, as every other wrong-typed file key).
+/// where a number is expected, and a number as a bool where a boolean is. Walks the input beside
+/// the value it gave (`output`, serialized back): a bool in the input whose counterpart is not a
+/// bool, or a non-bool whose counterpart is one, is an error naming its key path (a TypeError
+/// here; the scenario tables re-raise it as a ValueError, as every other wrong-typed file key).
 pub fn reject_coerced_bools(input: &Bound<'_, PyAny>, output: &Bound<'_, PyAny>, path: &str) -> PyResult<()> {
     use pyo3::types::{PyDict, PyList, PyTuple};
     let name = || if path.is_empty() { "value".to_string() } else { path.to_string() };
     if numpy_kind_in(input, "b") && !input.hasattr("__len__")? && !output.is_instance_of::<PyBool>() {
         return Err(PyTypeError::new_err(format!("{}: expected a number, got a bool", name())));
+    }
+    if output.is_instance_of::<PyBool>() && !input.is_instance_of::<PyBool>() && !numpy_kind_in(input, "b") {
+        let got = input.repr().map(|r| r.to_string()).unwrap_or_else(|_| type_name(input));
+        return Err(PyTypeError::new_err(format!("{}: expected a boolean (true or false), got {got}", name())));
     }
     if input.is_instance_of::<PyBool>() {
         if !output.is_instance_of::<PyBool>() {

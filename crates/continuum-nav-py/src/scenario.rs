@@ -62,8 +62,10 @@ impl PyScenario {
         }
         crate::convert::reject_complex(d, "").map_err(|e| PyValueError::new_err(format!("scenario: {}", e.value(d.py()))))?;
         let mut de = pythonize::Depythonizer::from_object(d);
-        let inner = Scenario::deserialize_from(&mut de).map_err(err)?;
+        // Types first (a bool read as 1, a number as a bool), then the values.
+        let inner = Scenario::deserialize_unvalidated(&mut de).map_err(err)?;
         crate::convert::reject_coerced_bools(d, &to_py(d.py(), &inner)?, "").map_err(|e| PyValueError::new_err(format!("scenario: {}", e.value(d.py()))))?;
+        inner.validate().map_err(err)?;
         Ok(PyScenario { inner })
     }
     fn to_json(&self) -> PyResult<String> {

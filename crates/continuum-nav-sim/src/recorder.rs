@@ -33,28 +33,65 @@ pub struct Recorder {
     pub healthy: Vec<bool>,
 }
 
+/// Largest full record a scenario may ask for [bytes] (2 GiB): the run's arrays, then the
+/// Python arrays and the files written from them, each hold about this much.
+pub const MAX_RECORD_BYTES: usize = 2 << 30;
+
+/// Most bytes reserved up front [bytes]: the arrays grow as ticks come (a run that stops early
+/// at its goal never touches the rest).
+pub const MAX_RESERVE_BYTES: usize = 16 << 20;
+
+/// Bytes one recorded tick adds to a full record of `n_segments` segments and `n_spheres`
+/// obstacles (every array of [`Recorder`]).
+pub fn bytes_per_tick(n_segments: usize, n_spheres: usize) -> usize {
+    let n3 = 3 * n_segments;
+    let f64s = 1 + 6 * n3 + 3 + 4 * n_spheres + 2; // t, q/q_est/u/y/tips, goal, spheres, clearance, tip error
+    8 * f64s + 1 + 4 + 1 + 1 // ready, active segments, mode, healthy
+}
+
+/// Fails (naming `duration`) when a full record of `ticks` ticks would exceed
+/// [`MAX_RECORD_BYTES`].
+pub fn check_record_size(n_segments: usize, n_spheres: usize, ticks: usize, duration: f64) -> continuum_nav_core::Result<()> {
+    let bytes = (bytes_per_tick(n_segments, n_spheres) as f64) * ticks as f64;
+    if bytes > MAX_RECORD_BYTES as f64 {
+        return Err(continuum_nav_core::Error::Scenario(format!(
+            "duration: expected a run whose record fits in {} GiB, got {duration} s = {ticks} ticks of {} kB ({n_segments} segments, \
+             {n_spheres} obstacles) = {:.1} GB: shorten duration, raise dt or use fewer obstacles",
+            MAX_RECORD_BYTES >> 30,
+            bytes_per_tick(n_segments, n_spheres) as f64 / 1e3,
+            bytes / 1e9
+        )));
+    }
+    Ok(())
+}
+
 impl Recorder {
+    /// A recorder for a run of about `capacity` ticks; at most [`MAX_RESERVE_BYTES`] are
+    /// reserved up front, the arrays grow beyond it as ticks are recorded.
     pub fn new(n_segments: usize, n_spheres: usize, capacity: usize, full: bool) -> Self {
-        let n3 = 3 * n_segments;
+        let per_tick = if full { bytes_per_tick(n_segments, n_spheres) } else { 8 };
+        let capacity = capacity.min(MAX_RESERVE_BYTES / per_tick);
+        // Only `clearance` is filled without `full`: reserve nothing for the others.
+        let (wide, n3, k) = if full { (capacity, 3 * n_segments, n_spheres) } else { (0, 0, 0) };
         Recorder {
             n_segments,
             n_spheres,
             full,
-            t: Vec::with_capacity(capacity),
-            q_true: Vec::with_capacity(capacity * n3),
-            q_est: Vec::with_capacity(capacity * n3),
-            commands: Vec::with_capacity(capacity * n3),
-            measurements: Vec::with_capacity(capacity * n3),
-            tips_true: Vec::with_capacity(capacity * n3),
-            tips_est: Vec::with_capacity(capacity * n3),
-            goals: Vec::with_capacity(capacity * 3),
-            spheres: Vec::with_capacity(capacity * 4 * n_spheres),
+            t: Vec::with_capacity(wide),
+            q_true: Vec::with_capacity(wide * n3),
+            q_est: Vec::with_capacity(wide * n3),
+            commands: Vec::with_capacity(wide * n3),
+            measurements: Vec::with_capacity(wide * n3),
+            tips_true: Vec::with_capacity(wide * n3),
+            tips_est: Vec::with_capacity(wide * n3),
+            goals: Vec::with_capacity(wide * 3),
+            spheres: Vec::with_capacity(wide * 4 * k),
             clearance: Vec::with_capacity(capacity),
-            tip_error: Vec::with_capacity(capacity),
-            ready: Vec::with_capacity(capacity),
-            active_segments: Vec::with_capacity(capacity),
-            mode: Vec::with_capacity(capacity),
-            healthy: Vec::with_capacity(capacity),
+            tip_error: Vec::with_capacity(wide),
+            ready: Vec::with_capacity(wide),
+            active_segments: Vec::with_capacity(wide),
+            mode: Vec::with_capacity(wide),
+            healthy: Vec::with_capacity(wide),
         }
     }
 
@@ -91,5 +128,60 @@ impl Recorder {
         self.active_segments.push(active as u32);
         self.mode.push(s.mode as u8);
         self.healthy.push(s.healthy);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn heap_bytes(r: &Recorder) -> usize {
+        8 * (r.t.len()
+            + r.q_true.len()
+            + r.q_est.len()
+            + r.commands.len()
+            + r.measurements.len()
+            + r.tips_true.len()
+            + r.tips_est.len()
+            + r.goals.len()
+            + r.spheres.len()
+            + r.clearance.len()
+            + r.tip_error.len())
+            + r.ready.len()
+            + 4 * r.active_segments.len()
+            + r.mode.len()
+            + r.healthy.len()
+    }
+
+    #[test]
+    fn bytes_per_tick_is_what_a_tick_records() {
+        let sc = crate::Scenario::from_toml(
+            "duration = 0.2\n[robot]\nsegments = 2\n[[goals]]\nposition = [0.0, 0.0, 0.19]\n\
+             [[obstacles]]\ncenter = [0.1, 0.0, 0.1]\nradius = 0.01\n[[obstacles]]\ncenter = [-0.1, 0.0, 0.1]\nradius = 0.01\n",
+        )
+        .unwrap();
+        let r = crate::run(&sc, crate::RunOptions { method: None, seed: None, record: true }).unwrap().arrays;
+        assert_eq!(r.len(), sc.n_ticks());
+        assert_eq!(heap_bytes(&r), sc.n_ticks() * bytes_per_tick(2, 2));
+    }
+
+    #[test]
+    fn reservation_is_capped() {
+        // 1e6 ticks, 1000 spheres: a full reservation would be 32 GB.
+        let r = Recorder::new(3, 1000, 1_000_000, true);
+        let reserved = 8 * (r.t.capacity() + r.q_true.capacity() * 6 + r.goals.capacity() + r.spheres.capacity() + 2 * r.clearance.capacity());
+        assert!(reserved <= MAX_RESERVE_BYTES, "{reserved}");
+        assert!(r.clearance.capacity() > 0);
+        let r = Recorder::new(3, 1000, 1_000_000, false);
+        assert_eq!(r.spheres.capacity(), 0);
+        assert!(8 * r.clearance.capacity() <= MAX_RESERVE_BYTES);
+    }
+
+    #[test]
+    fn oversized_record_is_refused_naming_duration() {
+        let e = check_record_size(3, 1000, 1_000_001, 1e4).unwrap_err().to_string();
+        assert!(e.contains("duration: expected a run whose record fits in 2 GiB") && e.contains("dt"), "{e}");
+        assert!(check_record_size(3, 10, 1_000_001, 1e4).is_ok());
+        assert!(check_record_size(100, 0, 1_000_001, 1e4).is_err());
     }
 }

@@ -11,11 +11,11 @@ fn err(text: &str) -> String {
 
 #[test]
 fn tables_are_not_read_positionally() {
-    assert!(err(&format!("robot = [2, 0.5]\n{MINIMAL}")).starts_with("scenario: robot: invalid type: sequence, expected a table"));
+    assert!(err(&format!("robot = [2, 0.5]\n{MINIMAL}")).starts_with("scenario: robot: invalid type: a list, expected a table"));
     let e = Scenario::from_json(r#"{"goals": [[[0.05, 0, 0.25]]]}"#).unwrap_err().to_string();
-    assert!(e.starts_with("scenario: goals[0]: invalid type: sequence"), "{e}");
+    assert!(e.starts_with("scenario: goals[0]: invalid type: a list"), "{e}");
     let e = Scenario::from_json(r#"{"goals": [{"circle": [[0, 0, 0.25], 0.02, 10.0]}]}"#).unwrap_err().to_string();
-    assert!(e.starts_with("scenario: goals[0].circle: invalid type: sequence"), "{e}");
+    assert!(e.starts_with("scenario: goals[0].circle: invalid type: a list"), "{e}");
     // By name they parse, and round-trip.
     let s = Scenario::from_toml(&format!("[robot]\nsegments = 2\n[[robot.segment]]\nlength = 0.1\n{MINIMAL}")).unwrap();
     assert_eq!(Scenario::from_toml(&s.to_toml().unwrap()).unwrap(), s);
@@ -33,7 +33,7 @@ fn syntax_errors_and_missing_keys_name_the_key_path() {
 
 #[test]
 fn bounds_fail_in_validate_and_what_validates_runs() {
-    assert!(err(&format!("[robot]\ntendon_offset = 5e-324\n{MINIMAL}")).starts_with("scenario: robot.segments[0].tendon_offset: expected at least 1e-6 m"));
+    assert!(err(&format!("[robot]\ntendon_offset = 5e-324\n{MINIMAL}")).starts_with("scenario: robot.tendon_offset: expected at least 1e-6 m"));
     assert!(err(&format!(
         "{MINIMAL}[[obstacles]]\ncenter = [0.0, 0.0, 0.1]\nradius = 0.01\nsinusoid = {{ amplitude = [0.01, 0, 0], period = 1.0, phase = nan }}\n"
     ))

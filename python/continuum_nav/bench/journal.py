@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import time
 from pathlib import Path
 from typing import Any, Iterable
@@ -26,6 +27,20 @@ _SYNC_S = 1.0
 
 class JournalError(ValueError):
     """A journal that cannot be resumed (or would be overwritten unfinished); the message says why."""
+
+
+def _regular_or_absent(path: Path) -> None:
+    """Refuses a journal path that exists but is no regular file (a FIFO would block, a device
+    such as /dev/zero never ends)."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        return
+    except OSError as e:
+        raise JournalError(f"{path}: cannot use it as the sweep journal ({e.strerror or e})") from None
+    if not stat.S_ISREG(mode):
+        raise JournalError(f"{path}: expected the sweep journal to be a regular file, got {'a folder' if stat.S_ISDIR(mode) else 'a FIFO, device or socket'}; "
+                           "use another --out or remove it")
 
 
 def _key(row: dict[str, Any]) -> tuple[str, str]:
@@ -43,11 +58,17 @@ def read_journal(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]
         JournalError: the file has no valid header.
     """
     path = Path(path)
-    with path.open("r", encoding="utf-8") as fh:
-        lines = fh.read().split("\n")
+    _regular_or_absent(path)
+    with path.open("rb") as fh:
+        data = fh.read()
+    try:
+        lines = data.decode("utf-8").split("\n")
+    except UnicodeDecodeError as e:
+        raise JournalError(f"{path}: not a continuum-nav sweep journal (not UTF-8 text: byte 0x{data[e.start]:02x} at offset {e.start}); "
+                           "use another --out or delete the file") from None
     try:
         head = json.loads(lines[0])
-    except (json.JSONDecodeError, IndexError):
+    except (json.JSONDecodeError, IndexError, RecursionError):
         head = None
     if not isinstance(head, dict) or "sweep" not in head:
         raise JournalError(f"{path}: not a continuum-nav sweep journal (line 1 is not its header)")
@@ -57,7 +78,7 @@ def read_journal(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]]
             continue
         try:
             row = json.loads(line)
-        except json.JSONDecodeError:
+        except (json.JSONDecodeError, RecursionError):
             bad += 1
             continue
         if isinstance(row, dict) and "case" in row and "method" in row:
@@ -88,6 +109,7 @@ class Journal:
         self.kept: dict[tuple[str, str], dict[str, Any]] = {}
         #: lines of the resumed journal that could not be read
         self.bad_lines = 0
+        _regular_or_absent(self.path)
         exists = self.path.is_file() and self.path.stat().st_size > 0
         if resume and exists:
             head, rows, self.bad_lines = read_journal(self.path)

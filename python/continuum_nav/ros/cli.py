@@ -49,7 +49,7 @@ def _split(scenario: Optional[str], extra: list[str]) -> tuple[Optional[str], li
 
 
 def _scenario(spec: Optional[str]) -> Any:
-    from ..cli import load_scenario
+    from ..loading import load_scenario
     from ..console import Fail as _Fail
 
     if spec is None:

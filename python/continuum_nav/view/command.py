@@ -30,7 +30,7 @@ def run_view(source: Optional[str], bench: Optional[Path], host: str, port: int,
     Raises:
         continuum_nav.console.Fail: bad arguments (status 2) or viser missing (status 1).
     """
-    from ..cli import _check_method, load_scenario
+    from ..loading import check_method as _check_method, load_scenario
     from ..console import Fail as _Fail, core_message as _core_message
 
     if (source is None) == (bench is None):

@@ -78,6 +78,8 @@ fn check_scalars(threshold: f64, initial_covariance: f64, outlier_gate: f64, err
     if !(outlier_gate.is_finite() && outlier_gate >= 0.0) {
         return Err(invalid("outlier_gate", "a non-negative finite number (0 disables)", outlier_gate));
     }
+    // A gate is a scale like any other: at most MAX_SCALE (docs/scenario-format.md).
+    check_at_most("outlier_gate", outlier_gate, crate::error::MAX_SCALE)?;
     if !(error_smoothing.is_finite() && (0.0..1.0).contains(&error_smoothing)) {
         return Err(invalid("error_smoothing", "a number in [0, 1)", error_smoothing));
     }

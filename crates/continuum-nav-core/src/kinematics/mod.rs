@@ -60,14 +60,16 @@ impl Segment {
                 Err(invalid(&name(f), "a positive finite number", num(v)))
             }
         };
+        // The length first: the default limits and rate derive from it, so a bad length is
+        // reported as itself, not as the rate_max it implies.
         pos("length", self.length)?;
+        if self.length < MIN_LENGTH {
+            return Err(invalid(&name("length"), format!("at least {MIN_LENGTH:e} m"), num(self.length)));
+        }
         pos("tendon_offset", self.tendon_offset)?;
         pos("rate_max", self.rate_max)?;
         if !(self.radius.is_finite() && self.radius >= 0.0) {
             return Err(invalid(&name("radius"), "a non-negative finite number", self.radius));
-        }
-        if self.length < MIN_LENGTH {
-            return Err(invalid(&name("length"), format!("at least {MIN_LENGTH:e} m"), num(self.length)));
         }
         if self.tendon_offset < MIN_TENDON_OFFSET {
             return Err(invalid(&name("tendon_offset"), format!("at least {MIN_TENDON_OFFSET:e} m"), num(self.tendon_offset)));

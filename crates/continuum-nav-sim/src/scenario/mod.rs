@@ -107,16 +107,11 @@ impl RobotSpec {
     }
 
     pub fn build(&self) -> Result<Robot> {
-        // The robot's own errors name `segments[i].key`; in the file the table is `segment`.
-        let wrap = |e: Error| match within("robot")(e) {
-            Error::Scenario(m) => Error::Scenario(m.replacen("robot.segments[", "robot.segment[", 1)),
-            other => other,
-        };
         if !self.segment.is_empty() {
             if self.segment.len() > MAX_SEGMENTS {
                 return Err(scenario_err("robot.segment", &format!("at most {MAX_SEGMENTS} segments"), self.segment.len()));
             }
-            return Robot::new(self.segment.iter().map(|s| self.segment_from(s)).collect()).map_err(wrap);
+            return Robot::new(self.segment.iter().map(|s| self.segment_from(s)).collect()).map_err(|e| self.rekey(e));
         }
         if self.segments == 0 {
             return Err(Error::Scenario("robot.segments: expected a positive number of segments, got 0".into()));
@@ -124,7 +119,38 @@ impl RobotSpec {
         if self.segments > MAX_SEGMENTS {
             return Err(scenario_err("robot.segments", &format!("at most {MAX_SEGMENTS} segments"), self.segments));
         }
-        Robot::new(vec![self.segment_from(&SegmentSpec::default()); self.segments]).map_err(within("robot"))
+        Robot::new(vec![self.segment_from(&SegmentSpec::default()); self.segments]).map_err(|e| self.rekey(e))
+    }
+
+    /// The robot's own errors name `segments[i].key`; in the file the value comes from
+    /// `[[robot.segment]]` number i when that table sets the key, else from `[robot]`.
+    fn rekey(&self, e: Error) -> Error {
+        let m = match within("robot")(e) {
+            Error::Scenario(m) => m,
+            other => return other,
+        };
+        let Some(rest) = m.strip_prefix("robot.segments[") else {
+            return Error::Scenario(m);
+        };
+        let Some((index, tail)) = rest.split_once("].") else {
+            return Error::Scenario(m);
+        };
+        let key = tail.split(':').next().unwrap_or("");
+        let over = index.parse::<usize>().ok().and_then(|i| self.segment.get(i));
+        let set = |s: &SegmentSpec, k: &str| match k {
+            "length" => s.length.is_some(),
+            "tendon_offset" => s.tendon_offset.is_some(),
+            "radius" => s.radius.is_some(),
+            "tendon_min" => s.tendon_min.is_some(),
+            "tendon_max" => s.tendon_max.is_some(),
+            "rate_max" => s.rate_max.is_some(),
+            "tendon_min/tendon_max" => s.tendon_min.is_some() || s.tendon_max.is_some(),
+            _ => true,
+        };
+        match over {
+            Some(s) if set(s, key) => Error::Scenario(format!("robot.segment[{index}].{tail}")),
+            _ => Error::Scenario(format!("robot.{tail}")),
+        }
     }
 }
 
@@ -205,7 +231,7 @@ pub struct Scenario {
 
 /// Joins a deserializer's key path and message: `goals\[1\].circle.radius: invalid type ...`.
 fn keyed(path: &serde_path_to_error::Path, message: &str) -> Error {
-    let message = message.replace('`', "'");
+    let message = checks::plain_words(&message.replace('`', "'"));
     let path = path.to_string();
     if path.is_empty() || path == "." {
         // A missing top-level key: name it (`goals: missing field 'goals'`).
@@ -224,7 +250,7 @@ impl Scenario {
     /// Parses TOML text and validates it.
     pub fn from_toml(text: &str) -> Result<Scenario> {
         let de = toml::Deserializer::parse(text).map_err(|e| {
-            let message = e.message().replace('`', "'").replace('\n', "; ");
+            let message = checks::plain_words(&e.message().replace('`', "'").replace('\n', "; "));
             let key = e.span().and_then(|r| key_at(text, r.start));
             Error::Scenario(key.map_or(String::new(), |k| k + ": ") + message.trim_end_matches("; ") + &span_hint(text, e.span()))
         })?;
@@ -259,9 +285,19 @@ impl Scenario {
     where
         D::Error: std::fmt::Display,
     {
-        let s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| keyed(e.path(), &e.inner().to_string()))?;
+        let s = Scenario::deserialize_unvalidated(de)?;
         s.validate()?;
         Ok(s)
+    }
+
+    /// [`Scenario::deserialize_from`] without the validation, for a caller that checks what the
+    /// deserializer made of its input first (the Python bridge: bools read as numbers) and then
+    /// calls [`Scenario::validate`].
+    pub fn deserialize_unvalidated<'de, D: serde::Deserializer<'de>>(de: D) -> Result<Scenario>
+    where
+        D::Error: std::fmt::Display,
+    {
+        serde_path_to_error::deserialize(de).map_err(|e| keyed(e.path(), &e.inner().to_string()))
     }
 
     pub fn to_toml(&self) -> Result<String> {
@@ -288,6 +324,8 @@ impl Scenario {
         }
         check_pos("goal_tolerance", self.goal_tolerance)?;
         let robot = self.robot.build()?;
+        // A run records every tick: refuse one whose record would not fit, before it starts.
+        crate::recorder::check_record_size(robot.n_segments(), self.obstacles.len(), self.n_ticks(), self.duration)?;
         let n3 = robot.n_tendons();
         for (key, q) in [("initial.q", &self.initial.q), ("initial.q_estimate", &self.initial.q_estimate)] {
             if !q.is_empty() {
