@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from .. import _core
 from .geometry import _Body, _static, _vec
 from .registry import Family, register
+from .robots import case_body
 from .sampling import (
     HOLD,
     MAX_ATTEMPTS,
@@ -57,55 +57,58 @@ class _Reject(Exception):
     """This draw does not make a feasible case; draw again."""
 
 
-def camera_pose(rng: np.random.Generator, target: np.ndarray) -> dict[str, Any]:
-    """``position``, ``look_at`` and ``up`` of a camera :data:`VIEW_DISTANCE` from ``target`` (3,)
-    [m], at a random azimuth, 20 deg above the horizontal."""
+def camera_pose(rng: np.random.Generator, target: np.ndarray, scale: float = 1.0) -> dict[str, Any]:
+    """``position``, ``look_at`` and ``up`` of a camera :data:`VIEW_DISTANCE` (times ``scale``, the
+    robot's) from ``target`` (3,) [m], at a random azimuth, 20 deg above the horizontal."""
     a = float(rng.uniform(0.0, 2.0 * np.pi))
     e = np.deg2rad(20.0)
     d = np.array([np.cos(a) * np.cos(e), np.sin(a) * np.cos(e), np.sin(e)])
-    return {"position": _vec(target + VIEW_DISTANCE * d), "look_at": _vec(target), "up": [0.0, 0.0, 1.0]}
+    return {"position": _vec(target + (VIEW_DISTANCE * scale) * d), "look_at": _vec(target), "up": [0.0, 0.0, 1.0]}
 
 
-def _case(seed: int, i: int, rng: np.random.Generator, body: _Body) -> dict[str, Any]:
+def _case(seed: int, i: int, rng: np.random.Generator, body: _Body, spec: dict[str, Any]) -> dict[str, Any]:
     family = CAMERA_FAMILIES[0]
     q0 = np.zeros(3 * body.n)
     qg, g, dist = _sample_goal(rng, body, q0)
-    duration = float(np.clip(round(8.0 + 1.5 * dist / 0.03), 10.0, 16.0))
+    duration = float(np.clip(round(8.0 + 1.5 * (dist / body.scale) / 0.03), 10.0, 16.0)) * body.gap_scale
     obs = []
     for _ in range(int(rng.integers(2, 5))):
-        r = _radius(rng)
+        r = _radius(rng, body.scale)
         q = (1 - (s := rng.uniform(0.2, 1.0))) * q0 + s * qg
         obs.append(_static(_near_body(rng, body, q, (0.5, float(body.n)), GAP, r), r))
     if not _line_clear(body, q0, qg, obs, np.zeros(1)):
         raise _Reject
     centres = np.array([o["center"] for o in obs], dtype=float)
     target = np.mean(np.vstack([centres, body.tip(q0), g]), axis=0)
-    sensor = {"camera": {**camera_pose(rng, target), **CAMERA}}
+    sensor = {"camera": {**camera_pose(rng, target, body.scale), **CAMERA}}
     text = f"{len(obs)} static spheres seen only by a depth camera (occlusion included)"
     goals = [{"position": _vec(g), "hold": HOLD}]
-    return case_dict(family, seed, i, rng, text, duration, dict(_ROBOT), q0, sensor, goals, obs)
+    return case_dict(family, seed, i, rng, text, duration, dict(spec), q0, sensor, goals, obs)
 
 
-def camera_case(family: str, seed: int, i: int, body: _Body | None = None) -> dict[str, Any]:
-    """Case ``i`` of a camera family for ``seed`` (what :func:`generate_camera` gives as its i-th)."""
+def camera_case(family: str, seed: int, i: int, body: _Body | None = None, spec: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Case ``i`` of a camera family for ``seed`` (what :func:`generate_camera` gives as its i-th);
+    ``body`` and its robot table ``spec`` default to the family's robot."""
     if family not in CAMERA_FAMILIES:
         raise ValueError(f"unknown family {family!r}; expected one of {', '.join(CAMERA_FAMILIES)}")
-    body = body if body is not None else _Body(_core.Robot.uniform(**_ROBOT))
+    if body is None or spec is None:
+        spec, body = case_body(None, _ROBOT)
     rng = case_rng(family, seed, i)
     for _attempt in range(MAX_ATTEMPTS):
         try:
-            return _case(seed, i, rng, body)
+            return _case(seed, i, rng, body, spec)
         except (_Reject, GenerationError):
             continue
     raise GenerationError(f"family {family!r}, seed {seed}, case {i}: no feasible case after {MAX_ATTEMPTS} attempts")
 
 
-def generate_camera(family: str, n: int, seed: int = 0) -> list[dict[str, Any]]:
-    """``n`` feasible cases of a camera family (case i depends only on (family, seed, i))."""
+def generate_camera(family: str, n: int, seed: int = 0, robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """``n`` feasible cases of a camera family (case i depends only on (family, seed, i, robot));
+    ``robot``: a ``[robot]`` table instead of the default (goals, spheres and camera sized to it)."""
     if family not in CAMERA_FAMILIES:
         raise ValueError(f"unknown family {family!r}; expected one of {', '.join(CAMERA_FAMILIES)}")
-    body = _Body(_core.Robot.uniform(**_ROBOT))
-    return [camera_case(family, seed, i, body) for i in range(int(n))]
+    spec, body = case_body(robot, _ROBOT)
+    return [camera_case(family, seed, i, body, spec) for i in range(int(n))]
 
 
 def without_camera(case: dict[str, Any]) -> dict[str, Any]:
@@ -118,8 +121,8 @@ def without_camera(case: dict[str, Any]) -> dict[str, Any]:
 def _entry(name: str) -> Family:
     """The registry entry of one camera family."""
 
-    def generate(n: int, seed: int, _duration: float | None) -> list[dict[str, Any]]:
-        return generate_camera(name, n, seed)
+    def generate(n: int, seed: int, _duration: float | None, robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+        return generate_camera(name, n, seed, robot)
 
     def case(seed: int, i: int) -> dict[str, Any]:
         return camera_case(name, seed, i)

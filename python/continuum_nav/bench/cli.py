@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import sys
 import threading
@@ -20,11 +21,17 @@ from rich.console import Console
 from .._core import Scenario
 from ..console import PROG
 from . import registry
+from .case_files import load_cases
 from .journal import JOURNAL_NAME, Journal, JournalError
 from .registry import generate
+from .robots import load_robot_table
 from .runner import METHODS, timed_run
 from .sampling import GenerationError
 from .summary import rich_table, summarize, write_outputs
+
+
+#: The folder of OUT that holds the cases' scenario files with --robot or --cases.
+CASES_DIR = "cases"
 
 
 class Terminated(Exception):
@@ -92,9 +99,58 @@ def parse_overrides(items: list[str]) -> dict[str, object]:
     return out
 
 
+def robot_tag(path: Path) -> str:
+    """The suffix that marks cases generated for the robot of ``path``: ``@<file stem>`` (a case
+    id ``<family>-<seed>-<index>`` alone would regenerate the default robot's case)."""
+    return "@" + (re.sub(r"[^A-Za-z0-9_.-]+", "-", path.stem).strip("-") or "robot")
+
+
+def family_cases(family: str, n: int, seed: int, robot: Optional[Path], note: Any = None) -> tuple[list[str], list[dict[str, Any]], Optional[dict[str, Any]]]:
+    """(families, generated cases, robot table) of ``bench --family F [--robot FILE]``.
+
+    With a robot, the families that keep their own robot are left out where a group (``all``,
+    ``hard``) named them (``note(text)`` is told) and refused where named alone.
+
+    Raises:
+        ValueError: an unknown family, a bad robot file, or a family that refuses the robot.
+        GenerationError: a family found no valid case.
+    """
+    families = parse_families(family)
+    table = load_robot_table(robot) if robot is not None else None
+    if table is not None:
+        named = {f.strip() for f in family.split(",")}
+        fixed = [f for f in families if registry.family(f).fixed_robot is not None]
+        refused = [f for f in fixed if f in named]
+        if refused:
+            raise ValueError(f"--robot: family {refused[0]!r}: {registry.family(refused[0]).fixed_robot}")
+        if fixed and note is not None:
+            note(f"--robot: leaving out {', '.join(fixed)} (they keep their own robot)")
+        families = [f for f in families if f not in fixed]
+        if not families:
+            raise ValueError("--robot: no family left to generate for the robot")
+    cases: list[dict[str, Any]] = []
+    for f in families:
+        if note is not None:
+            note(f"generating {n} {f} cases (seed {seed})" + (f" for the robot of {robot}" if robot is not None else ""))
+        batch = generate(f, n, seed, robot=table)
+        if robot is not None:
+            tag = robot_tag(robot)
+            batch = [{**c, "name": f"{c['name']}{tag}", "description": f"{c.get('description', '')}; robot of {robot.name}"} for c in batch]
+        cases += batch
+    return families, cases, table
+
+
 def bench_command(
-    family: str = typer.Option(
-        ..., "--family", "-f", metavar="FAMILY", help=f"Scenario family: 'all', 'chapter' (the chapter's six), 'hard' (feasible by construction) or one of {', '.join(registry.names())} (comma-separated for several)."
+    family: Optional[str] = typer.Option(
+        None, "--family", "-f", metavar="FAMILY", help=f"Scenario family: 'all', 'chapter' (the chapter's six), 'hard' (feasible by construction) or one of {', '.join(registry.names())} (comma-separated for several). Required unless --cases."
+    ),
+    robot: Optional[Path] = typer.Option(
+        None, "--robot", metavar="FILE",
+        help="Generate the families' cases for the [robot] table of this scenario file (.toml or .json) instead of the default 3 x 0.1 m arm: goals and obstacles are placed relative to its size. Case names get the suffix @<file stem>.",
+    ),
+    cases_dir: Optional[Path] = typer.Option(
+        None, "--cases", metavar="DIR",
+        help="Run the scenario files (.toml, .json) in DIR instead of generating a family: files written by --export, or your own. Same tables, journal and figures.",
     ),
     n: int = typer.Option(100, "--n", "-n", min=1, metavar="N", help="Cases per family."),
     methods: str = typer.Option("guarded,electric,magnetic", "--methods", "-m", metavar="M1,M2", help="Comma-separated navigation methods (guarded: the default navigator; the chapter's electric, magnetic; none)."),
@@ -124,20 +180,28 @@ def bench_command(
     run finished, 1 when runs failed after their retries, 130/143 when interrupted.
     """
     try:
-        families = parse_families(family)
         method_list = parse_methods(methods)
         overrides = parse_overrides(navigator or [])
     except ValueError as e:
         raise _fail(str(e)) from None
+    if cases_dir is not None and (family is not None or robot is not None):
+        raise _fail("--cases: runs the scenario files as they are; leave out --family and --robot")
+    if cases_dir is None and family is None:
+        raise _fail("--family: expected a family (or --cases DIR: a folder of scenario files)")
 
     console = Console()
     err_console = Console(stderr=True)
-    cases = []
+    robot_table = None
     try:
-        for f in families:
-            if not quiet:
-                err_console.print(f"generating {n} {f} cases (seed {seed})")
-            cases += generate(f, n, seed)
+        if cases_dir is not None:
+            cases = load_cases(cases_dir)
+            families = [str(cases_dir)]
+        else:
+            assert family is not None
+            note = None if quiet else (lambda text: err_console.print(text, markup=False))
+            families, cases, robot_table = family_cases(family, n, seed, robot, note)
+    except ValueError as e:
+        raise _fail(str(e)) from None
     except GenerationError as e:
         raise _fail(str(e), code=1) from None
     if overrides:
@@ -156,7 +220,12 @@ def bench_command(
         console.print(f"wrote {len(written)} scenario files to {export}/ (replay one: {PROG} run {written[0]})", soft_wrap=True, markup=False)
         return
 
-    meta = {"families": ",".join(families), "n": n, "seed": seed, "methods": ",".join(method_list)}
+    if cases_dir is not None:
+        meta: dict[str, Any] = {"cases": str(cases_dir), "n": len(cases), "methods": ",".join(method_list)}
+    else:
+        meta = {"families": ",".join(families), "n": n, "seed": seed, "methods": ",".join(method_list)}
+    if robot is not None:
+        meta["robot"] = f"{robot} ({json.dumps(robot_table, sort_keys=True)})"
     if overrides:
         meta["navigator"] = ", ".join(f"{k}={v}" for k, v in overrides.items())
     runs = len(cases) * len(method_list)
@@ -166,6 +235,15 @@ def bench_command(
         raise _fail(str(e)) from None
     if resume and not quiet:
         err_console.print(f"resuming {journal.path}: {len(journal.kept)} of {runs} runs kept", markup=False)
+    if cases_dir is not None or robot is not None:
+        # their names do not regenerate them (a robot of the user's, files of the user's): keep
+        # the scenarios beside the rows, so that the folder replays on its own (view --bench)
+        from .export import export_cases
+
+        try:
+            export_cases(cases, Path(out) / CASES_DIR)
+        except (OSError, ValueError) as e:
+            raise _fail(f"--out {out}: {e}", code=1) from None
     try:
         with journal, interrupt_on_sigterm():
             rows, throughput = timed_run(cases, method_list, workers=workers, scheduler=scheduler, progress=not quiet,

@@ -44,6 +44,7 @@ import numpy as np
 from .. import _core
 from .geometry import _Body, _perpendicular, _static, _tangent, _unit, _vec
 from .registry import Family, register
+from .robots import case_body
 from .sampling import (  # noqa: F401 - DT, GOAL_TOLERANCE and RADIUS_RANGE: the families' constants, read here too
     DT,
     GOAL_TOLERANCE,
@@ -101,6 +102,11 @@ def _robot():
     return _core.Robot.uniform(**ROBOT_SPEC)
 
 
+def _case_body(robot_spec: dict[str, Any] | None) -> tuple[dict[str, Any], _Body]:
+    """(robot table, body) of the cases: :data:`ROBOT_SPEC` or the given ``[robot]`` table."""
+    return case_body(robot_spec, ROBOT_SPEC)
+
+
 # ------------------------------------------------------------------------------ case helpers
 
 
@@ -117,14 +123,19 @@ class _Draft:
     sensor: dict[str, Any] = field(default_factory=dict)
 
 
-def _travel_time(distance: float) -> float:
+def _time_scale(body: _Body) -> float:
+    """Run times grow with the robot (the navigator's tip speed cap does not), never shrink."""
+    return body.gap_scale
+
+
+def _travel_time(distance: float, body: _Body) -> float:
     """Rough time [s] for the tip to travel ``distance`` [m]: estimator convergence + approach."""
-    return 1.5 + distance / TIP_SPEED + 1.5
+    return (1.5 + distance / body.scale / TIP_SPEED + 1.5) * _time_scale(body)
 
 
-def _duration(distance: float, extra: float = 0.0) -> float:
-    """Simulated time [s], 8-15 s, from the start-goal tip distance [m]."""
-    return float(np.clip(round(5.0 + 1.5 * distance / TIP_SPEED + extra), 8.0, 15.0))
+def _duration(distance: float, body: _Body, extra: float = 0.0) -> float:
+    """Simulated time [s], 8-15 s on the default robot, from the start-goal tip distance [m]."""
+    return float(np.clip(round(5.0 + 1.5 * (distance / body.scale) / TIP_SPEED + extra), 8.0, 15.0)) * _time_scale(body)
 
 
 def _interp(q0: np.ndarray, q1: np.ndarray, u: float) -> np.ndarray:
@@ -138,13 +149,13 @@ def _spheres_at(obstacles: list[dict[str, Any]], t: float) -> np.ndarray:
 
 def _start_clear(body: _Body, q_start: np.ndarray, obstacles: list[dict[str, Any]], margin: float = START_MARGIN) -> bool:
     for t in np.linspace(0.0, SETTLE_TIME, 9):
-        if body.clearance(q_start, _spheres_at(obstacles, float(t))) < margin:
+        if body.clearance(q_start, _spheres_at(obstacles, float(t))) < margin * body.gap_scale:
             return False
     return True
 
 
 def _goal_clear(body: _Body, q_goal: np.ndarray, obstacles: list[dict[str, Any]], t_end: float) -> bool:
-    return body.clearance(q_goal, _spheres_at(obstacles, t_end)) >= GOAL_MARGIN
+    return body.clearance(q_goal, _spheres_at(obstacles, t_end)) >= GOAL_MARGIN * body.gap_scale
 
 
 def _fits(body: _Body, draft_q0: np.ndarray, q_goal: np.ndarray, obstacles: list[dict[str, Any]], t_end: float) -> bool:
@@ -156,9 +167,9 @@ def _fits(body: _Body, draft_q0: np.ndarray, q_goal: np.ndarray, obstacles: list
 
 def _clutter_sphere(rng: np.random.Generator, body: _Body, q0: np.ndarray, qg: np.ndarray) -> dict[str, Any]:
     """One sphere near the straight tip path or near the body along the interpolated path."""
-    r = _radius(rng)
+    r = _radius(rng, body.scale)
     u = float(rng.uniform(0.15, 0.85))
-    gap = float(rng.uniform(-0.015, 0.02))  # negative: in the way of the naive path
+    gap = float(rng.uniform(-0.015 * body.scale, 0.02 * body.scale))  # negative: in the way of the naive path
     if rng.random() < 0.5:
         a, b = body.tip(q0), body.tip(qg)
         p = _interp(a, b, u)
@@ -175,7 +186,7 @@ def _build_clutter(rng: np.random.Generator, body: _Body, points: bool) -> _Draf
     q0 = np.zeros(body.lo.shape)
     qg, goal, dist = _sample_goal(rng, body, q0)
     k = int(rng.integers(1, 7))
-    duration = _duration(dist, extra=1.0 + 0.5 * k)
+    duration = _duration(dist, body, extra=1.0 + 0.5 * k)
     obstacles: list[dict[str, Any]] = []
     for _ in range(k):
         for _attempt in range(60):
@@ -202,10 +213,10 @@ def _crossing(
     miss: bool,
 ) -> dict[str, Any]:
     """A sphere moving in a straight line that passes a predicted body point at time t_c."""
-    r = _radius(rng)
-    v = float(rng.uniform(*speed))
+    r = _radius(rng, body.scale)
+    v = float(rng.uniform(speed[0] * body.scale, speed[1] * body.scale))
     t_c = float(rng.uniform(2.5, max(3.0, 0.7 * duration)))
-    u = float(np.clip((t_c - 1.5) / max(_travel_time(dist) - 1.5, 1e-6), 0.0, 1.0))
+    u = float(np.clip((t_c - 1.5) / max(_travel_time(dist, body) - 1.5, 1e-6), 0.0, 1.0))
     q = _interp(q0, qg, u)
     sigma = float(rng.uniform(1.5, body.n))
     p = body.point(q, sigma)
@@ -214,12 +225,12 @@ def _crossing(
     if miss:  # pass beside the body point, up to a little beyond touching
         off = _perpendicular(rng, d)
         off = _unit(off - d * float(d @ off))
-        p = p + off * float(rng.uniform(0.0, r + body.body_radius + 0.01))
-    approach = float(rng.uniform(0.05, 0.1))  # distance travelled before the crossing [m]
+        p = p + off * float(rng.uniform(0.0, r + body.body_radius + 0.01 * body.gap_scale))
+    approach = float(rng.uniform(0.05 * body.scale, 0.1 * body.scale))  # distance travelled before the crossing [m]
     approach = min(approach, v * t_c)
     start = t_c - approach / v  # waits still until then
     center = p - d * approach
-    end = p + d * max(v * (duration - t_c) + 0.02, 0.05)
+    end = p + d * max(v * (duration - t_c) + 0.02 * body.scale, 0.05 * body.scale)
     return {
         "center": _vec(center),
         "radius": round(r, 6),
@@ -233,7 +244,7 @@ def _crossing(
 def _build_moving(rng: np.random.Generator, body: _Body) -> _Draft:
     q0 = np.zeros(body.lo.shape)
     qg, goal, dist = _sample_goal(rng, body, q0)
-    duration = _duration(dist, extra=2.0)
+    duration = _duration(dist, body, extra=2.0)
     k = int(rng.integers(1, 3))
     obstacles: list[dict[str, Any]] = []
     for _ in range(k):
@@ -251,7 +262,7 @@ def _build_moving(rng: np.random.Generator, body: _Body) -> _Draft:
 def _build_head_on(rng: np.random.Generator, body: _Body) -> _Draft:
     q0 = np.zeros(body.lo.shape)
     qg, goal, dist = _sample_goal(rng, body, q0)
-    duration = _duration(dist, extra=3.0)
+    duration = _duration(dist, body, extra=3.0)
     for _attempt in range(60):
         ob = _crossing(rng, body, q0, qg, dist, duration, (0.01, 0.03), miss=False)
         if _fits(body, q0, qg, [ob], duration):
@@ -262,7 +273,7 @@ def _build_head_on(rng: np.random.Generator, body: _Body) -> _Draft:
 def _build_narrow(rng: np.random.Generator, body: _Body) -> _Draft:
     q0 = np.zeros(body.lo.shape)
     qg, goal, dist = _sample_goal(rng, body, q0, dist=(0.07, 0.15))
-    duration = _duration(dist, extra=3.0)
+    duration = _duration(dist, body, extra=3.0)
     for _attempt in range(60):
         u = float(rng.uniform(0.3, 0.7))
         sigma = float(rng.uniform(1.5, body.n - 0.2))
@@ -278,9 +289,9 @@ def _build_narrow(rng: np.random.Generator, body: _Body) -> _Draft:
         ang = float(rng.uniform(-0.25, 0.25))
         m = _unit(motion)
         w = _unit(w * np.cos(ang) + np.cross(m, w) * np.sin(ang))
-        extra = float(rng.uniform(0.004, 0.02))  # gap beyond the body diameter [m]
+        extra = float(rng.uniform(0.004 * body.gap_scale, 0.02 * body.gap_scale))  # gap beyond the body diameter [m]
         half = body.body_radius + extra / 2.0
-        r1, r2 = _radius(rng), _radius(rng)
+        r1, r2 = _radius(rng, body.scale), _radius(rng, body.scale)
         obs = [_static(p + w * (r1 + half), r1), _static(p - w * (r2 + half), r2)]
         if _fits(body, q0, qg, obs, duration):
             gap_mm = 1000 * (2 * body.body_radius + extra)
@@ -291,13 +302,13 @@ def _build_narrow(rng: np.random.Generator, body: _Body) -> _Draft:
 def _build_trap(rng: np.random.Generator, body: _Body) -> _Draft:
     q0 = np.zeros(body.lo.shape)
     qg, goal, dist = _sample_goal(rng, body, q0, dist=(0.09, 0.16))
-    duration = _duration(dist, extra=4.0)
+    duration = _duration(dist, body, extra=4.0)
     tip0 = body.tip(q0)
     back = _unit(tip0 - goal)
     for _attempt in range(60):
-        r = float(rng.uniform(0.025, RADIUS_RANGE[1]))
-        off = r + body.body_radius + float(rng.uniform(0.008, 0.02))
-        if off + r + body.body_radius + START_MARGIN > dist:
+        r = float(rng.uniform(0.025 * body.scale, RADIUS_RANGE[1] * body.scale))
+        off = r + body.body_radius + float(rng.uniform(0.008 * body.gap_scale, 0.02 * body.gap_scale))
+        if off + r + body.body_radius + START_MARGIN * body.gap_scale > dist:
             continue
         c = goal + back * off
         ob = _static(c, r)
@@ -332,7 +343,16 @@ def _check_args(family: str, n: int, seed: int) -> None:
         raise ValueError(f"seed: expected a non-negative integer, got {seed}")
 
 
-def make_case(family: str, seed: int, i: int, *, robot: _core.Robot | None = None, duration: float | None = None) -> Case:
+def make_case(
+    family: str,
+    seed: int,
+    i: int,
+    *,
+    robot: _core.Robot | None = None,
+    duration: float | None = None,
+    robot_spec: dict[str, Any] | None = None,
+    body: _Body | None = None,
+) -> Case:
     """Generates and validates case ``i`` of ``family`` for ``seed``.
 
     Args:
@@ -342,12 +362,20 @@ def make_case(family: str, seed: int, i: int, *, robot: _core.Robot | None = Non
         robot: a ``continuum_nav.Robot`` matching :data:`ROBOT_SPEC` (built when None).
         duration: overrides the simulated time [s] (for quick tests); the obstacles' timing is
             still planned for the family's own duration.
+        robot_spec: a ``[robot]`` table to generate the case for instead of :data:`ROBOT_SPEC`
+            (goals and obstacles sized to it, see :mod:`continuum_nav.bench.geometry`).
+        body: the body of ``robot_spec`` (:func:`continuum_nav.bench.robots.case_body`, which
+            also resolves the table), reused across cases.
 
     Raises:
         GenerationError: when no valid case was found within :data:`MAX_ATTEMPTS` draws.
+        ValueError: ``robot_spec`` is not a valid robot table.
     """
     _check_args(family, 1, seed)
-    body = _Body(robot if robot is not None else _robot())
+    if robot_spec is not None:
+        spec, body = (dict(robot_spec), body) if body is not None else _case_body(robot_spec)
+    else:
+        spec, body = dict(ROBOT_SPEC), _Body(robot if robot is not None else _robot())
     rng = case_rng(family, seed, i)
     builder = _BUILDERS[family]
     last = "no attempt"
@@ -357,7 +385,7 @@ def make_case(family: str, seed: int, i: int, *, robot: _core.Robot | None = Non
         except (_Retry, GenerationError) as e:
             last = str(e) or "validation failed"
             continue
-        case = _finish(family, seed, i, rng, body, draft, duration)
+        case = _finish(family, seed, i, rng, body, draft, duration, spec)
         if case is not None:
             return case
         last = "rounded case failed validation"
@@ -366,7 +394,8 @@ def make_case(family: str, seed: int, i: int, *, robot: _core.Robot | None = Non
     )
 
 
-def _finish(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body, draft: _Draft, duration: float | None):
+def _finish(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body, draft: _Draft, duration: float | None,
+            spec: dict[str, Any]):
     """Builds the scenario dict, re-validating after rounding to micrometres."""
     q_goal = np.asarray(draft.q_goal, dtype=float)
     goal = body.tip(q_goal)
@@ -376,18 +405,23 @@ def _finish(family: str, seed: int, i: int, rng: np.random.Generator, body: _Bod
     if not _fits(body, draft.q_start, q_goal, draft.obstacles, draft.duration):
         return None
     scenario = case_dict(
-        family, seed, i, rng, draft.description, float(t_end), dict(ROBOT_SPEC), draft.q_start, draft.sensor,
+        family, seed, i, rng, draft.description, float(t_end), dict(spec), draft.q_start, draft.sensor,
         [{"position": _vec(goal)}], draft.obstacles, navigator={"method": "magnetic"},
     )
     return Case(family=family, index=i, scenario=scenario, q_goal=q_goal, q_start=np.asarray(draft.q_start, dtype=float))
 
 
-def generate_cases(family: str, n: int, seed: int = 0, *, robot=None, duration: float | None = None) -> list[Case]:
-    """``n`` validated :class:`Case` objects (scenario dict plus the goal tendon state).
+def generate_cases(family: str, n: int, seed: int = 0, *, robot=None, duration: float | None = None,
+                   robot_spec: dict[str, Any] | None = None) -> list[Case]:
+    """``n`` validated :class:`Case` objects (scenario dict plus the goal tendon state), for
+    :data:`ROBOT_SPEC` or the ``[robot]`` table ``robot_spec``.
 
-    Deterministic: the same (family, seed, i) gives the same case whatever ``n``.
+    Deterministic: the same (family, seed, i, robot) gives the same case whatever ``n``.
     """
     _check_args(family, n, seed)
+    if robot_spec is not None:
+        spec, body = _case_body(robot_spec)
+        return [make_case(family, seed, i, duration=duration, robot_spec=spec, body=body) for i in range(int(n))]
     robot = robot if robot is not None else _robot()
     return [make_case(family, seed, i, robot=robot, duration=duration) for i in range(int(n))]
 
@@ -400,14 +434,14 @@ def clearance(robot, q: np.ndarray, spheres: np.ndarray) -> float:
 def _entry(name: str) -> Family:
     """The registry entry of one of the chapter's families."""
 
-    def generate(n: int, seed: int, duration: float | None) -> list[dict[str, Any]]:
-        return [c.scenario for c in generate_cases(name, n, seed, duration=duration)]
+    def generate(n: int, seed: int, duration: float | None, robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+        return [c.scenario for c in generate_cases(name, n, seed, duration=duration, robot_spec=robot)]
 
     def case(seed: int, i: int) -> dict[str, Any]:
         return make_case(name, seed, i).scenario
 
-    def cases(n: int, seed: int) -> list[Case]:
-        return generate_cases(name, n, seed)
+    def cases(n: int, seed: int, robot: dict[str, Any] | None = None) -> list[Case]:
+        return generate_cases(name, n, seed, robot_spec=robot)
 
     return Family(name=name, group="chapter", generate=generate, case=case, cases=cases)
 

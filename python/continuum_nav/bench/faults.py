@@ -100,29 +100,31 @@ def fault_tables(fault: str, q_goal: np.ndarray, n_segments: int) -> tuple[dict[
     return table[fault]
 
 
-def _base_cases(family: str, n: int, seed: int) -> list[Any]:
-    """The first ``n`` Case objects of a base family, from the registry."""
+def _base_cases(family: str, n: int, seed: int, robot: dict[str, Any] | None = None) -> list[Any]:
+    """The first ``n`` Case objects of a base family, from the registry (for the ``[robot]``
+    table ``robot``, None: the family's default)."""
     cases = registry.family(family).cases
     if cases is None:
         raise ValueError(f"family {family!r} gives no Case objects to build faults on")
-    return cases(n, seed)
+    return cases(n, seed) if robot is None else cases(n, seed, robot)
 
 
-def generate_faults(n: int, seed: int = 0, fault: str | None = None) -> list[dict[str, Any]]:
+def generate_faults(n: int, seed: int = 0, fault: str | None = None, robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """``n`` scenario dicts of the ``faults`` family (see the module documentation), named
-    ``faults-{fault}-{seed}-{i:04d}``."""
+    ``faults-{fault}-{seed}-{i:04d}``; ``robot``: a ``[robot]`` table for the base cases instead
+    of their default robot."""
     if int(n) < 0:
         raise ValueError(f"n: expected a non-negative number of cases, got {n}")
     if fault is not None:
         fault_tables(fault, np.zeros(9), 3)  # checks the name
     n = int(n)
     # the base families come from the registry (their Case objects carry the goal tendon state)
-    per_base = {b: _base_cases(b, (n + 1 - k) // 2, seed) for k, b in enumerate(_BASES)}
+    per_base = {b: _base_cases(b, (n + 1 - k) // 2, seed, robot) for k, b in enumerate(_BASES)}
     out = []
     for i in range(n):
         case = per_base[_BASES[i % 2]][i // 2]
         kind = fault if fault is not None else FAULTS[i % len(FAULTS)]
-        sensor, faults = fault_tables(kind, case.q_goal, case.scenario["robot"]["segments"])
+        sensor, faults = fault_tables(kind, case.q_goal, len(case.q_goal) // 3)
         sc = dict(case.scenario)
         sc["name"] = f"faults-{kind}-{seed}-{i:04d}"
         sc["description"] = f"{sc['description']}; fault: {kind}"
@@ -180,8 +182,8 @@ def fault_row(case: dict[str, Any], method: str = DEFAULT) -> dict[str, Any]:
 #: The fault-injection family.
 FAULT_FAMILIES: tuple[str, ...] = ("faults",)
 
-def _generate(n: int, seed: int, _duration: float | None) -> list[dict[str, Any]]:
-    return generate_faults(n, seed)
+def _generate(n: int, seed: int, _duration: float | None, robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    return generate_faults(n, seed, robot=robot)
 
 
 register(Family(name=FAULT_FAMILIES[0], group="faults", generate=_generate,

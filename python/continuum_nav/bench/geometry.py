@@ -1,5 +1,13 @@
 """Geometry of the benchmark generators: the body's sampled clearance (the core's world model),
-random unit vectors and perpendiculars, backbone tangents, and the rounding of case values."""
+random unit vectors and perpendiculars, backbone tangents, and the rounding of case values.
+
+Sizes relative to the robot: a family is written for its default robot (the chapter's 3 x 0.1 m
+arm); on another robot (``continuum-nav bench --robot FILE``) every length a generator draws is
+multiplied by :attr:`_Body.scale`, the robot's total length over the default robot's, and every
+gap or margin to the body by :attr:`_Body.gap_scale` = max(scale, 1): gaps never shrink below
+the default's, since the navigator's safety margin (``navigator.barrier_margin``, 4 mm) does not
+shrink with the robot. On the default robot both are exactly 1.0, so its cases are unchanged.
+"""
 
 from __future__ import annotations
 
@@ -13,11 +21,26 @@ from .. import _core
 POINTS_PER_SEGMENT = 20
 
 
-class _Body:
-    """Backbone sampling and clearance of one robot (cached per generate() call)."""
+def total_length(robot) -> float:
+    """Sum of the nominal segment lengths [m] of a ``continuum_nav.Robot``."""
+    return float(np.sum(np.asarray(robot.lengths, dtype=float)))
 
-    def __init__(self, robot) -> None:
+
+class _Body:
+    """Backbone sampling and clearance of one robot (cached per generate() call).
+
+    Args:
+        robot: the ``continuum_nav.Robot`` of the cases.
+        reference: the family's default robot; ``scale`` is ``total_length(robot) /
+            total_length(reference)`` (1.0 when None: the robot is the default).
+    """
+
+    def __init__(self, robot, reference=None) -> None:
         self.robot = robot
+        #: lengths drawn by a generator are multiplied by this (dimensionless)
+        self.scale = 1.0 if reference is None else total_length(robot) / total_length(reference)
+        #: gaps and margins to the body are multiplied by this (never below the default's)
+        self.gap_scale = max(self.scale, 1.0)
         self.n = int(robot.n_segments)
         self.pps = POINTS_PER_SEGMENT
         lim = np.asarray(robot.tendon_limits, dtype=float)

@@ -36,9 +36,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .. import _core
 from .geometry import _Body, _perpendicular, _static, _vec
 from .registry import Family, register
+from .robots import case_body
 from .sampling import (
     HOLD,
     LINE_MARGIN,
@@ -94,8 +94,8 @@ def _wall(rng, body, q0, qg):
     normal = (b - a) / np.linalg.norm(b - a)
     e1 = _perpendicular(rng, normal)
     e2 = np.cross(normal, e1)
-    r, spacing = 0.004, 0.007
-    rim = float(rng.uniform(0.004, 0.012))
+    r, spacing = 0.004 * body.scale, 0.007 * body.scale
+    rim = float(rng.uniform(0.004 * body.scale, 0.012 * body.scale))
     c = a + (b - a) * float(rng.uniform(0.4, 0.6))
     rows = int(rng.integers(4, 7))
     cols = int(rng.integers(3, 6))
@@ -111,19 +111,19 @@ def _wall(rng, body, q0, qg):
 def _pocket(rng, body, q0, qg):
     obs = []
     for _ in range(2):
-        r = float(rng.uniform(0.012, 0.02))
+        r = float(rng.uniform(0.012 * body.scale, 0.02 * body.scale))
         obs.append(_static(_near_body(rng, body, qg, (body.n - 0.6, float(body.n)), (0.007, 0.012), r), r))
     return obs, {}, "the goal between two spheres"
 
 
 def _goal_near(rng, body, q0, qg):
-    r = _radius(rng)
+    r = _radius(rng, body.scale)
     return [_static(_near_body(rng, body, qg, (body.n - 0.4, float(body.n)), (0.008, 0.012), r), r)], {}, "a sphere next to the goal"
 
 
 def _chord(rng, body, q0, qg):
     a, b = body.tip(q0), body.tip(qg)
-    r = float(rng.uniform(0.012, 0.025))
+    r = float(rng.uniform(0.012 * body.scale, 0.025 * body.scale))
     c = a + (b - a) * rng.uniform(0.35, 0.65)
     return [_static(c, r)], {}, "a sphere on the chord from the start tip to the goal"
 
@@ -131,18 +131,18 @@ def _chord(rng, body, q0, qg):
 def _clutter(rng, body, q0, qg):
     obs = []
     for _ in range(int(rng.integers(1, 5))):
-        r = _radius(rng)
+        r = _radius(rng, body.scale)
         q = (1 - (s := rng.uniform(0.2, 1.0))) * q0 + s * qg
         obs.append(_static(_near_body(rng, body, q, (0.5, float(body.n)), (0.008, 0.03), r), r))
     return obs, {}, f"{len(obs)} static spheres"
 
 
 def _crossing(rng, body, q0, qg):
-    r = _radius(rng)
-    start = _near_body(rng, body, 0.5 * (q0 + qg), (1.0, float(body.n)), (0.03, 0.06), r)
+    r = _radius(rng, body.scale)
+    start = _near_body(rng, body, 0.5 * (q0 + qg), (1.0, float(body.n)), (0.03 * body.scale / body.gap_scale, 0.06 * body.scale / body.gap_scale), r)
     d = _perpendicular(rng, start - body.tip(q0))
-    end = start + d * rng.uniform(0.08, 0.15)
-    ob = {"center": _vec(start), "radius": round(r, 6), "waypoints": [_vec(end)], "speed": round(float(rng.uniform(0.01, 0.03)), 6)}
+    end = start + d * rng.uniform(0.08 * body.scale, 0.15 * body.scale)
+    ob = {"center": _vec(start), "radius": round(r, 6), "waypoints": [_vec(end)], "speed": round(float(rng.uniform(0.01 * body.scale, 0.03 * body.scale)), 6)}
     return [ob], {}, "a sphere crossing the workspace"
 
 
@@ -157,7 +157,7 @@ _BUILDERS: dict[str, Callable[..., tuple[list[dict[str, Any]], dict[str, Any], s
 }
 
 
-def _case(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body) -> dict[str, Any]:
+def _case(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body, spec: dict[str, Any]) -> dict[str, Any]:
     n3 = 3 * body.n
     q0 = np.zeros(n3)
     goals: list[dict[str, Any]] = []
@@ -169,7 +169,7 @@ def _case(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body)
             goals.append({"position": _vec(g), "hold": 0.5})
         obs = _clutter(rng, body, q0, qs[-1])[0]
         legs = list(zip(qs[:-1], qs[1:]))
-        duration = 8.0 + 6.0 * len(legs)
+        duration = (8.0 + 6.0 * len(legs)) * body.gap_scale
         times = np.linspace(0.0, duration, 7)
         if not all(_line_clear(body, a, b, obs, times) for a, b in legs):
             raise _Reject
@@ -178,19 +178,19 @@ def _case(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body)
         goals[-1]["hold"] = HOLD
     else:
         qg, g, dist = _sample_goal(rng, body, q0)
-        duration = float(np.clip(round(8.0 + 1.5 * dist / 0.03), 10.0, 16.0))
+        duration = float(np.clip(round(8.0 + 1.5 * (dist / body.scale) / 0.03), 10.0, 16.0)) * body.gap_scale
         if family == "sweep-in":
             # The sphere starts moving once the goal is normally reached and stops short of the
             # goal configuration's body; the goal is held throughout.
-            r = _radius(rng)
+            r = _radius(rng, body.scale)
             stop = _near_body(rng, body, qg, (0.5, float(body.n)), (0.006, 0.01), r)
             away = stop - body.point(qg, float(body.n) / 2)
-            start = stop + away / max(np.linalg.norm(away), 1e-9) * 0.06
-            t_start = float(rng.uniform(5.0, 7.0))
-            obs = [{"center": _vec(start), "radius": round(r, 6), "waypoints": [_vec(stop)], "speed": round(float(rng.uniform(0.01, 0.02)), 6), "start": round(t_start, 3)}]
+            start = stop + away / max(np.linalg.norm(away), 1e-9) * (0.06 * body.scale)
+            t_start = float(rng.uniform(5.0 * body.gap_scale, 7.0 * body.gap_scale))
+            obs = [{"center": _vec(start), "radius": round(r, 6), "waypoints": [_vec(stop)], "speed": round(float(rng.uniform(0.01 * body.scale, 0.02 * body.scale)), 6), "start": round(t_start, 3)}]
             sensor, text = {}, "a sphere sweeping in on the body while the goal is held"
             goals = [{"position": _vec(g), "hold": duration}]
-            duration = t_start + 8.0
+            duration = t_start + 8.0 * body.gap_scale
             if not _line_clear(body, qg, qg, obs, np.linspace(0.0, duration, 25)):
                 raise _Reject
         else:
@@ -207,26 +207,44 @@ def _case(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body)
                 raise _Reject
         elif not _line_clear(body, q0, qg, obs, times):
             raise _Reject
-    return case_dict(family, seed, i, rng, text, duration, _robot_spec(family), q0, sensor, goals, obs)
+    return case_dict(family, seed, i, rng, text, duration, dict(spec), q0, sensor, goals, obs)
 
 
-def generate_hard(family: str, n: int, seed: int = 0) -> list[dict[str, Any]]:
-    """``n`` feasible cases of a hard family (case i depends only on (family, seed, i))."""
+#: Why a family refuses another robot (``continuum-nav bench --robot``): it is about its own.
+FIXED_ROBOT = "the family is about its own robot ({} segments of 0.1 m); leave it out with --robot"
+
+
+def _robot_body(family: str, robot: dict[str, Any] | None) -> tuple[dict[str, Any], _Body]:
+    """(robot table, body) of a hard family's cases: its default or the ``[robot]`` table ``robot``."""
+    if robot is not None and family in _ROBOTS:
+        raise ValueError(f"family {family!r}: " + FIXED_ROBOT.format(_ROBOTS[family]))
+    return case_body(robot, _robot_spec(family))
+
+
+def generate_hard(family: str, n: int, seed: int = 0, robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """``n`` feasible cases of a hard family (case i depends only on (family, seed, i, robot)).
+
+    Args:
+        robot: a ``[robot]`` table to generate for instead of the family's default (goals and
+            obstacles sized to it); the ``segments-N`` families refuse one (ValueError).
+    """
     if family not in HARD_FAMILIES:
         raise ValueError(f"unknown family {family!r}; expected one of {', '.join(HARD_FAMILIES)}")
-    body = _Body(_core.Robot.uniform(**_robot_spec(family)))
-    return [hard_case(family, seed, i, body) for i in range(int(n))]
+    spec, body = _robot_body(family, robot)
+    return [hard_case(family, seed, i, body, spec) for i in range(int(n))]
 
 
-def hard_case(family: str, seed: int, i: int, body: _Body | None = None) -> dict[str, Any]:
-    """Case ``i`` of a hard family for ``seed`` (what :func:`generate_hard` gives as its i-th)."""
+def hard_case(family: str, seed: int, i: int, body: _Body | None = None, spec: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Case ``i`` of a hard family for ``seed`` (what :func:`generate_hard` gives as its i-th);
+    ``body`` and its robot table ``spec`` default to the family's robot."""
     if family not in HARD_FAMILIES:
         raise ValueError(f"unknown family {family!r}; expected one of {', '.join(HARD_FAMILIES)}")
-    body = body if body is not None else _Body(_core.Robot.uniform(**_robot_spec(family)))
+    if body is None or spec is None:
+        spec, body = _robot_body(family, None)
     rng = case_rng(family, seed, i)
     for _attempt in range(MAX_ATTEMPTS):
         try:
-            return _case(family, seed, i, rng, body)
+            return _case(family, seed, i, rng, body, spec)
         except (_Reject, GenerationError):
             continue
     raise GenerationError(f"family {family!r}, seed {seed}, case {i}: no feasible case after {MAX_ATTEMPTS} attempts")
@@ -235,14 +253,15 @@ def hard_case(family: str, seed: int, i: int, body: _Body | None = None) -> dict
 def _entry(name: str) -> Family:
     """The registry entry of one hard family."""
 
-    def generate(n: int, seed: int, _duration: float | None) -> list[dict[str, Any]]:
-        return generate_hard(name, n, seed)
+    def generate(n: int, seed: int, _duration: float | None, robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+        return generate_hard(name, n, seed, robot)
 
     def case(seed: int, i: int) -> dict[str, Any]:
         return hard_case(name, seed, i)
 
     return Family(name=name, group="hard", generate=generate, case=case,
-                  fixed_duration="the hard families size their own runs (hold after reaching)")
+                  fixed_duration="the hard families size their own runs (hold after reaching)",
+                  fixed_robot=FIXED_ROBOT.format(_ROBOTS[name]) if name in _ROBOTS else None)
 
 
 for _name in HARD_FAMILIES:

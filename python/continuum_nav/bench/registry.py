@@ -26,22 +26,27 @@ class Family:
         name: the family name (case names are ``f"{name}-{seed}-{i:04d}"``, the faults family's
             ``f"faults-{fault}-{seed}-{i:04d}"``).
         group: "chapter", "hard", "faults" or "camera" (``--family chapter`` / ``hard`` select one).
-        generate: ``generate(n, seed, duration) -> [scenario dict, ...]``; ``duration`` [s] is None
-            unless the family accepts an override (``fixed_duration`` is None).
+        generate: ``generate(n, seed, duration, robot) -> [scenario dict, ...]``; ``duration`` [s]
+            is None unless the family accepts an override (``fixed_duration`` is None); ``robot``
+            is a ``[robot]`` table to generate for (None: the family's default robot), goals and
+            obstacles sized to it (:mod:`continuum_nav.bench.geometry`).
         case: ``case(seed, i) -> scenario dict``, the i-th case alone (what makes a case id
             ``<family>-<seed>-<index>`` replayable); None when the family has no such ids.
         cases: ``cases(n, seed) -> [Case, ...]`` with the goal tendon state of each case, for
             families another family builds on (the faults family's bases); None otherwise.
         fixed_duration: why the family sizes its own runs (the error for a ``duration``
             override), or None when ``duration`` may be overridden.
+        fixed_robot: why the family keeps its own robot (the error for a ``robot``), or None
+            when any robot may be given.
     """
 
     name: str
     group: str
-    generate: Callable[[int, int, float | None], list[dict[str, Any]]]
+    generate: Callable[..., list[dict[str, Any]]]
     case: Callable[[int, int], dict[str, Any]] | None = None
     cases: Callable[[int, int], list[Any]] | None = None
     fixed_duration: str | None = None
+    fixed_robot: str | None = None
 
 
 _FAMILIES: dict[str, Family] = {}
@@ -81,7 +86,8 @@ def family(name: str) -> Family:
         raise ValueError(f"unknown family {name!r}; expected one of {', '.join(names())}") from None
 
 
-def generate(family_name: str, n: int, seed: int = 0, *, duration: float | None = None) -> list[dict[str, Any]]:
+def generate(family_name: str, n: int, seed: int = 0, *, duration: float | None = None,
+             robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """``n`` scenario dicts of a family, named ``f"{family}-{seed}-{i:04d}"``.
 
     Args:
@@ -90,13 +96,16 @@ def generate(family_name: str, n: int, seed: int = 0, *, duration: float | None 
         seed: non-negative base seed; case i depends only on (family, seed, i).
         duration: overrides every case's simulated time [s] (quick tests); only the chapter's
             six families accept it (the others size their runs to hold after reaching).
+        robot: a ``[robot]`` table (the keys of a scenario file's) to generate the cases for,
+            goals and obstacles placed relative to its size; None: the family's default robot.
+            Families with ``fixed_robot`` refuse one.
 
     Returns:
         plain dicts accepted by ``continuum_nav.Scenario.from_dict``.
 
     Raises:
-        ValueError: an unknown family, a negative ``n`` or ``seed``, or a ``duration`` the family
-            does not accept.
+        ValueError: an unknown family, a negative ``n`` or ``seed``, a ``duration`` or ``robot``
+            the family does not accept, or an invalid robot table.
     """
     entry = family(family_name)
     if int(n) < 0:
@@ -105,7 +114,11 @@ def generate(family_name: str, n: int, seed: int = 0, *, duration: float | None 
         raise ValueError(f"seed: expected a non-negative integer, got {seed}")
     if duration is not None and entry.fixed_duration is not None:
         raise ValueError(f"duration: {entry.fixed_duration}")
-    return entry.generate(int(n), int(seed), duration)
+    if robot is None:
+        return entry.generate(int(n), int(seed), duration)
+    if entry.fixed_robot is not None:
+        raise ValueError(f"robot: family {family_name!r}: {entry.fixed_robot}")
+    return entry.generate(int(n), int(seed), duration, robot)
 
 
 def family_of(case: dict[str, Any]) -> str:

@@ -37,27 +37,32 @@ def _sample_goal(
     frac: float = 0.6,
     dist: tuple[float, float] = (0.05, 0.14),
 ) -> tuple[np.ndarray, np.ndarray, float]:
-    """A tendon state within ``frac`` of the limits whose tip is ``dist`` [m] from the start tip.
+    """A tendon state within ``frac`` of the limits whose tip is ``dist`` [m] (on the default robot;
+    times ``body.scale``) from the start tip, and at least 0.08 m (times the scale) above the base.
 
     Returns (q_goal (3N,), goal (3,), distance [m]).
     """
     tip0 = body.tip(q_start)
+    dist = (dist[0] * body.scale, dist[1] * body.scale)
     for _ in range(200):
         q = rng.uniform(body.lo * frac, body.hi * frac)
         g = body.tip(q)
         d = float(np.linalg.norm(g - tip0))
-        if dist[0] <= d <= dist[1] and g[2] > 0.08:
+        if dist[0] <= d <= dist[1] and g[2] > 0.08 * body.scale:
             return q, g, d
     raise GenerationError(f"no goal tendon state with tip distance in {dist} m from the start")
 
 
-def _radius(rng: np.random.Generator) -> float:
-    return float(rng.uniform(*RADIUS_RANGE))
+def _radius(rng: np.random.Generator, scale: float = 1.0) -> float:
+    """An obstacle radius [m] in :data:`RADIUS_RANGE` times ``scale`` (the robot's, :class:`_Body`)."""
+    return float(rng.uniform(RADIUS_RANGE[0] * scale, RADIUS_RANGE[1] * scale))
 
 
 def _line_clear(body: _Body, q0: np.ndarray, qg: np.ndarray, obstacles: list[dict[str, Any]], times: np.ndarray, margin: float = LINE_MARGIN) -> bool:
     """Whether every configuration on the straight line q0 -> qg clears every obstacle by
-    ``margin`` at every one of ``times`` (so any timing along the line is collision-free)."""
+    ``margin`` (times ``body.gap_scale``) at every one of ``times`` (so any timing along the line
+    is collision-free)."""
+    margin = margin * body.gap_scale
     if not obstacles:
         return True
     spheres = np.asarray(_core.spheres_at(obstacles, times), dtype=float)  # (T, K, 4)
@@ -68,12 +73,13 @@ def _line_clear(body: _Body, q0: np.ndarray, qg: np.ndarray, obstacles: list[dic
 
 
 def _near_body(rng: np.random.Generator, body: _Body, q: np.ndarray, sigma_range: tuple[float, float], gap: tuple[float, float], r: float) -> np.ndarray:
-    """A sphere centre at ``gap`` [m] from the body of configuration q, beside a random point."""
+    """A sphere centre at ``gap`` [m] (times ``body.gap_scale``) from the body of configuration q,
+    beside a random point."""
     sigma = float(rng.uniform(*sigma_range))
     p = body.point(q, sigma)
     tangent = np.asarray(body.robot.tangent(q, sigma), dtype=float)
     n = _perpendicular(rng, tangent)
-    return p + n * (r + body.body_radius + float(rng.uniform(*gap)))
+    return p + n * (r + body.body_radius + float(rng.uniform(gap[0] * body.gap_scale, gap[1] * body.gap_scale)))
 
 
 def case_rng(family: str, seed: int, i: int) -> np.random.Generator:

@@ -313,11 +313,15 @@ def load_bench_case(path: str | Path, row: BenchCase) -> tuple[Replay, str | Non
     from ..bench.families import FAMILIES, make_case
 
     root = Path(path)
+    stored = root / "cases" / f"{row.case}.toml"  # bench --robot / --cases keep the scenario files
     m = re.fullmatch(r"(.+)-(\d+)-(\d+)", row.case)
-    if not m or m.group(1) not in FAMILIES:
+    if stored.is_file():
+        case = cn.Scenario.from_file(str(stored)).to_dict()
+    elif not m or m.group(1) not in FAMILIES:
         raise ReplayError(f"{root}: case {row.case!r}: expected a generated case named <family>-<seed>-<index> "
-                          f"with family one of {', '.join(FAMILIES)}")
-    case = make_case(m.group(1), int(m.group(2)), int(m.group(3))).scenario
+                          f"with family one of {', '.join(FAMILIES)}, or its scenario file {stored}")
+    else:
+        case = make_case(m.group(1), int(m.group(2)), int(m.group(3))).scenario
     ov = _overrides(root)
     if ov:
         case = {**case, "navigator": {**case.get("navigator", {}), **ov}}
