@@ -21,16 +21,75 @@ from typing import TYPE_CHECKING, Any, Iterator
 
 import numpy as np
 
+from .figure_text import fit_titles
 from .plots import _GOAL_STYLE, _TIP_PATH_STYLE, new_figure, run_title, scene_box, scene_legend_handles, set_box_3d
 from .scene import POINTS_PER_SEGMENT, backbones, segment_colors, segment_slices, sphere_extent_points, sphere_mesh
 
 if TYPE_CHECKING:  # pragma: no cover
     from .result import AnyResult
 
-__all__ = ["FORMATS", "animate", "choose_format", "ffmpeg_exe", "frame_indices", "frame_plan"]
+__all__ = ["FORMATS", "animate", "choose_format", "cli_options", "ffmpeg_exe", "frame_indices", "frame_plan", "parse_size"]
 
 #: Animation formats: file suffix -> default frames per second of playback.
 FORMATS: dict[str, float] = {"gif": 10.0, "mp4": 25.0}
+#: Figure height [inch] the default layout (fonts, legend) is drawn for.
+HEIGHT = 5.0
+#: Default pixels per inch (a frame of about 460 x 390 pixels after cropping).
+DPI = 80.0
+#: Width [inch] of the legend column right of the 3D box.
+LEGEND_WIDTH = 1.9
+#: Largest frame side [pixels] (8K), against typing errors that would allocate gigabytes.
+MAX_SIDE = 7680
+
+
+def parse_size(text: str, what: str = "size") -> tuple[int, int]:
+    """``"1920x1080"`` -> (1920, 1080): frame width and height [pixels].
+
+    Raises:
+        ValueError: not ``WxH`` with whole numbers from 16 to :data:`MAX_SIDE` (the message names ``what``).
+    """
+    parts = str(text).strip().lower().replace("×", "x").split("x")
+    try:
+        w, h = (int(p) for p in parts) if len(parts) == 2 else (None, None)
+    except ValueError:
+        w = h = None
+    if w is None or h is None or not (16 <= w <= MAX_SIDE and 16 <= h <= MAX_SIDE):
+        raise ValueError(f"{what}: expected WIDTHxHEIGHT in pixels, each from 16 to {MAX_SIDE} (e.g. 1920x1080), got {text!r}")
+    return w, h
+
+
+def _check_dpi(dpi: float, what: str = "dpi") -> float:
+    if not (isinstance(dpi, (int, float)) and not isinstance(dpi, bool) and math.isfinite(dpi) and 10 <= dpi <= 1000):
+        raise ValueError(f"{what}: expected pixels per inch from 10 to 1000, got {dpi!r}")
+    return float(dpi)
+
+
+def _check_room(size: tuple[int, int], dpi: float, what: str = "size") -> None:
+    """The scene needs an inch beside the legend column."""
+    if size[0] / dpi - LEGEND_WIDTH < 1.0:
+        raise ValueError(f"{what}: {size[0]}x{size[1]} pixels at {dpi:g} dpi leave no room for the scene beside the "
+                         f"{LEGEND_WIDTH} inch legend; make it wider (at least {math.ceil((LEGEND_WIDTH + 1.0) * dpi)} pixels) or lower the dpi")
+
+
+def _resolve_dpi(size: tuple[int, int] | None, dpi: float | None) -> float:
+    """The dpi given, else the default: :data:`DPI`, or with ``size`` its height over :data:`HEIGHT`."""
+    return dpi if dpi is not None else (size[1] / HEIGHT if size is not None else DPI)
+
+
+def cli_options(size: str | None, dpi: float | None) -> dict[str, Any]:
+    """The :func:`animate` keywords of the command line's ``--size WxH`` and ``--dpi D`` (those given).
+
+    Raises:
+        ValueError: a bad value (the message names the option).
+    """
+    out: dict[str, Any] = {}
+    if size is not None:
+        out["size"] = parse_size(size, "--size")
+    if dpi is not None:
+        out["dpi"] = _check_dpi(dpi, "--dpi")
+    if size is not None:
+        _check_room(out["size"], _resolve_dpi(out["size"], out.get("dpi")), "--size")
+    return out
 
 
 def ffmpeg_exe() -> str | None:
@@ -148,8 +207,10 @@ def _content_box(rgb: np.ndarray, pad: int = 6, even: bool = False) -> tuple[int
     return top, bottom, left, right
 
 
-def _frames(result: AnyResult, idx: np.ndarray, height: float, dpi: float, even: bool) -> Iterator[np.ndarray]:
-    """Rendered, cropped (H, W, 3) uint8 frames of ticks ``idx``."""
+def _frames(result: AnyResult, idx: np.ndarray, height: float, dpi: float, even: bool,
+            size: tuple[int, int] | None = None) -> Iterator[np.ndarray]:
+    """Rendered (H, W, 3) uint8 frames of ticks ``idx``: cropped to the content, or exactly
+    ``size`` = (W, H) pixels (the figure is made that size; nothing is cropped)."""
     t = np.asarray(result.t, dtype=np.float64)
     pps = POINTS_PER_SEGMENT
     bt, be = backbones(result, idx, pps)
@@ -163,16 +224,24 @@ def _frames(result: AnyResult, idx: np.ndarray, height: float, dpi: float, even:
     lo, hi = scene_box(np.concatenate([bt.reshape(-1, 3), tips[:, -1], goals, sphere_extent_points(spheres[idx]),
                                        np.zeros((1, 3))]))
     # the 3D box takes a square-ish left part shaped by the data; the legend sits to its right
-    box_w = height * float(np.clip(max(hi[0] - lo[0], hi[1] - lo[1]) / (hi[2] - lo[2]), 0.7, 1.2))
-    legend_w = 1.9
+    legend_w = LEGEND_WIDTH
+    if size is None:
+        box_w = height * float(np.clip(max(hi[0] - lo[0], hi[1] - lo[1]) / (hi[2] - lo[2]), 0.7, 1.2))
+    else:
+        # half a pixel more: Agg truncates the canvas to whole pixels, and W/dpi*dpi may fall short
+        width_in, height = (size[0] + 0.5) / dpi, (size[1] + 0.5) / dpi
+        box_w = width_in - legend_w
     fig = new_figure((box_w + legend_w, height), dpi=dpi)
     canvas: Any = fig.canvas
-    ax: Any = fig.add_axes((0.0, 0.0, box_w / (box_w + legend_w), 0.93), projection="3d")
+    # a fixed frame is not cropped: keep the axis labels off its bottom edge
+    rect = (0.0, 0.0, box_w / (box_w + legend_w), 0.93) if size is None else (0.0, 0.05, box_w / (box_w + legend_w), 0.88)
+    ax: Any = fig.add_axes(rect, projection="3d")
     set_box_3d(ax, lo, hi, zoom=0.95)
     ax.tick_params(labelsize=7, pad=0)
     fig.suptitle(run_title(result), fontsize=10, x=box_w / (box_w + legend_w) / 2 + 0.02)
     fig.legend(handles=scene_legend_handles(colors), loc="center left", fontsize=8, frameon=False,
                bbox_to_anchor=(box_w / (box_w + legend_w) - 0.02, 0.5))
+    fit_titles(fig)
     seg_lines = [ax.plot([], [], [], color=c, lw=3.0, solid_capstyle="round")[0] for c in colors]
     est_line = ax.plot([], [], [], color="k", lw=1.2, ls="--")[0]
     path_line = ax.plot([], [], [], **_TIP_PATH_STYLE)[0]
@@ -205,6 +274,10 @@ def _frames(result: AnyResult, idx: np.ndarray, height: float, dpi: float, even:
         label.set_text(f"t = {t[k]:.{decimals}f} s")
         canvas.draw()
         rgb = np.asarray(canvas.buffer_rgba())[..., :3]
+        if size is not None:  # exactly the asked size
+            assert rgb.shape[0] == size[1] and rgb.shape[1] == size[0], (rgb.shape, size)
+            yield np.ascontiguousarray(rgb)
+            continue
         if crop is None:
             crop = _content_box(rgb, even=even)
         top, bottom, left, right = crop
@@ -285,8 +358,9 @@ def animate(
     fps: float | None = None,
     speed: float = 1.0,
     max_frames: int | None = None,
-    height: float = 5.0,
-    dpi: float = 80,
+    height: float = HEIGHT,
+    dpi: float | None = None,
+    size: tuple[int, int] | str | None = None,
 ) -> int:
     """Write an animation of ``result`` to ``path``: GIF for ``.gif``, MP4 (H.264) for ``.mp4``.
 
@@ -298,25 +372,38 @@ def animate(
         speed: run seconds per second of playback: 1 is real time, 2 twice as fast.
         max_frames: most frames (the frame rate is lowered to fit; the playback speed holds), or None.
         height: figure height [inch] before cropping; the width follows the scene's shape.
-        dpi: pixels per inch.
+            Ignored with ``size``.
+        dpi: pixels per inch (text and lines grow with it); default :data:`DPI`, or with
+            ``size`` the frame height over :data:`HEIGHT` (the default layout, rendered sharper).
+        size: (width, height) [pixels] or ``"WxH"``: every frame exactly this size (e.g.
+            (1920, 1080)); None: fitted to the scene and cropped (about 460 x 390 at the
+            default dpi). MP4 needs an even width and height.
 
     Returns:
         The number of frames written (``floor(duration / (speed / fps)) + 1``).
 
     Raises:
-        ValueError: a bad fps, speed, max_frames or suffix, or ``.mp4`` without ffmpeg.
+        ValueError: a bad fps, speed, max_frames, size, dpi or suffix, or ``.mp4`` without ffmpeg
+            (or with an odd size).
         RuntimeError: ffmpeg failed.
     """
     path = Path(path)
     fmt = path.suffix.lower().lstrip(".")
     if fmt not in FORMATS:
         raise ValueError(f"path: expected a .gif or .mp4 file, got {str(path)!r}")
+    if size is not None:
+        size = parse_size(size if isinstance(size, str) else "x".join(str(v) for v in size))
+        if fmt == "mp4" and (size[0] % 2 or size[1] % 2):
+            raise ValueError(f"size: MP4 (H.264) needs an even width and height, got {size[0]}x{size[1]}")
+    dpi = _resolve_dpi(size, _check_dpi(dpi) if dpi is not None else None)
+    if size is not None:
+        _check_room(size, dpi)
     exe = ffmpeg_exe() if fmt == "mp4" else None
     if fmt == "mp4" and exe is None:
         choose_format("mp4", ffmpeg=None)  # raises the message naming the fix
     idx, fps_used = frame_plan(result.t, FORMATS[fmt] if fps is None else float(fps), speed, max_frames,
                                gif=fmt == "gif")
-    frames = _frames(result, idx, height, dpi, even=fmt == "mp4")
+    frames = _frames(result, idx, height, dpi, even=fmt == "mp4", size=size)
     if fmt == "gif":
         n = int(np.asarray(result.tips_true).shape[1])
         keys = segment_colors(n) + [_GOAL_STYLE["color"], _TIP_PATH_STYLE["color"]]

@@ -44,6 +44,7 @@ from typer.core import TyperGroup
 
 from . import _core, scenarios, simulation
 from ._core import Scenario
+from .animation import cli_options as animation_cli_options
 from .console import PROG, Fail, core_message, errors, one_line
 
 # Usage errors and aborts: typer >= 0.20 vendors click (typer._click), older versions use click.
@@ -370,6 +371,8 @@ def run_command(
                                     help="Animation format: auto (MP4 when ffmpeg is on PATH or imageio-ffmpeg is installed, else GIF), gif or mp4."),
     fps: Optional[float] = typer.Option(None, "--fps", metavar="F", help="Animation frames per second (default: 10 for GIF, 25 for MP4)."),
     speed: float = typer.Option(1.0, "--speed", metavar="S", help="Animation playback speed: run seconds per second (1 = real time)."),
+    size: Optional[str] = typer.Option(None, "--size", metavar="WxH", help="Animation frame size in pixels, e.g. 1920x1080 (default: fitted to the scene, about 460x390)."),
+    dpi: Optional[float] = typer.Option(None, "--dpi", metavar="D", help="Animation pixels per inch: text and lines grow with it (default 80; with --size, the height / 5)."),
     no_mcap: bool = typer.Option(False, "--no-mcap", help="Skip run.mcap."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
 ) -> None:
@@ -388,6 +391,10 @@ def run_command(
             base = sc.name or Path(scenario).stem
             out = DEFAULT_OUT / (_safe_name(base) + (f"-{m}" if m else ""))
         anim = _animation_options(anim_format, fps, speed)
+        try:  # --size / --dpi: checked and parsed by the animation module
+            anim.update(animation_cli_options(size, dpi))
+        except ValueError as e:
+            raise Fail(str(e)) from None
         _run_one(sc, label, m, seed, out, animate, not no_mcap, _Reporter(quiet), anim)
 
 

@@ -20,6 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from .figure_text import fit_titles
 from .scene import (
     POINTS_PER_SEGMENT,
     backbones,
@@ -49,6 +50,14 @@ _EST_BLUE = "#1f77b4"
 #: The goal marker: a gold star edged in black, a colour no segment palette uses at this shape.
 _GOAL_STYLE: dict[str, Any] = {"marker": "*", "color": "#ffbf00", "markeredgecolor": "k", "markeredgewidth": 0.8}
 _TIP_PATH_STYLE: dict[str, Any] = {"color": "#7f3f98", "lw": 1.0, "ls": (0, (4, 1.5))}
+#: One colour per tendon j of a segment (the same j in every segment), colour-blind safe.
+TENDON_COLORS: tuple[str, str, str] = ("#0072b2", "#e69f00", "#009e73")
+
+
+def tendon_label(j: int) -> str:
+    """The legend name of tendon ``j`` of a segment: its index (``q[3i+j]``, joint ``seg{i}_tendon{j}``)
+    and its angle ``2 pi j / 3`` from the segment frame's x axis (docs/design.md)."""
+    return f"tendon {j} ({120 * j} deg)"
 
 
 # --------------------------------------------------------------------------------------------
@@ -56,9 +65,10 @@ _TIP_PATH_STYLE: dict[str, Any] = {"color": "#7f3f98", "lw": 1.0, "ls": (0, (4, 
 # --------------------------------------------------------------------------------------------
 
 
-def new_figure(figsize: tuple[float, float], dpi: float = 100) -> Figure:
-    """A Figure attached to an Agg canvas (no pyplot, no GUI)."""
-    fig = Figure(figsize=figsize, dpi=dpi)
+def new_figure(figsize: tuple[float, float], dpi: float = 100, layout: str | None = None) -> Figure:
+    """A Figure attached to an Agg canvas (no pyplot, no GUI); ``layout`` as matplotlib's (e.g.
+    "constrained")."""
+    fig = Figure(figsize=figsize, dpi=dpi, layout=layout)
     FigureCanvasAgg(fig)
     return fig
 
@@ -135,6 +145,9 @@ def run_title(result: AnyResult) -> str:
 
 
 def _save(fig: Figure, path: str | Path | None) -> None:
+    """Fits the titles into the figure (:func:`continuum_nav.figure_text.fit_titles`), then saves
+    it when ``path`` is given."""
+    fit_titles(fig)
     if path is not None:
         fig.savefig(Path(path), dpi=fig.dpi, bbox_inches="tight")
 
@@ -323,7 +336,7 @@ def clearance_figure(result: AnyResult, path: str | Path | None = None) -> Figur
     t = np.asarray(result.t, dtype=np.float64)
     clr = np.asarray(result.clearance, dtype=np.float64)
     err = np.asarray(result.tip_error, dtype=np.float64)
-    fig = new_figure((8.0, 6.0))
+    fig = new_figure((8.0, 6.0), layout="constrained")
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
 
     _shade_not_ready(ax1, result, label=True)
@@ -380,26 +393,30 @@ def estimation_figure(result: AnyResult, path: str | Path | None = None) -> Figu
     tips_est = np.asarray(result.tips_est, dtype=np.float64).reshape(T, n, 3)
     tips_true = np.asarray(result.tips_true, dtype=np.float64).reshape(T, n, 3)
 
-    fig = new_figure((max(12.0, 3.6 * n), 8.0))
+    fig = new_figure((max(12.0, 3.6 * n), 8.4), layout="constrained")
     subfigs: Any = fig.subfigures(2, 1, height_ratios=[1.0, 1.1])
     top, bottom = subfigs[0], subfigs[1]
-    top.suptitle("(a) tendon states: true (red, solid) vs estimated (blue, dashed)", fontsize=10)
+    top.suptitle("(a) tendon states: true (solid) vs estimated (dashed), one colour per tendon", fontsize=10)
     axs = np.atleast_1d(top.subplots(1, n, sharey=True))
     for i, ax in enumerate(axs):
         joined = active > i
         est = np.where(joined[:, None], q_est[:, 3 * i: 3 * i + 3], np.nan)
         for j in range(3):
-            ax.plot(t, q_true[:, 3 * i + j] * 1e3, color=_TRUE_RED, lw=1.1)
-            ax.plot(t, est[:, j] * 1e3, color=_EST_BLUE, lw=1.1, ls="--")
+            name = tendon_label(j)
+            ax.plot(t, q_true[:, 3 * i + j] * 1e3, color=TENDON_COLORS[j], lw=1.1, label=f"{name}, true")
+            ax.plot(t, est[:, j] * 1e3, color=TENDON_COLORS[j], lw=1.1, ls="--", label=f"{name}, estimated")
         if joined.any() and not joined[0]:
             ax.axvline(t[int(np.argmax(joined))], color="0.4", lw=0.8, ls=":")
         ax.set_title(f"segment {i + 1}", fontsize=9)
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
     axs[0].set_ylabel("tendon deviation [mm]")
-    axs[0].legend(handles=[Line2D([], [], color=_TRUE_RED, label="true"),
-                           Line2D([], [], color=_EST_BLUE, ls="--", label="estimated"),
-                           Line2D([], [], color="0.4", ls=":", label="joins estimate")], fontsize=7)
+    # one legend for the row: the tendons by colour, true and estimated by line style
+    top.legend(handles=[*(Line2D([], [], color=TENDON_COLORS[j], lw=2.0, label=tendon_label(j)) for j in range(3)),
+                        Line2D([], [], color="0.2", label="true"),
+                        Line2D([], [], color="0.2", ls="--", label="estimated"),
+                        Line2D([], [], color="0.4", ls=":", label="segment joins the estimate")],
+               loc="outside lower center", ncol=6, fontsize=8, frameon=False)
 
     bottom.suptitle("(b) end-effector position: measured (red) vs estimated (blue)", fontsize=10)
     gs = bottom.add_gridspec(1, 4, width_ratios=[1, 1, 1, 1.4], wspace=0.45)
@@ -427,7 +444,7 @@ def estimation_figure(result: AnyResult, path: str | Path | None = None) -> Figu
         axis.label.set_size(8)
     ax3.set_title("all segment tips", fontsize=9)
     ax3.tick_params(labelsize=7, pad=0)
-    fig.suptitle(run_title(result), y=1.02)
+    fig.suptitle(run_title(result))
     _save(fig, path)
     return fig
 

@@ -24,6 +24,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from ..figure_text import fit_titles
 from .runner import ROW_COLUMNS
 
 # The tables are formatted in tables.py (which knows the summary's columns); the names are re-exported
@@ -182,8 +183,12 @@ def _write_cases(rows: Sequence[dict[str, Any]], out: Path) -> Path:
 
 
 def _plot_rates(summary: Sequence[dict[str, Any]], path: Path) -> Path:
-    rates_figure(summary).savefig(path, dpi=120)
+    rates_figure(summary).savefig(path, dpi=RATES_DPI)
     return path
+
+
+#: Pixels per inch of the benchmark figures.
+RATES_DPI = 120
 
 
 def rates_figure(summary: Sequence[dict[str, Any]]) -> Any:
@@ -236,7 +241,8 @@ def rates_figure(summary: Sequence[dict[str, Any]]) -> Any:
                fontsize="small", frameon=False)
     axes[1].set_xticks(x)
     axes[1].set_xticklabels(families, rotation=20, ha="right")
-    return fig
+    fig.set_dpi(RATES_DPI)  # the titles are fitted at the dpi the file is written with
+    return fit_titles(fig)
 
 
 def _plot_clearance(rows: Sequence[dict[str, Any]], path: Path) -> Path:
@@ -271,7 +277,8 @@ def _plot_clearance(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     ax.set_title("minimum body clearance per case (below 0: collision)")
     ax.legend(title="method", fontsize="small")
     ax.grid(axis="y", alpha=0.3)
-    fig.savefig(path, dpi=120)
+    fig.set_dpi(RATES_DPI)
+    fit_titles(fig).savefig(path, dpi=RATES_DPI)
     return path
 
 
