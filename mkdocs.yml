@@ -16,18 +16,29 @@ theme:
 nav:
   - Getting started: index.md
   - Conventions: design.md
-  - Scenario format: scenario-format.md
-  - Command line: cli.md
-  - Python API: python-api.md
-  - Rust API: rust-api.md
-  - ROS 2: ros.md
-  - The chapter, reproduced: chapter/chapter.md
-  - Safety filter: safety.md
+  - The chapter, reproduced: reproduction.md
+  - Navigator and safety:
+      - The default navigator: navigator.md
+      - Safety filter: safety.md
+      - Faults: faults.md
+  - Benchmarks: benchmark.md
   - Point clouds: point-clouds.md
-  - Benchmark: benchmark.md
-  - Faults: faults.md
-  - Tutorial notebook: tutorial.md
+  - Physics plant: physics.md
+  - ROS 2: ros.md
+  - Browser 3D view: view.md
+  - Command line:
+      - Commands: cli.md
+      - Outputs: outputs.md
+  - Scenarios:
+      - Scenario files: scenarios.md
+      - Format reference: scenario-format.md
+      - Bad input and fuzzing: bad-input.md
+  - API:
+      - Python API: python-api.md
+      - Rust API: rust-api.md
+      - Tutorial notebook: tutorial.md
 not_in_nav: |
+  chapter/*.md
   bench/*.md
   bench-hard/*.md
   physics/*.md

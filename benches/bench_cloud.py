@@ -9,8 +9,8 @@ distance, so every tick guards several clearance minima with safety rows. Per si
   and QP included, over a closed loop of ``TICKS`` ticks (``q += dt u``) toward a goal among the
   spheres: median, p99 and max over the ticks.
 
-Run: python benches/bench_cloud.py [--write]   (--write puts the table into README.md between
-``<!-- cloud-table -->`` and ``<!-- /cloud-table -->`` and into docs/point-clouds.md)
+Run: python benches/bench_cloud.py [--write]   (--write puts the table into docs/point-clouds.md
+between ``<!-- cloud-table -->`` and ``<!-- /cloud-table -->``)
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import continuum_nav as cn
 import numpy as np
-from continuum_nav.bench.blocks import write_block
+from continuum_nav.bench.blocks import page_paths, write_block
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZES = (1_000, 10_000, 100_000, 1_000_000)
@@ -105,14 +105,14 @@ def table(results: list[dict]) -> str:
 
 
 def write(block: str) -> None:
-    """The table into the blocks of README.md and docs/point-clouds.md."""
-    for path in (ROOT / "README.md", ROOT / "docs" / "point-clouds.md"):
+    """The table into the block of docs/point-clouds.md."""
+    for path in page_paths("cloud-table", ROOT):
         write_block(path, block + "\n", BEGIN, END)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--write", action="store_true", help="write the table into README.md and docs/point-clouds.md")
+    ap.add_argument("--write", action="store_true", help="write the table into docs/point-clouds.md")
     ap.add_argument("--sizes", type=int, nargs="*", default=list(SIZES))
     args = ap.parse_args()
     robot = cn.Robot.uniform(segments=3, length=0.1, tendon_offset=0.01, radius=0.012)

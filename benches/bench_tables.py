@@ -1,12 +1,12 @@
-"""Regenerates the README's benchmark tables: every chapter method as published and with this
+"""Regenerates the benchmark tables of docs/benchmark.md: every chapter method as published and with this
 project's additions (and the null-space priority), beside the no-avoidance baseline, on the same
 seeded cases, with exact counts.
 
-    python benches/bench_tables.py --n 200 --workers 2            # writes docs/bench/, README block
+    python benches/bench_tables.py --n 200 --workers 2            # writes docs/bench/ and the page's block
     python benches/bench_tables.py --n 2 --out /tmp/b --no-readme  # a small run (the tests' format check)
 
 Writes into --out: cases.parquet (one row per case, method and profile), summary.json, summary.md
-and the two plots; with --readme (default) it replaces the README block between
+and the two plots; unless --no-page it replaces the block of docs/benchmark.md between
 ``<!-- bench-table:begin -->`` and ``<!-- bench-table:end -->`` by
 :func:`continuum_nav.bench.summary.readme_block` of that summary.json
 (:func:`continuum_nav.bench.blocks.write_block`). The runs go through the benchmark's runner
@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from continuum_nav.bench import FAMILIES, HARD_FAMILIES, generate
-from continuum_nav.bench.blocks import write_block
+from continuum_nav.bench.blocks import page_paths, write_block
 from continuum_nav.bench.summary import readme_block, write_outputs
 from continuum_nav.bench.table_runs import run_variant
 
@@ -45,7 +45,7 @@ HARD_VARIANTS: tuple[tuple[str, dict[str, Any], tuple[str, ...]], ...] = (
     ("project", {"profile": "project"}, ("electric", "magnetic")),
 )
 
-#: suite -> (families, variants, default output folder, README markers)
+#: suite -> (families, variants, default output folder, block markers (docs/benchmark.md))
 SUITES = {
     "chapter": (FAMILIES, VARIANTS, "bench", ("<!-- bench-table:begin -->", "<!-- bench-table:end -->")),
     "hard": (HARD_FAMILIES, HARD_VARIANTS, "bench-hard", ("<!-- hard-table:begin -->", "<!-- hard-table:end -->")),
@@ -91,8 +91,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--suite", choices=sorted(SUITES), default="chapter", help="chapter families, or the hard families with the default navigator")
     ap.add_argument("--out", type=Path, default=None, help="output folder (default docs/bench or docs/bench-hard)")
-    ap.add_argument("--no-readme", dest="readme", action="store_false", help="leave README.md alone")
-    ap.add_argument("--from-json", action="store_true", help="no sweep: rewrite the README block from OUT/summary.json")
+    ap.add_argument("--no-page", "--no-readme", dest="page", action="store_false", help="leave docs/benchmark.md alone")
+    ap.add_argument("--from-json", action="store_true", help="no sweep: rewrite the page's block from OUT/summary.json")
     ap.add_argument("--journal", type=Path, default=None, metavar="DIR", help="journal every run into DIR/<variant>.jsonl")
     ap.add_argument("--resume", action="store_true", help="with --journal: keep the finished runs of the journals, run the rest")
     a = ap.parse_args(argv)
@@ -104,8 +104,10 @@ def main(argv: list[str] | None = None) -> None:
         write_outputs(rows, a.out, throughput=throughput, meta=meta)
         print(f"{throughput['runs']} runs in {throughput['wall_s']:.1f} s; wrote {a.out}", file=sys.stderr)
     doc = json.loads((a.out / "summary.json").read_text())
-    if a.readme:
-        write_block(ROOT / "README.md", readme_block(doc), begin, end)
+    if a.page:
+        name = begin.removeprefix("<!-- ").split(":")[0]
+        for path in page_paths(name, ROOT):
+            write_block(path, readme_block(doc), begin, end)
     print(readme_block(doc))
 
 

@@ -1,10 +1,10 @@
 """The depth-camera table: the default navigator on the ``depth-camera`` family (obstacles seen
 only through the simulated depth camera, occlusion included), beside the same cases with the
 whole-sphere obstacle sensor (every sphere within range seen whole) and without avoidance. Writes
-the block between ``<!-- camera-table -->`` and ``<!-- /camera-table -->`` in README.md and
+the block between ``<!-- camera-table -->`` and ``<!-- /camera-table -->`` in
 docs/point-clouds.md.
 
-    python benches/camera_table.py --n 40 --workers 2          # README + docs/point-clouds.md
+    python benches/camera_table.py --n 40 --workers 2          # docs/point-clouds.md
     python benches/camera_table.py --n 4 --dry                 # print only
 
 Per variant and n cases: successes k/n (goal reached and held, no collision, the bench's
@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--resume", action="store_true", help="with --journal: keep the finished runs of the journals, run the rest")
     a = ap.parse_args(argv)
     from continuum_nav.bench import generate
-    from continuum_nav.bench.blocks import write_block
+    from continuum_nav.bench.blocks import page_paths, write_block
 
     cases = generate("depth-camera", a.n, a.seed)
     t0 = time.perf_counter()
@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     text = block(rows, a.n, a.seed, a.workers, time.perf_counter() - t0)
     print(text)
     if not a.dry:
-        for path in (ROOT / "README.md", ROOT / "docs" / "point-clouds.md"):
+        for path in page_paths("camera-table", ROOT):
             write_block(path, text, BEGIN, END)
             print(f"wrote {path.relative_to(ROOT)}", file=sys.stderr)
     return 0

@@ -1,8 +1,8 @@
 """The fault table: the default navigator on the ``faults`` family, per fault, beside the
-fault-free run of the same cases (issue 14). Writes the README block between
-``<!-- fault-table -->`` and ``<!-- /fault-table -->`` and docs/faults.md.
+fault-free run of the same cases (issue 14). Writes the block of docs/faults.md between
+``<!-- fault-table -->`` and ``<!-- /fault-table -->``.
 
-    python benches/fault_table.py --n 8 --workers 2          # README + docs/faults.md
+    python benches/fault_table.py --n 8 --workers 2          # docs/faults.md
     python benches/fault_table.py --n 4 --workers 2 --dry    # print only
 
 Per fault and n cases: collisions k/n, goals reached k/n, the worst clearance over the n runs
@@ -75,7 +75,7 @@ def block(text: str, n: int, workers: int, seconds: float) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from continuum_nav.bench.blocks import write_block
+    from continuum_nav.bench.blocks import page_paths, write_block
     from continuum_nav.bench.faults import FAULTS, generate_faults
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -96,8 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(rows)} runs in {seconds:.0f} s", file=sys.stderr)
     if not a.dry:
         b = block(text, a.n, a.workers, seconds)
-        write_block(ROOT / "README.md", b, BEGIN, END)
-        doc = ROOT / "docs" / "faults.md"
+        (doc,) = page_paths("fault-table", ROOT)
         if not doc.exists():
             doc.write_text(
                 "# Faults\n\nThe `faults` benchmark family (`continuum_nav.bench.faults`) injects one sensor or "

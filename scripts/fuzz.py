@@ -209,11 +209,13 @@ def readme_block(total: np.ndarray, command: str, seconds: float) -> str:
             f"Counts by outcome per entry point; every outcome but the first three would be a bug.\n\n{table(total)}\n")
 
 
-def write_readme(block: str, path: Path = ROOT / "README.md") -> None:
-    """Writes the block's body between the markers (:func:`continuum_nav.bench.blocks.write_block`)."""
-    from continuum_nav.bench.blocks import write_block
+def write_readme(block: str, path: Path | None = None) -> None:
+    """Writes the block's body between the markers of docs/bad-input.md (or ``path``;
+    :func:`continuum_nav.bench.blocks.write_block`)."""
+    from continuum_nav.bench.blocks import page_paths, write_block
 
-    write_block(path, block, BEGIN, END, append=True)
+    for p in [path] if path is not None else page_paths("fuzz-table", ROOT):
+        write_block(p, block, BEGIN, END, append=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -223,7 +225,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--hang-s", type=float, default=60.0, help="a call running longer than this counts as a hang")
     ap.add_argument("--replay", type=int, default=None, help="rerun call I in this process and print its outcome")
-    ap.add_argument("--write-readme", action="store_true", help="write the totals into README.md's fuzz-table block")
+    ap.add_argument("--write-docs", "--write-readme", dest="write_readme", action="store_true",
+                    help="write the totals into docs/bad-input.md's fuzz-table block")
     a = ap.parse_args(argv)
     if a.replay is not None:
         name, oc, detail = do_call(a.seed, a.replay)

@@ -191,3 +191,16 @@ def test_cli_bad_cases_and_robots_exit_2_with_one_line(app, tmp_path, setup, arg
     for w in words:
         assert w in err[0], (w, err[0])
     assert not (tmp_path / "out" / "summary.json").exists()
+
+
+def test_a_bench_folder_of_another_robot_replays_its_own_cases(app, tmp_path):
+    """``view --bench`` re-simulates a case from OUT/cases/<case>.toml (its id alone would give the
+    default robot's case) and reproduces the recorded run."""
+    replay = pytest.importorskip("continuum_nav.view.replay")
+    out = tmp_path / "bench"
+    res = _bench(app, "--family", "head-on", "--n", 1, "--robot", _robot_file(tmp_path, BIG), "--methods", "guarded", "--out", out, "--quiet")
+    assert res.exit_code == 0, res.output
+    (row,) = replay.bench_cases(out)
+    rep, warning = replay.load_bench_case(out, row)
+    assert warning is None and row.case.endswith("@arm")
+    assert rep is not None

@@ -1,6 +1,6 @@
 """The depth-camera benchmark family and its table: cases are reproducible, feasible and sensed
 only by the camera; the camera's cloud is what the navigator avoids; the committed
-``camera-table`` blocks are well formed and the same in README.md and docs/point-clouds.md."""
+``camera-table`` block of docs/point-clouds.md is well formed."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ import pytest
 import continuum_nav as cn
 from continuum_nav.bench import ALL_FAMILIES, generate
 from continuum_nav.bench.camera import CAMERA_FAMILIES, without_camera
+from continuum_nav.bench.blocks import PAGES
 from continuum_nav.bench.hard import LINE_MARGIN
 from continuum_nav.bench.case_ids import case_scenario
 from continuum_nav.bench.runner import run_case
@@ -69,7 +70,7 @@ def _blocks(text: str) -> list[str]:
     return re.findall(re.escape(ct.BEGIN) + r"\n(.*?)" + re.escape(ct.END), text, re.S)
 
 
-@pytest.mark.parametrize("path", ["README.md", "docs/point-clouds.md"])
+@pytest.mark.parametrize("path", PAGES["camera-table"])
 def test_committed_block_is_well_formed(path):
     blocks = _blocks((ROOT / path).read_text())
     assert len(blocks) == 1, f"{path}: expected one camera-table block"
@@ -86,7 +87,7 @@ def test_committed_block_is_well_formed(path):
             got, of = k.split("/")
             assert int(of) == n and 0 <= int(got) <= n
         float(cells[4]), float(cells[5])
-    assert blocks == _blocks((ROOT / "README.md").read_text())
+    assert _blocks((ROOT / "README.md").read_text()) == []  # the README points to the docs page
 
 
 def test_table_of_a_small_run_has_one_line_per_variant():

@@ -140,7 +140,9 @@ def test_committed_chapter_data_is_reproduced_and_is_the_readme_table(data):
     committed = json.loads((ROOT / "docs" / "chapter" / "chapter.json").read_text())
     assert committed.pop("script") == "benches/chapter_table.py"
     _same(data, committed)
-    readme = (ROOT / "README.md").read_text()
+    from continuum_nav.bench.blocks import PAGES
+
+    readme = (ROOT / PAGES["chapter-table"][0]).read_text()
     begin, end = "<!-- chapter-table:begin -->\n", "<!-- chapter-table:end -->"
     block = readme[readme.index(begin) + len(begin) : readme.index(end)]
     assert block == chapter.markdown(committed)

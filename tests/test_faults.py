@@ -143,9 +143,11 @@ def test_readme_fault_table_is_well_formed():
     sys.path.insert(0, str(ROOT / "benches"))
     import fault_table
 
-    text = (ROOT / "README.md").read_text()
+    from continuum_nav.bench.blocks import PAGES
+
+    text = (ROOT / PAGES["fault-table"][0]).read_text()
     block = text[text.index(fault_table.BEGIN) : text.index(fault_table.END)]
-    assert block in (ROOT / "docs" / "faults.md").read_text()
+    assert fault_table.BEGIN not in (ROOT / "README.md").read_text()
     n = int(re.search(r"--n (\d+)", block).group(1))
     rows = [ln for ln in block.splitlines() if ln.startswith("| ") and not ln.startswith("| fault")]
     assert [r.split(" | ")[0][2:] for r in rows] == ["none (fault-free)", *FAULTS]

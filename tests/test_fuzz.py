@@ -107,7 +107,9 @@ def test_workers_count_crashes_and_hangs():
 
 
 def test_readme_fuzz_table_is_well_formed():
-    text = (ROOT / "README.md").read_text()
+    from continuum_nav.bench.blocks import PAGES
+
+    text = (ROOT / PAGES["fuzz-table"][0]).read_text()
     assert text.count(fuzz.BEGIN) == 1 and text.count(fuzz.END) == 1
     block = text[text.index(fuzz.BEGIN): text.index(fuzz.END)]
     assert "scripts/fuzz.py --calls" in block and "machine:" in block

@@ -1,4 +1,4 @@
-"""The README's benchmark block is data, not typing: it is rendered from the committed
+"""The benchmark blocks of docs/benchmark.md are data, not typing: rendered from the committed
 docs/bench/summary.json, that summary is the one its cases.parquet gives, committed cases rerun to
 the same rows, and a fresh small run of benches/bench_tables.py has the same table format."""
 
@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from continuum_nav.bench import generate
+from continuum_nav.bench.blocks import PAGES
 from continuum_nav.bench.runner import run_case
 from continuum_nav.bench.summary import markdown_table, readme_block, summarize
 
@@ -21,10 +22,12 @@ sys.path.insert(0, str(ROOT / "benches"))
 import bench_tables  # noqa: E402
 
 BEGIN, END = "<!-- bench-table:begin -->\n", "<!-- bench-table:end -->"
+#: The page that holds the benchmark blocks (the shared writer's map).
+(PAGE,) = PAGES["bench-table"]
 
 
 def _readme_block() -> str:
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / PAGE).read_text()
     return text[text.index(BEGIN) + len(BEGIN) : text.index(END)]
 
 
@@ -46,7 +49,7 @@ def test_readme_block_is_rendered_from_the_committed_summary():
 def test_hard_block_is_rendered_from_its_summary_and_the_default_navigator_meets_its_numbers():
     doc = json.loads((ROOT / "docs" / "bench-hard" / "summary.json").read_text())
     assert doc["meta"]["script"] == "benches/bench_tables.py --suite hard"
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / PAGES["hard-table"][0]).read_text()
     begin, end = "<!-- hard-table:begin -->\n", "<!-- hard-table:end -->"
     assert text[text.index(begin) + len(begin) : text.index(end)] == readme_block(doc)
     guarded = [r for r in doc["summary"] if r["method"] == "guarded"]
@@ -110,8 +113,28 @@ def test_committed_table_has_the_format_of_a_fresh_small_run():
                 assert kind == "count", line
 
 
+def _without_generated_blocks(text: str) -> str:
+    """``text`` without the bodies of its generated blocks (either marker style, any name)."""
+    text = re.sub(r"<!-- ([\w-]+):begin -->.*?<!-- \1:end -->", "", text, flags=re.S)
+    return re.sub(r"<!-- ([\w-]+-table) -->.*?<!-- /\1 -->", "", text, flags=re.S)
+
+
 def test_no_typed_collision_claims_outside_the_generated_blocks():
-    text = (ROOT / "README.md").read_text()
-    for begin, end in ((BEGIN, END), ("<!-- chapter-table:begin -->\n", "<!-- chapter-table:end -->")):
-        text = text[: text.index(begin)] + text[text.index(end) :]
-    assert not re.search(r"no collisions? in|collision-free in \d|\d+ ?% (success|collision)", text, re.I)
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+    assert len(pages) > 10
+    for page in pages:
+        text = _without_generated_blocks(page.read_text())
+        m = re.search(r"no collisions? in|collision-free in \d|\d+ ?% (success|collision)", text, re.I)
+        assert m is None, f"{page.relative_to(ROOT)}: typed claim {m.group(0)!r}"
+    # the filter removes what it should: a claim inside a block is allowed, outside it is not
+    sample = "a <!-- x:begin -->\n12 % success\n<!-- x:end --> b <!-- y-table -->\n3 % collision\n<!-- /y-table -->"
+    assert _without_generated_blocks(sample) == "a  b "
+
+
+def test_the_readme_holds_no_generated_block_and_every_block_lives_where_the_writer_says():
+    readme = (ROOT / "README.md").read_text()
+    assert ":begin -->" not in readme and not re.search(r"<!-- [\w-]+-table -->", readme)
+    for name, pages in PAGES.items():
+        marker = f"<!-- {name}:begin -->" if name in ("chapter-table", "bench-table", "hard-table") else f"<!-- {name} -->"
+        holders = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").rglob("*.md") if marker in p.read_text())
+        assert holders == sorted(pages), (name, holders)

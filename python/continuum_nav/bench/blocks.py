@@ -1,4 +1,5 @@
-"""Generated blocks in README.md and the docs: the one writer every table script uses.
+"""Generated blocks in the docs pages: the one writer every table script uses, and where each
+block lives (:data:`PAGES`, read by the scripts that write the blocks and the tests that check them).
 
 A block is the text between a begin and an end marker (HTML comments, invisible on the rendered
 page), written as ``begin + "\\n" + body + end`` with ``body`` ending in a newline, so that
@@ -11,7 +12,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["BlockError", "read_block", "replace_block", "write_block"]
+__all__ = ["PAGES", "BlockError", "page_paths", "read_block", "replace_block", "write_block"]
+
+#: The pages that hold each generated block (paths relative to the repository root), by the name
+#: in its markers (``<!-- bench-table:begin -->``, ``<!-- fault-table -->``, ...). The README holds
+#: none: it is a front page pointing into the documentation site.
+PAGES: dict[str, tuple[str, ...]] = {
+    "chapter-table": ("docs/reproduction.md",),
+    "bench-table": ("docs/benchmark.md",),
+    "hard-table": ("docs/benchmark.md",),
+    "cloud-table": ("docs/point-clouds.md",),
+    "camera-table": ("docs/point-clouds.md",),
+    "fault-table": ("docs/faults.md",),
+    "fuzz-table": ("docs/bad-input.md",),
+}
+
+
+def page_paths(name: str, root: str | Path) -> list[Path]:
+    """The files under the repository ``root`` that hold the block ``name`` (a key of :data:`PAGES`).
+
+    Raises:
+        KeyError: an unknown block name.
+    """
+    return [Path(root) / rel for rel in PAGES[name]]
 
 
 class BlockError(ValueError):
