@@ -72,7 +72,8 @@ def fit_titles(fig: Any) -> Any:
             room = 2 * min(centre, fig_w - centre) - 2 * MARGIN_PX
             _wrap(text, max(room, 0.3 * fig_w), renderer)
         box = text.get_window_extent(renderer)
-        if box.y1 > fig_h - MARGIN_PX and text is getattr(text.figure, "_suptitle", None) and text.figure is fig:
-            x, y = text.get_position()
-            text.set_position((x, y - (box.y1 - fig_h + MARGIN_PX) / fig_h))
+        sup: Any = getattr(fig, "_suptitle", None)
+        if sup is not None and text is sup and box.y1 > fig_h - MARGIN_PX:
+            x, y = sup.get_position()
+            sup.set_position((x, y - (box.y1 - fig_h + MARGIN_PX) / fig_h))
     return fig

@@ -13,7 +13,7 @@ The kinematics (backbone curves) come from the robot object of the result's scen
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any, Literal, Sequence
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -65,7 +65,7 @@ def tendon_label(j: int) -> str:
 # --------------------------------------------------------------------------------------------
 
 
-def new_figure(figsize: tuple[float, float], dpi: float = 100, layout: str | None = None) -> Figure:
+def new_figure(figsize: tuple[float, float], dpi: float = 100, layout: Literal["constrained", "compressed", "tight"] | None = None) -> Figure:
     """A Figure attached to an Agg canvas (no pyplot, no GUI); ``layout`` as matplotlib's (e.g.
     "constrained")."""
     fig = Figure(figsize=figsize, dpi=dpi, layout=layout)

@@ -32,8 +32,8 @@ class Family:
             obstacles sized to it (:mod:`continuum_nav.bench.geometry`).
         case: ``case(seed, i) -> scenario dict``, the i-th case alone (what makes a case id
             ``<family>-<seed>-<index>`` replayable); None when the family has no such ids.
-        cases: ``cases(n, seed) -> [Case, ...]`` with the goal tendon state of each case, for
-            families another family builds on (the faults family's bases); None otherwise.
+        cases: ``cases(n, seed[, robot]) -> [Case, ...]`` with the goal tendon state of each case,
+            for families another family builds on (the faults family's bases); None otherwise.
         fixed_duration: why the family sizes its own runs (the error for a ``duration``
             override), or None when ``duration`` may be overridden.
         fixed_robot: why the family keeps its own robot (the error for a ``robot``), or None
@@ -44,7 +44,7 @@ class Family:
     group: str
     generate: Callable[..., list[dict[str, Any]]]
     case: Callable[[int, int], dict[str, Any]] | None = None
-    cases: Callable[[int, int], list[Any]] | None = None
+    cases: Callable[..., list[Any]] | None = None
     fixed_duration: str | None = None
     fixed_robot: str | None = None
 
