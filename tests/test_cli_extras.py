@@ -261,23 +261,22 @@ def test_summary_prints_held_next_to_reached(capsys):
     assert rows[i + 1] == ["held", "goal"] and out[i + 1].split()[-1] == "no"
 
 
-def test_summary_derives_held_for_a_real_run(capsys):
-    """A run's metrics have no 'held' key: the summary derives it as the benchmark does (reached,
-    and the final tip error below the goal tolerance)."""
+def test_summary_shows_the_metrics_one_held(capsys):
+    """The summary prints the Rust metrics' held and success (reached, and the tip within the
+    goal tolerance at the end; and no collision) for a run that holds and one that drifted off."""
     d = cn.scenarios.get("paper-fig11-10").to_dict()
     d["duration"] = 3.0
     result = cn.simulate(cn.Scenario.from_dict(d))
-    assert "held" not in result.metrics
+    m = result.metrics
+    assert m["held"] == (bool(m["reached"]) and m["final_tip_error"] < result.scenario.goal_tolerance)
     cli._Reporter(quiet=False).summary(result, "x", {}, cli.DEFAULT_OUT)
     out = capsys.readouterr().out.splitlines()
     row = next(ln for ln in out if ln.startswith("held goal"))
-    m = result.metrics
-    want = bool(m["reached"]) and m["final_tip_error"] < result.scenario.goal_tolerance
-    assert row.split()[-1] == ("yes" if want else "no")
+    assert row.split()[-1] == ("yes" if m["held"] else "no")
 
     class Drifted:  # reached, then drifted out of the 5 mm tolerance
         method, seed, scenario = "magnetic", 0, None
-        metrics = {"reached": True, "final_tip_error": 0.0095, "collided": False}
+        metrics = {"reached": True, "held": False, "success": False, "final_tip_error": 0.0095, "collided": False}
 
     cli._Reporter(quiet=False).summary(Drifted(), "x", {}, cli.DEFAULT_OUT)
     out = capsys.readouterr().out.splitlines()

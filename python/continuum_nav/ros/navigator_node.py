@@ -54,53 +54,15 @@ from .messages import (
 )
 from .ratelog import RateLimitedLog
 
-__all__ = ["NavigatorNode", "build_estimator", "build_navigator"]
+from .builders import build_estimator, build_navigator, first_goal
+
+__all__ = ["NavigatorNode", "build_estimator", "build_navigator", "first_goal"]
 
 QOS_DEPTH = 10
 #: Sphere identities remembered before the tracker starts afresh (bounds the memory).
 MAX_SPHERE_KEYS = 100_000
 #: Seconds between two log lines of one kind of bad input.
 LOG_PERIOD = 10.0
-
-
-def build_estimator(scenario: Any) -> Any:
-    """The scenario's multistage EKF (as ``cn.simulate`` builds it from ``[estimator]``)."""
-    import continuum_nav as cn
-
-    d = scenario.to_dict()
-    e, s = d["estimator"], d["sensor"]
-    q_est = (d.get("initial") or {}).get("q_estimate") or None
-    return cn.MultistageEKF(
-        scenario.robot(), dt=scenario.dt, process_noise=e["process_noise"],
-        measurement_noise=e.get("measurement_noise") or s["noise"] ** 2, threshold=e["threshold"],
-        initial_covariance=e["initial_covariance"], init_state=e["init_state"], outlier_gate=e["outlier_gate"],
-        error_smoothing=e["error_smoothing"], all_segments=e["all_segments"], x0=q_est, health=e.get("health"))
-
-
-def _default_method() -> str:
-    import continuum_nav as cn
-
-    return cn.Scenario.from_dict({"goals": [{"position": [0.0, 0.0, 0.3]}]}).method
-
-
-def build_navigator(scenario: Any, goal: Any) -> Any:
-    """The scenario's navigator: ``cn.Navigator(robot, goal=..., **[navigator])``, the project's
-    default navigator unless the scenario names another method."""
-    import continuum_nav as cn
-
-    gains = dict(scenario.to_dict()["navigator"])
-    method = gains.pop("method")
-    kwargs: dict[str, Any] = {"goal": goal, "dt": scenario.dt, **gains}
-    if method != _default_method():
-        kwargs["method"] = method
-    return cn.Navigator(scenario.robot(), **kwargs)
-
-
-def first_goal(scenario: Any) -> np.ndarray:
-    """(3,) the scenario's first goal [m]."""
-    from ..world import GoalSequence
-
-    return GoalSequence(scenario.to_dict()["goals"]).target(0.0)[0]
 
 
 class NavigatorNode:

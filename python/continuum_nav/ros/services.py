@@ -20,7 +20,7 @@ are read at start: restart the node to change them.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -28,8 +28,6 @@ from std_srvs.srv import SetBool, Trigger
 
 from .params import OverrideError, apply_overrides, check_goal, split_parameters
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .navigator_node import NavigatorNode
 
 __all__ = ["LIVE_PREFIXES", "NavigatorServices"]
 
@@ -41,7 +39,7 @@ LIVE_KEYS = ("goals",)
 class NavigatorServices:
     """Creates the services on ``nav.node`` and the run-time parameter callback."""
 
-    def __init__(self, nav: NavigatorNode):
+    def __init__(self, nav: Any):  # a NavigatorNode (which imports this module)
         self.nav = nav
         node = nav.node
         self.srv_reset = node.create_service(Trigger, "reset_estimator", self._reset_estimator)
@@ -54,7 +52,7 @@ class NavigatorServices:
     def _reset_estimator(self, _req: Any, res: Any) -> Any:
         import continuum_nav as cn
 
-        from .navigator_node import build_estimator
+        from .builders import build_estimator
 
         nav = self.nav
         try:
@@ -112,7 +110,7 @@ class NavigatorServices:
         Raises:
             OverrideError / ValueError: one line naming the parameter.
         """
-        from .navigator_node import build_navigator, first_goal
+        from .builders import build_navigator, first_goal
 
         nav = self.nav
         settings, overrides = split_parameters(values, defaults={"frame_id": nav.frame, "publish_every": nav.publish_every})
