@@ -201,7 +201,7 @@ impl PyEkf {
 
 /// The health report of `ekf` as a dict (see `MultistageEKF.health`).
 pub(crate) fn health_dict<'py>(py: Python<'py>, ekf: &continuum_nav_core::MultistageEkf) -> PyResult<Bound<'py, PyDict>> {
-let h = ekf.health();
+    let h = ekf.health();
     let flags = PyDict::new(py);
     let counts = PyDict::new(py);
     for ((name, v), c) in HealthFlags::NAMES.iter().zip(h.flags().values()).zip(h.counts()) {
