@@ -26,6 +26,7 @@ pub mod faults;
 pub mod metrics;
 pub mod plant;
 pub mod recorder;
+pub mod rod;
 pub mod scenario;
 pub mod sensor;
 pub mod session;

@@ -17,6 +17,9 @@ pub enum PlantModel {
     ConstantCurvature,
     /// A Cosserat-rod tendon-driven robot (PyElastica, the optional `physics` extra; slow path).
     Cosserat,
+    /// The quasi-static Cosserat rod of Rucker and Webster, solved by shooting in Rust each tick
+    /// ([`crate::rod`]).
+    CosseratStatic,
 }
 
 impl PlantModel {
@@ -24,11 +27,13 @@ impl PlantModel {
         match self {
             PlantModel::ConstantCurvature => "constant-curvature",
             PlantModel::Cosserat => "cosserat",
+            PlantModel::CosseratStatic => "cosserat-static",
         }
     }
 }
 
-/// `[plant]`: the simulated robot. The material keys are used by the Cosserat plant only.
+/// `[plant]`: the simulated robot. The material keys are used by the Cosserat plants only
+/// (`cosserat-static` reads `elements_per_segment` as RK4 steps per segment and has no damping).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantSpec {

@@ -15,6 +15,7 @@ use crate::controller::Controller;
 use crate::metrics::{EstimateSample, Metrics};
 use crate::plant::{ConstantCurvaturePlant, Plant, PlantModel};
 use crate::recorder::Recorder;
+use crate::rod::CosseratStaticPlant;
 use crate::scenario::Scenario;
 use crate::sensor::SensorSpec;
 use crate::world_loop::SimWorld;
@@ -67,21 +68,24 @@ pub struct Session {
 }
 
 impl Session {
-    /// A session of `sc` on its own plant: the constant-curvature plant in Rust. A scenario whose
-    /// `[plant]` is a physical one needs that plant ([`Session::with_plant`]; from Python,
+    /// A session of `sc` on its own plant: the constant-curvature or the quasi-static Cosserat
+    /// plant in Rust. A scenario whose `[plant]` is the PyElastica rod needs that plant ([`Session::with_plant`]; from Python,
     /// `continuum_nav.simulate` or `Session(scenario, plant=...)` brings the rod).
     pub fn new(sc: &Scenario, options: RunOptions) -> Result<Self> {
         let used = scenario_for(sc, &options)?;
-        if used.plant.model != PlantModel::ConstantCurvature {
-            return Err(Error::Scenario(format!(
-                "plant.model: '{}' is a plant implemented in Python (continuum_nav.physics): run it with continuum_nav.simulate or pass the plant to Session",
-                used.plant.model.name()
-            )));
-        }
         let robot = used.robot.build()?;
         let q0 = if used.initial.q.is_empty() { vec![0.0; robot.n_tendons()] } else { used.initial.q.clone() };
-        let plant = ConstantCurvaturePlant::new(&robot, &q0)?;
-        Self::build(used, Box::new(plant), options.record)
+        let plant: Box<dyn Plant> = match used.plant.model {
+            PlantModel::ConstantCurvature => Box::new(ConstantCurvaturePlant::new(&robot, &q0)?),
+            PlantModel::CosseratStatic => Box::new(CosseratStaticPlant::new(&robot, &used.plant, &q0)?),
+            PlantModel::Cosserat => {
+                return Err(Error::Scenario(format!(
+                    "plant.model: '{}' is a plant implemented in Python (continuum_nav.physics): run it with continuum_nav.simulate or pass the plant to Session",
+                    used.plant.model.name()
+                )))
+            }
+        };
+        Self::build(used, plant, options.record)
     }
 
     /// A session of `sc` driving `plant` (which must model the scenario's robot).
