@@ -59,6 +59,14 @@ pub fn scenario_for(sc: &Scenario, options: &RunOptions) -> Result<Scenario> {
     Ok(used)
 }
 
+/// The error for a plant that only Python runs.
+fn python_plant(model: PlantModel) -> Error {
+    Error::Scenario(format!(
+        "plant.model: '{}' is a plant implemented in Python (continuum_nav.physics): run it with continuum_nav.simulate or pass the plant to Session",
+        model.name()
+    ))
+}
+
 /// A closed-loop run that advances one tick at a time.
 pub struct Session {
     world: SimWorld,
@@ -78,12 +86,7 @@ impl Session {
         let plant: Box<dyn Plant> = match used.plant.model {
             PlantModel::ConstantCurvature => Box::new(ConstantCurvaturePlant::new(&robot, &q0)?),
             PlantModel::CosseratStatic => Box::new(CosseratStaticPlant::new(&robot, &used.plant, &q0)?),
-            PlantModel::Cosserat => {
-                return Err(Error::Scenario(format!(
-                    "plant.model: '{}' is a plant implemented in Python (continuum_nav.physics): run it with continuum_nav.simulate or pass the plant to Session",
-                    used.plant.model.name()
-                )))
-            }
+            PlantModel::Cosserat => return Err(python_plant(used.plant.model)),
         };
         Self::build(used, plant, options.record)
     }

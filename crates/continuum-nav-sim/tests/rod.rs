@@ -143,7 +143,13 @@ fn the_measured_q_are_the_lengths_of_the_tendon_paths() {
     // A fine integration of the same solution: the tendon paths p + R r_k as polylines.
     let fine_steps = 1000;
     let sp = spec(true);
-    let material = Material { youngs_modulus: sp.youngs_modulus, poisson_ratio: sp.poisson_ratio, density: sp.density, rod_radius: sp.rod_radius, gravity: Vector3::new(0.0, 0.0, -9.80665) };
+    let material = Material {
+        youngs_modulus: sp.youngs_modulus,
+        poisson_ratio: sp.poisson_ratio,
+        density: sp.density,
+        rod_radius: sp.rod_radius,
+        gravity: Vector3::new(0.0, 0.0, -9.80665),
+    };
     let fine = RodModel::new(&robot, &material, fine_steps).unwrap();
     let x = plant.solver().unknowns();
     let integ = fine

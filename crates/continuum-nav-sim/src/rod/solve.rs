@@ -150,7 +150,19 @@ impl Shooting {
             x[6 + k] = tension;
         }
         let guess = Vector6::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0);
-        Shooting { x, x_prev: None, drive: None, drive_prev: None, jac: None, guess, scale, tol: 1e-8, max_iterations: 60, extrapolate: true, stats: SolveStats::default() }
+        Shooting {
+            x,
+            x_prev: None,
+            drive: None,
+            drive_prev: None,
+            jac: None,
+            guess,
+            scale,
+            tol: 1e-8,
+            max_iterations: 60,
+            extrapolate: true,
+            stats: SolveStats::default(),
+        }
     }
 
     /// The current unknowns (base force \[N\], base moment / length \[N\], tensions \[N\]).
@@ -239,7 +251,11 @@ impl Shooting {
             (Some(c1), Some(c0)) if self.extrapolate => {
                 let last: f64 = c1.iter().zip(c0).map(|(a, b)| (a - b) * (a - b)).sum();
                 let dot: f64 = now.iter().zip(c1).zip(c0).map(|((n, a), b)| (n - a) * (a - b)).sum();
-                if last > 1e-30 { (dot / last).clamp(-2.0, 2.0) } else { 0.0 }
+                if last > 1e-30 {
+                    (dot / last).clamp(-2.0, 2.0)
+                } else {
+                    0.0
+                }
             }
             _ => 0.0,
         };
