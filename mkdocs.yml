@@ -26,6 +26,7 @@ nav:
   - Point clouds: point-clouds.md
   - Benchmark: benchmark.md
   - Faults: faults.md
+  - Physics plants: physics.md
   - Tutorial notebook: tutorial.md
 not_in_nav: |
   bench/*.md

@@ -180,9 +180,6 @@ fn warm_ticks_take_at_most_three_steps_but_for_a_few_and_the_body_follows_the_co
         let before = plant.stats().iterations;
         plant.advance(&robot, &u, 0.01).unwrap();
         steps.push(plant.stats().iterations - before);
-        if std::env::var("ROD_DEBUG").is_ok() {
-            eprintln!("tick: {} steps, tensions {:?}", plant.stats().iterations - before, plant.tensions());
-        }
     }
     let within = steps.iter().filter(|&&s| s <= 3).count();
     let worst = *steps.iter().max().unwrap();
