@@ -23,7 +23,7 @@ nav:
       - Faults: faults.md
   - Benchmarks: benchmark.md
   - Point clouds: point-clouds.md
-  - Physics plant: physics.md
+  - Physics plants: physics.md
   - ROS 2: ros.md
   - Browser 3D view: view.md
   - Command line:
