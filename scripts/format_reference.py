@@ -157,8 +157,9 @@ DESCRIPTIONS: dict[str, str] = {
     "faults.missed_detection": "Probability per tick that the obstacle sensor misses a sphere (or a surface point).",
     "faults.obstacle_noise": "Standard deviation of an extra position error on every detection [m].",
     # [plant]
-    "plant.model": '`"constant-curvature"`: the estimator\'s own model, `q += dt u`; `"cosserat"`: a Cosserat rod '
-                   "(the `physics` extra, slow).",
+    "plant.model": '`"constant-curvature"`: the estimator\'s own model, `q += dt u`; `"cosserat-static"`: a '
+                   "quasi-static Cosserat rod with tendons (Rust, solved by shooting each tick); `\"cosserat\"`: the dynamic "
+                   "PyElastica rod (the `physics` extra, slow).",
     "plant.youngs_modulus": "Young's modulus of the rod [Pa] (Cosserat plant), at most 1e12.",
     "plant.poisson_ratio": "Poisson ratio in [0, 0.5]; shear modulus E / (2 (1 + nu)) (Cosserat plant).",
     "plant.density": "Density of the rod [kg/m^3] (Cosserat plant).",

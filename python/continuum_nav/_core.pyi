@@ -50,7 +50,7 @@ _Method = Literal["guarded", "electric", "magnetic", "none"]
 #: The estimator's initial state: the arc through the first tip readings, or straight.
 _InitState = Literal["arc", "straight"]
 #: The simulated plant.
-_Plant = Literal["constant-curvature", "cosserat"]
+_Plant = Literal["constant-curvature", "cosserat-static", "cosserat"]
 #: Gain profiles: the chapter's equations as published, or with this project's additions.
 _Profile = Literal["published", "project"]
 #: How the obstacle task combines with the tip task: summed, or in the tip task's null space.
