@@ -51,7 +51,7 @@ pub mod obstacles;
 pub mod tracking;
 
 pub use error::{Error, Result};
-pub use estimation::{EkfSettings, EstimatorConfig, HealthConfig, HealthFlags, InitState, MultistageEkf};
+pub use estimation::{Acquisition, EkfSettings, EstimatorConfig, HealthConfig, HealthFlags, InitState, MultistageEkf};
 pub use kinematics::{Config, Pose, Robot, Segment};
 pub use navigation::{CommandInfo, Method, Mode, Navigator, NavigatorConfig, Priority, Supervisor};
 pub use obstacles::{Obstacles, Sphere};

@@ -2,7 +2,7 @@
 
 use continuum_nav_core as core;
 use core::estimation::DEFAULT_MEASUREMENT_NOISE;
-use core::{EkfSettings, EstimatorConfig, HealthConfig, HealthFlags, InitState};
+use core::{Acquisition, EkfSettings, EstimatorConfig, HealthConfig, HealthFlags, InitState};
 use nalgebra::DMatrix;
 use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
@@ -36,9 +36,9 @@ pub struct PyEkf {
 #[pymethods]
 impl PyEkf {
     #[new]
-    #[pyo3(signature = (robot, dt=Real::new(0.01), process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state="arc", outlier_gate=None, error_smoothing=None, all_segments=false, clamp=true, x0=None, health=None))]
+    #[pyo3(signature = (robot, dt=Real::new(0.01), process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state="arc", outlier_gate=None, acquisition="reacquire", error_smoothing=None, all_segments=false, clamp=true, x0=None, health=None))]
     #[pyo3(
-        text_signature = "(robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state='arc', outlier_gate=None, error_smoothing=None, all_segments=False, clamp=True, x0=None, health=None)"
+        text_signature = "(robot, dt=0.01, process_noise=None, measurement_noise=None, threshold=None, *, initial_covariance=None, init_state='arc', outlier_gate=None, acquisition='reacquire', error_smoothing=None, all_segments=False, clamp=True, x0=None, health=None)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -50,6 +50,7 @@ impl PyEkf {
         initial_covariance: Option<Real>,
         init_state: &str,
         outlier_gate: Option<Real>,
+        acquisition: &str,
         error_smoothing: Option<Real>,
         all_segments: bool,
         clamp: bool,
@@ -73,6 +74,7 @@ impl PyEkf {
         s.initial_covariance = initial_covariance.unwrap_or(d.initial_covariance);
         s.init_state = InitState::parse(init_state).map_err(err)?;
         s.outlier_gate = outlier_gate.unwrap_or(d.outlier_gate);
+        s.acquisition = Acquisition::parse(acquisition).map_err(err)?;
         s.error_smoothing = error_smoothing.unwrap_or(d.error_smoothing);
         s.all_segments = all_segments;
         s.clamp = clamp;
@@ -162,6 +164,13 @@ impl PyEkf {
     fn ready_step(&self) -> Option<usize> {
         self.inner.ready_step()
     }
+    /// Per segment: whether its tip's readings are gated yet (acquisition='reacquire': once the
+    /// estimate met the threshold with it active; 'gated': always).
+    #[getter]
+    fn acquired(&self) -> Vec<bool> {
+        let gated = self.inner.settings().acquisition == Acquisition::Gated;
+        self.inner.acquired().iter().map(|a| gated || *a).collect()
+    }
     /// Readings rejected by the outlier gate.
     #[getter]
     fn rejected(&self) -> usize {
@@ -198,9 +207,48 @@ impl PyEkf {
         d.set_item("config", to_py(py, h.config())?)?;
         Ok(d)
     }
-    /// Clears the latched health flags (after a fault was dealt with).
+    /// Drops the held health flags (stuck_sensor, biased_sensor, actuator) at once and forgets
+    /// their evidence (after a fault was dealt with); they also drop by themselves `hold_ticks`
+    /// ticks after their evidence clears.
     fn reset_health(&mut self) {
         self.inner.reset_health();
+    }
+    /// Acquisition trials of copies of this filter (its settings and current estimate; this one
+    /// is not advanced), run in Rust: trial i holds the robot at centers\[i\] (n, 3N) \[m\], or with
+    /// amplitude > 0 swings tendon j as center_j + amplitude sin(2 pi t / period + 2 pi j / 3N),
+    /// for steps ticks under tip noise of sigma noise \[m\] drawn from seeds\[i\] (n,). Returns a
+    /// dict of (n,) arrays: final_tip_error (worst tip, estimate vs truth, at the end) \[m\],
+    /// ready_step (first step count at which the filter was ready; -1: never), ready_at_end,
+    /// reinits (re-initialisations after lockouts), rejected (readings the gate rejected).
+    #[pyo3(signature = (centers, seeds, *, steps=1000, noise=Real::new(1e-3), amplitude=Real::new(0.0), period=Real::new(4.0)))]
+    #[pyo3(text_signature = "(self, centers, seeds, *, steps=1000, noise=0.001, amplitude=0.0, period=4.0)")]
+    fn trials<'py>(
+        &self,
+        py: Python<'py>,
+        centers: &Bound<'py, PyAny>,
+        seeds: Vec<u64>,
+        steps: usize,
+        noise: Real,
+        amplitude: Real,
+        period: Real,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        use continuum_nav_sim::acquisition::{acquisition_trial, TrialSpec};
+        let n3 = self.inner.robot().n_tendons();
+        let c = arr(centers, "centers")?;
+        if c.shape.len() != 2 || c.shape[1] != n3 || c.shape[0] != seeds.len() {
+            return Err(bad_shape("centers", &format!("({}, {n3}) (one row per seed)", seeds.len()), &c.shape));
+        }
+        let spec = TrialSpec { steps, noise: noise.get("noise")?, amplitude: amplitude.get("amplitude")?, period: period.get("period")? };
+        let proto = &self.inner;
+        let rows = c.data.chunks(n3).zip(&seeds).map(|(q, s)| acquisition_trial(proto, q, *s, &spec)).collect::<core::Result<Vec<_>>>().map_err(err)?;
+        let n = rows.len();
+        let d = PyDict::new(py);
+        d.set_item("final_tip_error", out(py, rows.iter().map(|r| r.final_tip_error).collect(), &[n])?)?;
+        d.set_item("ready_step", numpy::PyArray1::from_vec(py, rows.iter().map(|r| r.first_ready_step.map_or(-1, |v| v as i64)).collect()))?;
+        d.set_item("ready_at_end", numpy::PyArray1::from_vec(py, rows.iter().map(|r| r.ready_at_end).collect()))?;
+        d.set_item("reinits", numpy::PyArray1::from_vec(py, rows.iter().map(|r| r.reinits as i64).collect()))?;
+        d.set_item("rejected", numpy::PyArray1::from_vec(py, rows.iter().map(|r| r.rejected as i64).collect()))?;
+        Ok(d)
     }
     fn __repr__(&self) -> String {
         format!(

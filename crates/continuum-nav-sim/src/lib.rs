@@ -19,6 +19,7 @@
 //! # Ok::<(), continuum_nav_core::Error>(())
 //! ```
 
+pub mod acquisition;
 pub mod body;
 pub mod camera;
 pub mod controller;

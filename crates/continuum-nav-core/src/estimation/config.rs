@@ -27,6 +27,32 @@ impl InitState {
     }
 }
 
+/// How the outlier gate treats a filter that has not converged yet, and what a lockout does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+pub enum Acquisition {
+    /// A tip's readings are gated only once the estimate of its segments has met the threshold
+    /// (the stage switch of Algorithm 1); a lockout starts a fresh multistage pass from the current
+    /// readings (segment by segment, each on the arc through its measured tip); clamping the
+    /// estimate to the tendon limits by d widens the covariance by d d^T.
+    #[default]
+    Reacquire,
+    /// The behaviour before: every reading gated from the first tick, a lockout re-initialises
+    /// only the covariance, the clamp leaves the covariance alone (locks itself out from a
+    /// straight estimate of a strongly bent robot; kept to compare).
+    Gated,
+}
+
+impl Acquisition {
+    pub fn parse(s: &str) -> Result<Acquisition> {
+        match s {
+            "reacquire" => Ok(Acquisition::Reacquire),
+            "gated" => Ok(Acquisition::Gated),
+            other => Err(invalid("acquisition", "\"reacquire\" or \"gated\"", format!("{other:?}"))),
+        }
+    }
+}
+
 /// Measurement noise variance per coordinate \[m^2\] of a filter built without a sensor model
 /// (1 mm standard deviation, the simulated tip sensor's default).
 pub const DEFAULT_MEASUREMENT_NOISE: f64 = 1e-6;
@@ -48,6 +74,8 @@ pub struct EstimatorConfig {
     /// Innovations whose normalised squared size exceeds this are rejected (chi-square gate);
     /// 0 disables the gate.
     pub outlier_gate: f64,
+    /// When the gate applies and what a lockout does (see [`Acquisition`]).
+    pub acquisition: Acquisition,
     /// Weight of the previous value in the exponentially smoothed tip error.
     pub error_smoothing: f64,
     /// Every segment active from the first step (the plain EKF).
@@ -65,6 +93,7 @@ impl Default for EstimatorConfig {
             initial_covariance: 1e-4,
             init_state: InitState::Arc,
             outlier_gate: 30.0,
+            acquisition: Acquisition::Reacquire,
             error_smoothing: 0.95,
             all_segments: false,
             health: HealthConfig::default(),
@@ -103,6 +132,7 @@ impl EstimatorConfig {
         s.initial_covariance = self.initial_covariance;
         s.init_state = self.init_state;
         s.outlier_gate = self.outlier_gate;
+        s.acquisition = self.acquisition;
         s.error_smoothing = self.error_smoothing;
         s.all_segments = self.all_segments;
         s.health = self.health.clone();
@@ -125,6 +155,8 @@ pub struct EkfSettings {
     pub init_state: InitState,
     /// Chi-square gate on each sensor's normalised innovation squared (3 dof); 0 disables.
     pub outlier_gate: f64,
+    /// When the gate applies and what a lockout does.
+    pub acquisition: Acquisition,
     /// Weight of the previous value in the exponentially smoothed tip residuals.
     pub error_smoothing: f64,
     /// Start with every segment active (the plain EKF).
@@ -147,6 +179,7 @@ impl EkfSettings {
             initial_covariance: d.initial_covariance,
             init_state: d.init_state,
             outlier_gate: d.outlier_gate,
+            acquisition: d.acquisition,
             error_smoothing: d.error_smoothing,
             all_segments: d.all_segments,
             clamp: true,
@@ -196,5 +229,7 @@ mod tests {
         let e = EkfSettings::new(9, 0.01, 1e-10, -1e-6, 2e-3).validate(9).unwrap_err().to_string();
         assert!(e.starts_with("measurement_noise: expected a positive definite"), "{e}");
         assert!(InitState::parse("bent").unwrap_err().to_string().starts_with("init_state: expected"));
+        assert!(Acquisition::parse("lax").unwrap_err().to_string().starts_with("acquisition: expected"));
+        assert_eq!(Acquisition::parse("gated").unwrap(), Acquisition::Gated);
     }
 }

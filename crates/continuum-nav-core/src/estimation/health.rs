@@ -5,13 +5,13 @@
 //! - `rejecting`: a tip sensor's rejected-reading rate over the window is above `rejected_rate`.
 //! - `inconsistent`: the mean normalised innovation squared (NIS, 3 dof, expected 3) of the
 //!   accepted readings over the window is above `nis_limit`.
-//! - `stuck_sensor` (latched): a tip sensor reported the same reading `stuck_ticks` ticks in a row
+//! - `stuck_sensor` (held): a tip sensor reported the same reading `stuck_ticks` ticks in a row
 //!   while the tendons were commanded to move (a live sensor of a moving robot never repeats a
 //!   reading exactly).
-//! - `biased_sensor` (latched): the whitened innovations of one sensor have a persistent mean:
+//! - `biased_sensor` (held): the whitened innovations of one sensor have a persistent mean:
 //!   `|sum w|^2 / k` over the window's k accepted readings (chi-square with 3 dof for a white,
 //!   unbiased sensor) above `bias_limit`.
-//! - `actuator` (latched): over the last `window` ticks on which the readings were heard (some
+//! - `actuator` (held): over the last `window` ticks on which the readings were heard (some
 //!   accepted, none rejected: on the other ticks the estimate follows the command by
 //!   construction, and a rejected outlier is no evidence), some tendon was commanded to move at
 //!   least `min_motion` but the estimate (which follows the readings) moved less than
@@ -24,6 +24,11 @@
 //!
 //! The monitor only judges once the estimate is ready (before that the innovations are large by
 //! design), except `stuck_sensor` and `lockout`, which need no converged estimate.
+//!
+//! A held flag stays raised for `hold_ticks` ticks after the last tick with its evidence, then
+//! drops: it clears when the evidence clears (no latch), so a sensor that recovers (a bias that
+//! goes away, a frozen reading that lives again) is trusted again without an operator.
+//! [`HealthMonitor::reset`] drops them at once.
 
 use std::collections::VecDeque;
 
@@ -52,6 +57,9 @@ pub struct HealthConfig {
     pub actuator_sigmas: f64,
     /// Rejected readings of one sensor in a row (none accepted) that count as a lockout.
     pub lockout_ticks: usize,
+    /// Ticks a held flag (`stuck_sensor`, `biased_sensor`, `actuator`) stays raised after the
+    /// last tick with its evidence.
+    pub hold_ticks: usize,
 }
 
 impl Default for HealthConfig {
@@ -68,6 +76,9 @@ impl Default for HealthConfig {
             consistency: 0.6,
             actuator_sigmas: 3.0,
             lockout_ticks: 20,
+            // 1 s at dt = 10 ms: half the window, so a flag does not flicker on a statistic
+            // that hovers at its limit.
+            hold_ticks: 100,
         }
     }
 }
@@ -96,6 +107,9 @@ impl HealthConfig {
         check_non_negative("health.actuator_sigmas", self.actuator_sigmas)?;
         if !(1..=MAX_HEALTH_WINDOW).contains(&self.lockout_ticks) {
             return Err(invalid("health.lockout_ticks", format!("a tick count in [1, {MAX_HEALTH_WINDOW}]"), self.lockout_ticks));
+        }
+        if !(1..=MAX_HEALTH_WINDOW).contains(&self.hold_ticks) {
+            return Err(invalid("health.hold_ticks", format!("a tick count in [1, {MAX_HEALTH_WINDOW}]"), self.hold_ticks));
         }
         Ok(())
     }
@@ -155,7 +169,9 @@ pub struct HealthMonitor {
     /// Per tick: commanded displacement dt*u and estimate displacement (3N each).
     motion: VecDeque<(Vec<f64>, Vec<f64>)>,
     flags: HealthFlags,
-    latched: HealthFlags,
+    /// Per held flag (stuck_sensor, biased_sensor, actuator): ticks since its evidence was last
+    /// seen, None once it has dropped.
+    quiet: [Option<usize>; 3],
     counts: [usize; 6],
     reinits: usize,
     mean_nis: f64,
@@ -169,7 +185,7 @@ impl HealthMonitor {
             sensors: vec![SensorStats::default(); n_segments],
             motion: VecDeque::new(),
             flags: HealthFlags::default(),
-            latched: HealthFlags::default(),
+            quiet: [None; 3],
             counts: [0; 6],
             reinits: 0,
             mean_nis: f64::NAN,
@@ -200,9 +216,12 @@ impl HealthMonitor {
         self.mean_nis
     }
 
-    /// Clears the latched flags (after the fault was dealt with).
+    /// Drops the held flags at once and forgets the evidence (after the fault was dealt with).
     pub fn reset(&mut self) {
-        self.latched = HealthFlags::default();
+        self.quiet = [None; 3];
+        self.flags.stuck_sensor = false;
+        self.flags.biased_sensor = false;
+        self.flags.actuator = false;
         for s in &mut self.sensors {
             s.window.clear();
             s.same = 0;
@@ -316,12 +335,15 @@ impl HealthMonitor {
             }
         }
 
-        self.latched.stuck_sensor |= flags.stuck_sensor;
-        self.latched.biased_sensor |= flags.biased_sensor;
-        self.latched.actuator |= flags.actuator;
-        flags.stuck_sensor |= self.latched.stuck_sensor;
-        flags.biased_sensor |= self.latched.biased_sensor;
-        flags.actuator |= self.latched.actuator;
+        // Held flags: raised while the evidence is seen and `hold_ticks` ticks after.
+        let hold = self.config.hold_ticks;
+        let evidence = [flags.stuck_sensor, flags.biased_sensor, flags.actuator];
+        for (q, e) in self.quiet.iter_mut().zip(evidence) {
+            *q = if e { Some(0) } else { q.map(|t| t + 1).filter(|t| *t < hold) };
+        }
+        flags.stuck_sensor = self.quiet[0].is_some();
+        flags.biased_sensor = self.quiet[1].is_some();
+        flags.actuator = self.quiet[2].is_some();
         for (c, v) in self.counts.iter_mut().zip(flags.values()) {
             *c += usize::from(v);
         }
@@ -391,6 +413,48 @@ mod tests {
         assert!(!run(0.0));
         // A mean of one standard deviation: the statistic is ~ window = 200.
         assert!(run(1.0));
+    }
+
+    #[test]
+    fn a_bias_flag_drops_once_the_statistic_has_been_back_below_its_limit_for_the_hold_time() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let cfg = HealthConfig::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let z = [0.0; 3];
+        let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
+        let mut tick = |h: &mut HealthMonitor, k: usize, offset: f64| {
+            let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { offset } else { 0.0 });
+            h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], true);
+            h.flags().biased_sensor
+        };
+        // Biased for two windows: raised.
+        let raised = (0..2 * cfg.window).fold(false, |r, k| tick(&mut h, k, 1.0) | r);
+        assert!(raised);
+        // The bias gone: the window forgets it and, after the hold time, the flag drops and stays
+        // down (no latch).
+        let flags: Vec<bool> = (0..4 * cfg.window).map(|k| tick(&mut h, 2 * cfg.window + k, 0.0)).collect();
+        assert!(flags[0], "dropped at once");
+        let first_clear = flags.iter().position(|f| !f).expect("biased_sensor never dropped (latched)");
+        assert!(flags[first_clear..].iter().all(|f| !f), "raised again on white innovations");
+        assert!(first_clear <= 2 * cfg.window, "dropped only after {first_clear} ticks");
+    }
+
+    #[test]
+    fn a_stuck_flag_drops_once_the_reading_lives_again() {
+        let cfg = HealthConfig::default();
+        let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
+        let cmd = [1e-4, 0.0, 0.0];
+        for _ in 0..2 * cfg.stuck_ticks {
+            h.update(&[0.1, 0.2, 0.3], &[Reading::Missing], &cmd, &cmd, &[], false);
+        }
+        assert!(h.flags().stuck_sensor);
+        let flags: Vec<bool> = (0..2 * cfg.window).map(|k| {
+            h.update(&[0.1 + 1e-4 * k as f64, 0.2, 0.3], &[Reading::Missing], &cmd, &cmd, &[], false);
+            h.flags().stuck_sensor
+        }).collect();
+        assert!(flags[0], "dropped at once");
+        assert!(!flags.last().unwrap(), "stuck_sensor never dropped (latched)");
     }
 
     #[test]

@@ -2,13 +2,23 @@
 //! Algorithm 1: x = q, x_{k+1} = x_k + dt u_k (A = I), y = tip positions of the active segments
 //! (C = their stacked analytic Jacobians). Segment n+1 joins once the tip error of the first n is
 //! below the threshold delta; a joining segment starts on the single arc through its measured tip.
+//!
+//! Acquisition ([`Acquisition::Reacquire`], the default): the chi-square gate compares a reading
+//! with `S = C P C^T + R`, which is honest only near the linearisation point. From a straight
+//! estimate of a strongly bent robot the true tip lies far outside that linear spread (the tip's
+//! axial shortening is second order in the bend, so `S` has almost no spread along the axis), and
+//! a gate applied there rejects the truth; re-initialising only `P` around the same estimate
+//! rebuilds the same `S`. So a tip is gated only once the estimate of its segments has met the
+//! threshold, a lockout (which then means the robot no longer fits a converged estimate) starts a
+//! fresh multistage pass from the current readings, and a clamp to the tendon limits that moves the
+//! estimate by d widens `P` by d d^T (the estimate did not take the correction `P` shrank for).
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
 mod config;
 pub mod health;
 
-pub use config::{EkfSettings, EstimatorConfig, InitState, DEFAULT_MEASUREMENT_NOISE};
+pub use config::{Acquisition, EkfSettings, EstimatorConfig, InitState, DEFAULT_MEASUREMENT_NOISE};
 pub use health::{HealthConfig, HealthFlags, HealthMonitor, Reading};
 
 use crate::error::{check_finite, check_len, invalid, Error, Result};
@@ -30,6 +40,9 @@ pub struct MultistageEkf {
     join_steps: Vec<usize>,
     ready_step: Option<usize>,
     rejected: usize,
+    /// Per segment: its tip's readings are gated (the estimate met the threshold with it active
+    /// since the last (re)initialisation). Unused with [`Acquisition::Gated`].
+    acquired: Vec<bool>,
     min_dwell: usize,
     health: HealthMonitor,
 }
@@ -66,6 +79,7 @@ impl MultistageEkf {
             join_steps: vec![0; n_active],
             ready_step: None,
             rejected: 0,
+            acquired: vec![false; n],
             min_dwell,
             health,
         })
@@ -90,7 +104,7 @@ impl MultistageEkf {
         self.n_active
     }
     /// All segments in and the smoothed tip error below the threshold (latched until a lockout
-    /// re-initialises the covariance).
+    /// re-initialises the filter).
     pub fn ready(&self) -> bool {
         self.ready
     }
@@ -108,6 +122,10 @@ impl MultistageEkf {
     pub fn ready_step(&self) -> Option<usize> {
         self.ready_step
     }
+    /// Per segment: whether its tip's readings are gated (see [`Acquisition`]).
+    pub fn acquired(&self) -> &[bool] {
+        &self.acquired
+    }
     /// Readings rejected by the outlier gate so far.
     pub fn rejected(&self) -> usize {
         self.rejected
@@ -124,7 +142,7 @@ impl MultistageEkf {
     pub fn trusted(&self) -> bool {
         self.ready && self.healthy()
     }
-    /// Clears the health monitor's latched flags (after a fault was dealt with).
+    /// Drops the health monitor's held flags at once (after a fault was dealt with).
     pub fn reset_health(&mut self) {
         self.health.reset();
     }
@@ -190,14 +208,16 @@ impl MultistageEkf {
                 }
             }
             let stats = innovation_stats(&p, &c, &r, &nu, na);
+            // The gate of each measured reading (0: not gated, its segments not acquired yet).
+            let gates: Vec<f64> = measured.iter().map(|&i| self.gate_of(i)).collect();
             // Fast path: every active tip measured and plausible, a fixed-size problem for the
             // usual robot sizes (same algebra, stack-allocated and unrolled by nalgebra).
             if m == na {
                 let fast = match na {
-                    3 => fixed_update::<3>(&p, &c, &r, &nu, self.settings.outlier_gate),
-                    6 => fixed_update::<6>(&p, &c, &r, &nu, self.settings.outlier_gate),
-                    9 => fixed_update::<9>(&p, &c, &r, &nu, self.settings.outlier_gate),
-                    12 => fixed_update::<12>(&p, &c, &r, &nu, self.settings.outlier_gate),
+                    3 => fixed_update::<3>(&p, &c, &r, &nu, &gates),
+                    6 => fixed_update::<6>(&p, &c, &r, &nu, &gates),
+                    9 => fixed_update::<9>(&p, &c, &r, &nu, &gates),
+                    12 => fixed_update::<12>(&p, &c, &r, &nu, &gates),
                     _ => None,
                 };
                 if let Some((dx, pn)) = fast {
@@ -220,10 +240,10 @@ impl MultistageEkf {
             // Chi-square gate on each reading with its own 3 x 3 block of S (computed once).
             let mut keep: Vec<usize> = Vec::with_capacity(measured.len());
             for k in 0..measured.len() {
-                let ok = self.settings.outlier_gate <= 0.0 || {
+                let ok = gates[k] <= 0.0 || {
                     let sk = s.fixed_view::<3, 3>(3 * k, 3 * k).into_owned();
                     let nk = nu.fixed_rows::<3>(3 * k).into_owned();
-                    sk.cholesky().is_some_and(|ch| nk.dot(&ch.solve(&nk)) <= self.settings.outlier_gate)
+                    sk.cholesky().is_some_and(|ch| nk.dot(&ch.solve(&nk)) <= gates[k])
                 };
                 if ok {
                     keep.push(k);
@@ -273,7 +293,25 @@ impl MultistageEkf {
     /// re-initialises the covariance) and the stage switch.
     fn finish(&mut self, mut x: Vec<f64>, mut p: DMatrix<f64>, y: &[f64], u: &[f64], readings: &[Reading]) -> Result<&[f64]> {
         if self.settings.clamp {
+            let free = x.clone();
             self.robot.clamp_to_limits(&mut x);
+            if self.settings.acquisition == Acquisition::Reacquire {
+                // The clamp moved the estimate by d without any reading saying so: P shrank for
+                // a correction the estimate did not take; P + d d^T covers it, so that the gate
+                // stays open to the readings that disagree. Only on acquired segments: while
+                // acquiring, nothing is gated, and the widened P makes the next linearised
+                // update overshoot into the limits again (measured: 10 of 60 bent poses then
+                // ended > 5 mm off, 0 of 60 without).
+                let na = 3 * self.n_active;
+                let d: Vec<f64> = (0..na).map(|j| if self.acquired[j / 3] { x[j] - free[j] } else { 0.0 }).collect();
+                if d.iter().any(|v| *v != 0.0) {
+                    for r in 0..na {
+                        for c in 0..na {
+                            p[(r, c)] += d[r] * d[c];
+                        }
+                    }
+                }
+            }
         }
         if self.robot.check_q("state", &x).is_err() {
             // Only without clamping can readings push the estimate out of the model's domain;
@@ -302,14 +340,21 @@ impl MultistageEkf {
         let moved: Vec<f64> = x.iter().zip(&self.x).map(|(a, b)| a - b).collect();
         let spread: Vec<f64> = (0..x.len()).map(|j| p[(j, j)].max(0.0).sqrt()).collect();
         if self.health.update(y, readings, &commanded, &moved, &spread, self.ready) {
-            // The gate has rejected the truth for too long: widen the covariance of the active
-            // states again so that the readings can pull the estimate back.
-            // The estimate is not trusted again until it has re-converged (the ready latch and
-            // the smoothed errors restart; the active segments stay in).
-            let na = 3 * self.n_active;
-            p.view_mut((0, 0), (na, na)).fill(0.0);
-            for k in 0..na {
-                p[(k, k)] = self.settings.initial_covariance;
+            // The gate has rejected one sensor's readings for too long. The estimate is not
+            // trusted again until it has re-converged (the ready latch and the smoothed errors
+            // restart).
+            if self.settings.acquisition == Acquisition::Reacquire {
+                // A fresh multistage pass from the current readings: widening P around the same
+                // estimate would rebuild the same gate.
+                self.reacquire(&mut x, &mut p, y);
+            } else {
+                // Gated (the behaviour before): widen the covariance of the active states, keep
+                // the estimate and the active segments.
+                let na = 3 * self.n_active;
+                p.view_mut((0, 0), (na, na)).fill(0.0);
+                for k in 0..na {
+                    p[(k, k)] = self.settings.initial_covariance;
+                }
             }
             self.ready = false;
             self.smoothed.iter_mut().for_each(|s| *s = None);
@@ -322,6 +367,8 @@ impl MultistageEkf {
         let dwelt = self.steps - self.stage_start >= self.min_dwell;
         let n = self.robot.n_segments();
         if self.error < self.settings.threshold && dwelt {
+            // The estimate of the active segments has converged: their tips are gated from now on.
+            self.acquired[..self.n_active].iter_mut().for_each(|a| *a = true);
             if self.n_active < n {
                 self.join(y);
             } else if !self.ready {
@@ -330,6 +377,48 @@ impl MultistageEkf {
             }
         }
         Ok(&self.x)
+    }
+
+    /// The chi-square gate on segment `i`'s tip reading (0: not gated).
+    fn gate_of(&self, i: usize) -> f64 {
+        if self.settings.acquisition == Acquisition::Gated || self.acquired[i] {
+            self.settings.outlier_gate
+        } else {
+            0.0
+        }
+    }
+
+    /// Restarts acquisition after a lockout: the first segment (every segment for the plain
+    /// filter) re-initialised from the readings `y` (InitState: the arc through its measured tip
+    /// from the estimated base, in order from the base; straight: nominal), P reset to the initial
+    /// covariance on them and zero elsewhere, no tip gated; the other segments join again one by
+    /// one. Writes the state `x` and covariance `p` of the tick in progress.
+    fn reacquire(&mut self, x: &mut [f64], p: &mut DMatrix<f64>, y: &[f64]) {
+        let n = self.robot.n_segments();
+        let n_active = if self.settings.all_segments { n } else { 1 };
+        for i in 0..n_active {
+            let yi = &y[3 * i..3 * i + 3];
+            match self.settings.init_state {
+                InitState::Arc if yi.iter().all(|v| v.is_finite()) => {
+                    let frames = self.robot.frames(x, false);
+                    let q = self.robot.arc_through(frames.base(i), i, &Vector3::new(yi[0], yi[1], yi[2]));
+                    x[3 * i..3 * i + 3].copy_from_slice(&q);
+                }
+                InitState::Arc => {}
+                InitState::Straight => x[3 * i..3 * i + 3].fill(0.0),
+            }
+        }
+        if self.settings.clamp {
+            self.robot.clamp_to_limits(x);
+        }
+        p.fill(0.0);
+        for k in 0..3 * n_active {
+            p[(k, k)] = self.settings.initial_covariance;
+        }
+        self.n_active = n_active;
+        self.error = f64::INFINITY;
+        self.acquired.iter_mut().for_each(|a| *a = false);
+        self.join_steps = vec![self.steps; n_active];
     }
 
     /// Adds segment n+1 to the estimate (InitState + Initialize of Algorithm 1).
@@ -372,9 +461,10 @@ fn innovation_stats(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, nu: &D
         .collect()
 }
 
-/// The EKF update for D active states with all D/3 readings present: returns None when a reading
-/// fails the gate (the general path then drops it) or S is not positive definite.
-fn fixed_update<const D: usize>(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, nu: &DVector<f64>, gate: f64) -> Option<(Vec<f64>, DMatrix<f64>)> {
+/// The EKF update for D active states with all D/3 readings present, reading k gated at
+/// `gates[k]` (0: not gated): returns None when a reading fails its gate (the general path then
+/// drops it) or S is not positive definite.
+fn fixed_update<const D: usize>(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, nu: &DVector<f64>, gates: &[f64]) -> Option<(Vec<f64>, DMatrix<f64>)> {
     use nalgebra::{SMatrix, SVector};
     let pa = SMatrix::<f64, D, D>::from_fn(|i, j| p[(i, j)]);
     let c = SMatrix::<f64, D, D>::from_fn(|i, j| c[(i, j)]);
@@ -382,8 +472,8 @@ fn fixed_update<const D: usize>(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<
     let nu = SVector::<f64, D>::from_fn(|i, _| nu[i]);
     let pct = pa * c.transpose();
     let s = c * pct + r;
-    if gate > 0.0 {
-        for k in 0..D / 3 {
+    for (k, &gate) in gates.iter().enumerate().take(D / 3) {
+        if gate > 0.0 {
             let sk = s.fixed_view::<3, 3>(3 * k, 3 * k).into_owned();
             let nk = nu.fixed_rows::<3>(3 * k).into_owned();
             if !sk.cholesky().is_some_and(|ch| nk.dot(&ch.solve(&nk)) <= gate) {
