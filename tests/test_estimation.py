@@ -1,8 +1,11 @@
 """The multistage EKF (Algorithm 1) through the Python API."""
 
+import hypothesis.extra.numpy as hnp
 import numpy as np
 import pytest
 from filterpy.kalman import ExtendedKalmanFilter
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import continuum_nav as cn
 
@@ -85,23 +88,104 @@ def test_missing_readings_predict_only_and_no_nan():
     assert np.linalg.norm(ROBOT.tips(ekf.state) - ROBOT.tips(BENT), axis=1).max() < 1.5e-3
 
 
-def test_multistage_avoids_the_plain_ekf_failure():
-    """From a straight estimate of a bent robot, the all-at-once EKF ends in a wrong, limit-bound
-    state; the multistage filter converges (the reason for Algorithm 1). Both as the chapter
-    has them: without the health monitor's re-initialisation after a lockout (which rescues the
-    plain filter here: tests/test_faults.py)."""
-    errs = {}
+def test_the_plain_ekf_failure_was_the_gate():
+    """From a straight estimate of a bent robot, with the gate applied from the first tick and no
+    lockout recovery (``acquisition="gated"``, the chapter's filter), the all-at-once EKF ends in a
+    wrong, limit-bound state while the multistage one converges. The cause is the gate rejecting
+    the truth against the unconverged estimate: with the default acquisition (no gate before a tip
+    is acquired) both converge."""
     chapter = {"lockout_ticks": 100_000}
-    for plain in (True, False):
-        ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6, all_segments=plain, health=chapter)
-        run_static(ekf, BENT, 400, np.random.default_rng(7))
-        errs[plain] = np.linalg.norm(ROBOT.tips(ekf.state) - ROBOT.tips(BENT), axis=1).max()
-    assert errs[False] < 1e-3 < 10e-3 < errs[True]
+    errs = {}
+    for acquisition in ("gated", "reacquire"):
+        for plain in (True, False):
+            ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6, all_segments=plain, health=chapter, acquisition=acquisition)
+            run_static(ekf, BENT, 400, np.random.default_rng(7))
+            errs[acquisition, plain] = np.linalg.norm(ROBOT.tips(ekf.state) - ROBOT.tips(BENT), axis=1).max()
+    assert errs["gated", False] < 1e-3 < 10e-3 < errs["gated", True]
+    assert errs["reacquire", False] < 1e-3 and errs["reacquire", True] < 1e-3
+
+
+#: Random bent poses, tendons within +-14 mm (limits +-15 mm), as in benches/estimator_table.py.
+POSES = np.random.default_rng(2024).uniform(-0.014, 0.014, (40, 9))
+
+
+@pytest.mark.parametrize("plain", [False, True])
+def test_acquisition_from_straight_never_locks_itself_out(plain):
+    """The issue's defaults (dt 10 ms, measurement noise 1e-6 m^2, 1 mm tip noise), robot still:
+    every pose ends within 5 mm and ready. The gate as before fails on some of the same poses."""
+    seeds = list(range(len(POSES)))
+    ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6, all_segments=plain)
+    r = ekf.trials(POSES, seeds, steps=800)
+    assert (r["final_tip_error"] < 5e-3).all(), r["final_tip_error"].max()
+    assert r["ready_at_end"].all() and (r["ready_step"] > 0).all() and not r["reinits"].any()
+    old = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6, all_segments=plain, acquisition="gated").trials(POSES, seeds, steps=800)
+    assert (old["final_tip_error"] > 5e-3).sum() >= 2
+    assert ekf.steps == 0  # the trials ran on copies
+
+
+@settings(max_examples=25, deadline=None)
+@given(q=hnp.arrays(np.float64, 9, elements=st.floats(-0.014, 0.014)), seed=st.integers(0, 2**32 - 1), moving=st.booleans())
+def test_any_bent_pose_is_acquired_still_or_moving(q, seed, moving):
+    amp = 0.003 if moving else 0.0
+    center = np.clip(q, -0.014 + amp, 0.014 - amp)
+    ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6)
+    r = ekf.trials(center[None], [seed], steps=800, amplitude=amp)
+    assert r["final_tip_error"][0] < 5e-3 and r["ready_at_end"][0]
+
+
+def test_tips_are_gated_only_once_acquired():
+    ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6)
+    assert ekf.acquired == [False, False, False]
+    assert cn.MultistageEKF(ROBOT, acquisition="gated").acquired == [True, True, True]
+    run_static(ekf, BENT, 400, np.random.default_rng(8))
+    assert ekf.ready and ekf.acquired == [True, True, True]
+    with pytest.raises(ValueError, match="^acquisition: expected"):
+        cn.MultistageEKF(ROBOT, acquisition="lax")
+    with pytest.raises(ValueError, match="^centers: expected"):
+        ekf.trials(np.zeros((2, 9)), [0])
+    with pytest.raises(ValueError, match="^center: expected tendon deviations within the limits"):
+        ekf.trials(np.full((1, 9), 0.014), [0], amplitude=0.003)
+    with pytest.raises(ValueError, match="^period: expected"):
+        ekf.trials(np.zeros((1, 9)), [0], period=0.0)
+
+
+def test_reset_health_drops_a_held_flag_and_it_also_drops_by_itself():
+    robot = cn.Robot.uniform()
+    tips = np.asarray(robot.tips(np.zeros(9)))
+    rng = np.random.default_rng(0)
+    y0 = tips + rng.normal(0, 1e-3, tips.shape)
+    hold = cn.MultistageEKF(robot, measurement_noise=1e-6).health["config"]["hold_ticks"]
+
+    def frozen():
+        ekf = cn.MultistageEKF(robot, measurement_noise=1e-6)
+        for _ in range(50):
+            ekf.step(np.full(9, 1e-4), y0)  # commanded to move, the reading never changes
+        assert ekf.health["flags"]["stuck_sensor"] and not ekf.healthy
+        return ekf
+
+    ekf = frozen()
+    ekf.reset_health()
+    assert not ekf.health["flags"]["stuck_sensor"] and ekf.healthy
+    ekf.step(np.zeros(9), tips + rng.normal(0, 1e-3, tips.shape))
+    assert not ekf.health["flags"]["stuck_sensor"]
+    # Without the reset: the reading lives again, the flag drops after the hold time, not before.
+    ekf = frozen()
+    raised = []
+    for _ in range(hold + 5):
+        ekf.step(np.zeros(9), tips + rng.normal(0, 1e-3, tips.shape))
+        raised.append(ekf.health["flags"]["stuck_sensor"])
+    assert all(raised[: hold - 1]) and not any(raised[hold:])
+    with pytest.raises(ValueError, match="hold_ticks"):
+        cn.MultistageEKF(robot, health={"hold_ticks": 0})
 
 
 def test_outliers_rejected():
+    """Once acquired (before that nothing is gated: docs/estimation.md), every outlier and only
+    the outliers are rejected."""
     ekf = cn.MultistageEKF(ROBOT, dt=0.01, measurement_noise=1e-6, all_segments=True, x0=BENT)
     rng = np.random.default_rng(4)
+    run_static(ekf, BENT, 100, rng)
+    assert ekf.ready and ekf.rejected == 0
     for k in range(200):
         y = ROBOT.tips(BENT) + rng.normal(0, 1e-3, (3, 3))
         if k % 7 == 3:

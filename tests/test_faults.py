@@ -163,13 +163,15 @@ def test_readme_fault_table_is_well_formed():
 
 
 def test_lockout_reinitialisation_rescues_the_plain_ekf_from_a_wrong_start():
-    """The chapter's failure case of the all-at-once EKF (tests/test_estimation.py): its gate
-    locks the truth out; re-initialising the covariance after a lockout lets it converge."""
+    """The chapter's failure case of the all-at-once EKF (tests/test_estimation.py) with the gate
+    as before (``acquisition="gated"``: gated from the first tick): its gate locks the truth out;
+    re-initialising the covariance after a lockout lets it converge. (With the default acquisition
+    nothing is gated before convergence, so there is no lockout to rescue: test_estimation.py.)"""
     bent = np.array([-0.006, 0.003, 0.003, 0.002, -0.004, 0.002, 0.003, 0.001, -0.004])  # test_estimation.BENT
     robot = cn.Robot.uniform()
     errs = {}
     for lockout in (20, 100_000):
-        ekf = cn.MultistageEKF(robot, measurement_noise=1e-6, all_segments=True, health={"lockout_ticks": lockout})
+        ekf = cn.MultistageEKF(robot, measurement_noise=1e-6, all_segments=True, health={"lockout_ticks": lockout}, acquisition="gated")
         rng = np.random.default_rng(7)
         for _ in range(400):
             ekf.step(np.zeros(9), np.asarray(robot.tips(bent)) + rng.normal(0, 1e-3, (3, 3)))

@@ -47,6 +47,7 @@ _F = NDArray[np.float64]
 _Method = Literal["guarded", "electric", "magnetic", "none"]
 #: The estimator's initial state: the arc through the first tip readings, or straight.
 _InitState = Literal["arc", "straight"]
+_Acquisition = Literal["reacquire", "gated"]
 #: The simulated plant.
 _Plant = Literal["constant-curvature", "cosserat"]
 #: Gain profiles: the chapter's equations as published, or with this project's additions.
@@ -136,6 +137,7 @@ class MultistageEKF:
         initial_covariance: float | None = None,
         init_state: _InitState = "arc",
         outlier_gate: float | None = None,
+        acquisition: _Acquisition = "reacquire",
         error_smoothing: float | None = None,
         all_segments: bool = False,
         clamp: bool = True,
@@ -175,6 +177,11 @@ class MultistageEKF:
     def ready_step(self) -> int | None:
         """The step count at which the estimate became ready, None before."""
     @property
+    def acquired(self) -> list[bool]:
+        """Per segment: whether its tip's readings are gated yet (acquisition='reacquire': once the
+        estimate met the threshold with it active; 'gated': always).
+        """
+    @property
     def rejected(self) -> int:
         """Readings rejected by the outlier gate."""
     @property
@@ -190,7 +197,21 @@ class MultistageEKF:
         the accepted readings over the window, NaN without any), `healthy`, `config`.
         """
     def reset_health(self) -> None:
-        """Clears the latched health flags (after a fault was dealt with)."""
+        """Drops the held health flags (stuck_sensor, biased_sensor, actuator) at once and forgets
+        their evidence (after a fault was dealt with); they also drop by themselves `hold_ticks`
+        ticks after their evidence clears.
+        """
+    def trials(
+        self, centers: ArrayLike, seeds: Sequence[int], *, steps: int = 1000, noise: float = 0.001, amplitude: float = 0.0, period: float = 4.0
+    ) -> dict[str, _F]:
+        """Acquisition trials of copies of this filter (its settings and current estimate; this one
+        is not advanced), run in Rust: trial i holds the robot at centers\\[i\\] (n, 3N) \\[m\\], or with
+        amplitude > 0 swings tendon j as center_j + amplitude sin(2 pi t / period + 2 pi j / 3N),
+        for steps ticks under tip noise of sigma noise \\[m\\] drawn from seeds\\[i\\] (n,). Returns a
+        dict of (n,) arrays: final_tip_error (worst tip, estimate vs truth, at the end) \\[m\\],
+        ready_step (first step count at which the filter was ready; -1: never), ready_at_end,
+        reinits (re-initialisations after lockouts), rejected (readings the gate rejected).
+        """
 
 @final
 class Supervisor:

@@ -449,10 +449,12 @@ mod tests {
             h.update(&[0.1, 0.2, 0.3], &[Reading::Missing], &cmd, &cmd, &[], false);
         }
         assert!(h.flags().stuck_sensor);
-        let flags: Vec<bool> = (0..2 * cfg.window).map(|k| {
-            h.update(&[0.1 + 1e-4 * k as f64, 0.2, 0.3], &[Reading::Missing], &cmd, &cmd, &[], false);
-            h.flags().stuck_sensor
-        }).collect();
+        let flags: Vec<bool> = (0..2 * cfg.window)
+            .map(|k| {
+                h.update(&[0.1 + 1e-4 * k as f64, 0.2, 0.3], &[Reading::Missing], &cmd, &cmd, &[], false);
+                h.flags().stuck_sensor
+            })
+            .collect();
         assert!(flags[0], "dropped at once");
         assert!(!flags.last().unwrap(), "stuck_sensor never dropped (latched)");
     }
