@@ -17,6 +17,7 @@ nav:
   - Getting started: index.md
   - Conventions: design.md
   - Scenario format: scenario-format.md
+  - Estimation: estimation.md
   - Command line: cli.md
   - Python API: python-api.md
   - Rust API: rust-api.md

@@ -99,20 +99,23 @@ DESCRIPTIONS: dict[str, str] = {
     "estimator.initial_covariance": "Initial variance of a joining segment's tendon states [m^2].",
     "estimator.init_state": '`"arc"`: a joining segment starts as the single arc through its measured tip; `"straight"`: straight.',
     "estimator.outlier_gate": "Chi-square gate on each reading's normalised innovation; 0 disables it.",
+    "estimator.acquisition": '`"reacquire"`: a tip is gated only once its segments are acquired, a lockout starts a fresh multistage pass '
+                             'from the readings, a clamp widens the covariance (docs/estimation.md); `"gated"`: the behaviour before.',
     "estimator.error_smoothing": "Weight of the previous value in the exponentially smoothed tip error.",
     "estimator.all_segments": "Every segment active from the first step (the plain EKF).",
     # [estimator.health]
     "estimator.health.window": "Window of the health statistics [ticks].",
     "estimator.health.rejected_rate": "Flag `rejecting` when a tip sensor's rejected fraction over the window exceeds this.",
     "estimator.health.nis_limit": "Flag `inconsistent` when the mean NIS of the accepted readings over the window exceeds this (3 when consistent).",
-    "estimator.health.bias_limit": "Flag `biased_sensor` (latched) when a sensor's `|sum of whitened innovations|^2 / k` over the window "
+    "estimator.health.bias_limit": "Flag `biased_sensor` (held, see `hold_ticks`) when a sensor's `|sum of whitened innovations|^2 / k` over the window "
                                    "(chi-square, 3 dof, for an unbiased sensor) exceeds this.",
-    "estimator.health.stuck_ticks": "Flag `stuck_sensor` (latched) after this many identical readings in a row while the tendons are commanded to move.",
+    "estimator.health.stuck_ticks": "Flag `stuck_sensor` (held) after this many identical readings in a row while the tendons are commanded to move.",
     "estimator.health.min_motion": "Least commanded tendon motion over the window for the actuator check [m].",
-    "estimator.health.consistency": "Flag `actuator` (latched) when the estimate missed more than this fraction of a tendon's commanded motion.",
+    "estimator.health.consistency": "Flag `actuator` (held) when the estimate missed more than this fraction of a tendon's commanded motion.",
     "estimator.health.actuator_sigmas": "... and the missing motion exceeds this many posterior standard deviations of the tendon's estimate.",
-    "estimator.health.lockout_ticks": "Rejected readings of one sensor in a row that count as a lockout: the covariance is "
+    "estimator.health.lockout_ticks": "Rejected readings of one sensor in a row that count as a lockout: the filter is "
                                       "re-initialised and the estimate must re-converge before it is trusted.",
+    "estimator.health.hold_ticks": "Ticks a held flag (`stuck_sensor`, `biased_sensor`, `actuator`) stays raised after its evidence clears.",
     # [navigator]
     "navigator.method": f"Repulsion method, one of {_METHODS}.",
     "navigator.priority": '`"sum"`: eq. 11.14; `"nullspace"`: the repulsion in the null space of the tip task.',
