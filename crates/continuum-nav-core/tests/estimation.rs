@@ -83,6 +83,11 @@ fn outliers_are_gated() {
     let q = bent();
     let mut ekf = MultistageEkf::new(r.clone(), s, &q).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
+    // Nothing is gated before the tips are acquired (Acquisition::Reacquire): outliers from then on.
+    for _ in 0..100 {
+        ekf.step(&[0.0; 9], &readings(&r, &q, 1e-3, &mut rng)).unwrap();
+    }
+    assert!(ekf.ready() && ekf.acquired().iter().all(|a| *a) && ekf.rejected() == 0);
     for k in 0..300 {
         let mut y = readings(&r, &q, 1e-3, &mut rng);
         if k % 10 == 5 {
