@@ -222,6 +222,7 @@ impl PyEkf {
     /// reinits (re-initialisations after lockouts), rejected (readings the gate rejected).
     #[pyo3(signature = (centers, seeds, *, steps=1000, noise=Real::new(1e-3), amplitude=Real::new(0.0), period=Real::new(4.0)))]
     #[pyo3(text_signature = "(self, centers, seeds, *, steps=1000, noise=0.001, amplitude=0.0, period=4.0)")]
+    #[allow(clippy::too_many_arguments)]
     fn trials<'py>(
         &self,
         py: Python<'py>,
