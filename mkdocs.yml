@@ -17,6 +17,7 @@ nav:
   - Getting started: index.md
   - Conventions: design.md
   - The chapter, reproduced: reproduction.md
+  - Estimation: estimation.md
   - Navigator and safety:
       - The default navigator: navigator.md
       - Safety filter: safety.md

@@ -25,6 +25,7 @@ PAGES: dict[str, tuple[str, ...]] = {
     "camera-table": ("docs/point-clouds.md",),
     "fault-table": ("docs/faults.md",),
     "fuzz-table": ("docs/bad-input.md",),
+    "estimator-table": ("docs/estimation.md",),
 }
 
 
