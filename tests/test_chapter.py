@@ -84,10 +84,14 @@ def test_electric_gets_stuck_at_the_local_minimum(data):
         assert rows[("magnetic", profile)]["goals_reached"] == 1 and not rows[("magnetic", profile)]["collided"]
 
 
-def test_plain_ekf_diverges_where_the_multistage_one_converges(data):
+def test_multistage_ekf_is_ready_sooner_and_both_converge(data):
+    """What the numbers support (docs/estimation.md has the distribution): with acquisition that
+    cannot lock itself out both filters converge; the multistage one is ready sooner."""
     est = {r["estimator"]: r for r in data["estimation"]}
-    assert est["multistage"]["final_tip_error"] < 1e-3 and est["multistage"]["ready_time"] is not None
-    assert est["all at once"]["final_tip_error"] > 0.05
+    ms, plain = est["multistage"], est["all at once"]
+    assert ms["final_tip_error"] < 1e-3 and plain["final_tip_error"] < 1e-3
+    assert ms["ready_time"] is not None and plain["ready_time"] is not None
+    assert ms["ready_time"] < plain["ready_time"]
 
 
 def test_like_for_like_point_set_is_the_psps():

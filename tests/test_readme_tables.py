@@ -135,6 +135,6 @@ def test_the_readme_holds_no_generated_block_and_every_block_lives_where_the_wri
     readme = (ROOT / "README.md").read_text()
     assert ":begin -->" not in readme and not re.search(r"<!-- [\w-]+-table -->", readme)
     for name, pages in PAGES.items():
-        marker = f"<!-- {name}:begin -->" if name in ("chapter-table", "bench-table", "hard-table") else f"<!-- {name} -->"
+        marker = f"<!-- {name}:begin -->" if name in ("chapter-table", "bench-table", "hard-table", "estimator-table") else f"<!-- {name} -->"
         holders = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").rglob("*.md") if marker in p.read_text())
         assert holders == sorted(pages), (name, holders)

@@ -270,7 +270,12 @@ def findings(data: dict[str, Any]) -> list[str]:
     out.append(
         f"Estimation (`{ESTIMATION}`): the multistage EKF ends {_mm(ms['final_tip_error'], 2)} mm off at the tip, "
         f"all segments at once {_mm(plain['final_tip_error'], 2)} mm "
-        + ("(it diverges)." if plain["final_tip_error"] > 10 * max(ms["final_tip_error"], 1e-6) else "(no divergence).")
+        + ("(it diverges)" if plain["final_tip_error"] > 10 * max(ms["final_tip_error"], 1e-6) else "(no divergence)")
+        + "; ready at "
+        + ("never" if ms["ready_time"] is None else f"{ms['ready_time']:.2f} s")
+        + " (multistage) and "
+        + ("never" if plain["ready_time"] is None else f"{plain['ready_time']:.2f} s")
+        + " (all at once); docs/estimation.md has the distribution over random poses and seeds."
     )
     return out
 
