@@ -44,6 +44,17 @@ struct Inner {
     points: Vec<Vector3<f64>>,
     tree: Option<BoxTree>,
     distance_error: f64,
+    /// Per-point motion (empty: every point static, as sensed clouds without a map are).
+    motion: Vec<PointMotion>,
+}
+
+/// How one cloud point may move \[m/s\]: a velocity estimate and a speed it may exceed it by
+/// (an unknown velocity is velocity 0 with `uncertainty` the stated speed bound). The safety rows
+/// take the worst closing speed, `n . velocity - uncertainty`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PointMotion {
+    pub velocity: Vector3<f64>,
+    pub uncertainty: f64,
 }
 
 /// An immutable obstacle point cloud \[m\] with its index. Cloning is cheap (shared).
@@ -58,7 +69,7 @@ impl Default for PointCloud {
 
 impl PartialEq for PointCloud {
     fn eq(&self, other: &Self) -> bool {
-        self.0.points == other.0.points && self.0.distance_error == other.0.distance_error
+        self.0.points == other.0.points && self.0.distance_error == other.0.distance_error && self.0.motion == other.0.motion
     }
 }
 
@@ -85,14 +96,46 @@ impl PointCloud {
     /// The same cloud without an index: every query scans all points. The reference the
     /// indexed path is tested and benchmarked against.
     pub fn unindexed(points: Vec<Vector3<f64>>) -> Self {
-        PointCloud(Arc::new(Inner { points, tree: None, distance_error: 0.0 }))
+        PointCloud(Arc::new(Inner { points, tree: None, distance_error: 0.0, motion: Vec::new() }))
     }
 
     /// Indexes `points` that stand for a surface known only to within `distance_error` \[m\]
     /// (e.g. the merge of down-sampled clouds).
     pub fn with_error(points: Vec<Vector3<f64>>, distance_error: f64) -> Self {
         let tree = (points.len() >= SCAN_BELOW).then(|| BoxTree::new(&points));
-        PointCloud(Arc::new(Inner { points, tree, distance_error: distance_error.max(0.0) }))
+        PointCloud(Arc::new(Inner { points, tree, distance_error: distance_error.max(0.0), motion: Vec::new() }))
+    }
+
+    /// [`PointCloud::with_error`] with one [`PointMotion`] per point (a map's cloud of moving
+    /// surfaces); `motion` of another length than `points` is an error naming it.
+    pub fn with_motion(points: Vec<Vector3<f64>>, distance_error: f64, motion: Vec<PointMotion>) -> Result<Self> {
+        if motion.len() != points.len() {
+            return Err(invalid("motion", &format!("one motion per point ({})", points.len()), motion.len()));
+        }
+        if motion.iter().any(|m| !(m.velocity.iter().all(|v| v.is_finite()) && m.uncertainty.is_finite() && m.uncertainty >= 0.0)) {
+            return Err(invalid("motion", "finite velocities and non-negative finite uncertainties [m/s]", "a non-finite value"));
+        }
+        let tree = (points.len() >= SCAN_BELOW).then(|| BoxTree::new(&points));
+        Ok(PointCloud(Arc::new(Inner { points, tree, distance_error: distance_error.max(0.0), motion })))
+    }
+
+    /// Per-point motion (empty when the cloud is static).
+    pub fn motion(&self) -> &[PointMotion] {
+        &self.0.motion
+    }
+
+    /// Largest worst-case speed of any point, `|velocity| + uncertainty` \[m/s\] (0 when static).
+    pub fn max_speed(&self) -> f64 {
+        self.0.motion.iter().map(|m| m.velocity.norm() + m.uncertainty).fold(0.0, f64::max)
+    }
+
+    /// [`PointCloud::nearest_k`] with each point's motion (default, static, when the cloud has none).
+    pub fn nearest_k_moving(&self, x: &Vector3<f64>, k: usize) -> Vec<(f64, Vector3<f64>, PointMotion)> {
+        let idx: Vec<(f64, usize)> = match &self.0.tree {
+            None => brute_nearest_k_index(&self.0.points, x, k),
+            Some(tree) => tree.nearest_k(x, k),
+        };
+        idx.into_iter().map(|(d, i)| (d, self.0.points[i], self.0.motion.get(i).copied().unwrap_or_default())).collect()
     }
 
     /// From (M, 3) rows `x, y, z` \[m\], row-major; `voxel` \[m\] > 0 down-samples.
@@ -330,6 +373,11 @@ pub fn brute_nearest(points: &[Vector3<f64>], x: &Vector3<f64>) -> (f64, Vector3
 
 /// Linear-scan reference: the `k` points nearest to `x`, by increasing distance, ties by index.
 pub fn brute_nearest_k(points: &[Vector3<f64>], x: &Vector3<f64>, k: usize) -> Vec<(f64, Vector3<f64>)> {
+    brute_nearest_k_index(points, x, k).into_iter().map(|(d, i)| (d, points[i])).collect()
+}
+
+/// [`brute_nearest_k`] as (distance, index).
+fn brute_nearest_k_index(points: &[Vector3<f64>], x: &Vector3<f64>, k: usize) -> Vec<(f64, usize)> {
     let mut near: Vec<(f64, usize)> = points.iter().enumerate().map(|(i, p)| ((p - x).norm(), i)).collect();
     let k = near.len().min(k);
     let by = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
@@ -338,7 +386,7 @@ pub fn brute_nearest_k(points: &[Vector3<f64>], x: &Vector3<f64>, k: usize) -> V
     }
     near.truncate(k);
     near.sort_unstable_by(by);
-    near.into_iter().map(|(d, i)| (d, points[i])).collect()
+    near
 }
 
 #[cfg(test)]

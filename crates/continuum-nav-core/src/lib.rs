@@ -46,6 +46,7 @@ pub mod error;
 pub mod estimation;
 pub mod fields;
 pub mod kinematics;
+pub mod map;
 pub mod navigation;
 pub mod obstacles;
 pub mod tracking;

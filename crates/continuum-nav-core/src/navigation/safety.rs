@@ -77,27 +77,35 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
         // An obstacle closing in at speed v needs the filter that much earlier.
         let closing = obstacles.velocity(g);
         let is_cloud = g >= obstacles.spheres.len();
+        // A map's cloud carries per-point motion (camera map): its fastest point decides how
+        // early the rows start; each row then takes its own point's closing speed. A static
+        // cloud (no motion) gives 0 here and the rows are what they were.
+        let cloud_speed = if is_cloud { obstacles.points.max_speed() } else { 0.0 };
         let spacing = if is_cloud { obstacles.point_spacing(&c.surface) } else { 0.0 };
         // Between samples of spacing h the unseen surface can be up to h/sqrt(3) closer to the
         // body than the nearest sample (the circumcentre of a lattice triangle); a down-sampled
         // cloud adds its own bound (half a voxel diagonal).
         let hidden = if is_cloud { spacing / 3f64.sqrt() + obstacles.points.distance_error() } else { spacing / 3f64.sqrt() };
-        if c.clearance >= cfg.barrier_distance + hidden + closing.norm() / cfg.barrier_rate.max(1e-9) {
+        if c.clearance >= cfg.barrier_distance + hidden + (closing.norm() + cloud_speed) / cfg.barrier_rate.max(1e-9) {
             continue;
         }
         robot.pose_jacobian_at(frames, c.sigma, &mut jac);
         // One half-space toward the closest surface point; for a point cloud, toward each of the
         // nearest samples, since the sampled surface between them is unseen.
-        let targets: Vec<(Vector3<f64>, f64)> = if is_cloud {
+        let targets: Vec<(Vector3<f64>, f64, Option<crate::cloud::PointMotion>)> = if is_cloud {
             let rb = robot.radius_at(c.sigma);
-            obstacles.nearest_points(&c.body, 4).into_iter().map(|(d, p)| (p, d - rb)).collect()
+            if obstacles.points.motion().is_empty() {
+                obstacles.nearest_points(&c.body, 4).into_iter().map(|(d, p)| (p, d - rb, None)).collect()
+            } else {
+                obstacles.points.nearest_k_moving(&c.body, 4).into_iter().map(|(d, p, m)| (p, d - rb, Some(m))).collect()
+            }
         } else {
-            vec![(c.surface, c.clearance)]
+            vec![(c.surface, c.clearance, None)]
         };
         // A backbone point inside a sphere (deep penetration) has the nearest surface point
         // outward: approaching the obstacle then means moving away from that point.
         let inside = !is_cloud && obstacles.surface_distance(g, &c.body).0 < 0.0;
-        for (surface, clearance) in targets {
+        for (surface, clearance, motion) in targets {
             let dir = surface - c.body;
             if dir.norm() < 1e-12 {
                 continue;
@@ -107,7 +115,11 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
             let aa: f64 = a.iter().map(|v| v * v).sum();
             if aa > 1e-18 {
                 let margin = cfg.barrier_margin + hidden;
-                let bound = cfg.barrier_rate * (clearance - margin) + nrm.dot(&closing);
+                let mut bound = cfg.barrier_rate * (clearance - margin) + nrm.dot(&closing);
+                if let Some(m) = motion {
+                    // Worst case: the point closes in at its estimate plus its uncertainty.
+                    bound += nrm.dot(&m.velocity) - m.uncertainty;
+                }
                 rows.push(Barrier { a, bound, aa });
             }
         }

@@ -1,0 +1,462 @@
+//! A sparse probabilistic voxel map fused from depth frames (after OctoMap's log-odds occupancy;
+//! free space carved projectively, as nvblox integrates depth), for the navigator and the safety
+//! filter: each tick it hands them a [`PointCloud`] of the occupied and the unknown-near-surface
+//! voxel centres within [`MapConfig::range`] of the body, each with its motion.
+//!
+//! What a cell is:
+//! - **occupied**: a surface was measured in it (log-odds `+hit` per frame that sees it, `-miss`
+//!   per frame whose ray passes through it to a farther surface; removed below 0);
+//! - **unknown**: it lies in the shadow of a seen surface (behind it along the camera's ray)
+//!   no deeper than `min(unknown_depth, cluster extent)`: the stated bound on how thick an
+//!   obstacle is behind its visible surface. Unknown space within that bound is treated as
+//!   occupied; the map stores only the boundary of that shadow (the cap at the bound and the side
+//!   walls along the silhouette's rays), which is exactly where the closest point of the region to
+//!   anything outside it lies. A ray of any camera that passes through an unknown cell makes it free;
+//! - **free** (not stored): seen free, or unknown farther than the bound from every seen surface.
+//!
+//! Carving is projective: every stored cell is projected into every frame, and is passed
+//! through when its distance from the camera is less than the smallest range of the 3x3 pixels
+//! around its pixel by more than `tau = sqrt(3) voxel + 3 range_noise` (the 3x3 minimum keeps the
+//! silhouette cells from being carved by the background next to them). Cells that no frame sees
+//! (hidden behind another surface or the robot's body, or out of view) keep their state:
+//! **persistence**; a cell not confirmed (hit, or regenerated as shadow) for `persistence` s is
+//! dropped: **decay**. Cells the robot's body passes through are free (the robot is there).
+//!
+//! Motion: surfaces are clustered in each frame and followed from frame to frame
+//! ([`clusters`]); each cell takes its cluster's velocity and the speed that velocity may be off
+//! by (the stated `speed_bound` while the cluster is new), which the safety rows take as the
+//! point's worst closing speed ([`crate::cloud::PointMotion`]).
+
+pub mod clusters;
+pub mod frame;
+
+use std::collections::HashMap;
+use std::hash::{BuildHasher, Hasher};
+
+use nalgebra::Vector3;
+
+use crate::cloud::{PointCloud, PointMotion};
+use crate::error::{invalid, num, Result};
+pub use clusters::Cluster;
+pub use frame::{DepthFrame, Pinhole, Pixel};
+
+/// `[sensor.map]`: the camera map's settings.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(deny_unknown_fields, default))]
+pub struct MapConfig {
+    /// Fuse the camera frames into this map (else the navigator gets each frame's points).
+    pub enabled: bool,
+    /// Voxel edge \[m\].
+    pub voxel: f64,
+    /// Cells within this distance of the body surface go to the navigator \[m\].
+    pub range: f64,
+    /// Bound on an obstacle's thickness behind its seen surface \[m\] (also at most its
+    /// cluster's extent): unknown space that deep behind a seen surface counts as occupied.
+    pub unknown_depth: f64,
+    /// A cell not confirmed for this long is dropped \[s\].
+    pub persistence: f64,
+    /// Speed bound of any surface \[m/s\]: the uncertainty of a velocity not yet estimated.
+    pub speed_bound: f64,
+    /// Standard deviation of the camera's range noise \[m\] (widens the carving tolerance).
+    pub range_noise: f64,
+    /// Range jump between neighbouring pixels that separates two clusters \[m\].
+    pub cluster_jump: f64,
+    /// Frames a cluster is followed before its velocity counts as known.
+    pub settle: usize,
+}
+
+impl Default for MapConfig {
+    fn default() -> Self {
+        MapConfig {
+            enabled: true,
+            voxel: 0.002,
+            range: 0.06,
+            unknown_depth: 0.08,
+            persistence: 10.0,
+            speed_bound: 0.05,
+            range_noise: 5e-4,
+            cluster_jump: 0.01,
+            settle: 10,
+        }
+    }
+}
+
+/// Log-odds added per hit and taken per miss, and the cap (OctoMap's defaults: p = 0.7 / 0.4,
+/// clamped at p = 0.97).
+const HIT: f32 = 0.85;
+const MISS: f32 = 0.4;
+const OCC_MAX: f32 = 3.5;
+/// Low-pass gain of the cluster velocities (per frame).
+const VELOCITY_GAIN: f64 = 0.2;
+/// Voxel keys are 21 bits per axis around the origin: +-2^20 voxels (+-2 km at 2 mm).
+const KEY_BITS: u32 = 21;
+
+impl MapConfig {
+    /// Checks every value; the error names the key.
+    pub fn validate(&self) -> Result<()> {
+        let pos = |k: &str, v: f64, hi: f64| -> Result<()> {
+            if v.is_finite() && v > 0.0 && v <= hi {
+                Ok(())
+            } else {
+                Err(invalid(k, format!("a positive value at most {hi}"), num(v)))
+            }
+        };
+        pos("voxel", self.voxel, 0.1)?;
+        pos("range", self.range, 1.0)?;
+        pos("unknown_depth", self.unknown_depth, 1.0)?;
+        pos("persistence", self.persistence, 3600.0)?;
+        pos("speed_bound", self.speed_bound, 10.0)?;
+        pos("cluster_jump", self.cluster_jump, 1.0)?;
+        if !(self.range_noise.is_finite() && (0.0..=0.1).contains(&self.range_noise)) {
+            return Err(invalid("range_noise", "a value in [0, 0.1] m", num(self.range_noise)));
+        }
+        if !(1..=1000).contains(&self.settle) {
+            return Err(invalid("settle", "a frame count in [1, 1000]", self.settle));
+        }
+        Ok(())
+    }
+}
+
+/// The hand-written hasher of packed voxel keys: one multiply by a 64-bit odd constant and a fold
+/// of the high half (keys are already well spread over their 63 bits). Measured against
+/// rustc-hash's Fx and std's SipHash in the `map` criterion bench.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        let h = self.0.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        h ^ (h >> 29)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 << 8) | u64::from(b);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = v;
+    }
+}
+
+/// [`BuildHasher`] of [`KeyHasher`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct KeyHash;
+
+impl BuildHasher for KeyHash {
+    type Hasher = KeyHasher;
+    fn build_hasher(&self) -> KeyHasher {
+        KeyHasher(0)
+    }
+}
+
+/// What a stored cell is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CellKind {
+    Occupied,
+    Unknown,
+}
+
+/// One stored cell (28 bytes).
+#[derive(Debug, Clone, Copy)]
+pub struct Cell {
+    /// Log-odds of occupancy (occupied cells).
+    occ: f32,
+    /// Time it was last confirmed \[s\].
+    stamp: f32,
+    velocity: [f32; 3],
+    uncertainty: f32,
+    kind: CellKind,
+}
+
+/// The voxel map, generic over the hasher of its table (rustc-hash's Fx by default).
+#[derive(Clone)]
+pub struct VoxelMap<S = rustc_hash::FxBuildHasher> {
+    pub config: MapConfig,
+    cells: HashMap<u64, Cell, S>,
+    /// Last frame's clusters, per camera.
+    tracks: Vec<Vec<Cluster>>,
+    labels: Vec<usize>,
+    min_free: Vec<Vec<f64>>,
+    last_t: Option<f64>,
+    cloud: PointCloud,
+}
+
+impl<S> std::fmt::Debug for VoxelMap<S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VoxelMap").field("config", &self.config).field("cells", &self.cells.len()).finish()
+    }
+}
+
+/// Body samples for masking and range: backbone points \[m\] and body radii \[m\].
+#[derive(Debug, Clone, Copy)]
+pub struct BodyBall {
+    pub center: Vector3<f64>,
+    pub radius: f64,
+}
+
+/// What one integration did (for tests and benches).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct IntegrateStats {
+    pub hits: usize,
+    pub unknown_written: usize,
+    pub carved: usize,
+    pub decayed: usize,
+    pub body_freed: usize,
+    pub exported: usize,
+    pub clusters: usize,
+}
+
+impl VoxelMap<rustc_hash::FxBuildHasher> {
+    /// An empty map of validated `config`.
+    pub fn new(config: MapConfig) -> Result<Self> {
+        Self::with_hasher(config)
+    }
+}
+
+impl<S: BuildHasher + Default> VoxelMap<S> {
+    /// [`VoxelMap::new`] with another hasher for the cell table (for the benches).
+    pub fn with_hasher(config: MapConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(VoxelMap {
+            config,
+            cells: HashMap::default(),
+            tracks: Vec::new(),
+            labels: Vec::new(),
+            min_free: Vec::new(),
+            last_t: None,
+            cloud: PointCloud::default(),
+        })
+    }
+
+    fn key(&self, p: &Vector3<f64>) -> Option<u64> {
+        let h = self.config.voxel;
+        let half = 1i64 << (KEY_BITS - 1);
+        let mut k = 0u64;
+        for a in 0..3 {
+            let i = (p[a] / h).floor();
+            if !(i.is_finite() && (i as i64) > -half && (i as i64) < half) {
+                return None;
+            }
+            k = (k << KEY_BITS) | ((i as i64 + half) as u64);
+        }
+        Some(k)
+    }
+
+    fn center(&self, k: u64) -> Vector3<f64> {
+        let h = self.config.voxel;
+        let half = 1i64 << (KEY_BITS - 1);
+        let mask = (1u64 << KEY_BITS) - 1;
+        let c = |s: u32| (((k >> s) & mask) as i64 - half) as f64 * h + 0.5 * h;
+        Vector3::new(c(2 * KEY_BITS), c(KEY_BITS), c(0))
+    }
+
+    /// Every stored cell: its centre \[m\] and kind.
+    pub fn cells(&self) -> impl Iterator<Item = (Vector3<f64>, CellKind)> + '_ {
+        self.cells.iter().map(|(&k, c)| (self.center(k), c.kind))
+    }
+
+    /// Stored cells (occupied, unknown).
+    pub fn counts(&self) -> (usize, usize) {
+        let occ = self.cells.values().filter(|c| c.kind == CellKind::Occupied).count();
+        (occ, self.cells.len() - occ)
+    }
+
+    /// Bytes held by the cell table: its capacity times key, cell and control byte.
+    pub fn memory_bytes(&self) -> usize {
+        self.cells.capacity() * (std::mem::size_of::<(u64, Cell)>() + 1)
+    }
+
+    /// Bytes per stored cell (key, cell, hash table control byte).
+    pub const CELL_BYTES: usize = std::mem::size_of::<(u64, Cell)>() + 1;
+
+    /// The cloud of the last integration: occupied and unknown cell centres within `range` of the
+    /// body, `distance_error` half a voxel diagonal, with their motion.
+    pub fn cloud(&self) -> &PointCloud {
+        &self.cloud
+    }
+
+    /// The kind of the cell holding `p`, if stored.
+    pub fn kind_at(&self, p: &Vector3<f64>) -> Option<CellKind> {
+        self.key(p).and_then(|k| self.cells.get(&k)).map(|c| c.kind)
+    }
+
+    /// The closest occupied or unknown cell centre to `p` and its distance \[m\] (through the
+    /// last cloud's index; `(inf, 0)` when empty).
+    pub fn closest(&self, p: &Vector3<f64>) -> (f64, Vector3<f64>) {
+        self.cloud.nearest(p)
+    }
+
+    /// Fuses `frames` (one per camera, the same cameras in the same order every tick) taken at
+    /// time `t` \[s\] with the robot's body `body` (backbone samples with radii, a few mm apart),
+    /// and builds the cloud for the navigator.
+    pub fn integrate(&mut self, frames: &[DepthFrame], body: &[BodyBall], t: f64) -> Result<IntegrateStats> {
+        if !t.is_finite() {
+            return Err(invalid("t", "a finite time [s]", num(t)));
+        }
+        let dt = match self.last_t {
+            Some(t0) if t > t0 => t - t0,
+            _ => 0.0,
+        };
+        self.last_t = Some(t);
+        let cfg = self.config.clone();
+        let h = cfg.voxel;
+        let mut stats = IntegrateStats::default();
+        self.tracks.resize(frames.len(), Vec::new());
+        // The body's bounding ball: what lies farther than range + unknown_depth from it is
+        // never handed to the navigator, so is not stored either.
+        let (bc, br) = bounding_ball(body);
+        let keep_r = br + cfg.range + cfg.unknown_depth;
+        for (ci, frame) in frames.iter().enumerate() {
+            let mut labels = std::mem::take(&mut self.labels);
+            let mut clusters = clusters::label(frame, cfg.cluster_jump, &mut labels);
+            if dt > 0.0 {
+                let gate = cfg.speed_bound * dt * 3.0 + 2.0 * h;
+                clusters::follow(&self.tracks[ci], &mut clusters, dt, gate, cfg.speed_bound, cfg.settle, VELOCITY_GAIN);
+            } else {
+                clusters.iter_mut().for_each(|c| c.uncertainty = cfg.speed_bound);
+            }
+            stats.clusters += clusters.len();
+            let cam = &frame.camera;
+            let w = cam.width;
+            for (k, px) in frame.pixels.iter().enumerate() {
+                let Pixel::Surface(r) = *px else { continue };
+                let c = &clusters[labels[k]];
+                let ray = cam.ray(k);
+                let p = cam.origin + ray * r;
+                if (p - bc).norm() > keep_r {
+                    continue;
+                }
+                let v = [c.velocity.x as f32, c.velocity.y as f32, c.velocity.z as f32];
+                let u = c.uncertainty as f32;
+                if let Some(key) = self.key(&p) {
+                    let cell = self.cells.entry(key).or_insert(Cell { occ: 0.0, stamp: t as f32, velocity: v, uncertainty: u, kind: CellKind::Occupied });
+                    cell.occ = if cell.kind == CellKind::Occupied { (cell.occ + HIT).min(OCC_MAX) } else { HIT };
+                    cell.kind = CellKind::Occupied;
+                    cell.stamp = t as f32;
+                    cell.velocity = v;
+                    cell.uncertainty = u;
+                    stats.hits += 1;
+                }
+                // The shadow's boundary: the cap at the bound, and the side walls along the rays
+                // of the cluster's edge pixels.
+                let depth = cfg.unknown_depth.min(c.extent.max(h));
+                let (i, j) = (k % w, k / w);
+                let id = labels[k];
+                let edge = i == 0 || j == 0 || i + 1 == w || j + 1 == cam.height || [k - 1, k + 1, k - w, k + w].iter().any(|&m| labels[m] != id);
+                let mut s = if edge { h } else { depth };
+                while s <= depth + 1e-12 {
+                    if let Some(key) = self.key(&(p + ray * s)) {
+                        let cell = self.cells.entry(key).or_insert(Cell { occ: 0.0, stamp: t as f32, velocity: v, uncertainty: u, kind: CellKind::Unknown });
+                        if cell.kind == CellKind::Unknown {
+                            cell.stamp = t as f32;
+                            cell.velocity = v;
+                            cell.uncertainty = u;
+                        }
+                        stats.unknown_written += 1;
+                    }
+                    s += h;
+                }
+            }
+            self.labels = labels;
+            self.tracks[ci] = clusters;
+        }
+        // Per frame, the least free range over each pixel's 3x3 neighbourhood.
+        self.min_free.resize(frames.len(), Vec::new());
+        for (mf, frame) in self.min_free.iter_mut().zip(frames) {
+            min_filter(frame, mf);
+        }
+        let tau = 3f64.sqrt() * h + 3.0 * cfg.range_noise;
+        let export_r = br + cfg.range;
+        let mut points = Vec::new();
+        let mut motion = Vec::new();
+        let min_free = &self.min_free;
+        let half = 1i64 << (KEY_BITS - 1);
+        let mask = (1u64 << KEY_BITS) - 1;
+        let center = |k: u64| {
+            let c = |s: u32| (((k >> s) & mask) as i64 - half) as f64 * h + 0.5 * h;
+            Vector3::new(c(2 * KEY_BITS), c(KEY_BITS), c(0))
+        };
+        self.cells.retain(|&key, cell| {
+            if t - f64::from(cell.stamp) > cfg.persistence {
+                stats.decayed += 1;
+                return false;
+            }
+            let p = center(key);
+            for (frame, mf) in frames.iter().zip(min_free) {
+                if let Some((k, d)) = frame.camera.project(&p) {
+                    if d < mf[k] - tau {
+                        match cell.kind {
+                            CellKind::Unknown => {
+                                stats.carved += 1;
+                                return false;
+                            }
+                            CellKind::Occupied => {
+                                cell.occ -= MISS;
+                                if cell.occ < 0.0 {
+                                    stats.carved += 1;
+                                    return false;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            let dc = (p - bc).norm();
+            if dc > export_r {
+                return true;
+            }
+            // Distance to the body surface: inside the tube the robot is there, so it is free.
+            let gap = body.iter().map(|b| (p - b.center).norm() - b.radius).fold(f64::INFINITY, f64::min);
+            if gap < 0.0 {
+                stats.body_freed += 1;
+                return false;
+            }
+            if gap <= cfg.range {
+                points.push(p);
+                let v = cell.velocity;
+                motion.push(PointMotion { velocity: Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])), uncertainty: f64::from(cell.uncertainty) });
+            }
+            true
+        });
+        stats.exported = points.len();
+        self.cloud = PointCloud::with_motion(points, 0.5 * 3f64.sqrt() * h, motion)?;
+        Ok(stats)
+    }
+}
+
+/// Centre and radius of a ball holding every body ball.
+fn bounding_ball(body: &[BodyBall]) -> (Vector3<f64>, f64) {
+    if body.is_empty() {
+        return (Vector3::zeros(), f64::INFINITY);
+    }
+    let c = body.iter().map(|b| b.center).sum::<Vector3<f64>>() / body.len() as f64;
+    let r = body.iter().map(|b| (b.center - c).norm() + b.radius).fold(0.0, f64::max);
+    (c, r)
+}
+
+/// `out[k]`: the least [`DepthFrame::free_to`] over pixel k's 3x3 neighbourhood.
+fn min_filter(frame: &DepthFrame, out: &mut Vec<f64>) {
+    let (w, h) = (frame.camera.width, frame.camera.height);
+    let free: Vec<f64> = (0..w * h).map(|k| frame.free_to(k)).collect();
+    // Rows, then columns (separable).
+    let mut rows = vec![0.0; w * h];
+    for j in 0..h {
+        for i in 0..w {
+            let lo = i.saturating_sub(1);
+            let hi = (i + 1).min(w - 1);
+            rows[j * w + i] = free[j * w + lo..=j * w + hi].iter().copied().fold(f64::INFINITY, f64::min);
+        }
+    }
+    out.clear();
+    out.resize(w * h, 0.0);
+    for j in 0..h {
+        let lo = j.saturating_sub(1);
+        let hi = (j + 1).min(h - 1);
+        for i in 0..w {
+            out[j * w + i] = (lo..=hi).map(|jj| rows[jj * w + i]).fold(f64::INFINITY, f64::min);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
