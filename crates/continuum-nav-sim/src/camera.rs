@@ -15,6 +15,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use continuum_nav_core::error::num;
+use continuum_nav_core::map::{DepthFrame, Pinhole, Pixel};
 use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::{Result, Robot};
 
@@ -52,6 +53,10 @@ pub struct CameraSpec {
     pub dropout: f64,
     /// Capsules per segment of the robot's body used to mask it out.
     pub body_samples: usize,
+    /// Orientation of the camera's optical frame (x right, y down, z along the optical axis) as a
+    /// unit quaternion `[w, x, y, z]`; when given it replaces `look_at` and `up`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<[f64; 4]>,
 }
 
 impl Default for CameraSpec {
@@ -68,6 +73,7 @@ impl Default for CameraSpec {
             noise: 0.0,
             dropout: 0.0,
             body_samples: 10,
+            orientation: None,
         }
     }
 }
@@ -75,7 +81,12 @@ impl Default for CameraSpec {
 impl CameraSpec {
     /// Checks every value; the error names the key path (`sensor.camera.width`).
     pub fn validate(&self) -> Result<()> {
-        let key = |k: &str| format!("sensor.camera.{k}");
+        self.validate_at("sensor.camera")
+    }
+
+    /// [`CameraSpec::validate`] with the error's key under `table` (`sensor.cameras[1]`).
+    pub fn validate_at(&self, table: &str) -> Result<()> {
+        let key = |k: &str| format!("{table}.{k}");
         check_vec(&key("position"), &self.position)?;
         check_vec(&key("look_at"), &self.look_at)?;
         check_vec(&key("up"), &self.up)?;
@@ -100,6 +111,13 @@ impl CameraSpec {
         check_prob(&key("dropout"), self.dropout)?;
         if !(1..=100).contains(&self.body_samples) {
             return Err(scenario_err(&key("body_samples"), "a count in [1, 100]", self.body_samples));
+        }
+        if let Some(q) = self.orientation {
+            let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !(q.iter().all(|v| v.is_finite()) && (n - 1.0).abs() < 1e-3) {
+                return Err(scenario_err(&key("orientation"), "a unit quaternion [w, x, y, z]", format!("{q:?}")));
+            }
+            return Ok(());
         }
         let forward = v3(self.look_at) - v3(self.position);
         if forward.norm() < 1e-9 {
@@ -211,6 +229,7 @@ fn ray_capsule(origin: &Vector3<f64>, dir: &Vector3<f64>, cap: &Capsule) -> Opti
 #[derive(Debug, Clone)]
 pub struct DepthCamera {
     pub spec: CameraSpec,
+    pinhole: Pinhole,
     origin: Vector3<f64>,
     /// Unit ray per pixel, row-major (row 0 at the top of the image).
     dirs: Vec<Vector3<f64>>,
@@ -221,12 +240,25 @@ impl DepthCamera {
     /// The camera of a validated `spec` on `robot`.
     pub fn new(robot: &Robot, spec: &CameraSpec) -> Result<Self> {
         spec.validate()?;
+        Self::build(robot, spec)
+    }
+
+    /// [`DepthCamera::new`] of a spec validated by the caller (under its own key).
+    pub fn build(robot: &Robot, spec: &CameraSpec) -> Result<Self> {
         let origin = v3(spec.position);
-        let forward = (v3(spec.look_at) - origin).normalize();
-        let right = forward.cross(&v3(spec.up)).normalize();
-        let up = right.cross(&forward);
         let (w, h) = (spec.width, spec.height);
         let focal = 0.5 * w as f64 / (0.5 * spec.horizontal_fov).tan();
+        let (forward, right, up) = match spec.orientation {
+            Some(q) => {
+                let p = Pinhole::from_quaternion(origin, q, focal, w, h, spec.max_range)?;
+                (p.forward, p.right, -p.down)
+            }
+            None => {
+                let forward = (v3(spec.look_at) - origin).normalize();
+                let right = forward.cross(&v3(spec.up)).normalize();
+                (forward, right, right.cross(&forward))
+            }
+        };
         let mut dirs = Vec::with_capacity(w * h);
         for j in 0..h {
             let y = (0.5 * h as f64 - (j as f64 + 0.5)) / focal;
@@ -235,7 +267,13 @@ impl DepthCamera {
                 dirs.push((forward + right * x + up * y).normalize());
             }
         }
-        Ok(DepthCamera { spec: spec.clone(), origin, dirs, sigmas: robot.backbone_sigmas(spec.body_samples) })
+        let pinhole = Pinhole::from_axes(origin, right, -up, focal, w, h, spec.max_range)?;
+        Ok(DepthCamera { spec: spec.clone(), pinhole, origin, dirs, sigmas: robot.backbone_sigmas(spec.body_samples) })
+    }
+
+    /// The camera's pose and intrinsics as the map takes them.
+    pub fn pinhole(&self) -> &Pinhole {
+        &self.pinhole
     }
 
     /// Unit ray of every pixel, row-major from the top-left.
@@ -260,6 +298,18 @@ impl DepthCamera {
     /// Calls `hit(pixel, range)` for every pixel whose nearest surface is an obstacle within the
     /// range limits and not behind the robot's body.
     fn cast<B: Backbone + ?Sized>(&self, robot: &Robot, body: &B, spheres: &[Sphere], shapes: &[Shape], mut hit: impl FnMut(usize, f64)) {
+        self.classify(robot, body, spheres, shapes, false, |k, px| {
+            if let Pixel::Surface(t) = px {
+                hit(k, t)
+            }
+        });
+    }
+
+    /// Calls `px(pixel, what it measured)` for every pixel that sees an obstacle (a
+    /// [`Pixel::Surface`]); with `all`, for every other pixel too: the body ([`Pixel::Body`]),
+    /// nothing within range ([`Pixel::Nothing`]) or a surface nearer than `min_range`
+    /// ([`Pixel::Missing`]). No noise, no dropout.
+    fn classify<B: Backbone + ?Sized>(&self, robot: &Robot, body: &B, spheres: &[Sphere], shapes: &[Shape], all: bool, mut px: impl FnMut(usize, Pixel)) {
         let o = self.origin;
         let pre: Vec<(Vector3<f64>, f64)> = spheres
             .iter()
@@ -283,6 +333,24 @@ impl DepthCamera {
         let body_oc = o - body_center;
         let body_c = body_oc.norm_squared() - body_bound * body_bound;
         let (lo, hi) = (self.spec.min_range, self.spec.max_range);
+        // Nearest range at which ray d meets the body, when nearer than t.
+        let body_at = |d: &Vector3<f64>, t: f64| -> Option<f64> {
+            if !enter_sphere(d, &body_oc, body_c).is_some_and(|tb| tb <= t) {
+                return None;
+            }
+            let mut best = f64::INFINITY;
+            for cap in &capsules {
+                let oc = o - cap.center;
+                if let Some(tb) = enter_sphere(d, &oc, oc.norm_squared() - cap.bound * cap.bound) {
+                    if tb <= t.min(best) {
+                        if let Some(tc) = ray_capsule(&o, d, cap) {
+                            best = best.min(tc);
+                        }
+                    }
+                }
+            }
+            (best <= t).then_some(best)
+        };
         for (k, d) in self.dirs.iter().enumerate() {
             let mut t = f64::INFINITY;
             for (oc, c) in &pre {
@@ -296,22 +364,42 @@ impl DepthCamera {
                 }
             }
             if t > hi || t < lo {
+                if all {
+                    px(k, match body_at(d, t.min(hi)) {
+                        Some(tb) if tb >= lo => Pixel::Body(tb),
+                        Some(_) => Pixel::Missing,
+                        None if t < lo => Pixel::Missing,
+                        None => Pixel::Nothing,
+                    });
+                }
                 continue;
             }
             // The body in front of the sphere hides it.
-            let near_body = enter_sphere(d, &body_oc, body_c).is_some_and(|tb| tb <= t);
-            let masked = near_body
-                && capsules.iter().any(|cap| {
-                    let oc = o - cap.center;
-                    match enter_sphere(d, &oc, oc.norm_squared() - cap.bound * cap.bound) {
-                        Some(tb) if tb <= t => ray_capsule(&o, d, cap).is_some_and(|tc| tc <= t),
-                        _ => false,
-                    }
-                });
-            if !masked {
-                hit(k, t);
+            match body_at(d, t) {
+                None => px(k, Pixel::Surface(t)),
+                Some(tb) if all => px(k, if tb >= lo { Pixel::Body(tb) } else { Pixel::Missing }),
+                Some(_) => {}
             }
         }
+    }
+
+    /// One depth frame for the map: every pixel classified (obstacle surface, the robot's body,
+    /// nothing within range, or no reading), with the same range noise and dropout as
+    /// [`DepthCamera::sense`] on the surfaces.
+    pub fn frame<B: Backbone + ?Sized>(&self, robot: &Robot, body: &B, spheres: &[Sphere], shapes: &[Shape], rng: &mut ChaCha8Rng) -> Result<DepthFrame> {
+        let (sigma, drop) = (self.spec.noise, self.spec.dropout);
+        let mut pixels = vec![Pixel::Missing; self.dirs.len()];
+        self.classify(robot, body, spheres, shapes, true, |k, p| {
+            pixels[k] = match p {
+                Pixel::Surface(_) | Pixel::Body(_) if drop > 0.0 && rng.random::<f64>() < drop => Pixel::Missing,
+                Pixel::Surface(t) if sigma > 0.0 => {
+                    let e: f64 = StandardNormal.sample(rng);
+                    Pixel::Surface((t + sigma * e).max(0.0))
+                }
+                other => other,
+            };
+        });
+        DepthFrame::new(self.pinhole.clone(), pixels)
     }
 
     /// What the camera sees of `spheres` and `shapes` from the true `body`: one

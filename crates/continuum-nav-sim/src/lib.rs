@@ -21,6 +21,7 @@
 
 pub mod body;
 pub mod camera;
+pub mod camera_map;
 pub mod controller;
 pub mod faults;
 pub mod metrics;

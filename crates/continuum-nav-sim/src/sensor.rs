@@ -10,6 +10,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
+use continuum_nav_core::map::MapConfig;
 use continuum_nav_core::{Result, Robot};
 
 use crate::body::Backbone;
@@ -56,6 +57,17 @@ pub struct SensorSpec {
     /// cloud), not `obstacle_model`'s.
     #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "crate::scenario::tables::table_opt")]
     pub camera: Option<CameraSpec>,
+    /// `[[sensor.cameras]]`: further depth cameras, fused with `camera` (if any) by the map.
+    #[serde(default, skip_serializing_if = "Vec::is_empty", deserialize_with = "crate::scenario::tables::tables")]
+    pub cameras: Vec<CameraSpec>,
+    /// `[sensor.map]`: the map the camera frames are fused into (on by default; `enabled = false`
+    /// hands the navigator each frame's points instead, one camera only).
+    #[serde(default, skip_serializing_if = "is_default_map", deserialize_with = "crate::scenario::tables::table")]
+    pub map: MapConfig,
+}
+
+fn is_default_map(m: &MapConfig) -> bool {
+    *m == MapConfig::default()
 }
 
 impl Default for SensorSpec {
@@ -71,6 +83,8 @@ impl Default for SensorSpec {
             obstacle_noise: 0.0,
             voxel_size: 0.0,
             camera: None,
+            cameras: Vec::new(),
+            map: MapConfig::default(),
         }
     }
 }
@@ -94,6 +108,16 @@ impl SensorSpec {
         }
         if let Some(c) = &self.camera {
             c.validate()?;
+        }
+        for (i, c) in self.cameras.iter().enumerate() {
+            c.validate_at(&format!("sensor.cameras[{i}]"))?;
+        }
+        self.map.validate().map_err(|e| match e {
+            continuum_nav_core::Error::InvalidArgument { name, expected, got } => scenario_err(&format!("sensor.map.{name}"), &expected, got),
+            other => other,
+        })?;
+        if !self.map.enabled && self.cameras.len() + usize::from(self.camera.is_some()) > 1 {
+            return Err(scenario_err("sensor.map.enabled", "true with several cameras (their frames are fused by the map)", "false"));
         }
         Ok(())
     }

@@ -15,6 +15,7 @@ use continuum_nav_core::{Error, MultistageEkf, Result, Robot};
 
 use crate::body::TrueBody;
 use crate::camera::DepthCamera;
+use crate::camera_map::CameraMap;
 use crate::faults::Faults;
 use crate::metrics::{EstimateSample, Metrics, MetricsAccumulator, RunSummary, TickSample};
 use crate::plant::Plant;
@@ -51,6 +52,9 @@ pub struct SimWorld {
     tip_sensor: TipSensor,
     obs_sensor: ObstacleSensor,
     camera: Option<DepthCamera>,
+    // Camera map (cameramap branch): every camera's frame fused into one voxel map, whose cloud
+    // the navigator gets (None: the single camera's points, as before).
+    map: Option<CameraMap>,
     shapes: Vec<Shape>,
     clearance_sigmas: Vec<f64>,
     faults: Faults,
@@ -82,7 +86,8 @@ impl SimWorld {
         if plant.q().len() != n3 {
             return Err(Error::InvalidArgument { name: "plant".into(), expected: format!("a plant of {n3} tendons"), got: plant.q().len().to_string() });
         }
-        let camera = sc.sensor.camera.as_ref().map(|c| DepthCamera::new(&robot, c)).transpose()?;
+        let map = CameraMap::of(&robot, &sc.sensor)?;
+        let camera = if map.is_some() { None } else { sc.sensor.camera.as_ref().map(|c| DepthCamera::new(&robot, c)).transpose()? };
         let ticks = sc.n_ticks();
         let goals = GoalSequence::new(sc.goals.clone())?;
         let (goal, _) = goals.target(0.0);
@@ -93,6 +98,7 @@ impl SimWorld {
             tip_sensor: TipSensor::from_spec(&sc.sensor),
             obs_sensor: ObstacleSensor::from_spec(&robot, &sc.sensor),
             camera,
+            map,
             shapes: shapes_of(&sc.boxes, &sc.planes, &sc.capsules),
             clearance_sigmas: robot.backbone_sigmas(20),
             faults: Faults::new(&sc.faults, n3, sc.dt, sc.seed),
@@ -181,6 +187,10 @@ impl SimWorld {
     }
 
     /// The recorded arrays so far.
+    pub fn camera_map(&self) -> Option<&CameraMap> {
+        self.map.as_ref()
+    }
+
     pub fn recorder(&self) -> &Recorder {
         &self.rec
     }
@@ -223,7 +233,7 @@ impl SimWorld {
     /// settings (a camera added or removed needs a new session).
     pub fn set_sensor(&mut self, spec: SensorSpec) -> Result<()> {
         spec.validate()?;
-        if spec.camera != self.sc.sensor.camera {
+        if spec.camera != self.sc.sensor.camera || spec.cameras != self.sc.sensor.cameras || spec.map != self.sc.sensor.map {
             return Err(Error::InvalidArgument {
                 name: "sensor.camera".into(),
                 expected: "the session's camera (start a new session to change it)".into(),
@@ -264,9 +274,10 @@ impl SimWorld {
             None => self.goals.target(t),
         };
         self.goal = goal;
-        let mut seen = match &self.camera {
-            Some(cam) => cam.sense(&self.robot, &body, &self.spheres, &self.shapes, self.sc.sensor.voxel_size, &mut self.camera_rng)?,
-            None => self.obs_sensor.sense(&self.robot, &body, &self.spheres, &mut self.rng),
+        let mut seen = match (&mut self.map, &self.camera) {
+            (Some(map), _) => map.sense(&self.robot, &body, &self.spheres, &self.shapes, t, &mut self.camera_rng)?,
+            (None, Some(cam)) => cam.sense(&self.robot, &body, &self.spheres, &self.shapes, self.sc.sensor.voxel_size, &mut self.camera_rng)?,
+            (None, None) => self.obs_sensor.sense(&self.robot, &body, &self.spheres, &mut self.rng),
         };
         self.faults.obstacles(&mut seen);
         self.body = Some(body);

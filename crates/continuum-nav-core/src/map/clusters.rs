@@ -14,6 +14,11 @@ pub struct Cluster {
     pub centroid: Vector3<f64>,
     /// Diagonal of its points' bounding box \[m\].
     pub extent: f64,
+    /// Least range of its pixels \[m\].
+    pub near: f64,
+    /// Its width across the view: the larger side of its points' bounding box in the image
+    /// plane's two directions (camera right and down) \[m\].
+    pub width: f64,
     pub pixels: usize,
     /// Velocity estimate \[m/s\] and the speed it may be off by \[m/s\].
     pub velocity: Vector3<f64>,
@@ -36,6 +41,7 @@ pub fn label(frame: &DepthFrame, jump: f64, labels: &mut Vec<usize>) -> Vec<Clus
     let mut stack = Vec::new();
     let mut lo = [0.0; 3];
     let mut hi = [0.0; 3];
+    let cam = &frame.camera;
     for seed in 0..n {
         if labels[seed] != usize::MAX || range(seed).is_none() {
             continue;
@@ -46,12 +52,16 @@ pub fn label(frame: &DepthFrame, jump: f64, labels: &mut Vec<usize>) -> Vec<Clus
         let (mut sum, mut count) = (Vector3::zeros(), 0usize);
         lo.fill(f64::INFINITY);
         hi.fill(f64::NEG_INFINITY);
+        let (mut near, mut xlo, mut xhi, mut ylo, mut yhi) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         // Flood fill: a neighbour joins when its range is within `jump` of this pixel's.
         while let Some(k) = stack.pop() {
             let r = range(k).unwrap_or(0.0);
-            let p = frame.camera.origin + frame.camera.ray(k) * r;
+            let p = cam.origin + cam.ray(k) * r;
             sum += p;
             count += 1;
+            near = near.min(r);
+            let (x, y) = ((p - cam.origin).dot(&cam.right), (p - cam.origin).dot(&cam.down));
+            (xlo, xhi, ylo, yhi) = (xlo.min(x), xhi.max(x), ylo.min(y), yhi.max(y));
             for a in 0..3 {
                 lo[a] = lo[a].min(p[a]);
                 hi[a] = hi[a].max(p[a]);
@@ -81,7 +91,8 @@ pub fn label(frame: &DepthFrame, jump: f64, labels: &mut Vec<usize>) -> Vec<Clus
             }
         }
         let extent = (0..3).map(|a| (hi[a] - lo[a]).powi(2)).sum::<f64>().sqrt();
-        clusters.push(Cluster { centroid: sum / count as f64, extent, pixels: count, velocity: Vector3::zeros(), uncertainty: 0.0, age: 0 });
+        let width = (xhi - xlo).max(yhi - ylo);
+        clusters.push(Cluster { centroid: sum / count as f64, extent, near, width, pixels: count, velocity: Vector3::zeros(), uncertainty: 0.0, age: 0 });
     }
     clusters
 }

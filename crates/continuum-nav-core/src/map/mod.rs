@@ -6,9 +6,12 @@
 //! What a cell is:
 //! - **occupied**: a surface was measured in it (log-odds `+hit` per frame that sees it, `-miss`
 //!   per frame whose ray passes through it to a farther surface; removed below 0);
-//! - **unknown**: it lies in the shadow of a seen surface (behind it along the camera's ray)
-//!   no deeper than `min(unknown_depth, cluster extent)`: the stated bound on how thick an
-//!   obstacle is behind its visible surface. Unknown space within that bound is treated as
+//! - **unknown**: it lies in the shadow of a seen surface (behind it along the camera's ray),
+//!   no deeper than the stated bound on how thick an obstacle is behind its visible surface: the
+//!   visible front of its cluster mirrored about the cluster's middle plane (nearest range plus
+//!   half the cluster's width across the view, plus a pixel's footprint and a voxel), and never
+//!   deeper than `unknown_depth`. That is "an object is no deeper than it is wide": exact for
+//!   spheres, true for boxes and capsules seen across; a rod seen end-on breaks it. Unknown space within that bound is treated as
 //!   occupied; the map stores only the boundary of that shadow (the cap at the bound and the side
 //!   walls along the silhouette's rays), which is exactly where the closest point of the region to
 //!   anything outside it lies. A ray of any camera that passes through an unknown cell makes it free;
@@ -19,7 +22,9 @@
 //! around its pixel by more than `tau = sqrt(3) voxel + 3 range_noise` (the 3x3 minimum keeps the
 //! silhouette cells from being carved by the background next to them). Cells that no frame sees
 //! (hidden behind another surface or the robot's body, or out of view) keep their state:
-//! **persistence**; a cell not confirmed (hit, or regenerated as shadow) for `persistence` s is
+//! **persistence**; an unknown cell that a frame's surface shadows but that frame's shadow did
+//! not write is dropped (the shadow moved with the range noise, it is superseded), one hidden by
+//! the body or a missing reading is kept; a cell not confirmed (hit, or regenerated as shadow) for `persistence` s is
 //! dropped: **decay**. Cells the robot's body passes through are free (the robot is there).
 //!
 //! Motion: surfaces are clustered in each frame and followed from frame to frame
@@ -70,7 +75,7 @@ impl Default for MapConfig {
         MapConfig {
             enabled: true,
             voxel: 0.002,
-            range: 0.06,
+            range: 0.04,
             unknown_depth: 0.08,
             persistence: 10.0,
             speed_bound: 0.05,
@@ -200,6 +205,7 @@ pub struct IntegrateStats {
     pub hits: usize,
     pub unknown_written: usize,
     pub carved: usize,
+    pub superseded: usize,
     pub decayed: usize,
     pub body_freed: usize,
     pub exported: usize,
@@ -339,7 +345,13 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 }
                 // The shadow's boundary: the cap at the bound, and the side walls along the rays
                 // of the cluster's edge pixels.
-                let depth = cfg.unknown_depth.min(c.extent.max(h));
+                // Hidden depth behind this pixel: the visible front mirrored about the cluster's
+                // middle plane (its nearest range plus half its width across the view, grown by a
+                // pixel's footprint and a voxel: the outermost pixel centres lie inside the
+                // silhouette), capped at unknown_depth. Exact for a sphere up to those margins.
+                let footprint = r / cam.focal;
+                let mid = c.near + 0.5 * c.width + footprint + h;
+                let depth = (2.0 * (mid - r)).clamp(h, cfg.unknown_depth);
                 let (i, j) = (k % w, k / w);
                 let id = labels[k];
                 let edge = i == 0 || j == 0 || i + 1 == w || j + 1 == cam.height || [k - 1, k + 1, k - w, k + w].iter().any(|&m| labels[m] != id);
@@ -382,8 +394,16 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 return false;
             }
             let p = center(key);
+            let fresh = cell.stamp == t as f32;
             for (frame, mf) in frames.iter().zip(min_free) {
                 if let Some((k, d)) = frame.camera.project(&p) {
+                    // An unknown cell behind a surface this frame sees, and not written by this
+                    // frame's shadow, is superseded by it (the shadow's boundary moved with the
+                    // range noise); one hidden by the body or a missing reading is kept.
+                    if !fresh && cell.kind == CellKind::Unknown && matches!(frame.pixels[k], Pixel::Surface(r) if r < d) {
+                        stats.superseded += 1;
+                        return false;
+                    }
                     if d < mf[k] - tau {
                         match cell.kind {
                             CellKind::Unknown => {

@@ -91,11 +91,11 @@ fn a_second_camera_carves_the_first_ones_shadow() {
     one.integrate(&[render(&a, &[(c, r)], &body)], &body, 0.0).unwrap();
     let mut two = VoxelMap::new(config()).unwrap();
     two.integrate(&[render(&a, &[(c, r)], &body), render(&b, &[(c, r)], &body)], &body, 0.0).unwrap();
-    // A shadow corner of camera a's (behind the sphere, off to the side camera b sees).
-    let corner = c + Vector3::new(-0.03, 0.018, 0.0);
-    let (d1, d2) = (one.cloud().nearest(&corner).0, two.cloud().nearest(&corner).0);
-    assert!(d1 < 0.006, "{d1} {d2}");
-    assert!(d2 > d1 + 0.008, "{d1} {d2}");
+    // Camera a's shadow reaches past the sphere's far side (its bound is conservative by a pixel
+    // and a voxel); camera b sees most of that space free.
+    let outside = |m: &VoxelMap| m.cells().filter(|(p, k)| *k == CellKind::Unknown && (p - c).norm() > r + 0.004).count();
+    let (o1, o2) = (outside(&one), outside(&two));
+    assert!(o1 > 50 && o2 < o1, "{o1} {o2}");
     // Still no farther than the truth anywhere on the sphere's far side.
     for k in 0..100 {
         let t = k as f64 * 0.9;
