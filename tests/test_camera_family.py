@@ -35,7 +35,7 @@ ct = _load()
 
 
 def test_family_is_registered_reproducible_and_camera_only():
-    assert "depth-camera" in ALL_FAMILIES and CAMERA_FAMILIES == ("depth-camera",)
+    assert "depth-camera" in ALL_FAMILIES and CAMERA_FAMILIES == ("depth-camera", "camera-hidden", "camera-moving", "camera-two")
     a = generate("depth-camera", 6, 3)
     assert a == generate("depth-camera", 6, 3)
     assert a[:2] == generate("depth-camera", 2, 3)
@@ -95,3 +95,22 @@ def test_table_of_a_small_run_has_one_line_per_variant():
     text = ct.block(rows, 1, 0, 1, 0.5)
     assert len(_blocks(f"{ct.BEGIN}\n{text}{ct.END}")) == 1
     assert text.count("/1 |") == 3 * len(ct.VARIANTS)
+
+
+def test_the_new_camera_families_are_reproducible_and_sensed_as_stated():
+    from continuum_nav.bench.camera import with_map
+
+    for fam in CAMERA_FAMILIES[1:]:
+        assert fam in ALL_FAMILIES
+        a = generate(fam, 3, 1)
+        assert a == generate(fam, 3, 1)
+        for c in a:
+            cam = c["sensor"]["camera"]
+            assert cam["width"] == 160 and cam["noise"] == 5e-4
+            assert ("cameras" in c["sensor"]) == (fam == "camera-two")
+            assert "camera" not in without_camera(c)["sensor"] and "cameras" not in without_camera(c)["sensor"]
+            assert "cameras" not in with_map(c, False)["sensor"]
+    moving = [o for c in generate("camera-moving", 6, 0) for o in c["obstacles"]]
+    assert moving and all(0.005 <= o["speed"] <= 0.05 and len(o["waypoints"]) == 1 for o in moving)
+    two = generate("camera-two", 2, 0)
+    assert all(c["sensor"]["map"] == {"enabled": True} for c in two)

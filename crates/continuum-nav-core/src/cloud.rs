@@ -110,7 +110,7 @@ impl PointCloud {
     /// surfaces); `motion` of another length than `points` is an error naming it.
     pub fn with_motion(points: Vec<Vector3<f64>>, distance_error: f64, motion: Vec<PointMotion>) -> Result<Self> {
         if motion.len() != points.len() {
-            return Err(invalid("motion", &format!("one motion per point ({})", points.len()), motion.len()));
+            return Err(invalid("motion", format!("one motion per point ({})", points.len()), motion.len()));
         }
         if motion.iter().any(|m| !(m.velocity.iter().all(|v| v.is_finite()) && m.uncertainty.is_finite() && m.uncertainty >= 0.0)) {
             return Err(invalid("motion", "finite velocities and non-negative finite uncertainties [m/s]", "a non-finite value"));

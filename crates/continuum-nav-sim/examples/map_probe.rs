@@ -15,9 +15,32 @@ fn main() -> continuum_nav_core::Result<()> {
         let el = t0.elapsed().as_secs_f64() * 1e3;
         if k % 50 == 0 {
             let info = s.info().map(|i| format!("{:?}", i.mode)).unwrap_or_default();
-            let m = s.world().camera_map().map(|m| format!("frame {:.2} ms map {:.2} ms {:?} cells {:?} {} B", 1e3 * m.timing.0, 1e3 * m.timing.1, m.last, m.map.counts(), m.map.memory_bytes())).unwrap_or_default();
+            let m = s
+                .world()
+                .camera_map()
+                .map(|m| {
+                    format!(
+                        "frame {:.2} ms map {:.2} ms {:?} cells {:?} {} B",
+                        1e3 * m.timing.0,
+                        1e3 * m.timing.1,
+                        m.last,
+                        m.map.counts(),
+                        m.map.memory_bytes()
+                    )
+                })
+                .unwrap_or_default();
             println!("{m}");
-            println!("tick {k} {el:.2} ms cloud {} clearance {:.1} mm tip {:.1} mm {info}", s.seen().points.len(), 1e3 * s.world().clearance(), 1e3 * s.world().tip_error());
+            let mo = s.seen().points.motion();
+            let vmax = mo.iter().map(|m| m.velocity.norm()).fold(0.0, f64::max);
+            let umean = mo.iter().map(|m| m.uncertainty).sum::<f64>() / mo.len().max(1) as f64;
+            let nbound = mo.iter().filter(|m| m.uncertainty > 0.049).count();
+            println!("motion: vmax {:.1} mm/s, u mean {:.1} mm/s, at bound {nbound}", 1e3 * vmax, 1e3 * umean);
+            println!(
+                "tick {k} {el:.2} ms cloud {} clearance {:.1} mm tip {:.1} mm {info}",
+                s.seen().points.len(),
+                1e3 * s.world().clearance(),
+                1e3 * s.world().tip_error()
+            );
         }
         k += 1;
     }

@@ -365,12 +365,15 @@ impl DepthCamera {
             }
             if t > hi || t < lo {
                 if all {
-                    px(k, match body_at(d, t.min(hi)) {
-                        Some(tb) if tb >= lo => Pixel::Body(tb),
-                        Some(_) => Pixel::Missing,
-                        None if t < lo => Pixel::Missing,
-                        None => Pixel::Nothing,
-                    });
+                    px(
+                        k,
+                        match body_at(d, t.min(hi)) {
+                            Some(tb) if tb >= lo => Pixel::Body(tb),
+                            Some(_) => Pixel::Missing,
+                            None if t < lo => Pixel::Missing,
+                            None => Pixel::Nothing,
+                        },
+                    );
                 }
                 continue;
             }

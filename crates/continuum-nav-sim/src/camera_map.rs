@@ -45,7 +45,13 @@ impl CameraMap {
         let mut config = sensor.map.clone();
         // The carving tolerance covers the noisiest camera.
         config.range_noise = cameras.iter().map(|c| c.spec.noise).fold(config.range_noise, f64::max);
-        Ok(Some(CameraMap { cameras, map: VoxelMap::new(config)?, sigmas: robot.backbone_sigmas(BODY_SAMPLES), last: IntegrateStats::default(), timing: (0.0, 0.0) }))
+        Ok(Some(CameraMap {
+            cameras,
+            map: VoxelMap::new(config)?,
+            sigmas: robot.backbone_sigmas(BODY_SAMPLES),
+            last: IntegrateStats::default(),
+            timing: (0.0, 0.0),
+        }))
     }
 
     /// The robot's body as the map takes it: balls on the backbone \[m\].

@@ -9,8 +9,8 @@ use rand_distr::{Distribution, StandardNormal};
 
 use serde::{Deserialize, Serialize};
 
-use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::map::MapConfig;
+use continuum_nav_core::obstacles::{Obstacles, PointCloud, Sphere};
 use continuum_nav_core::{Result, Robot};
 
 use crate::body::Backbone;
@@ -60,8 +60,8 @@ pub struct SensorSpec {
     /// `[[sensor.cameras]]`: further depth cameras, fused with `camera` (if any) by the map.
     #[serde(default, skip_serializing_if = "Vec::is_empty", deserialize_with = "crate::scenario::tables::tables")]
     pub cameras: Vec<CameraSpec>,
-    /// `[sensor.map]`: the map the camera frames are fused into (on by default; `enabled = false`
-    /// hands the navigator each frame's points instead, one camera only).
+    /// `[sensor.map]`: the map the camera frames are fused into (`enabled = true`; off, the
+    /// navigator gets each frame's points, one camera only).
     #[serde(default, skip_serializing_if = "is_default_map", deserialize_with = "crate::scenario::tables::table")]
     pub map: MapConfig,
 }
@@ -118,6 +118,9 @@ impl SensorSpec {
         })?;
         if !self.map.enabled && self.cameras.len() + usize::from(self.camera.is_some()) > 1 {
             return Err(scenario_err("sensor.map.enabled", "true with several cameras (their frames are fused by the map)", "false"));
+        }
+        if self.camera.is_none() && !self.cameras.is_empty() && !self.map.enabled {
+            return Err(scenario_err("sensor.map.enabled", "true with [[sensor.cameras]] (their frames are fused by the map)", "false"));
         }
         Ok(())
     }

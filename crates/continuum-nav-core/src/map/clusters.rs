@@ -98,24 +98,28 @@ pub fn label(frame: &DepthFrame, jump: f64, labels: &mut Vec<usize>) -> Vec<Clus
 }
 
 /// Gives each of `now`'s clusters a velocity from the nearest cluster of `before` (`dt` \[s\]
-/// earlier) whose centroid lies within `gate` plus its extent's quarter; unmatched ones
+/// earlier) whose centroid lies within `gate` plus half its extent (a visible part that the body
+/// hides or uncovers moves the centroid by up to that); unmatched ones
 /// (new, or split off) get `speed_bound` as their uncertainty.
 pub fn follow(before: &[Cluster], now: &mut [Cluster], dt: f64, gate: f64, speed_bound: f64, settle: usize, gain: f64) {
     for c in now.iter_mut() {
         let best = before
             .iter()
             .map(|b| ((b.centroid - c.centroid).norm(), b))
-            .filter(|(d, b)| *d <= gate + 0.25 * b.extent.max(c.extent))
+            .filter(|(d, b)| *d <= gate + 0.5 * b.extent.max(c.extent))
             .min_by(|a, b| a.0.total_cmp(&b.0));
         match best {
             Some((_, b)) => {
                 let raw = (c.centroid - b.centroid) / dt;
-                c.velocity = if b.age == 0 { raw } else { b.velocity + (raw - b.velocity) * gain };
-                // The speed estimate is capped by the bound: beyond it the centroid jumped
-                // (occlusion, a split), not the surface.
-                if c.velocity.norm() > speed_bound {
-                    c.velocity *= speed_bound / c.velocity.norm();
-                }
+                // Faster than the bound: the visible centroid jumped (the body hid or uncovered a
+                // part, the cluster split), not the surface; the estimate is kept as it was.
+                c.velocity = if raw.norm() > speed_bound {
+                    b.velocity
+                } else if b.age == 0 {
+                    raw
+                } else {
+                    b.velocity + (raw - b.velocity) * gain
+                };
                 c.age = b.age + 1;
                 c.uncertainty = if c.age < settle { speed_bound } else { (0.5 * c.velocity.norm() + 0.1 * speed_bound).min(speed_bound) };
             }

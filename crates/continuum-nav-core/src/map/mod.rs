@@ -49,7 +49,9 @@ pub use frame::{DepthFrame, Pinhole, Pixel};
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(deny_unknown_fields, default))]
 pub struct MapConfig {
-    /// Fuse the camera frames into this map (else the navigator gets each frame's points).
+    /// Fuse the camera frames into this map (else the navigator gets each frame's points; with
+    /// several cameras the map is required). Off by default: see docs/point-clouds.md for where
+    /// it stands against the raw frames.
     pub enabled: bool,
     /// Voxel edge \[m\].
     pub voxel: f64,
@@ -73,7 +75,7 @@ pub struct MapConfig {
 impl Default for MapConfig {
     fn default() -> Self {
         MapConfig {
-            enabled: true,
+            enabled: false,
             voxel: 0.002,
             range: 0.04,
             unknown_depth: 0.08,
@@ -81,7 +83,7 @@ impl Default for MapConfig {
             speed_bound: 0.05,
             range_noise: 5e-4,
             cluster_jump: 0.01,
-            settle: 10,
+            settle: 3,
         }
     }
 }
@@ -335,12 +337,22 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 let v = [c.velocity.x as f32, c.velocity.y as f32, c.velocity.z as f32];
                 let u = c.uncertainty as f32;
                 if let Some(key) = self.key(&p) {
-                    let cell = self.cells.entry(key).or_insert(Cell { occ: 0.0, stamp: t as f32, velocity: v, uncertainty: u, kind: CellKind::Occupied });
+                    let mut fresh = false;
+                    let cell = self.cells.entry(key).or_insert_with(|| {
+                        fresh = true;
+                        Cell { occ: 0.0, stamp: t as f32, velocity: v, uncertainty: u, kind: CellKind::Occupied }
+                    });
+                    // A surface measured again in a cell it occupied before has not moved by a
+                    // voxel: a cluster that is new this frame (split off, or re-labelled) does not
+                    // make it unknown again.
+                    let kept = !fresh && cell.kind == CellKind::Occupied && c.age == 0;
                     cell.occ = if cell.kind == CellKind::Occupied { (cell.occ + HIT).min(OCC_MAX) } else { HIT };
                     cell.kind = CellKind::Occupied;
                     cell.stamp = t as f32;
-                    cell.velocity = v;
-                    cell.uncertainty = u;
+                    if !kept {
+                        cell.velocity = v;
+                        cell.uncertainty = u;
+                    }
                     stats.hits += 1;
                 }
                 // The shadow's boundary: the cap at the bound, and the side walls along the rays
@@ -361,8 +373,10 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                         let cell = self.cells.entry(key).or_insert(Cell { occ: 0.0, stamp: t as f32, velocity: v, uncertainty: u, kind: CellKind::Unknown });
                         if cell.kind == CellKind::Unknown {
                             cell.stamp = t as f32;
-                            cell.velocity = v;
-                            cell.uncertainty = u;
+                            if c.age > 0 || cell.uncertainty >= u {
+                                cell.velocity = v;
+                                cell.uncertainty = u;
+                            }
                         }
                         stats.unknown_written += 1;
                     }
@@ -434,7 +448,8 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             if gap <= cfg.range {
                 points.push(p);
                 let v = cell.velocity;
-                motion.push(PointMotion { velocity: Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])), uncertainty: f64::from(cell.uncertainty) });
+                motion
+                    .push(PointMotion { velocity: Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])), uncertainty: f64::from(cell.uncertainty) });
             }
             true
         });

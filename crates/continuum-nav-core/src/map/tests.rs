@@ -40,7 +40,7 @@ fn body_line(from: Vector3<f64>, to: Vector3<f64>, radius: f64) -> Vec<BodyBall>
 }
 
 fn config() -> MapConfig {
-    MapConfig { voxel: 0.002, range: 0.08, range_noise: 0.0, ..Default::default() }
+    MapConfig { enabled: true, voxel: 0.002, range: 0.08, range_noise: 0.0, ..Default::default() }
 }
 
 #[test]
@@ -211,7 +211,9 @@ fn every_hasher_gives_the_same_map() {
         v.sort();
         v
     };
-    let keys = |cells: Vec<Vector3<f64>>| cells.iter().map(|p| [(p.x * 1e6).round() as i64, (p.y * 1e6).round() as i64, (p.z * 1e6).round() as i64]).collect::<Vec<_>>();
+    let keys = |cells: Vec<Vector3<f64>>| {
+        cells.iter().map(|p| [(p.x * 1e6).round() as i64, (p.y * 1e6).round() as i64, (p.z * 1e6).round() as i64]).collect::<Vec<_>>()
+    };
     let ka = sorted(&|| keys(a.cells().map(|c| c.0).collect()));
     let kb = sorted(&|| keys(b.cells().map(|c| c.0).collect()));
     let kc = sorted(&|| keys(c.cells().map(|c| c.0).collect()));

@@ -77,10 +77,12 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
         // An obstacle closing in at speed v needs the filter that much earlier.
         let closing = obstacles.velocity(g);
         let is_cloud = g >= obstacles.spheres.len();
-        // A map's cloud carries per-point motion (camera map): its fastest point decides how
-        // early the rows start; each row then takes its own point's closing speed. A static
+        // A map's cloud carries per-point motion (camera map): the fastest of the nearest
+        // points decides how early the rows start; each row then takes its own point's closing
+        // speed. A static
         // cloud (no motion) gives 0 here and the rows are what they were.
-        let cloud_speed = if is_cloud { obstacles.points.max_speed() } else { 0.0 };
+        let moving = if is_cloud && !obstacles.points.motion().is_empty() { obstacles.points.nearest_k_moving(&c.body, 4) } else { Vec::new() };
+        let cloud_speed = moving.iter().map(|(_, _, m)| m.velocity.norm() + m.uncertainty).fold(0.0, f64::max);
         let spacing = if is_cloud { obstacles.point_spacing(&c.surface) } else { 0.0 };
         // Between samples of spacing h the unseen surface can be up to h/sqrt(3) closer to the
         // body than the nearest sample (the circumcentre of a lattice triangle); a down-sampled
@@ -94,10 +96,10 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
         // nearest samples, since the sampled surface between them is unseen.
         let targets: Vec<(Vector3<f64>, f64, Option<crate::cloud::PointMotion>)> = if is_cloud {
             let rb = robot.radius_at(c.sigma);
-            if obstacles.points.motion().is_empty() {
+            if moving.is_empty() {
                 obstacles.nearest_points(&c.body, 4).into_iter().map(|(d, p)| (p, d - rb, None)).collect()
             } else {
-                obstacles.points.nearest_k_moving(&c.body, 4).into_iter().map(|(d, p, m)| (p, d - rb, Some(m))).collect()
+                moving.into_iter().map(|(d, p, m)| (p, d - rb, Some(m))).collect()
             }
         } else {
             vec![(c.surface, c.clearance, None)]
