@@ -101,7 +101,8 @@ pub fn label(frame: &DepthFrame, jump: f64, labels: &mut Vec<usize>) -> Vec<Clus
 /// earlier) whose centroid lies within `gate` plus half its extent (a visible part that the body
 /// hides or uncovers moves the centroid by up to that); unmatched ones
 /// (new, or split off) get `speed_bound` as their uncertainty.
-pub fn follow(before: &[Cluster], now: &mut [Cluster], dt: f64, gate: f64, speed_bound: f64, settle: usize, gain: f64) {
+#[allow(clippy::too_many_arguments)]
+pub fn follow(before: &[Cluster], now: &mut [Cluster], dt: f64, gate: f64, jitter: f64, speed_bound: f64, settle: usize, gain: f64) {
     for c in now.iter_mut() {
         let best = before
             .iter()
@@ -111,9 +112,10 @@ pub fn follow(before: &[Cluster], now: &mut [Cluster], dt: f64, gate: f64, speed
         match best {
             Some((_, b)) => {
                 let raw = (c.centroid - b.centroid) / dt;
-                // Faster than the bound: the visible centroid jumped (the body hid or uncovered a
-                // part, the cluster split), not the surface; the estimate is kept as it was.
-                c.velocity = if raw.norm() > speed_bound {
+                // A step beyond the bound's plus `jitter` (the centroid's pixel quantisation):
+                // the visible centroid jumped (the body hid or uncovered a part, the cluster
+                // split), not the surface; the estimate is kept as it was.
+                c.velocity = if (c.centroid - b.centroid).norm() > speed_bound * dt + jitter {
                     b.velocity
                 } else if b.age == 0 {
                     raw

@@ -319,7 +319,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             let mut clusters = clusters::label(frame, cfg.cluster_jump, &mut labels);
             if dt > 0.0 {
                 let gate = cfg.speed_bound * dt * 3.0 + 2.0 * h;
-                clusters::follow(&self.tracks[ci], &mut clusters, dt, gate, cfg.speed_bound, cfg.settle, VELOCITY_GAIN);
+                clusters::follow(&self.tracks[ci], &mut clusters, dt, gate, 2.0 * h, cfg.speed_bound, cfg.settle, VELOCITY_GAIN);
             } else {
                 clusters.iter_mut().for_each(|c| c.uncertainty = cfg.speed_bound);
             }
