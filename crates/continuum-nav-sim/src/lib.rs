@@ -22,6 +22,7 @@
 pub mod acquisition;
 pub mod body;
 pub mod camera;
+pub mod camera_map;
 pub mod controller;
 pub mod faults;
 pub mod metrics;
