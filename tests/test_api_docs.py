@@ -139,8 +139,9 @@ def test_stub_literals_are_what_the_core_accepts():
     plants = {cn.scenarios.get(n).plant for n in cn.scenarios.names()}
     assert plants <= set(_literal("_Plant")) and "constant-curvature" in plants
     d = cn.scenarios.get("paper-fig11-10").to_dict()
-    assert cn.Scenario.from_dict({**d, "plant": {"model": "cosserat"}}).plant == "cosserat"
-    assert set(_literal("_Plant")) == {"constant-curvature", "cosserat"}
+    for plant in _literal("_Plant"):
+        assert cn.Scenario.from_dict({**d, "plant": {"model": plant}}).plant == plant
+    assert set(_literal("_Plant")) == {"constant-curvature", "cosserat-static", "cosserat"}
 
 
 def test_records_name_the_keys_the_core_returns():

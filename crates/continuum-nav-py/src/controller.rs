@@ -106,17 +106,7 @@ impl PyController {
     /// keywords (the others keep their values); validated, the old one stays on an error.
     #[pyo3(signature = (method=None, **gains))]
     fn set_navigator(&mut self, py: Python<'_>, method: Option<&str>, gains: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
-        let current = to_py(py, self.inner.nav.config())?.cast_into::<PyDict>()?;
-        let m = match method {
-            Some(m) => m.to_string(),
-            None => current.get_item("method")?.map(|v| v.extract::<String>()).transpose()?.unwrap_or_default(),
-        };
-        current.del_item("method")?;
-        if let Some(g) = gains {
-            current.update(g.as_mapping())?;
-        }
-        let config = crate::navigation::config_from_kwargs(py, Some(&m), Some(&current))?;
-        config.validate().map_err(err)?;
+        let config = crate::navigation::config_updated(py, self.inner.nav.config(), method, gains)?;
         self.inner.set_navigator(config).map_err(err)
     }
     fn __repr__(&self) -> String {

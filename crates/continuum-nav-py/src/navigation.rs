@@ -41,6 +41,23 @@ pub(crate) fn config_from_kwargs(py: Python<'_>, method: Option<&str>, gains: Op
     Ok(config)
 }
 
+/// `current` with `method` (default: its own) and the [navigator] keys of `gains` replaced,
+/// validated (a running navigator's settings changed at run time).
+pub(crate) fn config_updated(py: Python<'_>, current: &NavigatorConfig, method: Option<&str>, gains: Option<&Bound<'_, PyDict>>) -> PyResult<NavigatorConfig> {
+    let d = to_py(py, current)?.cast_into::<PyDict>()?;
+    let m = match method {
+        Some(m) => m.to_string(),
+        None => current.method.name().to_string(),
+    };
+    d.del_item("method")?;
+    if let Some(g) = gains {
+        d.update(g.as_mapping())?;
+    }
+    let config = config_from_kwargs(py, Some(&m), Some(&d))?;
+    config.validate().map_err(err)?;
+    Ok(config)
+}
+
 /// The reactive navigator: attraction at the tip plus electric or magnetic repulsion.
 #[pyclass(name = "Navigator", module = "continuum_nav._core")]
 pub struct PyNavigator {

@@ -354,16 +354,7 @@ impl PySession {
     /// navigator stays.
     #[pyo3(signature = (method=None, **gains))]
     fn set_navigator(&mut self, py: Python<'_>, method: Option<&str>, gains: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
-        let current = to_py(py, &self.inner.controller().nav.config().clone())?.cast_into::<PyDict>()?;
-        let m = match method {
-            Some(m) => m.to_string(),
-            None => current.get_item("method")?.map(|v| v.extract::<String>()).transpose()?.unwrap_or_default(),
-        };
-        current.del_item("method")?;
-        if let Some(g) = gains {
-            current.update(g.as_mapping())?;
-        }
-        let config = crate::navigation::config_from_kwargs(py, Some(&m), Some(&current))?;
+        let config = crate::navigation::config_updated(py, self.inner.controller().nav.config(), method, gains)?;
         self.inner.set_navigator(config).map_err(err)
     }
 
