@@ -17,6 +17,9 @@ use crate::robot::PyRobot;
 use crate::scenario::PyScenario;
 use crate::sim::{build_result, PySimResult};
 
+/// Per-tick series of a chunk: t, clearance, tip error (T each), commands (T * 3N).
+type Series = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// The error a Python plant raised, kept to be raised again as itself.
 type Raised = Arc<Mutex<Option<PyErr>>>;
 
@@ -187,7 +190,7 @@ impl PySession {
         }
         let n3 = self.inner.world().robot().n_tendons();
         let s = &mut self.inner;
-        let r = py.detach(|| -> core::Result<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)> {
+        let r = py.detach(|| -> core::Result<Series> {
             let (mut t, mut c, mut e, mut u) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
             while t.len() < ticks && !s.done() {
                 let time = s.world().time();

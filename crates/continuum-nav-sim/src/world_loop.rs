@@ -308,7 +308,6 @@ impl SimWorld {
         let sample = TickSample { t, q: self.plant.q(), body: &body, tips: &self.tips, clearance, tip_error: self.tip_error, estimate };
         self.acc.record(&self.robot, &sample);
         self.rec.record(&sample, u, &self.y, &self.goal, &self.spheres);
-        drop(sample);
 
         self.goals.advance(t, self.tip_error, self.sc.goal_tolerance);
         self.step += 1;
