@@ -1,18 +1,25 @@
 """The ROS 2 nodes over Fast DDS on this machine at 100 Hz: missed commands and answer latency
-(tip_sensors published -> tendon_rates received, measured by the sim node) per executor setup.
+(tip_sensors published -> tendon_rates received, measured by the sim node) per setup, optionally
+beside a CPU load that the bench starts and stops itself.
 
     python benches/bench_ros.py                                   # paper-fig11-8, real time, 3 setups
-    python benches/bench_ros.py --load 2 --repeat 3               # with 2 busy-loop processes beside
+    python benches/bench_ros.py --setups single,fifo --load 2 --repeat 3 --block docs/ros.md
+    python benches/bench_ros.py --setups fifo --load 2 --duration 600   # the 10-minute run
     python benches/bench_ros.py --scenario sinusoid-crossing --duration 120 --setups single
     python benches/bench_ros.py --rate 0                          # lockstep: as fast as the pair runs
 
-Setups (navigator executor / sim loop): ``single`` (SingleThreadedExecutor on both, the sim's
-loop spins it until each deadline), ``events`` (rclpy's EventsExecutor on both), ``thread``
-(navigator single; the sim's executor spins in a thread of its own and the tick loop waits on
-an event). Each run is `continuum-nav ros navigator SCENARIO --executor E` and `continuum-nav ros
-sim SCENARIO --rate R --executor E'` as two processes (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST,
-a domain of its own). At ``--rate 1`` an answer later than the next tick is a missed command.
-Prints one row per run and writes every run's metrics to --out (JSON).
+Setups (navigator executor / sim loop, scheduling): ``single`` (SingleThreadedExecutor on both,
+the sim's loop spins it until each deadline; default scheduling), ``events`` (rclpy's
+EventsExecutor on both), ``thread`` (navigator single; the sim's executor spins in a thread of its
+own and the tick loop waits on an event), ``fifo`` (``single`` with ``--realtime 50`` on both
+nodes: SCHED_FIFO priority 50, ros2_control's convention), ``fifo-cpu`` (``fifo`` with the
+navigator on CPU 1 and the sim on CPU 0). Each run is `continuum-nav ros navigator SCENARIO ...`
+and `continuum-nav ros sim SCENARIO --rate R ...` as two processes
+(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a domain of its own). At ``--rate 1`` an answer later
+than the next tick is a missed command. ``--load K``: K busy-loop processes at normal priority
+(SCHED_OTHER, nice 0) run beside every run, each bounded in time and stopped by the bench.
+Prints one row per run (and with ``--block FILE`` writes the table between the
+``<!-- NAME:begin/end -->`` markers of FILE, NAME = --block-name); --out writes every run's metrics (JSON).
 """
 
 from __future__ import annotations
@@ -30,27 +37,52 @@ import tempfile
 import time
 from pathlib import Path
 
-SETUPS = {"single": ("single", "single"), "events": ("events", "events"), "thread": ("single", "thread")}
+#: setup -> (navigator options, sim options)
+SETUPS: dict[str, tuple[list[str], list[str]]] = {
+    "single": (["--executor", "single"], ["--executor", "single"]),
+    "events": (["--executor", "events"], ["--executor", "events"]),
+    "thread": (["--executor", "single"], ["--executor", "thread"]),
+    "fifo": (["--executor", "single", "--realtime", "50"], ["--executor", "single", "--realtime", "50"]),
+    "fifo-cpu": (["--executor", "single", "--realtime", "50", "--cpu", "1"],
+                 ["--executor", "single", "--realtime", "50", "--cpu", "0"]),
+}
 
 
-def _busy(stop_at: float) -> None:  # a CPU hog: the "busy cores" of the issue
+def _busy(stop_at: float) -> None:  # a CPU hog at normal priority: the "busy cores" of the issue
     while time.time() < stop_at:
         pass
 
 
 def _run(env: dict[str, str], scenario: str, rate: float, duration: float | None, setup: str, out: Path) -> dict:
-    nav_ex, sim_ex = SETUPS[setup]
+    nav_opts, sim_opts = SETUPS[setup]
     cmd = [sys.executable, "-m", "continuum_nav.cli", "ros"]
-    nav = subprocess.Popen(cmd + ["navigator", scenario, "--executor", nav_ex], env=env,
+    nav = subprocess.Popen(cmd + ["navigator", scenario, *nav_opts], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         dur = [] if duration is None else ["--duration", str(duration)]
-        subprocess.run(cmd + ["sim", scenario, "--rate", str(rate), *dur, "--executor", sim_ex, "--metrics-out", str(out),
-                              "--quiet", "--wait", "30"], env=env, check=True, timeout=3600)
+        sim = subprocess.run(cmd + ["sim", scenario, "--rate", str(rate), *dur, *sim_opts, "--metrics-out", str(out),
+                                    "--quiet", "--wait", "30"], env=env, timeout=7200, stderr=subprocess.PIPE, text=True)
     finally:
         nav.send_signal(signal.SIGINT)
-        nav.communicate(timeout=30)
-    return json.loads(out.read_text())
+        _, nav_err = nav.communicate(timeout=60)
+    if sim.returncode != 0:
+        raise RuntimeError(f"sim exited {sim.returncode}: {sim.stderr.strip()[-2000:]}")
+    m = json.loads(out.read_text())
+    # What each side ran under: the sim reports its thread's policy; a navigator that was refused
+    # SCHED_FIFO says so in one warning line.
+    m["navigator_warnings"] = [ln for ln in nav_err.splitlines() if "warning:" in ln]
+    return m
+
+
+def _table(rows: list[dict], load: int) -> str:
+    """The markdown table of the runs (one row per run, in the order run)."""
+    out = ["| setup | scheduling (sim) | busy processes | run | ticks | answered | missed | latency median | p99 | max |",
+           "| --- | --- | --: | --: | --: | --: | --: | --: | --: | --: |"]
+    for r in rows:
+        lat = r["latency_ms"]
+        out.append(f"| `{r['setup']}` | {r.get('scheduling', '?')} | {load} | {r['run']} | {r['ticks']} | {r['answered']} | "
+                   f"{r['missed_commands']} | {lat['median']:.2f} ms | {lat['p99']:.2f} ms | {lat['max']:.1f} ms |")
+    return "\n".join(out) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeat", type=int, default=1, help="runs per setup (interleaved)")
     p.add_argument("--load", type=int, default=0, help="busy-loop processes running beside the pair")
     p.add_argument("--out", type=Path, default=None, help="write every run's metrics here (JSON)")
+    p.add_argument("--block", type=Path, default=None, help="write the table into this page's block (--block-name)")
+    p.add_argument("--block-name", default="ros-realtime-table", help="the block's marker name")
     a = p.parse_args(argv)
     setups = [s for s in a.setups.split(",") if s]
     bad = [s for s in setups if s not in SETUPS]
@@ -69,15 +103,21 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--setups: unknown {bad}, expected some of {list(SETUPS)}")
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID") or str(random.randint(100, 199)))
-    print(f"# {platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"load average {os.getloadavg()[0]:.1f} before, Python {platform.python_version()}, ROS_DOMAIN_ID "
-          f"{env['ROS_DOMAIN_ID']}, scenario {a.scenario}, rate {a.rate:g}, {a.load} busy processes beside")
-    print(f"{'setup':7} {'ticks':>6} {'answered':>8} {'missed':>6} {'ticks/s':>7} {'median ms':>9} {'p99 ms':>7} "
+    header = (f"{_cpu_model()}, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} before, "
+              f"Python {platform.python_version()}, scenario {a.scenario}, rate {a.rate:g}, "
+              f"{a.load} busy processes beside, runs interleaved")
+    print(f"# {header}, ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}")
+    print(f"{'setup':8} {'ticks':>6} {'answered':>8} {'missed':>6} {'ticks/s':>7} {'median ms':>9} {'p99 ms':>7} "
           f"{'max ms':>7} {'tip err mm':>10} reached")
     rows = []
     hogs: list[mp.Process] = []
     if a.load:
-        stop_at = time.time() + 24 * 3600
+        # bounded: the runs' real time, twice, plus start-up; the bench stops them earlier
+        from continuum_nav.loading import load_scenario
+
+        sc = load_scenario(a.scenario)[0]
+        secs = (sc.duration if a.duration is None else a.duration) / (a.rate if a.rate > 0 else 1.0)
+        stop_at = time.time() + 2 * (secs + 20) * a.repeat * len(setups) + 120
         hogs = [mp.Process(target=_busy, args=(stop_at,), daemon=True) for _ in range(a.load)]
         for h in hogs:
             h.start()
@@ -87,16 +127,40 @@ def main(argv: list[str] | None = None) -> int:
                 for setup in setups:
                     m = _run(env, a.scenario, a.rate, a.duration, setup, Path(tmp) / f"{setup}{r}.json")
                     lat = m["latency_ms"]
-                    print(f"{setup:7} {m['ticks']:6d} {m['answered']:8d} {m['missed_commands']:6d} {m['tick_rate_hz']:7.0f} "
+                    print(f"{setup:8} {m['ticks']:6d} {m['answered']:8d} {m['missed_commands']:6d} {m['tick_rate_hz']:7.0f} "
                           f"{lat['median']:9.3f} {lat['p99']:7.3f} {lat['max']:7.3f} {m['final_tip_error'] * 1e3:10.2f} "
                           f"{m['reached']}", flush=True)
-                    rows.append({"setup": setup, "load": a.load, **m})
+                    rows.append({"setup": setup, "load": a.load, "run": r + 1, **m})
+                    for w in m["navigator_warnings"]:
+                        print(f"#   navigator: {w}", flush=True)
     finally:
         for h in hogs:
             h.terminate()
     if a.out:
         a.out.write_text(json.dumps(rows, indent=2, default=str) + "\n")
+    table = _table(rows, a.load)
+    print(table, end="")
+    if a.block:
+        from continuum_nav.bench.blocks import write_block
+
+        args = list(sys.argv[1:] if argv is None else argv)
+        for opt in ("--out", "--block"):  # where the outputs went is not part of the measurement
+            while opt in args:
+                i = args.index(opt)
+                del args[i:i + 2]
+        body = f"`python benches/bench_ros.py {' '.join(args)}` on {header}:\n\n{table}"
+        write_block(a.block, body, f"<!-- {a.block_name}:begin -->\n", f"<!-- {a.block_name}:end -->")
     return 0
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return " ".join(line.split(":", 1)[1].split())
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    return platform.processor() or platform.machine()
 
 
 if __name__ == "__main__":

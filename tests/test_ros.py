@@ -322,6 +322,204 @@ def test_environment_is_repaired_without_the_wheels_bootstrap(ros_env: dict[str,
     assert r.returncode != 0 and ".so" in r.stderr
 
 
+# ----------------------------------------------------------------- managed node, real time, MCAP
+
+
+def _call(client: _Client, srv: Any, req: Any, timeout: float = 10.0) -> Any:
+    end = time.monotonic() + timeout
+    while not srv.service_is_ready():
+        if time.monotonic() > end:
+            raise AssertionError(f"service {srv.srv_name} not available")
+        client.ex.spin_once(timeout_sec=0.05)
+    fut = srv.call_async(req)
+    while not fut.done():
+        if time.monotonic() > end:
+            raise AssertionError(f"no answer from {srv.srv_name}")
+        client.ex.spin_once(timeout_sec=0.05)
+    return fut.result()
+
+
+def test_managed_navigator_follows_its_lifecycle_over_dds(ros_env: dict[str, str]) -> None:
+    """--managed: unconfigured until change_state; configure reads the parameters set meanwhile
+    (a bad one fails the transition), inactive answers nothing, active answers on both command
+    topics (the Float64MultiArray the same rates as the JointState), deactivate and shutdown send
+    zero rates, cleanup removes the subscriptions, shutdown ends the process (status 0).
+    Started with --realtime 50 --cpu 0: the node says what it runs under."""
+    from lifecycle_msgs.msg import State, Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from continuum_nav.ros.messages import pose_array, stamp_from_seconds
+
+    nav = _start_navigator(ros_env, "paper-fig11-10", "--managed", "--realtime", "50", "--cpu", "0",
+                           "--ros-args", "-p", "publish_every:=1")
+    client = _Client()
+    node = client.node
+    change = node.create_client(ChangeState, "continuum_nav/change_state")
+    get = node.create_client(GetState, "continuum_nav/get_state")
+    setp = node.create_client(SetParameters, "continuum_nav/set_parameters")
+    arrays: list[Any] = []
+    node.create_subscription(Float64MultiArray, "tendon_rates/array", arrays.append, 100)
+    rates: list[Any] = []
+    node.create_subscription(JointState, "tendon_rates", rates.append, 100)
+    robot = cn.scenarios.get("paper-fig11-10").robot()
+    q = np.zeros(9)
+    k = 0
+
+    def state() -> tuple[int, str]:
+        s = _call(client, get, GetState.Request()).current_state
+        return s.id, s.label
+
+    def transition(tid: int) -> bool:
+        return _call(client, change, ChangeState.Request(transition=Transition(id=tid))).success
+
+    def gain(value: float) -> None:
+        p = Parameter(name="navigator.gain", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))
+        assert _call(client, setp, SetParameters.Request(parameters=[p])).results[0].successful
+
+    def tips() -> Any:
+        nonlocal k
+        k += 1
+        return pose_array(robot.tips(q), stamp_from_seconds(500.0 + 0.01 * k))
+
+    def silent(seconds: float = 0.6) -> None:  # tips published, no answer on either command topic
+        rates.clear()
+        arrays.clear()
+        client.answers.clear()
+        client.tips.publish(tips())
+        client.spin(seconds)
+        assert not rates and not arrays and not client.answers
+
+    try:
+        assert state() == (State.PRIMARY_STATE_UNCONFIGURED, "unconfigured")
+        assert client.tips.get_subscription_count() == 0  # nothing but the services yet
+        gain(-1.0)  # accepted while unconfigured, read (and rejected) by configure
+        assert not transition(Transition.TRANSITION_CONFIGURE)
+        assert state() == (State.PRIMARY_STATE_UNCONFIGURED, "unconfigured")
+        gain(2.0)
+        assert transition(Transition.TRANSITION_CONFIGURE)
+        assert state() == (State.PRIMARY_STATE_INACTIVE, "inactive")
+        client.wait_connected()
+        silent()
+        client.spin(0.2)
+        values = {kv.key: kv.value for kv in client.status[-1].status[0].values}
+        assert values["active"] == "false" and values["mode"] == "inactive"
+
+        assert transition(Transition.TRANSITION_ACTIVATE)
+        assert state() == (State.PRIMARY_STATE_ACTIVE, "active")
+        moving = 0.0
+        for _ in range(200):  # the client's own plant, until the estimate is ready and it moves
+            arrays.clear()
+            ans = client.ask(tips())
+            client.spin(0.01)
+            u = np.asarray(ans.velocity)
+            assert arrays and np.array_equal(np.asarray(arrays[-1].data), u)
+            q = q + 0.01 * u
+            moving = max(moving, float(np.abs(u).max()))
+            if moving > 1e-3:
+                break
+        assert moving > 1e-3, "the active navigator never moved the robot"
+
+        rates.clear()
+        assert transition(Transition.TRANSITION_DEACTIVATE)
+        client.spin(0.3)
+        assert rates and not np.asarray(rates[-1].velocity).any()  # zero rates on deactivate
+        assert state() == (State.PRIMARY_STATE_INACTIVE, "inactive")
+        silent()
+
+        assert transition(Transition.TRANSITION_CLEANUP)
+        assert state() == (State.PRIMARY_STATE_UNCONFIGURED, "unconfigured")
+        end = time.monotonic() + 10
+        while client.tips.get_subscription_count() and time.monotonic() < end:
+            client.spin(0.1)
+        assert client.tips.get_subscription_count() == 0, "cleanup left the tip_sensors subscription"
+
+        assert transition(Transition.TRANSITION_CONFIGURE) and transition(Transition.TRANSITION_ACTIVATE)
+        client.wait_connected()
+        assert len(client.ask(tips()).velocity) == 9
+        rates.clear()
+        assert transition(Transition.TRANSITION_ACTIVE_SHUTDOWN)
+        client.spin(0.3)
+        assert rates and not np.asarray(rates[-1].velocity).any()  # zero rates on shutdown
+        _, err = nav.communicate(timeout=30)  # finalized: the process ends by itself
+        assert nav.returncode == 0, err
+    finally:
+        client.close()
+        if nav.poll() is None:
+            _stop(nav)
+    assert "configure: parameter navigator.gain:=-1.0: navigator.gain: expected a non-negative finite number" in err
+    sched = "SCHED_FIFO 50, CPUs 0; unconfigured" if os.geteuid() == 0 else "--realtime 50: SCHED_FIFO not permitted"
+    assert sched in err, err
+
+
+@pytest.mark.parametrize("args, expect", [
+    (("--realtime", "0"), "--realtime: expected a SCHED_FIFO priority 1..99 (ros2_control uses 50), got 0"),
+    (("--realtime", "100"), "--realtime: expected a SCHED_FIFO priority 1..99"),
+    (("--cpu", "9999"), "--cpu: expected a CPU index 0.."),
+])
+def test_bad_realtime_options_are_one_line_errors(ros_env: dict[str, str], args: tuple[str, ...], expect: str) -> None:
+    for node in ("navigator", "sim"):
+        r = subprocess.run(_cmd(node, "paper-fig11-8", *args), env=ros_env, capture_output=True, text=True, timeout=60)
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+        assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("continuum-nav: error: " + expect), r.stderr
+
+
+def test_realtime_not_permitted_is_a_warning(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where SCHED_FIFO (or the CPU) is refused, one line each and nothing raised; where it is
+    granted (a child process: this one keeps its scheduling), the thread runs under it."""
+    from continuum_nav.ros import realtime
+
+    def refuse(*_a: Any) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    monkeypatch.setattr(os, "sched_setaffinity", refuse)
+    assert realtime.apply(50, 0) == ["--cpu 0: not applied (Operation not permitted); running on every CPU",
+                                     "--realtime 50: SCHED_FIFO not permitted (Operation not permitted); "
+                                     "running on the default scheduler"]
+    assert realtime.apply(None, None) == []
+    monkeypatch.undo()
+    code = ("from continuum_nav.ros import realtime; w = realtime.apply(7, 0); "
+            "print(w[0] if w else realtime.describe())")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                       env=dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "python")))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() in ("SCHED_FIFO 7, CPUs 0", "--realtime 7: SCHED_FIFO not permitted (Operation not permitted); "
+                                "running on the default scheduler"), r.stdout
+
+
+def test_recorded_mcap_offers_each_topics_qos(tmp_path: Path) -> None:
+    """The MCAP log (write_mcap: `run --mcap`, the sim's --mcap) names each channel's offered QoS the way ros2 bag does:
+    /tf_static transient-local (latched on playback), the rest volatile, all reliable; read back
+    with the mcap reader, the values are rclpy's own enum values."""
+    import yaml
+    from mcap.reader import make_reader
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, ReliabilityPolicy
+
+    from continuum_nav.mcaplog import write_mcap
+
+    path = tmp_path / "run.mcap"
+    write_mcap(cn.simulate(apply_overrides(cn.scenarios.get("paper-fig11-8"), {"duration": 0.2})), path)
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    qos = {ch.topic: yaml.safe_load(ch.metadata["offered_qos_profiles"]) for ch in summary.channels.values()}
+    assert "/tf_static" in qos and "/tf" in qos and "/tendons/command" in qos
+    for topic, profiles in qos.items():
+        assert len(profiles) == 1, topic
+        p = profiles[0]
+        assert p["reliability"] == ReliabilityPolicy.RELIABLE.value and p["history"] == HistoryPolicy.KEEP_LAST.value
+        assert p["liveliness"] == LivelinessPolicy.AUTOMATIC.value and p["avoid_ros_namespace_conventions"] is False
+        want = DurabilityPolicy.TRANSIENT_LOCAL if topic == "/tf_static" else DurabilityPolicy.VOLATILE
+        assert p["durability"] == want.value, topic
+        assert p["depth"] == (1 if topic == "/tf_static" else 10)
+        for key in ("deadline", "lifespan", "liveliness_lease_duration"):
+            assert p[key] == {"sec": 0, "nsec": 0}, (topic, key)
+
+
 # ------------------------------------------------------------------------------ without DDS
 
 

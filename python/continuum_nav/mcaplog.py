@@ -39,6 +39,10 @@ topic                       type                                content
 The Float64 topics are single numbers, what Foxglove's Plot panel graphs directly (message path
 ``/clearance.data``). The frames come from the Rust kinematics (``Robot.pose`` at the segment
 ends, one call per written tick: the bindings have no call over many states for poses).
+Each channel carries the QoS its publisher offers in its ``offered_qos_profiles`` metadata (the
+key ``ros2 bag`` writes and its MCAP storage reads back on playback, :func:`offered_qos`):
+reliable, keep-last; ``/tf_static`` transient-local (latched, as tf2's static broadcaster
+offers it, so a late subscriber gets the world frame), every other topic volatile.
 Joint names are ``seg{i}_tendon{j}`` (0-based). Log, publish and header times are the run's
 ``t`` in nanoseconds (a run starts at t = 0, i.e. the Unix epoch). With ``every = k`` only ticks
 0, k, 2k, ... are written: ``ceil(T / k)`` messages per topic (fewer for the tip sensors and
@@ -57,7 +61,8 @@ from .scene import POINTS_PER_SEGMENT, goal_tolerance, hex_rgb, segment_colors, 
 if TYPE_CHECKING:  # pragma: no cover
     from .result import AnyResult
 
-__all__ = ["SCHEMAS", "frame_names", "joint_names", "quaternions", "read_mcap_summary", "segment_frames", "topics_for", "write_mcap"]
+__all__ = ["LATCHED_TOPICS", "SCHEMAS", "frame_names", "joint_names", "offered_qos", "quaternions", "read_mcap_summary",
+           "segment_frames", "topics_for", "write_mcap"]
 
 _SEP = "=" * 80
 
@@ -173,6 +178,26 @@ SCHEMAS: dict[str, str] = {
 _LINE_STRIP, _SPHERE = 4, 2
 _ADD, _DELETE = 0, 2
 _IDENTITY_POSE = {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+
+
+#: Topics offered transient-local (latched): a subscriber that joins later still gets the last message.
+LATCHED_TOPICS = frozenset({"/tf_static"})
+# rmw's enum values, as ros2 bag writes them for its MCAP storage (which reads the metadata as
+# version 2: integers): history keep_last = 1, reliability reliable = 1, durability
+# transient_local = 1 / volatile = 2, liveliness automatic = 1; a zero duration = unspecified.
+_RMW_KEEP_LAST, _RMW_RELIABLE, _RMW_TRANSIENT_LOCAL, _RMW_VOLATILE, _RMW_AUTOMATIC = 1, 1, 1, 2, 1
+
+
+def offered_qos(topic: str, depth: int = 10) -> str:
+    """The ``offered_qos_profiles`` channel metadata of ``topic``: a YAML list of one profile, as
+    ``ros2 bag`` records it (reliable, keep-last ``depth``; transient-local for
+    :data:`LATCHED_TOPICS` with depth 1, volatile otherwise)."""
+    latched = topic in LATCHED_TOPICS
+    durability = _RMW_TRANSIENT_LOCAL if latched else _RMW_VOLATILE
+    zero = "\n    sec: 0\n    nsec: 0"
+    return (f"- history: {_RMW_KEEP_LAST}\n  depth: {1 if latched else int(depth)}\n  reliability: {_RMW_RELIABLE}\n"
+            f"  durability: {durability}\n  deadline:{zero}\n  lifespan:{zero}\n  liveliness: {_RMW_AUTOMATIC}\n"
+            f"  liveliness_lease_duration:{zero}\n  avoid_ros_namespace_conventions: false\n")
 
 
 def topics_for(n_segments: int) -> dict[str, str]:
@@ -314,8 +339,16 @@ def write_mcap(result: AnyResult, path: str | Path, every: int = 1) -> dict[str,
         ma, js, ps = (schemas["visualization_msgs/msg/MarkerArray"], schemas["sensor_msgs/msg/JointState"],
                       schemas["geometry_msgs/msg/PointStamped"])
         f64, tf = schemas["std_msgs/msg/Float64"], schemas["tf2_msgs/msg/TFMessage"]
+        # mcap_ros2's writer registers a channel without metadata on a topic's first message and
+        # has no argument for it: register the channel with its QoS first (on the topic's first
+        # message, so that a topic without messages has no channel, as before); the writer then
+        # finds it by topic.
+        channel_ids = writer._channel_ids  # noqa: SLF001 - no public channel-metadata argument
 
         def put(topic: str, schema: Any, msg: dict, ns: int, seq: int) -> None:
+            if topic not in channel_ids:
+                channel_ids[topic] = writer._writer.register_channel(  # noqa: SLF001
+                    topic=topic, message_encoding="cdr", schema_id=schema.id, metadata={"offered_qos_profiles": offered_qos(topic)})
             writer.write_message(topic, schema, msg, log_time=ns, publish_time=ns, sequence=seq)
             counts[topic] += 1
 
@@ -396,7 +429,8 @@ def read_mcap_summary(path: str | Path) -> dict[str, Any]:
         ``{"counts": topic -> message count, "schemas": topic -> schema name,
         "first": topic -> first decoded message (a SimpleNamespace tree),
         "tf": child frame -> parent frame (first ``/tf`` and ``/tf_static`` messages),
-        "start_time"/"end_time": log times [ns], "profile": the header profile}``.
+        "start_time"/"end_time": log times [ns], "profile": the header profile,
+        "metadata": topic -> the channel's metadata (``offered_qos_profiles``)}``.
     """
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
@@ -427,4 +461,5 @@ def read_mcap_summary(path: str | Path) -> dict[str, Any]:
             "start_time": stats.message_start_time if stats else None,
             "end_time": stats.message_end_time if stats else None,
             "profile": header.profile,
+            "metadata": {ch.topic: dict(ch.metadata) for ch in channels.values()},
         }

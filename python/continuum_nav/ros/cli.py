@@ -63,12 +63,14 @@ def _scenario(spec: Optional[str]) -> Any:
 
 
 def _start(node_name: str, ros_args: list[str], scenario: Any, network: bool = False,
-           own_signals: bool = False) -> tuple[Any, Any, dict[str, Any], Any]:
+           own_signals: bool = False, lifecycle: bool = False) -> tuple[Any, Any, dict[str, Any], Any]:
     """rclpy up, node created, parameters applied -> (rclpy, node, node settings, scenario).
 
     ``network``: leave Fast DDS its defaults instead of the localhost profile (:mod:`.dds`).
     ``own_signals``: rclpy installs no SIGINT/SIGTERM handler (the caller does, so that it can
-    still publish after a signal: rclpy's handler shuts the context down first)."""
+    still publish after a signal: rclpy's handler shuts the context down first).
+    ``lifecycle``: the node is a :class:`~.lifecycle.NavigatorLifecycle` of ``scenario``
+    (its configure reads the parameters again)."""
     from .dds import select_profile
     from .env import RosUnavailable, ensure_ros_environment
 
@@ -91,7 +93,13 @@ def _start(node_name: str, ros_args: list[str], scenario: Any, network: bool = F
     except Exception as e:  # rclpy's RCLError: a malformed --ros-args rule
         msg = " ".join(str(e).split())
         raise _fail(f"--ros-args: {msg.split(', at ')[0]}")
-    node = Node(node_name, allow_undeclared_parameters=True, automatically_declare_parameters_from_overrides=True)
+    kwargs = {"allow_undeclared_parameters": True, "automatically_declare_parameters_from_overrides": True}
+    if lifecycle:
+        from .lifecycle import NavigatorLifecycle
+
+        node = NavigatorLifecycle(node_name, scenario=scenario, **kwargs)
+    else:
+        node = Node(node_name, **kwargs)
     declared: dict[str, Any] = node.get_parameters_by_prefix("")  # name -> rclpy Parameter
     params = {name: p.value for name, p in declared.items()}
     try:
@@ -138,22 +146,24 @@ class _Stop:
         self.signal = signum
 
 
-def _spin_navigator(rclpy: Any, node: Any, nav: Any, executor_kind: str) -> None:
-    """Spins until SIGINT/SIGTERM or an error; zero rates go out before the node goes."""
+def _spin_navigator(rclpy: Any, node: Any, executor_kind: str) -> None:
+    """Spins until SIGINT/SIGTERM, an error or the lifecycle's ``finalized``; zero rates go out
+    before the node goes (while it is configured; ``shutdown`` sent them already)."""
     from rclpy.executors import ExternalShutdownException
 
     stop = _Stop()
     executor = make_executor(executor_kind)
     executor.add_node(node)
     try:
-        while stop.signal is None and rclpy.ok():
+        while stop.signal is None and rclpy.ok() and node.state_label != "finalized":
             executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s to see the flag
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         try:
-            nav.stop()
-            node.get_logger().info("stopped: zero rates sent")
+            if node.nav is not None:
+                node.nav.stop()
+                node.get_logger().info("stopped: zero rates sent")
         except Exception as e:  # noqa: BLE001 - the context may be gone already
             typer.echo(f"continuum-nav: could not send zero rates on exit ({type(e).__name__}: {e})", err=True)
         executor.shutdown()
@@ -164,6 +174,23 @@ def _spin_navigator(rclpy: Any, node: Any, nav: Any, executor_kind: str) -> None
 _NETWORK_HELP = ("Let DDS use every network interface (Fast DDS's defaults); without it the nodes load a "
                  "localhost-only profile (also: CONTINUUM_NAV_DDS=network).")
 _EXECUTOR_HELP = "rclpy executor: single (SingleThreadedExecutor) or events (EventsExecutor)."
+_REALTIME_HELP = ("Run the node (executor and DDS threads) on SCHED_FIFO at this priority, 1..99 (ros2_control uses 50; "
+                  "docs/ros.md \"Real time\"); not permitted: a one-line warning, default scheduling.")
+_CPU_HELP = "Pin the node (executor and DDS threads) to this CPU."
+_MANAGED_HELP = ("Start unconfigured and wait for the lifecycle services (change_state: configure, activate, ...); "
+                 "without it the node configures and activates itself.")
+
+
+def _realtime(priority: Optional[int], cpu: Optional[int]) -> None:
+    """--realtime/--cpu checked and applied before rclpy starts (its threads inherit them)."""
+    from .realtime import apply, check
+
+    try:
+        check(priority, cpu)
+    except ValueError as e:
+        raise _fail(str(e))
+    for line in apply(priority, cpu):
+        typer.echo(f"continuum-nav: warning: {line}", err=True)
 
 
 @ros_app.command("navigator", context_settings=_CTX)
@@ -173,25 +200,32 @@ def navigator_command(
                                              help="Robot, estimator and navigator settings: a built-in scenario or a .toml file."),
     network: bool = typer.Option(False, "--network", help=_NETWORK_HELP),
     executor: str = typer.Option(DEFAULT_EXECUTOR, "--executor", help=_EXECUTOR_HELP),
+    realtime: Optional[int] = typer.Option(None, "--realtime", metavar="PRIORITY", help=_REALTIME_HELP),
+    cpu: Optional[int] = typer.Option(None, "--cpu", metavar="N", help=_CPU_HELP),
+    managed: bool = typer.Option(False, "--managed", help=_MANAGED_HELP),
 ) -> None:
     """Run the live navigator node `continuum_nav` (parameters: -p KEY:=VALUE after --ros-args)."""
     spec, ros_args = _split(scenario, ctx.args)
     if executor not in EXECUTORS:
         raise _fail(f"--executor: expected one of {', '.join(EXECUTORS)}, got {executor!r}")
     sc = _scenario(spec)
-    rclpy, node, settings, sc = _start("continuum_nav", ros_args, sc, network=network, own_signals=True)
-    from .navigator_node import NavigatorNode
+    _realtime(realtime, cpu)
+    rclpy, node, _settings, sc = _start("continuum_nav", ros_args, sc, network=network, own_signals=True, lifecycle=True)
+    from rclpy.lifecycle import TransitionCallbackReturn
 
-    try:
-        nav = NavigatorNode(node, sc, frame_id=settings["frame_id"], publish_every=settings["publish_every"],
-                            watchdog_timeout=settings["watchdog_timeout"], goal=settings["goal"])
-    except ValueError as e:
-        node.destroy_node()
-        rclpy.try_shutdown()
-        raise _fail(" ".join(str(e).split()))
-    node.get_logger().info(f"scenario {sc.name or '(unnamed)'}: {nav.n} segments, method {nav.nav.method}, dt {sc.dt:g} s; "
-                           "waiting for tip_sensors")
-    _spin_navigator(rclpy, node, nav, executor)
+    from .realtime import describe
+
+    log = node.get_logger()
+    if managed:
+        log.info(f"{describe()}; unconfigured: waiting for change_state (configure, then activate)")
+    else:  # unmanaged: configure and activate now; a configure that fails is the one-line error
+        if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            node.destroy_node()
+            rclpy.try_shutdown()
+            raise _fail(node.error or "configure failed")
+        node.trigger_activate()
+        log.info(f"{describe()}; waiting for tip_sensors")
+    _spin_navigator(rclpy, node, executor)
 
 
 @ros_app.command("sim", context_settings=_CTX)
@@ -210,18 +244,31 @@ def sim_command(
     executor: str = typer.Option(DEFAULT_EXECUTOR, "--executor",
                                  help=_EXECUTOR_HELP + " thread: the executor spins in a thread of its own, "
                                       "the tick loop waits on an event."),
+    realtime: Optional[int] = typer.Option(None, "--realtime", metavar="PRIORITY", help=_REALTIME_HELP),
+    cpu: Optional[int] = typer.Option(None, "--cpu", metavar="N", help=_CPU_HELP),
 ) -> None:
     """Run the simulated robot node `continuum_nav_sim` (plant, sensors, obstacles, goals)."""
     spec, ros_args = _split(scenario, ctx.args)
     if executor not in EXECUTORS + ("thread",):
         raise _fail(f"--executor: expected one of {', '.join(EXECUTORS + ('thread',))}, got {executor!r}")
     sc = _scenario(spec)
+    _realtime(realtime, cpu)
     rclpy, node, settings, sc = _start("continuum_nav_sim", ros_args, sc, network=network)
     from rclpy.executors import ExternalShutdownException
 
+    from .realtime import describe
     from .sim_node import SimNode
     from .world import World
 
+    if duration is not None and duration != sc.duration:  # the session ends at the scenario's duration
+        from .params import OverrideError, apply_overrides
+
+        try:
+            sc = apply_overrides(sc, {"duration": float(duration)})
+        except OverrideError as e:
+            node.destroy_node()
+            rclpy.try_shutdown()
+            raise _fail(f"--duration: {e}")
     world = World(sc, seed=seed, record=mcap is not None)
     sim = SimNode(node, world, frame_id=settings["frame_id"], publish_every=settings["publish_every"])
     ex = make_executor("single" if executor == "thread" else executor)
@@ -236,6 +283,7 @@ def sim_command(
                  + ("lockstep" if rate <= 0 else f"{rate:g}x real time"))
         metrics = sim.run(ex, ticks, rate=rate, answer_timeout=answer_timeout, threaded=executor == "thread")
         metrics["executor"] = executor
+        metrics["scheduling"] = describe()
     except (KeyboardInterrupt, ExternalShutdownException):
         typer.echo("continuum-nav: interrupted", err=True)
         raise typer.Exit(130)

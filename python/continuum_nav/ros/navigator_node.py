@@ -78,10 +78,15 @@ class NavigatorNode:
             (every that many seconds while it lasts); None: 10 ticks; 0: no watchdog.
         goal: (3,) initial goal [m] instead of the scenario's first.
         services: offer the reset, pause and parameter services (docs/ros.md).
+        active: answer tip readings with commands; False (a lifecycle node that is configured
+            but not active): the estimator keeps tracking the readings (with zero rates, what
+            the actuators were last sent), views and status go on, nothing is published on the
+            command topics and the watchdog is quiet (:mod:`.lifecycle`).
     """
 
     def __init__(self, node: Node, scenario: Any, frame_id: str = "world", publish_every: int = 5,
-                 watchdog_timeout: float | None = None, goal: Any = None, services: bool = True):
+                 watchdog_timeout: float | None = None, goal: Any = None, services: bool = True,
+                 active: bool = True):
         import continuum_nav as cn
 
         self._cn = cn
@@ -108,6 +113,7 @@ class NavigatorNode:
         self.malformed = 0
         self.faults = 0
         self.paused = False
+        self.active = bool(active)
         self.stale = False
         self.holds: dict[str, str] = {}
         self.info: dict[str, Any] | None = None
@@ -133,9 +139,9 @@ class NavigatorNode:
             "goal": self._guard("goal", self._on_goal),
             "tip_sensors": self._on_tips,
         }
-        for topic, kind in (("obstacles/spheres", MarkerArray), ("obstacles/points", PointCloud2),
-                            ("goal", PointStamped), ("tip_sensors", PoseArray)):
-            node.create_subscription(kind, topic, self.callbacks[topic], QOS_DEPTH)
+        self.subscriptions = [node.create_subscription(kind, topic, self.callbacks[topic], QOS_DEPTH)
+                              for topic, kind in (("obstacles/spheres", MarkerArray), ("obstacles/points", PointCloud2),
+                                                  ("goal", PointStamped), ("tip_sensors", PoseArray))]
         self.pub_rates = node.create_publisher(JointState, "tendon_rates", QOS_DEPTH)
         self.pub_array = node.create_publisher(Float64MultiArray, "tendon_rates/array", QOS_DEPTH)
         self.pub_backbone = node.create_publisher(MarkerArray, "backbone", QOS_DEPTH)
@@ -208,6 +214,27 @@ class NavigatorNode:
         self.publish_zero()
         for pub in (self.pub_rates, self.pub_array):
             pub.wait_for_all_acked(timeout=_duration(timeout))
+
+    def deactivate(self) -> None:
+        """Stops commanding: zero rates now (acknowledged, as :meth:`stop`), none after."""
+        self.stop()
+        self.active = False
+
+    def destroy(self) -> None:
+        """Removes every subscription, publisher, timer and service this object made on the node
+        (a lifecycle cleanup: the node itself stays)."""
+        node = self.node
+        if self.services is not None:
+            self.services.destroy()
+            self.services = None
+        for sub in self.subscriptions:
+            node.destroy_subscription(sub)
+        self.subscriptions = []
+        if self.watchdog is not None:
+            node.destroy_timer(self.watchdog)
+            self.watchdog = None
+        for name in ("pub_rates", "pub_array", "pub_backbone", "pub_shape", "pub_status"):
+            node.destroy_publisher(getattr(self, name))
 
     def reset_world(self) -> None:
         """Forgets the tracked spheres and their identities (a new tracker of the same settings)."""
@@ -291,6 +318,8 @@ class NavigatorNode:
         self._release("goal")
 
     def _on_watchdog(self, _msg: Any = None) -> None:
+        if not self.active:  # not commanding: the command topics are someone else's
+            return
         if self._last_tip is None or time.monotonic() - self._last_tip < self.watchdog_timeout:
             return
         if not self.stale:
@@ -310,8 +339,9 @@ class NavigatorNode:
         except Exception as e:  # noqa: BLE001 - an unexpected failure: answer zero, stay up
             self._fault("tip_sensors", e)
             u, q = self.zeros, self.q_last
-        self.pub_rates.publish(joint_state(self.names, q, u, msg.header.stamp))
-        self.pub_array.publish(float64_array(u))
+        if self.active:
+            self.pub_rates.publish(joint_state(self.names, q, u, msg.header.stamp))
+            self.pub_array.publish(float64_array(u))
         if self.publish_every and self.ticks % self.publish_every == 0:
             self._guard("views", lambda m: self._publish_views(q, m))(msg)
 
@@ -331,7 +361,7 @@ class NavigatorNode:
         if not np.isfinite(q).all():
             self._drop("estimator", Malformed("estimate", "estimator: non-finite estimate"))
             q, ok = np.nan_to_num(q, nan=0.0, posinf=0.0, neginf=0.0), False
-        if ok and not self.holds and not self.paused:
+        if ok and not self.holds and not self.paused and self.active:
             try:
                 u, self.info = self.supervisor.command(self.ekf, self.nav, self._obstacles)
                 self.mode = str(self.info["mode"])
@@ -343,7 +373,8 @@ class NavigatorNode:
                 u = self.zeros
             u = np.clip(u, -self.rate_limits, self.rate_limits)
         else:
-            self.mode = "paused" if self.paused and ok and not self.holds else "hold"
+            self.mode = ("inactive" if not self.active else
+                         "paused" if self.paused and ok and not self.holds else "hold")
         self.u_prev = u
         self.q_last = q
         return u, q
@@ -376,6 +407,7 @@ class NavigatorNode:
             "internal_errors": self.faults,
             "holding": "; ".join(f"{k}: {v}" for k, v in sorted(self.holds.items())) or "no",
             "paused": self.paused,
+            "active": self.active,
             "tips_stale": self.stale,
             "ticks": self.ticks,
             "method": self.nav.method,
@@ -387,6 +419,8 @@ class NavigatorNode:
         v = self.status_values()
         if self.holds:
             level, text = DiagnosticStatus.ERROR, "holding: " + v["holding"]
+        elif not self.active:
+            level, text = DiagnosticStatus.WARN, "inactive (lifecycle): no commands, the estimator tracks the readings"
         elif self.stale:
             level, text = DiagnosticStatus.ERROR, "holding: tip_sensors stale (watchdog)"
         elif self.paused:

@@ -47,6 +47,13 @@ class NavigatorServices:
         self.srv_pause = node.create_service(SetBool, "pause", self._pause)
         node.add_on_set_parameters_callback(self._on_set_parameters)
 
+    def destroy(self) -> None:
+        """Removes the services and the parameter callback (a lifecycle cleanup)."""
+        node = self.nav.node
+        for srv in (self.srv_reset, self.srv_health, self.srv_pause):
+            node.destroy_service(srv)
+        node.remove_on_set_parameters_callback(self._on_set_parameters)
+
     # ------------------------------------------------------------------------------ services
 
     def _reset_estimator(self, _req: Any, res: Any) -> Any:
