@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
                 i = args.index(opt)
                 del args[i:i + 2]
         body = f"`python benches/bench_ros.py {' '.join(args)}` on {header}:\n\n{table}"
-        write_block(a.block, body, f"<!-- {a.block_name}:begin -->\n", f"<!-- {a.block_name}:end -->")
+        write_block(a.block, body, f"<!-- {a.block_name}:begin -->", f"<!-- {a.block_name}:end -->")
     return 0
 
 

@@ -414,7 +414,9 @@ def test_managed_navigator_follows_its_lifecycle_over_dds(ros_env: dict[str, str
         for _ in range(200):  # the client's own plant, until the estimate is ready and it moves
             arrays.clear()
             ans = client.ask(tips())
-            client.spin(0.01)
+            end = time.monotonic() + 5
+            while not arrays and time.monotonic() < end:  # the array follows the JointState
+                client.ex.spin_once(timeout_sec=0.05)
             u = np.asarray(ans.velocity)
             assert arrays and np.array_equal(np.asarray(arrays[-1].data), u)
             q = q + 0.01 * u
@@ -425,7 +427,7 @@ def test_managed_navigator_follows_its_lifecycle_over_dds(ros_env: dict[str, str
 
         rates.clear()
         assert transition(Transition.TRANSITION_DEACTIVATE)
-        client.spin(0.3)
+        client.spin(0.5)
         assert rates and not np.asarray(rates[-1].velocity).any()  # zero rates on deactivate
         assert state() == (State.PRIMARY_STATE_INACTIVE, "inactive")
         silent()
@@ -442,7 +444,7 @@ def test_managed_navigator_follows_its_lifecycle_over_dds(ros_env: dict[str, str
         assert len(client.ask(tips()).velocity) == 9
         rates.clear()
         assert transition(Transition.TRANSITION_ACTIVE_SHUTDOWN)
-        client.spin(0.3)
+        client.spin(0.5)
         assert rates and not np.asarray(rates[-1].velocity).any()  # zero rates on shutdown
         _, err = nav.communicate(timeout=30)  # finalized: the process ends by itself
         assert nav.returncode == 0, err
@@ -456,7 +458,8 @@ def test_managed_navigator_follows_its_lifecycle_over_dds(ros_env: dict[str, str
 
 
 @pytest.mark.parametrize("args, expect", [
-    (("--realtime", "0"), "--realtime: expected a SCHED_FIFO priority 1..99 (ros2_control uses 50), got 0"),
+    (("--realtime", "-1"), "--realtime: expected a SCHED_FIFO priority 1..99 (ros2_control uses 50; 0: the default "
+                           "scheduler), got -1"),
     (("--realtime", "100"), "--realtime: expected a SCHED_FIFO priority 1..99"),
     (("--cpu", "9999"), "--cpu: expected a CPU index 0.."),
 ])
@@ -481,6 +484,12 @@ def test_realtime_not_permitted_is_a_warning(monkeypatch: pytest.MonkeyPatch) ->
                                      "--realtime 50: SCHED_FIFO not permitted (Operation not permitted); "
                                      "running on the default scheduler"]
     assert realtime.apply(None, None) == []
+    # the default: FIFO 50 on a PREEMPT_RT kernel only; 0 turns it off anywhere
+    monkeypatch.setattr(realtime, "realtime_kernel", lambda: True)
+    assert realtime.default_priority(None) == 50 and realtime.default_priority(0) is None
+    assert realtime.default_priority(7) == 7
+    monkeypatch.setattr(realtime, "realtime_kernel", lambda: False)
+    assert realtime.default_priority(None) is None and realtime.default_priority(50) == 50
     monkeypatch.undo()
     code = ("from continuum_nav.ros import realtime; w = realtime.apply(7, 0); "
             "print(w[0] if w else realtime.describe())")

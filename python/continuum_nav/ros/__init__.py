@@ -8,6 +8,7 @@ Modules: :mod:`.env` (the environment the pip-installed ROS 2 needs), :mod:`.mes
 (sphere velocities by marker id), :mod:`.navigator_node`, :mod:`.services` (its services and
 run-time parameters), :mod:`.ratelog` (rate-limited logging), :mod:`.dds` (the localhost-only
 Fast DDS profile), :mod:`.world` (plant, sensors, obstacles and goals of the simulated robot),
-:mod:`.sim_node`, :mod:`.cli`.
-Only :mod:`.env`, :mod:`.params`, :mod:`.dds`, :mod:`.ratelog`, :mod:`.world` and :mod:`.tracking` import without rclpy.
+:mod:`.sim_node`, :mod:`.lifecycle` (the navigator as a managed node), :mod:`.realtime`
+(SCHED_FIFO and CPU pinning, ``--realtime``/``--cpu``), :mod:`.cli`.
+Only :mod:`.env`, :mod:`.params`, :mod:`.dds`, :mod:`.ratelog`, :mod:`.world`, :mod:`.realtime` and :mod:`.tracking` import without rclpy.
 """

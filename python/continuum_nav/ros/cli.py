@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Any, Optional
 
@@ -93,13 +94,14 @@ def _start(node_name: str, ros_args: list[str], scenario: Any, network: bool = F
     except Exception as e:  # rclpy's RCLError: a malformed --ros-args rule
         msg = " ".join(str(e).split())
         raise _fail(f"--ros-args: {msg.split(', at ')[0]}")
-    kwargs = {"allow_undeclared_parameters": True, "automatically_declare_parameters_from_overrides": True}
+    node: Any
     if lifecycle:
         from .lifecycle import NavigatorLifecycle
 
-        node = NavigatorLifecycle(node_name, scenario=scenario, **kwargs)
+        node = NavigatorLifecycle(node_name, scenario=scenario, allow_undeclared_parameters=True,
+                                  automatically_declare_parameters_from_overrides=True)
     else:
-        node = Node(node_name, **kwargs)
+        node = Node(node_name, allow_undeclared_parameters=True, automatically_declare_parameters_from_overrides=True)
     declared: dict[str, Any] = node.get_parameters_by_prefix("")  # name -> rclpy Parameter
     params = {name: p.value for name, p in declared.items()}
     try:
@@ -132,6 +134,10 @@ def make_executor(kind: str = DEFAULT_EXECUTOR) -> Any:
     return SingleThreadedExecutor()
 
 
+#: Seconds the navigator keeps spinning after ``shutdown`` (its reply, acknowledged by DDS).
+LINGER = 1.0
+
+
 class _Stop:
     """SIGINT/SIGTERM -> a flag the spin loop polls (the handler itself only sets it)."""
 
@@ -157,6 +163,10 @@ def _spin_navigator(rclpy: Any, node: Any, executor_kind: str) -> None:
     try:
         while stop.signal is None and rclpy.ok() and node.state_label != "finalized":
             executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s to see the flag
+        if node.state_label == "finalized":  # the change_state reply still has to reach its caller
+            end = time.monotonic() + LINGER
+            while time.monotonic() < end and stop.signal is None and rclpy.ok():
+                executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -175,7 +185,8 @@ _NETWORK_HELP = ("Let DDS use every network interface (Fast DDS's defaults); wit
                  "localhost-only profile (also: CONTINUUM_NAV_DDS=network).")
 _EXECUTOR_HELP = "rclpy executor: single (SingleThreadedExecutor) or events (EventsExecutor)."
 _REALTIME_HELP = ("Run the node (executor and DDS threads) on SCHED_FIFO at this priority, 1..99 (ros2_control uses 50; "
-                  "docs/ros.md \"Real time\"); not permitted: a one-line warning, default scheduling.")
+                  "docs/ros.md \"Real time\"); not permitted: a one-line warning, default scheduling. "
+                  "Default: 50 on a PREEMPT_RT kernel, else the default scheduler; 0: the default scheduler.")
 _CPU_HELP = "Pin the node (executor and DDS threads) to this CPU."
 _MANAGED_HELP = ("Start unconfigured and wait for the lifecycle services (change_state: configure, activate, ...); "
                  "without it the node configures and activates itself.")
@@ -183,13 +194,13 @@ _MANAGED_HELP = ("Start unconfigured and wait for the lifecycle services (change
 
 def _realtime(priority: Optional[int], cpu: Optional[int]) -> None:
     """--realtime/--cpu checked and applied before rclpy starts (its threads inherit them)."""
-    from .realtime import apply, check
+    from .realtime import apply, check, default_priority
 
     try:
         check(priority, cpu)
     except ValueError as e:
         raise _fail(str(e))
-    for line in apply(priority, cpu):
+    for line in apply(default_priority(priority), cpu):
         typer.echo(f"continuum-nav: warning: {line}", err=True)
 
 

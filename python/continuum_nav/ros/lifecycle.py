@@ -57,7 +57,8 @@ class NavigatorLifecycle(LifecycleNode):
         from .navigator_node import NavigatorNode
         from .params import OverrideError, apply_overrides, split_parameters
 
-        params = {name: p.value for name, p in self.get_parameters_by_prefix("").items()}
+        declared: dict[str, Any] = self.get_parameters_by_prefix("")  # name -> rclpy Parameter
+        params = {name: p.value for name, p in declared.items()}
         try:
             settings, overrides = split_parameters(params)
             scenario = apply_overrides(self.base_scenario, overrides)

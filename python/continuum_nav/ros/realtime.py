@@ -8,6 +8,10 @@ permitted (no CAP_SYS_NICE, no RLIMIT_RTPRIO, not Linux) the node says so in one
 on the default scheduler. The kernel's real-time throttling (``sched_rt_runtime_us``, 95 % by
 default) still leaves the other processes some CPU if a node ever spins.
 
+Default (no ``--realtime``): SCHED_FIFO at :data:`DEFAULT_PRIORITY` on a real-time kernel
+(PREEMPT_RT: ``/sys/kernel/realtime`` reads 1), as ros2_control's controller manager decides;
+the default scheduler elsewhere. ``--realtime 0``: the default scheduler on any kernel.
+
 Imports without rclpy.
 """
 
@@ -15,10 +19,27 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["DEFAULT_PRIORITY", "apply", "check", "describe"]
+__all__ = ["DEFAULT_PRIORITY", "apply", "check", "default_priority", "describe", "realtime_kernel"]
 
 #: The SCHED_FIFO priority ros2_control's controller manager uses.
 DEFAULT_PRIORITY = 50
+
+
+def realtime_kernel() -> bool:
+    """True on a PREEMPT_RT kernel (``/sys/kernel/realtime`` reads 1)."""
+    try:
+        with open("/sys/kernel/realtime", encoding="ascii") as f:
+            return f.read().strip() == "1"
+    except OSError:
+        return False
+
+
+def default_priority(priority: int | None) -> int | None:
+    """The priority to apply: ``priority`` as given (0: none), else :data:`DEFAULT_PRIORITY` on a
+    real-time kernel and None elsewhere."""
+    if priority is None:
+        return DEFAULT_PRIORITY if realtime_kernel() else None
+    return priority or None
 
 
 def check(priority: int | None, cpu: int | None) -> None:
@@ -27,8 +48,9 @@ def check(priority: int | None, cpu: int | None) -> None:
     Raises:
         ValueError: one line naming ``--realtime`` or ``--cpu`` and what was expected.
     """
-    if priority is not None and not 1 <= priority <= 99:
-        raise ValueError(f"--realtime: expected a SCHED_FIFO priority 1..99 (ros2_control uses {DEFAULT_PRIORITY}), got {priority}")
+    if priority is not None and not 0 <= priority <= 99:
+        raise ValueError(f"--realtime: expected a SCHED_FIFO priority 1..99 (ros2_control uses {DEFAULT_PRIORITY}; "
+                         f"0: the default scheduler), got {priority}")
     if cpu is not None:
         n = os.cpu_count() or 1
         if not 0 <= cpu < n:
