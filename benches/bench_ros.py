@@ -82,7 +82,27 @@ def _table(rows: list[dict], load: int) -> str:
         lat = r["latency_ms"]
         out.append(f"| `{r['setup']}` | {r.get('scheduling', '?')} | {load} | {r['run']} | {r['ticks']} | {r['answered']} | "
                    f"{r['missed_commands']} | {lat['median']:.2f} ms | {lat['p99']:.2f} ms | {lat['max']:.1f} ms |")
-    return "\n".join(out) + "\n"
+    notes = [_missed_note(r) for r in rows if r["missed_commands"]]
+    return "\n".join(out) + "\n" + ("\n" + "\n".join(notes) + "\n" if notes else "")
+
+
+def _missed_note(r: dict) -> str:
+    """Why a run's commands were missed, from the sim's timing of them (one line)."""
+    late = r.get("late_answer_latency_ms")
+    ticks = r.get("missed_ticks")
+    if late is None or ticks is None:  # metrics of a sim before this bench
+        return f"- `{r['setup']}` run {r['run']}: {r['missed_commands']} missed ({r['stale_replies']} answers came late)"
+    pub = sorted(t["published_late_ms"] for t in ticks)
+    never = r["missed_commands"] - len(late)
+    text = (f"- `{r['setup']}` run {r['run']}: {r['missed_commands']} missed = {len(late)} answers that came after their "
+            f"tick's deadline")
+    if late:
+        text += f" (latency {min(late):.1f}-{max(late):.1f} ms, median {sorted(late)[len(late) // 2]:.1f} ms)"
+    text += f" + {never} never timed (not answered, or later than 200 ticks)"
+    if pub:
+        text += (f"; their tip messages went out {pub[0]:.2f}-{pub[-1]:.2f} ms after the tick's slot began "
+                 f"(median {pub[len(pub) // 2]:.2f} ms)")
+    return text
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -84,6 +84,7 @@ def test_closed_loop_over_dds_matches_simulate(ros_env: dict[str, str], name: st
     assert ros["ticks"] == sc.n_ticks == ref["ticks"]
     assert ros["missed_commands"] == 0 and ros["answered"] == ros["ticks"]
     assert ros["latency_ms"]["n"] == ros["ticks"]
+    assert ros["missed_ticks"] == [] and ros["late_answer_latency_ms"] == [] and ros["stale_replies"] == 0
     # The loop's outcome: every goal reached, no collision, as in the Rust closed loop.
     assert ref["reached"] and ros["reached"]
     assert ros["goals_reached"] == ref["goals_reached"] == ref["position_goals"]

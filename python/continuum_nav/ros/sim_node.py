@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -68,6 +69,11 @@ class SimNode:
         self._answered = threading.Event()
         self.latencies: list[float] = []
         self.stale = 0
+        #: stamp -> publish time of the recent ticks (an answer that comes late is still timed)
+        self._sent: OrderedDict[int, float] = OrderedDict()
+        self.late_latencies: list[float] = []
+        #: (tick, how late its tip message went out after the tick's slot began [s]) per missed tick
+        self.missed_ticks: list[tuple[int, float]] = []
         self.bad_replies = 0
         self._warned: set[str] = set()
         self.ready = False
@@ -93,8 +99,11 @@ class SimNode:
     def _take_rates(self, msg: JointState) -> None:
         t_rx = time.perf_counter()
         s = msg.header.stamp
-        if self._pending is None or s.sec * 1_000_000_000 + s.nanosec != self._pending:
+        key = s.sec * 1_000_000_000 + s.nanosec
+        if self._pending is None or key != self._pending:
             self.stale += 1  # an answer to an older tick (it came too late) or to someone else
+            if key in self._sent:
+                self.late_latencies.append(t_rx - self._sent.pop(key))
             return
         n3 = 3 * self.world.n
         u = np.asarray(msg.velocity, dtype=np.float64)
@@ -108,6 +117,7 @@ class SimNode:
             self.bad_replies += 1
             self._warn_once("reply nan", "tendon_rates: a non-finite rate; treated as a missing command")
             return
+        self._sent.pop(key, None)
         self._reply = (u, q if len(q) == n3 else np.full(n3, np.nan))
         self.latencies.append(t_rx - self._t_pub)
         self._pending = None
@@ -199,6 +209,9 @@ class SimNode:
             self._answered.clear()
             self._pending = stamp.sec * 1_000_000_000 + stamp.nanosec
             self._t_pub = time.perf_counter()
+            self._sent[self._pending] = self._t_pub
+            if len(self._sent) > 200:  # bounded: answers older than 200 ticks are not timed
+                self._sent.popitem(last=False)
             self.pub_tips.publish(pose_array(y, stamp, self.frame))
             deadline = self._t_pub + answer_timeout if rate <= 0 else t0 + (k + 1) * dt / rate
             while True:
@@ -213,6 +226,8 @@ class SimNode:
                     executor.spin_once(timeout_sec=left)
             self._pending = None
             reply = self._reply
+            if reply is None:  # lockstep: no slot, the message went out when the tick began
+                self.missed_ticks.append((k, self._t_pub - (t0 + k * dt / rate) if rate > 0 else 0.0))
             self.q_est.append(reply[1] if reply is not None else np.full(n3, np.nan))
             self.ready_log.append((self.ready, self.active_segments))
             w.apply(None if reply is None else reply[0])
@@ -230,6 +245,10 @@ class SimNode:
             "real_time_factor": w.k * dt / wall if wall > 0 else math.nan,
             "answered": int(len(lat)),
             "stale_replies": self.stale,
+            # why commands were missed: each missed tick, how late its tip message went out after
+            # its slot began (the sim's own delay), and the latency of the answers that came late
+            "missed_ticks": [{"tick": k, "published_late_ms": d * 1e3} for k, d in self.missed_ticks],
+            "late_answer_latency_ms": [v * 1e3 for v in self.late_latencies],
             "bad_replies": self.bad_replies,
             "latency_ms": {
                 "n": int(len(lat)),
