@@ -53,8 +53,49 @@ def _busy(stop_at: float) -> None:  # a CPU hog at normal priority: the "busy co
         pass
 
 
+class _Steal:
+    """Samples the VM's stolen CPU time (``/proc/stat``, all CPUs, jiffies of 1/USER_HZ s) every
+    50 ms in a thread: time the hypervisor ran something else while this machine had work."""
+
+    def __init__(self) -> None:
+        import threading
+
+        self.samples: list[tuple[float, int]] = []
+        self.hz = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self._thread.start()
+
+    @staticmethod
+    def _read() -> int | None:
+        try:
+            fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+            return int(fields[8])  # cpu user nice system idle iowait irq softirq steal
+        except (OSError, IndexError, ValueError):  # not Linux
+            return None
+
+    def _loop(self) -> None:
+        while not self._stop.wait(0.05):
+            v = self._read()
+            if v is not None:
+                self.samples.append((time.time(), v))
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+
+    def stolen_ms(self, t0: float, t1: float) -> float | None:
+        """Stolen CPU time [ms, summed over CPUs] between wall-clock times t0 and t1 (50 ms grain)."""
+        before = [v for t, v in self.samples if t <= t0]
+        after = [v for t, v in self.samples if t >= t1]
+        if not before or not after:
+            return None
+        return (after[0] - before[-1]) * 1e3 / self.hz
+
+
 def _run(env: dict[str, str], scenario: str, rate: float, duration: float | None, setup: str, out: Path) -> dict:
     nav_opts, sim_opts = SETUPS[setup]
+    steal = _Steal()
     cmd = [sys.executable, "-m", "continuum_nav.cli", "ros"]
     nav = subprocess.Popen(cmd + ["navigator", scenario, *nav_opts], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -63,6 +104,7 @@ def _run(env: dict[str, str], scenario: str, rate: float, duration: float | None
         sim = subprocess.run(cmd + ["sim", scenario, "--rate", str(rate), *dur, *sim_opts, "--metrics-out", str(out),
                                     "--quiet", "--wait", "30"], env=env, timeout=7200, stderr=subprocess.PIPE, text=True)
     finally:
+        steal.stop()
         nav.send_signal(signal.SIGINT)
         _, nav_err = nav.communicate(timeout=60)
     if sim.returncode != 0:
@@ -71,7 +113,32 @@ def _run(env: dict[str, str], scenario: str, rate: float, duration: float | None
     # What each side ran under: the sim reports its thread's policy; a navigator that was refused
     # SCHED_FIFO says so in one warning line.
     m["navigator_warnings"] = [ln for ln in nav_err.splitlines() if "warning:" in ln]
+    m["stall_episodes"] = _episodes(m, steal)
+    if "start_unix" in m:
+        m["stolen_ms_total"] = steal.stolen_ms(m["start_unix"], m["start_unix"] + m["wall_time"])
     return m
+
+
+def _episodes(m: dict, steal: _Steal) -> list[dict]:
+    """Missed ticks grouped into episodes (no more than 20 ticks apart), each with its wall-clock
+    window and the VM's stolen CPU time in it (+-100 ms)."""
+    ticks = m.get("missed_ticks") or []
+    if not ticks or "start_unix" not in m:
+        return []
+    slot = m["wall_time"] / max(m["ticks"], 1)
+    groups: list[list[dict]] = []
+    for t in ticks:
+        if groups and t["tick"] - groups[-1][-1]["tick"] <= 20:
+            groups[-1].append(t)
+        else:
+            groups.append([t])
+    out = []
+    for g in groups:
+        a = m["start_unix"] + g[0]["tick"] * slot
+        b = m["start_unix"] + (g[-1]["tick"] + 1) * slot + max(t["published_late_ms"] for t in g) * 1e-3
+        out.append({"first_tick": g[0]["tick"], "missed": len(g), "published_late_ms_max": max(t["published_late_ms"] for t in g),
+                    "stolen_ms": steal.stolen_ms(a - 0.1, b + 0.1)})
+    return out
 
 
 def _table(rows: list[dict], load: int) -> str:
@@ -102,6 +169,13 @@ def _missed_note(r: dict) -> str:
     if pub:
         text += (f"; their tip messages went out {pub[0]:.2f}-{pub[-1]:.2f} ms after the tick's slot began "
                  f"(median {pub[len(pub) // 2]:.2f} ms)")
+    eps = r.get("stall_episodes") or []
+    known = [e for e in eps if e["stolen_ms"] is not None]
+    if known:
+        stolen = [e for e in known if e["stolen_ms"] > 0]
+        text += (f"; {len(eps)} episodes, {len(stolen)} of them with CPU time stolen by the hypervisor around them "
+                 f"({sum(e['stolen_ms'] for e in stolen):.0f} ms in all; {r.get('stolen_ms_total') or 0:.0f} ms stolen "
+                 f"over the whole run)")
     return text
 
 

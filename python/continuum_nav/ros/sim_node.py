@@ -245,6 +245,7 @@ class SimNode:
             "real_time_factor": w.k * dt / wall if wall > 0 else math.nan,
             "answered": int(len(lat)),
             "stale_replies": self.stale,
+            "start_unix": base,  # wall-clock time [s] of tick 0's slot: tick k's slot begins k dt / rate later
             # why commands were missed: each missed tick, how late its tip message went out after
             # its slot began (the sim's own delay), and the latency of the answers that came late
             "missed_ticks": [{"tick": k, "published_late_ms": d * 1e3} for k, d in self.missed_ticks],
