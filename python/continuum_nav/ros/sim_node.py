@@ -14,6 +14,7 @@ tip message: then the loop runs as fast as the pair can and every tick is answer
 
 from __future__ import annotations
 
+import gc
 import math
 import threading
 import time
@@ -42,6 +43,8 @@ from .world import World
 __all__ = ["SimNode"]
 
 QOS_DEPTH = 10
+#: Milliseconds above which the sim's own work, a late wake-up or a GC pause is logged in the metrics.
+STALL_MS = 5.0
 
 
 class SimNode:
@@ -188,7 +191,19 @@ class SimNode:
         n3 = 3 * w.n
         refresh = max(1, int(round(1.0 / dt)))
         last_goal: np.ndarray | None = None
+        stalls: list[dict[str, Any]] = []  # ticks where the sim itself took > STALL_MS
+        gc_pauses: list[dict[str, Any]] = []
+        gc_t = [0.0]
+
+        def on_gc(phase: str, info: dict[str, Any]) -> None:  # the collector's pauses, timed
+            if phase == "start":
+                gc_t[0] = time.perf_counter()
+            elif (ms := (time.perf_counter() - gc_t[0]) * 1e3) > STALL_MS:
+                gc_pauses.append({"tick": w.k, "generation": info["generation"], "ms": ms})
+
+        gc.callbacks.append(on_gc)
         t0 = time.perf_counter()
+        t_free = t0  # when the previous tick's wait ended
         for k in range(ticks):
             y, seen, goal, _ = w.observe()
             stamp = stamp_from_seconds(base + w.t)
@@ -209,6 +224,8 @@ class SimNode:
             self._answered.clear()
             self._pending = stamp.sec * 1_000_000_000 + stamp.nanosec
             self._t_pub = time.perf_counter()
+            if (work := self._t_pub - t_free) > STALL_MS * 1e-3:  # apply, observe and publish took long
+                stalls.append({"tick": k, "work_ms": work * 1e3})
             self._sent[self._pending] = self._t_pub
             if len(self._sent) > 200:  # bounded: answers older than 200 ticks are not timed
                 self._sent.popitem(last=False)
@@ -225,6 +242,9 @@ class SimNode:
                 else:
                     executor.spin_once(timeout_sec=left)
             self._pending = None
+            t_free = time.perf_counter()
+            if rate > 0 and (late := t_free - deadline) > STALL_MS * 1e-3:  # the wait returned late
+                stalls.append({"tick": k, "wait_overrun_ms": late * 1e3})
             reply = self._reply
             if reply is None:  # lockstep: no slot, the message went out when the tick began
                 self.missed_ticks.append((k, self._t_pub - (t0 + k * dt / rate) if rate > 0 else 0.0))
@@ -234,6 +254,7 @@ class SimNode:
             if w.finished:
                 break
         wall = time.perf_counter() - t0
+        gc.callbacks.remove(on_gc)
         m = w.metrics()
         lat = np.asarray(self.latencies) * 1e3
         m.update({
@@ -250,6 +271,10 @@ class SimNode:
             # its slot began (the sim's own delay), and the latency of the answers that came late
             "missed_ticks": [{"tick": k, "published_late_ms": d * 1e3} for k, d in self.missed_ticks],
             "late_answer_latency_ms": [v * 1e3 for v in self.late_latencies],
+            # where the sim's own loop was slow (> STALL_MS): its work between two waits, a wait
+            # that returned late, the garbage collector's pauses
+            "sim_stalls": stalls,
+            "gc_pauses": gc_pauses,
             "bad_replies": self.bad_replies,
             "latency_ms": {
                 "n": int(len(lat)),
