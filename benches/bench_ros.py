@@ -190,7 +190,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=None, help="write every run's metrics here (JSON)")
     p.add_argument("--block", type=Path, default=None, help="write the table into this page's block (--block-name)")
     p.add_argument("--block-name", default="ros-realtime-table", help="the block's marker name")
+    p.add_argument("--explain", type=Path, default=None, help="print why the runs of a saved --out file missed commands, and stop")
     a = p.parse_args(argv)
+    if a.explain:
+        print(explain(json.loads(a.explain.read_text())), end="")
+        return 0
     setups = [s for s in a.setups.split(",") if s]
     bad = [s for s in setups if s not in SETUPS]
     if bad:
@@ -245,6 +249,35 @@ def main(argv: list[str] | None = None) -> int:
         body = f"`python benches/bench_ros.py {' '.join(args)}` on {header}:\n\n{table}"
         write_block(a.block, body, f"<!-- {a.block_name}:begin -->", f"<!-- {a.block_name}:end -->")
     return 0
+
+
+def explain(rows: list[dict]) -> str:
+    """Why each run's commands were missed, episode by episode (``--explain FILE``: a saved --out):
+    what the sim's own loop, the garbage collector and the hypervisor did around each."""
+    lines = []
+    for r in rows:
+        eps = r.get("stall_episodes") or []
+        stalls, pauses = r.get("sim_stalls") or [], r.get("gc_pauses") or []
+        if "sim_stalls" not in r:
+            lines.append(f"`{r['setup']}` run {r['run']}: a sim without stall timing (rerun the bench)")
+            continue
+        lines.append(f"`{r['setup']}` run {r['run']}: {r['missed_commands']} of {r['ticks']} missed, {len(eps)} episodes; "
+                     f"sim stalls over 5 ms: {sum('work_ms' in x for x in stalls)} slow ticks of its own work, "
+                     f"{sum('wait_overrun_ms' in x for x in stalls)} late wake-ups; GC pauses over 5 ms: {len(pauses)}")
+        lines.append("")
+        lines.append("| first tick | missed | tip message late by (max) | sim's own work (max) | late wake-up (max) | GC pause | stolen by the hypervisor |")
+        lines.append("| --: | --: | --: | --: | --: | --: | --: |")
+        for e in eps:
+            a, b = e["first_tick"] - 2, e["first_tick"] + e["missed"] + 20
+            work = [x["work_ms"] for x in stalls if "work_ms" in x and a <= x["tick"] <= b]
+            wake = [x["wait_overrun_ms"] for x in stalls if "wait_overrun_ms" in x and a <= x["tick"] <= b]
+            gcs = [x["ms"] for x in pauses if a <= x["tick"] <= b]
+            fmt = lambda v: f"{max(v):.1f} ms" if v else "-"  # noqa: E731
+            stolen = "-" if e["stolen_ms"] is None else f"{e['stolen_ms']:.0f} ms"
+            lines.append(f"| {e['first_tick']} | {e['missed']} | {e['published_late_ms_max']:.1f} ms | {fmt(work)} | "
+                         f"{fmt(wake)} | {fmt(gcs)} | {stolen} |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def _cpu_model() -> str:

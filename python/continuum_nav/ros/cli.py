@@ -157,9 +157,13 @@ def _spin_navigator(rclpy: Any, node: Any, executor_kind: str) -> None:
     before the node goes (while it is configured; ``shutdown`` sent them already)."""
     from rclpy.executors import ExternalShutdownException
 
+    import gc
+
     stop = _Stop()
     executor = make_executor(executor_kind)
     executor.add_node(node)
+    gc.collect()
+    gc.freeze()  # what start-up made lives for the run: out of the collector's scans (short pauses)
     try:
         while stop.signal is None and rclpy.ok() and node.state_label != "finalized":
             executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s to see the flag

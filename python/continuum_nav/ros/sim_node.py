@@ -109,8 +109,11 @@ class SimNode:
                 self.late_latencies.append(t_rx - self._sent.pop(key))
             return
         n3 = 3 * self.world.n
-        u = np.asarray(msg.velocity, dtype=np.float64)
-        q = np.asarray(msg.position, dtype=np.float64)
+        # Copies: a view of the message's array.array keeps a memoryview, a buffer and the
+        # array alive per kept estimate, three objects the garbage collector then scans on every
+        # full collection (60-80 ms pauses of the sim after 20000-40000 ticks, docs/ros.md).
+        u = np.array(msg.velocity, dtype=np.float64)
+        q = np.array(msg.position, dtype=np.float64)
         if len(u) != n3 or (len(msg.name) and list(msg.name) != self.names):
             self.bad_replies += 1
             self._warn_once("reply", f"tendon_rates: expected {n3} rates named seg{{i}}_tendon{{j}}, got {len(u)} "
@@ -202,6 +205,10 @@ class SimNode:
                 gc_pauses.append({"tick": w.k, "generation": info["generation"], "ms": ms})
 
         gc.callbacks.append(on_gc)
+        # Everything made so far (modules, rclpy, the world) lives for the run: out of the
+        # collector's scans, so that a full collection in the loop is short.
+        gc.collect()
+        gc.freeze()
         t0 = time.perf_counter()
         t_free = t0  # when the previous tick's wait ended
         for k in range(ticks):
@@ -255,6 +262,7 @@ class SimNode:
                 break
         wall = time.perf_counter() - t0
         gc.callbacks.remove(on_gc)
+        gc.unfreeze()
         m = w.metrics()
         lat = np.asarray(self.latencies) * 1e3
         m.update({
