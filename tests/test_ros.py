@@ -302,6 +302,21 @@ def test_bad_parameters_are_one_line_errors(ros_env: dict[str, str], param: str,
     assert len(lines) == 1 and lines[0].startswith("continuum-nav: error: " + expect), r.stderr
 
 
+def test_sim_duration_past_the_scenarios_end(ros_env: dict[str, str], tmp_path: Path) -> None:
+    """--duration longer than the scenario's runs that long (the session ends at its duration:
+    the sim sets it); with no navigator every tick is a missed command, each timed."""
+    out = tmp_path / "m.json"
+    sc = cn.scenarios.get("paper-fig11-8")
+    r = subprocess.run(_cmd("sim", "paper-fig11-8", "--rate", "0", "--duration", f"{sc.duration + 0.5:g}", "--wait", "0",
+                            "--answer-timeout", "0.001", "--metrics-out", str(out), "--quiet"),
+                       env=ros_env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    m = json.loads(out.read_text())
+    assert m["ticks"] == sc.n_ticks + 50 and m["missed_commands"] == m["ticks"] and m["answered"] == 0
+    assert [t["tick"] for t in m["missed_ticks"]] == list(range(m["ticks"]))
+    assert m["late_answer_latency_ms"] == [] and m["start_unix"] > 1e9
+
+
 def test_bad_cli_input_is_one_line(ros_env: dict[str, str]) -> None:
     for args, expect in (((("sim", "no-such-scenario")), "unknown scenario 'no-such-scenario'"),
                          (("navigator", "--ros-args", "-p", "nonsense"), "--ros-args: failed to initialize rcl")):

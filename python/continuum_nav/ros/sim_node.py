@@ -204,11 +204,11 @@ class SimNode:
             elif (ms := (time.perf_counter() - gc_t[0]) * 1e3) > STALL_MS:
                 gc_pauses.append({"tick": w.k, "generation": info["generation"], "ms": ms})
 
-        gc.callbacks.append(on_gc)
         # Everything made so far (modules, rclpy, the world) lives for the run: out of the
         # collector's scans, so that a full collection in the loop is short.
         gc.collect()
         gc.freeze()
+        gc.callbacks.append(on_gc)
         t0 = time.perf_counter()
         t_free = t0  # when the previous tick's wait ended
         for k in range(ticks):
