@@ -251,6 +251,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _fmt_max(v: list[float]) -> str:
+    return f"{max(v):.1f} ms" if v else "-"
+
+
 def explain(rows: list[dict]) -> str:
     """Why each run's commands were missed, episode by episode (``--explain FILE``: a saved --out):
     what the sim's own loop, the garbage collector and the hypervisor did around each."""
@@ -272,10 +276,9 @@ def explain(rows: list[dict]) -> str:
             work = [x["work_ms"] for x in stalls if "work_ms" in x and a <= x["tick"] <= b]
             wake = [x["wait_overrun_ms"] for x in stalls if "wait_overrun_ms" in x and a <= x["tick"] <= b]
             gcs = [x["ms"] for x in pauses if a <= x["tick"] <= b]
-            fmt = lambda v: f"{max(v):.1f} ms" if v else "-"  # noqa: E731
             stolen = "-" if e["stolen_ms"] is None else f"{e['stolen_ms']:.0f} ms"
-            lines.append(f"| {e['first_tick']} | {e['missed']} | {e['published_late_ms_max']:.1f} ms | {fmt(work)} | "
-                         f"{fmt(wake)} | {fmt(gcs)} | {stolen} |")
+            lines.append(f"| {e['first_tick']} | {e['missed']} | {e['published_late_ms_max']:.1f} ms | {_fmt_max(work)} | "
+                         f"{_fmt_max(wake)} | {_fmt_max(gcs)} | {stolen} |")
         lines.append("")
     return "\n".join(lines)
 

@@ -153,7 +153,9 @@ def _fuzz_message(rng: random.Random, k: int) -> tuple[str, Any]:
     from sensor_msgs.msg import PointCloud2, PointField
     from visualization_msgs.msg import Marker, MarkerArray
 
-    f = lambda: rng.choice(_FLOATS) if rng.random() < 0.4 else rng.uniform(-0.3, 0.3)
+    def f() -> float:
+        return rng.choice(_FLOATS) if rng.random() < 0.4 else rng.uniform(-0.3, 0.3)
+
     stamp = _stamp(k) if rng.random() < 0.8 else _stamp(rng.randrange(0, 10**6))
     frame = "world" if rng.random() < 0.9 else rng.choice(["", "/world", "map", "w\u00f6rld"])
     topic = rng.choice(["goal", "obstacles/spheres", "obstacles/points", "tip_sensors"])
