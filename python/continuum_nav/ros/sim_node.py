@@ -14,9 +14,11 @@ tip message: then the loop runs as fast as the pair can and every tick is answer
 
 from __future__ import annotations
 
+import gc
 import math
 import threading
 import time
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -41,6 +43,8 @@ from .world import World
 __all__ = ["SimNode"]
 
 QOS_DEPTH = 10
+#: Milliseconds above which the sim's own work, a late wake-up or a GC pause is logged in the metrics.
+STALL_MS = 5.0
 
 
 class SimNode:
@@ -68,6 +72,11 @@ class SimNode:
         self._answered = threading.Event()
         self.latencies: list[float] = []
         self.stale = 0
+        #: stamp -> publish time of the recent ticks (an answer that comes late is still timed)
+        self._sent: OrderedDict[int, float] = OrderedDict()
+        self.late_latencies: list[float] = []
+        #: (tick, how late its tip message went out after the tick's slot began [s]) per missed tick
+        self.missed_ticks: list[tuple[int, float]] = []
         self.bad_replies = 0
         self._warned: set[str] = set()
         self.ready = False
@@ -93,12 +102,18 @@ class SimNode:
     def _take_rates(self, msg: JointState) -> None:
         t_rx = time.perf_counter()
         s = msg.header.stamp
-        if self._pending is None or s.sec * 1_000_000_000 + s.nanosec != self._pending:
+        key = s.sec * 1_000_000_000 + s.nanosec
+        if self._pending is None or key != self._pending:
             self.stale += 1  # an answer to an older tick (it came too late) or to someone else
+            if key in self._sent:
+                self.late_latencies.append(t_rx - self._sent.pop(key))
             return
         n3 = 3 * self.world.n
-        u = np.asarray(msg.velocity, dtype=np.float64)
-        q = np.asarray(msg.position, dtype=np.float64)
+        # Copies: a view of the message's array.array keeps a memoryview, a buffer and the
+        # array alive per kept estimate, three objects the garbage collector then scans on every
+        # full collection (60-80 ms pauses of the sim after 20000-40000 ticks, docs/ros.md).
+        u = np.array(msg.velocity, dtype=np.float64)
+        q = np.array(msg.position, dtype=np.float64)
         if len(u) != n3 or (len(msg.name) and list(msg.name) != self.names):
             self.bad_replies += 1
             self._warn_once("reply", f"tendon_rates: expected {n3} rates named seg{{i}}_tendon{{j}}, got {len(u)} "
@@ -108,6 +123,7 @@ class SimNode:
             self.bad_replies += 1
             self._warn_once("reply nan", "tendon_rates: a non-finite rate; treated as a missing command")
             return
+        self._sent.pop(key, None)
         self._reply = (u, q if len(q) == n3 else np.full(n3, np.nan))
         self.latencies.append(t_rx - self._t_pub)
         self._pending = None
@@ -178,7 +194,23 @@ class SimNode:
         n3 = 3 * w.n
         refresh = max(1, int(round(1.0 / dt)))
         last_goal: np.ndarray | None = None
+        stalls: list[dict[str, Any]] = []  # ticks where the sim itself took > STALL_MS
+        gc_pauses: list[dict[str, Any]] = []
+        gc_t = [0.0]
+
+        def on_gc(phase: str, info: dict[str, Any]) -> None:  # the collector's pauses, timed
+            if phase == "start":
+                gc_t[0] = time.perf_counter()
+            elif (ms := (time.perf_counter() - gc_t[0]) * 1e3) > STALL_MS:
+                gc_pauses.append({"tick": w.k, "generation": info["generation"], "ms": ms})
+
+        # Everything made so far (modules, rclpy, the world) lives for the run: out of the
+        # collector's scans, so that a full collection in the loop is short.
+        gc.collect()
+        gc.freeze()
+        gc.callbacks.append(on_gc)
         t0 = time.perf_counter()
+        t_free = t0  # when the previous tick's wait ended
         for k in range(ticks):
             y, seen, goal, _ = w.observe()
             stamp = stamp_from_seconds(base + w.t)
@@ -199,6 +231,11 @@ class SimNode:
             self._answered.clear()
             self._pending = stamp.sec * 1_000_000_000 + stamp.nanosec
             self._t_pub = time.perf_counter()
+            if (work := self._t_pub - t_free) > STALL_MS * 1e-3:  # apply, observe and publish took long
+                stalls.append({"tick": k, "work_ms": work * 1e3})
+            self._sent[self._pending] = self._t_pub
+            if len(self._sent) > 200:  # bounded: answers older than 200 ticks are not timed
+                self._sent.popitem(last=False)
             self.pub_tips.publish(pose_array(y, stamp, self.frame))
             deadline = self._t_pub + answer_timeout if rate <= 0 else t0 + (k + 1) * dt / rate
             while True:
@@ -212,13 +249,20 @@ class SimNode:
                 else:
                     executor.spin_once(timeout_sec=left)
             self._pending = None
+            t_free = time.perf_counter()
+            if rate > 0 and (late := t_free - deadline) > STALL_MS * 1e-3:  # the wait returned late
+                stalls.append({"tick": k, "wait_overrun_ms": late * 1e3})
             reply = self._reply
+            if reply is None:  # lockstep: no slot, the message went out when the tick began
+                self.missed_ticks.append((k, self._t_pub - (t0 + k * dt / rate) if rate > 0 else 0.0))
             self.q_est.append(reply[1] if reply is not None else np.full(n3, np.nan))
             self.ready_log.append((self.ready, self.active_segments))
             w.apply(None if reply is None else reply[0])
             if w.finished:
                 break
         wall = time.perf_counter() - t0
+        gc.callbacks.remove(on_gc)
+        gc.unfreeze()
         m = w.metrics()
         lat = np.asarray(self.latencies) * 1e3
         m.update({
@@ -230,6 +274,15 @@ class SimNode:
             "real_time_factor": w.k * dt / wall if wall > 0 else math.nan,
             "answered": int(len(lat)),
             "stale_replies": self.stale,
+            "start_unix": base,  # wall-clock time [s] of tick 0's slot: tick k's slot begins k dt / rate later
+            # why commands were missed: each missed tick, how late its tip message went out after
+            # its slot began (the sim's own delay), and the latency of the answers that came late
+            "missed_ticks": [{"tick": k, "published_late_ms": d * 1e3} for k, d in self.missed_ticks],
+            "late_answer_latency_ms": [v * 1e3 for v in self.late_latencies],
+            # where the sim's own loop was slow (> STALL_MS): its work between two waits, a wait
+            # that returned late, the garbage collector's pauses
+            "sim_stalls": stalls,
+            "gc_pauses": gc_pauses,
             "bad_replies": self.bad_replies,
             "latency_ms": {
                 "n": int(len(lat)),
