@@ -23,7 +23,7 @@ fn plant_tick(c: &mut Criterion) {
     // Tendon rates that reverse every 100 ticks (0.2 s of 20 mm/s): a moving, bent rod.
     g.bench_function("one warm-started tick (3 segments, 10 RK4 steps each)", |b| {
         b.iter(|| {
-            let s = if (k / 100) % 2 == 0 { 1.0 } else { -1.0 };
+            let s = if (k / 100).is_multiple_of(2) { 1.0 } else { -1.0 };
             let v: Vec<f64> = u.iter().map(|x| s * x).collect();
             k += 1;
             plant.advance(&robot, &v, 0.01).unwrap();
