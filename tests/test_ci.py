@@ -28,14 +28,16 @@ def test_ci_runs_exactly_the_readme_test_line():
     assert out.stdout == lines[1] + "\n"
     assert '".[test]"' in lines[1] and "cargo test" in lines[1] and "pytest -q tests" in lines[1]
     script = CI.read_text()
-    # the line is run as read, and nothing is pip-installed before it (the [test] extra must suffice)
-    assert 'bash -euo pipefail -c "$test_line"' in script
-    before = script.split('bash -euo pipefail -c "$test_line"', 1)[0]
-    assert "pip install" not in before
+    # the line is run as written in the README (checked against it first), and nothing is
+    # pip-installed before it (the [test] extra must suffice)
+    run = "\n" + lines[1] + "\n"
+    assert run in script and f"ci_line='{lines[1]}'" in script
+    before = script.split(run, 1)[0]
+    assert "pip install" not in before.replace(f"ci_line='{lines[1]}'", "")
 
 
 def test_ci_runs_the_house_rule_gates_after_the_tests():
-    after = CI.read_text().split('bash -euo pipefail -c "$test_line"', 1)[1]
+    after = CI.read_text().split("\n" + _quick_start_lines()[1] + "\n", 1)[1]
     for gate in ("cargo fmt --all -- --check", "cargo clippy --workspace --all-targets -- -D warnings",
                  "ruff check python tests benches scripts"):
         assert gate in after, gate

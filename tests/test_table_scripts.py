@@ -54,9 +54,9 @@ def test_replace_block_swaps_only_the_body():
 
 
 def test_bad_markers_are_one_line_errors_naming_the_file(tmp_path):
-    p = tmp_path / "page.md"
+    p = tmp_path / "index.md"  # a docs page's name
     p.write_text("no block here\n")
-    with pytest.raises(BlockError, match=r"page\.md: markers <!-- t --> \.\.\. <!-- /t --> not found"):
+    with pytest.raises(BlockError, match=r"index\.md: markers <!-- t --> \.\.\. <!-- /t --> not found"):
         write_block(p, "x\n", "<!-- t -->", "<!-- /t -->")
     assert p.read_text() == "no block here\n"
     write_block(p, "x\n", "<!-- t -->", "<!-- /t -->", append=True)
