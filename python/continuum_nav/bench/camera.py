@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from .geometry import _Body, _static, _vec
-from .registry import Family, register
+from .registry import register, sized_family
 from .robots import case_body
 from .sampling import (
     HOLD,
@@ -118,18 +118,6 @@ def without_camera(case: dict[str, Any]) -> dict[str, Any]:
     return {**case, "sensor": sensor}
 
 
-def _entry(name: str) -> Family:
-    """The registry entry of one camera family."""
-
-    def generate(n: int, seed: int, _duration: float | None, robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
-        return generate_camera(name, n, seed, robot)
-
-    def case(seed: int, i: int) -> dict[str, Any]:
-        return camera_case(name, seed, i)
-
-    return Family(name=name, group="camera", generate=generate, case=case,
-                  fixed_duration="the camera family sizes its own runs (hold after reaching)")
-
-
 for _name in CAMERA_FAMILIES:
-    register(_entry(_name))
+    register(sized_family(_name, "camera", generate_camera, camera_case,
+                          "the camera family sizes its own runs (hold after reaching)"))

@@ -37,7 +37,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .geometry import _Body, _perpendicular, _static, _vec
-from .registry import Family, register
+from .registry import register, sized_family
 from .robots import case_body
 from .sampling import (
     HOLD,
@@ -250,19 +250,7 @@ def hard_case(family: str, seed: int, i: int, body: _Body | None = None, spec: d
     raise GenerationError(f"family {family!r}, seed {seed}, case {i}: no feasible case after {MAX_ATTEMPTS} attempts")
 
 
-def _entry(name: str) -> Family:
-    """The registry entry of one hard family."""
-
-    def generate(n: int, seed: int, _duration: float | None, robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
-        return generate_hard(name, n, seed, robot)
-
-    def case(seed: int, i: int) -> dict[str, Any]:
-        return hard_case(name, seed, i)
-
-    return Family(name=name, group="hard", generate=generate, case=case,
-                  fixed_duration="the hard families size their own runs (hold after reaching)",
-                  fixed_robot=FIXED_ROBOT.format(_ROBOTS[name]) if name in _ROBOTS else None)
-
-
 for _name in HARD_FAMILIES:
-    register(_entry(_name))
+    register(sized_family(_name, "hard", generate_hard, hard_case,
+                          "the hard families size their own runs (hold after reaching)",
+                          FIXED_ROBOT.format(_ROBOTS[_name]) if _name in _ROBOTS else None))

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Family", "family", "family_of", "generate", "names", "register"]
+__all__ = ["Family", "family", "family_of", "generate", "names", "register", "sized_family"]
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,21 @@ class Family:
 _FAMILIES: dict[str, Family] = {}
 #: Report order of the groups; within a group, families keep their registration order.
 GROUPS: tuple[str, ...] = ("chapter", "hard", "faults", "camera")
+
+
+def sized_family(name: str, group: str, generate_named: Callable[..., list[dict[str, Any]]],
+                 case_named: Callable[[str, int, int], dict[str, Any]], fixed_duration: str,
+                 fixed_robot: str | None = None) -> Family:
+    """The entry of a family that sizes its own runs, from its module's generators by family name:
+    ``generate_named(name, n, seed, robot)`` and ``case_named(name, seed, i)``."""
+
+    def generate_one(n: int, seed: int, _duration: float | None, robot: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+        return generate_named(name, n, seed, robot)
+
+    def case(seed: int, i: int) -> dict[str, Any]:
+        return case_named(name, seed, i)
+
+    return Family(name=name, group=group, generate=generate_one, case=case, fixed_duration=fixed_duration, fixed_robot=fixed_robot)
 
 
 def register(entry: Family) -> None:
