@@ -133,10 +133,17 @@ fn parse_options(method: Option<&str>, seed: Option<Int>, record: bool) -> PyRes
     Ok(RunOptions { method, seed, record })
 }
 
+/// (M, 3) array of points \[m\].
 fn points<'py>(py: Python<'py>, pts: impl Iterator<Item = Vector3<f64>>) -> PyResult<Bound<'py, PyAny>> {
     let data: Vec<f64> = pts.flat_map(|p| [p.x, p.y, p.z]).collect();
     let m = data.len() / 3;
     Ok(out(py, data, &[m, 3])?.into_any())
+}
+
+/// (K, 4) rows x, y, z, r \[m\] of spheres.
+fn sphere_rows<'py>(py: Python<'py>, spheres: &[core::obstacles::Sphere]) -> PyResult<Bound<'py, PyAny>> {
+    let data: Vec<f64> = spheres.iter().flat_map(|s| [s.center.x, s.center.y, s.center.z, s.radius]).collect();
+    Ok(out(py, data, &[spheres.len(), 4])?.into_any())
 }
 
 #[pymethods]
@@ -304,16 +311,10 @@ impl PySession {
         d.set_item("q_est", out(py, c.ekf.state().to_vec(), &[3 * n])?)?;
         let y = w.readings().to_vec();
         d.set_item("readings", out(py, if w.tick() == 0 { vec![f64::NAN; 3 * n] } else { y }, &[n, 3])?)?;
-        let tips: Vec<f64> = w.tips().iter().flat_map(|p| [p.x, p.y, p.z]).collect();
-        let nt = tips.len() / 3;
-        d.set_item("tips_true", out(py, tips, &[nt, 3])?)?;
-        let spheres: Vec<f64> = w.spheres().iter().flat_map(|s| [s.center.x, s.center.y, s.center.z, s.radius]).collect();
-        let k = spheres.len() / 4;
-        d.set_item("spheres", out(py, spheres, &[k, 4])?)?;
+        d.set_item("tips_true", points(py, w.tips().iter().copied())?)?;
+        d.set_item("spheres", sphere_rows(py, w.spheres())?)?;
         let seen = self.inner.seen();
-        let rows: Vec<f64> = seen.spheres.iter().flat_map(|s| [s.center.x, s.center.y, s.center.z, s.radius]).collect();
-        let ks = rows.len() / 4;
-        d.set_item("seen_spheres", out(py, rows, &[ks, 4])?)?;
+        d.set_item("seen_spheres", sphere_rows(py, &seen.spheres)?)?;
         d.set_item("cloud", points(py, seen.points.iter().copied())?)?;
         let g = self.inner.goal();
         d.set_item("goal", out(py, vec![g.x, g.y, g.z], &[3])?)?;
@@ -386,13 +387,12 @@ impl PySession {
     /// (K', 4) seen, points (M, 3) seen, goal (3,), goal_velocity (3,). Then `apply(u)`.
     fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let o = self.inner.world_mut().observe().map_err(|e| self.fail(e))?;
-        let n = o.y.len() / 3;
+        let y = self.inner.world().readings().to_vec();
+        let n = y.len() / 3;
         let d = PyDict::new(py);
         d.set_item("t", o.t)?;
-        d.set_item("readings", out(py, o.y, &[n, 3])?)?;
-        let rows: Vec<f64> = o.seen.spheres.iter().flat_map(|s| [s.center.x, s.center.y, s.center.z, s.radius]).collect();
-        let k = rows.len() / 4;
-        d.set_item("spheres", out(py, rows, &[k, 4])?)?;
+        d.set_item("readings", out(py, y, &[n, 3])?)?;
+        d.set_item("spheres", sphere_rows(py, &o.seen.spheres)?)?;
         d.set_item("points", points(py, o.seen.points.iter().copied())?)?;
         d.set_item("goal", out(py, o.goal.iter().copied().collect(), &[3])?)?;
         d.set_item("goal_velocity", out(py, o.goal_velocity.iter().copied().collect(), &[3])?)?;

@@ -138,13 +138,12 @@ impl Session {
             return Ok(false);
         }
         let mut obs = self.world.observe()?;
-        let tick = self.controller.tick(&obs.y, &mut obs.seen, obs.goal, obs.goal_velocity)?;
+        let tick = self.controller.tick(self.world.readings(), &mut obs.seen, obs.goal, obs.goal_velocity)?;
         self.world.time_controller(tick.estimator_s, tick.navigator_s);
         let c = &self.controller;
         let q_hat = c.ekf.state();
-        let robot = self.world.robot().clone();
-        let est_frames = robot.frames(q_hat, false);
-        let est_tips = robot.tips_from(&est_frames);
+        let est_frames = self.world.robot().frames(q_hat, false);
+        let est_tips = self.world.robot().tips_from(&est_frames);
         let estimate = EstimateSample {
             q: q_hat,
             frames: &est_frames,
@@ -196,9 +195,7 @@ impl Session {
 
     /// The result of the ticks run so far.
     pub fn finish(mut self) -> Result<SimResult> {
-        let metrics = self.metrics()?;
-        let arrays = self.world.take_recorder();
-        Ok(SimResult { scenario: self.world.scenario().clone(), arrays, metrics })
+        self.take_result()
     }
 
     /// The result of the ticks run so far, keeping the session (its recorded arrays are

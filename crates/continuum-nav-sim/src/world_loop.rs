@@ -28,13 +28,11 @@ use crate::world::GoalSequence;
 /// Seed offset of the depth camera's noise stream.
 const CAMERA_STREAM: u64 = 0xCA3E_7A00_D3F7_0001;
 
-/// What the robot's sensors report in one tick.
+/// What the robot's sensors report in one tick (the tip readings: [`SimWorld::readings`]).
 #[derive(Debug, Clone)]
 pub struct Observation {
     /// Time \[s\].
     pub t: f64,
-    /// Tip readings (3N) \[m\], NaN rows missing.
-    pub y: Vec<f64>,
     /// The sensed obstacles (spheres and/or a point cloud; no memory, no velocities yet).
     pub seen: Obstacles,
     /// The active goal \[m\] and its velocity \[m/s\].
@@ -281,7 +279,7 @@ impl SimWorld {
         };
         self.faults.obstacles(&mut seen);
         self.body = Some(body);
-        Ok(Observation { t, y: self.y.clone(), seen, goal, goal_velocity })
+        Ok(Observation { t, seen, goal, goal_velocity })
     }
 
     /// Judges and records the observed tick, then hands the command `u` (3N) \[m/s\] to the

@@ -69,6 +69,14 @@ pub struct CommandInfo {
     pub mode: Mode,
 }
 
+impl CommandInfo {
+    /// The report of a tick in `mode` with the attractive velocity `v_goal` \[m/s\], before
+    /// avoidance and the safety filter have said anything.
+    fn start(mode: Mode, v_goal: Vector3<f64>) -> Self {
+        CommandInfo { v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false, infeasible: false, barriers: 0, escaping: false, mode }
+    }
+}
+
 /// Reactive navigator: a validated [`NavigatorConfig`], a goal, and the robot it commands.
 #[derive(Debug, Clone)]
 pub struct Navigator {
@@ -144,16 +152,7 @@ impl Navigator {
         // The closest point of the continuous backbone to each obstacle: the magnetic method's
         // contributing point and what the safety filter guards.
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
-        let mut info = CommandInfo {
-            v_goal: task.v_goal,
-            v_obs: Vector3::zeros(),
-            contact: None,
-            filtered: false,
-            infeasible: false,
-            barriers: 0,
-            escaping: false,
-            mode: Mode::Navigate,
-        };
+        let mut info = CommandInfo::start(Mode::Navigate, task.v_goal);
         if cfg.method == Method::Guarded {
             // A new goal (not one moving along a trajectory) restarts the progress monitor.
             if (self.goal - self.last_goal).norm() > escape::NEAR_GOAL {
@@ -210,16 +209,7 @@ impl Navigator {
             return Err(invalid("out", format!("{n3} values"), out.len()));
         }
         out.iter_mut().for_each(|v| *v = 0.0);
-        let mut info = CommandInfo {
-            v_goal: Vector3::zeros(),
-            v_obs: Vector3::zeros(),
-            contact: None,
-            filtered: false,
-            infeasible: false,
-            barriers: 0,
-            escaping: false,
-            mode: Mode::Hold,
-        };
+        let mut info = CommandInfo::start(Mode::Hold, Vector3::zeros());
         // The progress monitor restarts when navigation resumes.
         self.escape.reset();
         if !self.config.safe_mode || obstacles.is_empty() {
