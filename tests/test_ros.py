@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
 import continuum_nav as cn
@@ -26,6 +27,12 @@ from continuum_nav.ros.params import OverrideError, apply_overrides, split_param
 from continuum_nav.ros.world import GoalSequence, World, obstacle_centers
 
 _DOMAINS = random.Random(os.getpid()).sample(range(100, 200), 40)
+
+
+def _package_path(env: Mapping[str, str]) -> str:
+    """PYTHONPATH for a child process: the directory of the continuum_nav this test imported (the
+    installed package in CI, the source tree in development), then the caller's own."""
+    return os.pathsep.join([str(Path(cn.__file__).resolve().parents[1]), env.get("PYTHONPATH", "")])
 
 
 @pytest.fixture
@@ -510,7 +517,7 @@ def test_realtime_not_permitted_is_a_warning(monkeypatch: pytest.MonkeyPatch) ->
     code = ("from continuum_nav.ros import realtime; w = realtime.apply(7, 0); "
             "print(w[0] if w else realtime.describe())")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
-                       env=dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "python")))
+                       env=dict(os.environ, PYTHONPATH=_package_path(os.environ)))
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() in ("SCHED_FIFO 7, CPUs 0", "--realtime 7: SCHED_FIFO not permitted (Operation not permitted); "
                                 "running on the default scheduler"), r.stdout
@@ -700,7 +707,7 @@ def test_ros_examples_work_as_typed(ros_env: dict[str, str], tmp_path: Path) -> 
     shim.write_text(f"#!/bin/sh\nexec {sys.executable} -m continuum_nav.cli \"$@\"\n")
     shim.chmod(0o755)
     env = dict(ros_env, PATH=f"{bindir}{os.pathsep}{ros_env.get('PATH', '')}",
-               PYTHONPATH=os.pathsep.join([str(root / "python"), ros_env.get("PYTHONPATH", "")]))
+               PYTHONPATH=_package_path(ros_env))
     r = subprocess.run(["bash", "-e", "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=400)
     assert r.returncode == 0, r.stdout + r.stderr
     m = json.loads((tmp_path / "m.json").read_text())
