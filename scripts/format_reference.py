@@ -144,10 +144,16 @@ DESCRIPTIONS: dict[str, str] = {
     "tracker.margin_rate": "Growth of a remembered sphere's radius per second since it was last seen [m/s].",
     "tracker.smoothing": "Weight of the previous velocity in the smoothed velocity estimate.",
     "tracker.position_smoothing": "Weight of the predicted centre against the sensed one (alpha-beta filter); 0: sensed centres as they are.",
-    "tracker.noise_sigmas": "Detection noise rule (docs/safety.md \"Noisy detections\"): radius inflated by this many standard deviations "
-                            "of the estimated centre noise, speed shrunk by as many velocity standard errors; 0: off.",
+    "tracker.noise_sigmas": "Detection noise rule (docs/safety.md \"Obstacle motion\"): radius inflated by this many standard deviations "
+                            "of the estimated centre noise, and the velocity's uncertainty this many of its standard errors; 0: off.",
     "tracker.noise_floor": "Scatter of the sensed centres left to the constant-velocity model, not taken as noise (in quadrature) [m].",
     "tracker.noise_window": "Effective number of updates in each track's running mean square of innovations (integer >= 1).",
+    "tracker.speed_bound": "The bound on every obstacle's speed [m/s], in [0, 100]: the uncertainty of a velocity not (yet) "
+                           "estimated, for spheres and clouds alike (the safety guarantee's speed assumption, docs/safety.md); "
+                           "0 asserts a static world.",
+    "tracker.velocity_window": "Effective number of updates in a noisy track's least-squares velocity (integer >= 2).",
+    "tracker.cloud_link": "Neighbour distance that joins the points of a cloud into one object, whose motion is estimated "
+                          "from successive clouds [m], in (0, 1].",
     # [faults]
     "faults.tip_latency": "Tip readings arrive this many ticks late (missing until the first arrives).",
     "faults.actuator_lag": "First-order time constant of the tendon actuators [s]; 0: none.",

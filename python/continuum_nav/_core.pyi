@@ -243,6 +243,9 @@ class SphereTracker:
         noise_sigmas: float | None = None,
         noise_floor: float | None = None,
         noise_window: int | None = None,
+        speed_bound: float | None = None,
+        velocity_window: int | None = None,
+        cloud_link: float | None = None,
     ) -> SphereTracker: ...
     def update(self, spheres: ArrayLike, dt: float, keys: Sequence[int] | None = None) -> tuple[_F, _F, _F]:
         """One update `dt` \\[s\\] after the previous one with the sensed spheres (K, 4) rows x, y, z, r
@@ -250,13 +253,23 @@ class SphereTracker:
         centre). Returns (spheres (M, 4), velocities (M, 3) \\[m/s\\], ages (M,) \\[s\\]): the K seen
         ones first, then the remembered ones (extrapolated, inflated, age > 0).
         """
+    @property
+    def speed_uncertainty(self) -> _F:
+        """Bound on the error of each reported velocity along any direction after the last update
+        (M,) \\[m/s\\] (pass it on as `Spheres(..., speed_uncertainty=...)`).
+        """
+    def track_cloud(self, cloud: PointCloud, dt: float) -> PointCloud:
+        """The point cloud `cloud` sensed `dt` \\[s\\] after the previous one, returned with the
+        motion of its points (velocity and its uncertainty per cluster, from successive clouds;
+        unknown ones at the speed bound). A cloud already carrying motion passes unchanged.
+        """
     def clear(self) -> None:
         """Forgets every track."""
     def __len__(self) -> int: ...
     @property
     def config(self) -> dict[str, float]:
         """The settings: memory, margin_rate, smoothing, position_smoothing, noise_sigmas,
-        noise_floor, noise_window.
+        noise_floor, noise_window, speed_bound, velocity_window, cloud_link.
         """
     @property
     def noise(self) -> _F:
@@ -265,9 +278,13 @@ class SphereTracker:
 @final
 class Spheres:
     """Spherical obstacles: (K, 4) rows x, y, z, r \\[m\\], optionally with (K, 3) centre velocities
-    \\[m/s\\] (used by the safety filter; zero when unknown).
+    \\[m/s\\] and (K,) bounds on their error along any direction \\[m/s\\] (used by the safety
+    filter, which takes the worst case; zero when not given).
     """
-    def __new__(cls, spheres: ArrayLike, velocities: ArrayLike | None = None) -> Spheres: ...
+    def __new__(cls, spheres: ArrayLike, velocities: ArrayLike | None = None, speed_uncertainty: ArrayLike | None = None) -> Spheres: ...
+    @property
+    def speed_uncertainty(self) -> _F:
+        """(K,) bounds on the velocities' error \\[m/s\\]."""
     @property
     def array(self) -> _F:
         """(K, 4) array."""
@@ -284,6 +301,11 @@ class PointCloud:
     `clearance_error` = sqrt(3) voxel_size / 2 (the safety filter widens its margin by it).
     """
     def __new__(cls, points: ArrayLike, voxel_size: float | None = None) -> PointCloud: ...
+    @property
+    def motion(self) -> tuple[_F, _F] | None:
+        """(M, 3) velocity of each point \\[m/s\\] and (M,) the bound on its error \\[m/s\\], or None
+        for a cloud without motion (see `SphereTracker.track_cloud`).
+        """
     @property
     def points(self) -> _F:
         """(M, 3) array (after down-sampling)."""

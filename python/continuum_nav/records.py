@@ -131,6 +131,8 @@ class Metrics(TypedDict):
         navigator_us_per_tick (float): navigator time per tick [us]
         rejected_readings (int): tip readings rejected by the outlier gate
         filtered_ticks (int): ticks in which the safety filter changed the command
+        infeasible_ticks (int): ticks in which the safety filter's rows could not all hold (an
+            assumption of the guarantee failed: docs/safety.md)
         hold_ticks (int): safe-mode ticks that held (zero rates)
         retreat_ticks (int): safe-mode ticks that retreated
         health_rejecting (int): ticks the health flag was raised (one key per flag of HEALTH_FLAGS)
@@ -177,6 +179,7 @@ class Metrics(TypedDict):
     navigator_us_per_tick: float
     rejected_readings: int
     filtered_ticks: int
+    infeasible_ticks: int
     hold_ticks: int
     retreat_ticks: int
     health_rejecting: int

@@ -41,12 +41,14 @@
 //! ```
 
 pub mod cloud;
+pub mod cloud_motion;
 pub mod control;
 pub mod error;
 pub mod estimation;
 pub mod fields;
 pub mod kinematics;
 pub mod map;
+pub mod motion;
 pub mod navigation;
 pub mod obstacles;
 pub mod tracking;

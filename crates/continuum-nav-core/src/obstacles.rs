@@ -15,11 +15,15 @@ pub struct Sphere {
     /// Velocity of the centre \[m/s\] as far as it is known (zero: static or unknown). Only the
     /// safety filter uses it, to keep clear of obstacles that close in.
     pub velocity: Vector3<f64>,
+    /// How far the true velocity may be off `velocity` along any direction \[m/s\] (the
+    /// tracker's bound: its speed bound for a sphere just seen, a multiple of the velocity's
+    /// standard error under detection noise). The safety filter takes the worst case.
+    pub speed_uncertainty: f64,
 }
 
 impl Sphere {
     pub fn new(center: Vector3<f64>, radius: f64) -> Self {
-        Sphere { center, radius, velocity: Vector3::zeros() }
+        Sphere { center, radius, velocity: Vector3::zeros(), speed_uncertainty: 0.0 }
     }
 }
 
@@ -81,6 +85,12 @@ impl Obstacles {
     /// Velocity of obstacle group `g` (zero for the point cloud).
     pub fn velocity(&self, g: usize) -> Vector3<f64> {
         self.spheres.get(g).map_or(Vector3::zeros(), |s| s.velocity)
+    }
+
+    /// The bound on the error of [`Obstacles::velocity`] of obstacle `g` \[m/s\] (0 for the
+    /// point cloud: its points carry their own, [`PointCloud::motion`]).
+    pub fn speed_uncertainty(&self, g: usize) -> f64 {
+        self.spheres.get(g).map_or(0.0, |s| s.speed_uncertainty)
     }
 
     /// The `k` cloud points nearest to `x` (fewer if the cloud is smaller), with their distances,

@@ -17,16 +17,30 @@
 //! part of that scatter above `noise_floor` (in quadrature: the floor is what the
 //! constant-velocity model itself leaves, a velocity change dv in one tick gives dv dt) is taken
 //! as sensor noise, sigma_n. The navigator then sees every sphere of the track with its radius
-//! inflated by `noise_sigmas` sigma_n (the centre error) and its velocity shrunk toward zero by
-//! `noise_sigmas` times the velocity's standard error (a soft threshold: the differenced,
-//! smoothed noise alone reads sigma_n (1 - a) / dt sqrt(2 / (1 + a)) per axis, `a` the velocity
-//! smoothing, about 0.33 m/s per axis for 10 mm at dt 0.01 s and a = 0.7, which the barrier rows
-//! would otherwise take for motion). Zero scatter (or scatter under the floor) changes nothing.
+//! inflated by `noise_sigmas` sigma_n (the centre error). Differencing noisy centres would read
+//! the noise as motion (the smoothed difference alone reads sigma_n (1 - a) / dt sqrt(2 / (1 + a))
+//! per axis, `a` the velocity smoothing, about 0.33 m/s per axis for 10 mm at dt 0.01 s and a =
+//! 0.7), so a noisy track's velocity is a least-squares fit instead (below). Zero scatter (or
+//! scatter under the floor) changes nothing.
+//!
+//! What the safety filter needs is not a small velocity but a bound on its error (docs/safety.md,
+//! "Obstacle motion"): each reported sphere carries `speed_uncertainty`, the largest error of its
+//! velocity along any direction. A sphere seen for the first time (or matched too far from its
+//! prediction) has an unknown velocity: 0 with the uncertainty `speed_bound`, the stated bound on
+//! every obstacle's speed. Without detection noise the smoothed velocity of a constant-velocity
+//! sphere converges from that start as `smoothing^k`, and so does the uncertainty. With noise the
+//! reported velocity is the exponentially weighted least-squares slope of the sensed centres
+//! ([`crate::motion::VelocityFit`], effective window `velocity_window` updates), not shrunk, and
+//! the uncertainty is `noise_sigmas` of its standard errors; where that exceeds the speed bound
+//! the sphere is reported as unknown instead (velocity 0, uncertainty `speed_bound`).
+//! Point clouds get their motion from [`crate::cloud_motion::CloudMotion`] with the same bound.
 
 use nalgebra::Vector3;
 
+use crate::cloud_motion::CloudMotion;
 use crate::error::{check_non_negative, invalid, Result};
-use crate::obstacles::{Obstacles, Sphere};
+use crate::motion::VelocityFit;
+use crate::obstacles::{Obstacles, PointCloud, Sphere};
 
 /// Settings of the [`SphereTracker`] (the `[tracker]` table of a scenario file).
 #[derive(Debug, Clone, PartialEq)]
@@ -49,11 +63,29 @@ pub struct TrackerConfig {
     pub noise_floor: f64,
     /// Effective number of updates in the running mean square of the innovations.
     pub noise_window: u32,
+    /// The bound on every obstacle's speed \[m/s\]: the uncertainty of a velocity not (yet)
+    /// estimated (the safety guarantee's speed assumption, docs/safety.md).
+    pub speed_bound: f64,
+    /// Effective number of updates in the least-squares velocity of a noisy track.
+    pub velocity_window: u32,
+    /// Neighbour distance that joins cloud points into one cluster (one object) \[m\].
+    pub cloud_link: f64,
 }
 
 impl Default for TrackerConfig {
     fn default() -> Self {
-        TrackerConfig { memory: 0.5, margin_rate: 0.02, smoothing: 0.7, position_smoothing: 0.0, noise_sigmas: 3.0, noise_floor: 5e-4, noise_window: 50 }
+        TrackerConfig {
+            memory: 0.5,
+            margin_rate: 0.02,
+            smoothing: 0.7,
+            position_smoothing: 0.0,
+            noise_sigmas: 3.0,
+            noise_floor: 5e-4,
+            noise_window: 50,
+            speed_bound: 0.05,
+            velocity_window: 30,
+            cloud_link: 0.02,
+        }
     }
 }
 
@@ -64,6 +96,8 @@ pub const MAX_NOISE_WINDOW: u32 = 1_000_000;
 
 /// Longest memory \[s\] (a remembered sphere is extrapolated open loop: beyond this it means nothing).
 pub const MAX_MEMORY: f64 = 3600.0;
+/// Largest `speed_bound` \[m/s\].
+pub const MAX_SPEED_BOUND: f64 = 100.0;
 
 impl TrackerConfig {
     /// Checks every value; the error names the key.
@@ -89,6 +123,16 @@ impl TrackerConfig {
         }
         if !(1..=MAX_NOISE_WINDOW).contains(&self.noise_window) {
             return Err(invalid("noise_window", format!("a number of updates in [1, {MAX_NOISE_WINDOW}]"), self.noise_window));
+        }
+        check_non_negative("speed_bound", self.speed_bound)?;
+        if self.speed_bound > MAX_SPEED_BOUND {
+            return Err(invalid("speed_bound", format!("at most {MAX_SPEED_BOUND} m/s"), self.speed_bound));
+        }
+        if !(2..=MAX_NOISE_WINDOW).contains(&self.velocity_window) {
+            return Err(invalid("velocity_window", format!("a number of updates in [2, {MAX_NOISE_WINDOW}]"), self.velocity_window));
+        }
+        if !(self.cloud_link.is_finite() && self.cloud_link > 0.0 && self.cloud_link <= 1.0) {
+            return Err(invalid("cloud_link", "a distance in (0, 1] m", self.cloud_link));
         }
         Ok(())
     }
@@ -118,8 +162,12 @@ pub struct Track {
     pub samples: u32,
     /// Detection noise sigma_n (scatter above the floor) \[m\].
     pub noise: f64,
-    /// The velocity the navigator sees (shrunk toward zero by its noise) \[m/s\].
+    /// The velocity the navigator sees \[m/s\].
     pub reported_velocity: Vector3<f64>,
+    /// Bound on the error of `reported_velocity` along any direction \[m/s\].
+    pub speed_uncertainty: f64,
+    /// Least-squares fit of the sensed centres since the track was (re)started.
+    pub fit: VelocityFit,
 }
 
 impl Track {
@@ -154,30 +202,18 @@ pub fn velocity_standard_error(sigma: f64, a: f64, dt: f64) -> f64 {
     sigma * (1.0 - a) / dt * (2.0 / (1.0 + a)).sqrt()
 }
 
-/// `v` shrunk toward zero by `by` in norm (a soft threshold; unchanged when `by` is 0).
-fn soft_threshold(v: Vector3<f64>, by: f64) -> Vector3<f64> {
-    if by <= 0.0 {
-        return v;
-    }
-    let n = v.norm();
-    if n <= by {
-        Vector3::zeros()
-    } else {
-        v * ((n - by) / n)
-    }
-}
-
 /// The tracker (see the module documentation).
 #[derive(Debug, Clone, Default)]
 pub struct SphereTracker {
     config: TrackerConfig,
     tracks: Vec<Track>,
+    cloud: CloudMotion,
 }
 
 impl SphereTracker {
     pub fn new(config: TrackerConfig) -> Result<Self> {
         config.validate()?;
-        Ok(SphereTracker { config, tracks: Vec::new() })
+        Ok(SphereTracker { config, tracks: Vec::new(), cloud: CloudMotion::default() })
     }
 
     pub fn config(&self) -> &TrackerConfig {
@@ -193,12 +229,35 @@ impl SphereTracker {
     /// Forgets every track.
     pub fn clear(&mut self) {
         self.tracks.clear();
+        self.cloud.clear();
     }
 
     /// One update `dt` \[s\] after the previous one: fills in `seen.spheres[k].velocity` and
-    /// appends the remembered spheres (extrapolated, inflated, with their velocity). `keys`: the
-    /// sensor's identity of each sensed sphere (matched by key instead of by nearest centre).
+    /// `speed_uncertainty`, appends the remembered spheres (extrapolated, inflated, with their
+    /// velocity) and gives the point cloud its motion ([`CloudMotion`]). `keys`: the sensor's
+    /// identity of each sensed sphere (matched by key instead of by nearest centre).
     pub fn update(&mut self, seen: &mut Obstacles, dt: f64, keys: Option<&[u64]>) -> Result<()> {
+        self.update_spheres(seen, dt, keys)?;
+        seen.points = self.update_cloud(&seen.points, dt)?;
+        Ok(())
+    }
+
+    /// The point cloud `cloud` of this update, `dt` \[s\] after the previous cloud, with its
+    /// motion ([`CloudMotion`], the speed bound and `cloud_link` of the settings). An empty cloud
+    /// ends the previous one's history.
+    pub fn update_cloud(&mut self, cloud: &PointCloud, dt: f64) -> Result<PointCloud> {
+        if !(dt.is_finite() && dt >= 0.0) {
+            return Err(invalid("dt", "a non-negative finite time step [s]", dt));
+        }
+        if cloud.is_empty() {
+            self.cloud.clear();
+            return Ok(cloud.clone());
+        }
+        self.cloud.update(cloud, dt, self.config.speed_bound, self.config.cloud_link)
+    }
+
+    /// The sphere part of [`SphereTracker::update`] (the cloud's history is left as it is).
+    pub fn update_spheres(&mut self, seen: &mut Obstacles, dt: f64, keys: Option<&[u64]>) -> Result<()> {
         if !(dt.is_finite() && dt >= 0.0) {
             return Err(invalid("dt", "a non-negative finite time step [s]", dt));
         }
@@ -211,6 +270,8 @@ impl SphereTracker {
         let k = self.config.noise_sigmas;
         let floor2 = self.config.noise_floor * self.config.noise_floor;
         let window = self.config.noise_window;
+        let bound = self.config.speed_bound;
+        let lambda = 1.0 - 1.0 / f64::from(self.config.velocity_window);
         let mut used = vec![false; self.tracks.len()];
         let mut next: Vec<Track> = Vec::with_capacity(self.tracks.len() + seen.spheres.len());
         for (idx, s) in seen.spheres.iter_mut().enumerate() {
@@ -228,6 +289,8 @@ impl SphereTracker {
             let sensed = s.center;
             let mut velocity = Vector3::zeros();
             let (mut step, mut scatter, mut samples) = (None, 0.0, 0u32);
+            // Unknown until matched: the speed bound.
+            let (mut uncertainty, mut fit) = (bound, VelocityFit::default());
             if let Some(i) = matched {
                 let p = &self.tracks[i];
                 used[i] = true;
@@ -243,7 +306,9 @@ impl SphereTracker {
                 if span <= 0.0 {
                     velocity = p.velocity;
                     step = p.step;
+                    (uncertainty, fit) = (p.speed_uncertainty, p.fit);
                 } else if jump < gate {
+                    fit = p.fit;
                     let d = sensed - p.sensed;
                     if let Some((d_prev, span_prev)) = p.step {
                         if span_prev > 0.0 {
@@ -263,21 +328,57 @@ impl SphereTracker {
                     }
                     let raw = (s.center - p.center) / span;
                     velocity = p.velocity * a + raw * (1.0 - a);
+                    // The smoothed velocity's error shrinks by `a` per update at constant velocity.
+                    uncertainty = p.speed_uncertainty * a;
                 }
+                if fit.velocity().is_none() || span > 0.0 && jump < gate {
+                    fit.push(sensed, span.max(0.0), lambda);
+                }
+            } else {
+                fit.push(sensed, 0.0, lambda);
             }
             let noise = (scatter - floor2).max(0.0).sqrt();
-            let reported = soft_threshold(velocity, k * velocity_standard_error(noise, a, dt));
+            let mut reported = velocity;
+            if noise > 0.0 && k > 0.0 {
+                reported = fit.velocity().unwrap_or_default();
+                uncertainty = k * fit.standard_error(noise);
+            }
+            if uncertainty > bound {
+                // Less than the speed bound alone says: report that.
+                reported = Vector3::zeros();
+                uncertainty = bound;
+            }
             s.velocity = reported;
+            s.speed_uncertainty = uncertainty;
             let radius = s.radius;
             s.radius += k * noise;
-            next.push(Track { center: s.center, radius, velocity, age: 0.0, key, sensed, step, scatter, samples, noise, reported_velocity: reported });
+            next.push(Track {
+                center: s.center,
+                radius,
+                velocity,
+                age: 0.0,
+                key,
+                sensed,
+                step,
+                scatter,
+                samples,
+                noise,
+                reported_velocity: reported,
+                speed_uncertainty: uncertainty,
+                fit,
+            });
         }
         for (t, u) in self.tracks.iter().zip(&used) {
             let age = t.age + dt;
             if !u && age <= self.config.memory && self.config.memory > 0.0 {
                 let kept = Track { age, ..*t };
                 let grown = kept.radius + self.config.margin_rate * age + k * kept.noise;
-                seen.spheres.push(Sphere { center: kept.reported_center(), radius: grown, velocity: kept.reported_velocity });
+                seen.spheres.push(Sphere {
+                    center: kept.reported_center(),
+                    radius: grown,
+                    velocity: kept.reported_velocity,
+                    speed_uncertainty: kept.speed_uncertainty,
+                });
                 next.push(kept);
             }
         }
@@ -489,25 +590,50 @@ mod tests {
     }
 
     #[test]
-    fn noisy_velocity_is_shrunk_and_the_radius_inflated() {
+    fn noisy_velocity_is_fitted_and_its_uncertainty_bounds_the_error() {
         use rand::SeedableRng;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let sigma = 0.01;
-        let mut speeds = [0.0, 0.0];
-        for (j, k) in [0.0, 3.0].into_iter().enumerate() {
-            let mut tr = SphereTracker::new(TrackerConfig { noise_sigmas: k, ..Default::default() }).unwrap();
-            for step in 0..1000 {
-                let mut s = Obstacles { spheres: vec![Sphere::new(gaussian(&mut rng, sigma), 0.2)], points: Default::default() };
-                tr.update(&mut s, 0.01, None).unwrap();
-                if step >= 200 {
-                    speeds[j] += s.spheres[0].velocity.norm() / 800.0;
-                    let expected = 0.2 + k * tr.tracks()[0].noise;
-                    assert_eq!(s.spheres[0].radius, expected);
-                }
+        let sigma = 0.001;
+        let v = Vector3::new(0.04, 0.0, 0.0);
+        let cfg = TrackerConfig::default();
+        let mut tr = SphereTracker::new(cfg.clone()).unwrap();
+        let (mut covered, mut n, mut err) = (0, 0, 0.0);
+        for step in 0..2000 {
+            let c = v * (step as f64 * 0.01) + gaussian(&mut rng, sigma);
+            let mut s = Obstacles { spheres: vec![Sphere::new(c, 0.2)], points: Default::default() };
+            tr.update(&mut s, 0.01, None).unwrap();
+            let sp = s.spheres[0];
+            assert_eq!(sp.radius, 0.2 + 3.0 * tr.tracks()[0].noise);
+            if step == 0 {
+                assert_eq!((sp.velocity, sp.speed_uncertainty), (Vector3::zeros(), cfg.speed_bound), "unknown at first");
+            }
+            if step >= 200 {
+                // Along a fixed direction (the x axis, the motion's) the error is within the bound
+                // at about the rate 3 sigma promises (a two-sided 3-sigma miss is 0.27 %).
+                n += 1;
+                covered += usize::from((sp.velocity.x - v.x).abs() <= sp.speed_uncertainty);
+                err += (sp.velocity - v).norm() / 1800.0;
+                assert!(sp.speed_uncertainty < 0.5 * cfg.speed_bound, "{}", sp.speed_uncertainty);
             }
         }
-        // Off: the differenced noise reads as about 0.5 m/s; on: nearly all of it is removed.
-        assert!(speeds[0] > 0.3, "{speeds:?}");
-        assert!(speeds[1] < 0.05 * speeds[0], "{speeds:?}");
+        assert!(covered as f64 >= 0.99 * n as f64, "{covered}/{n}");
+        // The fit is not shrunk toward zero: the mean error is a small fraction of the speed.
+        assert!(err < 0.2 * v.norm(), "{err}");
+    }
+
+    #[test]
+    fn without_noise_a_new_sphere_starts_unknown_and_converges_as_the_smoothing() {
+        let cfg = TrackerConfig::default();
+        let mut tr = SphereTracker::new(cfg.clone()).unwrap();
+        let v = Vector3::new(0.0, 0.03, 0.0);
+        for step in 0..40 {
+            let mut s = one(v * (step as f64 * 0.01));
+            tr.update(&mut s, 0.01, None).unwrap();
+            let sp = s.spheres[0];
+            let expected = cfg.speed_bound * cfg.smoothing.powi(step);
+            assert!((sp.speed_uncertainty - expected).abs() <= 1e-15, "{step}: {}", sp.speed_uncertainty);
+            // The bound holds: the true velocity is within it.
+            assert!((sp.velocity - v).norm() <= sp.speed_uncertainty + 1e-12, "{step}");
+        }
     }
 }

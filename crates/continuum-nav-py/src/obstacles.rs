@@ -9,19 +9,21 @@ use pyo3::prelude::*;
 use crate::convert::{arr, bad_shape, err, opt_real, out, Real};
 
 /// Spherical obstacles: (K, 4) rows x, y, z, r \[m\], optionally with (K, 3) centre velocities
-/// \[m/s\] (used by the safety filter; zero when unknown).
+/// \[m/s\] and (K,) bounds on their error along any direction \[m/s\] (used by the safety
+/// filter, which takes the worst case; zero when not given).
 #[pyclass(name = "Spheres", module = "continuum_nav._core", frozen)]
 #[derive(Clone)]
 pub struct PySpheres {
     data: Vec<f64>,
     vel: Vec<f64>,
+    unc: Vec<f64>,
 }
 
 #[pymethods]
 impl PySpheres {
     #[new]
-    #[pyo3(signature = (spheres, velocities=None))]
-    fn new(spheres: &Bound<'_, PyAny>, velocities: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+    #[pyo3(signature = (spheres, velocities=None, speed_uncertainty=None))]
+    fn new(spheres: &Bound<'_, PyAny>, velocities: Option<&Bound<'_, PyAny>>, speed_uncertainty: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         let a = arr(spheres, "spheres")?;
         let data = match a.shape.as_slice() {
             [_, 4] => a.data,
@@ -44,7 +46,25 @@ impl PySpheres {
                 v.data
             }
         };
-        Ok(PySpheres { data, vel })
+        let unc = match speed_uncertainty {
+            None => vec![0.0; k],
+            Some(u) => {
+                let u = arr(u, "speed_uncertainty")?;
+                if !(u.shape == [k] || (k == 1 && u.shape.is_empty())) {
+                    return Err(bad_shape("speed_uncertainty", &format!("({k},)"), &u.shape));
+                }
+                if u.data.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+                    return Err(PyValueError::new_err("speed_uncertainty: expected non-negative finite speeds [m/s]"));
+                }
+                u.data
+            }
+        };
+        Ok(PySpheres { data, vel, unc })
+    }
+    /// (K,) bounds on the velocities' error \[m/s\].
+    #[getter]
+    fn speed_uncertainty<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        out(py, self.unc.clone(), &[self.unc.len()])
     }
     /// (K, 3) centre velocities \[m/s\].
     #[getter]
@@ -71,7 +91,13 @@ impl PySpheres {
 #[pyclass(name = "PointCloud", module = "continuum_nav._core", frozen)]
 #[derive(Clone)]
 pub struct PyPointCloud {
-    cloud: core::obstacles::PointCloud,
+    pub(crate) cloud: core::obstacles::PointCloud,
+}
+
+impl PyPointCloud {
+    pub(crate) fn from_core(cloud: core::obstacles::PointCloud) -> Self {
+        PyPointCloud { cloud }
+    }
 }
 
 #[pymethods]
@@ -102,6 +128,19 @@ impl PyPointCloud {
     fn clearance_error(&self) -> f64 {
         self.cloud.distance_error()
     }
+    /// (M, 3) velocity of each point \[m/s\] and (M,) the bound on its error \[m/s\], or None
+    /// for a cloud without motion (see `SphereTracker.track_cloud`).
+    #[getter]
+    #[allow(clippy::type_complexity)]
+    fn motion<'py>(&self, py: Python<'py>) -> PyResult<Option<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)>> {
+        let m = self.cloud.motion();
+        if m.is_empty() {
+            return Ok(None);
+        }
+        let v: Vec<f64> = m.iter().flat_map(|m| [m.velocity.x, m.velocity.y, m.velocity.z]).collect();
+        let u: Vec<f64> = m.iter().map(|m| m.uncertainty).collect();
+        Ok(Some((out(py, v, &[m.len(), 3])?, out(py, u, &[m.len()])?)))
+    }
     fn __len__(&self) -> usize {
         self.cloud.len()
     }
@@ -115,11 +154,13 @@ pub fn obstacles(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::Obstacles> {
     let mut spheres = Vec::new();
     let mut clouds = Vec::new();
     let mut vel = Vec::new();
+    let mut unc = Vec::new();
     type Clouds = Vec<core::obstacles::PointCloud>;
-    fn add(o: &Bound<'_, PyAny>, s: &mut Vec<f64>, p: &mut Clouds, v: &mut Vec<f64>) -> PyResult<()> {
+    fn add(o: &Bound<'_, PyAny>, s: &mut Vec<f64>, p: &mut Clouds, v: &mut (Vec<f64>, Vec<f64>)) -> PyResult<()> {
         if let Ok(x) = o.extract::<PyRef<'_, PySpheres>>() {
             s.extend(&x.data);
-            v.extend(&x.vel);
+            v.0.extend(&x.vel);
+            v.1.extend(&x.unc);
         } else if let Ok(x) = o.extract::<PyRef<'_, PyPointCloud>>() {
             p.push(x.cloud.clone());
         } else if o.is_none() {
@@ -137,7 +178,9 @@ pub fn obstacles(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::Obstacles> {
         Ok(())
     }
     if let Some(o) = obj {
-        add(o, &mut spheres, &mut clouds, &mut vel)?;
+        let mut motion = (Vec::new(), Vec::new());
+        add(o, &mut spheres, &mut clouds, &mut motion)?;
+        (vel, unc) = motion;
     }
     let mut obs = core::Obstacles::from_rows(&spheres, &[]).map_err(err)?;
     // One cloud keeps its index (built once per frame); several are merged and indexed anew.
@@ -149,8 +192,9 @@ pub fn obstacles(obj: Option<&Bound<'_, PyAny>>) -> PyResult<core::Obstacles> {
             core::obstacles::PointCloud::with_error(clouds.iter().flat_map(|c| c.iter().copied()).collect(), error)
         }
     };
-    for (s, v) in obs.spheres.iter_mut().zip(vel.chunks_exact(3)) {
+    for ((s, v), u) in obs.spheres.iter_mut().zip(vel.chunks_exact(3)).zip(&unc) {
         s.velocity = Vector3::new(v[0], v[1], v[2]);
+        s.speed_uncertainty = *u;
     }
     Ok(obs)
 }

@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{arr, bad_shape, err, opt_real, out, Int, Real};
+use crate::obstacles::PyPointCloud;
 
 /// Velocity estimates and memory of sensed spheres (see `continuum_nav_core::tracking`).
 #[pyclass(name = "SphereTracker", module = "continuum_nav._core")]
@@ -22,9 +23,13 @@ impl PySphereTracker {
     /// `position_smoothing`: weight of the predicted centre against the sensed one;
     /// `noise_sigmas`: radius inflation and velocity shrinkage in standard deviations of the
     /// estimated detection noise; `noise_floor` \[m\]: scatter left to the motion model;
-    /// `noise_window`: updates in the running mean square of the innovations.
+    /// `noise_window`: updates in the running mean square of the innovations; `speed_bound`
+    /// \[m/s\]: the bound on every obstacle's speed (the uncertainty of a velocity not yet
+    /// estimated); `velocity_window`: updates in a noisy track's least-squares velocity;
+    /// `cloud_link` \[m\]: neighbour distance that joins cloud points into one object.
     #[new]
-    #[pyo3(signature = (memory=None, margin_rate=None, smoothing=None, position_smoothing=None, noise_sigmas=None, noise_floor=None, noise_window=None))]
+    #[pyo3(signature = (memory=None, margin_rate=None, smoothing=None, position_smoothing=None, noise_sigmas=None, noise_floor=None, noise_window=None,
+                        speed_bound=None, velocity_window=None, cloud_link=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         memory: Option<Real>,
@@ -34,6 +39,9 @@ impl PySphereTracker {
         noise_sigmas: Option<Real>,
         noise_floor: Option<Real>,
         noise_window: Option<Int>,
+        speed_bound: Option<Real>,
+        velocity_window: Option<Int>,
+        cloud_link: Option<Real>,
     ) -> PyResult<Self> {
         let d = TrackerConfig::default();
         let cfg = TrackerConfig {
@@ -48,6 +56,12 @@ impl PySphereTracker {
                 Some(w) => w.count("noise_window", 0, u32::MAX as usize)? as u32,
                 None => d.noise_window,
             },
+            speed_bound: opt_real(speed_bound, "speed_bound")?.unwrap_or(d.speed_bound),
+            velocity_window: match velocity_window {
+                Some(w) => w.count("velocity_window", 0, u32::MAX as usize)? as u32,
+                None => d.velocity_window,
+            },
+            cloud_link: opt_real(cloud_link, "cloud_link")?.unwrap_or(d.cloud_link),
         };
         Ok(PySphereTracker { inner: core::SphereTracker::new(cfg).map_err(err)? })
     }
@@ -73,12 +87,29 @@ impl PySphereTracker {
         let mut seen = Obstacles::from_rows(&rows, &[]).map_err(err)?;
         let dt = dt.get("dt")?;
         let keys = keys.map(|k| k.iter().enumerate().map(|(i, v)| v.seed(&format!("keys[{i}]"))).collect::<PyResult<Vec<u64>>>()).transpose()?;
-        self.inner.update(&mut seen, dt, keys.as_deref()).map_err(err)?;
+        self.inner.update_spheres(&mut seen, dt, keys.as_deref()).map_err(err)?;
         let m = seen.spheres.len();
         let s: Vec<f64> = seen.spheres.iter().flat_map(|s| [s.center.x, s.center.y, s.center.z, s.radius]).collect();
         let v: Vec<f64> = seen.spheres.iter().flat_map(|s| [s.velocity.x, s.velocity.y, s.velocity.z]).collect();
         let ages: Vec<f64> = self.inner.tracks().iter().map(|t| t.age).collect();
         Ok((out(py, s, &[m, 4])?, out(py, v, &[m, 3])?, out(py, ages, &[m])?))
+    }
+
+    /// Bound on the error of each reported velocity along any direction after the last update
+    /// (M,) \[m/s\] (pass it on as `Spheres(..., speed_uncertainty=...)`).
+    #[getter]
+    fn speed_uncertainty<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n: Vec<f64> = self.inner.tracks().iter().map(|t| t.speed_uncertainty).collect();
+        let m = n.len();
+        out(py, n, &[m])
+    }
+
+    /// The point cloud `cloud` sensed `dt` \[s\] after the previous one, returned with the
+    /// motion of its points (velocity and its uncertainty per cluster, from successive clouds;
+    /// unknown ones at the speed bound). A cloud already carrying motion passes unchanged.
+    fn track_cloud(&mut self, cloud: &PyPointCloud, dt: Real) -> PyResult<PyPointCloud> {
+        let dt = dt.get("dt")?;
+        Ok(PyPointCloud::from_core(self.inner.update_cloud(&cloud.cloud, dt).map_err(err)?))
     }
 
     /// Forgets every track.
@@ -100,7 +131,7 @@ impl PySphereTracker {
     }
 
     /// The settings: memory, margin_rate, smoothing, position_smoothing, noise_sigmas,
-    /// noise_floor, noise_window.
+    /// noise_floor, noise_window, speed_bound, velocity_window, cloud_link.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
@@ -112,6 +143,9 @@ impl PySphereTracker {
         d.set_item("noise_sigmas", c.noise_sigmas)?;
         d.set_item("noise_floor", c.noise_floor)?;
         d.set_item("noise_window", c.noise_window)?;
+        d.set_item("speed_bound", c.speed_bound)?;
+        d.set_item("velocity_window", c.velocity_window)?;
+        d.set_item("cloud_link", c.cloud_link)?;
         Ok(d)
     }
 

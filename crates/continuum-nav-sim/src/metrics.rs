@@ -43,6 +43,9 @@ pub struct Metrics {
     pub navigator_us_per_tick: f64,
     pub rejected_readings: usize,
     pub filtered_ticks: usize,
+    /// Ticks on which the safety filter's rows could not all hold (the least-violating command
+    /// was sent: an assumption of docs/safety.md, the speed bound or the retreat capacity, failed).
+    pub infeasible_ticks: usize,
     /// Ticks in safe mode (estimate not trusted): holding, and retreating.
     pub hold_ticks: usize,
     pub retreat_ticks: usize,
@@ -91,6 +94,8 @@ pub struct EstimateSample<'a> {
     pub ready: bool,
     pub active_segments: usize,
     pub filtered: bool,
+    /// The safety filter's rows could not all hold this tick.
+    pub infeasible: bool,
     /// What the navigator did this tick.
     pub mode: Mode,
     /// No health flag raised this tick.
@@ -126,6 +131,7 @@ pub struct MetricsAccumulator {
     path: f64,
     last_tip: Option<Vector3<f64>>,
     filtered: usize,
+    infeasible: usize,
     first_ready: Option<f64>,
     t_est: f64,
     t_nav: f64,
@@ -154,6 +160,7 @@ impl MetricsAccumulator {
             path: 0.0,
             last_tip: None,
             filtered: 0,
+            infeasible: 0,
             first_ready: None,
             t_est: 0.0,
             t_nav: 0.0,
@@ -193,6 +200,7 @@ impl MetricsAccumulator {
         let sampled = matches!(s.body, TrueBody::Sampled(_));
         if let Some(e) = &s.estimate {
             self.filtered += usize::from(e.filtered);
+            self.infeasible += usize::from(e.infeasible);
             self.mode(e.mode);
             if e.ready {
                 self.first_ready.get_or_insert(s.t);
@@ -272,6 +280,7 @@ impl MetricsAccumulator {
             navigator_us_per_tick: 1e6 * self.t_nav / self.nav_ticks.max(1) as f64,
             rejected_readings: run.ekf.map_or(0, |e| e.rejected()),
             filtered_ticks: self.filtered,
+            infeasible_ticks: self.infeasible,
             hold_ticks: self.hold,
             retreat_ticks: self.retreat,
             health_rejecting: h[0],

@@ -151,6 +151,7 @@ impl Session {
             ready: c.ekf.ready(),
             active_segments: c.ekf.active_segments(),
             filtered: tick.info.filtered,
+            infeasible: tick.info.infeasible,
             mode: tick.info.mode,
             healthy: c.ekf.healthy(),
         };

@@ -51,7 +51,7 @@ class Family:
 
 _FAMILIES: dict[str, Family] = {}
 #: Report order of the groups; within a group, families keep their registration order.
-GROUPS: tuple[str, ...] = ("chapter", "hard", "faults", "camera")
+GROUPS: tuple[str, ...] = ("chapter", "hard", "faults", "camera", "safety")
 
 
 def sized_family(name: str, group: str, generate_named: Callable[..., list[dict[str, Any]]],

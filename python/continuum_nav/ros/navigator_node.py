@@ -51,6 +51,7 @@ from .messages import (
     segment_poses,
     spheres_from_markers,
     stamp_from_seconds,
+    stamp_to_seconds,
 )
 from .ratelog import RateLimitedLog
 
@@ -122,6 +123,7 @@ class NavigatorNode:
         self._key_ids: dict[tuple[str, int], int] = {}
         self._next_id = 0
         self._spheres_t: float | None = None
+        self._cloud_t: float | None = None
         # navigation on a trusted estimate, else safe mode on the dead-reckoned state (as simulate)
         self.supervisor = cn.Supervisor(self.ekf.state, self.dt)
         self.mode = "hold"
@@ -242,6 +244,7 @@ class NavigatorNode:
         self._key_ids.clear()
         self._next_id = 0
         self._spheres_t = None
+        self._cloud_t = None
 
     def set_goal(self, g: np.ndarray, velocity: np.ndarray | None = None) -> None:
         """Sets the navigator's goal [m] (and its velocity [m/s], default zero); the core's
@@ -277,7 +280,8 @@ class NavigatorNode:
         dt = 0.0 if self._spheres_t is None else min(max(t - self._spheres_t, 0.0), 1e6)
         try:
             rows_t, vel, _ages = self.tracker.update(rows, dt, keys=ids)
-            tracked = self._cn.Spheres(rows_t, velocities=vel) if len(rows_t) else None
+            tracked = (self._cn.Spheres(rows_t, velocities=vel, speed_uncertainty=self.tracker.speed_uncertainty)
+                       if len(rows_t) else None)
         except ValueError as e:
             raise Malformed("sphere tracking", f"obstacles/spheres: {' '.join(str(e).split())}") from None
         self._key_ids.update(new)
@@ -292,11 +296,17 @@ class NavigatorNode:
 
     def _on_points(self, msg: PointCloud2) -> None:
         pts = points_from_cloud(msg, self.frame)
+        st = msg.header.stamp
+        stamp = stamp_to_seconds(st) if (st.sec or st.nanosec) else None
         try:
             cloud = self._cn.PointCloud(pts) if len(pts) else None
         except ValueError as e:
             raise Malformed("cloud range", f"obstacles/points: {' '.join(str(e).split())}") from None
-        self._cloud = cloud
+        t = self._now() if stamp is None else stamp
+        dt = 0.0 if self._cloud_t is None else min(max(t - self._cloud_t, 0.0), 1e6)
+        # motion from successive clouds (unknown: the tracker's speed bound), so that no cloud counts as static
+        self._cloud = None if cloud is None else self.tracker.track_cloud(cloud, dt)
+        self._cloud_t = t
         self._release("obstacles/points")
         self._rebuild_obstacles()
 

@@ -76,6 +76,10 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
     for &(g, ref c) in guarded {
         // An obstacle closing in at speed v needs the filter that much earlier.
         let closing = obstacles.velocity(g);
+        // Robust rows (input-to-state safe form): the sphere's velocity may be off by this much
+        // along the normal, and the row takes the worst case, so the error does not accumulate
+        // into the clearance over the run (it would settle at err / barrier_rate below the margin).
+        let closing_error = obstacles.speed_uncertainty(g);
         let is_cloud = g >= obstacles.spheres.len();
         // A map's cloud carries per-point motion (camera map): the fastest of the nearest
         // points decides how early the rows start; each row then takes its own point's closing
@@ -88,7 +92,7 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
         // body than the nearest sample (the circumcentre of a lattice triangle); a down-sampled
         // cloud adds its own bound (half a voxel diagonal).
         let hidden = if is_cloud { spacing / 3f64.sqrt() + obstacles.points.distance_error() } else { spacing / 3f64.sqrt() };
-        if c.clearance >= cfg.barrier_distance + hidden + (closing.norm() + cloud_speed) / cfg.barrier_rate.max(1e-9) {
+        if c.clearance >= cfg.barrier_distance + hidden + (closing.norm() + closing_error + cloud_speed) / cfg.barrier_rate.max(1e-9) {
             continue;
         }
         robot.pose_jacobian_at(frames, c.sigma, &mut jac);
@@ -117,7 +121,7 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
             let aa: f64 = a.iter().map(|v| v * v).sum();
             if aa > 1e-18 {
                 let margin = cfg.barrier_margin + hidden;
-                let mut bound = cfg.barrier_rate * (clearance - margin) + nrm.dot(&closing);
+                let mut bound = cfg.barrier_rate * (clearance - margin) + nrm.dot(&closing) - closing_error;
                 if let Some(m) = motion {
                     // Worst case: the point closes in at its estimate plus its uncertainty.
                     bound += nrm.dot(&m.velocity) - m.uncertainty;

@@ -1,0 +1,51 @@
+"""The safety guarantee over whole runs (docs/safety.md): a sphere driven into the still body at a
+speed within the stated bound (``[tracker] speed_bound``, 50 mm/s), sensed as whole spheres, as
+sampled surface points, and as noisy spheres (1 mm), never touches the body at any tick of a run
+of at least 560 ticks, for cases drawn by hypothesis from seeds no tuning run used. The controls
+show the property can fail: without avoidance every case collides, and with the speed bound set
+to 0 (a static world asserted) the moving points do."""
+
+from __future__ import annotations
+
+import continuum_nav as cn
+import pytest
+from continuum_nav.bench.intruders import intruder_case
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+GUARANTEED = ("intruder-spheres", "intruder-points", "intruder-noisy")
+
+
+def _run(case: dict) -> dict:
+    return cn.simulate(cn.Scenario.from_dict(case)).metrics
+
+
+@pytest.mark.parametrize("family", GUARANTEED)
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(min_value=10_000, max_value=2**31 - 1))
+def test_a_sphere_driven_in_within_the_speed_bound_never_touches_the_body(family: str, seed: int) -> None:
+    case = intruder_case(family, seed, 0)
+    m = _run(case)
+    assert m["ticks"] >= 500
+    assert m["min_clearance"] >= 0.0 and not m["collided"], (case["description"], m["min_clearance"])
+    assert m["infeasible_ticks"] == 0, (case["description"], m["infeasible_ticks"])
+
+
+def test_without_avoidance_every_intruder_collides() -> None:
+    for i in range(4):
+        case = intruder_case("intruder-spheres", 7, i)
+        case["navigator"] = {"method": "none"}
+        assert _run(case)["collided"], case["description"]
+
+
+def test_a_static_world_asserted_lets_moving_points_collide() -> None:
+    """speed_bound = 0: unknown velocities count as 0 and no cloud motion passes the gate, the old
+    static-cloud assumption; moving sampled spheres then collide (the settled clearance is
+    margin - v / barrier_rate)."""
+    hits = 0
+    for i in range(6):
+        case = intruder_case("intruder-points", 7, i)
+        assert not _run(case)["collided"], case["description"]
+        case["tracker"] = {"speed_bound": 0.0}
+        hits += int(_run(case)["collided"])
+    assert hits >= 2, hits
