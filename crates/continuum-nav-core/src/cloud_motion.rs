@@ -3,16 +3,15 @@
 //! Each frame's points are grouped into clusters (points within `link` of each other through a
 //! chain of neighbours, on a voxel grid of edge `link`: occupied voxels that touch, faces, edges or
 //! corners, are one cluster). Every point is matched to its nearest point of the previous frame;
-//! a match is accepted when it is at most `speed_bound * dt` plus the two frames' distance error
-//! away (a surface moving within the bound; a point that just came into view matches a
-//! neighbour further away and is not counted). A cluster's velocity is the mean displacement of
-//! its accepted matches over `dt`; its uncertainty, the largest deviation of one of them from
-//! that mean (a rigid translation of fixed samples gives 0; noise and samples sliding over a
-//! moving surface widen it), at most `speed_bound`. A cluster without an accepted match (the
-//! first frame, a new object, one faster than the bound), or of a down-sampled cloud with a
-//! point that moved by more than the gate (voxel centres jump a whole voxel, so the motion in
-//! between is not resolved), gets velocity 0 and uncertainty `speed_bound`: an unknown velocity
-//! is the stated speed bound, not zero.
+//! a match is accepted when it is at most `speed_bound * dt` plus twice the two frames' distance
+//! error away (a surface moving within the bound; a down-sampled cloud's voxel centres jump by up
+//! to a voxel; a point that just came into view matches a neighbour further away and is not
+//! counted). A cluster's velocity is the mean step of its accepted matches over `dt`; its
+//! uncertainty, [`SIGMAS`] standard errors of that mean (the steps' scatter over the cluster: a
+//! rigid translation of fixed samples gives 0; noise, samples sliding over a moving surface and
+//! voxel jumps widen it), at most `speed_bound`. A cluster with fewer than [`MIN_MATCHES`]
+//! accepted matches (the first frame, a new object, one faster than the bound) gets velocity 0
+//! and uncertainty `speed_bound`: an unknown velocity is the stated speed bound, not zero.
 
 use std::collections::HashMap;
 
@@ -20,6 +19,11 @@ use nalgebra::Vector3;
 
 use crate::cloud::{PointCloud, PointMotion};
 use crate::error::Result;
+
+/// Fewest accepted matches that give a cluster a velocity (fewer: unknown, the speed bound).
+pub const MIN_MATCHES: usize = 3;
+/// Standard errors of a cluster's mean step in its velocity's uncertainty.
+pub const SIGMAS: f64 = 3.0;
 
 /// Follows a point cloud from frame to frame (see the module documentation).
 #[derive(Debug, Clone, Default)]
@@ -90,30 +94,32 @@ impl CloudMotion {
         let unknown = PointMotion { velocity: Vector3::zeros(), uncertainty: speed_bound };
         let mut motion = vec![unknown; cloud.len()];
         if let Some(prev) = self.previous.as_ref().filter(|_| dt > 0.0) {
-            let gate = speed_bound * dt + cloud.distance_error() + prev.distance_error() + 1e-9;
-            let quantised = cloud.distance_error() > 0.0 || prev.distance_error() > 0.0;
+            // A down-sampled cloud's voxel centres jump by up to a voxel (twice the distance error)
+            // at once: such a step is motion, averaged over the cluster.
+            let gate = speed_bound * dt + 2.0 * (cloud.distance_error() + prev.distance_error()) + 1e-9;
             let steps: Vec<Vector3<f64>> = cloud.iter().map(|p| p - prev.nearest(p).1).collect();
             let mut sum = vec![Vector3::zeros(); n];
             let mut accepted = vec![0usize; n];
-            let mut jumped = vec![false; n];
             for (d, &c) in steps.iter().zip(&label) {
                 if d.norm() <= gate {
                     sum[c] += d;
                     accepted[c] += 1;
-                } else {
-                    jumped[c] = true;
                 }
             }
             let velocity: Vec<Vector3<f64>> = sum.iter().zip(&accepted).map(|(s, &k)| if k > 0 { s / (k as f64 * dt) } else { Vector3::zeros() }).collect();
-            let mut spread = vec![0.0f64; n];
+            let mut square = vec![0.0f64; n];
             for (d, &c) in steps.iter().zip(&label) {
                 if d.norm() <= gate {
-                    spread[c] = spread[c].max((d / dt - velocity[c]).norm());
+                    square[c] += (d / dt - velocity[c]).norm_squared();
                 }
             }
             for (m, &c) in motion.iter_mut().zip(&label) {
-                if accepted[c] > 0 && !(quantised && jumped[c]) {
-                    *m = PointMotion { velocity: velocity[c], uncertainty: spread[c].min(speed_bound) };
+                let k = accepted[c];
+                if k >= MIN_MATCHES {
+                    // SIGMAS standard errors of the mean step (its scatter over the cluster: noise,
+                    // samples sliding over a moving surface, voxel jumps).
+                    let se = (square[c] / (k * (k - 1)) as f64).sqrt();
+                    *m = PointMotion { velocity: velocity[c], uncertainty: (SIGMAS * se).min(speed_bound) };
                 }
             }
         }

@@ -26,6 +26,7 @@ PAGES: dict[str, tuple[str, ...]] = {
     "fault-table": ("docs/faults.md",),
     "fuzz-table": ("docs/bad-input.md",),
     "estimator-table": ("docs/estimation.md",),
+    "safety-table": ("docs/safety.md",),
 }
 
 

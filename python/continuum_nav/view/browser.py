@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -66,12 +68,12 @@ class Page:
         exe = find_chromium()
         if exe is None:
             raise RuntimeError("chromium not found (Debian: apt-get install chromium)")
-        self._profile = tempfile.TemporaryDirectory(prefix="cn-view-chromium-")
-        self.proc = subprocess.Popen([exe, *chromium_flags(self._profile.name, size), "--remote-debugging-port=0",
+        self._profile = tempfile.mkdtemp(prefix="cn-view-chromium-")
+        self.proc = subprocess.Popen([exe, *chromium_flags(self._profile, size), "--remote-debugging-port=0",
                                       "--remote-allow-origins=*", "about:blank"],
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         try:
-            port_file = Path(self._profile.name) / "DevToolsActivePort"
+            port_file = Path(self._profile) / "DevToolsActivePort"
             deadline = time.time() + timeout
             while not (port_file.is_file() and port_file.read_text().strip()):
                 if time.time() > deadline or self.proc.poll() is not None:
@@ -177,7 +179,22 @@ class Page:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(5)
-        self._profile.cleanup()
+        # Chromium's helper processes (its own session) can still be writing into the profile
+        # when the browser has exited: end them, then remove the profile, retrying briefly.
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        for attempt in range(20):
+            try:
+                shutil.rmtree(self._profile)
+                break
+            except FileNotFoundError:
+                break
+            except OSError:
+                if attempt == 19:
+                    raise
+                time.sleep(0.1)
 
     def __enter__(self) -> "Page":
         return self
