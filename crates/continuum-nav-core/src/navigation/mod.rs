@@ -2,6 +2,7 @@
 //! repulsion of the contributing body-point/obstacle pair, electric or magnetic ([`repulsion`]),
 //! mapped to tendon rates by eq. 11.14, then the safety filter ([`safety`]) and the tendon limits.
 
+pub mod active_set;
 pub mod attraction;
 pub mod config;
 pub mod escape;
@@ -89,6 +90,7 @@ pub struct Navigator {
     dense: Vec<f64>,
     escape: escape::Escape,
     last_goal: Vector3<f64>,
+    qp_solver: qp::Solver,
 }
 
 impl Navigator {
@@ -104,7 +106,7 @@ impl Navigator {
         let m = config.psp_per_segment;
         let psp = (0..n).flat_map(|i| (1..=m).map(move |k| i as f64 + k as f64 / m as f64)).collect();
         let dense = robot.backbone_sigmas(10);
-        Ok(Navigator { robot, config, goal, goal_velocity: Vector3::zeros(), dt, psp, dense, escape: escape::Escape::default(), last_goal: goal })
+        Ok(Navigator { robot, config, goal, goal_velocity: Vector3::zeros(), dt, psp, dense, escape: escape::Escape::default(), last_goal: goal, qp_solver: qp::Solver::default() })
     }
 
     pub fn robot(&self) -> &Robot {
@@ -119,6 +121,13 @@ impl Navigator {
     /// Tick length \[s\].
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+
+    /// Chooses the solver of the guarded safety filter's hard program (default
+    /// [`qp::Solver::ActiveSet`]; Clarabel for comparison). The answers agree within the
+    /// solvers' tolerance, not bit for bit.
+    pub fn set_qp_solver(&mut self, solver: qp::Solver) {
+        self.qp_solver = solver;
     }
 
     /// Body coordinates of the points subjected to potentials.
@@ -182,7 +191,7 @@ impl Navigator {
             if cfg.method == Method::Guarded {
                 limit_rates(&self.robot, q, self.dt, out);
                 // The box leaves a band at the tendon limits: the command is planned on the estimate.
-                let outcome = qp::filter(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND));
+                let outcome = qp::filter_with(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND), self.qp_solver);
                 info.filtered = outcome.filtered;
                 info.infeasible = outcome.infeasible || outcome.failed;
             } else {
@@ -229,7 +238,7 @@ impl Navigator {
         info.v_obs = v;
         info.contact = c.or_else(|| contacts.iter().copied().min_by(|a, b| a.clearance.total_cmp(&b.clearance)));
         limit_rates(&self.robot, q, self.dt, out);
-        let outcome = qp::filter(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND));
+        let outcome = qp::filter_with(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND), self.qp_solver);
         info.filtered = outcome.filtered;
         info.infeasible = outcome.infeasible || outcome.failed;
         limit_rates(&self.robot, q, self.dt, out);

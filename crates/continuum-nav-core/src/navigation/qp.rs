@@ -16,6 +16,7 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 
+use super::active_set::{self, Projection};
 use super::safety::Barrier;
 
 /// Exact-penalty weight of the slacks (in the scaled variables, whose multipliers are O(1)).
@@ -38,9 +39,25 @@ pub struct QpOutcome {
     pub violation: f64,
 }
 
+/// Which solver answers the hard program.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// Clarabel for the hard program too (the comparison).
+    Clarabel,
+    /// The exact active-set method ([`active_set`]); Clarabel only when it cannot certify an answer,
+    /// and for the slack program.
+    #[default]
+    ActiveSet,
+}
+
 /// Filters `u` (3N, the nominal command on entry, the safe command on return) through `rows` and
-/// the box `bx` of admissible rates.
+/// the box `bx` of admissible rates, with the default [`Solver`].
 pub fn filter(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)]) -> QpOutcome {
+    filter_with(u, rows, bx, Solver::default())
+}
+
+/// [`filter`] with the hard program solved by `solver`.
+pub fn filter_with(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)], solver: Solver) -> QpOutcome {
     let n = u.len();
     let m = rows.len();
     let nominal = u.to_vec();
@@ -49,10 +66,25 @@ pub fn filter(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)]) -> QpOutcome {
     if inside_box && holds(&nominal) {
         return QpOutcome { rows: m, ..Default::default() };
     }
+    // The hard program first (the common case): the active-set answer is exact and certified;
+    // a certified infeasibility goes straight to the slack program, anything uncertain to Clarabel.
+    let mut hard_infeasible = false;
+    if solver == Solver::ActiveSet {
+        match active_set::project(&nominal, rows, bx) {
+            Projection::Solved(s) => {
+                u.copy_from_slice(&s.u);
+                let violation = rows.iter().map(|r| (dot(&r.a, u) - r.bound).max(0.0)).fold(0.0, f64::max);
+                return QpOutcome { filtered: true, infeasible: false, failed: false, rows: m, violation };
+            }
+            Projection::Infeasible => hard_infeasible = true,
+            Projection::Unknown => {}
+        }
+    }
     // Scale rates by the largest box extent so that the variables are O(1) for the solver.
     let scale = bx.iter().map(|(lo, hi)| lo.abs().max(hi.abs())).fold(0.0, f64::max).max(1e-12);
-    // The hard program first (the common case); the slack program only when it is infeasible.
-    let x = match solve(&nominal, rows, bx, scale, false) {
+    // The slack program only when the hard one is infeasible.
+    let hard = if hard_infeasible { None } else { solve(&nominal, rows, bx, scale, false) };
+    let x = match hard {
         Some(x) => x,
         None => match solve(&nominal, rows, bx, scale, true) {
             Some(x) => x,
