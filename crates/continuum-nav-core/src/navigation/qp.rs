@@ -83,10 +83,10 @@ pub fn filter_with(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)], solver: S
     // Scale rates by the largest box extent so that the variables are O(1) for the solver.
     let scale = bx.iter().map(|(lo, hi)| lo.abs().max(hi.abs())).fold(0.0, f64::max).max(1e-12);
     // The slack program only when the hard one is infeasible.
-    let hard = if hard_infeasible { None } else { solve(&nominal, rows, bx, scale, false) };
+    let hard = if hard_infeasible { None } else { solve(&nominal, rows, bx, scale, false, Accuracy::Default) };
     let x = match hard {
         Some(x) => x,
-        None => match solve(&nominal, rows, bx, scale, true) {
+        None => match solve(&nominal, rows, bx, scale, true, Accuracy::Default) {
             Some(x) => x,
             None => return stop(u, bx, m),
         },
@@ -99,9 +99,27 @@ pub fn filter_with(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)], solver: S
     QpOutcome { filtered: true, infeasible: slack > SLACK_TOL, failed: false, rows: m, violation }
 }
 
+/// Clarabel's stopping tolerances: its defaults (1e-8 on the scaled residuals and gap, the
+/// filter's), or tight ones (1e-12, for reference answers in tests).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Accuracy {
+    Default,
+    Tight,
+}
+
+/// The hard program's answer from Clarabel at tight tolerances (1e-12 on the scaled residuals,
+/// up to 200 iterations), for comparing solvers: the filter's Clarabel path stops at 1e-8, where
+/// an ill-conditioned vertex leaves its command up to about 1e-4 of the box scale off the optimum.
+/// `None` when Clarabel does not solve it (infeasible included).
+pub fn clarabel_reference(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)]) -> Option<Vec<f64>> {
+    let scale = bx.iter().map(|(lo, hi)| lo.abs().max(hi.abs())).fold(0.0, f64::max).max(1e-12);
+    let x = solve(nominal, rows, bx, scale, false, Accuracy::Tight)?;
+    Some(x.iter().zip(bx).map(|(v, (lo, hi))| (v * scale).clamp(*lo, *hi)).collect())
+}
+
 /// Solves the scaled program (`v = u / scale`); with `slacks`, the exact-penalty form that is
 /// feasible for every input. `None` when the solver reports anything but a solution.
-fn solve(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)], scale: f64, slacks: bool) -> Option<Vec<f64>> {
+fn solve(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)], scale: f64, slacks: bool, accuracy: Accuracy) -> Option<Vec<f64>> {
     let n = nominal.len();
     let m = rows.len();
     let ns = if slacks { m } else { 0 };
@@ -133,7 +151,10 @@ fn solve(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)], scale: f64, slack
     }
     let a = csc(&dense, nr, nv);
     let cones = [NonnegativeConeT(nr)];
-    let settings = DefaultSettingsBuilder::default().verbose(false).max_iter(60).equilibrate_enable(false).build().ok()?;
+    let mut settings = DefaultSettingsBuilder::default().verbose(false).max_iter(60).equilibrate_enable(false).build().ok()?;
+    if accuracy == Accuracy::Tight {
+        (settings.tol_gap_abs, settings.tol_gap_rel, settings.tol_feas, settings.max_iter) = (1e-12, 1e-12, 1e-12, 200);
+    }
     // Clarabel 0.10 checks the problem's dimensions with assertions; the data above is consistent
     // by construction, and a panic would still be caught here rather than cross the FFI.
     let solved = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -142,7 +163,8 @@ fn solve(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)], scale: f64, slack
         (solver.solution.status, solver.solution.x)
     }));
     match solved {
-        Ok((SolverStatus::Solved | SolverStatus::AlmostSolved, x)) if x.iter().all(|v| v.is_finite()) => Some(x),
+        Ok((SolverStatus::Solved, x)) if x.iter().all(|v| v.is_finite()) => Some(x),
+        Ok((SolverStatus::AlmostSolved, x)) if accuracy == Accuracy::Default && x.iter().all(|v| v.is_finite()) => Some(x),
         _ => None,
     }
 }
