@@ -2,6 +2,7 @@
 //! command (the whole closed loop is benchmarked in continuum-nav-sim).
 
 use continuum_nav_core::estimation::{EkfSettings, MultistageEkf};
+use continuum_nav_core::navigation::qp;
 use continuum_nav_core::obstacles::{Obstacles, Sphere};
 use continuum_nav_core::{Method, Navigator, NavigatorConfig, Robot};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -66,9 +67,49 @@ fn guarded_three_spheres(c: &mut Criterion) {
     let obs = three_spheres();
     let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), Vector3::new(0.05, 0.0, 0.25), 0.01).unwrap();
     let mut u = vec![0.0; 9];
+    assert!(nav.command(&Q, &obs, &mut u).unwrap().filtered, "the bench state must activate the QP");
     c.bench_function("navigator command, guarded, 3 spheres (QP active)", |b| {
         b.iter(|| nav.command(black_box(&Q), &obs, &mut u).map(|i| i.v_goal[0]).unwrap())
     });
+    // The same with Clarabel for the hard program (the solver before the active set).
+    nav.set_qp_solver(qp::Solver::Clarabel);
+    c.bench_function("navigator command, guarded, 3 spheres (QP active), clarabel", |b| {
+        b.iter(|| nav.command(black_box(&Q), &obs, &mut u).map(|i| i.v_goal[0]).unwrap())
+    });
+}
+
+/// `qp::filter` alone on the 3-sphere rows of the bench state, with each solver.
+fn qp_filter(c: &mut Criterion) {
+    use continuum_nav_core::control::rate_box_within;
+    use continuum_nav_core::navigation::safety::{barriers, guarded_pairs_with};
+    use continuum_nav_core::navigation::LIMIT_BAND;
+    use continuum_nav_core::obstacles::closest_contacts;
+    let r = Robot::default_robot();
+    let cfg = NavigatorConfig::default();
+    let obs = three_spheres();
+    let dense = r.backbone_sigmas(10);
+    let frames = r.frames(&Q, true);
+    let contacts = closest_contacts(&r, &frames, &obs, &dense, true);
+    let rows = barriers(&r, &frames, &obs, &cfg, &guarded_pairs_with(&r, &frames, &obs, &dense, &contacts, true));
+    let bx = rate_box_within(&r, &Q, 0.01, LIMIT_BAND);
+    // A nominal command toward every guarded sphere at the rate limit, so that every row cuts it.
+    let mut u0 = vec![0.0; 9];
+    for row in &rows {
+        u0.iter_mut().zip(&row.a).for_each(|(u, a)| *u += a / row.aa.sqrt());
+    }
+    let top = u0.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    u0.iter_mut().for_each(|u| *u *= 0.02 / top);
+    for (name, solver) in [("active set", qp::Solver::ActiveSet), ("clarabel", qp::Solver::Clarabel)] {
+        let mut u = u0.clone();
+        let out = qp::filter_with(&mut u, &rows, &bx, solver);
+        assert!(out.filtered && !out.infeasible, "{out:?}");
+        c.bench_function(&format!("qp filter, 3 spheres ({} rows), {name}", rows.len()), |b| {
+            b.iter(|| {
+                u.copy_from_slice(&u0);
+                qp::filter_with(black_box(&mut u), &rows, &bx, solver).rows
+            })
+        });
+    }
 }
 
 fn safety_filter(c: &mut Criterion) {
@@ -92,5 +133,5 @@ fn safety_filter(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, kinematics, ekf, navigator, guarded_three_spheres, safety_filter);
+criterion_group!(benches, kinematics, ekf, navigator, guarded_three_spheres, qp_filter, safety_filter);
 criterion_main!(benches);

@@ -234,7 +234,7 @@ pub fn project(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)]) -> Projecti
         let mut lam_p = 0.0;
         loop {
             steps += 1;
-            if steps > cap || ws.act.len() >= n + 1 {
+            if steps > cap {
                 return Projection::Unknown;
             }
             ws.split(n, &ap, &mut z, &mut w, &mut rv);
@@ -253,7 +253,8 @@ pub fn project(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)]) -> Projecti
             }
             // Full (primal) step: constraint jp becomes active.
             let zz = dot(&z, &z);
-            let t2 = if zz.sqrt() > DEP_TOL { p.violation(jp, &v) / zz } else { f64::INFINITY };
+            // (n working constraints span everything: no room for another, whatever rounding says.)
+            let t2 = if k < n && zz.sqrt() > DEP_TOL { p.violation(jp, &v) / zz } else { f64::INFINITY };
             if t1.is_infinite() && t2.is_infinite() {
                 return if farkas(&p, &ws.act, &rv[..k], jp) { Projection::Infeasible } else { Projection::Unknown };
             }

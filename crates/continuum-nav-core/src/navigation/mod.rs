@@ -106,7 +106,18 @@ impl Navigator {
         let m = config.psp_per_segment;
         let psp = (0..n).flat_map(|i| (1..=m).map(move |k| i as f64 + k as f64 / m as f64)).collect();
         let dense = robot.backbone_sigmas(10);
-        Ok(Navigator { robot, config, goal, goal_velocity: Vector3::zeros(), dt, psp, dense, escape: escape::Escape::default(), last_goal: goal, qp_solver: qp::Solver::default() })
+        Ok(Navigator {
+            robot,
+            config,
+            goal,
+            goal_velocity: Vector3::zeros(),
+            dt,
+            psp,
+            dense,
+            escape: escape::Escape::default(),
+            last_goal: goal,
+            qp_solver: qp::Solver::default(),
+        })
     }
 
     pub fn robot(&self) -> &Robot {

@@ -1,5 +1,4 @@
-//! The safety filter as one small quadratic program per tick, solved by Clarabel (pure Rust,
-//! interior point):
+//! The safety filter as one small quadratic program per tick:
 //!
 //! ```text
 //! min_u,s  |u - u_nom|^2 + rho * sum(s)
@@ -7,11 +6,18 @@
 //!          lo <= u <= hi                         (tendon rate and length box)
 //! ```
 //!
-//! The hard program (no slacks) is solved first. When the barriers cannot hold together the
-//! solver says so, and the program with slacks is solved instead: it is feasible for every input
-//! (u = 0 is in the box), and with the exact (L1) penalty `rho` the command is the
-//! least-violating one; the outcome says so. An interior-point method starts from its own central point, so there is no warm start; the
-//! program is small (3N + rows variables) and solved from scratch each tick.
+//! The hard program (no slacks) is solved first, by default with the exact dual active-set
+//! method of [`active_set`] (Goldfarb-Idnani; a few working-set steps over the rows and the box,
+//! about 1 us for the 3-sphere bench rows). Its answer is returned only when it passes a KKT
+//! check; when it cannot certify one (step cap, degenerate working set) Clarabel (pure Rust,
+//! interior point) solves the hard program instead. When the barriers cannot hold together (the
+//! active set's Farkas certificate, or Clarabel's verdict), the program with slacks is solved by
+//! Clarabel: it is feasible for every input (u = 0 is in the box), and with the exact (L1)
+//! penalty `rho` the command is the least-violating one; the outcome says so. [`Solver::Clarabel`]
+//! keeps the Clarabel-only path for comparison ([`filter_with`]). Both run from scratch each
+//! tick: the active set starts at `u_nom` (the program is small, 3N variables and rows + 6N
+//! constraints, and its working set rarely holds more than a few), Clarabel from its own central
+//! point.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
