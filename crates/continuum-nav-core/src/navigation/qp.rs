@@ -1,5 +1,4 @@
-//! The safety filter as one small quadratic program per tick, solved by Clarabel (pure Rust,
-//! interior point):
+//! The safety filter as one small quadratic program per tick:
 //!
 //! ```text
 //! min_u,s  |u - u_nom|^2 + rho * sum(s)
@@ -7,15 +6,23 @@
 //!          lo <= u <= hi                         (tendon rate and length box)
 //! ```
 //!
-//! The hard program (no slacks) is solved first. When the barriers cannot hold together the
-//! solver says so, and the program with slacks is solved instead: it is feasible for every input
-//! (u = 0 is in the box), and with the exact (L1) penalty `rho` the command is the
-//! least-violating one; the outcome says so. An interior-point method starts from its own central point, so there is no warm start; the
-//! program is small (3N + rows variables) and solved from scratch each tick.
+//! The hard program (no slacks) is solved first, by default with the exact dual active-set
+//! method of [`active_set`] (Goldfarb-Idnani; a few working-set steps over the rows and the box,
+//! about 1 us for the 3-sphere bench rows). Its answer is returned only when it passes a KKT
+//! check; when it cannot certify one (step cap, degenerate working set) Clarabel (pure Rust,
+//! interior point) solves the hard program instead. When the barriers cannot hold together (the
+//! active set's Farkas certificate, or Clarabel's verdict), the program with slacks is solved by
+//! Clarabel: it is feasible for every input (u = 0 is in the box), and with the exact (L1)
+//! penalty `rho` the command is the least-violating one; the outcome says so. [`Solver::Clarabel`]
+//! keeps the Clarabel-only path for comparison ([`filter_with`]). Both run from scratch each
+//! tick: the active set starts at `u_nom` (the program is small, 3N variables and rows + 6N
+//! constraints, and its working set rarely holds more than a few), Clarabel from its own central
+//! point.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 
+use super::active_set::{self, Projection};
 use super::safety::Barrier;
 
 /// Exact-penalty weight of the slacks (in the scaled variables, whose multipliers are O(1)).
@@ -38,9 +45,25 @@ pub struct QpOutcome {
     pub violation: f64,
 }
 
+/// Which solver answers the hard program.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solver {
+    /// Clarabel for the hard program too (the comparison).
+    Clarabel,
+    /// The exact active-set method ([`active_set`]); Clarabel only when it cannot certify an answer,
+    /// and for the slack program.
+    #[default]
+    ActiveSet,
+}
+
 /// Filters `u` (3N, the nominal command on entry, the safe command on return) through `rows` and
-/// the box `bx` of admissible rates.
+/// the box `bx` of admissible rates, with the default [`Solver`].
 pub fn filter(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)]) -> QpOutcome {
+    filter_with(u, rows, bx, Solver::default())
+}
+
+/// [`filter`] with the hard program solved by `solver`.
+pub fn filter_with(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)], solver: Solver) -> QpOutcome {
     let n = u.len();
     let m = rows.len();
     let nominal = u.to_vec();
@@ -49,12 +72,27 @@ pub fn filter(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)]) -> QpOutcome {
     if inside_box && holds(&nominal) {
         return QpOutcome { rows: m, ..Default::default() };
     }
+    // The hard program first (the common case): the active-set answer is exact and certified;
+    // a certified infeasibility goes straight to the slack program, anything uncertain to Clarabel.
+    let mut hard_infeasible = false;
+    if solver == Solver::ActiveSet {
+        match active_set::project(&nominal, rows, bx) {
+            Projection::Solved(s) => {
+                u.copy_from_slice(&s.u);
+                let violation = rows.iter().map(|r| (dot(&r.a, u) - r.bound).max(0.0)).fold(0.0, f64::max);
+                return QpOutcome { filtered: true, infeasible: false, failed: false, rows: m, violation };
+            }
+            Projection::Infeasible => hard_infeasible = true,
+            Projection::Unknown => {}
+        }
+    }
     // Scale rates by the largest box extent so that the variables are O(1) for the solver.
     let scale = bx.iter().map(|(lo, hi)| lo.abs().max(hi.abs())).fold(0.0, f64::max).max(1e-12);
-    // The hard program first (the common case); the slack program only when it is infeasible.
-    let x = match solve(&nominal, rows, bx, scale, false) {
+    // The slack program only when the hard one is infeasible.
+    let hard = if hard_infeasible { None } else { solve(&nominal, rows, bx, scale, false, Accuracy::Default) };
+    let x = match hard {
         Some(x) => x,
-        None => match solve(&nominal, rows, bx, scale, true) {
+        None => match solve(&nominal, rows, bx, scale, true, Accuracy::Default) {
             Some(x) => x,
             None => return stop(u, bx, m),
         },
@@ -67,9 +105,27 @@ pub fn filter(u: &mut [f64], rows: &[Barrier], bx: &[(f64, f64)]) -> QpOutcome {
     QpOutcome { filtered: true, infeasible: slack > SLACK_TOL, failed: false, rows: m, violation }
 }
 
+/// Clarabel's stopping tolerances: its defaults (1e-8 on the scaled residuals and gap, the
+/// filter's), or tight ones (1e-12, for reference answers in tests).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Accuracy {
+    Default,
+    Tight,
+}
+
+/// The hard program's answer from Clarabel at tight tolerances (1e-12 on the scaled residuals,
+/// up to 200 iterations), for comparing solvers: the filter's Clarabel path stops at 1e-8, where
+/// an ill-conditioned vertex leaves its command up to about 1e-4 of the box scale off the optimum.
+/// `None` when Clarabel does not solve it (infeasible included).
+pub fn clarabel_reference(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)]) -> Option<Vec<f64>> {
+    let scale = bx.iter().map(|(lo, hi)| lo.abs().max(hi.abs())).fold(0.0, f64::max).max(1e-12);
+    let x = solve(nominal, rows, bx, scale, false, Accuracy::Tight)?;
+    Some(x.iter().zip(bx).map(|(v, (lo, hi))| (v * scale).clamp(*lo, *hi)).collect())
+}
+
 /// Solves the scaled program (`v = u / scale`); with `slacks`, the exact-penalty form that is
 /// feasible for every input. `None` when the solver reports anything but a solution.
-fn solve(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)], scale: f64, slacks: bool) -> Option<Vec<f64>> {
+fn solve(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)], scale: f64, slacks: bool, accuracy: Accuracy) -> Option<Vec<f64>> {
     let n = nominal.len();
     let m = rows.len();
     let ns = if slacks { m } else { 0 };
@@ -101,7 +157,10 @@ fn solve(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)], scale: f64, slack
     }
     let a = csc(&dense, nr, nv);
     let cones = [NonnegativeConeT(nr)];
-    let settings = DefaultSettingsBuilder::default().verbose(false).max_iter(60).equilibrate_enable(false).build().ok()?;
+    let mut settings = DefaultSettingsBuilder::default().verbose(false).max_iter(60).equilibrate_enable(false).build().ok()?;
+    if accuracy == Accuracy::Tight {
+        (settings.tol_gap_abs, settings.tol_gap_rel, settings.tol_feas, settings.max_iter) = (1e-12, 1e-12, 1e-12, 200);
+    }
     // Clarabel 0.10 checks the problem's dimensions with assertions; the data above is consistent
     // by construction, and a panic would still be caught here rather than cross the FFI.
     let solved = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -110,7 +169,8 @@ fn solve(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)], scale: f64, slack
         (solver.solution.status, solver.solution.x)
     }));
     match solved {
-        Ok((SolverStatus::Solved | SolverStatus::AlmostSolved, x)) if x.iter().all(|v| v.is_finite()) => Some(x),
+        Ok((SolverStatus::Solved, x)) if x.iter().all(|v| v.is_finite()) => Some(x),
+        Ok((SolverStatus::AlmostSolved, x)) if accuracy == Accuracy::Default && x.iter().all(|v| v.is_finite()) => Some(x),
         _ => None,
     }
 }
