@@ -1,7 +1,7 @@
 """The safety guarantee over whole runs (docs/safety.md): a sphere driven into the still body at a
 speed within the stated bound (``[tracker] speed_bound``, 50 mm/s), sensed as whole spheres, as
 sampled surface points, and as noisy spheres (1 mm), never touches the body at any tick of a run
-of at least 560 ticks, for cases drawn by hypothesis from seeds no tuning run used (derandomized, so
+of at least 760 ticks, for cases drawn by hypothesis from seeds no tuning run used (derandomized, so
 that CI reruns the same draws). The controls
 show the property can fail: without avoidance every case collides, and with the speed bound set
 to 0 (a static world asserted) the moving points do."""
@@ -27,7 +27,7 @@ def _run(case: dict) -> dict:
 def test_a_sphere_driven_in_within_the_speed_bound_never_touches_the_body(family: str, seed: int) -> None:
     case = intruder_case(family, seed, 0)
     m = _run(case)
-    assert m["ticks"] >= 500
+    assert m["ticks"] >= 760
     # Measured stronger than stated: no contact even in the runs where the filter reported rows it
     # could not hold (the guarantee assumes none; benches/safety_table.py counts them).
     assert m["min_clearance"] >= 0.0 and not m["collided"], (case["description"], m["min_clearance"], m["infeasible_ticks"])

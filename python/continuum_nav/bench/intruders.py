@@ -5,8 +5,10 @@ The robot starts at a random configuration (each tendon state up to half its lim
 tip where it is (the goal is the start tip, so the tip task does not move the body); a sphere of
 radius 8-20 mm starts 30-50 mm clear of a body point at body coordinate 0.8 to N (away from the
 base, where the body cannot retreat), on a random direction normal to the backbone there, and
-moves at a constant speed of 5-50 mm/s (the default ``[tracker] speed_bound`` is 50 mm/s) along
-that direction until it would overlap the still body by 5 mm, then stops. Without avoidance every
+waits :data:`WAIT` seconds (the estimator converges from its straight initial estimate first: the
+guarantee assumes the estimate's error within the margin), then moves at a constant speed of
+5-50 mm/s (the default ``[tracker] speed_bound`` is 50 mm/s) along that direction until it would
+overlap the still body by 5 mm, then stops. Without avoidance every
 case collides (``tests/test_safety_runs.py`` checks a sample); the body has to give way.
 
 ``intruder-spheres``: whole spheres (the tracker differences their centres);
@@ -35,7 +37,8 @@ SPEED = (0.005, 0.05)  #: the sphere's speed [m/s] (within the default speed bou
 RADIUS = (0.008, 0.02)  #: the sphere's radius [m] (times the robot's scale)
 START_GAP = (0.03, 0.05)  #: its clearance to the body at the start [m]
 OVERLAP = 0.005  #: how far it would overlap the still body when it stops [m]
-AFTER = 5.0  #: the run goes on this long after the sphere stops [s] (every run >= 560 ticks)
+WAIT = 2.0  #: the sphere waits still this long, until the estimate has converged [s]
+AFTER = 5.0  #: the run goes on this long after the sphere stops [s] (every run >= 760 ticks)
 _ROBOT: dict[str, Any] = {"segments": 3, "length": 0.1, "tendon_offset": 0.01, "radius": 0.012}
 
 
@@ -73,8 +76,8 @@ def _case(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body,
     start = p + d * (rb + r + gap)
     stop = p + d * (rb + r - OVERLAP * body.scale)
     travel = float(np.linalg.norm(start - stop))
-    duration = round(travel / speed + AFTER, 2)
-    obstacle = {"center": _vec(start), "radius": round(r, 6), "waypoints": [_vec(stop)], "speed": round(speed, 6), "path": "once"}
+    duration = round(WAIT + travel / speed + AFTER, 2)
+    obstacle = {"center": _vec(start), "radius": round(r, 6), "waypoints": [_vec(stop)], "speed": round(speed, 6), "path": "once", "start": WAIT}
     goals = [{"position": _vec(body.tip(q0))}]
     text = f"a sphere of {1e3 * r:.0f} mm driven into the body at sigma {sigma:.2f} at {1e3 * speed:.0f} mm/s"
     case = case_dict(family, seed, i, rng, text, duration, dict(spec), q0, _sensor(family, p, d, body.scale), goals, [obstacle])
