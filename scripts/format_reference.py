@@ -92,6 +92,10 @@ DESCRIPTIONS: dict[str, str] = {
     "sensor.camera.noise": "Standard deviation of the range error along each ray [m] (the camera's own seeded stream).",
     "sensor.camera.dropout": "Probability that a pixel gives no reading.",
     "sensor.camera.body_samples": "Capsules per segment of the chain that stands for the robot's body when it hides what is behind it, in [1, 100].",
+    "sensor.camera.depth_bound": "The stated bound on how far any obstacle extends behind the surface the camera sees, along the "
+                                 "view ray [m], in [0, 1] (at least the largest obstacle's depth); points behind every second "
+                                 "pixel's surface stand for the unseen side (docs/safety.md item 7); 0: off, the unseen side "
+                                 "counts as free.",
     # [estimator]
     "estimator.process_noise": "Process noise variance per tendon per tick [m^2].",
     "estimator.measurement_noise": "Measurement noise variance per coordinate [m^2]; when absent `sensor.noise` squared.",

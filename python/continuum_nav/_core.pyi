@@ -356,7 +356,7 @@ class Navigator:
     def command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, dict[str, Any]]:
         """Like `command`, plus a dict: mode ("navigate"; safe mode: "hold" or "retreat"), v_goal,
         v_obs (3,), contact (sigma, body, surface, clearance) or None, filtered (the safety filter
-        acted), infeasible, barriers, escaping.
+        acted), infeasible, barriers, escaping, margin \\[m\\] (the rows' margin this tick).
         """
     def safe_command_info(self, q: ArrayLike, obstacles: _Obstacles = None) -> tuple[_F, dict[str, Any]]:
         """Safe mode (docs/safety.md "Safe mode"), for a tick on which the estimate is not trusted:
@@ -501,6 +501,11 @@ class SimResult:
     @property
     def healthy(self) -> NDArray[np.bool_]:
         """(T,) no estimator health flag raised."""
+    @property
+    def margin(self) -> _F:
+        """(T,) margin the safety filter's rows kept \\[m\\]: `barrier_margin`, or the estimate's 3-sigma
+        backbone error when larger (docs/safety.md item 4); NaN without an estimate.
+        """
     @property
     def metrics(self) -> Metrics:
         """The scalar metrics (docs/design.md "Metrics")."""

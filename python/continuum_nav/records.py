@@ -48,6 +48,7 @@ class CommandInfo(TypedDict):
         infeasible (bool): the barrier rows could not all hold: the command is the least-violating one
         barriers (int): number of barrier rows the safety filter wrote this tick
         escaping (bool): the command tracks an escape plan in tendon space (after a stall far from the goal)
+        margin (float): the margin the barrier rows kept this tick [m]
     """
 
     mode: Mode
@@ -58,6 +59,7 @@ class CommandInfo(TypedDict):
     infeasible: bool
     barriers: int
     escaping: bool
+    margin: float
 
 
 class HealthFlags(TypedDict):
@@ -133,6 +135,8 @@ class Metrics(TypedDict):
         filtered_ticks (int): ticks in which the safety filter changed the command
         infeasible_ticks (int): ticks in which the safety filter's rows could not all hold (an
             assumption of the guarantee failed: docs/safety.md)
+        margin_max (float): largest margin the rows kept [m] (barrier_margin, or the estimate's
+            3-sigma backbone error when larger)
         hold_ticks (int): safe-mode ticks that held (zero rates)
         retreat_ticks (int): safe-mode ticks that retreated
         health_rejecting (int): ticks the health flag was raised (one key per flag of HEALTH_FLAGS)
@@ -180,6 +184,7 @@ class Metrics(TypedDict):
     rejected_readings: int
     filtered_ticks: int
     infeasible_ticks: int
+    margin_max: float
     hold_ticks: int
     retreat_ticks: int
     health_rejecting: int

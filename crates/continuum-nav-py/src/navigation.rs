@@ -139,7 +139,7 @@ impl PyNavigator {
 
     /// Like `command`, plus a dict: mode ("navigate"; safe mode: "hold" or "retreat"), v_goal,
     /// v_obs (3,), contact (sigma, body, surface, clearance) or None, filtered (the safety filter
-    /// acted), infeasible, barriers, escaping.
+    /// acted), infeasible, barriers, escaping, margin \[m\] (the rows' margin this tick).
     #[pyo3(signature = (q, obstacles=None))]
     fn command_info<'py>(
         &mut self,
@@ -201,6 +201,7 @@ pub(crate) fn info_dict<'py>(py: Python<'py>, info: &core::CommandInfo) -> PyRes
     d.set_item("infeasible", info.infeasible)?;
     d.set_item("barriers", info.barriers)?;
     d.set_item("escaping", info.escaping)?;
+    d.set_item("margin", info.margin)?;
     match info.contact {
         Some(c) => {
             let cd = PyDict::new(py);

@@ -15,7 +15,7 @@ use crate::robot::PyRobot;
 use crate::scenario::PyScenario;
 
 /// Names of the per-tick arrays of a [`PySimResult`], in order.
-pub const ARRAY_FIELDS: [&str; 15] = [
+pub const ARRAY_FIELDS: [&str; 16] = [
     "t",
     "q_true",
     "q_est",
@@ -31,6 +31,7 @@ pub const ARRAY_FIELDS: [&str; 15] = [
     "active_segments",
     "mode",
     "healthy",
+    "margin",
 ];
 
 /// A simulated run: T ticks, N segments, K spheres of the scenario.
@@ -65,6 +66,7 @@ pub fn build_result(py: Python<'_>, r: SimResult) -> PyResult<PySimResult> {
         d.set_item("active_segments", PyArray1::from_vec(py, a.active_segments))?;
         d.set_item("mode", PyArray1::from_vec(py, a.mode))?;
         d.set_item("healthy", PyArray1::from_vec(py, a.healthy))?;
+        d.set_item("margin", out(py, a.margin, &[t])?)?;
     }
     let metrics = to_py(py, &r.metrics)?.cast_into::<PyDict>()?.unbind();
     Ok(PySimResult { arrays: d.unbind(), metrics, scenario: Py::new(py, PyScenario { inner: r.scenario })?, recorded: a.full, n_ticks: t })
@@ -155,6 +157,12 @@ impl PySimResult {
     #[getter]
     fn healthy(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         self.array(py, "healthy")
+    }
+    /// (T,) margin the safety filter's rows kept \[m\]: `barrier_margin`, or the estimate's 3-sigma
+    /// backbone error when larger (docs/safety.md item 4); NaN without an estimate.
+    #[getter]
+    fn margin(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        self.array(py, "margin")
     }
     /// The scalar metrics (docs/design.md "Metrics").
     #[getter]

@@ -53,6 +53,12 @@ pub struct CameraSpec {
     pub dropout: f64,
     /// Capsules per segment of the robot's body used to mask it out.
     pub body_samples: usize,
+    /// The stated bound on how far any obstacle extends behind the surface the camera sees, along
+    /// the view ray \[m\] (at least the largest obstacle's depth, its diameter for a sphere); 0:
+    /// off. The unseen side is then not free: every [`SHADOW_STRIDE`]-th pixel in each image
+    /// direction adds points behind its surface point, every `depth_bound / SHADOW_STEPS` up to
+    /// `depth_bound` (docs/safety.md, item 7).
+    pub depth_bound: f64,
     /// Orientation of the camera's optical frame (x right, y down, z along the optical axis) as a
     /// unit quaternion `[w, x, y, z]`; when given it replaces `look_at` and `up`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -73,6 +79,7 @@ impl Default for CameraSpec {
             noise: 0.0,
             dropout: 0.0,
             body_samples: 10,
+            depth_bound: 0.0,
             orientation: None,
         }
     }
@@ -109,6 +116,10 @@ impl CameraSpec {
         }
         check_nonneg(&key("noise"), self.noise)?;
         check_prob(&key("dropout"), self.dropout)?;
+        check_nonneg(&key("depth_bound"), self.depth_bound)?;
+        if self.depth_bound > 1.0 {
+            return Err(scenario_err(&key("depth_bound"), "at most 1 m", num(self.depth_bound)));
+        }
         if !(1..=100).contains(&self.body_samples) {
             return Err(scenario_err(&key("body_samples"), "a count in [1, 100]", self.body_samples));
         }
@@ -134,6 +145,11 @@ impl CameraSpec {
 fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
 }
+
+/// Pixels between two that cast a shadow of points behind their surface, in each image direction.
+pub const SHADOW_STRIDE: usize = 2;
+/// Points of each shadow ray behind its surface point.
+pub const SHADOW_STEPS: usize = 8;
 
 /// A capsule of the body: the segment `a + t (b - a)`, t in [0, 1], grown by `radius`; with its
 /// bounding sphere for a quick rejection.
@@ -420,6 +436,7 @@ impl DepthCamera {
         let (sigma, drop) = (self.spec.noise, self.spec.dropout);
         let mut points = Vec::new();
         let o = self.origin;
+        let (depth, width) = (self.spec.depth_bound, self.spec.width);
         self.cast(robot, body, spheres, shapes, |k, t| {
             // Variates are drawn only for pixels that see something, in pixel order: the same
             // scene and seed give the same cloud.
@@ -433,6 +450,10 @@ impl DepthCamera {
                 t
             };
             points.push(o + self.dirs[k] * r.max(0.0));
+            if depth > 0.0 && (k % width).is_multiple_of(SHADOW_STRIDE) && (k / width).is_multiple_of(SHADOW_STRIDE) {
+                let step = depth / SHADOW_STEPS as f64;
+                points.extend((1..=SHADOW_STEPS).map(|j| o + self.dirs[k] * (r.max(0.0) + step * j as f64)));
+            }
         });
         let mut seen = Obstacles::default();
         if !points.is_empty() {

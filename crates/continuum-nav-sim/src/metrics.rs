@@ -46,6 +46,9 @@ pub struct Metrics {
     /// Ticks on which the safety filter's rows could not all hold (the least-violating command
     /// was sent: an assumption of docs/safety.md, the speed bound or the retreat capacity, failed).
     pub infeasible_ticks: usize,
+    /// Largest margin the safety filter's rows kept \[m\] (`barrier_margin`, or the estimate's
+    /// 3-sigma backbone error when larger: docs/safety.md item 4).
+    pub margin_max: f64,
     /// Ticks in safe mode (estimate not trusted): holding, and retreating.
     pub hold_ticks: usize,
     pub retreat_ticks: usize,
@@ -96,6 +99,8 @@ pub struct EstimateSample<'a> {
     pub filtered: bool,
     /// The safety filter's rows could not all hold this tick.
     pub infeasible: bool,
+    /// The margin its rows kept \[m\].
+    pub margin: f64,
     /// What the navigator did this tick.
     pub mode: Mode,
     /// No health flag raised this tick.
@@ -132,6 +137,7 @@ pub struct MetricsAccumulator {
     last_tip: Option<Vector3<f64>>,
     filtered: usize,
     infeasible: usize,
+    margin_max: f64,
     first_ready: Option<f64>,
     t_est: f64,
     t_nav: f64,
@@ -161,6 +167,7 @@ impl MetricsAccumulator {
             last_tip: None,
             filtered: 0,
             infeasible: 0,
+            margin_max: 0.0,
             first_ready: None,
             t_est: 0.0,
             t_nav: 0.0,
@@ -201,6 +208,7 @@ impl MetricsAccumulator {
         if let Some(e) = &s.estimate {
             self.filtered += usize::from(e.filtered);
             self.infeasible += usize::from(e.infeasible);
+            self.margin_max = self.margin_max.max(e.margin);
             self.mode(e.mode);
             if e.ready {
                 self.first_ready.get_or_insert(s.t);
@@ -281,6 +289,7 @@ impl MetricsAccumulator {
             rejected_readings: run.ekf.map_or(0, |e| e.rejected()),
             filtered_ticks: self.filtered,
             infeasible_ticks: self.infeasible,
+            margin_max: self.margin_max,
             hold_ticks: self.hold,
             retreat_ticks: self.retreat,
             health_rejecting: h[0],

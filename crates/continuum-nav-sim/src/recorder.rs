@@ -31,6 +31,8 @@ pub struct Recorder {
     pub mode: Vec<u8>,
     /// No estimator health flag raised.
     pub healthy: Vec<bool>,
+    /// The margin the safety filter's rows kept per tick \[m\] (NaN without an estimate).
+    pub margin: Vec<f64>,
 }
 
 /// Largest full record a scenario may ask for [bytes] (2 GiB): the run's arrays, then the
@@ -45,7 +47,7 @@ pub const MAX_RESERVE_BYTES: usize = 16 << 20;
 /// obstacles (every array of [`Recorder`]).
 pub fn bytes_per_tick(n_segments: usize, n_spheres: usize) -> usize {
     let n3 = 3 * n_segments;
-    let f64s = 1 + 6 * n3 + 3 + 4 * n_spheres + 2; // t, q/q_est/u/y/tips, goal, spheres, clearance, tip error
+    let f64s = 1 + 6 * n3 + 3 + 4 * n_spheres + 3; // t, q/q_est/u/y/tips, goal, spheres, clearance, tip error, margin
     8 * f64s + 1 + 4 + 1 + 1 // ready, active segments, mode, healthy
 }
 
@@ -92,6 +94,7 @@ impl Recorder {
             active_segments: Vec::with_capacity(wide),
             mode: Vec::with_capacity(wide),
             healthy: Vec::with_capacity(wide),
+            margin: Vec::with_capacity(wide),
         }
     }
 
@@ -129,6 +132,7 @@ impl Recorder {
                 self.active_segments.push(e.active_segments as u32);
                 self.mode.push(e.mode as u8);
                 self.healthy.push(e.healthy);
+                self.margin.push(e.margin);
             }
             None => {
                 self.q_est.extend(std::iter::repeat_n(f64::NAN, s.q.len()));
@@ -137,6 +141,7 @@ impl Recorder {
                 self.active_segments.push(0);
                 self.mode.push(0);
                 self.healthy.push(true);
+                self.margin.push(f64::NAN);
             }
         }
         self.goals.extend_from_slice(goal.as_slice());
@@ -162,7 +167,8 @@ mod tests {
             + r.goals.len()
             + r.spheres.len()
             + r.clearance.len()
-            + r.tip_error.len())
+            + r.tip_error.len()
+            + r.margin.len())
             + r.ready.len()
             + 4 * r.active_segments.len()
             + r.mode.len()

@@ -152,6 +152,7 @@ impl Session {
             active_segments: c.ekf.active_segments(),
             filtered: tick.info.filtered,
             infeasible: tick.info.infeasible,
+            margin: tick.info.margin,
             mode: tick.info.mode,
             healthy: c.ekf.healthy(),
         };

@@ -15,7 +15,8 @@ case collides (``tests/test_safety_runs.py`` checks a sample); the body has to g
 ``intruder-points``: 64 sampled surface points per sphere (the cloud's motion from successive
 frames); ``intruder-noisy``: whole spheres with 1 mm detection noise on the centre;
 ``intruder-camera``: a fixed depth camera (the one of the ``depth-camera`` family) looking at the
-body point from the side the sphere comes from, so that the sphere's near side is seen.
+body point from the side the sphere comes from, so that the sphere's near side is seen and the
+side facing the body is not (``depth_bound`` 40 mm, the largest sphere's diameter, bounds it).
 """
 
 from __future__ import annotations
@@ -55,7 +56,8 @@ def _sensor(family: str, target: np.ndarray, direction: np.ndarray, scale: float
         pose = {"position": _vec(target + (VIEW_DISTANCE * scale) * side), "look_at": _vec(target), "up": [0.0, 0.0, 1.0]}
         if abs(float(side @ up)) > 0.95:
             pose["up"] = [1.0, 0.0, 0.0]
-        return {"camera": {**pose, **CAMERA}}
+        # the unseen far side bounded by the stated depth: the largest sphere's diameter
+        return {"camera": {**pose, **CAMERA, "depth_bound": round(2 * RADIUS[1] * scale, 6)}}
     return {}
 
 

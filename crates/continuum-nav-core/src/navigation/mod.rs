@@ -7,6 +7,7 @@ pub mod attraction;
 pub mod config;
 pub mod escape;
 pub mod guarded;
+pub mod margin;
 pub mod qp;
 pub mod repulsion;
 pub mod safe;
@@ -68,13 +69,16 @@ pub struct CommandInfo {
     pub escaping: bool,
     /// Navigate, or safe mode's hold or retreat.
     pub mode: Mode,
+    /// The margin the barrier rows kept \[m\]: `barrier_margin`, or the estimate's error bound
+    /// when that is larger ([`Navigator::set_estimate_error`]; cloud rows add their sampling term).
+    pub margin: f64,
 }
 
 impl CommandInfo {
     /// The report of a tick in `mode` with the attractive velocity `v_goal` \[m/s\], before
     /// avoidance and the safety filter have said anything.
-    fn start(mode: Mode, v_goal: Vector3<f64>) -> Self {
-        CommandInfo { v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false, infeasible: false, barriers: 0, escaping: false, mode }
+    fn start(mode: Mode, v_goal: Vector3<f64>, margin: f64) -> Self {
+        CommandInfo { v_goal, v_obs: Vector3::zeros(), contact: None, filtered: false, infeasible: false, barriers: 0, escaping: false, mode, margin }
     }
 }
 
@@ -91,6 +95,7 @@ pub struct Navigator {
     escape: escape::Escape,
     last_goal: Vector3<f64>,
     qp_solver: qp::Solver,
+    estimate_error: f64,
 }
 
 impl Navigator {
@@ -117,6 +122,7 @@ impl Navigator {
             escape: escape::Escape::default(),
             last_goal: goal,
             qp_solver: qp::Solver::default(),
+            estimate_error: 0.0,
         })
     }
 
@@ -146,6 +152,22 @@ impl Navigator {
         &self.psp
     }
 
+    /// The bound on the estimated backbone's position error \[m\] that the barrier rows allow for
+    /// from the next command on: their margin is the larger of it and `barrier_margin` (the
+    /// supervisor sets it every trusted tick from the estimator's covariance, [`margin`]).
+    pub fn set_estimate_error(&mut self, error: f64) -> Result<()> {
+        if !(error.is_finite() && error >= 0.0) {
+            return Err(invalid("estimate_error", "a non-negative finite distance [m]", error));
+        }
+        self.estimate_error = error;
+        Ok(())
+    }
+
+    /// The margin the barrier rows keep \[m\] (see [`Navigator::set_estimate_error`]).
+    pub fn margin(&self) -> f64 {
+        self.config.barrier_margin.max(self.estimate_error)
+    }
+
     /// Sets the goal \[m\] and its velocity \[m/s\]; both must be finite.
     pub fn set_goal(&mut self, goal: Vector3<f64>, velocity: Vector3<f64>) -> Result<()> {
         check_coordinates("goal", goal.as_slice())?;
@@ -165,14 +187,14 @@ impl Navigator {
         if out.len() != n3 {
             return Err(invalid("out", format!("{n3} values"), out.len()));
         }
-        let cfg = &self.config.clone();
+        let cfg = &NavigatorConfig { barrier_margin: self.margin(), ..self.config.clone() };
         let frames = self.robot.frames(q, true);
         let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, out);
 
         // The closest point of the continuous backbone to each obstacle: the magnetic method's
         // contributing point and what the safety filter guards.
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
-        let mut info = CommandInfo::start(Mode::Navigate, task.v_goal);
+        let mut info = CommandInfo::start(Mode::Navigate, task.v_goal, cfg.barrier_margin);
         if cfg.method == Method::Guarded {
             // A new goal (not one moving along a trajectory) restarts the progress monitor.
             if (self.goal - self.last_goal).norm() > escape::NEAR_GOAL {
@@ -229,13 +251,13 @@ impl Navigator {
             return Err(invalid("out", format!("{n3} values"), out.len()));
         }
         out.iter_mut().for_each(|v| *v = 0.0);
-        let mut info = CommandInfo::start(Mode::Hold, Vector3::zeros());
+        let mut info = CommandInfo::start(Mode::Hold, Vector3::zeros(), self.margin());
         // The progress monitor restarts when navigation resumes.
         self.escape.reset();
         if !self.config.safe_mode || obstacles.is_empty() {
             return Ok(info);
         }
-        let cfg = &self.config.clone();
+        let cfg = &NavigatorConfig { barrier_margin: self.margin(), ..self.config.clone() };
         let frames = self.robot.frames(q, true);
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
         let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, true);

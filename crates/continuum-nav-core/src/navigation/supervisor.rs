@@ -10,6 +10,10 @@ use crate::estimation::MultistageEkf;
 use crate::obstacles::Obstacles;
 
 /// The dead-reckoned state and the choice between navigation and safe mode.
+/// Standard deviations of the backbone position the barrier margin allows for (docs/safety.md,
+/// item 4).
+pub const ESTIMATE_SIGMAS: f64 = 3.0;
+
 #[derive(Debug, Clone)]
 pub struct Supervisor {
     q_dr: Vec<f64>,
@@ -42,6 +46,7 @@ impl Supervisor {
         }
         let info = if ekf.trusted() {
             self.q_dr.copy_from_slice(ekf.state());
+            nav.set_estimate_error(super::margin::estimate_error(nav.robot(), ekf.state(), ekf.covariance(), ESTIMATE_SIGMAS))?;
             nav.command(ekf.state(), obstacles, out)?
         } else {
             nav.safe_command(&self.q_dr, obstacles, out)?
