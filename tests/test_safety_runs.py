@@ -1,6 +1,7 @@
 """The safety guarantee over whole runs (docs/safety.md): a sphere driven into the still body at a
 speed within the stated bound (``[tracker] speed_bound``, 50 mm/s), sensed as whole spheres, as
-sampled surface points, and as noisy spheres (1 mm), never touches the body at any tick of a run
+sampled surface points, as noisy spheres (1 mm) and through a depth camera whose unseen side is
+bounded (``depth_bound``), never touches the body at any tick of a run
 of at least 760 ticks, for cases drawn by hypothesis from seeds no tuning run used (derandomized, so
 that CI reruns the same draws). The controls
 show the property can fail: without avoidance every case collides, and with the speed bound set
@@ -10,19 +11,18 @@ from __future__ import annotations
 
 import continuum_nav as cn
 import pytest
-from continuum_nav.bench.intruders import intruder_case
+from continuum_nav.bench.intruders import WITHIN_ASSUMPTIONS, intruder_case
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-GUARANTEED = ("intruder-spheres", "intruder-points", "intruder-noisy")
 
 
 def _run(case: dict) -> dict:
     return cn.simulate(cn.Scenario.from_dict(case)).metrics
 
 
-@pytest.mark.parametrize("family", GUARANTEED)
-@settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@pytest.mark.parametrize("family", WITHIN_ASSUMPTIONS)
+@settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(min_value=10_000, max_value=2**31 - 1))
 def test_a_sphere_driven_in_within_the_speed_bound_never_touches_the_body(family: str, seed: int) -> None:
     case = intruder_case(family, seed, 0)
@@ -51,3 +51,15 @@ def test_a_static_world_asserted_lets_moving_points_collide() -> None:
         case["tracker"] = {"speed_bound": 0.0}
         hits += int(_run(case)["collided"])
     assert hits >= 2, hits
+
+
+def test_outside_the_retreat_capacity_a_collision_is_flagged_never_silent() -> None:
+    """Near the base the body cannot retreat at the speed bound: the runs that collide say so
+    (``infeasible_ticks`` > 0: a row that could not be met, or one the body cannot act on)."""
+    collided = 0
+    for i in range(8):
+        m = _run(intruder_case("intruder-base", 7, i))
+        if m["collided"]:
+            collided += 1
+            assert m["infeasible_ticks"] > 0, i
+    assert collided >= 1, "the family is meant to leave the assumptions"

@@ -17,6 +17,10 @@ frames); ``intruder-noisy``: whole spheres with 1 mm detection noise on the cent
 ``intruder-camera``: a fixed depth camera (the one of the ``depth-camera`` family) looking at the
 body point from the side the sphere comes from, so that the sphere's near side is seen and the
 side facing the body is not (``depth_bound`` 40 mm, the largest sphere's diameter, bounds it).
+
+Outside the assumptions, on purpose (whole spheres): ``intruder-base`` aims at body coordinate
+0.1-0.6, where the body cannot retreat at the speed bound; ``intruder-fast`` drives the sphere at
+60-100 mm/s, above the speed bound. Their counts say how the guarantee degrades.
 """
 
 from __future__ import annotations
@@ -32,9 +36,17 @@ from .robots import case_body
 from .sampling import case_dict, case_rng
 
 #: The safety families, in report order.
-INTRUDER_FAMILIES: tuple[str, ...] = ("intruder-spheres", "intruder-points", "intruder-noisy", "intruder-camera")
+INTRUDER_FAMILIES: tuple[str, ...] = ("intruder-spheres", "intruder-points", "intruder-noisy", "intruder-camera", "intruder-base", "intruder-fast")
+
+#: The families whose cases lie within the guarantee's assumptions (docs/safety.md); the last two
+#: lie outside them on purpose: near the base, where the body cannot retreat at the speed bound,
+#: and faster than the speed bound.
+WITHIN_ASSUMPTIONS: tuple[str, ...] = ("intruder-spheres", "intruder-points", "intruder-noisy", "intruder-camera")
 
 SPEED = (0.005, 0.05)  #: the sphere's speed [m/s] (within the default speed bound)
+FAST = (0.06, 0.1)  #: ``intruder-fast``: faster than the speed bound [m/s]
+SIGMA_FROM = 0.8  #: the sphere aims at a body coordinate from this to N (the tip)
+BASE = (0.1, 0.6)  #: ``intruder-base``: near the base
 RADIUS = (0.008, 0.02)  #: the sphere's radius [m] (times the robot's scale)
 START_GAP = (0.03, 0.05)  #: its clearance to the body at the start [m]
 OVERLAP = 0.005  #: how far it would overlap the still body when it stops [m]
@@ -63,7 +75,8 @@ def _sensor(family: str, target: np.ndarray, direction: np.ndarray, scale: float
 
 def _case(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body, spec: dict[str, Any]) -> dict[str, Any]:
     q0 = rng.uniform(0.5 * body.lo, 0.5 * body.hi)
-    sigma = float(rng.uniform(0.8, float(body.n)))
+    lo, hi = BASE if family == "intruder-base" else (SIGMA_FROM, float(body.n))
+    sigma = float(rng.uniform(lo, hi))
     p = body.point(q0, sigma)
     h = 1e-3
     t = body.point(q0, min(sigma + h, float(body.n))) - body.point(q0, max(sigma - h, 0.0))
@@ -74,7 +87,7 @@ def _case(family: str, seed: int, i: int, rng: np.random.Generator, body: _Body,
     r = float(rng.uniform(*RADIUS)) * body.scale
     rb = body.body_radius
     gap = float(rng.uniform(*START_GAP)) * body.scale
-    speed = float(rng.uniform(*SPEED))
+    speed = float(rng.uniform(*(FAST if family == "intruder-fast" else SPEED)))
     start = p + d * (rb + r + gap)
     stop = p + d * (rb + r - OVERLAP * body.scale)
     travel = float(np.linalg.norm(start - stop))

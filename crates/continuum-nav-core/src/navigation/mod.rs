@@ -219,16 +219,17 @@ impl Navigator {
         if cfg.safety_filter_on() {
             let every_minimum = cfg.method == Method::Guarded;
             let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, every_minimum);
-            let rows = safety::barriers(&self.robot, &frames, obstacles, cfg, &guarded);
+            let (rows, unmet) = safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded);
             info.barriers = rows.len();
             if cfg.method == Method::Guarded {
                 limit_rates(&self.robot, q, self.dt, out);
                 // The box leaves a band at the tendon limits: the command is planned on the estimate.
                 let outcome = qp::filter_with(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND), self.qp_solver);
                 info.filtered = outcome.filtered;
-                info.infeasible = outcome.infeasible || outcome.failed;
+                info.infeasible = outcome.infeasible || outcome.failed || unmet > 0;
             } else {
                 info.filtered = safety::enforce(&self.robot, q, self.dt, &rows, out);
+                info.infeasible = unmet > 0;
             }
         }
         limit_rates(&self.robot, q, self.dt, out);
@@ -261,7 +262,7 @@ impl Navigator {
         let frames = self.robot.frames(q, true);
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
         let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, true);
-        let rows = if cfg.barrier_distance > 0.0 { safety::barriers(&self.robot, &frames, obstacles, cfg, &guarded) } else { Vec::new() };
+        let (rows, unmet) = if cfg.barrier_distance > 0.0 { safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded) } else { (Vec::new(), 0) };
         if rows.is_empty() && contacts.iter().all(|c| c.clearance >= cfg.safe_distance) {
             return Ok(info);
         }
@@ -273,7 +274,7 @@ impl Navigator {
         limit_rates(&self.robot, q, self.dt, out);
         let outcome = qp::filter_with(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND), self.qp_solver);
         info.filtered = outcome.filtered;
-        info.infeasible = outcome.infeasible || outcome.failed;
+        info.infeasible = outcome.infeasible || outcome.failed || unmet > 0;
         limit_rates(&self.robot, q, self.dt, out);
         if out.iter().any(|v| !v.is_finite()) {
             out.iter_mut().for_each(|v| *v = 0.0);

@@ -70,6 +70,14 @@ pub fn guarded_pairs_with(
 
 /// The barrier half-spaces of the guarded pairs that are close enough to matter.
 pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &NavigatorConfig, guarded: &[(usize, Contact)]) -> Vec<Barrier> {
+    barriers_counted(robot, frames, obstacles, cfg, guarded).0
+}
+
+/// [`barriers`], and the number of rows that could not be written because the body point cannot
+/// move along their normal (at the base: `J^T n = 0`) while they ask it to retreat (negative
+/// bound): rows that cannot be met, which the navigator reports as infeasible, never drops silently.
+pub fn barriers_counted(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &NavigatorConfig, guarded: &[(usize, Contact)]) -> (Vec<Barrier>, usize) {
+    let mut unmet = 0;
     let n3 = robot.n_tendons();
     let mut jac = vec![0.0; 3 * n3];
     let mut rows = Vec::new();
@@ -119,18 +127,20 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
             let nrm = if inside { -dir.normalize() } else { dir.normalize() };
             let a: Vec<f64> = (0..n3).map(|k| jac[k] * nrm[0] + jac[n3 + k] * nrm[1] + jac[2 * n3 + k] * nrm[2]).collect();
             let aa: f64 = a.iter().map(|v| v * v).sum();
+            let margin = cfg.barrier_margin + hidden;
+            let mut bound = cfg.barrier_rate * (clearance - margin) + nrm.dot(&closing) - closing_error;
+            if let Some(m) = motion {
+                // Worst case: the point closes in at its estimate plus its uncertainty.
+                bound += nrm.dot(&m.velocity) - m.uncertainty;
+            }
             if aa > 1e-18 {
-                let margin = cfg.barrier_margin + hidden;
-                let mut bound = cfg.barrier_rate * (clearance - margin) + nrm.dot(&closing) - closing_error;
-                if let Some(m) = motion {
-                    // Worst case: the point closes in at its estimate plus its uncertainty.
-                    bound += nrm.dot(&m.velocity) - m.uncertainty;
-                }
                 rows.push(Barrier { a, bound, aa });
+            } else if bound < 0.0 {
+                unmet += 1;
             }
         }
     }
-    rows
+    (rows, unmet)
 }
 
 /// Enforces `rows` and the rate box on `out` (3N): starts from the limited nominal command and
