@@ -246,6 +246,16 @@ impl Navigator {
     /// retreats ([`safe::retreat`]) through the guarded navigator's safety filter. With
     /// `safe_mode = false`, always zero rates.
     pub fn safe_command(&mut self, q: &[f64], obstacles: &Obstacles, out: &mut [f64]) -> Result<CommandInfo> {
+        self.safe_command_with(q, obstacles, out, false)
+    }
+
+    /// [`Navigator::safe_command`]; with `approaching_only` (the start, before the estimate was
+    /// ever trusted: `q` is then the initial estimate, not a dead-reckoned trusted one) only the
+    /// obstacles sensed to approach, closing in faster than [`safe::APPROACH_SPEED`] along the
+    /// line to their closest body point, are retreated from and guarded; the others are held
+    /// still for (the robot is at rest, and moving on an estimate known to be untrustworthy
+    /// would move it for nothing).
+    pub fn safe_command_with(&mut self, q: &[f64], obstacles: &Obstacles, out: &mut [f64], approaching_only: bool) -> Result<CommandInfo> {
         self.robot.check_q("q", q)?;
         let n3 = self.robot.n_tendons();
         if out.len() != n3 {
@@ -260,8 +270,17 @@ impl Navigator {
         }
         let cfg = &NavigatorConfig { barrier_margin: self.margin(), ..self.config.clone() };
         let frames = self.robot.frames(q, true);
-        let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
-        let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, true);
+        let mut contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
+        let mut guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, true);
+        if approaching_only {
+            let approaching: Vec<bool> = (0..contacts.len()).map(|g| safe::approaching(obstacles, g, &contacts[g])).collect();
+            guarded.retain(|(g, c)| approaching.get(*g).copied().unwrap_or(false) && safe::approaching(obstacles, *g, c));
+            for (c, a) in contacts.iter_mut().zip(&approaching) {
+                if !a {
+                    c.clearance = f64::INFINITY;
+                }
+            }
+        }
         let (rows, unmet) = if cfg.barrier_distance > 0.0 { safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded) } else { (Vec::new(), 0) };
         if rows.is_empty() && contacts.iter().all(|c| c.clearance >= cfg.safe_distance) {
             return Ok(info);

@@ -14,7 +14,27 @@ use nalgebra::Vector3;
 use super::NavigatorConfig;
 use crate::control::damped_pinv_apply;
 use crate::kinematics::{Frames, Robot};
-use crate::obstacles::Contact;
+use crate::obstacles::{Contact, Obstacles};
+
+/// Closing speed above which an obstacle counts as approaching its closest body point at the
+/// start \[m/s\] (the sensed velocity, not its uncertainty: a sphere just seen has an unknown one).
+pub const APPROACH_SPEED: f64 = 0.005;
+
+/// Whether obstacle group `g` closes in on the body point of `c` faster than [`APPROACH_SPEED`]:
+/// a sphere by its velocity, the cloud by the motion of its point nearest to that body point.
+pub fn approaching(obstacles: &Obstacles, g: usize, c: &Contact) -> bool {
+    let dir = c.body - c.surface;
+    let dn = dir.norm();
+    if !(dn > 1e-12 && c.clearance.is_finite()) {
+        return false;
+    }
+    let v = if g < obstacles.spheres.len() {
+        obstacles.velocity(g)
+    } else {
+        obstacles.points.nearest_k_moving(&c.body, 1).first().map_or(Vector3::zeros(), |(_, _, m)| m.velocity)
+    };
+    v.dot(&(dir / dn)) > APPROACH_SPEED
+}
 
 /// Adds the retreat rates of every contact closer than `safe_distance` to `out`; returns the
 /// summed body velocity and the closest such contact.

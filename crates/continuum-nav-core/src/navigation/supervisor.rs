@@ -14,10 +14,16 @@ use crate::obstacles::Obstacles;
 /// item 4).
 pub const ESTIMATE_SIGMAS: f64 = 3.0;
 
+/// Largest tendon travel at the start, before the estimate was ever trusted \[m\]: the sum over
+/// ticks of the largest |u| dt; beyond it the start holds still whatever approaches.
+pub const START_TRAVEL: f64 = 0.005;
+
 #[derive(Debug, Clone)]
 pub struct Supervisor {
     q_dr: Vec<f64>,
     dt: f64,
+    trusted_once: bool,
+    start_travel: f64,
 }
 
 impl Supervisor {
@@ -28,7 +34,7 @@ impl Supervisor {
         if let Some((i, v)) = q0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(invalid("q0", format!("finite tendon deviations [m] (index {i})"), v));
         }
-        Ok(Supervisor { q_dr: q0.to_vec(), dt })
+        Ok(Supervisor { q_dr: q0.to_vec(), dt, trusted_once: false, start_travel: 0.0 })
     }
 
     /// The dead-reckoned tendon state (3N,) \[m\]: the estimate while it is trusted.
@@ -45,9 +51,21 @@ impl Supervisor {
             return Err(invalid("ekf", format!("an estimator, navigator and supervisor of one robot ({n3} tendons)"), ekf.state().len()));
         }
         let info = if ekf.trusted() {
+            self.trusted_once = true;
             self.q_dr.copy_from_slice(ekf.state());
             nav.set_estimate_error(super::margin::estimate_error(nav.robot(), ekf.state(), ekf.covariance(), ESTIMATE_SIGMAS))?;
             nav.command(ekf.state(), obstacles, out)?
+        } else if !self.trusted_once {
+            // The start: still, but for a bounded retreat from what is sensed to approach.
+            let mut info = nav.safe_command_with(&self.q_dr, obstacles, out, true)?;
+            let step = out.iter().fold(0.0f64, |m, u| m.max(u.abs())) * self.dt;
+            if self.start_travel + step > START_TRAVEL {
+                out.iter_mut().for_each(|u| *u = 0.0);
+                info.mode = Mode::Hold;
+            } else {
+                self.start_travel += step;
+            }
+            info
         } else {
             nav.safe_command(&self.q_dr, obstacles, out)?
         };
@@ -89,7 +107,14 @@ mod tests {
         assert_eq!(sup.dead_reckoned(), &[0.0; 9]);
         // a sphere 5 mm from the middle of the straight arm: back away, and integrate the command
         let mid = r.pose(&[0.0; 9], 1.5).unwrap().p;
-        let obs = Obstacles { spheres: vec![Sphere::new(mid + Vector3::new(r.segments()[1].radius + 0.015, 0.0, 0.0), 0.01)], ..Default::default() };
+        let mut sphere = Sphere::new(mid + Vector3::new(r.segments()[1].radius + 0.015, 0.0, 0.0), 0.01);
+        // At the start (never trusted) a still sphere, however near, is held still for.
+        let info = sup.command(&ekf, &mut nav, &Obstacles { spheres: vec![sphere], ..Default::default() }, &mut u).unwrap();
+        assert_eq!(info.mode, Mode::Hold);
+        assert_eq!(u, [0.0; 9]);
+        // One sensed to approach is retreated from.
+        sphere.velocity = Vector3::new(-0.02, 0.0, 0.0);
+        let obs = Obstacles { spheres: vec![sphere], ..Default::default() };
         let info = sup.command(&ekf, &mut nav, &obs, &mut u).unwrap();
         assert_eq!(info.mode, Mode::Retreat);
         assert!(u.iter().any(|v| v.abs() > 0.0));
