@@ -102,18 +102,25 @@ def test_missed_detections_collide_without_memory_and_not_with_it():
     assert not with_memory["collided"] and with_memory["min_clearance"] > 0.0
 
 
-def test_noisy_obstacle_collides_without_the_noise_rule_and_not_with_it():
-    # 10 mm detection noise: without the tracker's noise rule (noise_sigmas = 0) the differenced
-    # noise reads as ~0.5 m/s of obstacle velocity and no margin covers the centre error.
+def test_noisy_obstacle_is_cleared_and_its_velocity_bounded_not_read_from_the_noise():
+    # 10 mm detection noise: differencing the centres reads ~0.5 m/s of velocity from the noise
+    # alone; the tracker's fit reports a small velocity with an uncertainty at most the speed
+    # bound, and the run keeps clear.
     case = generate_faults(9, 0, fault="obstacle-noise-10mm")[8]
-
-    def run(k):
-        sc = cn.Scenario.from_dict({**case, "tracker": {"noise_sigmas": k}})
-        return cn.simulate(sc, seed=case["seed"], record=False).metrics
-
-    off, on = run(0.0), run(3.0)
-    assert off["collided"], off["min_clearance"]
-    assert not on["collided"] and on["min_clearance"] > 0.0
+    m = cn.simulate(cn.Scenario.from_dict(case), seed=case["seed"], record=False).metrics
+    assert not m["collided"] and m["min_clearance"] > 0.0
+    rng = np.random.default_rng(3)
+    tr, raw = cn.SphereTracker(), cn.SphereTracker(noise_sigmas=0.0)
+    fitted, differenced = [], []
+    for k in range(600):
+        c = np.array([[*(rng.normal(0.0, 0.01, 3) + [0.1, 0.0, 0.2]), 0.2]])
+        _, v, _ = tr.update(c, 0.01)
+        _, v0, _ = raw.update(c, 0.01)
+        if k >= 100:
+            fitted.append(np.linalg.norm(v[0]))
+            differenced.append(np.linalg.norm(v0[0]))
+            assert 0.0 <= tr.speed_uncertainty[0] <= tr.config["speed_bound"]
+    assert np.mean(differenced) > 0.2 and np.mean(fitted) < 0.2 * np.mean(differenced)
 
 
 def test_tracker_noise_estimate_from_python():
