@@ -27,6 +27,7 @@ PAGES: dict[str, tuple[str, ...]] = {
     "fuzz-table": ("docs/bad-input.md",),
     "estimator-table": ("docs/estimation.md",),
     "safety-table": ("docs/safety.md",),
+    "retreat-table": ("docs/safety.md",),
 }
 
 
