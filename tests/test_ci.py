@@ -56,8 +56,9 @@ def test_test_extra_pulls_every_extra_the_tests_need():
         m = re.fullmatch(r"continuum-nav\[([^\]]+)\]", req.replace(" ", ""))
         if m:
             pulled |= set(m.group(1).split(","))
-    # tests/test_ros.py, test_physics.py, test_view.py, test_outputs.py (MP4), test_bench.py (dask), test_docs.py
-    for extra in ("ros", "physics", "view", "video", "cluster", "docs"):
+    # tests/test_ros.py, test_physics.py, test_view.py, test_outputs.py (MP4), test_bench.py (dask), test_docs.py,
+    # test_oracle.py (OMPL)
+    for extra in ("ros", "physics", "view", "video", "cluster", "docs", "planning"):
         assert extra in pulled and extra in extras, extra
     assert any(r.startswith("ruff") for r in test)
 

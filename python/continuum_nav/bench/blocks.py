@@ -28,6 +28,7 @@ PAGES: dict[str, tuple[str, ...]] = {
     "estimator-table": ("docs/estimation.md",),
     "safety-table": ("docs/safety.md",),
     "retreat-table": ("docs/safety.md",),
+    "oracle-table": ("docs/benchmark.md",),
 }
 
 
