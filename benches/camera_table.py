@@ -112,17 +112,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--resume", action="store_true", help="with --journal: keep the finished runs of the journals, run the rest")
     a = ap.parse_args(argv)
     from continuum_nav.bench import generate
-    from continuum_nav.bench.blocks import page_paths, write_block
+    from continuum_nav.bench.blocks import publish
 
     cases = generate("depth-camera", a.n, a.seed)
     t0 = time.perf_counter()
     rows = run_all(cases, a.workers, a.journal, a.resume)
     text = block(rows, a.n, a.seed, a.workers, time.perf_counter() - t0)
-    print(text)
-    if not a.dry:
-        for path in page_paths("camera-table", ROOT):
-            write_block(path, text, BEGIN, END)
-            print(f"wrote {path.relative_to(ROOT)}", file=sys.stderr)
+    publish("camera-table", text, BEGIN, END, ROOT, dry=a.dry)
     return 0
 
 

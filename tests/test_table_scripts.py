@@ -72,7 +72,7 @@ def test_bad_markers_are_one_line_errors_naming_the_file(tmp_path):
 def test_every_table_script_writes_through_the_shared_writer(rel):
     tree = ast.parse((ROOT / rel).read_text())
     names = {a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module == "continuum_nav.bench.blocks" for a in n.names}
-    assert "write_block" in names, f"{rel}: does not import continuum_nav.bench.blocks.write_block"
+    assert names & {"write_block", "publish"}, f"{rel}: does not import continuum_nav.bench.blocks.write_block or publish"
     own = [n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.name == "replace_block"]
     assert not own, f"{rel}: keeps its own block replacement"
     markers = {"BEGIN", "END", "begin", "end"}

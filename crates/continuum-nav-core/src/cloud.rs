@@ -57,6 +57,19 @@ pub struct PointMotion {
     pub uncertainty: f64,
 }
 
+/// Points evenly spread on the unit sphere (Fibonacci lattice).
+pub fn fibonacci_sphere(n: usize) -> Vec<Vector3<f64>> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|k| {
+            let z = 1.0 - 2.0 * (k as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let a = golden * k as f64;
+            Vector3::new(r * a.cos(), r * a.sin(), z)
+        })
+        .collect()
+}
+
 /// An immutable obstacle point cloud \[m\] with its index. Cloning is cheap (shared).
 #[derive(Debug, Clone)]
 pub struct PointCloud(Arc<Inner>);

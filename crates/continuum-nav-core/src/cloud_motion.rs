@@ -134,15 +134,7 @@ mod tests {
     use super::*;
 
     fn ball(center: Vector3<f64>, r: f64, n: usize) -> Vec<Vector3<f64>> {
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-        (0..n)
-            .map(|i| {
-                let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-                let rho = (1.0 - z * z).sqrt();
-                let a = golden * i as f64;
-                center + Vector3::new(rho * a.cos(), rho * a.sin(), z) * r
-            })
-            .collect()
+        crate::cloud::fibonacci_sphere(n).into_iter().map(|u| center + u * r).collect()
     }
 
     #[test]

@@ -165,18 +165,7 @@ impl TipSensor {
     }
 }
 
-/// Points evenly spread on the unit sphere (Fibonacci lattice).
-pub fn fibonacci_sphere(n: usize) -> Vec<Vector3<f64>> {
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..n)
-        .map(|k| {
-            let z = 1.0 - 2.0 * (k as f64 + 0.5) / n as f64;
-            let r = (1.0 - z * z).sqrt();
-            let a = golden * k as f64;
-            Vector3::new(r * a.cos(), r * a.sin(), z)
-        })
-        .collect()
-}
+pub use continuum_nav_core::cloud::fibonacci_sphere;
 
 /// Range-limited obstacle sensor on the robot's body.
 #[derive(Debug, Clone)]

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["PAGES", "BlockError", "page_paths", "read_block", "replace_block", "write_block"]
+__all__ = ["PAGES", "BlockError", "page_paths", "publish", "read_block", "replace_block", "write_block"]
 
 #: The pages that hold each generated block (paths relative to the repository root), by the name
 #: in its markers (``<!-- bench-table:begin -->``, ``<!-- fault-table -->``, ...). The README holds
@@ -108,3 +108,16 @@ def write_block(path: str | Path, body: str, begin: str, end: str, *, append: bo
     if new != text:
         path.write_text(new, encoding="utf-8")
     return path
+
+
+def publish(name: str, body: str, begin: str, end: str, root: str | Path, *, dry: bool = False) -> None:
+    """What a table script does with its block: prints ``body``, then (unless ``dry``) writes it
+    into every page that holds block ``name`` (:data:`PAGES`) under ``root``, naming each on stderr."""
+    import sys
+
+    print(body)
+    if dry:
+        return
+    for path in page_paths(name, root):
+        write_block(path, body, begin, end)
+        print(f"wrote {Path(path).relative_to(root)}", file=sys.stderr)
