@@ -270,24 +270,32 @@ impl Navigator {
         }
         let cfg = &NavigatorConfig { barrier_margin: self.margin(), ..self.config.clone() };
         let frames = self.robot.frames(q, true);
-        let mut contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
-        let mut guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, true);
-        if approaching_only {
-            let approaching: Vec<bool> = (0..contacts.len()).map(|g| safe::approaching(obstacles, g, &contacts[g])).collect();
-            guarded.retain(|(g, c)| approaching.get(*g).copied().unwrap_or(false) && safe::approaching(obstacles, *g, c));
-            for (c, a) in contacts.iter_mut().zip(&approaching) {
+        let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
+        let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, true);
+        let (rows, unmet) = if cfg.barrier_distance > 0.0 { safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded) } else { (Vec::new(), 0) };
+        // What the body retreats from: every obstacle, or at the start only the approaching ones
+        // (every obstacle's rows still guard the retreat itself).
+        let mut retreat_from = contacts.clone();
+        let active = if approaching_only {
+            let approaching: Vec<bool> = contacts.iter().enumerate().map(|(g, c)| safe::approaching(obstacles, g, c)).collect();
+            for (c, a) in retreat_from.iter_mut().zip(&approaching) {
                 if !a {
                     c.clearance = f64::INFINITY;
                 }
             }
-        }
-        let (rows, unmet) = if cfg.barrier_distance > 0.0 { safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded) } else { (Vec::new(), 0) };
-        if rows.is_empty() && contacts.iter().all(|c| c.clearance >= cfg.safe_distance) {
+            let pairs: Vec<(usize, Contact)> =
+                guarded.iter().copied().filter(|(g, c)| approaching.get(*g).copied().unwrap_or(false) && safe::approaching(obstacles, *g, c)).collect();
+            let (near, _) = if cfg.barrier_distance > 0.0 { safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &pairs) } else { (Vec::new(), 0) };
+            !near.is_empty() || retreat_from.iter().any(|c| c.clearance < cfg.safe_distance)
+        } else {
+            !rows.is_empty() || contacts.iter().any(|c| c.clearance < cfg.safe_distance)
+        };
+        if !active {
             return Ok(info);
         }
         info.mode = Mode::Retreat;
         info.barriers = rows.len();
-        let (v, c) = safe::retreat(&self.robot, &frames, cfg, &contacts, out);
+        let (v, c) = safe::retreat(&self.robot, &frames, cfg, &retreat_from, out);
         info.v_obs = v;
         info.contact = c.or_else(|| contacts.iter().copied().min_by(|a, b| a.clearance.total_cmp(&b.clearance)));
         limit_rates(&self.robot, q, self.dt, out);

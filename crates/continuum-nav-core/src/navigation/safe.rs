@@ -16,9 +16,10 @@ use crate::control::damped_pinv_apply;
 use crate::kinematics::{Frames, Robot};
 use crate::obstacles::{Contact, Obstacles};
 
-/// Closing speed above which an obstacle counts as approaching its closest body point at the
-/// start \[m/s\] (the sensed velocity, not its uncertainty: a sphere just seen has an unknown one).
-pub const APPROACH_SPEED: f64 = 0.005;
+/// Worst-case closing speed (the sensed velocity along the line to the body plus its
+/// uncertainty) above which an obstacle counts as approaching its closest body point at the
+/// start \[m/s\].
+pub const APPROACH_SPEED: f64 = 0.001;
 
 /// Whether obstacle group `g` closes in on the body point of `c` faster than [`APPROACH_SPEED`]:
 /// a sphere by its velocity, the cloud by the motion of its point nearest to that body point.
@@ -28,12 +29,14 @@ pub fn approaching(obstacles: &Obstacles, g: usize, c: &Contact) -> bool {
     if !(dn > 1e-12 && c.clearance.is_finite()) {
         return false;
     }
-    let v = if g < obstacles.spheres.len() {
-        obstacles.velocity(g)
+    let (v, error) = if g < obstacles.spheres.len() {
+        (obstacles.velocity(g), obstacles.speed_uncertainty(g))
     } else {
-        obstacles.points.nearest_k_moving(&c.body, 1).first().map_or(Vector3::zeros(), |(_, _, m)| m.velocity)
+        obstacles.points.nearest_k_moving(&c.body, 1).first().map_or((Vector3::zeros(), 0.0), |(_, _, m)| (m.velocity, m.uncertainty))
     };
-    v.dot(&(dir / dn)) > APPROACH_SPEED
+    // The worst case: an obstacle just seen (its velocity unknown, at the speed bound) counts as
+    // approaching until the tracker knows better.
+    v.dot(&(dir / dn)) + error > APPROACH_SPEED
 }
 
 /// Adds the retreat rates of every contact closer than `safe_distance` to `out`; returns the

@@ -14,16 +14,11 @@ use crate::obstacles::Obstacles;
 /// item 4).
 pub const ESTIMATE_SIGMAS: f64 = 3.0;
 
-/// Largest tendon travel at the start, before the estimate was ever trusted \[m\]: the sum over
-/// ticks of the largest |u| dt; beyond it the start holds still whatever approaches.
-pub const START_TRAVEL: f64 = 0.005;
-
 #[derive(Debug, Clone)]
 pub struct Supervisor {
     q_dr: Vec<f64>,
     dt: f64,
     trusted_once: bool,
-    start_travel: f64,
 }
 
 impl Supervisor {
@@ -34,7 +29,7 @@ impl Supervisor {
         if let Some((i, v)) = q0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(invalid("q0", format!("finite tendon deviations [m] (index {i})"), v));
         }
-        Ok(Supervisor { q_dr: q0.to_vec(), dt, trusted_once: false, start_travel: 0.0 })
+        Ok(Supervisor { q_dr: q0.to_vec(), dt, trusted_once: false })
     }
 
     /// The dead-reckoned tendon state (3N,) \[m\]: the estimate while it is trusted.
@@ -56,16 +51,8 @@ impl Supervisor {
             nav.set_estimate_error(super::margin::estimate_error(nav.robot(), ekf.state(), ekf.covariance(), ESTIMATE_SIGMAS))?;
             nav.command(ekf.state(), obstacles, out)?
         } else if !self.trusted_once {
-            // The start: still, but for a bounded retreat from what is sensed to approach.
-            let mut info = nav.safe_command_with(&self.q_dr, obstacles, out, true)?;
-            let step = out.iter().fold(0.0f64, |m, u| m.max(u.abs())) * self.dt;
-            if self.start_travel + step > START_TRAVEL {
-                out.iter_mut().for_each(|u| *u = 0.0);
-                info.mode = Mode::Hold;
-            } else {
-                self.start_travel += step;
-            }
-            info
+            // The start: still, but for a retreat from what is sensed to approach.
+            nav.safe_command_with(&self.q_dr, obstacles, out, true)?
         } else {
             nav.safe_command(&self.q_dr, obstacles, out)?
         };
