@@ -50,6 +50,10 @@ def main(argv: list[str] | None = None) -> int:
     from continuum_nav.bench.blocks import publish
 
     rows = [r for t in TABLES for r in pq.read_table(ROOT / t).to_pylist()]
+    # one column per method and profile (the chapter table runs the chapter methods as published and with the project's additions)
+    for r in rows:
+        profile = r.get("profile") or "-"
+        r["method"] = r["method"] if profile in ("-", "project") and r["method"] in ("none", "guarded") else f"{r['method']} ({profile})"
     families = list(dict.fromkeys(r["family"] for r in rows))
     methods = list(dict.fromkeys(r["method"] for r in rows))
     picked: dict[str, list[str]] = {f: sorted({r["case"] for r in rows if r["family"] == f})[: a.per_family] for f in families}
@@ -72,14 +76,19 @@ def main(argv: list[str] | None = None) -> int:
         feasible_all += len(feasible)
         cells = [f"`{f}`", str(len(judged)), f"{len(feasible)}/{len(judged)}"]
         for m in methods:
-            ok_all = sum(bool(by[(c, m)]["success"]) for c in judged if (c, m) in by)
-            ok_f = sum(bool(by[(c, m)]["success"]) for c in feasible if (c, m) in by)
+            ran = [c for c in judged if (c, m) in by]
+            ran_f = [c for c in feasible if (c, m) in by]
+            if not ran:
+                cells.append("-")  # the method was not run on this family
+                continue
+            ok_all = sum(bool(by[(c, m)]["success"]) for c in ran)
+            ok_f = sum(bool(by[(c, m)]["success"]) for c in ran_f)
             t = totals[m]
             t[0] += ok_all
-            t[1] += len(judged)
+            t[1] += len(ran)
             t[2] += ok_f
-            t[3] += len(feasible)
-            cells.append(f"{ok_all}/{len(judged)} / {ok_f}/{len(feasible)}")
+            t[3] += len(ran_f)
+            cells.append(f"{ok_all}/{len(ran)} / {ok_f}/{len(ran_f)}")
         lines.append("| " + " | ".join(cells) + " |")
     cells = ["all", str(judged_all), f"{feasible_all}/{judged_all}"] + [f"{t[0]}/{t[1]} / {t[2]}/{t[3]}" for t in totals.values()]
     lines.append("| " + " | ".join(cells) + " |")
