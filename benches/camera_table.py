@@ -16,7 +16,6 @@ retries, ``--journal DIR`` / ``--resume``); the blocks are written by
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
@@ -103,13 +102,9 @@ def block(rows: list[dict[str, Any]], n: int, seed: int, workers: int, wall: flo
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--n", type=int, default=40, help="cases")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--workers", type=int, default=1)
-    ap.add_argument("--dry", action="store_true", help="print the block only")
-    ap.add_argument("--journal", type=Path, default=None, metavar="DIR", help="journal every run into DIR/<variant>.jsonl")
-    ap.add_argument("--resume", action="store_true", help="with --journal: keep the finished runs of the journals, run the rest")
+    from continuum_nav.bench.table_runs import table_arguments
+
+    ap = table_arguments(__doc__.split("\n\n")[0], 40, "cases", workers=1)
     a = ap.parse_args(argv)
     from continuum_nav.bench import generate
     from continuum_nav.bench.blocks import publish

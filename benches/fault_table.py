@@ -14,7 +14,6 @@ process pool, retries, ``--journal DIR`` / ``--resume``) with
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
@@ -78,13 +77,9 @@ def main(argv: list[str] | None = None) -> int:
     from continuum_nav.bench.blocks import page_paths, write_block
     from continuum_nav.bench.faults import FAULTS, generate_faults
 
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--n", type=int, default=8, help="cases per fault")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--dry", action="store_true", help="print the table, write nothing")
-    ap.add_argument("--journal", type=Path, default=None, metavar="DIR", help="journal every run into DIR/faults.jsonl")
-    ap.add_argument("--resume", action="store_true", help="with --journal: keep the finished runs of the journal, run the rest")
+    from continuum_nav.bench.table_runs import table_arguments
+
+    ap = table_arguments(__doc__.split("\n\n")[0], 8, "cases per fault", workers=2)
     a = ap.parse_args(argv)
     faults = ["none", *FAULTS]
     cases = [c for f in faults for c in generate_faults(a.n, a.seed, fault=f)]

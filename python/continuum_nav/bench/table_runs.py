@@ -76,3 +76,18 @@ def run_variant(
     )
     with journal if journal is not None else nullcontext():
         return timed_run(list(cases), methods, workers=workers, progress=progress, journal=journal, retries=retries, fn=fn)
+
+
+def table_arguments(description: str, n: int, n_help: str = "cases", workers: int = 1):
+    """The command line every table script takes: ``--n``, ``--seed``, ``--workers``, ``--dry``,
+    ``--journal DIR`` and ``--resume`` (an :class:`argparse.ArgumentParser`, more may be added)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--n", type=int, default=n, help=n_help)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=workers)
+    ap.add_argument("--dry", action="store_true", help="print the block only, write nothing")
+    ap.add_argument("--journal", type=Path, default=None, metavar="DIR", help="journal every run into DIR/<variant>.jsonl")
+    ap.add_argument("--resume", action="store_true", help="with --journal: keep the finished runs of the journals, run the rest")
+    return ap
