@@ -191,17 +191,6 @@ impl Track {
     }
 }
 
-/// Standard error per axis \[m/s\] of the smoothed velocity (weight `a` of the previous one) of
-/// centres with white noise `sigma` \[m\] per axis, differenced over `dt` \[s\]: the smoothed
-/// difference is (1 - a) / dt (n_k - (1 - a) sum_j a^(j-1) n_(k-j)), of variance
-/// sigma^2 (1 - a)^2 / dt^2 (1 + (1 - a) / (1 + a)).
-pub fn velocity_standard_error(sigma: f64, a: f64, dt: f64) -> f64 {
-    if sigma <= 0.0 || dt <= 0.0 {
-        return 0.0;
-    }
-    sigma * (1.0 - a) / dt * (2.0 / (1.0 + a)).sqrt()
-}
-
 /// The tracker (see the module documentation).
 #[derive(Debug, Clone, Default)]
 pub struct SphereTracker {
@@ -390,6 +379,18 @@ impl SphereTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The differenced-noise reference the module documentation quotes (0.33 m/s per axis for
+    /// 10 mm): standard error per axis \[m/s\] of the exponentially smoothed velocity (weight `a`
+    /// of the previous one) of centres with white noise `sigma` \[m\] per axis, differenced over
+    /// `dt` \[s\]: the smoothed difference is (1 - a) / dt (n_k - (1 - a) sum_j a^(j-1) n_(k-j)),
+    /// of variance sigma^2 (1 - a)^2 / dt^2 (1 + (1 - a) / (1 + a)).
+    fn velocity_standard_error(sigma: f64, a: f64, dt: f64) -> f64 {
+        if sigma <= 0.0 || dt <= 0.0 {
+            return 0.0;
+        }
+        sigma * (1.0 - a) / dt * (2.0 / (1.0 + a)).sqrt()
+    }
 
     fn one(c: Vector3<f64>) -> Obstacles {
         Obstacles { spheres: vec![Sphere::new(c, 0.02)], points: Default::default() }

@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+import continuum_nav as cn
+
 MARGIN = 0.004  #: clearance every planned state keeps [m] (the default barrier margin)
 BAND = 2e-4  #: tendon limits pulled in by this much [m]
 GOAL_SEEDS = 24  #: random starts of the goal-state search
@@ -32,8 +34,6 @@ RESOLUTION = 0.005  #: motion checking resolution, a fraction of the state space
 
 
 def _robot(case: dict[str, Any]):
-    import continuum_nav as cn
-
     return cn.Scenario.from_dict(case).robot()
 
 
@@ -50,8 +50,6 @@ def _static_spheres(case: dict[str, Any]) -> np.ndarray | None:
 
 
 def _clearance(robot, q: np.ndarray, spheres: np.ndarray) -> float:
-    import continuum_nav as cn
-
     if len(spheres) == 0:
         return float("inf")
     return float(cn._core.clearance(robot, q, spheres))
@@ -135,8 +133,6 @@ def verdict(case: dict[str, Any], budget: float = 1.0, seed: int = 0) -> dict[st
     spheres = _static_spheres(case)
     if spheres is None:
         return {"feasible": None, "reason": "moving obstacles or shapes"}
-    if (case.get("sensor") or {}).get("camera"):
-        pass  # the planner sees the whole world; the camera only limits what the navigator sees
     robot = _robot(case)
     limits = np.asarray(robot.tendon_limits, dtype=float).reshape(-1, 2)
     lo, hi = limits[:, 0] + BAND, limits[:, 1] - BAND

@@ -37,6 +37,7 @@ __all__ = [
     "sphere_markers",
     "spheres_from_markers",
     "stamp_from_seconds",
+    "stamp_or_none",
     "stamp_to_seconds",
 ]
 
@@ -63,6 +64,11 @@ class Malformed(ValueError):
 def stamp_to_seconds(stamp: Time) -> float:
     """builtin_interfaces/Time -> seconds (float)."""
     return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def stamp_or_none(stamp: Time) -> float | None:
+    """A header stamp in seconds, None when it is unset (zero: the receiver's clock stands in)."""
+    return stamp_to_seconds(stamp) if (stamp.sec or stamp.nanosec) else None
 
 
 def stamp_from_seconds(t: float) -> Time:
@@ -141,8 +147,8 @@ def spheres_from_markers(msg: MarkerArray, frame: str = "world") -> tuple[list[t
             raise Malformed("sphere", f"obstacles/spheres: marker {m.ns}/{m.id} has centre {row[:3]} and diameter {m.scale.x}")
         keys.append((m.ns, int(m.id)))
         rows.append(row)
-        if stamp is None and (m.header.stamp.sec or m.header.stamp.nanosec):
-            stamp = stamp_to_seconds(m.header.stamp)
+        if stamp is None:
+            stamp = stamp_or_none(m.header.stamp)
     return keys, np.array(rows, dtype=np.float64).reshape(-1, 4), stamp
 
 
@@ -254,8 +260,7 @@ def goal_from_point(msg: PointStamped, frame: str = "world") -> tuple[np.ndarray
     g = np.array([msg.point.x, msg.point.y, msg.point.z], dtype=np.float64)
     if not np.isfinite(g).all():
         raise Malformed("goal", f"goal: non-finite position {g.tolist()}")
-    s = msg.header.stamp
-    return g, (stamp_to_seconds(s) if (s.sec or s.nanosec) else None)
+    return g, stamp_or_none(msg.header.stamp)
 
 
 def point_stamped(p: Sequence[float] | np.ndarray, stamp: Time, frame: str = "world") -> PointStamped:

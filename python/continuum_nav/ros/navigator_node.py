@@ -51,7 +51,7 @@ from .messages import (
     segment_poses,
     spheres_from_markers,
     stamp_from_seconds,
-    stamp_to_seconds,
+    stamp_or_none,
 )
 from .ratelog import RateLimitedLog
 
@@ -296,8 +296,7 @@ class NavigatorNode:
 
     def _on_points(self, msg: PointCloud2) -> None:
         pts = points_from_cloud(msg, self.frame)
-        st = msg.header.stamp
-        stamp = stamp_to_seconds(st) if (st.sec or st.nanosec) else None
+        stamp = stamp_or_none(msg.header.stamp)
         try:
             cloud = self._cn.PointCloud(pts) if len(pts) else None
         except ValueError as e:

@@ -168,6 +168,11 @@ impl Navigator {
         self.config.barrier_margin.max(self.estimate_error)
     }
 
+    /// The settings of this command: the validated ones with the run-time margin.
+    fn tick_config(&self) -> NavigatorConfig {
+        NavigatorConfig { barrier_margin: self.margin(), ..self.config.clone() }
+    }
+
     /// Sets the goal \[m\] and its velocity \[m/s\]; both must be finite.
     pub fn set_goal(&mut self, goal: Vector3<f64>, velocity: Vector3<f64>) -> Result<()> {
         check_coordinates("goal", goal.as_slice())?;
@@ -187,7 +192,7 @@ impl Navigator {
         if out.len() != n3 {
             return Err(invalid("out", format!("{n3} values"), out.len()));
         }
-        let cfg = &NavigatorConfig { barrier_margin: self.margin(), ..self.config.clone() };
+        let cfg = &self.tick_config();
         let frames = self.robot.frames(q, true);
         let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, out);
 
@@ -250,11 +255,11 @@ impl Navigator {
     }
 
     /// [`Navigator::safe_command`]; with `approaching_only` (the start, before the estimate was
-    /// ever trusted: `q` is then the initial estimate, not a dead-reckoned trusted one) only the
-    /// obstacles sensed to approach, closing in faster than [`safe::APPROACH_SPEED`] along the
-    /// line to their closest body point, are retreated from and guarded; the others are held
-    /// still for (the robot is at rest, and moving on an estimate known to be untrustworthy
-    /// would move it for nothing).
+    /// ever trusted: `q` is then the initial estimate, not a dead-reckoned trusted one) the body
+    /// moves only for the obstacles sensed to approach ([`safe::approaching`]): it retreats from
+    /// them alone, every obstacle's rows guarding that retreat; the others are held still for
+    /// (the robot is at rest, and moving on an estimate known to be untrustworthy would move it
+    /// for nothing).
     pub fn safe_command_with(&mut self, q: &[f64], obstacles: &Obstacles, out: &mut [f64], approaching_only: bool) -> Result<CommandInfo> {
         self.robot.check_q("q", q)?;
         let n3 = self.robot.n_tendons();
@@ -268,7 +273,7 @@ impl Navigator {
         if !self.config.safe_mode || obstacles.is_empty() {
             return Ok(info);
         }
-        let cfg = &NavigatorConfig { barrier_margin: self.margin(), ..self.config.clone() };
+        let cfg = &self.tick_config();
         let frames = self.robot.frames(q, true);
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
         let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, true);
@@ -283,10 +288,14 @@ impl Navigator {
                     c.clearance = f64::INFINITY;
                 }
             }
-            let pairs: Vec<(usize, Contact)> =
-                guarded.iter().copied().filter(|(g, c)| approaching.get(*g).copied().unwrap_or(false) && safe::approaching(obstacles, *g, c)).collect();
-            let (near, _) = if cfg.barrier_distance > 0.0 { safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &pairs) } else { (Vec::new(), 0) };
-            !near.is_empty() || retreat_from.iter().any(|c| c.clearance < cfg.safe_distance)
+            // Active when an approaching obstacle is within safe_distance or has a row of its own
+            // (its rows are a subset of `rows`: none there, none here).
+            retreat_from.iter().any(|c| c.clearance < cfg.safe_distance)
+                || !rows.is_empty() && {
+                    let pairs: Vec<(usize, Contact)> =
+                        guarded.iter().copied().filter(|(g, c)| approaching.get(*g).copied().unwrap_or(false) && safe::approaching(obstacles, *g, c)).collect();
+                    !safety::barriers(&self.robot, &frames, obstacles, cfg, &pairs).is_empty()
+                }
         } else {
             !rows.is_empty() || contacts.iter().any(|c| c.clearance < cfg.safe_distance)
         };

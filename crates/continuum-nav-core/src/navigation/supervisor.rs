@@ -9,11 +9,11 @@ use crate::error::{check_positive, invalid, Result};
 use crate::estimation::MultistageEkf;
 use crate::obstacles::Obstacles;
 
-/// The dead-reckoned state and the choice between navigation and safe mode.
 /// Standard deviations of the backbone position the barrier margin allows for (docs/safety.md,
 /// item 4).
 pub const ESTIMATE_SIGMAS: f64 = 3.0;
 
+/// The dead-reckoned state and the choice between navigation and safe mode.
 #[derive(Debug, Clone)]
 pub struct Supervisor {
     q_dr: Vec<f64>,
