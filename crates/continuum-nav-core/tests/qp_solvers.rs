@@ -1,7 +1,8 @@
 //! The safety filter's two solvers of the hard program agree: over random projection programs
 //! shaped like the navigator's (9 rates, 0-12 rows `J^T n` of a backbone point on segment 1-3,
-//! boxes containing 0, nominal commands inside and outside), the active-set answer equals
-//! Clarabel's within 1e-6 of the box scale, satisfies the KKT conditions, and a hard program that
+//! boxes containing 0, nominal commands inside and outside), the active-set answer satisfies the
+//! KKT conditions, its duality gap puts it within 1e-6 of the box scale of the optimum, it equals
+//! tight Clarabel's within that wherever Clarabel reaches that accuracy, and a hard program that
 //! cannot hold is reported infeasible by both; on real navigator states both give the same command.
 
 use continuum_nav_core::navigation::active_set::{project, Projection, Solution};
@@ -93,6 +94,27 @@ fn check_kkt(inst: &Instance, s: &Solution) -> Result<(), String> {
     Ok(())
 }
 
+/// How far the active-set answer can be from the exact projection, in box scales, by weak
+/// duality alone: its multipliers give a lower bound `g(lambda)` on the optimum, and the
+/// objective's Hessian `2 I` gives `|u - u*|^2 <= f(u) - f(u*) <= f(u) - g(lambda)` for a
+/// feasible `u` (checked by [`check_kkt`]). A certificate that needs no second solver.
+fn certified_distance(inst: &Instance, s: &Solution) -> f64 {
+    let n = inst.nominal.len();
+    let mut w = vec![0.0; n];
+    let mut offset = 0.0;
+    for (r, l) in inst.rows.iter().zip(&s.rows) {
+        w.iter_mut().zip(&r.a).for_each(|(w, a)| *w += l * a);
+        offset += l * r.bound;
+    }
+    for (k, (lo, hi)) in inst.bx.iter().enumerate() {
+        w[k] += s.upper[k] - s.lower[k];
+        offset += s.upper[k] * hi - s.lower[k] * lo;
+    }
+    let f: f64 = s.u.iter().zip(&inst.nominal).map(|(u, u0)| (u - u0) * (u - u0)).sum();
+    let g = dot(&w, &inst.nominal) - dot(&w, &w) / 4.0 - offset;
+    (f - g).max(0.0).sqrt() / scale_of(&inst.bx)
+}
+
 /// How far the filter's Clarabel path (its default 1e-8 tolerances) may be from the exact
 /// projection, in box scales: at an ill-conditioned vertex (nearly dependent rows) a residual
 /// within its tolerance moves the point that much (measured up to 9e-5 on these programs).
@@ -101,7 +123,8 @@ const CLARABEL_DEFAULT: f64 = 2e-4;
 /// What one comparison found (differences in box scales).
 struct Agreement {
     verdict: Projection,
-    /// To Clarabel at tight tolerances; None where it did not converge.
+    /// To Clarabel at tight tolerances; None where it did not converge or stopped farther from
+    /// the optimum than the active set's duality certificate allows.
     exact: Option<f64>,
     /// To the filter's Clarabel path; None where that path wrongly called the program infeasible.
     path: Option<f64>,
@@ -126,11 +149,17 @@ fn compare(inst: &Instance) -> Result<Agreement, String> {
             if out_as.infeasible || u_as != s.u {
                 return Err(format!("the filter did not return the active-set answer: {out_as:?}"));
             }
+            let certified = certified_distance(inst, s);
+            if certified > 1e-6 {
+                return Err(format!("the duality gap allows {certified} box scales from the optimum"));
+            }
             // Tight Clarabel may stop short of 1e-12 on an ill-conditioned vertex (counted by the caller).
             let reference = clarabel_reference(&inst.nominal, &inst.rows, &inst.bx);
-            let exact = reference.as_ref().map(|r| gap(&u_as, r));
-            if let Some(e) = exact.filter(|e| *e > 1e-6) {
-                return Err(format!("answer differs from tight Clarabel's by {e} box scales"));
+            let mut exact = reference.as_ref().map(|r| gap(&u_as, r));
+            if exact.is_some_and(|e| e > 1e-6) {
+                // Farther than the certificate allows (at most 1e-6, above): the optimum lies
+                // within `certified` of the active-set answer, so Clarabel's point is the one off.
+                exact = None;
             }
             if out_cl.infeasible {
                 // The Clarabel path stopped its hard program short and its slack program (penalty
@@ -237,7 +266,7 @@ fn random_programs_cover_every_kind_of_answer() {
     }
     eprintln!(
         "3000 programs: {box_only} box only, {one} one active row, {several} several, {infeasible} infeasible; largest difference / box scale: \
-         {exact:e} to tight Clarabel ({unconverged} where it did not converge), {path:e} to the Clarabel path ({path_wrong} feasible \
+         {exact:e} to tight Clarabel ({unconverged} where it did not converge or stopped short), {path:e} to the Clarabel path ({path_wrong} feasible \
          programs it called infeasible)"
     );
     assert!(box_only > 20 && one > 100 && several > 300 && infeasible > 50, "{box_only} / {one} / {several} / {infeasible}");
@@ -302,4 +331,19 @@ fn navigator_commands_agree_between_the_solvers() {
     }
     eprintln!("{filtered} of {ticks} navigator ticks filtered; largest command difference {largest:e} of the rate limit");
     assert!(filtered >= ticks / 4, "the QP was active on only {filtered} of {ticks} ticks");
+}
+
+/// The program on which tight Clarabel once stopped 1.02e-6 box scales from the active-set
+/// answer (a proptest draw): the active set's duality certificate puts the optimum closer to it
+/// than Clarabel's point is, so Clarabel's is the one off.
+#[test]
+fn where_tight_clarabel_stops_short_the_certificate_decides() {
+    let inst = random_instance(13435638428768390435);
+    let found = compare(&inst).unwrap_or_else(|e| panic!("{e}"));
+    let Projection::Solved(s) = &found.verdict else { panic!("expected a solution") };
+    let certified = certified_distance(&inst, s);
+    let reference = clarabel_reference(&inst.nominal, &inst.rows, &inst.bx).expect("Clarabel converges here");
+    let off = reference.iter().zip(&s.u).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale_of(&inst.bx);
+    eprintln!("certified within {certified:e}, tight Clarabel {off:e} box scales away");
+    assert!(certified < off, "the certificate {certified} does not separate the answers ({off})");
 }
