@@ -146,7 +146,11 @@ fn compare(inst: &Instance) -> Result<Agreement, String> {
     match &verdict {
         Projection::Solved(s) => {
             check_kkt(inst, s)?;
-            if out_as.infeasible || u_as != s.u {
+            // The filter returns the active-set answer itself, or, where the nominal command
+            // already holds, the nominal (the projection of a feasible point is that point, up
+            // to the rounding of the active set's arithmetic).
+            let returned = if out_as.filtered { u_as == s.u } else { u_as == inst.nominal && gap(&s.u, &inst.nominal) <= 1e-12 };
+            if out_as.infeasible || !returned {
                 return Err(format!("the filter did not return the active-set answer: {out_as:?}"));
             }
             let certified = certified_distance(inst, s);
@@ -346,4 +350,16 @@ fn where_tight_clarabel_stops_short_the_certificate_decides() {
     let off = reference.iter().zip(&s.u).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale_of(&inst.bx);
     eprintln!("certified within {certified:e}, tight Clarabel {off:e} box scales away");
     assert!(certified < off, "the certificate {certified} does not separate the answers ({off})");
+}
+
+
+/// A program whose nominal command already holds every row, on which the active set's answer
+/// differs from the nominal by one rounding (a proptest draw): the filter returns the nominal.
+#[test]
+fn a_command_that_holds_is_returned_as_it_is() {
+    let inst = random_instance(10101451774698994098);
+    compare(&inst).unwrap_or_else(|e| panic!("{e}"));
+    let mut u = inst.nominal.clone();
+    let out = filter_with(&mut u, &inst.rows, &inst.bx, Solver::ActiveSet);
+    assert!(!out.filtered && u == inst.nominal);
 }

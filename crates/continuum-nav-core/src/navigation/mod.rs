@@ -10,6 +10,7 @@ pub mod guarded;
 pub mod margin;
 pub mod qp;
 pub mod repulsion;
+pub mod rrt;
 pub mod safe;
 pub mod safety;
 pub mod supervisor;
@@ -202,12 +203,12 @@ impl Navigator {
         let mut info = CommandInfo::start(Mode::Navigate, task.v_goal, cfg.barrier_margin);
         if cfg.method == Method::Guarded {
             // A new goal (not one moving along a trajectory) restarts the progress monitor.
-            if (self.goal - self.last_goal).norm() > escape::NEAR_GOAL {
+            if (self.goal - self.last_goal).norm() > escape::GOAL_JUMP {
                 self.escape.reset();
             }
             self.last_goal = self.goal;
             let tip_error = (task.tip.p - self.goal).norm();
-            let clear = 0.5 * cfg.barrier_margin;
+            let clear = cfg.barrier_margin + escape::PATH_SLACK;
             if let Some(target) = self.escape.update(&self.robot, q, &self.goal, tip_error, obstacles, clear) {
                 escape::track(&self.robot, q, target, out);
                 info.escaping = true;

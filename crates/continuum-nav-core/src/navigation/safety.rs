@@ -73,6 +73,18 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
     barriers_counted(robot, frames, obstacles, cfg, guarded).0
 }
 
+/// How much closer than the contact `c` with obstacle group `g` the unseen surface may be \[m\]:
+/// 0 for a sphere; for a point cloud, between samples of spacing h the unseen surface can be up
+/// to h/sqrt(3) closer to the body than the nearest sample (the circumcentre of a lattice
+/// triangle), and a down-sampled cloud adds its own bound (half a voxel diagonal). The rows keep
+/// the margin plus this; so do the escape planner's states.
+pub fn hidden_surface(obstacles: &Obstacles, g: usize, c: &Contact) -> f64 {
+    if g < obstacles.spheres.len() {
+        return 0.0;
+    }
+    obstacles.point_spacing(&c.surface) / 3f64.sqrt() + obstacles.points.distance_error()
+}
+
 /// [`barriers`], and the number of rows that could not be written because the body point cannot
 /// move along their normal (at the base: `J^T n = 0`) while they ask it to retreat (negative
 /// bound): rows that cannot be met, which the navigator reports as infeasible, never drops silently.
@@ -95,11 +107,7 @@ pub fn barriers_counted(robot: &Robot, frames: &Frames, obstacles: &Obstacles, c
         // cloud (no motion) gives 0 here and the rows are what they were.
         let moving = if is_cloud && !obstacles.points.motion().is_empty() { obstacles.points.nearest_k_moving(&c.body, 4) } else { Vec::new() };
         let cloud_speed = moving.iter().map(|(_, _, m)| m.velocity.norm() + m.uncertainty).fold(0.0, f64::max);
-        let spacing = if is_cloud { obstacles.point_spacing(&c.surface) } else { 0.0 };
-        // Between samples of spacing h the unseen surface can be up to h/sqrt(3) closer to the
-        // body than the nearest sample (the circumcentre of a lattice triangle); a down-sampled
-        // cloud adds its own bound (half a voxel diagonal).
-        let hidden = if is_cloud { spacing / 3f64.sqrt() + obstacles.points.distance_error() } else { spacing / 3f64.sqrt() };
+        let hidden = hidden_surface(obstacles, g, c);
         if c.clearance >= cfg.barrier_distance + hidden + (closing.norm() + closing_error + cloud_speed) / cfg.barrier_rate.max(1e-9) {
             continue;
         }

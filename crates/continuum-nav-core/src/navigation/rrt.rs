@@ -1,0 +1,318 @@
+//! Anytime RRT-Connect in tendon space (Kuffner and LaValle 2000), advanced a bounded number of
+//! state checks per control tick so that planning never stalls the loop: the escape of the
+//! guarded navigator ([`super::escape`]) grows one tree from the current state and one from a set
+//! of goal states (a forest: every goal state is a root) and joins them; the joined path is then
+//! shortened by random shortcuts, again within the per-tick budget.
+//!
+//! A state is checked by the caller's validity function (clearance of every sensed obstacle and
+//! the tendon limits); an edge is valid when every state along it, `resolution` apart, is.
+//! Deterministic: the sampler is a seeded xorshift generator.
+
+/// Seeded xorshift64* generator (deterministic plans, no dependency on a global RNG).
+#[derive(Debug, Clone)]
+pub struct XorShift(u64);
+
+impl XorShift {
+    pub fn new(seed: u64) -> Self {
+        XorShift(seed.max(1))
+    }
+
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Nodes of one tree, flattened (`dim` values per node), with each node's parent (`None` for a root).
+#[derive(Debug, Clone, Default)]
+struct Tree {
+    states: Vec<f64>,
+    parent: Vec<Option<usize>>,
+}
+
+impl Tree {
+    fn len(&self) -> usize {
+        self.parent.len()
+    }
+
+    fn state(&self, i: usize, dim: usize) -> &[f64] {
+        &self.states[i * dim..(i + 1) * dim]
+    }
+
+    fn push(&mut self, x: &[f64], parent: Option<usize>) -> usize {
+        self.states.extend_from_slice(x);
+        self.parent.push(parent);
+        self.parent.len() - 1
+    }
+
+    /// Index of the node nearest to `x` (Euclidean; a linear scan: trees stay at a few thousand
+    /// nodes under the check budget).
+    fn nearest(&self, x: &[f64], dim: usize) -> usize {
+        let mut best = (0, f64::INFINITY);
+        for i in 0..self.len() {
+            let d = distance2(self.state(i, dim), x);
+            if d < best.1 {
+                best = (i, d);
+            }
+        }
+        best.0
+    }
+
+    /// States from node `i` up to its root.
+    fn to_root(&self, mut i: usize, dim: usize) -> Vec<Vec<f64>> {
+        let mut out = vec![self.state(i, dim).to_vec()];
+        while let Some(p) = self.parent[i] {
+            out.push(self.state(p, dim).to_vec());
+            i = p;
+        }
+        out
+    }
+}
+
+fn distance2(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| (a - b) * (a - b)).sum()
+}
+
+/// Euclidean distance of two tendon states \[m\].
+pub fn distance(a: &[f64], b: &[f64]) -> f64 {
+    distance2(a, b).sqrt()
+}
+
+/// Where a search stands after [`Planner::advance`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum Progress {
+    /// Still searching (or shortening the path found); call again next tick.
+    Searching,
+    /// A valid path from the start to a goal state, the start first.
+    Found(Vec<Vec<f64>>),
+    /// The total budget is spent without joining the trees.
+    Failed,
+}
+
+/// The search's phase.
+#[derive(Debug, Clone)]
+enum Phase {
+    Growing,
+    /// Shortening the joined path: `tries` random shortcuts left.
+    Shortening {
+        path: Vec<Vec<f64>>,
+        tries: usize,
+    },
+    Done,
+}
+
+/// Where a search samples and how finely it checks.
+#[derive(Debug, Clone)]
+pub struct Space {
+    /// The sampling box \[m\] (per tendon).
+    pub lo: Vec<f64>,
+    pub hi: Vec<f64>,
+    /// Longest extension \[m\].
+    pub step: f64,
+    /// Spacing of the state checks along an edge \[m\].
+    pub resolution: f64,
+}
+
+/// One RRT-Connect search, advanced by [`Planner::advance`].
+#[derive(Debug, Clone)]
+pub struct Planner {
+    dim: usize,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// `trees[0]` grows from the start, `trees[1]` from the goal states.
+    trees: [Tree; 2],
+    step: f64,
+    resolution: f64,
+    rng: XorShift,
+    spent: usize,
+    max_checks: usize,
+    grow: usize,
+    phase: Phase,
+}
+
+/// Random shortcuts tried on a joined path.
+const SHORTCUT_TRIES: usize = 64;
+
+impl Planner {
+    /// A search from `start` to any of `goals` (each a valid state of the same length) in
+    /// `space`, with at most `max_checks` state checks in all.
+    pub fn new(start: &[f64], goals: &[Vec<f64>], space: Space, seed: u64, max_checks: usize) -> Self {
+        let Space { lo, hi, step, resolution } = space;
+        let dim = start.len();
+        let mut trees = [Tree::default(), Tree::default()];
+        trees[0].push(start, None);
+        for g in goals {
+            trees[1].push(g, None);
+        }
+        let phase = if goals.is_empty() { Phase::Done } else { Phase::Growing };
+        Planner { dim, lo, hi, trees, step, resolution, rng: XorShift::new(seed), spent: 0, max_checks, grow: 0, phase }
+    }
+
+    /// State checks spent so far.
+    pub fn spent(&self) -> usize {
+        self.spent
+    }
+
+    /// Nodes in both trees.
+    pub fn nodes(&self) -> usize {
+        self.trees[0].len() + self.trees[1].len()
+    }
+
+    /// Whether the edge `a -> b` is valid, every `resolution` (and `b`), spending checks.
+    fn edge_free(&mut self, a: &[f64], b: &[f64], valid: &mut dyn FnMut(&[f64]) -> bool) -> bool {
+        let steps = (distance(a, b) / self.resolution).ceil().max(1.0) as usize;
+        let mut x = vec![0.0; self.dim];
+        for i in 1..=steps {
+            let s = i as f64 / steps as f64;
+            x.iter_mut().zip(a.iter().zip(b)).for_each(|(x, (a, b))| *x = a + s * (b - a));
+            self.spent += 1;
+            if !valid(&x) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Extends tree `t` from its node nearest `target` by at most `step`; the new node's index
+    /// and whether it is `target` itself.
+    fn extend(&mut self, t: usize, target: &[f64], valid: &mut dyn FnMut(&[f64]) -> bool) -> Option<(usize, bool)> {
+        let near = self.trees[t].nearest(target, self.dim);
+        let from = self.trees[t].state(near, self.dim).to_vec();
+        let d = distance(&from, target);
+        let reached = d <= self.step;
+        let to: Vec<f64> = if reached { target.to_vec() } else { from.iter().zip(target).map(|(f, g)| f + (g - f) * self.step / d).collect() };
+        self.edge_free(&from, &to, valid).then(|| (self.trees[t].push(&to, Some(near)), reached))
+    }
+
+    /// Advances the search by about `budget` state checks (an edge in progress completes).
+    pub fn advance(&mut self, budget: usize, valid: &mut dyn FnMut(&[f64]) -> bool) -> Progress {
+        let stop = self.spent + budget;
+        while self.spent < stop {
+            match std::mem::replace(&mut self.phase, Phase::Done) {
+                Phase::Done => return Progress::Failed,
+                Phase::Growing => {
+                    if self.spent >= self.max_checks {
+                        return Progress::Failed;
+                    }
+                    self.phase = Phase::Growing;
+                    if let Some(path) = self.grow_once(stop, valid) {
+                        self.phase = Phase::Shortening { path, tries: SHORTCUT_TRIES };
+                    }
+                }
+                Phase::Shortening { mut path, tries } => {
+                    if tries == 0 || path.len() < 3 {
+                        return Progress::Found(path);
+                    }
+                    let i = (self.rng.uniform() * (path.len() - 2) as f64) as usize;
+                    let j = i + 2 + (self.rng.uniform() * (path.len() - i - 2) as f64) as usize;
+                    let j = j.min(path.len() - 1);
+                    let (a, b) = (path[i].clone(), path[j].clone());
+                    if self.edge_free(&a, &b, valid) {
+                        path.drain(i + 1..j);
+                    }
+                    self.phase = Phase::Shortening { path, tries: tries - 1 };
+                }
+            }
+        }
+        Progress::Searching
+    }
+
+    /// One RRT-Connect iteration: extend the growing tree toward a random state, then connect
+    /// the other tree toward the new node (until blocked, or the tick's checks up to `stop` are
+    /// spent); the joined path (start first) when they meet.
+    fn grow_once(&mut self, stop: usize, valid: &mut dyn FnMut(&[f64]) -> bool) -> Option<Vec<Vec<f64>>> {
+        let a = self.grow % 2;
+        let b = 1 - a;
+        self.grow += 1;
+        let x: Vec<f64> = (0..self.dim).map(|k| self.lo[k] + (self.hi[k] - self.lo[k]) * self.rng.uniform()).collect();
+        let (new, _) = self.extend(a, &x, valid)?;
+        let target = self.trees[a].state(new, self.dim).to_vec();
+        loop {
+            if self.spent >= self.max_checks.min(stop) {
+                return None;
+            }
+            let (node, reached) = self.extend(b, &target, valid)?;
+            if reached {
+                let (start_node, goal_node) = if a == 0 { (new, node) } else { (node, new) };
+                let mut path = self.trees[0].to_root(start_node, self.dim);
+                path.reverse();
+                // The meeting state is in both trees: once in the path.
+                path.extend(self.trees[1].to_root(goal_node, self.dim).into_iter().skip(1));
+                return Some(path);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The box [-1, 1]^dim, edges checked every 0.01.
+    fn square(dim: usize, step: f64) -> Space {
+        Space { lo: vec![-1.0; dim], hi: vec![1.0; dim], step, resolution: 0.01 }
+    }
+
+    /// A 2-D box with a wall at x = 0 that has one gap at y in (0.8, 1.0).
+    fn wall(x: &[f64]) -> bool {
+        x[0].abs() > 0.05 || (x[1] > 0.8 && x[1] < 1.0)
+    }
+
+    fn run(planner: &mut Planner, valid: &mut dyn FnMut(&[f64]) -> bool) -> (Progress, usize) {
+        for tick in 0..100_000 {
+            match planner.advance(16, valid) {
+                Progress::Searching => {}
+                other => return (other, tick),
+            }
+        }
+        (Progress::Searching, 100_000)
+    }
+
+    #[test]
+    fn finds_the_gap_in_a_wall_and_every_edge_of_its_path_is_valid() {
+        let mut p = Planner::new(&[-0.5, -0.8], &[vec![0.5, -0.8]], square(2, 0.1), 7, 200_000);
+        let (progress, ticks) = run(&mut p, &mut wall);
+        let Progress::Found(path) = progress else { panic!("no path: {progress:?}") };
+        assert!(ticks > 1, "the search should take more than one tick's budget");
+        assert_eq!(path.first().unwrap(), &vec![-0.5, -0.8]);
+        assert_eq!(path.last().unwrap(), &vec![0.5, -0.8]);
+        for w in path.windows(2) {
+            for i in 0..=200 {
+                let s = i as f64 / 200.0;
+                let x = [w[0][0] + s * (w[1][0] - w[0][0]), w[0][1] + s * (w[1][1] - w[0][1])];
+                // Edges are checked every 0.01: a sample between two checks may graze the wall's
+                // face by at most half of that.
+                assert!(wall(&x) || x[0].abs() > 0.045, "edge {:?} -> {:?} crosses the wall at {x:?}", w[0], w[1]);
+            }
+        }
+        assert!(path.iter().any(|x| x[1] > 0.7), "the path must pass the gap");
+    }
+
+    #[test]
+    fn reports_failure_when_the_budget_is_spent_on_a_closed_wall() {
+        let mut closed = |x: &[f64]| x[0].abs() > 0.05;
+        let mut p = Planner::new(&[-0.5, 0.0], &[vec![0.5, 0.0]], square(2, 0.1), 3, 5_000);
+        let (progress, _) = run(&mut p, &mut closed);
+        assert_eq!(progress, Progress::Failed);
+        assert!(p.spent() >= 5_000 && p.spent() < 5_000 + 64, "spent {}", p.spent());
+    }
+
+    #[test]
+    fn a_clear_straight_line_is_one_edge_after_shortcuts() {
+        let mut free = |_: &[f64]| true;
+        let mut p = Planner::new(&[0.0, 0.0, 0.0], &[vec![0.9, 0.1, -0.3], vec![-0.9, 0.0, 0.0]], square(3, 0.05), 11, 100_000);
+        let (progress, _) = run(&mut p, &mut free);
+        let Progress::Found(path) = progress else { panic!("{progress:?}") };
+        assert!(path.len() <= 3, "{} states", path.len());
+    }
+
+    #[test]
+    fn without_goal_states_it_fails_at_once() {
+        let mut free = |_: &[f64]| true;
+        let mut p = Planner::new(&[0.0], &[], square(1, 0.1), 1, 1000);
+        assert_eq!(p.advance(10, &mut free), Progress::Failed);
+    }
+}
