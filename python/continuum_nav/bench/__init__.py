@@ -12,6 +12,7 @@ same rows either way (apart from :data:`TIMING_COLUMNS`).
 # Importing the family modules registers their families (registry.py).
 from .camera import CAMERA_FAMILIES
 from .intruders import INTRUDER_FAMILIES
+from .independent import INDEPENDENT_FAMILIES
 from .families import FAMILIES, Case, GenerationError, generate_cases, make_case
 from .faults import FAULT_FAMILIES
 from .hard import HARD_FAMILIES
@@ -37,6 +38,7 @@ __all__ = [
     "FAMILIES",
     "FAULT_FAMILIES",
     "HARD_FAMILIES",
+    "INDEPENDENT_FAMILIES",
     "INTRUDER_FAMILIES",
     "METHODS",
     "ROW_COLUMNS",

@@ -65,12 +65,13 @@ def parse_families(family: str) -> list[str]:
     """``all``, one family or a comma-separated list -> family names (ValueError when unknown)."""
     names = [f.strip() for f in family.split(",") if f.strip()]
     every = registry.names()
-    groups = {"all": every, "chapter": registry.names("chapter"), "hard": registry.names("hard"), "safety": registry.names("safety")}
+    groups = {"all": every, "chapter": registry.names("chapter"), "hard": registry.names("hard"), "safety": registry.names("safety"),
+              "independent": registry.names("independent")}
     expanded = [x for f in names for x in groups.get(f, (f,))]
     bad = [f for f in expanded if f not in every]
     if bad or not expanded:
         raise ValueError(
-            f"unknown family {', '.join(map(repr, bad)) or repr(family)}; expected 'all', 'chapter', 'hard', 'safety' or one of {', '.join(every)}"
+            f"unknown family {', '.join(map(repr, bad)) or repr(family)}; expected 'all', 'chapter', 'hard', 'safety', 'independent' or one of {', '.join(every)}"
         )
     return list(dict.fromkeys(expanded))
 
@@ -142,7 +143,7 @@ def family_cases(family: str, n: int, seed: int, robot: Optional[Path], note: An
 
 def bench_command(
     family: Optional[str] = typer.Option(
-        None, "--family", "-f", metavar="FAMILY", help=f"Scenario family: 'all', 'chapter' (the chapter's six), 'hard' (feasible by construction), 'safety' (a sphere driven into the still body) or one of {', '.join(registry.names())} (comma-separated for several). Required unless --cases."
+        None, "--family", "-f", metavar="FAMILY", help=f"Scenario family: 'all', 'chapter' (the chapter's six), 'hard' (feasible by construction), 'safety' (a sphere driven into the still body), 'independent' (random robots, judged by the oracle) or one of {', '.join(registry.names())} (comma-separated for several). Required unless --cases."
     ),
     robot: Optional[Path] = typer.Option(
         None, "--robot", metavar="FILE",

@@ -1,12 +1,14 @@
 """The one registry of benchmark families: every family module registers its families here.
 
-A family module (:mod:`.families`, :mod:`.hard`, :mod:`.faults`, :mod:`.camera`) ends with
+A family module (:mod:`.families`, :mod:`.hard`, :mod:`.faults`, :mod:`.camera`,
+:mod:`.intruders`, :mod:`.independent`) ends with
 :func:`register` calls and imports nothing of the other family modules; everything that looks a
 family up by name (:func:`generate`, :func:`family_of`, the case ids of :mod:`.case_ids`, the
 CLI's ``--family``) asks this module. The package ``continuum_nav.bench`` imports the family
 modules before anything can reach this module, so the registry is complete whenever it is used;
 :func:`names` lists the families in report order (the chapter's six, the hard ones, the faults
-family, the depth camera's), whatever the order of the imports.
+family, the depth camera's, the safety families, the independent ones), whatever the order of
+the imports.
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ class Family:
     Attributes:
         name: the family name (case names are ``f"{name}-{seed}-{i:04d}"``, the faults family's
             ``f"faults-{fault}-{seed}-{i:04d}"``).
-        group: "chapter", "hard", "faults" or "camera" (``--family chapter`` / ``hard`` select one).
+        group: one of :data:`GROUPS` (``--family chapter`` / ``hard`` / ``safety`` /
+            ``independent`` select one).
         generate: ``generate(n, seed, duration, robot) -> [scenario dict, ...]``; ``duration`` [s]
             is None unless the family accepts an override (``fixed_duration`` is None); ``robot``
             is a ``[robot]`` table to generate for (None: the family's default robot), goals and
@@ -51,7 +54,7 @@ class Family:
 
 _FAMILIES: dict[str, Family] = {}
 #: Report order of the groups; within a group, families keep their registration order.
-GROUPS: tuple[str, ...] = ("chapter", "hard", "faults", "camera", "safety")
+GROUPS: tuple[str, ...] = ("chapter", "hard", "faults", "camera", "safety", "independent")
 
 
 def sized_family(name: str, group: str, generate_named: Callable[..., list[dict[str, Any]]],
