@@ -7,8 +7,8 @@ Every case draws its own robot (:func:`draw_robot`): 2-6 segments (uniform), eac
 0.05-0.2 m, body radius 6-16 mm (tapering toward the tip), tendon offset 45-90 % of the radius,
 tendon limits from a single-tendon bend of 0.5-1.3 rad (``tendon_max = 1.5 d theta``, each side
 60-100 % of it, so the limits are asymmetric; at most 30 % of the length) and a tendon rate limit
-of 10-30 % of the length per second. The start is a tendon state drawn within 30 % of the limits;
-the goal is the tip of a drawn goal tendon state (so the goal is reachable without obstacles) at
+of 10-30 % of the length per second. The start is a tendon state drawn within 30 % of the limits,
+given to the estimator as its initial estimate (``initial.q_estimate``); the goal is the tip of a drawn goal tendon state (so the goal is reachable without obstacles) at
 least 15 % of the robot's length (and 3 cm) from the start tip. Obstacles: spheres of radius
 5-40 mm (absolute, whatever the robot). Every case keeps the start configuration and the goal
 configuration clear of every sphere, at every time of the run, by :data:`CLEAR_MARGIN` (the
@@ -227,6 +227,10 @@ def _draw(family: str, seed: int, i: int, rng: np.random.Generator) -> dict[str,
             text += f", seen as {sensor['points_per_obstacle']} points each"
     text = f"{body.n} random segments (total {length:.3f} m), " + text
     case = case_dict(family, seed, i, rng, text, round(duration, 3), spec, q0, sensor, [goal], obstacles)
+    # The robot knows where it starts (as every family's straight start is known): without this the
+    # estimate starts straight while the body is bent, and safe mode backs the dead-reckoned straight
+    # body away from spheres, driving the true one into them before the estimate has converged.
+    case["initial"]["q_estimate"] = list(case["initial"]["q"])
     if family == "long-hold":
         case["stop_at_goal"] = False
     Scenario.from_dict(case)  # valid (raises ValueError naming the key otherwise)
