@@ -1,7 +1,7 @@
 """The independent table (issue #23): the default navigator and the chapter methods as published on
 the independent families (:mod:`continuum_nav.bench.independent`: random robots of 2-6 segments,
 spheres near the way, clouds, spheres near the base, goals near the tendon limits, 60 s holds with
-passing spheres), every case judged by the feasibility oracle (:mod:`continuum_nav.bench.oracle`).
+passing spheres), beside no avoidance, every case judged by the feasibility oracle (:mod:`continuum_nav.bench.oracle`).
 Writes the block between ``<!-- independent-table -->`` and ``<!-- /independent-table -->`` in
 docs/benchmark.md.
 
@@ -28,12 +28,14 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- independent-table -->", "<!-- /independent-table -->"
 
-#: (label, navigator table of every case). The default navigator, then the chapter's methods as
-#: published (as benches/bench_tables.py runs them).
+#: (label, navigator table of every case). The default navigator, the chapter's methods as
+#: published (as benches/bench_tables.py runs them), and no avoidance (the straight way's outcome:
+#: where it succeeds, going straight to the goal was collision-free).
 VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("guarded", {"method": "guarded"}),
     ("electric (published)", {"method": "electric", "profile": "published"}),
     ("magnetic (published)", {"method": "magnetic", "profile": "published"}),
+    ("none (no avoidance)", {"method": "none"}),
 )
 #: The bar of issue #23 for the default navigator on every family, among planner-feasible cases.
 BAR = 0.98
@@ -83,14 +85,22 @@ def table(rows: list[dict[str, Any]], verdicts: dict[str, tuple[Any, str]], fami
     return "\n".join(lines) + "\n", met
 
 
-def main(argv: list[str] | None = None) -> int:
-    from continuum_nav.bench.independent import INDEPENDENT_FAMILIES, TABLE_SEED
+def arguments():
+    """The command line (:func:`~continuum_nav.bench.table_runs.table_arguments`, the seed
+    defaulting to the table's own, plus ``--budget``)."""
+    from continuum_nav.bench.independent import TABLE_SEED
     from continuum_nav.bench.table_runs import table_arguments
 
     ap = table_arguments(__doc__.split("\n\n")[0], 100, "cases per family", workers=2)
     ap.set_defaults(seed=TABLE_SEED)
     ap.add_argument("--budget", type=float, default=1.0, help="oracle planning time per goal [s]")
-    a = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    from continuum_nav.bench.independent import INDEPENDENT_FAMILIES
+
+    a = arguments().parse_args(argv)
     from continuum_nav.bench import generate
     from continuum_nav.bench.blocks import publish
     from continuum_nav.bench.table_runs import run_variant
