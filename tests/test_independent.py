@@ -45,11 +45,7 @@ def test_the_group_is_registered_and_the_cli_selects_it():
 
 def test_the_tests_and_the_table_use_different_seeds():
     assert TABLE_SEED not in SEEDS
-    spec = importlib.util.spec_from_file_location("independent_table", ROOT / "benches" / "independent_table.py")
-    assert spec is not None and spec.loader is not None
-    table = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(table)
-    assert table.arguments().parse_args([]).seed == TABLE_SEED
+    assert _table_module().arguments().parse_args([]).seed == TABLE_SEED
     # no other test names the table's seed
     named = [p.name for p in (ROOT / "tests").glob("test_*.py") if p.name != Path(__file__).name and str(TABLE_SEED) in p.read_text()]
     assert named == []
@@ -175,3 +171,41 @@ def test_the_cli_runs_the_group(tmp_path):
     assert res.exit_code == 0, res.output
     doc = json.loads((out / "summary.json").read_text())
     assert {s["family"] for s in doc["summary"]} == {*INDEPENDENT_FAMILIES, "all"}
+
+
+def _table_module():
+    spec = importlib.util.spec_from_file_location("independent_table", ROOT / "benches" / "independent_table.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_table_counts_feasible_cases_apart():
+    mod = _table_module()
+    fams = ("random-robots", "long-hold")
+
+    def row(case, label, success, reached=True, collided=False):
+        return {"case": case, "family": case.rsplit("-", 2)[0], "label": label, "success": success, "reached": reached,
+                "held": success or not reached, "collided": collided, "error": None}
+
+    rows, verdicts = [], {}
+    for i, (feasible, ok) in enumerate([(True, True), (True, False), (False, True)]):
+        name = f"random-robots-1-{i:04d}"
+        verdicts[name] = (feasible, "")
+        for label, _ in mod.VARIANTS:
+            rows.append(row(name, label, ok, reached=ok))
+    verdicts["long-hold-1-0000"] = (None, "moving obstacles or shapes")
+    for label, _ in mod.VARIANTS:
+        rows.append(row("long-hold-1-0000", label, False, collided=True))
+    body, met = mod.table(rows, verdicts, fams)
+    lines = {tuple(c.strip() for c in ln.strip("|").split("|"))[:2]: [c.strip() for c in ln.strip("|").split("|")] for ln in body.splitlines()[2:]}
+    g = lines[("`random-robots`", "guarded")]
+    assert g[2:] == ["3", "3", "2/3", "2/3", "1/2", "0/3", "1/3", "0/3", "0/3"]
+    h = lines[("`long-hold`", "guarded")]
+    assert h[3] == "not judged" and h[6] == "not judged" and h[7] == "1/1"
+    a = lines[("all", "guarded")]
+    assert a[2:8] == ["4", "3", "2/3", "2/4", "1/2", "1/4"]
+    assert met == []  # 1/2 of the feasible cases is below the bar
+    verdicts["random-robots-1-0001"] = (False, "")
+    assert mod.table(rows, verdicts, fams)[1] == ["random-robots"]

@@ -29,7 +29,8 @@ from .runner import (
 )
 from .summary import SUMMARY_COLUMNS, markdown_table, summarize, write_outputs
 
-#: Every family: the chapter's six, the hard ones, the faults family, then the depth camera's.
+#: Every family: the chapter's six, the hard ones, the faults family, the depth camera's, the safety
+#: families, then the independent ones.
 ALL_FAMILIES: tuple[str, ...] = names()
 
 __all__ = [
