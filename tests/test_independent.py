@@ -209,3 +209,40 @@ def test_the_table_counts_feasible_cases_apart():
     assert met == []  # 1/2 of the feasible cases is below the bar
     verdicts["random-robots-1-0001"] = (False, "")
     assert mod.table(rows, verdicts, fams)[1] == ["random-robots"]
+
+
+def test_the_committed_block_has_every_family_and_method_at_the_tables_seed():
+    from continuum_nav.bench.blocks import PAGES, read_block
+
+    mod = _table_module()
+    (page,) = PAGES["independent-table"]
+    body = read_block((ROOT / page).read_text(), mod.BEGIN, mod.END, where=page)
+    assert f"at seed {TABLE_SEED} " in body
+    n = int(body.split(" cases per family")[0])
+    rows = [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in body.splitlines() if ln.startswith("| ") and not ln.startswith("| family")]
+    assert {(r[0], r[1]) for r in rows} == {(name, label) for name in [f"`{f}`" for f in INDEPENDENT_FAMILIES] + ["all"] for label, _ in mod.VARIANTS}
+    for r in rows:
+        cases = int(r[2])
+        assert cases == (n * len(INDEPENDENT_FAMILIES) if r[0] == "all" else n)
+        ok, total = map(int, r[5].split("/"))
+        assert total == cases and ok <= cases
+        if r[3] != "not judged":
+            feasible, judged = map(int, r[4].split("/"))
+            ok_f, feasible_again = map(int, r[6].split("/")) if feasible else (0, 0)
+            assert judged == int(r[3]) <= cases and feasible_again == feasible and ok_f <= min(ok, feasible)
+        else:
+            assert r[0] == "`long-hold`"  # moving worlds only are not judged
+
+
+def test_robot_files_leave_the_group_out(tmp_path):
+    from continuum_nav.bench.cli import family_cases
+
+    robot = tmp_path / "arm.toml"
+    robot.write_text("[robot]\nsegments = 3\nlength = 0.12\n")
+    with pytest.raises(ValueError, match="random-robots.*draw a robot per case"):
+        family_cases("random-robots", 1, SEEDS[0], robot)
+    with pytest.raises(ValueError, match="no family left"):
+        family_cases("independent", 1, SEEDS[0], robot)
+    notes: list[str] = []
+    families, got, _ = family_cases("trap,independent", 1, SEEDS[0], robot, note=notes.append)
+    assert families == ["trap"] and len(got) == 1 and all(f in notes[0] for f in INDEPENDENT_FAMILIES)
