@@ -352,7 +352,6 @@ fn where_tight_clarabel_stops_short_the_certificate_decides() {
     assert!(certified < off, "the certificate {certified} does not separate the answers ({off})");
 }
 
-
 /// A program whose nominal command already holds every row, on which the active set's answer
 /// differs from the nominal by one rounding (a proptest draw): the filter returns the nominal.
 #[test]

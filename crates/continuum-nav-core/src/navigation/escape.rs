@@ -38,7 +38,7 @@ pub const CHECKS_PER_TICK: usize = 128;
 pub const MAX_CHECKS: usize = 40_000;
 /// Extension length of the trees and edge-check spacing, as fractions of the diagonal of the
 /// tendon box (the feasibility oracle's motion-checking resolution).
-const STEP_FRACTION: f64 = 0.05;
+const STEP_FRACTION: f64 = 0.2;
 const RESOLUTION_FRACTION: f64 = 0.005;
 /// Planned states keep this much more than the barrier margin \[m\], so that the path followed
 /// through the safety filter is not held at the barrier.
@@ -55,8 +55,10 @@ const PASS: f64 = 5e-4;
 const ARRIVE: f64 = 2e-4;
 /// Progress toward the current waypoint that restarts the stall window \[m\].
 const WAYPOINT_PROGRESS: f64 = 5e-4;
-/// No escape is planned closer than this to the goal \[m\].
-pub const NEAR_GOAL: f64 = 3e-3;
+/// No escape is planned closer than this to the goal \[m\]: there a stall is the field's final
+/// approach or a goal beside an obstacle, and a tendon-space path can swing the tip farther
+/// than it gains.
+pub const NEAR_GOAL: f64 = 0.01;
 /// A path is handed back to the reactive field once the tip is within half the tip error it was
 /// planned at, and at most this far \[m\] (the field converges from there; the straight
 /// tendon-space line to the path's last state can swing the tip away from a goal it is near).
@@ -117,9 +119,10 @@ impl Default for Escape {
 
 /// Valid planning states: inside the tendon limits less [`LIMIT_INSET`], body clear of every
 /// sensed obstacle by `clear` \[m\] (a point cloud's unseen surface between samples counted, as
-/// the rows count it). A stalled body rests at the barrier, inside that clearance: within
-/// [`START_REACH`] extensions of the start, states as clear as the start itself (less
-/// [`START_SLACK`]) are valid too, so the search can leave it.
+/// the rows count it). A stalled body rests at the barrier, inside that clearance, and its
+/// tendons may rest at their limits: within [`START_REACH`] extensions of the start, states as
+/// clear as the start itself (less [`START_SLACK`]) and inside the box widened to the start are
+/// valid too, so the search can leave it.
 struct Validity<'a> {
     robot: &'a Robot,
     obstacles: &'a Obstacles,
@@ -127,8 +130,18 @@ struct Validity<'a> {
     lo: Vec<f64>,
     hi: Vec<f64>,
     clear: f64,
-    /// The start, its reach \[m\] and the clearance valid within it \[m\].
-    start: Option<(Vec<f64>, f64, f64)>,
+    /// Near the start: the start, its reach \[m\], the clearance valid within it \[m\] and the
+    /// tendon box widened to hold the start (a stalled command may rest inside the inset).
+    start: Option<Near>,
+}
+
+#[derive(Debug, Clone)]
+struct Near {
+    start: Vec<f64>,
+    reach: f64,
+    floor: f64,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
 }
 
 /// Extensions from the start within which the start's own clearance is enough.
@@ -146,7 +159,9 @@ impl<'a> Validity<'a> {
     /// Lets states within `reach` \[m\] of `start` be as close as the start less [`START_SLACK`].
     fn leaving(mut self, start: &[f64], reach: f64) -> Self {
         let floor = self.slack(start).min(self.clear) - START_SLACK;
-        self.start = Some((start.to_vec(), reach, floor));
+        let lo = self.lo.iter().zip(start).map(|(lo, s)| lo.min(*s)).collect();
+        let hi = self.hi.iter().zip(start).map(|(hi, s)| hi.max(*s)).collect();
+        self.start = Some(Near { start: start.to_vec(), reach, floor, lo, hi });
         self
     }
 
@@ -161,11 +176,11 @@ impl<'a> Validity<'a> {
     }
 
     fn check(&self, x: &[f64]) -> bool {
-        if x.iter().zip(self.lo.iter().zip(&self.hi)).any(|(v, (lo, hi))| v < lo || v > hi) {
-            return false;
+        let inside = |lo: &[f64], hi: &[f64]| x.iter().zip(lo.iter().zip(hi)).all(|(v, (lo, hi))| lo <= v && v <= hi);
+        match self.start.as_ref().filter(|n| distance(&n.start, x) <= n.reach) {
+            Some(n) => inside(&n.lo, &n.hi) && self.slack(x) >= n.floor,
+            None => inside(&self.lo, &self.hi) && self.slack(x) >= self.clear,
         }
-        let slack = self.slack(x);
-        slack >= self.clear || self.start.as_ref().is_some_and(|(s, reach, floor)| slack >= *floor && distance(s, x) <= *reach)
     }
 }
 

@@ -6,7 +6,10 @@
 //!   magnetic-field velocity (eq. 11.18, perpendicular to the backbone, so the body slides around
 //!   an obstacle instead of being pushed back along itself) at the closest backbone point of
 //!   *every* obstacle within the influence distance, not only the closest one. The null-space
-//!   projection keeps the avoidance from pulling the tip off its goal.
+//!   projection keeps the avoidance from pulling the tip off its goal, and it stays a null-space
+//!   motion at the tendon limits: a tendon the avoidance would drive past its limit is held at
+//!   the limit and the rest of the avoidance re-projected on the other tendons (saturation in the
+//!   null space, after Flacco, De Luca and Khatib 2012), so clipping never moves the tip.
 //! - Safety: the QP of [`super::qp`] over the barrier rows of [`super::safety`] and the rate/length
 //!   box; it alone guards clearance, so the repulsion can stay gentle near goals that sit close to
 //!   obstacles (where the chapter's sum of fields stalls).
@@ -22,6 +25,7 @@ use crate::obstacles::Contact;
 
 /// Adds the null-space avoidance of every contact within `rb` to `out`; returns the summed
 /// repulsive velocity and the closest contributing contact.
+#[allow(clippy::too_many_arguments)]
 pub fn avoid(
     robot: &Robot,
     frames: &Frames,
@@ -29,6 +33,7 @@ pub fn avoid(
     task: &TipTask,
     goal: &Vector3<f64>,
     contacts: &[Contact],
+    bx: &[(f64, f64)],
     out: &mut [f64],
 ) -> (Vector3<f64>, Option<Contact>) {
     let n3 = robot.n_tendons();
@@ -57,6 +62,88 @@ pub fn avoid(
         }
     }
     super::repulsion::project_out_tip_task(&task.jac, n3, cfg.damping, &mut sum);
+    fit_null_space(&task.jac, n3, cfg.damping, out, bx, &mut sum);
     out.iter_mut().zip(&sum).for_each(|(o, s)| *o += s);
     (v_total, closest)
+}
+
+/// Makes the null-space term `null` (3N) fit the rate box `bx` beside the tip task's rates
+/// `task` (3N) without moving the tip: each tendon the sum would drive out of its box is held at
+/// the box edge, and what that does to the tip is taken back by the tendons still free (the
+/// damped pseudo-inverse of the tip Jacobian `jac` (3 x 3N) restricted to them); repeated while
+/// that saturates more (at most 3N rounds). The tip task itself is left as it is.
+pub fn fit_null_space(jac: &[f64], n3: usize, damping: f64, task: &[f64], bx: &[(f64, f64)], null: &mut [f64]) {
+    let mut held = vec![false; n3];
+    let mut free_jac = jac.to_vec();
+    let mut back = vec![0.0; n3];
+    for _ in 0..n3 {
+        let mut changed = false;
+        for k in 0..n3 {
+            let (lo, hi) = bx[k];
+            let total = task[k] + null[k];
+            if !held[k] && (total > hi || total < lo) {
+                held[k] = true;
+                changed = true;
+                (0..3).for_each(|r| free_jac[r * n3 + k] = 0.0);
+            }
+            if held[k] {
+                // At the edge, or (the task alone outside the box) adding nothing outward.
+                let edge = total.clamp(lo.min(task[k]), hi.max(task[k]));
+                null[k] = edge - task[k];
+            }
+        }
+        if !changed {
+            return;
+        }
+        let mut tip = Vector3::zeros();
+        for r in 0..3 {
+            tip[r] = (0..n3).map(|k| jac[r * n3 + k] * null[k]).sum();
+        }
+        damped_pinv_apply(&free_jac, n3, &tip, damping, &mut back);
+        null.iter_mut().zip(&back).for_each(|(n, b)| *n -= b);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::Robot;
+
+    /// A null-space term that drives tendon 0 into its limit: held there, the rest re-projected,
+    /// and the tip does not move (J null = 0), while without the fit, clipping moves it.
+    #[test]
+    fn the_null_space_term_fits_the_box_without_moving_the_tip() {
+        let r = Robot::default_robot();
+        let q = [0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0];
+        let frames = r.frames(&q, true);
+        let n3 = 9;
+        let mut jac = vec![0.0; 27];
+        r.pose_jacobian_at(&frames, 3.0, &mut jac);
+        let mut null: Vec<f64> = (0..n3).map(|k| 0.01 * ((k as f64 * 1.7).sin())).collect();
+        null[0] = 0.015;
+        super::super::repulsion::project_out_tip_task(&jac, n3, 0.0, &mut null);
+        let task = vec![0.0; n3];
+        let mut bx = vec![(-0.02, 0.02); n3];
+        bx[0] = (-0.02, 0.0);
+        let tip = |u: &[f64]| (0..3).map(|row| (0..n3).map(|k| jac[row * n3 + k] * u[k]).sum::<f64>().abs()).fold(0.0, f64::max);
+        let clipped: Vec<f64> = null.iter().zip(&bx).map(|(n, (lo, hi))| n.clamp(*lo, *hi)).collect();
+        assert!(tip(&clipped) > 1e-4, "clipping alone should move the tip ({})", tip(&clipped));
+        let mut fitted = null.clone();
+        fit_null_space(&jac, n3, 0.0, &task, &bx, &mut fitted);
+        assert!(fitted.iter().zip(&bx).all(|(n, (lo, hi))| *lo - 1e-12 <= *n && *n <= *hi + 1e-12), "{fitted:?}");
+        assert!(tip(&fitted) < 1e-9, "the fitted term moves the tip by {}", tip(&fitted));
+        assert!(fitted.iter().map(|v| v.abs()).sum::<f64>() > 1e-3, "the fit should keep some avoidance");
+    }
+
+    #[test]
+    fn a_term_inside_the_box_is_left_as_it_is() {
+        let r = Robot::default_robot();
+        let frames = r.frames(&[0.0; 9], true);
+        let mut jac = vec![0.0; 27];
+        r.pose_jacobian_at(&frames, 3.0, &mut jac);
+        let before: Vec<f64> = (0..9).map(|k| 1e-3 * k as f64).collect();
+        let mut after = before.clone();
+        fit_null_space(&jac, 9, 0.002, &[0.0; 9], &[(-0.02, 0.02); 9], &mut after);
+        assert_eq!(before, after);
+    }
 }

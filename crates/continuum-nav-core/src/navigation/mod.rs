@@ -213,7 +213,8 @@ impl Navigator {
                 escape::track(&self.robot, q, target, out);
                 info.escaping = true;
             } else {
-                let (v, c) = guarded::avoid(&self.robot, &frames, cfg, &task, &self.goal, &contacts, out);
+                let bx = rate_box_within(&self.robot, q, self.dt, LIMIT_BAND);
+                let (v, c) = guarded::avoid(&self.robot, &frames, cfg, &task, &self.goal, &contacts, &bx, out);
                 info.v_obs = v;
                 info.contact = c;
             }

@@ -1,8 +1,9 @@
 //! Anytime RRT-Connect in tendon space (Kuffner and LaValle 2000), advanced a bounded number of
 //! state checks per control tick so that planning never stalls the loop: the escape of the
 //! guarded navigator ([`super::escape`]) grows one tree from the current state and one from a set
-//! of goal states (a forest: every goal state is a root) and joins them; the joined path is then
-//! shortened by random shortcuts, again within the per-tick budget.
+//! of goal states (a forest: every goal state is a root) and joins them, after trying the straight
+//! edge to the nearest few goal states; the joined path is then shortened by random shortcuts,
+//! again within the per-tick budget.
 //!
 //! A state is checked by the caller's validity function (clearance of every sensed obstacle and
 //! the tendon limits); an edge is valid when every state along it, `resolution` apart, is.
@@ -95,6 +96,10 @@ pub enum Progress {
 /// The search's phase.
 #[derive(Debug, Clone)]
 enum Phase {
+    /// Trying the straight edge to the `next` nearest goal state (of the first [`DIRECT_TRIES`]).
+    Direct {
+        next: usize,
+    },
     Growing,
     /// Shortening the joined path: `tries` random shortcuts left.
     Shortening {
@@ -133,6 +138,9 @@ pub struct Planner {
     phase: Phase,
 }
 
+/// Goal states tried by a straight edge from the start, nearest first, before the trees grow (the
+/// nearest clear goal state is the least motion).
+const DIRECT_TRIES: usize = 4;
 /// Random shortcuts tried on a joined path.
 const SHORTCUT_TRIES: usize = 64;
 
@@ -144,10 +152,13 @@ impl Planner {
         let dim = start.len();
         let mut trees = [Tree::default(), Tree::default()];
         trees[0].push(start, None);
-        for g in goals {
+        // Nearest goal state first: the direct tries take them in this order.
+        let mut sorted: Vec<&Vec<f64>> = goals.iter().collect();
+        sorted.sort_by(|a, b| distance(a, start).total_cmp(&distance(b, start)));
+        for g in sorted {
             trees[1].push(g, None);
         }
-        let phase = if goals.is_empty() { Phase::Done } else { Phase::Growing };
+        let phase = if goals.is_empty() { Phase::Done } else { Phase::Direct { next: 0 } };
         Planner { dim, lo, hi, trees, step, resolution, rng: XorShift::new(seed), spent: 0, max_checks, grow: 0, phase }
     }
 
@@ -193,6 +204,18 @@ impl Planner {
         while self.spent < stop {
             match std::mem::replace(&mut self.phase, Phase::Done) {
                 Phase::Done => return Progress::Failed,
+                Phase::Direct { next } => {
+                    if next >= DIRECT_TRIES.min(self.trees[1].len()) {
+                        self.phase = Phase::Growing;
+                        continue;
+                    }
+                    let (start, goal) = (self.trees[0].state(0, self.dim).to_vec(), self.trees[1].state(next, self.dim).to_vec());
+                    self.phase = if self.edge_free(&start, &goal, valid) {
+                        Phase::Shortening { path: vec![start, goal], tries: 0 }
+                    } else {
+                        Phase::Direct { next: next + 1 }
+                    };
+                }
                 Phase::Growing => {
                     if self.spent >= self.max_checks {
                         return Progress::Failed;
