@@ -143,6 +143,8 @@ DESCRIPTIONS: dict[str, str] = {
     "navigator.safe_mode": "While the estimate is not trusted (not ready or unhealthy): hold, and back away from obstacles "
                            "approaching the dead-reckoned body (docs/safety.md \"Safe mode\"); false: zero rates.",
     "navigator.safe_distance": "Safe mode backs away from obstacles closer than this to the body [m].",
+    "navigator.escape": "Guarded: when the tip stalls away from the goal, plan a tendon-space path (anytime RRT-Connect to inverse-kinematics goal states, a bounded number of state checks per tick) and follow it through the safety filter; false: the reactive command alone.",
+    "navigator.fit_null_space": "Guarded: keep the null-space avoidance a null-space motion at the tendon limits (a tendon it would drive past its limit is held there and the rest re-projected on the free tendons); false: the rate box clips it and the tip may give way.",
     # [tracker]
     "tracker.memory": "How long a sphere the obstacle sensor stopped reporting is kept, extrapolated with its velocity [s]; 0: no memory.",
     "tracker.margin_rate": "Growth of a remembered sphere's radius per second since it was last seen [m/s].",

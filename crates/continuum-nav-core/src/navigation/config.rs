@@ -168,6 +168,13 @@ pub struct NavigatorConfig {
     pub safe_mode: bool,
     /// Safe mode retreats from obstacles closer than this to the body \[m\].
     pub safe_distance: f64,
+    /// Guarded: when the tip stalls away from the goal, plan a tendon-space path (anytime
+    /// RRT-Connect, [`super::escape`]) and follow it through the safety filter; false: the
+    /// reactive command alone.
+    pub escape: bool,
+    /// Guarded: keep the null-space avoidance a null-space motion at the tendon limits
+    /// ([`super::guarded::fit_null_space`]); false: the rate box clips it and the tip may give way.
+    pub fit_null_space: bool,
 }
 
 impl Default for NavigatorConfig {
@@ -193,6 +200,8 @@ impl Default for NavigatorConfig {
             contact_points: ContactPoints::Chapter,
             safe_mode: true,
             safe_distance: 0.02,
+            escape: true,
+            fit_null_space: true,
         }
     }
 }

@@ -23,8 +23,9 @@ use crate::fields;
 use crate::kinematics::{Frames, Robot};
 use crate::obstacles::Contact;
 
-/// Adds the null-space avoidance of every contact within `rb` to `out`; returns the summed
-/// repulsive velocity and the closest contributing contact.
+/// Adds the null-space avoidance of every contact within `rb` to `out` (fitted to the rate box
+/// `bx` when given, see [`fit_null_space`]); returns the summed repulsive velocity and the
+/// closest contributing contact.
 #[allow(clippy::too_many_arguments)]
 pub fn avoid(
     robot: &Robot,
@@ -33,7 +34,7 @@ pub fn avoid(
     task: &TipTask,
     goal: &Vector3<f64>,
     contacts: &[Contact],
-    bx: &[(f64, f64)],
+    bx: Option<&[(f64, f64)]>,
     out: &mut [f64],
 ) -> (Vector3<f64>, Option<Contact>) {
     let n3 = robot.n_tendons();
@@ -62,7 +63,9 @@ pub fn avoid(
         }
     }
     super::repulsion::project_out_tip_task(&task.jac, n3, cfg.damping, &mut sum);
-    fit_null_space(&task.jac, n3, cfg.damping, out, bx, &mut sum);
+    if let Some(bx) = bx {
+        fit_null_space(&task.jac, n3, cfg.damping, out, bx, &mut sum);
+    }
     out.iter_mut().zip(&sum).for_each(|(o, s)| *o += s);
     (v_total, closest)
 }

@@ -209,12 +209,13 @@ impl Navigator {
             self.last_goal = self.goal;
             let tip_error = (task.tip.p - self.goal).norm();
             let clear = cfg.barrier_margin + escape::PATH_SLACK;
-            if let Some(target) = self.escape.update(&self.robot, q, &self.goal, tip_error, obstacles, clear) {
+            let target = if cfg.escape { self.escape.update(&self.robot, q, &self.goal, tip_error, obstacles, clear) } else { None };
+            if let Some(target) = target {
                 escape::track(&self.robot, q, target, out);
                 info.escaping = true;
             } else {
-                let bx = rate_box_within(&self.robot, q, self.dt, LIMIT_BAND);
-                let (v, c) = guarded::avoid(&self.robot, &frames, cfg, &task, &self.goal, &contacts, &bx, out);
+                let bx = cfg.fit_null_space.then(|| rate_box_within(&self.robot, q, self.dt, LIMIT_BAND));
+                let (v, c) = guarded::avoid(&self.robot, &frames, cfg, &task, &self.goal, &contacts, bx.as_deref(), out);
                 info.v_obs = v;
                 info.contact = c;
             }

@@ -1,0 +1,59 @@
+"""The guarded navigator's escape planner and its null-space fit at the tendon limits, over whole
+runs: each switch, turned off, loses goals the default holds, and neither costs a collision.
+
+Cases come from generators at seed 4242, which the committed tables do not use (the chapter and
+hard benchmarks use seed 0, the independent table 777001).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import continuum_nav as cn
+import pytest
+from continuum_nav.bench import generate
+from continuum_nav.bench.runner import run_case
+
+SEED = 4242
+
+
+def _rows(family: str, n: int, **navigator):
+    rows = []
+    for case in generate(family, n, SEED):
+        case = copy.deepcopy(case)
+        case.setdefault("navigator", {}).update(navigator)
+        rows.append(run_case(case, "guarded"))
+    assert all(r["error"] is None for r in rows), [r["error"] for r in rows]
+    return rows
+
+
+def _count(rows, key: str) -> int:
+    return sum(bool(r[key]) for r in rows)
+
+
+def test_the_escape_planner_reaches_goals_the_reactive_field_stalls_short_of() -> None:
+    # Point clouds of clutter: the field stalls in front of the sampled surfaces.
+    on = _rows("point-cloud", 10)
+    off = _rows("point-cloud", 10, escape=False)
+    assert _count(on, "collided") == 0 and _count(off, "collided") == 0
+    gained = [a["case"] for a, b in zip(on, off) if a["success"] and not b["reached"]]
+    lost = [a["case"] for a, b in zip(on, off) if b["success"] and not a["success"]]
+    assert len(gained) >= 3, f"escape reached only {gained} beyond the field alone"
+    assert not lost, f"escape lost {lost}"
+
+
+def test_the_null_space_fit_holds_goals_that_clipping_lets_the_tip_give_up() -> None:
+    # Spheres by the first segment of random robots: the avoidance runs tendons into their limits.
+    on = _rows("near-base", 10)
+    off = _rows("near-base", 10, fit_null_space=False)
+    assert _count(on, "collided") == 0 and _count(off, "collided") == 0
+    assert _count(on, "success") >= _count(off, "success") + 3, (_count(on, "success"), _count(off, "success"))
+    lost = [a["case"] for a, b in zip(on, off) if b["success"] and not a["success"]]
+    assert not lost, f"the fit lost {lost}"
+
+
+def test_an_unknown_navigator_switch_value_is_refused() -> None:
+    case = generate("point-cloud", 1, SEED)[0]
+    case["navigator"]["escape"] = "sometimes"
+    with pytest.raises(ValueError, match="escape"):
+        cn.Scenario.from_dict(case)
