@@ -32,6 +32,7 @@
 
 use std::collections::VecDeque;
 
+use super::isolation::{Innovation, Signatures};
 use crate::error::{check_non_negative, check_positive, invalid, Result};
 
 /// Settings of the health monitor (the `[estimator.health]` table of a scenario file).
@@ -60,6 +61,18 @@ pub struct HealthConfig {
     /// Ticks a held flag (`stuck_sensor`, `biased_sensor`, `actuator`) stays raised after the
     /// last tick with its evidence.
     pub hold_ticks: usize,
+    /// Isolate the faults it can name (docs/faults.md): a stuck tendon column is identified
+    /// ([`super::isolation`]), latched and held fixed by the estimator's prediction and the
+    /// navigator; a biased tip sensor is excluded from the update while its evidence lasts. The
+    /// estimate stays trusted with these flags raised. false: every flag means safe mode.
+    pub isolate: bool,
+    /// Memory of the stuck-column statistics (exponential forgetting) \[ticks\].
+    pub identify_window: usize,
+    /// A column is stuck when its likelihood-ratio statistic exceeds this squared ...
+    pub identify_sigmas: f64,
+    /// ... and the fraction of its commanded motion missing lies within `[stuck_fraction,
+    /// 1 / stuck_fraction]` (1: stuck, 0: follows).
+    pub stuck_fraction: f64,
 }
 
 impl Default for HealthConfig {
@@ -79,6 +92,11 @@ impl Default for HealthConfig {
             // 1 s at dt = 10 ms: half the window, so a flag does not flicker on a statistic
             // that hovers at its limit.
             hold_ticks: 100,
+            isolate: true,
+            // 0.5 s: a stuck tendon commanded at 10 mm/s is 5 mm off by then.
+            identify_window: 50,
+            identify_sigmas: 8.0,
+            stuck_fraction: 0.5,
         }
     }
 }
@@ -110,6 +128,13 @@ impl HealthConfig {
         }
         if !(1..=MAX_HEALTH_WINDOW).contains(&self.hold_ticks) {
             return Err(invalid("health.hold_ticks", format!("a tick count in [1, {MAX_HEALTH_WINDOW}]"), self.hold_ticks));
+        }
+        if !(3..=MAX_HEALTH_WINDOW).contains(&self.identify_window) {
+            return Err(invalid("health.identify_window", format!("a tick count in [3, {MAX_HEALTH_WINDOW}]"), self.identify_window));
+        }
+        check_positive("health.identify_sigmas", self.identify_sigmas)?;
+        if !(self.stuck_fraction.is_finite() && self.stuck_fraction > 0.0 && self.stuck_fraction <= 1.0) {
+            return Err(invalid("health.stuck_fraction", "a fraction in (0, 1]", self.stuck_fraction));
         }
         Ok(())
     }
@@ -149,12 +174,17 @@ pub enum Reading {
     Rejected,
     /// Accepted, with its NIS and whitened innovation `L^-1 nu` (`S = L L^T`).
     Accepted { nis: f64, white: [f64; 3] },
+    /// Not fused (the sensor is excluded as biased), with the NIS and whitened innovation it
+    /// would have had: the evidence that keeps it excluded, or clears.
+    Excluded { nis: f64, white: [f64; 3] },
 }
 
 #[derive(Debug, Clone, Default)]
 struct SensorStats {
-    /// Per tick of the window: (rejected, nis, whitened innovation) of an available reading.
-    window: VecDeque<Option<(bool, f64, [f64; 3])>>,
+    /// Per tick of the window: (rejected, nis, whitened innovation, fused) of an available reading.
+    window: VecDeque<Option<(bool, f64, [f64; 3], bool)>>,
+    /// Ticks since this sensor's bias evidence was last seen (None: none within the hold time).
+    bias_quiet: Option<usize>,
     last: Option<[f64; 3]>,
     same: usize,
     /// Rejected readings in a row.
@@ -175,6 +205,13 @@ pub struct HealthMonitor {
     counts: [usize; 6],
     reinits: usize,
     mean_nis: f64,
+    /// The stuck-column regression and the columns found stuck (latched until [`HealthMonitor::reset`]).
+    fit: Signatures,
+    stuck: Vec<bool>,
+    /// Per sensor: excluded from the update as biased.
+    excluded: Vec<bool>,
+    /// Per tick of the window: the estimate's motion the readings caused (moved - commanded, 3N).
+    corrections: VecDeque<Vec<f64>>,
 }
 
 impl HealthMonitor {
@@ -189,7 +226,50 @@ impl HealthMonitor {
             counts: [0; 6],
             reinits: 0,
             mean_nis: f64::NAN,
+            fit: Signatures::new(3 * n_segments),
+            stuck: vec![false; 3 * n_segments],
+            excluded: vec![false; n_segments],
+            corrections: VecDeque::new(),
         })
+    }
+
+    /// Per tendon: found stuck (the estimator predicts it still, the navigator holds it fixed).
+    pub fn stuck_tendons(&self) -> &[bool] {
+        &self.stuck
+    }
+
+    /// Per tip sensor: excluded from the update as biased.
+    pub fn excluded_sensors(&self) -> &[bool] {
+        &self.excluded
+    }
+
+    /// The estimate's motion that the readings caused over the window (the sum of moved minus
+    /// commanded, 3N) \[m\]: what a sensor found biased pulled the estimate by.
+    pub fn absorbed(&self) -> Vec<f64> {
+        let mut sum = vec![0.0; self.stuck.len()];
+        for c in &self.corrections {
+            sum.iter_mut().zip(c).for_each(|(s, v)| *s += v);
+        }
+        sum
+    }
+
+    /// Forgets the readings' pull on the estimate so far (after the estimator undid it).
+    pub fn forget_absorbed(&mut self) {
+        self.corrections.clear();
+    }
+
+    /// Some flag is raised that isolation has not dealt with: the estimate is not to be navigated
+    /// on. With `isolate`, `actuator` is dealt with while its evidence is a stuck column
+    /// identified, and `biased_sensor` while each biased sensor is excluded (one sensor at least
+    /// still fused).
+    pub fn unhandled(&self) -> bool {
+        let f = self.flags;
+        if !self.config.isolate {
+            return !f.healthy();
+        }
+        let stuck = self.stuck.iter().any(|s| *s);
+        let excluded = self.excluded.iter().any(|s| *s);
+        f.rejecting || f.inconsistent || f.stuck_sensor || f.lockout || (f.actuator && !stuck) || (f.biased_sensor && !excluded)
     }
 
     pub fn config(&self) -> &HealthConfig {
@@ -229,15 +309,22 @@ impl HealthMonitor {
         self.motion.clear();
         for s in &mut self.sensors {
             s.streak = 0;
+            s.bias_quiet = None;
         }
+        self.fit.clear();
+        self.stuck.iter_mut().for_each(|s| *s = false);
+        self.excluded.iter_mut().for_each(|s| *s = false);
+        self.corrections.clear();
     }
 
     /// One tick: the raw readings `y` (3N, NaN rows missing), what became of each sensor's
     /// reading, the commanded displacement `dt u` and the estimate's displacement (3N each), and
     /// whether the estimate is ready. Returns whether the filter should re-initialise (lockout).
-    /// `spread`: the posterior standard deviation of each state (3N; empty: none).
+    /// `spread`: the posterior standard deviation of each state (3N; empty: none). `innovation`:
+    /// the update of this tick (None: nothing fused or the estimate not ready), for the stuck
+    /// columns' signatures ([`super::isolation`]).
     #[allow(clippy::too_many_arguments)]
-    pub fn update(&mut self, y: &[f64], readings: &[Reading], commanded: &[f64], moved: &[f64], spread: &[f64], ready: bool) -> bool {
+    pub fn update(&mut self, y: &[f64], readings: &[Reading], commanded: &[f64], moved: &[f64], spread: &[f64], innovation: Option<&Innovation>, ready: bool) -> bool {
         let w = self.config.window;
         let mut flags = HealthFlags::default();
         let mut locked = false;
@@ -264,13 +351,14 @@ impl HealthMonitor {
             }
             let entry = match readings.get(i).copied().unwrap_or(Reading::Missing) {
                 Reading::Missing => None,
-                Reading::Rejected => Some((true, 0.0, [0.0; 3])),
-                Reading::Accepted { nis, white } => Some((false, nis, white)),
+                Reading::Rejected => Some((true, 0.0, [0.0; 3], true)),
+                Reading::Accepted { nis, white } => Some((false, nis, white, true)),
+                Reading::Excluded { nis, white } => Some((false, nis, white, false)),
             };
             match entry {
-                Some((true, _, _)) => s.streak += 1,
-                Some((false, _, _)) => s.streak = 0,
-                None => {}
+                Some((true, ..)) => s.streak += 1,
+                Some((false, _, _, true)) => s.streak = 0,
+                _ => {}
             }
             locked |= s.streak >= self.config.lockout_ticks;
             s.window.push_back(if ready { entry } else { None });
@@ -279,14 +367,16 @@ impl HealthMonitor {
             }
             let (mut avail, mut rej, mut k) = (0usize, 0usize, 0usize);
             let mut sum = [0.0; 3];
-            for (rejected, nis, white) in s.window.iter().flatten() {
+            for (rejected, nis, white, fused) in s.window.iter().flatten() {
                 avail += 1;
                 if *rejected {
                     rej += 1;
                 } else {
                     k += 1;
-                    nis_sum += nis;
-                    nis_n += 1;
+                    if *fused {
+                        nis_sum += nis;
+                        nis_n += 1;
+                    }
                     (0..3).for_each(|j| sum[j] += white[j]);
                 }
             }
@@ -294,9 +384,11 @@ impl HealthMonitor {
             if avail >= w / 2 && rej as f64 > self.config.rejected_rate * avail as f64 {
                 flags.rejecting = true;
             }
-            if k >= w / 2 && sum.iter().map(|v| v * v).sum::<f64>() / k as f64 > self.config.bias_limit {
+            let biased = k >= w / 2 && sum.iter().map(|v| v * v).sum::<f64>() / k as f64 > self.config.bias_limit;
+            if biased {
                 flags.biased_sensor = true;
             }
+            s.bias_quiet = if biased { Some(0) } else { s.bias_quiet.map(|t| t + 1).filter(|t| *t < self.config.hold_ticks) };
         }
         self.mean_nis = if nis_n > 0 { nis_sum / nis_n as f64 } else { f64::NAN };
         if nis_n >= w / 2 && self.mean_nis > self.config.nis_limit {
@@ -311,6 +403,14 @@ impl HealthMonitor {
             if self.motion.len() > w {
                 self.motion.pop_front();
             }
+        }
+        if self.config.isolate && self.isolate(commanded, moved, innovation, ready) {
+            // Explained by the stuck column.
+            flags.biased_sensor = false;
+            flags.inconsistent = false;
+        }
+        if self.stuck.iter().any(|s| *s) {
+            flags.actuator = true;
         }
         if ready && self.motion.len() == w {
             for j in 0..commanded.len() {
@@ -329,6 +429,8 @@ impl HealthMonitor {
             self.reinits += 1;
             // The re-initialised estimate jumps: that is no evidence about the actuators.
             self.motion.clear();
+            self.fit.clear();
+            self.corrections.clear();
             for s in &mut self.sensors {
                 s.window.clear();
                 s.streak = 0;
@@ -349,6 +451,47 @@ impl HealthMonitor {
         }
         self.flags = flags;
         reinit
+    }
+
+    /// The isolation part of a tick: the stuck-column regression (a column found stuck is
+    /// latched; the statistics it spoiled are forgotten) and the biased sensors to exclude.
+    /// Returns whether a column was found stuck this tick.
+    fn isolate(&mut self, commanded: &[f64], moved: &[f64], innovation: Option<&Innovation>, ready: bool) -> bool {
+        let cfg = self.config.clone();
+        self.corrections.push_back(moved.iter().zip(commanded).map(|(m, c)| m - c).collect());
+        if self.corrections.len() > cfg.window {
+            self.corrections.pop_front();
+        }
+        // A column held fixed is commanded nothing: its motion says nothing more.
+        let held: Vec<f64> = commanded.iter().zip(&self.stuck).map(|(c, s)| if *s { 0.0 } else { *c }).collect();
+        if ready {
+            self.fit.step(&held, innovation, cfg.identify_window);
+        } else {
+            self.fit.clear();
+        }
+        let found = self.fit.stuck(cfg.identify_sigmas, cfg.stuck_fraction);
+        if let Some(j) = found {
+            self.stuck[j] = true;
+            // The innovations, the estimate's motion and the bias statistics of the time before
+            // were those of a wrong prediction; a sensor excluded on them is trusted again.
+            self.fit.clear();
+            self.motion.clear();
+            self.corrections.clear();
+            for s in &mut self.sensors {
+                s.window.clear();
+                s.bias_quiet = None;
+            }
+            self.quiet[1] = None;
+        }
+        // Exclude the sensors with bias evidence while one at least stays fused; several at once
+        // is no single biased sensor (a wrong prediction shows on every tip beyond it).
+        let biased: Vec<bool> = self.sensors.iter().map(|s| s.bias_quiet.is_some()).collect();
+        let n_biased = biased.iter().filter(|b| **b).count();
+        let single = n_biased == 1 || (n_biased > 1 && self.excluded.iter().zip(&biased).all(|(e, b)| *e == *b));
+        for (e, b) in self.excluded.iter_mut().zip(&biased) {
+            *e = *b && single && n_biased < biased.len();
+        }
+        found.is_some()
     }
 }
 
@@ -374,20 +517,20 @@ mod tests {
         let z = [0.0; 3];
         // Still: a repeated reading is no evidence.
         for _ in 0..2 * cfg.stuck_ticks {
-            h.update(&[0.1, 0.2, 0.3], &[Reading::Missing], &z, &z, &[], false);
+            h.update(&[0.1, 0.2, 0.3], &[Reading::Missing], &z, &z, &[], None, false);
         }
         assert!(!h.flags().stuck_sensor);
         let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
         let z = [1e-4, 0.0, 0.0];
         for k in 0..cfg.stuck_ticks - 1 {
-            assert!(!h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, &[], false) || k + 1 >= cfg.lockout_ticks);
+            assert!(!h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, &[], None, false) || k + 1 >= cfg.lockout_ticks);
             assert_eq!(h.flags().stuck_sensor, k + 2 > cfg.stuck_ticks, "tick {k}");
         }
-        h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, &[], false);
+        h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, &[], None, false);
         assert!(h.flags().stuck_sensor);
         let mut reinit = false;
         for _ in 0..cfg.lockout_ticks {
-            reinit |= h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, &[], false);
+            reinit |= h.update(&[0.1, 0.2, 0.3], &[Reading::Rejected], &z, &z, &[], None, false);
         }
         assert!(reinit && h.reinits() == 1);
     }
@@ -404,7 +547,7 @@ mod tests {
             let mut raised = false;
             for k in 0..5 * cfg.window {
                 let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { offset } else { 0.0 });
-                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], true);
+                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], None, true);
                 raised |= h.flags().biased_sensor;
             }
             raised
@@ -425,7 +568,7 @@ mod tests {
         let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
         let mut tick = |h: &mut HealthMonitor, k: usize, offset: f64| {
             let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { offset } else { 0.0 });
-            h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], true);
+            h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], None, true);
             h.flags().biased_sensor
         };
         // Biased for two windows: raised.
@@ -446,12 +589,12 @@ mod tests {
         let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
         let cmd = [1e-4, 0.0, 0.0];
         for _ in 0..2 * cfg.stuck_ticks {
-            h.update(&[0.1, 0.2, 0.3], &[Reading::Missing], &cmd, &cmd, &[], false);
+            h.update(&[0.1, 0.2, 0.3], &[Reading::Missing], &cmd, &cmd, &[], None, false);
         }
         assert!(h.flags().stuck_sensor);
         let flags: Vec<bool> = (0..2 * cfg.window)
             .map(|k| {
-                h.update(&[0.1 + 1e-4 * k as f64, 0.2, 0.3], &[Reading::Missing], &cmd, &cmd, &[], false);
+                h.update(&[0.1 + 1e-4 * k as f64, 0.2, 0.3], &[Reading::Missing], &cmd, &cmd, &[], None, false);
                 h.flags().stuck_sensor
             })
             .collect();
@@ -468,11 +611,11 @@ mod tests {
         let cmd = [1e-4, 0.0, -1e-4];
         for k in 0..cfg.window {
             // A different reading every tick: not stuck.
-            h.update(&[k as f64, 0.0, 0.0], &acc(k), &cmd, &cmd, &[], true);
+            h.update(&[k as f64, 0.0, 0.0], &acc(k), &cmd, &cmd, &[], None, true);
         }
         assert!(h.flags().healthy(), "{:?}", h.flags());
         for k in 0..cfg.window {
-            h.update(&[k as f64 + 0.5, 0.0, 0.0], &acc(k), &cmd, &[1e-4, 0.0, 0.0], &[], true);
+            h.update(&[k as f64 + 0.5, 0.0, 0.0], &acc(k), &cmd, &[1e-4, 0.0, 0.0], &[], None, true);
         }
         assert!(h.flags().actuator && !h.flags().biased_sensor, "{:?}", h.flags());
     }
@@ -490,17 +633,17 @@ mod tests {
             for k in 0..5 * cfg.window {
                 let second = if rejected && k % 4 != 0 { Reading::Rejected } else { acc(k) };
                 let moved = if k % 4 != 0 { &still } else { &cmd };
-                h.update(&[k as f64, 0.0, 0.0, 0.0, k as f64, 0.0], &[acc(k), second], &[cmd, [0.0; 3]].concat(), &[*moved, [0.0; 3]].concat(), &[], true);
+                h.update(&[k as f64, 0.0, 0.0, 0.0, k as f64, 0.0], &[acc(k), second], &[cmd, [0.0; 3]].concat(), &[*moved, [0.0; 3]].concat(), &[], None, true);
             }
             assert_eq!(h.flags().actuator, !rejected, "{:?}", h.flags());
         }
         // All of tendon 2's commanded 2e-2 m over the window missing: within 3 posterior standard
         // deviations of its estimate (8 mm: 2.4e-2 m) not flagged, beyond them (5 mm) flagged.
-        for (sd, flagged) in [(8e-3, false), (5e-3, true)] {
+        for (sd, flagged) in [(8e-3, None, false), (5e-3, None, true)] {
             let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
             for k in 0..2 * cfg.window {
                 let moved = if k < cfg.window { cmd } else { still };
-                h.update(&[k as f64, 0.0, 0.0], &[acc(k)], &cmd, &moved, &[1e-3, 1e-3, sd], true);
+                h.update(&[k as f64, 0.0, 0.0], &[acc(k)], &cmd, &moved, &[1e-3, 1e-3, sd], None, true);
             }
             assert_eq!(h.flags().actuator, flagged, "sd {sd}: {:?}", h.flags());
         }

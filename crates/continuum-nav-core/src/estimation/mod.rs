@@ -17,9 +17,11 @@ use nalgebra::{DMatrix, DVector, Vector3};
 
 mod config;
 pub mod health;
+pub mod isolation;
 
 pub use config::{Acquisition, EkfSettings, EstimatorConfig, InitState, DEFAULT_MEASUREMENT_NOISE};
 pub use health::{HealthConfig, HealthFlags, HealthMonitor, Reading};
+use isolation::Innovation;
 
 use crate::error::{check_finite, check_len, invalid, Error, Result};
 use crate::kinematics::Robot;
@@ -138,9 +140,14 @@ impl MultistageEkf {
     pub fn healthy(&self) -> bool {
         self.health.flags().healthy()
     }
-    /// Ready and healthy: the estimate may be navigated on.
+    /// Ready and no flag raised that the monitor has not isolated (a stuck tendon held fixed, a
+    /// biased sensor excluded: [`HealthMonitor::unhandled`]): the estimate may be navigated on.
     pub fn trusted(&self) -> bool {
-        self.ready && self.healthy()
+        self.ready && !self.health.unhandled()
+    }
+    /// Per tendon: found stuck, predicted still (the navigator is to hold it fixed).
+    pub fn stuck_tendons(&self) -> &[bool] {
+        self.health.stuck_tendons()
     }
     /// Drops the health monitor's held flags at once (after a fault was dealt with).
     pub fn reset_health(&mut self) {
@@ -172,8 +179,9 @@ impl MultistageEkf {
         let na = 3 * self.n_active;
         let mut readings = vec![Reading::Missing; self.robot.n_segments()];
 
-        // Predict: A = I, B = dt I.
-        let mut x: Vec<f64> = self.x.iter().zip(u).map(|(x, u)| x + dt * u).collect();
+        // Predict: A = I, B = dt I; a tendon found stuck does not move, whatever it is told.
+        let stuck = self.health.stuck_tendons();
+        let mut x: Vec<f64> = self.x.iter().zip(u).zip(stuck).map(|((x, u), s)| if *s { *x } else { x + dt * u }).collect();
         if self.robot.check_q("state", &x).is_err() {
             return Err(invalid("u", "rates that keep every arc length positive", "rates that do not"));
         }
@@ -187,20 +195,45 @@ impl MultistageEkf {
         // Update with the available, plausible readings of the active tips.
         let frames = self.robot.frames(&x, true);
         let mut jac = vec![0.0; 3 * n3];
-        let measured: Vec<usize> = (0..self.n_active).filter(|&i| y[3 * i..3 * i + 3].iter().all(|v| !v.is_nan())).collect();
-        if !measured.is_empty() {
-            let m = 3 * measured.len();
-            let mut c = DMatrix::zeros(m, na);
-            let mut nu = DVector::zeros(m);
-            for (k, &i) in measured.iter().enumerate() {
-                let pose = self.robot.pose_jacobian_at(&frames, (i + 1) as f64, &mut jac);
-                for r in 0..3 {
-                    nu[3 * k + r] = y[3 * i + r] - pose.p[r];
-                    for col in 0..na {
-                        c[(3 * k + r, col)] = jac[r * n3 + col];
-                    }
+        let avail: Vec<usize> = (0..self.n_active).filter(|&i| y[3 * i..3 * i + 3].iter().all(|v| !v.is_nan())).collect();
+        let excluded = self.health.excluded_sensors();
+        let measured: Vec<usize> = avail.iter().copied().filter(|&i| !excluded[i]).collect();
+        let mut c_all = DMatrix::zeros(3 * avail.len(), na);
+        let mut nu_all = DVector::zeros(3 * avail.len());
+        for (k, &i) in avail.iter().enumerate() {
+            let pose = self.robot.pose_jacobian_at(&frames, (i + 1) as f64, &mut jac);
+            for r in 0..3 {
+                nu_all[3 * k + r] = y[3 * i + r] - pose.p[r];
+                for col in 0..na {
+                    c_all[(3 * k + r, col)] = jac[r * n3 + col];
                 }
             }
+        }
+        // The update's terms for the stuck columns' signatures (the estimate ready, every segment in).
+        let signatures = self.settings.health.isolate && self.ready && self.n_active == self.robot.n_segments();
+        let mut innovation: Option<Innovation> = None;
+        if avail.len() > measured.len() {
+            // The excluded sensors: what their innovation would be, for the monitor only.
+            let rows: Vec<usize> = avail.iter().enumerate().filter(|(_, i)| excluded[**i]).flat_map(|(k, _)| 3 * k..3 * k + 3).collect();
+            let ex: Vec<usize> = avail.iter().copied().filter(|&i| excluded[i]).collect();
+            let mut r_ex = DMatrix::zeros(rows.len(), rows.len());
+            for (a, &ia) in ex.iter().enumerate() {
+                r_ex.view_mut((3 * a, 3 * a), (3, 3)).copy_from(&self.settings.measurement_noise.view((3 * ia, 3 * ia), (3, 3)));
+            }
+            for (k, st) in innovation_stats(&p, &c_all.select_rows(&rows), &r_ex, &nu_all.select_rows(&rows), na).into_iter().enumerate() {
+                if let Reading::Accepted { nis, white } = st {
+                    readings[ex[k]] = Reading::Excluded { nis, white };
+                }
+            }
+        }
+        if !measured.is_empty() {
+            let m = 3 * measured.len();
+            let (mut c, mut nu) = if measured.len() == avail.len() {
+                (c_all, nu_all)
+            } else {
+                let rows: Vec<usize> = avail.iter().enumerate().filter(|(_, i)| !excluded[**i]).flat_map(|(k, _)| 3 * k..3 * k + 3).collect();
+                (c_all.select_rows(&rows), nu_all.select_rows(&rows))
+            };
             let mut r = DMatrix::zeros(m, m);
             for (a, &ia) in measured.iter().enumerate() {
                 for (b, &ib) in measured.iter().enumerate() {
@@ -224,6 +257,9 @@ impl MultistageEkf {
                     if dx.iter().any(|v| !v.is_finite()) || pn.iter().any(|v| !v.is_finite()) {
                         return Err(Error::Numerical("EKF update".into()));
                     }
+                    if signatures {
+                        innovation = innovation_terms(&p, &c, &r, &nu, na);
+                    }
                     for j in 0..na {
                         x[j] += dx[j];
                     }
@@ -231,7 +267,7 @@ impl MultistageEkf {
                     for (k, &i) in measured.iter().enumerate() {
                         readings[i] = stats[k];
                     }
-                    return self.finish(x, p, y, u, &readings);
+                    return self.finish(x, p, y, u, &readings, innovation);
                 }
             }
             let pa = p.view((0, 0), (na, na)).into_owned();
@@ -262,6 +298,9 @@ impl MultistageEkf {
                 r = r.select_rows(&rows).select_columns(&rows);
             }
             if !keep.is_empty() {
+                if signatures {
+                    innovation = innovation_terms(&p, &c, &r, &nu, na);
+                }
                 let ch = s.cholesky().ok_or_else(|| Error::Numerical("innovation covariance".into()))?;
                 // K = P C^T S^-1  <=>  S K^T = C P.
                 let k = ch.solve(&pct.transpose()).transpose();
@@ -285,13 +324,13 @@ impl MultistageEkf {
                 p.view_mut((0, 0), (na, na)).copy_from(&pn);
             }
         }
-        self.finish(x, p, y, u, &readings)
+        self.finish(x, p, y, u, &readings, innovation)
     }
 
     /// Clamps, checks and stores the posterior, then DetermineError (on the accepted readings
     /// only: a rejected outlier says nothing about the estimate), the health monitor (a lockout
     /// re-initialises the covariance) and the stage switch.
-    fn finish(&mut self, mut x: Vec<f64>, mut p: DMatrix<f64>, y: &[f64], u: &[f64], readings: &[Reading]) -> Result<&[f64]> {
+    fn finish(&mut self, mut x: Vec<f64>, mut p: DMatrix<f64>, y: &[f64], u: &[f64], readings: &[Reading], innovation: Option<Innovation>) -> Result<&[f64]> {
         if self.settings.clamp {
             let free = x.clone();
             self.robot.clamp_to_limits(&mut x);
@@ -339,7 +378,10 @@ impl MultistageEkf {
         let commanded: Vec<f64> = u.iter().map(|v| dt * v).collect();
         let moved: Vec<f64> = x.iter().zip(&self.x).map(|(a, b)| a - b).collect();
         let spread: Vec<f64> = (0..x.len()).map(|j| p[(j, j)].max(0.0).sqrt()).collect();
-        if self.health.update(y, readings, &commanded, &moved, &spread, self.ready) {
+        let (stuck_before, excluded_before) = (self.health.stuck_tendons().to_vec(), self.health.excluded_sensors().to_vec());
+        let reinit = self.health.update(y, readings, &commanded, &moved, &spread, innovation.as_ref(), self.ready);
+        self.isolated(&mut x, &mut p, &stuck_before, &excluded_before);
+        if reinit {
             // The gate has rejected one sensor's readings for too long. The estimate is not
             // trusted again until it has re-converged (the ready latch and the smoothed errors
             // restart).
@@ -377,6 +419,31 @@ impl MultistageEkf {
             }
         }
         Ok(&self.x)
+    }
+
+    /// What the estimate does when the monitor has just isolated a fault: a column found stuck
+    /// had been predicted to move while it did not, so its variance widens by the initial
+    /// covariance (the readings then correct it at once); a sensor just excluded as biased had
+    /// pulled its segment's estimate along over the window, which is undone.
+    fn isolated(&mut self, x: &mut [f64], p: &mut DMatrix<f64>, stuck_before: &[bool], excluded_before: &[bool]) {
+        for (j, (now, before)) in self.health.stuck_tendons().iter().zip(stuck_before).enumerate() {
+            if *now && !*before && j < 3 * self.n_active {
+                p[(j, j)] += self.settings.initial_covariance;
+            }
+        }
+        let newly: Vec<usize> = self.health.excluded_sensors().iter().zip(excluded_before).enumerate().filter(|(_, (n, b))| **n && !**b).map(|(i, _)| i).collect();
+        if !newly.is_empty() {
+            let pulled = self.health.absorbed();
+            for i in newly {
+                for j in 3 * i..3 * i + 3 {
+                    x[j] -= pulled[j];
+                }
+            }
+            self.health.forget_absorbed();
+            if self.settings.clamp {
+                self.robot.clamp_to_limits(x);
+            }
+        }
     }
 
     /// The chi-square gate on segment `i`'s tip reading (0: not gated).
@@ -438,6 +505,16 @@ impl MultistageEkf {
         self.stage_start = self.steps;
         self.join_steps.push(self.steps);
     }
+}
+
+/// The terms of an update with the accepted readings' rows `c` (m x na), noise `r` and
+/// innovations `nu` on the prior `p`: S and the gain K (None when S is not positive definite).
+fn innovation_terms(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, nu: &DVector<f64>, na: usize) -> Option<Innovation> {
+    let pa = p.view((0, 0), (na, na)).into_owned();
+    let pct = &pa * c.transpose();
+    let s = c * &pct + r;
+    let k = s.clone().cholesky()?.solve(&pct.transpose()).transpose();
+    Some(Innovation { c: c.clone(), s, nu: nu.clone(), k })
 }
 
 /// NIS and whitened innovation of each measured reading (3 rows of `c`/`nu` each) against its

@@ -29,6 +29,7 @@ pub fn avoid(
     task: &TipTask,
     goal: &Vector3<f64>,
     contacts: &[Contact],
+    frozen: &[bool],
     out: &mut [f64],
 ) -> (Vector3<f64>, Option<Contact>) {
     let n3 = robot.n_tendons();
@@ -40,6 +41,7 @@ pub fn avoid(
     let prefer = goal - task.tip.p;
     for c in contacts.iter().filter(|c| c.clearance < cfg.rb) {
         let pose = robot.pose_jacobian_at(frames, c.sigma, &mut jac);
+        super::attraction::remove_columns(&mut jac, n3, frozen);
         let dir = c.surface - c.body;
         let dn = dir.norm();
         let tangent = pose.tangent();

@@ -96,6 +96,8 @@ pub struct Navigator {
     last_goal: Vector3<f64>,
     qp_solver: qp::Solver,
     estimate_error: f64,
+    /// Per tendon: held fixed (stuck); empty: none.
+    frozen: Vec<bool>,
 }
 
 impl Navigator {
@@ -123,6 +125,7 @@ impl Navigator {
             last_goal: goal,
             qp_solver: qp::Solver::default(),
             estimate_error: 0.0,
+            frozen: Vec::new(),
         })
     }
 
@@ -163,6 +166,43 @@ impl Navigator {
         Ok(())
     }
 
+    /// The tendons to hold fixed from the next command on (3N; all false or empty: none): their
+    /// columns leave every Jacobian the command is planned with, their rate bounds in the safety
+    /// filter's box are 0 and their rates are exactly 0 (the supervisor sets them from the
+    /// estimator's stuck tendons).
+    pub fn set_frozen(&mut self, frozen: &[bool]) -> Result<()> {
+        let n3 = self.robot.n_tendons();
+        if !frozen.is_empty() && frozen.len() != n3 {
+            return Err(invalid("frozen", format!("{n3} flags (one per tendon) or none"), frozen.len()));
+        }
+        self.frozen.clear();
+        if frozen.iter().any(|f| *f) {
+            self.frozen.extend_from_slice(frozen);
+        }
+        Ok(())
+    }
+
+    /// The tendons held fixed (empty: none).
+    pub fn frozen(&self) -> &[bool] {
+        &self.frozen
+    }
+
+    /// The rate box of the safety filter: the tendon limits' band, and 0 for a frozen tendon.
+    fn rate_box(&self, q: &[f64]) -> Vec<(f64, f64)> {
+        let mut b = rate_box_within(&self.robot, q, self.dt, LIMIT_BAND);
+        for (bj, _) in b.iter_mut().zip(&self.frozen).filter(|(_, f)| **f) {
+            *bj = (0.0, 0.0);
+        }
+        b
+    }
+
+    /// Writes exactly zero rates for the frozen tendons.
+    fn hold_frozen(&self, out: &mut [f64]) {
+        for (o, _) in out.iter_mut().zip(&self.frozen).filter(|(_, f)| **f) {
+            *o = 0.0;
+        }
+    }
+
     /// The margin the barrier rows keep \[m\] (see [`Navigator::set_estimate_error`]).
     pub fn margin(&self) -> f64 {
         self.config.barrier_margin.max(self.estimate_error)
@@ -194,7 +234,7 @@ impl Navigator {
         }
         let cfg = &self.tick_config();
         let frames = self.robot.frames(q, true);
-        let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, out);
+        let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, &self.frozen, out);
 
         // The closest point of the continuous backbone to each obstacle: the magnetic method's
         // contributing point and what the safety filter guards.
@@ -212,7 +252,7 @@ impl Navigator {
                 escape::track(&self.robot, q, target, out);
                 info.escaping = true;
             } else {
-                let (v, c) = guarded::avoid(&self.robot, &frames, cfg, &task, &self.goal, &contacts, out);
+                let (v, c) = guarded::avoid(&self.robot, &frames, cfg, &task, &self.goal, &contacts, &self.frozen, out);
                 info.v_obs = v;
                 info.contact = c;
             }
@@ -229,7 +269,7 @@ impl Navigator {
             if cfg.method == Method::Guarded {
                 limit_rates(&self.robot, q, self.dt, out);
                 // The box leaves a band at the tendon limits: the command is planned on the estimate.
-                let outcome = qp::filter_with(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND), self.qp_solver);
+                let outcome = qp::filter_with(out, &rows, &self.rate_box(q), self.qp_solver);
                 info.filtered = outcome.filtered;
                 info.infeasible = outcome.infeasible || outcome.failed || unmet > 0;
             } else {
@@ -238,6 +278,7 @@ impl Navigator {
             }
         }
         limit_rates(&self.robot, q, self.dt, out);
+        self.hold_frozen(out);
         if out.iter().any(|v| !v.is_finite()) {
             out.iter_mut().for_each(|v| *v = 0.0);
             return Err(Error::Numerical("navigator command".into()));
@@ -304,14 +345,15 @@ impl Navigator {
         }
         info.mode = Mode::Retreat;
         info.barriers = rows.len();
-        let (v, c) = safe::retreat(&self.robot, &frames, cfg, &retreat_from, out);
+        let (v, c) = safe::retreat(&self.robot, &frames, cfg, &retreat_from, &self.frozen, out);
         info.v_obs = v;
         info.contact = c.or_else(|| contacts.iter().copied().min_by(|a, b| a.clearance.total_cmp(&b.clearance)));
         limit_rates(&self.robot, q, self.dt, out);
-        let outcome = qp::filter_with(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND), self.qp_solver);
+        let outcome = qp::filter_with(out, &rows, &self.rate_box(q), self.qp_solver);
         info.filtered = outcome.filtered;
         info.infeasible = outcome.infeasible || outcome.failed || unmet > 0;
         limit_rates(&self.robot, q, self.dt, out);
+        self.hold_frozen(out);
         if out.iter().any(|v| !v.is_finite()) {
             out.iter_mut().for_each(|v| *v = 0.0);
             return Err(Error::Numerical("safe-mode command".into()));

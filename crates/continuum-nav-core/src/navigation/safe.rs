@@ -40,8 +40,8 @@ pub fn approaching(obstacles: &Obstacles, g: usize, c: &Contact) -> bool {
 }
 
 /// Adds the retreat rates of every contact closer than `safe_distance` to `out`; returns the
-/// summed body velocity and the closest such contact.
-pub fn retreat(robot: &Robot, frames: &Frames, cfg: &NavigatorConfig, contacts: &[Contact], out: &mut [f64]) -> (Vector3<f64>, Option<Contact>) {
+/// summed body velocity and the closest such contact. `frozen` (3N or empty): tendons held fixed.
+pub fn retreat(robot: &Robot, frames: &Frames, cfg: &NavigatorConfig, contacts: &[Contact], frozen: &[bool], out: &mut [f64]) -> (Vector3<f64>, Option<Contact>) {
     let n3 = robot.n_tendons();
     let mut jac = vec![0.0; 3 * n3];
     let mut tmp = vec![0.0; n3];
@@ -57,6 +57,7 @@ pub fn retreat(robot: &Robot, frames: &Frames, cfg: &NavigatorConfig, contacts: 
         let away = if c.clearance < 0.0 { -dir / dn } else { dir / dn };
         let v = away * cfg.max_repulsive_speed * (1.0 - c.clearance / cfg.safe_distance).clamp(0.0, 1.0);
         robot.pose_jacobian_at(frames, c.sigma, &mut jac);
+        super::attraction::remove_columns(&mut jac, n3, frozen);
         damped_pinv_apply(&jac, n3, &v, cfg.damping, &mut tmp);
         out.iter_mut().zip(&tmp).for_each(|(o, t)| *o += t);
         v_total += v;

@@ -45,6 +45,8 @@ impl Supervisor {
         if self.q_dr.len() != n3 || ekf.state().len() != n3 || out.len() != n3 {
             return Err(invalid("ekf", format!("an estimator, navigator and supervisor of one robot ({n3} tendons)"), ekf.state().len()));
         }
+        // A tendon the estimator found stuck is held fixed: planned without, never commanded.
+        nav.set_frozen(ekf.stuck_tendons())?;
         let info = if ekf.trusted() {
             self.trusted_once = true;
             self.q_dr.copy_from_slice(ekf.state());
