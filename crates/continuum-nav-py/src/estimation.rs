@@ -188,7 +188,10 @@ impl PyEkf {
     }
     /// The health monitor: `flags` (name -> raised on the last step), `counts` (name -> steps
     /// raised), `reinits` (covariance re-initialisations after lockouts), `mean_nis` (mean NIS of
-    /// the accepted readings over the window, NaN without any), `healthy`, `config`.
+    /// the accepted readings over the window, NaN without any), `healthy`, `config`, and the
+    /// isolation: `stuck_tendons` (3N flags: found stuck, held fixed), `excluded_sensors` (N
+    /// flags: excluded from the update as biased), `unhandled` (a flag raised that isolation has
+    /// not dealt with: safe mode).
     #[getter]
     fn health<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         health_dict(py, &self.inner)
@@ -263,6 +266,9 @@ pub(crate) fn health_dict<'py>(py: Python<'py>, ekf: &continuum_nav_core::Multis
     d.set_item("counts", counts)?;
     d.set_item("reinits", h.reinits())?;
     d.set_item("mean_nis", h.mean_nis())?;
+    d.set_item("stuck_tendons", h.stuck_tendons().to_vec())?;
+    d.set_item("excluded_sensors", h.excluded_sensors().to_vec())?;
+    d.set_item("unhandled", h.unhandled())?;
     d.set_item("config", to_py(py, h.config())?)?;
     Ok(d)
 }

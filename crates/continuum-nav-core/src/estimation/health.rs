@@ -32,7 +32,7 @@
 
 use std::collections::VecDeque;
 
-use super::isolation::{Innovation, Signatures};
+use super::isolation::{BiasSignatures, Innovation, Signatures};
 use crate::error::{check_non_negative, check_positive, invalid, Result};
 
 /// Settings of the health monitor (the `[estimator.health]` table of a scenario file).
@@ -73,6 +73,8 @@ pub struct HealthConfig {
     /// ... and the fraction of its commanded motion missing lies within `[stuck_fraction,
     /// 1 / stuck_fraction]` (1: stuck, 0: follows).
     pub stuck_fraction: f64,
+    /// Ticks in a row the same column must be named stuck.
+    pub identify_ticks: usize,
 }
 
 impl Default for HealthConfig {
@@ -97,9 +99,14 @@ impl Default for HealthConfig {
             identify_window: 50,
             identify_sigmas: 8.0,
             stuck_fraction: 0.5,
+            identify_ticks: 10,
         }
     }
 }
+
+/// The sensor-bias banks' statistic must exceed this many times `bias_limit` to name a sensor
+/// (their chi-square has 3 dof, as the bias statistic's).
+pub const BIAS_EVIDENCE: f64 = 4.0;
 
 /// Longest window \[ticks\] (bounds the allocation).
 pub const MAX_HEALTH_WINDOW: usize = 100_000;
@@ -133,6 +140,9 @@ impl HealthConfig {
             return Err(invalid("health.identify_window", format!("a tick count in [3, {MAX_HEALTH_WINDOW}]"), self.identify_window));
         }
         check_positive("health.identify_sigmas", self.identify_sigmas)?;
+        if !(1..=MAX_HEALTH_WINDOW).contains(&self.identify_ticks) {
+            return Err(invalid("health.identify_ticks", format!("a tick count in [1, {MAX_HEALTH_WINDOW}]"), self.identify_ticks));
+        }
         if !(self.stuck_fraction.is_finite() && self.stuck_fraction > 0.0 && self.stuck_fraction <= 1.0) {
             return Err(invalid("health.stuck_fraction", "a fraction in (0, 1]", self.stuck_fraction));
         }
@@ -208,6 +218,10 @@ pub struct HealthMonitor {
     /// The stuck-column regression and the columns found stuck (latched until [`HealthMonitor::reset`]).
     fit: Signatures,
     stuck: Vec<bool>,
+    /// The column the stuck test names and for how many ticks in a row.
+    streak: Option<(usize, usize)>,
+    /// Which sensor a bias is on.
+    bias: BiasSignatures,
     /// Per sensor: excluded from the update as biased.
     excluded: Vec<bool>,
     /// Per tick of the window: the estimate's motion the readings caused (moved - commanded, 3N).
@@ -217,6 +231,7 @@ pub struct HealthMonitor {
 impl HealthMonitor {
     pub fn new(config: HealthConfig, n_segments: usize) -> Result<Self> {
         config.validate()?;
+        let window = config.window;
         Ok(HealthMonitor {
             config,
             sensors: vec![SensorStats::default(); n_segments],
@@ -227,7 +242,9 @@ impl HealthMonitor {
             reinits: 0,
             mean_nis: f64::NAN,
             fit: Signatures::new(3 * n_segments),
+            bias: BiasSignatures::new(n_segments, 3 * n_segments, window),
             stuck: vec![false; 3 * n_segments],
+            streak: None,
             excluded: vec![false; n_segments],
             corrections: VecDeque::new(),
         })
@@ -312,6 +329,7 @@ impl HealthMonitor {
             s.bias_quiet = None;
         }
         self.fit.clear();
+        self.bias.clear();
         self.stuck.iter_mut().for_each(|s| *s = false);
         self.excluded.iter_mut().for_each(|s| *s = false);
         self.corrections.clear();
@@ -404,7 +422,9 @@ impl HealthMonitor {
                 self.motion.pop_front();
             }
         }
-        if self.config.isolate && self.isolate(commanded, moved, innovation, ready) {
+        // A frozen or rejected reading explains innovations that do not follow the command.
+        let explained = flags.stuck_sensor || self.quiet[0].is_some() || flags.rejecting;
+        if self.config.isolate && self.isolate(commanded, moved, innovation, ready && !explained) {
             // Explained by the stuck column.
             flags.biased_sensor = false;
             flags.inconsistent = false;
@@ -430,6 +450,7 @@ impl HealthMonitor {
             // The re-initialised estimate jumps: that is no evidence about the actuators.
             self.motion.clear();
             self.fit.clear();
+            self.bias.clear();
             self.corrections.clear();
             for s in &mut self.sensors {
                 s.window.clear();
@@ -455,26 +476,43 @@ impl HealthMonitor {
 
     /// The isolation part of a tick: the stuck-column regression (a column found stuck is
     /// latched; the statistics it spoiled are forgotten) and the biased sensors to exclude.
-    /// Returns whether a column was found stuck this tick.
+    /// `ready`: the estimate ready and no other flag explaining the innovations. Returns whether
+    /// a column was found stuck this tick.
     fn isolate(&mut self, commanded: &[f64], moved: &[f64], innovation: Option<&Innovation>, ready: bool) -> bool {
         let cfg = self.config.clone();
-        self.corrections.push_back(moved.iter().zip(commanded).map(|(m, c)| m - c).collect());
-        if self.corrections.len() > cfg.window {
-            self.corrections.pop_front();
+        // The readings' pull since the estimate is ready (acquisition moves it by design).
+        if ready {
+            self.corrections.push_back(moved.iter().zip(commanded).map(|(m, c)| m - c).collect());
+            if self.corrections.len() > cfg.window {
+                self.corrections.pop_front();
+            }
+        } else {
+            self.corrections.clear();
         }
         // A column held fixed is commanded nothing: its motion says nothing more.
         let held: Vec<f64> = commanded.iter().zip(&self.stuck).map(|(c, s)| if *s { 0.0 } else { *c }).collect();
         if ready {
             self.fit.step(&held, innovation, cfg.identify_window);
+            self.bias.step(innovation);
         } else {
             self.fit.clear();
+            self.bias.clear();
         }
-        let found = self.fit.stuck(cfg.identify_sigmas, cfg.stuck_fraction);
+        let candidate = if ready { self.fit.stuck(cfg.identify_sigmas, cfg.stuck_fraction) } else { None };
+        // The same column named `identify_ticks` ticks in a row.
+        self.streak = match (candidate, self.streak) {
+            (Some(j), Some((k, n))) if j == k => Some((j, n + 1)),
+            (Some(j), _) => Some((j, 1)),
+            (None, _) => None,
+        };
+        let found = self.streak.filter(|(_, n)| *n >= cfg.identify_ticks).map(|(j, _)| j);
         if let Some(j) = found {
+            self.streak = None;
             self.stuck[j] = true;
             // The innovations, the estimate's motion and the bias statistics of the time before
             // were those of a wrong prediction; a sensor excluded on them is trusted again.
             self.fit.clear();
+            self.bias.clear();
             self.motion.clear();
             self.corrections.clear();
             for s in &mut self.sensors {
@@ -483,13 +521,19 @@ impl HealthMonitor {
             }
             self.quiet[1] = None;
         }
-        // Exclude the sensors with bias evidence while one at least stays fused; several at once
-        // is no single biased sensor (a wrong prediction shows on every tip beyond it).
-        let biased: Vec<bool> = self.sensors.iter().map(|s| s.bias_quiet.is_some()).collect();
-        let n_biased = biased.iter().filter(|b| **b).count();
-        let single = n_biased == 1 || (n_biased > 1 && self.excluded.iter().zip(&biased).all(|(e, b)| *e == *b));
-        for (e, b) in self.excluded.iter_mut().zip(&biased) {
-            *e = *b && single && n_biased < biased.len();
+        // While some sensor's bias evidence lasts, exclude one sensor: the one the bias banks name
+        // (the filter spreads a bias over the segments: the flagged sensor may be a neighbour).
+        let flagged = self.sensors.iter().position(|s| s.bias_quiet.is_some());
+        match flagged {
+            None => self.excluded.iter_mut().for_each(|e| *e = false),
+            Some(_) if self.excluded.iter().any(|e| *e) || self.excluded.len() < 2 => {}
+            Some(_) if !ready => {}
+            Some(_) => {
+                // Only a sensor the banks name with evidence of their own (else: safe mode).
+                if let Some(j) = self.bias.biased(BIAS_EVIDENCE * cfg.bias_limit) {
+                    self.excluded[j] = true;
+                }
+            }
         }
         found.is_some()
     }

@@ -12,13 +12,29 @@
 //! exceeds `identify_sigmas^2` and theta lies within `[stuck_fraction, 1 / stuck_fraction]`; a
 //! biased sensor's innovations do not follow the commanded motion of any column, a lagging or
 //! saturating actuator misses only part of it.
+//!
+//! Which tip sensor is biased, once some sensor's bias statistic flags: the filter spreads a
+//! bias over the segments, so the flagged sensor need not be the biased one. The same kind of
+//! bank per sensor i, for a constant offset b (3) on its readings from an onset on: the
+//! innovations gain `G b` with `G = C F + E_i` (`E_i`: sensor i's rows), the update leaves
+//! `F - K G`; the statistic `a^T B^-1 a` (`a = sum G^T S^-1 nu`, `B = sum G^T S^-1 G`, chi-square
+//! with 3 dof without the bias) of the best of `BIAS_BANKS` staggered onsets within the last
+//! `window` ticks names the sensor.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+/// Staggered onsets of the sensor-bias banks.
+pub const BIAS_BANKS: usize = 4;
+
+/// How many times every other sensor's statistic the biased one's must be.
+pub const BIAS_DOMINANCE: f64 = 2.0;
 
 /// What one update of the filter did, for the signatures: the accepted readings' rows of C
-/// (m x 3N), their innovation covariance S (m x m), innovations nu (m) and the gain K (3N x m).
+/// (m x 3N), their innovation covariance S (m x m), innovations nu (m) and the gain K (3N x m);
+/// `tips`: the sensor of each block of 3 rows.
 #[derive(Debug, Clone)]
 pub struct Innovation {
+    pub tips: Vec<usize>,
     pub c: DMatrix<f64>,
     pub s: DMatrix<f64>,
     pub nu: DVector<f64>,
@@ -102,6 +118,98 @@ impl Signatures {
     }
 }
 
+#[derive(Debug, Clone)]
+struct BiasBank {
+    age: usize,
+    f: DMatrix<f64>,
+    a: Vector3<f64>,
+    b: Matrix3<f64>,
+}
+
+/// The sensor-bias banks (see the module documentation).
+#[derive(Debug, Clone, Default)]
+pub struct BiasSignatures {
+    /// Per sensor, [`BIAS_BANKS`] banks of staggered onsets.
+    banks: Vec<Vec<BiasBank>>,
+    window: usize,
+}
+
+impl BiasSignatures {
+    pub fn new(n_sensors: usize, n3: usize, window: usize) -> Self {
+        let window = window.max(BIAS_BANKS);
+        let bank = |m: usize| BiasBank { age: m * window / BIAS_BANKS, f: DMatrix::zeros(n3, 3), a: Vector3::zeros(), b: Matrix3::zeros() };
+        BiasSignatures { banks: (0..n_sensors).map(|_| (0..BIAS_BANKS).map(bank).collect()).collect(), window }
+    }
+
+    /// Forgets every bank.
+    pub fn clear(&mut self) {
+        let n3 = self.banks.first().and_then(|b| b.first()).map_or(0, |b| b.f.nrows());
+        *self = BiasSignatures::new(self.banks.len(), n3, self.window);
+    }
+
+    /// One tick with the update (None: no reading fused).
+    pub fn step(&mut self, update: Option<&Innovation>) {
+        let chol = update.and_then(|u| u.s.clone().cholesky());
+        let s_inv_nu = match (update, &chol) {
+            (Some(u), Some(ch)) => Some(ch.solve(&u.nu)),
+            _ => None,
+        };
+        for (i, banks) in self.banks.iter_mut().enumerate() {
+            for bank in banks.iter_mut() {
+                if bank.age >= self.window {
+                    bank.age = 0;
+                    bank.f.fill(0.0);
+                    bank.a = Vector3::zeros();
+                    bank.b = Matrix3::zeros();
+                }
+                bank.age += 1;
+                let (Some(u), Some(ch), Some(w)) = (update, &chol, &s_inv_nu) else { continue };
+                let na = u.c.ncols();
+                if bank.f.nrows() < na {
+                    continue;
+                }
+                let mut g = &u.c * bank.f.rows(0, na);
+                if let Some(k) = u.tips.iter().position(|t| *t == i) {
+                    for r in 0..3 {
+                        g[(3 * k + r, r)] += 1.0;
+                    }
+                }
+                let sg = ch.solve(&g);
+                let a = g.transpose() * w;
+                let b = g.transpose() * &sg;
+                bank.a += Vector3::new(a[0], a[1], a[2]);
+                bank.b += Matrix3::from_fn(|r, c| b[(r, c)]);
+                let corr = &u.k * &g;
+                for r in 0..na {
+                    for c in 0..3 {
+                        bank.f[(r, c)] -= corr[(r, c)];
+                    }
+                }
+            }
+        }
+    }
+
+    /// The bias statistic of sensor `i`: the best bank of at least half the window's age.
+    pub fn statistic(&self, i: usize) -> f64 {
+        self.banks.get(i).map_or(0.0, |banks| {
+            banks
+                .iter()
+                .filter(|b| 2 * b.age >= self.window)
+                .filter_map(|b| b.b.try_inverse().map(|inv| b.a.dot(&(inv * b.a))))
+                .fold(0.0, f64::max)
+        })
+    }
+
+    /// The sensor whose statistic exceeds `limit` and [`BIAS_DOMINANCE`] times every other
+    /// sensor's (None: no sensor stands out).
+    pub fn biased(&self, limit: f64) -> Option<usize> {
+        let stats: Vec<f64> = (0..self.banks.len()).map(|i| self.statistic(i)).collect();
+        let (i, best) = stats.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1))?;
+        let others = stats.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, s)| *s).fold(0.0, f64::max);
+        (best > limit && best > BIAS_DOMINANCE * others).then_some(i)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,7 +238,7 @@ mod tests {
             for j in 0..3 {
                 est[j] += gain * nu[j];
             }
-            sig.step(&cmd, Some(&Innovation { c: c.clone(), s: s.clone(), nu, k: k.clone() }), 50);
+            sig.step(&cmd, Some(&Innovation { tips: vec![0], c: c.clone(), s: s.clone(), nu, k: k.clone() }), 50);
             if let Some(j) = sig.stuck(8.0, 0.5) {
                 return Some(j);
             }

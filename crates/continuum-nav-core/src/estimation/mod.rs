@@ -258,7 +258,7 @@ impl MultistageEkf {
                         return Err(Error::Numerical("EKF update".into()));
                     }
                     if signatures {
-                        innovation = innovation_terms(&p, &c, &r, &nu, na);
+                        innovation = innovation_terms(&p, &c, &r, &nu, na, measured.clone());
                     }
                     for j in 0..na {
                         x[j] += dx[j];
@@ -299,7 +299,7 @@ impl MultistageEkf {
             }
             if !keep.is_empty() {
                 if signatures {
-                    innovation = innovation_terms(&p, &c, &r, &nu, na);
+                    innovation = innovation_terms(&p, &c, &r, &nu, na, keep.iter().map(|&k| measured[k]).collect());
                 }
                 let ch = s.cholesky().ok_or_else(|| Error::Numerical("innovation covariance".into()))?;
                 // K = P C^T S^-1  <=>  S K^T = C P.
@@ -509,12 +509,12 @@ impl MultistageEkf {
 
 /// The terms of an update with the accepted readings' rows `c` (m x na), noise `r` and
 /// innovations `nu` on the prior `p`: S and the gain K (None when S is not positive definite).
-fn innovation_terms(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, nu: &DVector<f64>, na: usize) -> Option<Innovation> {
+fn innovation_terms(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, nu: &DVector<f64>, na: usize, tips: Vec<usize>) -> Option<Innovation> {
     let pa = p.view((0, 0), (na, na)).into_owned();
     let pct = &pa * c.transpose();
     let s = c * &pct + r;
     let k = s.clone().cholesky()?.solve(&pct.transpose()).transpose();
-    Some(Innovation { c: c.clone(), s, nu: nu.clone(), k })
+    Some(Innovation { tips, c: c.clone(), s, nu: nu.clone(), k })
 }
 
 /// NIS and whitened innovation of each measured reading (3 rows of `c`/`nu` each) against its
