@@ -98,7 +98,7 @@ impl Default for HealthConfig {
             // 0.5 s: a stuck tendon commanded at 10 mm/s is 5 mm off by then.
             identify_window: 50,
             identify_sigmas: 8.0,
-            stuck_fraction: 0.5,
+            stuck_fraction: 0.6,
             identify_ticks: 10,
         }
     }
@@ -224,8 +224,6 @@ pub struct HealthMonitor {
     bias: BiasSignatures,
     /// Per sensor: excluded from the update as biased.
     excluded: Vec<bool>,
-    /// Per tick of the window: the estimate's motion the readings caused (moved - commanded, 3N).
-    corrections: VecDeque<Vec<f64>>,
 }
 
 impl HealthMonitor {
@@ -246,7 +244,6 @@ impl HealthMonitor {
             stuck: vec![false; 3 * n_segments],
             streak: None,
             excluded: vec![false; n_segments],
-            corrections: VecDeque::new(),
         })
     }
 
@@ -258,21 +255,6 @@ impl HealthMonitor {
     /// Per tip sensor: excluded from the update as biased.
     pub fn excluded_sensors(&self) -> &[bool] {
         &self.excluded
-    }
-
-    /// The estimate's motion that the readings caused over the window (the sum of moved minus
-    /// commanded, 3N) \[m\]: what a sensor found biased pulled the estimate by.
-    pub fn absorbed(&self) -> Vec<f64> {
-        let mut sum = vec![0.0; self.stuck.len()];
-        for c in &self.corrections {
-            sum.iter_mut().zip(c).for_each(|(s, v)| *s += v);
-        }
-        sum
-    }
-
-    /// Forgets the readings' pull on the estimate so far (after the estimator undid it).
-    pub fn forget_absorbed(&mut self) {
-        self.corrections.clear();
     }
 
     /// Some flag is raised that isolation has not dealt with: the estimate is not to be navigated
@@ -332,7 +314,6 @@ impl HealthMonitor {
         self.bias.clear();
         self.stuck.iter_mut().for_each(|s| *s = false);
         self.excluded.iter_mut().for_each(|s| *s = false);
-        self.corrections.clear();
     }
 
     /// One tick: the raw readings `y` (3N, NaN rows missing), what became of each sensor's
@@ -424,7 +405,7 @@ impl HealthMonitor {
         }
         // A frozen or rejected reading explains innovations that do not follow the command.
         let explained = flags.stuck_sensor || self.quiet[0].is_some() || flags.rejecting;
-        if self.config.isolate && self.isolate(commanded, moved, innovation, ready && !explained) {
+        if self.config.isolate && self.isolate(commanded, innovation, ready && !explained) {
             // Explained by the stuck column.
             flags.biased_sensor = false;
             flags.inconsistent = false;
@@ -451,8 +432,7 @@ impl HealthMonitor {
             self.motion.clear();
             self.fit.clear();
             self.bias.clear();
-            self.corrections.clear();
-            for s in &mut self.sensors {
+                for s in &mut self.sensors {
                 s.window.clear();
                 s.streak = 0;
             }
@@ -478,17 +458,8 @@ impl HealthMonitor {
     /// latched; the statistics it spoiled are forgotten) and the biased sensors to exclude.
     /// `ready`: the estimate ready and no other flag explaining the innovations. Returns whether
     /// a column was found stuck this tick.
-    fn isolate(&mut self, commanded: &[f64], moved: &[f64], innovation: Option<&Innovation>, ready: bool) -> bool {
+    fn isolate(&mut self, commanded: &[f64], innovation: Option<&Innovation>, ready: bool) -> bool {
         let cfg = self.config.clone();
-        // The readings' pull since the estimate is ready (acquisition moves it by design).
-        if ready {
-            self.corrections.push_back(moved.iter().zip(commanded).map(|(m, c)| m - c).collect());
-            if self.corrections.len() > cfg.window {
-                self.corrections.pop_front();
-            }
-        } else {
-            self.corrections.clear();
-        }
         // A column held fixed is commanded nothing: its motion says nothing more.
         let held: Vec<f64> = commanded.iter().zip(&self.stuck).map(|(c, s)| if *s { 0.0 } else { *c }).collect();
         if ready {
@@ -514,8 +485,7 @@ impl HealthMonitor {
             self.fit.clear();
             self.bias.clear();
             self.motion.clear();
-            self.corrections.clear();
-            for s in &mut self.sensors {
+                for s in &mut self.sensors {
                 s.window.clear();
                 s.bias_quiet = None;
             }

@@ -378,9 +378,9 @@ impl MultistageEkf {
         let commanded: Vec<f64> = u.iter().map(|v| dt * v).collect();
         let moved: Vec<f64> = x.iter().zip(&self.x).map(|(a, b)| a - b).collect();
         let spread: Vec<f64> = (0..x.len()).map(|j| p[(j, j)].max(0.0).sqrt()).collect();
-        let (stuck_before, excluded_before) = (self.health.stuck_tendons().to_vec(), self.health.excluded_sensors().to_vec());
+        let stuck_before = self.health.stuck_tendons().to_vec();
         let reinit = self.health.update(y, readings, &commanded, &moved, &spread, innovation.as_ref(), self.ready);
-        self.isolated(&mut x, &mut p, &stuck_before, &excluded_before);
+        self.isolated(&mut p, &stuck_before);
         if reinit {
             // The gate has rejected one sensor's readings for too long. The estimate is not
             // trusted again until it has re-converged (the ready latch and the smoothed errors
@@ -421,27 +421,13 @@ impl MultistageEkf {
         Ok(&self.x)
     }
 
-    /// What the estimate does when the monitor has just isolated a fault: a column found stuck
-    /// had been predicted to move while it did not, so its variance widens by the initial
-    /// covariance (the readings then correct it at once); a sensor just excluded as biased had
-    /// pulled its segment's estimate along over the window, which is undone.
-    fn isolated(&mut self, x: &mut [f64], p: &mut DMatrix<f64>, stuck_before: &[bool], excluded_before: &[bool]) {
+    /// What the estimate does when the monitor has just found a column stuck: it had been
+    /// predicted to move while it did not, so its variance widens by the initial covariance (the
+    /// readings then correct it at once).
+    fn isolated(&mut self, p: &mut DMatrix<f64>, stuck_before: &[bool]) {
         for (j, (now, before)) in self.health.stuck_tendons().iter().zip(stuck_before).enumerate() {
             if *now && !*before && j < 3 * self.n_active {
                 p[(j, j)] += self.settings.initial_covariance;
-            }
-        }
-        let newly: Vec<usize> = self.health.excluded_sensors().iter().zip(excluded_before).enumerate().filter(|(_, (n, b))| **n && !**b).map(|(i, _)| i).collect();
-        if !newly.is_empty() {
-            let pulled = self.health.absorbed();
-            for i in newly {
-                for j in 3 * i..3 * i + 3 {
-                    x[j] -= pulled[j];
-                }
-            }
-            self.health.forget_absorbed();
-            if self.settings.clamp {
-                self.robot.clamp_to_limits(x);
             }
         }
     }
