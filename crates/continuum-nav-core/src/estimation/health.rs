@@ -653,7 +653,7 @@ mod tests {
         }
         // All of tendon 2's commanded 2e-2 m over the window missing: within 3 posterior standard
         // deviations of its estimate (8 mm: 2.4e-2 m) not flagged, beyond them (5 mm) flagged.
-        for (sd, flagged) in [(8e-3, None, false), (5e-3, None, true)] {
+        for (sd, flagged) in [(8e-3, false), (5e-3, true)] {
             let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
             for k in 0..2 * cfg.window {
                 let moved = if k < cfg.window { cmd } else { still };

@@ -254,4 +254,56 @@ mod tests {
         // A 5 mm step on every reading at tick 150.
         assert_eq!(run(None, Some(5e-3)), None);
     }
+
+    /// The closed estimator on the default robot: truth moved by `u` except a stuck tendon,
+    /// readings with 1 mm noise plus an optional bias on one tip from tick 150 on. Returns the
+    /// tendons found stuck and the sensors excluded at the end.
+    fn estimator_run(stuck: Option<usize>, bias: Option<(usize, [f64; 3])>) -> (Vec<bool>, Vec<bool>, bool) {
+        use crate::estimation::{EkfSettings, MultistageEkf};
+        use crate::kinematics::Robot;
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let robot = Robot::default_robot();
+        let n3 = robot.n_tendons();
+        let mut ekf = MultistageEkf::new(robot.clone(), EkfSettings::new(n3, 0.01, 1e-10, 1e-6, 2e-3), &vec![0.0; n3]).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut truth = vec![0.0; n3];
+        let mut u = vec![0.0; n3];
+        let mut trusted = true;
+        for t in 0..500 {
+            let tips = robot.tips(&truth).unwrap();
+            let mut y: Vec<f64> = tips.iter().flat_map(|p| (0..3).map(move |k| p[k])).map(|v| v + 1e-3 * { let e: f64 = StandardNormal.sample(&mut rng); e }).collect();
+            if let Some((i, b)) = bias.filter(|_| t >= 150) {
+                (0..3).for_each(|k| y[3 * i + k] += b[k]);
+            }
+            ekf.step(&u, &y).unwrap();
+            // Moving once ready: a slow sweep of every tendon (sums kept zero per segment).
+            // A tendon found stuck is no longer commanded (as the supervisor does).
+            let held = ekf.stuck_tendons().to_vec();
+            u = if ekf.ready() { (0..n3).map(|j| if held[j] { 0.0 } else { 4e-3 * [1.0, -0.5, -0.5][j % 3] * (0.01 * t as f64 + j as f64).cos() }).collect() } else { vec![0.0; n3] };
+            if t > 300 {
+                trusted &= ekf.trusted();
+            }
+            for j in 0..n3 {
+                if Some(j) != stuck {
+                    truth[j] += 0.01 * u[j];
+                }
+            }
+        }
+        (ekf.stuck_tendons().to_vec(), ekf.health().excluded_sensors().to_vec(), trusted)
+    }
+
+    #[test]
+    fn the_estimator_names_a_stuck_tendon_and_not_a_biased_sensor() {
+        for j in [1, 4, 6] {
+            let (stuck, _, trusted) = estimator_run(Some(j), None);
+            let named: Vec<usize> = (0..stuck.len()).filter(|&k| stuck[k]).collect();
+            assert_eq!(named, vec![j], "stuck tendon {j}");
+            assert!(trusted, "stuck tendon {j}: the isolated fault keeps the estimate trusted");
+        }
+        let (stuck, _, _) = estimator_run(None, None);
+        assert!(stuck.iter().all(|s| !s), "fault-free: {stuck:?}");
+        let (stuck, _, _) = estimator_run(None, Some((2, [5e-3, 0.0, 0.0])));
+        assert!(stuck.iter().all(|s| !s), "a biased sensor named a stuck tendon: {stuck:?}");
+    }
 }

@@ -422,11 +422,12 @@ impl MultistageEkf {
     }
 
     /// What the estimate does when the monitor has just found a column stuck: it had been
-    /// predicted to move while it did not, so its variance widens by the initial covariance (the
-    /// readings then correct it at once).
+    /// predicted to move while it did not, and the updates had pushed the other columns to make
+    /// up for it, so every active variance widens by the initial covariance (the readings then
+    /// correct the estimate at once).
     fn isolated(&mut self, p: &mut DMatrix<f64>, stuck_before: &[bool]) {
-        for (j, (now, before)) in self.health.stuck_tendons().iter().zip(stuck_before).enumerate() {
-            if *now && !*before && j < 3 * self.n_active {
+        if self.health.stuck_tendons().iter().zip(stuck_before).any(|(now, before)| *now && !*before) {
+            for j in 0..3 * self.n_active {
                 p[(j, j)] += self.settings.initial_covariance;
             }
         }

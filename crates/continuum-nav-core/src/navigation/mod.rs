@@ -422,4 +422,35 @@ mod tests {
             assert!(d1 > d0, "{}: {d1} <= {d0}", method.name());
         }
     }
+
+    #[test]
+    fn a_frozen_tendon_is_never_commanded_and_the_others_still_reach_for_the_goal() {
+        let r = robot();
+        let goal = Vector3::new(0.05, 0.0, 0.26);
+        let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
+        assert!(nav.set_frozen(&[false; 8]).unwrap_err().to_string().starts_with("frozen: expected"));
+        let mut frozen = [false; 9];
+        frozen[6] = true;
+        nav.set_frozen(&frozen).unwrap();
+        // A sphere near the body: the safety rows and the avoidance act too.
+        let obs = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.03, 0.0, 0.15), 0.01)], points: Default::default() };
+        let mut q = vec![0.0; 9];
+        let before = (r.pose(&q, 3.0).unwrap().p - goal).norm();
+        let mut u = vec![0.0; 9];
+        for k in 0..200 {
+            // Half the run with the sphere near (avoidance and the safety rows act), half without.
+            let seen = if k < 100 { obs.clone() } else { Obstacles::default() };
+            nav.command(&q, &seen, &mut u).unwrap();
+            assert_eq!(u[6], 0.0, "the frozen tendon was commanded: {u:?}");
+            q.iter_mut().zip(&u).for_each(|(q, u)| *q += 0.01 * u);
+        }
+        assert_eq!(q[6], 0.0);
+        let after = (r.pose(&q, 3.0).unwrap().p - goal).norm();
+        assert!(after < 0.5 * before, "{after} >= {before} / 2");
+        let sphere = Sphere { velocity: Vector3::new(-0.02, 0.0, 0.0), ..Sphere::new(Vector3::new(0.022, 0.0, 0.2), 0.01) };
+        let close = Obstacles { spheres: vec![sphere], points: Default::default() };
+        let info = nav.safe_command(&q, &close, &mut u).unwrap();
+        assert_eq!(info.mode, Mode::Retreat);
+        assert!(u[6] == 0.0 && u.iter().any(|v| *v != 0.0), "{u:?}");
+    }
 }
