@@ -6,7 +6,9 @@ fault-free run of the same cases (issue 14). Writes the block of docs/faults.md 
     python benches/fault_table.py --n 4 --workers 2 --dry    # print only
 
 Per fault and n cases: collisions k/n, goals reached k/n, the worst clearance over the n runs
-[mm], and in how many runs the estimator's health monitor raised a flag (k/n, with the flags).
+[mm], in how many runs the estimator's health monitor raised a flag (k/n, with the flags), and for
+the faults it must name (:data:`continuum_nav.bench.faults.NAMING`) in how many runs it raised the
+naming flag and not the misnaming one.
 The runs go through the benchmark's runner (:func:`continuum_nav.bench.table_runs.run_variant`:
 process pool, retries, ``--journal DIR`` / ``--resume``) with
 :func:`continuum_nav.bench.faults.fault_row` as the row function; the blocks are written by :func:`continuum_nav.bench.blocks.write_block`.
@@ -43,9 +45,11 @@ def run_all(cases: list[dict[str, Any]], workers: int, journal_dir: Path | None 
 
 def table(rows: list[dict[str, Any]], faults: list[str], n: int) -> str:
     """The markdown table of the rows, one line per fault in order."""
+    from continuum_nav.bench.faults import NAMING, named
+
     lines = [
-        "| fault | collisions | goals reached | worst clearance [mm] | health flags raised | flags |",
-        "|---|---|---|---|---|---|",
+        "| fault | collisions | goals reached | worst clearance [mm] | health flags raised | flags | named |",
+        "|---|---|---|---|---|---|---|",
     ]
     for f in faults:
         rs = [r for r in rows if r["fault"] == f]
@@ -56,9 +60,10 @@ def table(rows: list[dict[str, Any]], faults: list[str], n: int) -> str:
         names = sorted({x for r in flagged for x in r["flags"]})
         label = "none (fault-free)" if f == "none" else f
         err = f" ({errors} errors)" if errors else ""
+        naming = f"{sum(named(f, r['flags']) for r in ok)}/{n}" if f in NAMING else "-"
         lines.append(
             f"| {label} | {sum(r['collided'] for r in ok)}/{n}{err} | {sum(r['reached'] for r in ok)}/{n} | "
-            f"{1000 * worst:.1f} | {len(flagged)}/{n} | {', '.join(names) or '-'} |"
+            f"{1000 * worst:.1f} | {len(flagged)}/{n} | {', '.join(names) or '-'} | {naming} |"
         )
     return "\n".join(lines)
 

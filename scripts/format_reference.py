@@ -120,6 +120,14 @@ DESCRIPTIONS: dict[str, str] = {
     "estimator.health.lockout_ticks": "Rejected readings of one sensor in a row that count as a lockout: the filter is "
                                       "re-initialised and the estimate must re-converge before it is trusted.",
     "estimator.health.hold_ticks": "Ticks a held flag (`stuck_sensor`, `biased_sensor`, `actuator`) stays raised after its evidence clears.",
+    "estimator.health.isolate": "Isolate the faults the monitor can name (docs/faults.md): a stuck tendon column is identified, held fixed by the "
+                                "estimator's prediction and the navigator (its column leaves the Jacobians, its rate bound is 0); a biased tip "
+                                "sensor is excluded from the update while its evidence lasts; the estimate stays trusted with these flags. "
+                                "false: every flag means safe mode (the behaviour before).",
+    "estimator.health.identify_window": "Memory of the stuck-column likelihood-ratio statistics (exponential forgetting) [ticks].",
+    "estimator.health.identify_sigmas": "A tendon column is stuck when its likelihood-ratio statistic exceeds this squared ...",
+    "estimator.health.stuck_fraction": "... and the fraction of its commanded motion missing lies within [stuck_fraction, 1/stuck_fraction].",
+    "estimator.health.identify_ticks": "Ticks in a row the same column must be named stuck before it is held fixed (latched until reset_health).",
     # [navigator]
     "navigator.method": f"Repulsion method, one of {_METHODS}.",
     "navigator.priority": '`"sum"`: eq. 11.14; `"nullspace"`: the repulsion in the null space of the tip task.',

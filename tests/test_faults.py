@@ -12,7 +12,7 @@ import pytest
 
 import continuum_nav as cn
 from continuum_nav.bench import family_of, generate
-from continuum_nav.bench.faults import FAULTS, generate_faults
+from continuum_nav.bench.faults import FAULTS, NAMING, generate_faults
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -164,6 +164,12 @@ def test_readme_fault_table_is_well_formed():
             k, m = map(int, c.split("/"))
             assert m == n and 0 <= k <= n, r
         float(cells[3])
+        # The faults the monitor must name: k/n; the others: "-".
+        if cells[0] in NAMING:
+            k, m = map(int, cells[6].split("/"))
+            assert m == n and 0 <= k <= n, r
+        else:
+            assert cells[6] == "-", r
     # The fault-free row: no flag, no collision.
     assert rows[0].split(" | ")[1] == f"0/{n}" and rows[0].split(" | ")[4] == f"0/{n}"
     # A fresh run of the script's row function gives the table's format.

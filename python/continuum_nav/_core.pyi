@@ -196,7 +196,10 @@ class MultistageEKF:
     def health(self) -> Health:
         """The health monitor: `flags` (name -> raised on the last step), `counts` (name -> steps
         raised), `reinits` (covariance re-initialisations after lockouts), `mean_nis` (mean NIS of
-        the accepted readings over the window, NaN without any), `healthy`, `config`.
+        the accepted readings over the window, NaN without any), `healthy`, `config`, and the
+        isolation: `stuck_tendons` (3N flags: found stuck, held fixed), `excluded_sensors` (N
+        flags: excluded from the update as biased), `unhandled` (a flag raised that isolation has
+        not dealt with: safe mode).
         """
     def reset_health(self) -> None:
         """Drops the held health flags (stuck_sensor, biased_sensor, actuator) at once and forgets

@@ -67,6 +67,21 @@ FAULTS: tuple[str, ...] = (
 #: Faults the health monitor must flag (sensor or actuator faults it can see).
 FLAGGED_FAULTS: tuple[str, ...] = ("stuck-sensor", "biased-sensor", "stuck-tendon")
 
+#: Per flagged fault: the flag that names it and the flag that would misname it (None: none),
+#: for the fault table's "named" column (a run names its fault when it raised the first and not
+#: the second).
+NAMING: dict[str, tuple[str, str | None]] = {
+    "stuck-sensor": ("stuck_sensor", None),
+    "biased-sensor": ("biased_sensor", "actuator"),
+    "stuck-tendon": ("actuator", "biased_sensor"),
+}
+
+
+def named(fault: str, flags: list[str]) -> bool:
+    """Whether a run of ``fault`` that raised ``flags`` named its fault (see :data:`NAMING`)."""
+    want, wrong = NAMING[fault]
+    return want in flags and (wrong is None or wrong not in flags)
+
 FAULT_START = 1.5  #: start of the late faults [s]
 
 _BASES = ("moving", "head-on")

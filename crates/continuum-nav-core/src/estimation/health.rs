@@ -323,7 +323,16 @@ impl HealthMonitor {
     /// the update of this tick (None: nothing fused or the estimate not ready), for the stuck
     /// columns' signatures ([`super::isolation`]).
     #[allow(clippy::too_many_arguments)]
-    pub fn update(&mut self, y: &[f64], readings: &[Reading], commanded: &[f64], moved: &[f64], spread: &[f64], innovation: Option<&Innovation>, ready: bool) -> bool {
+    pub fn update(
+        &mut self,
+        y: &[f64],
+        readings: &[Reading],
+        commanded: &[f64],
+        moved: &[f64],
+        spread: &[f64],
+        innovation: Option<&Innovation>,
+        ready: bool,
+    ) -> bool {
         let w = self.config.window;
         let mut flags = HealthFlags::default();
         let mut locked = false;
@@ -432,7 +441,7 @@ impl HealthMonitor {
             self.motion.clear();
             self.fit.clear();
             self.bias.clear();
-                for s in &mut self.sensors {
+            for s in &mut self.sensors {
                 s.window.clear();
                 s.streak = 0;
             }
@@ -485,7 +494,7 @@ impl HealthMonitor {
             self.fit.clear();
             self.bias.clear();
             self.motion.clear();
-                for s in &mut self.sensors {
+            for s in &mut self.sensors {
                 s.window.clear();
                 s.bias_quiet = None;
             }
@@ -647,7 +656,15 @@ mod tests {
             for k in 0..5 * cfg.window {
                 let second = if rejected && k % 4 != 0 { Reading::Rejected } else { acc(k) };
                 let moved = if k % 4 != 0 { &still } else { &cmd };
-                h.update(&[k as f64, 0.0, 0.0, 0.0, k as f64, 0.0], &[acc(k), second], &[cmd, [0.0; 3]].concat(), &[*moved, [0.0; 3]].concat(), &[], None, true);
+                h.update(
+                    &[k as f64, 0.0, 0.0, 0.0, k as f64, 0.0],
+                    &[acc(k), second],
+                    &[cmd, [0.0; 3]].concat(),
+                    &[*moved, [0.0; 3]].concat(),
+                    &[],
+                    None,
+                    true,
+                );
             }
             assert_eq!(h.flags().actuator, !rejected, "{:?}", h.flags());
         }

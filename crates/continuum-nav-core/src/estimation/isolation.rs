@@ -192,11 +192,7 @@ impl BiasSignatures {
     /// The bias statistic of sensor `i`: the best bank of at least half the window's age.
     pub fn statistic(&self, i: usize) -> f64 {
         self.banks.get(i).map_or(0.0, |banks| {
-            banks
-                .iter()
-                .filter(|b| 2 * b.age >= self.window)
-                .filter_map(|b| b.b.try_inverse().map(|inv| b.a.dot(&(inv * b.a))))
-                .fold(0.0, f64::max)
+            banks.iter().filter(|b| 2 * b.age >= self.window).filter_map(|b| b.b.try_inverse().map(|inv| b.a.dot(&(inv * b.a)))).fold(0.0, f64::max)
         })
     }
 
@@ -234,7 +230,15 @@ mod tests {
                 est[j] += cmd[j];
             }
             let off = if bias.is_some() && t >= 150 { bias.unwrap() } else { 0.0 };
-            let nu = DVector::from_fn(3, |j, _| truth[j] + off + sigma * { let e: f64 = StandardNormal.sample(&mut rng); e } - est[j]);
+            let nu = DVector::from_fn(3, |j, _| {
+                truth[j]
+                    + off
+                    + sigma * {
+                        let e: f64 = StandardNormal.sample(&mut rng);
+                        e
+                    }
+                    - est[j]
+            });
             for j in 0..3 {
                 est[j] += gain * nu[j];
             }
@@ -272,7 +276,16 @@ mod tests {
         let mut trusted = true;
         for t in 0..500 {
             let tips = robot.tips(&truth).unwrap();
-            let mut y: Vec<f64> = tips.iter().flat_map(|p| (0..3).map(move |k| p[k])).map(|v| v + 1e-3 * { let e: f64 = StandardNormal.sample(&mut rng); e }).collect();
+            let mut y: Vec<f64> = tips
+                .iter()
+                .flat_map(|p| (0..3).map(move |k| p[k]))
+                .map(|v| {
+                    v + 1e-3 * {
+                        let e: f64 = StandardNormal.sample(&mut rng);
+                        e
+                    }
+                })
+                .collect();
             if let Some((i, b)) = bias.filter(|_| t >= 150) {
                 (0..3).for_each(|k| y[3 * i + k] += b[k]);
             }
@@ -280,7 +293,11 @@ mod tests {
             // Moving once ready: a slow sweep of every tendon (sums kept zero per segment).
             // A tendon found stuck is no longer commanded (as the supervisor does).
             let held = ekf.stuck_tendons().to_vec();
-            u = if ekf.ready() { (0..n3).map(|j| if held[j] { 0.0 } else { 4e-3 * [1.0, -0.5, -0.5][j % 3] * (0.01 * t as f64 + j as f64).cos() }).collect() } else { vec![0.0; n3] };
+            u = if ekf.ready() {
+                (0..n3).map(|j| if held[j] { 0.0 } else { 4e-3 * [1.0, -0.5, -0.5][j % 3] * (0.01 * t as f64 + j as f64).cos() }).collect()
+            } else {
+                vec![0.0; n3]
+            };
             if t > 300 {
                 trusted &= ekf.trusted();
             }

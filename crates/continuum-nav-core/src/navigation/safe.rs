@@ -41,7 +41,14 @@ pub fn approaching(obstacles: &Obstacles, g: usize, c: &Contact) -> bool {
 
 /// Adds the retreat rates of every contact closer than `safe_distance` to `out`; returns the
 /// summed body velocity and the closest such contact. `frozen` (3N or empty): tendons held fixed.
-pub fn retreat(robot: &Robot, frames: &Frames, cfg: &NavigatorConfig, contacts: &[Contact], frozen: &[bool], out: &mut [f64]) -> (Vector3<f64>, Option<Contact>) {
+pub fn retreat(
+    robot: &Robot,
+    frames: &Frames,
+    cfg: &NavigatorConfig,
+    contacts: &[Contact],
+    frozen: &[bool],
+    out: &mut [f64],
+) -> (Vector3<f64>, Option<Contact>) {
     let n3 = robot.n_tendons();
     let mut jac = vec![0.0; 3 * n3];
     let mut tmp = vec![0.0; n3];
