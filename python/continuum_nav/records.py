@@ -93,6 +93,9 @@ class Health(TypedDict):
         reinits (int): covariance re-initialisations after lockouts
         mean_nis (float): mean normalised innovation squared of the accepted readings over the window (NaN without any)
         config (dict[str, float]): the monitor's settings (window [steps], limits; the scenario's ``[estimator.health]`` keys)
+        stuck_tendons (list[bool]): per tendon (3N): found stuck, held fixed (docs/faults.md "Isolation")
+        excluded_sensors (list[bool]): per tip sensor (N): excluded from the update as biased
+        unhandled (bool): a flag is raised that isolation has not dealt with (the navigator is in safe mode)
     """
 
     healthy: bool
@@ -101,6 +104,9 @@ class Health(TypedDict):
     reinits: int
     mean_nis: float
     config: dict[str, float]
+    stuck_tendons: list[bool]
+    excluded_sensors: list[bool]
+    unhandled: bool
 
 
 class Metrics(TypedDict):

@@ -189,10 +189,13 @@ pub enum Reading {
     Excluded { nis: f64, white: [f64; 3] },
 }
 
+/// (rejected, NIS, whitened innovation, fused) of one reading.
+type WindowEntry = (bool, f64, [f64; 3], bool);
+
 #[derive(Debug, Clone, Default)]
 struct SensorStats {
-    /// Per tick of the window: (rejected, nis, whitened innovation, fused) of an available reading.
-    window: VecDeque<Option<(bool, f64, [f64; 3], bool)>>,
+    /// Per tick of the window: an available reading's entry.
+    window: VecDeque<Option<WindowEntry>>,
     /// Ticks since this sensor's bias evidence was last seen (None: none within the hold time).
     bias_quiet: Option<usize>,
     last: Option<[f64; 3]>,

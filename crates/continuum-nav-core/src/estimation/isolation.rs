@@ -229,7 +229,7 @@ mod tests {
                 }
                 est[j] += cmd[j];
             }
-            let off = if bias.is_some() && t >= 150 { bias.unwrap() } else { 0.0 };
+            let off = bias.filter(|_| t >= 150).unwrap_or(0.0);
             let nu = DVector::from_fn(3, |j, _| {
                 truth[j]
                     + off

@@ -21,7 +21,9 @@ use crate::kinematics::{Frames, Robot};
 use crate::obstacles::Contact;
 
 /// Adds the null-space avoidance of every contact within `rb` to `out`; returns the summed
-/// repulsive velocity and the closest contributing contact.
+/// repulsive velocity and the closest contributing contact. `frozen` (3N or empty): tendons held
+/// fixed, whose Jacobian columns are removed.
+#[allow(clippy::too_many_arguments)]
 pub fn avoid(
     robot: &Robot,
     frames: &Frames,
