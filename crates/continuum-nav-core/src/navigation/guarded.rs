@@ -25,7 +25,8 @@ use crate::obstacles::Contact;
 
 /// Adds the null-space avoidance of every contact within `rb` to `out` (fitted to the rate box
 /// `bx` when given, see [`fit_null_space`]); returns the summed repulsive velocity and the
-/// closest contributing contact.
+/// closest contributing contact. `frozen` (3N or empty): tendons held fixed, whose Jacobian
+/// columns are removed.
 #[allow(clippy::too_many_arguments)]
 pub fn avoid(
     robot: &Robot,
@@ -35,6 +36,7 @@ pub fn avoid(
     goal: &Vector3<f64>,
     contacts: &[Contact],
     bx: Option<&[(f64, f64)]>,
+    frozen: &[bool],
     out: &mut [f64],
 ) -> (Vector3<f64>, Option<Contact>) {
     let n3 = robot.n_tendons();
@@ -46,6 +48,7 @@ pub fn avoid(
     let prefer = goal - task.tip.p;
     for c in contacts.iter().filter(|c| c.clearance < cfg.rb) {
         let pose = robot.pose_jacobian_at(frames, c.sigma, &mut jac);
+        super::attraction::remove_columns(&mut jac, n3, frozen);
         let dir = c.surface - c.body;
         let dn = dir.norm();
         let tangent = pose.tangent();

@@ -97,6 +97,8 @@ pub struct Navigator {
     last_goal: Vector3<f64>,
     qp_solver: qp::Solver,
     estimate_error: f64,
+    /// Per tendon: held fixed (stuck); empty: none.
+    frozen: Vec<bool>,
 }
 
 impl Navigator {
@@ -124,6 +126,7 @@ impl Navigator {
             last_goal: goal,
             qp_solver: qp::Solver::default(),
             estimate_error: 0.0,
+            frozen: Vec::new(),
         })
     }
 
@@ -164,6 +167,43 @@ impl Navigator {
         Ok(())
     }
 
+    /// The tendons to hold fixed from the next command on (3N; all false or empty: none): their
+    /// columns leave every Jacobian the command is planned with, their rate bounds in the safety
+    /// filter's box are 0 and their rates are exactly 0 (the supervisor sets them from the
+    /// estimator's stuck tendons).
+    pub fn set_frozen(&mut self, frozen: &[bool]) -> Result<()> {
+        let n3 = self.robot.n_tendons();
+        if !frozen.is_empty() && frozen.len() != n3 {
+            return Err(invalid("frozen", format!("{n3} flags (one per tendon) or none"), frozen.len()));
+        }
+        self.frozen.clear();
+        if frozen.iter().any(|f| *f) {
+            self.frozen.extend_from_slice(frozen);
+        }
+        Ok(())
+    }
+
+    /// The tendons held fixed (empty: none).
+    pub fn frozen(&self) -> &[bool] {
+        &self.frozen
+    }
+
+    /// The rate box of the safety filter: the tendon limits' band, and 0 for a frozen tendon.
+    fn rate_box(&self, q: &[f64]) -> Vec<(f64, f64)> {
+        let mut b = rate_box_within(&self.robot, q, self.dt, LIMIT_BAND);
+        for (bj, _) in b.iter_mut().zip(&self.frozen).filter(|(_, f)| **f) {
+            *bj = (0.0, 0.0);
+        }
+        b
+    }
+
+    /// Writes exactly zero rates for the frozen tendons.
+    fn hold_frozen(&self, out: &mut [f64]) {
+        for (o, _) in out.iter_mut().zip(&self.frozen).filter(|(_, f)| **f) {
+            *o = 0.0;
+        }
+    }
+
     /// The margin the barrier rows keep \[m\] (see [`Navigator::set_estimate_error`]).
     pub fn margin(&self) -> f64 {
         self.config.barrier_margin.max(self.estimate_error)
@@ -195,7 +235,7 @@ impl Navigator {
         }
         let cfg = &self.tick_config();
         let frames = self.robot.frames(q, true);
-        let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, out);
+        let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, &self.frozen, out);
 
         // The closest point of the continuous backbone to each obstacle: the magnetic method's
         // contributing point and what the safety filter guards.
@@ -214,8 +254,8 @@ impl Navigator {
                 escape::track(&self.robot, q, target, out);
                 info.escaping = true;
             } else {
-                let bx = cfg.fit_null_space.then(|| rate_box_within(&self.robot, q, self.dt, LIMIT_BAND));
-                let (v, c) = guarded::avoid(&self.robot, &frames, cfg, &task, &self.goal, &contacts, bx.as_deref(), out);
+                let bx = cfg.fit_null_space.then(|| self.rate_box(q));
+                let (v, c) = guarded::avoid(&self.robot, &frames, cfg, &task, &self.goal, &contacts, bx.as_deref(), &self.frozen, out);
                 info.v_obs = v;
                 info.contact = c;
             }
@@ -232,7 +272,7 @@ impl Navigator {
             if cfg.method == Method::Guarded {
                 limit_rates(&self.robot, q, self.dt, out);
                 // The box leaves a band at the tendon limits: the command is planned on the estimate.
-                let outcome = qp::filter_with(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND), self.qp_solver);
+                let outcome = qp::filter_with(out, &rows, &self.rate_box(q), self.qp_solver);
                 info.filtered = outcome.filtered;
                 info.infeasible = outcome.infeasible || outcome.failed || unmet > 0;
             } else {
@@ -241,6 +281,7 @@ impl Navigator {
             }
         }
         limit_rates(&self.robot, q, self.dt, out);
+        self.hold_frozen(out);
         if out.iter().any(|v| !v.is_finite()) {
             out.iter_mut().for_each(|v| *v = 0.0);
             return Err(Error::Numerical("navigator command".into()));
@@ -307,14 +348,15 @@ impl Navigator {
         }
         info.mode = Mode::Retreat;
         info.barriers = rows.len();
-        let (v, c) = safe::retreat(&self.robot, &frames, cfg, &retreat_from, out);
+        let (v, c) = safe::retreat(&self.robot, &frames, cfg, &retreat_from, &self.frozen, out);
         info.v_obs = v;
         info.contact = c.or_else(|| contacts.iter().copied().min_by(|a, b| a.clearance.total_cmp(&b.clearance)));
         limit_rates(&self.robot, q, self.dt, out);
-        let outcome = qp::filter_with(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND), self.qp_solver);
+        let outcome = qp::filter_with(out, &rows, &self.rate_box(q), self.qp_solver);
         info.filtered = outcome.filtered;
         info.infeasible = outcome.infeasible || outcome.failed || unmet > 0;
         limit_rates(&self.robot, q, self.dt, out);
+        self.hold_frozen(out);
         if out.iter().any(|v| !v.is_finite()) {
             out.iter_mut().for_each(|v| *v = 0.0);
             return Err(Error::Numerical("safe-mode command".into()));
@@ -382,5 +424,36 @@ mod tests {
             let d1 = (p1 - sphere.center).norm();
             assert!(d1 > d0, "{}: {d1} <= {d0}", method.name());
         }
+    }
+
+    #[test]
+    fn a_frozen_tendon_is_never_commanded_and_the_others_still_reach_for_the_goal() {
+        let r = robot();
+        let goal = Vector3::new(0.05, 0.0, 0.26);
+        let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
+        assert!(nav.set_frozen(&[false; 8]).unwrap_err().to_string().starts_with("frozen: expected"));
+        let mut frozen = [false; 9];
+        frozen[6] = true;
+        nav.set_frozen(&frozen).unwrap();
+        // A sphere near the body: the safety rows and the avoidance act too.
+        let obs = Obstacles { spheres: vec![Sphere::new(Vector3::new(0.03, 0.0, 0.15), 0.01)], points: Default::default() };
+        let mut q = vec![0.0; 9];
+        let before = (r.pose(&q, 3.0).unwrap().p - goal).norm();
+        let mut u = vec![0.0; 9];
+        for k in 0..200 {
+            // Half the run with the sphere near (avoidance and the safety rows act), half without.
+            let seen = if k < 100 { obs.clone() } else { Obstacles::default() };
+            nav.command(&q, &seen, &mut u).unwrap();
+            assert_eq!(u[6], 0.0, "the frozen tendon was commanded: {u:?}");
+            q.iter_mut().zip(&u).for_each(|(q, u)| *q += 0.01 * u);
+        }
+        assert_eq!(q[6], 0.0);
+        let after = (r.pose(&q, 3.0).unwrap().p - goal).norm();
+        assert!(after < 0.5 * before, "{after} >= {before} / 2");
+        let sphere = Sphere { velocity: Vector3::new(-0.02, 0.0, 0.0), ..Sphere::new(Vector3::new(0.022, 0.0, 0.2), 0.01) };
+        let close = Obstacles { spheres: vec![sphere], points: Default::default() };
+        let info = nav.safe_command(&q, &close, &mut u).unwrap();
+        assert_eq!(info.mode, Mode::Retreat);
+        assert!(u[6] == 0.0 && u.iter().any(|v| *v != 0.0), "{u:?}");
     }
 }
