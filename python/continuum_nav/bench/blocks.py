@@ -29,6 +29,7 @@ PAGES: dict[str, tuple[str, ...]] = {
     "safety-table": ("docs/safety.md",),
     "retreat-table": ("docs/safety.md",),
     "oracle-table": ("docs/benchmark.md",),
+    "rod-table": ("docs/physics.md",),
 }
 
 
