@@ -92,6 +92,8 @@ class Health(TypedDict):
         counts (HealthFlags): flag -> number of steps it was raised
         reinits (int): covariance re-initialisations after lockouts
         mean_nis (float): mean normalised innovation squared of the accepted readings over the window (NaN without any)
+        noise_scale (float): the factor on the process noise for the next step (1 unless the innovations showed model error)
+        adapted_ticks (int): steps on which that factor was above 1
         config (dict[str, float]): the monitor's settings (window [steps], limits; the scenario's ``[estimator.health]`` keys)
     """
 
@@ -100,6 +102,8 @@ class Health(TypedDict):
     counts: HealthFlags
     reinits: int
     mean_nis: float
+    noise_scale: float
+    adapted_ticks: int
     config: dict[str, float]
 
 

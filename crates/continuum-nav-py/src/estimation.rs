@@ -263,6 +263,8 @@ pub(crate) fn health_dict<'py>(py: Python<'py>, ekf: &continuum_nav_core::Multis
     d.set_item("counts", counts)?;
     d.set_item("reinits", h.reinits())?;
     d.set_item("mean_nis", h.mean_nis())?;
+    d.set_item("noise_scale", h.noise_scale())?;
+    d.set_item("adapted_ticks", h.adapted_ticks())?;
     d.set_item("config", to_py(py, h.config())?)?;
     Ok(d)
 }

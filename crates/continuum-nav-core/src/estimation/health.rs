@@ -10,7 +10,17 @@
 //!   reading exactly).
 //! - `biased_sensor` (held): the whitened innovations of one sensor have a persistent mean:
 //!   `|sum w|^2 / k` over the window's k accepted readings (chi-square with 3 dof for a white,
-//!   unbiased sensor) above `bias_limit`.
+//!   unbiased sensor) above `bias_limit`, while the recent readings are not consistent (below).
+//!
+//! **Model error before a sensor fault.** A persistent mean with innovations that are small now
+//! (the NIS of the accepted readings, exponentially smoothed over about 10 ticks, below
+//! `nis_limit`) is what a plant that does not move as `x += dt u` says leaves behind (the
+//! estimate lags a rod's real motion), not the jump a sensor's offset makes: then the monitor
+//! raises no flag but scales the process noise up ([`HealthMonitor::noise_scale`], doubled per
+//! such tick up to `noise_scale_max`; 1: off), so that the filter follows the readings; the
+//! scale decays by 1 % per tick back to exactly 1 once the statistic is below the limit. On a
+//! plant that is the filter's own model the statistic stays below `bias_limit` (as the flag's
+//! false-alarm rate requires), so the scale stays 1 and the filter's numbers are those without.
 //! - `actuator` (held): over the last `window` ticks on which the readings were heard (some
 //!   accepted, none rejected: on the other ticks the estimate follows the command by
 //!   construction, and a rejected outlier is no evidence), some tendon was commanded to move at
@@ -60,6 +70,9 @@ pub struct HealthConfig {
     /// Ticks a held flag (`stuck_sensor`, `biased_sensor`, `actuator`) stays raised after the
     /// last tick with its evidence.
     pub hold_ticks: usize,
+    /// Largest factor on the process noise while the innovations show model error (module
+    /// documentation); 1 disables the adaptation.
+    pub noise_scale_max: f64,
 }
 
 impl Default for HealthConfig {
@@ -79,12 +92,21 @@ impl Default for HealthConfig {
             // 1 s at dt = 10 ms: half the window, so a flag does not flicker on a statistic
             // that hovers at its limit.
             hold_ticks: 100,
+            // 1e-8 m^2 per tick over the default 1e-10: what the PyElastica rod needed held by
+            // hand (docs/physics.md), now reached only while the innovations ask for it.
+            noise_scale_max: 100.0,
         }
     }
 }
 
 /// Longest window \[ticks\] (bounds the allocation).
 pub const MAX_HEALTH_WINDOW: usize = 100_000;
+/// Largest `noise_scale_max` (beyond it the filter would follow every reading's noise).
+pub const MAX_NOISE_SCALE: f64 = 1e4;
+/// Weight of the previous value in the smoothed NIS of the recent readings (about 10 ticks).
+const RECENT_NIS_SMOOTHING: f64 = 0.9;
+/// Per-tick decay of the process-noise scale once the innovations are consistent again.
+const NOISE_SCALE_DECAY: f64 = 0.99;
 
 impl HealthConfig {
     /// Checks every value; the error names the key (as in the `[estimator.health]` table).
@@ -110,6 +132,9 @@ impl HealthConfig {
         }
         if !(1..=MAX_HEALTH_WINDOW).contains(&self.hold_ticks) {
             return Err(invalid("health.hold_ticks", format!("a tick count in [1, {MAX_HEALTH_WINDOW}]"), self.hold_ticks));
+        }
+        if !(self.noise_scale_max.is_finite() && (1.0..=MAX_NOISE_SCALE).contains(&self.noise_scale_max)) {
+            return Err(invalid("health.noise_scale_max", format!("a factor in [1, {MAX_NOISE_SCALE}] (1: no adaptation)"), self.noise_scale_max));
         }
         Ok(())
     }
@@ -175,6 +200,12 @@ pub struct HealthMonitor {
     counts: [usize; 6],
     reinits: usize,
     mean_nis: f64,
+    /// NIS of the accepted readings, exponentially smoothed over the ticks that had any.
+    recent_nis: f64,
+    /// Factor on the process noise (1 unless the innovations show model error).
+    noise_scale: f64,
+    /// Ticks on which the scale was above 1.
+    adapted_ticks: usize,
 }
 
 impl HealthMonitor {
@@ -189,6 +220,9 @@ impl HealthMonitor {
             counts: [0; 6],
             reinits: 0,
             mean_nis: f64::NAN,
+            recent_nis: f64::NAN,
+            noise_scale: 1.0,
+            adapted_ticks: 0,
         })
     }
 
@@ -214,6 +248,17 @@ impl HealthMonitor {
     /// Mean NIS of the accepted readings over the window (NaN without any).
     pub fn mean_nis(&self) -> f64 {
         self.mean_nis
+    }
+
+    /// Factor on the process noise for the next prediction (1 unless the innovations show model
+    /// error; see the module documentation).
+    pub fn noise_scale(&self) -> f64 {
+        self.noise_scale
+    }
+
+    /// Ticks on which the process noise was scaled up.
+    pub fn adapted_ticks(&self) -> usize {
+        self.adapted_ticks
     }
 
     /// Drops the held flags at once and forgets the evidence (after the fault was dealt with).
@@ -246,6 +291,8 @@ impl HealthMonitor {
         let moving = commanded.iter().any(|v| *v != 0.0);
         let mut nis_sum = 0.0;
         let mut nis_n = 0usize;
+        let (mut tick_nis, mut tick_n) = (0.0, 0usize);
+        let mut bias_over = false;
         for (i, s) in self.sensors.iter_mut().enumerate() {
             let yi = &y[3 * i..3 * i + 3];
             if yi.iter().all(|v| !v.is_nan()) {
@@ -265,7 +312,11 @@ impl HealthMonitor {
             let entry = match readings.get(i).copied().unwrap_or(Reading::Missing) {
                 Reading::Missing => None,
                 Reading::Rejected => Some((true, 0.0, [0.0; 3])),
-                Reading::Accepted { nis, white } => Some((false, nis, white)),
+                Reading::Accepted { nis, white } => {
+                    tick_nis += nis;
+                    tick_n += 1;
+                    Some((false, nis, white))
+                }
             };
             match entry {
                 Some((true, _, _)) => s.streak += 1,
@@ -295,8 +346,26 @@ impl HealthMonitor {
                 flags.rejecting = true;
             }
             if k >= w / 2 && sum.iter().map(|v| v * v).sum::<f64>() / k as f64 > self.config.bias_limit {
-                flags.biased_sensor = true;
+                bias_over = true;
             }
+        }
+        if tick_n > 0 {
+            let v = tick_nis / tick_n as f64;
+            self.recent_nis = if self.recent_nis.is_nan() { v } else { RECENT_NIS_SMOOTHING * self.recent_nis + (1.0 - RECENT_NIS_SMOOTHING) * v };
+        }
+        // A persistent mean under small innovations now: model error, answered by the process
+        // noise; otherwise a sensor's bias (module documentation).
+        let model_error = bias_over && self.config.noise_scale_max > 1.0 && self.recent_nis < self.config.nis_limit;
+        if model_error {
+            self.noise_scale = (2.0 * self.noise_scale).min(self.config.noise_scale_max);
+        } else {
+            flags.biased_sensor = bias_over;
+            if self.noise_scale > 1.0 && !bias_over {
+                self.noise_scale = (NOISE_SCALE_DECAY * self.noise_scale).max(1.0);
+            }
+        }
+        if self.noise_scale > 1.0 {
+            self.adapted_ticks += 1;
         }
         self.mean_nis = if nis_n > 0 { nis_sum / nis_n as f64 } else { f64::NAN };
         if nis_n >= w / 2 && self.mean_nis > self.config.nis_limit {

@@ -178,9 +178,11 @@ impl MultistageEkf {
             return Err(invalid("u", "rates that keep every arc length positive", "rates that do not"));
         }
         let mut p = self.p.clone();
+        // 1 unless the health monitor saw model error (health.rs): then the filter follows.
+        let scale = self.health.noise_scale();
         for r in 0..na {
             for c in 0..na {
-                p[(r, c)] += self.settings.process_noise[(r, c)];
+                p[(r, c)] += scale * self.settings.process_noise[(r, c)];
             }
         }
 
