@@ -155,6 +155,10 @@ pub struct NavigatorConfig {
     pub barrier_margin: f64,
     /// Rate of the barrier's allowed approach \[1/s\].
     pub barrier_rate: f64,
+    /// Anti-windup: where the commanded tendon deviations (the integral of the rates sent) run
+    /// ahead of the estimate by more than this \[m\], the rate may not drive them further apart
+    /// and unwinds the excess (see [`crate::navigation::Navigator::set_command_lag`]); 0 disables.
+    pub windup_band: f64,
     /// Feed the goal's velocity forward (for moving goals).
     pub feedforward: bool,
     /// "project" (default): with the safety filter and the repulsive speed cap; "published": the
@@ -188,6 +192,10 @@ impl Default for NavigatorConfig {
             barrier_distance: 0.02,
             barrier_margin: 0.004,
             barrier_rate: 2.0,
+            // Twice the largest lag of the command integral behind the estimate measured on the
+            // constant-curvature plant (1.0 mm over 90 benchmark cases: the estimate's own
+            // error), so it never acts there; the rod's lags reach centimetres.
+            windup_band: 0.002,
             feedforward: true,
             profile: Profile::Project,
             contact_points: ContactPoints::Chapter,
@@ -215,6 +223,7 @@ impl NavigatorConfig {
         check_non_negative("barrier_distance", self.barrier_distance)?;
         check_non_negative("barrier_margin", self.barrier_margin)?;
         check_non_negative("barrier_rate", self.barrier_rate)?;
+        check_non_negative("windup_band", self.windup_band)?;
         check_positive("safe_distance", self.safe_distance)?;
         if self.profile == Profile::Published && self.method == Method::Guarded {
             return Err(invalid("profile", "\"project\" for method = \"guarded\" (\"published\" runs a chapter method as published)", "\"published\""));

@@ -20,7 +20,7 @@ pub use config::{ContactPoints, Method, NavigatorConfig, Priority, Profile, MAX_
 pub use supervisor::Supervisor;
 
 use crate::control::{limit_rates, rate_box_within};
-use crate::error::{check_coordinates, invalid, Error, Result};
+use crate::error::{check_coordinates, check_finite, check_len, invalid, Error, Result};
 use crate::kinematics::Robot;
 use crate::obstacles::{closest_contacts, Contact, Obstacles};
 
@@ -96,7 +96,12 @@ pub struct Navigator {
     last_goal: Vector3<f64>,
     qp_solver: qp::Solver,
     estimate_error: f64,
+    /// Commanded tendon deviations minus the estimate (3N) \[m\]; empty: not known.
+    lag: Vec<f64>,
 }
+
+/// Time over which the anti-windup unwinds a command's excess lag \[s\].
+pub const UNWIND_TIME: f64 = 0.5;
 
 impl Navigator {
     /// A navigator for `robot` heading for `goal` \[m\], commanding every `dt` \[s\].
@@ -123,6 +128,7 @@ impl Navigator {
             last_goal: goal,
             qp_solver: qp::Solver::default(),
             estimate_error: 0.0,
+            lag: Vec::new(),
         })
     }
 
@@ -161,6 +167,60 @@ impl Navigator {
         }
         self.estimate_error = error;
         Ok(())
+    }
+
+    /// How far the commanded tendon deviations (the integral of the rates sent to the robot's
+    /// tendon controllers) are ahead of the estimate (3N) \[m\], for the next command (the
+    /// supervisor sets it every trusted tick; an empty slice forgets it). Where a lag exceeds
+    /// `windup_band` the command's rate box allows no rate that widens it and asks for one that
+    /// unwinds the excess over [`UNWIND_TIME`]: a rod whose tendon went slack, or that does not
+    /// shorten as the model's `s = L + mean(q)` says, is not commanded further into it.
+    pub fn set_command_lag(&mut self, lag: &[f64]) -> Result<()> {
+        if !lag.is_empty() {
+            check_len("lag", lag, self.robot.n_tendons())?;
+            check_finite("lag", lag)?;
+        }
+        self.lag.clear();
+        self.lag.extend_from_slice(lag);
+        Ok(())
+    }
+
+    /// The rate box of a command on `q`: the tendon limits' (within `LIMIT_BAND`) narrowed by
+    /// the anti-windup ([`Navigator::set_command_lag`]).
+    fn rate_box(&self, q: &[f64]) -> Vec<(f64, f64)> {
+        let mut b = rate_box_within(&self.robot, q, self.dt, LIMIT_BAND);
+        let band = self.config.windup_band;
+        if band > 0.0 && self.lag.len() == b.len() {
+            for ((lo, hi), &lag) in b.iter_mut().zip(&self.lag) {
+                if lag > band {
+                    *hi = hi.min(-(lag - band) / UNWIND_TIME).max(*lo);
+                } else if lag < -band {
+                    *lo = lo.max((-lag - band) / UNWIND_TIME).min(*hi);
+                }
+            }
+        }
+        b
+    }
+
+    /// Brings every rate whose tendon's lag exceeds `windup_band` within its anti-windup bound
+    /// (the part of [`Navigator::rate_box`] that is not the limits'); whether any changed.
+    fn unwind(&self, out: &mut [f64]) -> bool {
+        let band = self.config.windup_band;
+        let mut changed = false;
+        if band > 0.0 && self.lag.len() == out.len() {
+            for (u, &lag) in out.iter_mut().zip(&self.lag) {
+                let v = if lag > band {
+                    u.min(-(lag - band) / UNWIND_TIME)
+                } else if lag < -band {
+                    u.max((-lag - band) / UNWIND_TIME)
+                } else {
+                    *u
+                };
+                changed |= v != *u;
+                *u = v;
+            }
+        }
+        changed
     }
 
     /// The margin the barrier rows keep \[m\] (see [`Navigator::set_estimate_error`]).
@@ -229,7 +289,7 @@ impl Navigator {
             if cfg.method == Method::Guarded {
                 limit_rates(&self.robot, q, self.dt, out);
                 // The box leaves a band at the tendon limits: the command is planned on the estimate.
-                let outcome = qp::filter_with(out, &rows, &rate_box_within(&self.robot, q, self.dt, LIMIT_BAND), self.qp_solver);
+                let outcome = qp::filter_with(out, &rows, &self.rate_box(q), self.qp_solver);
                 info.filtered = outcome.filtered;
                 info.infeasible = outcome.infeasible || outcome.failed || unmet > 0;
             } else {
@@ -238,6 +298,9 @@ impl Navigator {
             }
         }
         limit_rates(&self.robot, q, self.dt, out);
+        if self.unwind(out) {
+            limit_rates(&self.robot, q, self.dt, out);
+        }
         if out.iter().any(|v| !v.is_finite()) {
             out.iter_mut().for_each(|v| *v = 0.0);
             return Err(Error::Numerical("navigator command".into()));

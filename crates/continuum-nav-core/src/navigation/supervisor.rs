@@ -19,6 +19,11 @@ pub struct Supervisor {
     q_dr: Vec<f64>,
     dt: f64,
     trusted_once: bool,
+    /// The commanded tendon deviations as the robot's tendon controllers integrate them: the
+    /// first trusted estimate plus every rate sent since, clamped to the limits as they clamp
+    /// (3N) \[m\]; empty before the first trusted tick.
+    q_cmd: Vec<f64>,
+    lag: Vec<f64>,
 }
 
 impl Supervisor {
@@ -29,12 +34,18 @@ impl Supervisor {
         if let Some((i, v)) = q0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(invalid("q0", format!("finite tendon deviations [m] (index {i})"), v));
         }
-        Ok(Supervisor { q_dr: q0.to_vec(), dt, trusted_once: false })
+        Ok(Supervisor { q_dr: q0.to_vec(), dt, trusted_once: false, q_cmd: Vec::new(), lag: Vec::new() })
     }
 
     /// The dead-reckoned tendon state (3N,) \[m\]: the estimate while it is trusted.
     pub fn dead_reckoned(&self) -> &[f64] {
         &self.q_dr
+    }
+
+    /// The commanded tendon deviations as integrated from the first trusted estimate (3N) \[m\];
+    /// empty before it (see [`Navigator::set_command_lag`]).
+    pub fn commanded(&self) -> &[f64] {
+        &self.q_cmd
     }
 
     /// The command of this tick into `out` (3N,) \[m/s\], from the estimator's state after its
@@ -49,6 +60,12 @@ impl Supervisor {
             self.trusted_once = true;
             self.q_dr.copy_from_slice(ekf.state());
             nav.set_estimate_error(super::margin::estimate_error(nav.robot(), ekf.state(), ekf.covariance(), ESTIMATE_SIGMAS))?;
+            if self.q_cmd.is_empty() {
+                self.q_cmd = ekf.state().to_vec();
+            }
+            self.lag.clear();
+            self.lag.extend(self.q_cmd.iter().zip(ekf.state()).map(|(c, e)| c - e));
+            nav.set_command_lag(&self.lag)?;
             nav.command(ekf.state(), obstacles, out)?
         } else if !self.trusted_once {
             // The start: still, but for a retreat from what is sensed to approach.
@@ -61,6 +78,12 @@ impl Supervisor {
                 *q += self.dt * u;
             }
             nav.robot().clamp_to_limits(&mut self.q_dr);
+        }
+        if !self.q_cmd.is_empty() {
+            for (q, u) in self.q_cmd.iter_mut().zip(out.iter()) {
+                *q += self.dt * u;
+            }
+            nav.robot().clamp_to_limits(&mut self.q_cmd);
         }
         Ok(info)
     }
