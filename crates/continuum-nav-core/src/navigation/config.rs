@@ -192,10 +192,10 @@ impl Default for NavigatorConfig {
             barrier_distance: 0.02,
             barrier_margin: 0.004,
             barrier_rate: 2.0,
-            // Twice the largest lag of the command integral behind the estimate measured on the
+            // 1.5x the largest lag of the command integral behind the estimate measured on the
             // constant-curvature plant (1.0 mm over 90 benchmark cases: the estimate's own
-            // error), so it never acts there; the rod's lags reach centimetres.
-            windup_band: 0.002,
+            // error), so it does not act there; the rod's lags reach centimetres.
+            windup_band: 0.0015,
             feedforward: true,
             profile: Profile::Project,
             contact_points: ContactPoints::Chapter,

@@ -98,6 +98,8 @@ pub struct Navigator {
     estimate_error: f64,
     /// Commanded tendon deviations minus the estimate (3N) \[m\]; empty: not known.
     lag: Vec<f64>,
+    /// The estimate's rate minus the commanded rate (3N) \[m/s\]; empty: none measured.
+    mismatch: Vec<f64>,
 }
 
 /// Time over which the anti-windup unwinds a command's excess lag \[s\].
@@ -129,6 +131,7 @@ impl Navigator {
             qp_solver: qp::Solver::default(),
             estimate_error: 0.0,
             lag: Vec::new(),
+            mismatch: Vec::new(),
         })
     }
 
@@ -185,6 +188,22 @@ impl Navigator {
         Ok(())
     }
 
+    /// How the robot's tendons moved against what they were commanded (3N) \[m/s\]: the
+    /// estimate's rate minus the commanded rate, smoothed (the supervisor sets it while the
+    /// estimator's innovations say the plant is not the model; an empty slice forgets it). The
+    /// barrier rows then bound the measured approach: a row `a . u <= bound` becomes
+    /// `a . u <= bound - max(0, a . mismatch)`, so a body that approaches faster than its command
+    /// says is held back by that much more (never less).
+    pub fn set_rate_mismatch(&mut self, mismatch: &[f64]) -> Result<()> {
+        if !mismatch.is_empty() {
+            check_len("mismatch", mismatch, self.robot.n_tendons())?;
+            check_finite("mismatch", mismatch)?;
+        }
+        self.mismatch.clear();
+        self.mismatch.extend_from_slice(mismatch);
+        Ok(())
+    }
+
     /// The rate box of a command on `q`: the tendon limits' (within `LIMIT_BAND`) narrowed by
     /// the anti-windup ([`Navigator::set_command_lag`]).
     fn rate_box(&self, q: &[f64]) -> Vec<(f64, f64)> {
@@ -200,6 +219,31 @@ impl Navigator {
             }
         }
         b
+    }
+
+    /// The barrier rows as the robot will answer them: a tendon whose command lags its estimate
+    /// beyond `windup_band` (a slack tendon, or one pulling against a rod that does not shorten)
+    /// does not move the body as the model says, so the rows do not count on its rate (its
+    /// column is zeroed): the others must keep the approach within the bound.
+    fn discount_lagging(&self, rows: &mut [safety::Barrier]) {
+        if self.mismatch.len() == self.robot.n_tendons() {
+            for row in rows.iter_mut() {
+                let extra: f64 = row.a.iter().zip(&self.mismatch).map(|(a, d)| a * d).sum();
+                row.bound -= extra.max(0.0);
+            }
+        }
+        let band = self.config.windup_band;
+        if band <= 0.0 || self.lag.len() != self.robot.n_tendons() || !self.lag.iter().any(|l| l.abs() > band) {
+            return;
+        }
+        for row in rows.iter_mut() {
+            for (a, l) in row.a.iter_mut().zip(&self.lag) {
+                if l.abs() > band {
+                    *a = 0.0;
+                }
+            }
+            row.aa = row.a.iter().map(|v| v * v).sum();
+        }
     }
 
     /// Brings every rate whose tendon's lag exceeds `windup_band` within its anti-windup bound
@@ -284,7 +328,8 @@ impl Navigator {
         if cfg.safety_filter_on() {
             let every_minimum = cfg.method == Method::Guarded;
             let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, every_minimum);
-            let (rows, unmet) = safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded);
+            let (mut rows, unmet) = safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded);
+            self.discount_lagging(&mut rows);
             info.barriers = rows.len();
             if cfg.method == Method::Guarded {
                 limit_rates(&self.robot, q, self.dt, out);

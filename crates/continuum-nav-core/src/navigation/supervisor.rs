@@ -24,7 +24,13 @@ pub struct Supervisor {
     /// (3N) \[m\]; empty before the first trusted tick.
     q_cmd: Vec<f64>,
     lag: Vec<f64>,
+    /// The estimate and the command of the last tick, and the smoothed rate mismatch.
+    last: Option<(Vec<f64>, Vec<f64>)>,
+    mismatch: Vec<f64>,
 }
+
+/// Weight of the previous value in the smoothed rate mismatch (about 5 ticks).
+const MISMATCH_SMOOTHING: f64 = 0.8;
 
 impl Supervisor {
     /// Starts dead reckoning from `q0` (3N,) \[m\] (usually the estimator's initial state) with the
@@ -34,7 +40,7 @@ impl Supervisor {
         if let Some((i, v)) = q0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(invalid("q0", format!("finite tendon deviations [m] (index {i})"), v));
         }
-        Ok(Supervisor { q_dr: q0.to_vec(), dt, trusted_once: false, q_cmd: Vec::new(), lag: Vec::new() })
+        Ok(Supervisor { q_dr: q0.to_vec(), dt, trusted_once: false, q_cmd: Vec::new(), lag: Vec::new(), last: None, mismatch: Vec::new() })
     }
 
     /// The dead-reckoned tendon state (3N,) \[m\]: the estimate while it is trusted.
@@ -66,6 +72,18 @@ impl Supervisor {
             self.lag.clear();
             self.lag.extend(self.q_cmd.iter().zip(ekf.state()).map(|(c, e)| c - e));
             nav.set_command_lag(&self.lag)?;
+            // The measured approach, while the innovations say the plant is not the model
+            // (estimation/health.rs): on the model's own plant the rows stay the commanded ones.
+            let x = ekf.state();
+            if let Some((x0, u0)) = &self.last {
+                let d = x.iter().zip(x0).zip(u0).map(|((a, b), u)| (a - b) / self.dt - u);
+                if self.mismatch.len() == n3 {
+                    self.mismatch.iter_mut().zip(d).for_each(|(m, v)| *m = MISMATCH_SMOOTHING * *m + (1.0 - MISMATCH_SMOOTHING) * v);
+                } else {
+                    self.mismatch = d.collect();
+                }
+            }
+            nav.set_rate_mismatch(if ekf.health().noise_scale() > 1.0 { &self.mismatch } else { &[] })?;
             nav.command(ekf.state(), obstacles, out)?
         } else if !self.trusted_once {
             // The start: still, but for a retreat from what is sensed to approach.
@@ -78,6 +96,10 @@ impl Supervisor {
                 *q += self.dt * u;
             }
             nav.robot().clamp_to_limits(&mut self.q_dr);
+        }
+        self.last = ekf.trusted().then(|| (ekf.state().to_vec(), out.to_vec()));
+        if !ekf.trusted() {
+            self.mismatch.clear();
         }
         if !self.q_cmd.is_empty() {
             for (q, u) in self.q_cmd.iter_mut().zip(out.iter()) {
