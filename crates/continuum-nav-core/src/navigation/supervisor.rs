@@ -72,8 +72,9 @@ impl Supervisor {
             self.lag.clear();
             self.lag.extend(self.q_cmd.iter().zip(ekf.state()).map(|(c, e)| c - e));
             nav.set_command_lag(&self.lag)?;
-            // The measured approach, while the innovations say the plant is not the model
-            // (estimation/health.rs): on the model's own plant the rows stay the commanded ones.
+            // The measured approach, once the innovations have shown that the plant is not the
+            // model (estimation/health.rs scaled the process noise): on the model's own plant
+            // the rows stay the commanded ones.
             let x = ekf.state();
             if let Some((x0, u0)) = &self.last {
                 let d = x.iter().zip(x0).zip(u0).map(|((a, b), u)| (a - b) / self.dt - u);
@@ -83,7 +84,7 @@ impl Supervisor {
                     self.mismatch = d.collect();
                 }
             }
-            nav.set_rate_mismatch(if ekf.health().noise_scale() > 1.0 { &self.mismatch } else { &[] })?;
+            nav.set_rate_mismatch(if ekf.health().adapted_ticks() > 0 { &self.mismatch } else { &[] })?;
             nav.command(ekf.state(), obstacles, out)?
         } else if !self.trusted_once {
             // The start: still, but for a retreat from what is sensed to approach.
