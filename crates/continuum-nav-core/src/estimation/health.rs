@@ -14,7 +14,8 @@
 //!
 //! **Model error before a sensor fault.** A persistent mean with innovations that are small now
 //! (the NIS of the accepted readings, exponentially smoothed over about 10 ticks, below
-//! `nis_limit`) is what a plant that does not move as `x += dt u` says leaves behind (the
+//! `nis_limit`; over the window below 4, 3 being consistent) and no reading rejected by the gate
+//! within the window is what a plant that does not move as `x += dt u` says leaves behind (the
 //! estimate lags a rod's real motion), not the jump a sensor's offset makes: then the monitor
 //! raises no flag but scales the process noise up ([`HealthMonitor::noise_scale`], doubled per
 //! such tick up to `noise_scale_max`; 1: off), so that the filter follows the readings; the
@@ -105,6 +106,10 @@ pub const MAX_HEALTH_WINDOW: usize = 100_000;
 pub const MAX_NOISE_SCALE: f64 = 1e4;
 /// Weight of the previous value in the smoothed NIS of the recent readings (about 10 ticks).
 const RECENT_NIS_SMOOTHING: f64 = 0.9;
+/// Largest mean NIS over the window (3 dof: 3 when consistent) under which a persistent mean
+/// counts as model error: a sensor biased from before the estimate converged leaves the filter
+/// fitting it with a mean NIS of 4-5, the rod's model error 2.9-3.6 (measured).
+const MODEL_ERROR_NIS: f64 = 4.0;
 /// Per-tick decay of the process-noise scale once the innovations are consistent again.
 const NOISE_SCALE_DECAY: f64 = 0.99;
 
@@ -293,6 +298,7 @@ impl HealthMonitor {
         let mut nis_n = 0usize;
         let (mut tick_nis, mut tick_n) = (0.0, 0usize);
         let mut bias_over = false;
+        let mut any_rejected = false;
         for (i, s) in self.sensors.iter_mut().enumerate() {
             let yi = &y[3 * i..3 * i + 3];
             if yi.iter().all(|v| !v.is_nan()) {
@@ -341,6 +347,7 @@ impl HealthMonitor {
                     (0..3).for_each(|j| sum[j] += white[j]);
                 }
             }
+            any_rejected |= rej > 0;
             // Judge a sensor only on a well-filled window.
             if avail >= w / 2 && rej as f64 > self.config.rejected_rate * avail as f64 {
                 flags.rejecting = true;
@@ -349,13 +356,21 @@ impl HealthMonitor {
                 bias_over = true;
             }
         }
+        self.mean_nis = if nis_n > 0 { nis_sum / nis_n as f64 } else { f64::NAN };
+        if nis_n >= w / 2 && self.mean_nis > self.config.nis_limit {
+            flags.inconsistent = true;
+        }
         if tick_n > 0 {
             let v = tick_nis / tick_n as f64;
             self.recent_nis = if self.recent_nis.is_nan() { v } else { RECENT_NIS_SMOOTHING * self.recent_nis + (1.0 - RECENT_NIS_SMOOTHING) * v };
         }
         // A persistent mean under small innovations now: model error, answered by the process
         // noise; otherwise a sensor's bias (module documentation).
-        let model_error = bias_over && self.config.noise_scale_max > 1.0 && self.recent_nis < self.config.nis_limit;
+        let model_error = bias_over
+            && !any_rejected
+            && self.config.noise_scale_max > 1.0
+            && self.recent_nis < self.config.nis_limit
+            && self.mean_nis < MODEL_ERROR_NIS;
         if model_error {
             self.noise_scale = (2.0 * self.noise_scale).min(self.config.noise_scale_max);
         } else {
@@ -366,10 +381,6 @@ impl HealthMonitor {
         }
         if self.noise_scale > 1.0 {
             self.adapted_ticks += 1;
-        }
-        self.mean_nis = if nis_n > 0 { nis_sum / nis_n as f64 } else { f64::NAN };
-        if nis_n >= w / 2 && self.mean_nis > self.config.nis_limit {
-            flags.inconsistent = true;
         }
 
         // Only ticks on which the readings were heard (some accepted, none rejected) say how
