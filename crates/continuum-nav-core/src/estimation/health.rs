@@ -14,7 +14,7 @@
 //!
 //! **Model error before a sensor fault.** A persistent mean with innovations that are small now
 //! (the NIS of the accepted readings, exponentially smoothed over about 10 ticks, below
-//! `nis_limit`; over the window below 4, 3 being consistent) and no reading rejected by the gate
+//! `nis_limit`; over the window below 3.5, 3 being consistent) and no reading rejected by the gate
 //! within the window is what a plant that does not move as `x += dt u` says leaves behind (the
 //! estimate lags a rod's real motion), not the jump a sensor's offset makes: then the monitor
 //! raises no flag but scales the process noise up ([`HealthMonitor::noise_scale`], doubled per
@@ -108,8 +108,9 @@ pub const MAX_NOISE_SCALE: f64 = 1e4;
 const RECENT_NIS_SMOOTHING: f64 = 0.9;
 /// Largest mean NIS over the window (3 dof: 3 when consistent) under which a persistent mean
 /// counts as model error: a sensor biased from before the estimate converged leaves the filter
-/// fitting it with a mean NIS of 4-5, the rod's model error 2.9-3.6 (measured).
-const MODEL_ERROR_NIS: f64 = 4.0;
+/// fitting it with a mean NIS of 4-5, a one-sigma bias gives 4, the rod's model error 2.9-3.6
+/// (measured; the scaled noise brings it down).
+const MODEL_ERROR_NIS: f64 = 3.5;
 /// Per-tick decay of the process-noise scale once the innovations are consistent again.
 const NOISE_SCALE_DECAY: f64 = 0.99;
 
@@ -518,6 +519,49 @@ mod tests {
         let first_clear = flags.iter().position(|f| !f).expect("biased_sensor never dropped (latched)");
         assert!(flags[first_clear..].iter().all(|f| !f), "raised again on white innovations");
         assert!(first_clear <= 2 * cfg.window, "dropped only after {first_clear} ticks");
+    }
+
+    #[test]
+    fn a_small_persistent_mean_under_consistent_innovations_scales_the_process_noise_not_the_flag() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let z = [0.0; 3];
+        // 0.45 standard deviations of mean on one axis: the bias statistic ~ 200 * 0.2 = 40
+        // (> 25), the mean NIS ~ 3.2 (< 3.5): what a rod the filter lags leaves behind; a filter
+        // that follows with the scaled noise leaves a mean shrunk by the scale.
+        let run = |cfg: HealthConfig, offset: f64, ticks: usize, h: Option<HealthMonitor>| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+            let mut h = h.unwrap_or_else(|| HealthMonitor::new(cfg.clone(), 1).unwrap());
+            let (mut raised, mut top) = (false, 1.0f64);
+            for k in 0..ticks {
+                let m = offset / h.noise_scale();
+                let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { m } else { 0.0 });
+                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], true);
+                raised |= h.flags().biased_sensor;
+                top = top.max(h.noise_scale());
+            }
+            (raised, top, h)
+        };
+        let cfg = HealthConfig::default();
+        let (raised, top, h) = run(cfg.clone(), 0.45, 5 * cfg.window, None);
+        assert!(!raised, "model error raised biased_sensor");
+        assert_eq!(top, cfg.noise_scale_max);
+        assert!(h.adapted_ticks() > 0);
+        // The mean gone: the scale decays back to exactly 1 (the filter's numbers as without).
+        let (raised, _, h) = run(cfg.clone(), 0.0, 5 * cfg.window, Some(h));
+        assert!(!raised);
+        assert_eq!(h.noise_scale(), 1.0);
+        // White innovations never scale it.
+        let (_, top, h) = run(cfg.clone(), 0.0, 5 * cfg.window, None);
+        assert_eq!((top, h.adapted_ticks()), (1.0, 0));
+        // Adaptation off: the same mean is a biased sensor, as before.
+        let (raised, top, _) = run(HealthConfig { noise_scale_max: 1.0, ..cfg.clone() }, 0.45, 5 * cfg.window, None);
+        assert!(raised && top == 1.0);
+        // A large mean (NIS well above 4) stays a sensor fault.
+        let (raised, top, _) = run(cfg.clone(), 2.0, 5 * cfg.window, None);
+        assert!(raised && top == 1.0);
+        let e = HealthConfig { noise_scale_max: 0.5, ..Default::default() }.validate().unwrap_err().to_string();
+        assert!(e.starts_with("health.noise_scale_max: expected"), "{e}");
     }
 
     #[test]

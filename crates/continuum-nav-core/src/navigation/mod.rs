@@ -488,4 +488,62 @@ mod tests {
             assert!(d1 > d0, "{}: {d1} <= {d0}", method.name());
         }
     }
+
+    #[test]
+    fn a_command_that_runs_ahead_of_the_estimate_is_not_driven_further_and_unwinds() {
+        let r = robot();
+        let goal = Vector3::new(0.05, 0.0, 0.26);
+        let q = vec![0.0; 9];
+        let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
+        let mut u0 = vec![0.0; 9];
+        nav.command(&q, &Obstacles::default(), &mut u0).unwrap();
+        // Lags within the band (1.5 mm): the command is bit-identical.
+        nav.set_command_lag(&[1e-3, -1e-3, 1.4e-3, 0.0, 0.0, 0.0, -1.4e-3, 0.0, 0.0]).unwrap();
+        let mut u = vec![0.0; 9];
+        nav.command(&q, &Obstacles::default(), &mut u).unwrap();
+        assert_eq!(u, u0);
+        // Tendon 0 commanded 5 mm ahead, tendon 4 5 mm behind: unwound at (5 - 1.5) mm / 0.5 s.
+        nav.set_command_lag(&[5e-3, 0.0, 0.0, 0.0, -5e-3, 0.0, 0.0, 0.0, 0.0]).unwrap();
+        nav.command(&q, &Obstacles::default(), &mut u).unwrap();
+        assert!(u[0] <= -3.5e-3 / UNWIND_TIME + 1e-12, "{}", u[0]);
+        assert!(u[4] >= 3.5e-3 / UNWIND_TIME - 1e-12, "{}", u[4]);
+        assert!(nav.set_command_lag(&[0.0; 3]).is_err() && nav.set_command_lag(&[f64::NAN; 9]).is_err());
+        // Off with windup_band = 0.
+        let mut off = Navigator::new(r, NavigatorConfig { windup_band: 0.0, ..Default::default() }, goal, 0.01).unwrap();
+        off.set_command_lag(&[5e-3, 0.0, 0.0, 0.0, -5e-3, 0.0, 0.0, 0.0, 0.0]).unwrap();
+        off.command(&q, &Obstacles::default(), &mut u).unwrap();
+        assert_eq!(u, u0);
+    }
+
+    #[test]
+    fn a_measured_approach_beyond_the_command_is_held_back_and_a_measured_retreat_changes_nothing() {
+        let r = robot();
+        let q = vec![0.0; 9];
+        let sphere = Sphere::new(Vector3::new(0.03, 0.0, 0.15), 0.01);
+        let obs = Obstacles { spheres: vec![sphere], points: Default::default() };
+        let goal = Vector3::new(0.04, 0.0, 0.27);
+        let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
+        let mut u0 = vec![0.0; 9];
+        nav.command(&q, &obs, &mut u0).unwrap();
+        // The rod bends toward +x (the sphere) by itself: tendon 0 of the first two segments
+        // shortens beyond the command.
+        let d = [-0.01, 0.005, 0.005, -0.01, 0.005, 0.005, 0.0, 0.0, 0.0];
+        let clearance_after = |u: &[f64], d: &[f64]| {
+            let q1: Vec<f64> = q.iter().zip(u).zip(d).map(|((q, u), d)| q + 0.05 * (u + d)).collect();
+            let f = r.frames(&q1, true);
+            closest_contacts(&r, &f, &obs, &r.backbone_sigmas(10), true)[0].clearance
+        };
+        nav.set_rate_mismatch(&d).unwrap();
+        let mut u1 = vec![0.0; 9];
+        nav.command(&q, &obs, &mut u1).unwrap();
+        assert!(clearance_after(&u1, &d) > clearance_after(&u0, &d) + 1e-5, "{} vs {}", clearance_after(&u1, &d), clearance_after(&u0, &d));
+        // Measured moving away: the rows are not loosened.
+        let away: Vec<f64> = d.iter().map(|v| -v).collect();
+        nav.set_rate_mismatch(&away).unwrap();
+        nav.command(&q, &obs, &mut u1).unwrap();
+        assert_eq!(u1, u0);
+        nav.set_rate_mismatch(&[]).unwrap();
+        nav.command(&q, &obs, &mut u1).unwrap();
+        assert_eq!(u1, u0);
+    }
 }

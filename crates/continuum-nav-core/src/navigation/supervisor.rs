@@ -157,6 +157,37 @@ mod tests {
     }
 
     #[test]
+    fn the_commanded_deviations_integrate_every_rate_sent_from_the_first_trusted_estimate() {
+        let (r, mut ekf, mut nav) = setup();
+        let mut sup = Supervisor::new(ekf.state(), 0.01).unwrap();
+        let mut u = [0.0; 9];
+        sup.command(&ekf, &mut nav, &Obstacles::default(), &mut u).unwrap();
+        assert!(sup.commanded().is_empty(), "anchored before the estimate was trusted");
+        let tips = r.tips(&[0.0; 9]).unwrap();
+        let y: Vec<f64> = tips.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let mut sent = Vec::new();
+        for _ in 0..400 {
+            ekf.step(&u, &y).unwrap();
+            let anchored = sup.commanded().is_empty() && ekf.trusted();
+            let x = ekf.state().to_vec();
+            sup.command(&ekf, &mut nav, &Obstacles::default(), &mut u).unwrap();
+            if anchored {
+                sent.push(x);
+            }
+            if !sent.is_empty() {
+                sent.push(u.to_vec());
+            }
+        }
+        assert!(!sent.is_empty(), "never trusted");
+        let mut q = sent[0].clone();
+        for v in &sent[1..] {
+            q.iter_mut().zip(v).for_each(|(q, v)| *q += 0.01 * v);
+            r.clamp_to_limits(&mut q);
+        }
+        assert_eq!(sup.commanded(), &q[..]);
+    }
+
+    #[test]
     fn bad_construction_names_the_argument() {
         assert!(Supervisor::new(&[0.0; 9], 0.0).unwrap_err().to_string().starts_with("dt:"));
         assert!(Supervisor::new(&[f64::NAN; 9], 0.01).unwrap_err().to_string().starts_with("q0:"));
