@@ -106,7 +106,6 @@ def main(argv: list[str] | None = None) -> int:
     cases = [as_shipped(c) for f in families for c in generate(f, a.n, a.seed)]
     t0 = time.perf_counter()
     rows, _ = run_variant(f"rod-{a.n}-{a.seed}", cases, FAST, workers=a.workers, fn=rod_row, journal_dir=a.journal, resume=a.resume, progress=True)
-    seconds = time.perf_counter() - t0
     chapter_rows: list[dict[str, Any]] = []
     if a.chapter:
         chapter_rows, _ = run_variant("rod-chapter", chapter_cases(ROOT), FAST, workers=a.workers, fn=rod_row, journal_dir=a.journal, resume=a.resume)

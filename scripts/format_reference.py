@@ -120,6 +120,8 @@ DESCRIPTIONS: dict[str, str] = {
     "estimator.health.lockout_ticks": "Rejected readings of one sensor in a row that count as a lockout: the filter is "
                                       "re-initialised and the estimate must re-converge before it is trusted.",
     "estimator.health.hold_ticks": "Ticks a held flag (`stuck_sensor`, `biased_sensor`, `actuator`) stays raised after its evidence clears.",
+    "estimator.health.noise_scale_max": "Largest factor on `process_noise` while the innovations show model error (a persistent mean under consistent innovations, "
+                                        "docs/estimation.md): then no `biased_sensor` flag but a filter that follows; 1 disables.",
     # [navigator]
     "navigator.method": f"Repulsion method, one of {_METHODS}.",
     "navigator.priority": '`"sum"`: eq. 11.14; `"nullspace"`: the repulsion in the null space of the tip task.',
@@ -139,6 +141,8 @@ DESCRIPTIONS: dict[str, str] = {
                                   "no faster than `barrier_rate * (clearance - barrier_margin)`; 0 disables the filter.",
     "navigator.barrier_margin": "Clearance the safety filter keeps [m].",
     "navigator.barrier_rate": "Rate of the barrier's allowed approach [1/s].",
+    "navigator.windup_band": "Anti-windup [m]: where the integral of the commanded rates runs ahead of the estimate by more than this, no rate "
+                             "widens the gap and the excess unwinds over 0.5 s, and the barrier rows do not count on that tendon; 0 disables.",
     "navigator.feedforward": "Feed a moving goal's velocity forward.",
     "navigator.safe_mode": "While the estimate is not trusted (not ready or unhealthy): hold, and back away from obstacles "
                            "approaching the dead-reckoned body (docs/safety.md \"Safe mode\"); false: zero rates.",

@@ -367,11 +367,8 @@ impl HealthMonitor {
         }
         // A persistent mean under small innovations now: model error, answered by the process
         // noise; otherwise a sensor's bias (module documentation).
-        let model_error = bias_over
-            && !any_rejected
-            && self.config.noise_scale_max > 1.0
-            && self.recent_nis < self.config.nis_limit
-            && self.mean_nis < MODEL_ERROR_NIS;
+        let model_error =
+            bias_over && !any_rejected && self.config.noise_scale_max > 1.0 && self.recent_nis < self.config.nis_limit && self.mean_nis < MODEL_ERROR_NIS;
         if model_error {
             self.noise_scale = (2.0 * self.noise_scale).min(self.config.noise_scale_max);
         } else {

@@ -1,0 +1,85 @@
+"""The closed loop on the quasi-static rod (``[plant] model = "cosserat-static"``) as shipped:
+default navigator and estimator, no per-file settings (issue 24; docs/physics.md "The closed
+loop on the rod"). Each run takes about a second."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import continuum_nav as cn
+from continuum_nav import simulation
+from continuum_nav.bench.registry import generate
+from continuum_nav.bench.rod import as_shipped, chapter_cases, rod_row
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _case(name: str) -> dict:
+    family, seed, i = name.rsplit("-", 2)
+    return as_shipped(generate(family, int(i) + 1, int(seed))[int(i)])
+
+
+def _on(case: dict, plant: str = "cosserat-static", **navigator) -> cn.Scenario:
+    d = {**case, "plant": {"model": plant}}
+    if navigator:
+        d["navigator"] = navigator
+    return cn.Scenario.from_dict(d)
+
+
+@pytest.mark.parametrize("name", ["paper-fig11-9", "paper-fig11-10"])
+def test_chapter_scenarios_reach_their_goals_on_the_rod_as_shipped(name):
+    (case,) = [c for c in chapter_cases(ROOT) if c["name"] == name]
+    row = rod_row(case, "cosserat-static")
+    assert row["error"] is None, row["error"]
+    assert row["goals_reached"] == row["position_goals"] >= 1 and row["held"] and not row["collided"], row
+    assert row["tip_rmse"] < 1.5e-3, row["tip_rmse"]
+    assert row["plant_us_per_tick"] is not None and row["plant_us_per_tick"] > 0
+
+
+def test_model_error_keeps_the_estimator_trusted_on_the_rod():
+    """static-clutter-0-0001 on the rod: the innovations' persistent mean (the estimate lagging the
+    rod) raised biased_sensor on 903 of 1301 ticks before, the loop then in safe mode 70 % of the
+    run; read as model error it scales the process noise and stays trusted."""
+    case = _case("static-clutter-0-0001")
+    r = simulation.simulate(_on(case), method=None, seed=case["seed"], record=True)
+    healthy = np.asarray(r.healthy, dtype=bool)
+    assert healthy.mean() > 0.75, healthy.mean()
+    assert r.metrics["tip_rmse"] < 1.5e-3
+    assert r.metrics["reached"] and not r.metrics["collided"]
+    # Off (noise_scale_max = 1): the flag is back and the loop mostly in safe mode.
+    off = {**case, "plant": {"model": "cosserat-static"}, "estimator": {"health": {"noise_scale_max": 1.0}}}
+    r0 = simulation.simulate(cn.Scenario.from_dict(off), method=None, seed=case["seed"], record=True)
+    assert np.asarray(r0.healthy, dtype=bool).mean() < 0.5
+
+
+def _lag(r) -> float:
+    """Largest |integral of the commanded rates - estimate| [m] from the first trusted tick."""
+    u = np.asarray(r.commands)
+    qe = np.asarray(r.q_est)
+    trusted = np.asarray(r.ready, dtype=bool) & np.asarray(r.healthy, dtype=bool)
+    k0 = int(np.argmax(trusted))
+    q = qe[k0] + np.concatenate([np.zeros((1, u.shape[1])), np.cumsum(u[k0:-1] * r.scenario.dt, axis=0)])
+    return float(np.abs(q - qe[k0:]).max())
+
+
+def test_anti_windup_keeps_the_command_near_the_estimate_on_the_rod():
+    case = _case("moving-0-0004")
+    on = simulation.simulate(_on(case), method=None, seed=case["seed"], record=True)
+    off = simulation.simulate(_on(case, windup_band=0.0), method=None, seed=case["seed"], record=True)
+    assert _lag(on) < 0.8 * _lag(off), (_lag(on), _lag(off))
+    assert _lag(on) < 0.015
+
+
+def test_the_fixes_leave_the_constant_curvature_loop_alone():
+    """On the model's own plant the innovations are consistent: no adaptation, no lag beyond the
+    band, so switching the three off changes no number."""
+    case = _case("trap-0-0002")
+    a = simulation.simulate(_on(case, "constant-curvature"), method=None, seed=case["seed"], record=True)
+    d = {**case, "plant": {"model": "constant-curvature"}, "navigator": {"windup_band": 0.0}, "estimator": {"health": {"noise_scale_max": 1.0}}}
+    b = simulation.simulate(cn.Scenario.from_dict(d), method=None, seed=case["seed"], record=True)
+    assert np.array_equal(np.asarray(a.q_est), np.asarray(b.q_est))
+    assert np.array_equal(np.asarray(a.commands), np.asarray(b.commands))
+    assert _lag(a) < 1.5e-3
