@@ -269,6 +269,8 @@ pub(crate) fn health_dict<'py>(py: Python<'py>, ekf: &continuum_nav_core::Multis
     d.set_item("stuck_tendons", h.stuck_tendons().to_vec())?;
     d.set_item("excluded_sensors", h.excluded_sensors().to_vec())?;
     d.set_item("unhandled", h.unhandled())?;
+    d.set_item("noise_scale", h.noise_scale())?;
+    d.set_item("adapted_ticks", h.adapted_ticks())?;
     d.set_item("config", to_py(py, h.config())?)?;
     Ok(d)
 }

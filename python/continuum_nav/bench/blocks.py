@@ -30,6 +30,7 @@ PAGES: dict[str, tuple[str, ...]] = {
     "retreat-table": ("docs/safety.md",),
     "oracle-table": ("docs/benchmark.md",),
     "independent-table": ("docs/benchmark.md",),
+    "rod-table": ("docs/physics.md",),
 }
 
 

@@ -10,7 +10,18 @@
 //!   reading exactly).
 //! - `biased_sensor` (held): the whitened innovations of one sensor have a persistent mean:
 //!   `|sum w|^2 / k` over the window's k accepted readings (chi-square with 3 dof for a white,
-//!   unbiased sensor) above `bias_limit`.
+//!   unbiased sensor) above `bias_limit`, while the recent readings are not consistent (below).
+//!
+//! **Model error before a sensor fault.** A persistent mean with innovations that are small now
+//! (the NIS of the accepted readings, exponentially smoothed over about 10 ticks, below
+//! `nis_limit`; over the window below 3.5, 3 being consistent) and no reading rejected by the gate
+//! within the window is what a plant that does not move as `x += dt u` says leaves behind (the
+//! estimate lags a rod's real motion), not the jump a sensor's offset makes: then the monitor
+//! raises no flag but scales the process noise up ([`HealthMonitor::noise_scale`], doubled per
+//! such tick up to `noise_scale_max`; 1: off), so that the filter follows the readings; the
+//! scale decays by 1 % per tick back to exactly 1 once the statistic is below the limit. On a
+//! plant that is the filter's own model the statistic stays below `bias_limit` (as the flag's
+//! false-alarm rate requires), so the scale stays 1 and the filter's numbers are those without.
 //! - `actuator` (held): over the last `window` ticks on which the readings were heard (some
 //!   accepted, none rejected: on the other ticks the estimate follows the command by
 //!   construction, and a rejected outlier is no evidence), some tendon was commanded to move at
@@ -75,6 +86,9 @@ pub struct HealthConfig {
     pub stuck_fraction: f64,
     /// Ticks in a row the same column must be named stuck.
     pub identify_ticks: usize,
+    /// Largest factor on the process noise while the innovations show model error (module
+    /// documentation); 1 disables the adaptation.
+    pub noise_scale_max: f64,
 }
 
 impl Default for HealthConfig {
@@ -100,6 +114,9 @@ impl Default for HealthConfig {
             identify_sigmas: 8.0,
             stuck_fraction: 0.6,
             identify_ticks: 10,
+            // 1e-8 m^2 per tick over the default 1e-10: what the PyElastica rod needed held by
+            // hand (docs/physics.md), now reached only while the innovations ask for it.
+            noise_scale_max: 100.0,
         }
     }
 }
@@ -110,6 +127,17 @@ pub const BIAS_EVIDENCE: f64 = 4.0;
 
 /// Longest window \[ticks\] (bounds the allocation).
 pub const MAX_HEALTH_WINDOW: usize = 100_000;
+/// Largest `noise_scale_max` (beyond it the filter would follow every reading's noise).
+pub const MAX_NOISE_SCALE: f64 = 1e4;
+/// Weight of the previous value in the smoothed NIS of the recent readings (about 10 ticks).
+const RECENT_NIS_SMOOTHING: f64 = 0.9;
+/// Largest mean NIS over the window (3 dof: 3 when consistent) under which a persistent mean
+/// counts as model error: a sensor biased from before the estimate converged leaves the filter
+/// fitting it with a mean NIS of 4-5, a one-sigma bias gives 4, the rod's model error 2.9-3.6
+/// (measured; the scaled noise brings it down).
+const MODEL_ERROR_NIS: f64 = 3.5;
+/// Per-tick decay of the process-noise scale once the innovations are consistent again.
+const NOISE_SCALE_DECAY: f64 = 0.99;
 
 impl HealthConfig {
     /// Checks every value; the error names the key (as in the `[estimator.health]` table).
@@ -145,6 +173,9 @@ impl HealthConfig {
         }
         if !(self.stuck_fraction.is_finite() && self.stuck_fraction > 0.0 && self.stuck_fraction <= 1.0) {
             return Err(invalid("health.stuck_fraction", "a fraction in (0, 1]", self.stuck_fraction));
+        }
+        if !(self.noise_scale_max.is_finite() && (1.0..=MAX_NOISE_SCALE).contains(&self.noise_scale_max)) {
+            return Err(invalid("health.noise_scale_max", format!("a factor in [1, {MAX_NOISE_SCALE}] (1: no adaptation)"), self.noise_scale_max));
         }
         Ok(())
     }
@@ -227,6 +258,12 @@ pub struct HealthMonitor {
     bias: BiasSignatures,
     /// Per sensor: excluded from the update as biased.
     excluded: Vec<bool>,
+    /// NIS of the accepted readings, exponentially smoothed over the ticks that had any.
+    recent_nis: f64,
+    /// Factor on the process noise (1 unless the innovations show model error).
+    noise_scale: f64,
+    /// Ticks on which the scale was above 1.
+    adapted_ticks: usize,
 }
 
 impl HealthMonitor {
@@ -247,6 +284,9 @@ impl HealthMonitor {
             stuck: vec![false; 3 * n_segments],
             streak: None,
             excluded: vec![false; n_segments],
+            recent_nis: f64::NAN,
+            noise_scale: 1.0,
+            adapted_ticks: 0,
         })
     }
 
@@ -298,6 +338,17 @@ impl HealthMonitor {
         self.mean_nis
     }
 
+    /// Factor on the process noise for the next prediction (1 unless the innovations show model
+    /// error; see the module documentation).
+    pub fn noise_scale(&self) -> f64 {
+        self.noise_scale
+    }
+
+    /// Ticks on which the process noise was scaled up.
+    pub fn adapted_ticks(&self) -> usize {
+        self.adapted_ticks
+    }
+
     /// Drops the held flags at once and forgets the evidence (after the fault was dealt with).
     pub fn reset(&mut self) {
         self.quiet = [None; 3];
@@ -344,6 +395,9 @@ impl HealthMonitor {
         let moving = commanded.iter().any(|v| *v != 0.0);
         let mut nis_sum = 0.0;
         let mut nis_n = 0usize;
+        let (mut tick_nis, mut tick_n) = (0.0, 0usize);
+        let mut bias_over = false;
+        let mut any_rejected = false;
         for (i, s) in self.sensors.iter_mut().enumerate() {
             let yi = &y[3 * i..3 * i + 3];
             if yi.iter().all(|v| !v.is_nan()) {
@@ -363,7 +417,11 @@ impl HealthMonitor {
             let entry = match readings.get(i).copied().unwrap_or(Reading::Missing) {
                 Reading::Missing => None,
                 Reading::Rejected => Some((true, 0.0, [0.0; 3], true)),
-                Reading::Accepted { nis, white } => Some((false, nis, white, true)),
+                Reading::Accepted { nis, white } => {
+                    tick_nis += nis;
+                    tick_n += 1;
+                    Some((false, nis, white, true))
+                }
                 Reading::Excluded { nis, white } => Some((false, nis, white, false)),
             };
             match entry {
@@ -391,19 +449,39 @@ impl HealthMonitor {
                     (0..3).for_each(|j| sum[j] += white[j]);
                 }
             }
+            any_rejected |= rej > 0;
             // Judge a sensor only on a well-filled window.
             if avail >= w / 2 && rej as f64 > self.config.rejected_rate * avail as f64 {
                 flags.rejecting = true;
             }
             let biased = k >= w / 2 && sum.iter().map(|v| v * v).sum::<f64>() / k as f64 > self.config.bias_limit;
             if biased {
-                flags.biased_sensor = true;
+                bias_over = true;
             }
             s.bias_quiet = if biased { Some(0) } else { s.bias_quiet.map(|t| t + 1).filter(|t| *t < self.config.hold_ticks) };
         }
         self.mean_nis = if nis_n > 0 { nis_sum / nis_n as f64 } else { f64::NAN };
         if nis_n >= w / 2 && self.mean_nis > self.config.nis_limit {
             flags.inconsistent = true;
+        }
+        if tick_n > 0 {
+            let v = tick_nis / tick_n as f64;
+            self.recent_nis = if self.recent_nis.is_nan() { v } else { RECENT_NIS_SMOOTHING * self.recent_nis + (1.0 - RECENT_NIS_SMOOTHING) * v };
+        }
+        // A persistent mean under small innovations now: model error, answered by the process
+        // noise; otherwise a sensor's bias (module documentation).
+        let model_error =
+            bias_over && !any_rejected && self.config.noise_scale_max > 1.0 && self.recent_nis < self.config.nis_limit && self.mean_nis < MODEL_ERROR_NIS;
+        if model_error {
+            self.noise_scale = (2.0 * self.noise_scale).min(self.config.noise_scale_max);
+        } else {
+            flags.biased_sensor = bias_over;
+            if self.noise_scale > 1.0 && !bias_over {
+                self.noise_scale = (NOISE_SCALE_DECAY * self.noise_scale).max(1.0);
+            }
+        }
+        if self.noise_scale > 1.0 {
+            self.adapted_ticks += 1;
         }
 
         // Only ticks on which the readings were heard (some accepted, none rejected) say how
@@ -607,6 +685,49 @@ mod tests {
         let first_clear = flags.iter().position(|f| !f).expect("biased_sensor never dropped (latched)");
         assert!(flags[first_clear..].iter().all(|f| !f), "raised again on white innovations");
         assert!(first_clear <= 2 * cfg.window, "dropped only after {first_clear} ticks");
+    }
+
+    #[test]
+    fn a_small_persistent_mean_under_consistent_innovations_scales_the_process_noise_not_the_flag() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let z = [0.0; 3];
+        // 0.45 standard deviations of mean on one axis: the bias statistic ~ 200 * 0.2 = 40
+        // (> 25), the mean NIS ~ 3.2 (< 3.5): what a rod the filter lags leaves behind; a filter
+        // that follows with the scaled noise leaves a mean shrunk by the scale.
+        let run = |cfg: HealthConfig, offset: f64, ticks: usize, h: Option<HealthMonitor>| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+            let mut h = h.unwrap_or_else(|| HealthMonitor::new(cfg.clone(), 1).unwrap());
+            let (mut raised, mut top) = (false, 1.0f64);
+            for k in 0..ticks {
+                let m = offset / h.noise_scale();
+                let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { m } else { 0.0 });
+                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], true);
+                raised |= h.flags().biased_sensor;
+                top = top.max(h.noise_scale());
+            }
+            (raised, top, h)
+        };
+        let cfg = HealthConfig::default();
+        let (raised, top, h) = run(cfg.clone(), 0.45, 5 * cfg.window, None);
+        assert!(!raised, "model error raised biased_sensor");
+        assert_eq!(top, cfg.noise_scale_max);
+        assert!(h.adapted_ticks() > 0);
+        // The mean gone: the scale decays back to exactly 1 (the filter's numbers as without).
+        let (raised, _, h) = run(cfg.clone(), 0.0, 5 * cfg.window, Some(h));
+        assert!(!raised);
+        assert_eq!(h.noise_scale(), 1.0);
+        // White innovations never scale it.
+        let (_, top, h) = run(cfg.clone(), 0.0, 5 * cfg.window, None);
+        assert_eq!((top, h.adapted_ticks()), (1.0, 0));
+        // Adaptation off: the same mean is a biased sensor, as before.
+        let (raised, top, _) = run(HealthConfig { noise_scale_max: 1.0, ..cfg.clone() }, 0.45, 5 * cfg.window, None);
+        assert!(raised && top == 1.0);
+        // A large mean (NIS well above 4) stays a sensor fault.
+        let (raised, top, _) = run(cfg.clone(), 2.0, 5 * cfg.window, None);
+        assert!(raised && top == 1.0);
+        let e = HealthConfig { noise_scale_max: 0.5, ..Default::default() }.validate().unwrap_err().to_string();
+        assert!(e.starts_with("health.noise_scale_max: expected"), "{e}");
     }
 
     #[test]

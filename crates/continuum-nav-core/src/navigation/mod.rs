@@ -21,7 +21,7 @@ pub use config::{ContactPoints, Method, NavigatorConfig, Priority, Profile, MAX_
 pub use supervisor::Supervisor;
 
 use crate::control::{limit_rates, rate_box_within};
-use crate::error::{check_coordinates, invalid, Error, Result};
+use crate::error::{check_coordinates, check_finite, check_len, invalid, Error, Result};
 use crate::kinematics::Robot;
 use crate::obstacles::{closest_contacts, Contact, Obstacles};
 
@@ -99,7 +99,14 @@ pub struct Navigator {
     estimate_error: f64,
     /// Per tendon: held fixed (stuck); empty: none.
     frozen: Vec<bool>,
+    /// Commanded tendon deviations minus the estimate (3N) \[m\]; empty: not known.
+    lag: Vec<f64>,
+    /// The estimate's rate minus the commanded rate (3N) \[m/s\]; empty: none measured.
+    mismatch: Vec<f64>,
 }
+
+/// Time over which the anti-windup unwinds a command's excess lag \[s\].
+pub const UNWIND_TIME: f64 = 0.5;
 
 impl Navigator {
     /// A navigator for `robot` heading for `goal` \[m\], commanding every `dt` \[s\].
@@ -127,6 +134,8 @@ impl Navigator {
             qp_solver: qp::Solver::default(),
             estimate_error: 0.0,
             frozen: Vec::new(),
+            lag: Vec::new(),
+            mismatch: Vec::new(),
         })
     }
 
@@ -188,9 +197,52 @@ impl Navigator {
         &self.frozen
     }
 
-    /// The rate box of the safety filter: the tendon limits' band, and 0 for a frozen tendon.
+    /// How far the commanded tendon deviations (the integral of the rates sent to the robot's
+    /// tendon controllers) are ahead of the estimate (3N) \[m\], for the next command (the
+    /// supervisor sets it every trusted tick; an empty slice forgets it). Where a lag exceeds
+    /// `windup_band` the command's rate box allows no rate that widens it and asks for one that
+    /// unwinds the excess over [`UNWIND_TIME`]: a rod whose tendon went slack, or that does not
+    /// shorten as the model's `s = L + mean(q)` says, is not commanded further into it.
+    pub fn set_command_lag(&mut self, lag: &[f64]) -> Result<()> {
+        if !lag.is_empty() {
+            check_len("lag", lag, self.robot.n_tendons())?;
+            check_finite("lag", lag)?;
+        }
+        self.lag.clear();
+        self.lag.extend_from_slice(lag);
+        Ok(())
+    }
+
+    /// How the robot's tendons moved against what they were commanded (3N) \[m/s\]: the
+    /// estimate's rate minus the commanded rate, smoothed (the supervisor sets it while the
+    /// estimator's innovations say the plant is not the model; an empty slice forgets it). The
+    /// barrier rows then bound the measured approach: a row `a . u <= bound` becomes
+    /// `a . u <= bound - max(0, a . mismatch)`, so a body that approaches faster than its command
+    /// says is held back by that much more (never less).
+    pub fn set_rate_mismatch(&mut self, mismatch: &[f64]) -> Result<()> {
+        if !mismatch.is_empty() {
+            check_len("mismatch", mismatch, self.robot.n_tendons())?;
+            check_finite("mismatch", mismatch)?;
+        }
+        self.mismatch.clear();
+        self.mismatch.extend_from_slice(mismatch);
+        Ok(())
+    }
+
+    /// The rate box of a command on `q`: the tendon limits' (within `LIMIT_BAND`) narrowed by
+    /// the anti-windup ([`Navigator::set_command_lag`]), and 0 for a frozen tendon.
     fn rate_box(&self, q: &[f64]) -> Vec<(f64, f64)> {
         let mut b = rate_box_within(&self.robot, q, self.dt, LIMIT_BAND);
+        let band = self.config.windup_band;
+        if band > 0.0 && self.lag.len() == b.len() {
+            for ((lo, hi), &lag) in b.iter_mut().zip(&self.lag) {
+                if lag > band {
+                    *hi = hi.min(-(lag - band) / UNWIND_TIME).max(*lo);
+                } else if lag < -band {
+                    *lo = lo.max((-lag - band) / UNWIND_TIME).min(*hi);
+                }
+            }
+        }
         for (bj, _) in b.iter_mut().zip(&self.frozen).filter(|(_, f)| **f) {
             *bj = (0.0, 0.0);
         }
@@ -202,6 +254,52 @@ impl Navigator {
         for (o, _) in out.iter_mut().zip(&self.frozen).filter(|(_, f)| **f) {
             *o = 0.0;
         }
+    }
+
+    /// The barrier rows as the robot will answer them: a tendon whose command lags its estimate
+    /// beyond `windup_band` (a slack tendon, or one pulling against a rod that does not shorten)
+    /// does not move the body as the model says, so the rows do not count on its rate (its
+    /// column is zeroed): the others must keep the approach within the bound.
+    fn discount_lagging(&self, rows: &mut [safety::Barrier]) {
+        if self.mismatch.len() == self.robot.n_tendons() {
+            for row in rows.iter_mut() {
+                let extra: f64 = row.a.iter().zip(&self.mismatch).map(|(a, d)| a * d).sum();
+                row.bound -= extra.max(0.0);
+            }
+        }
+        let band = self.config.windup_band;
+        if band <= 0.0 || self.lag.len() != self.robot.n_tendons() || !self.lag.iter().any(|l| l.abs() > band) {
+            return;
+        }
+        for row in rows.iter_mut() {
+            for (a, l) in row.a.iter_mut().zip(&self.lag) {
+                if l.abs() > band {
+                    *a = 0.0;
+                }
+            }
+            row.aa = row.a.iter().map(|v| v * v).sum();
+        }
+    }
+
+    /// Brings every rate whose tendon's lag exceeds `windup_band` within its anti-windup bound
+    /// (the part of [`Navigator::rate_box`] that is not the limits'); whether any changed.
+    fn unwind(&self, out: &mut [f64]) -> bool {
+        let band = self.config.windup_band;
+        let mut changed = false;
+        if band > 0.0 && self.lag.len() == out.len() {
+            for (u, &lag) in out.iter_mut().zip(&self.lag) {
+                let v = if lag > band {
+                    u.min(-(lag - band) / UNWIND_TIME)
+                } else if lag < -band {
+                    u.max((-lag - band) / UNWIND_TIME)
+                } else {
+                    *u
+                };
+                changed |= v != *u;
+                *u = v;
+            }
+        }
+        changed
     }
 
     /// The margin the barrier rows keep \[m\] (see [`Navigator::set_estimate_error`]).
@@ -267,7 +365,8 @@ impl Navigator {
         if cfg.safety_filter_on() {
             let every_minimum = cfg.method == Method::Guarded;
             let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, every_minimum);
-            let (rows, unmet) = safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded);
+            let (mut rows, unmet) = safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded);
+            self.discount_lagging(&mut rows);
             info.barriers = rows.len();
             if cfg.method == Method::Guarded {
                 limit_rates(&self.robot, q, self.dt, out);
@@ -281,6 +380,9 @@ impl Navigator {
             }
         }
         limit_rates(&self.robot, q, self.dt, out);
+        if self.unwind(out) {
+            limit_rates(&self.robot, q, self.dt, out);
+        }
         self.hold_frozen(out);
         if out.iter().any(|v| !v.is_finite()) {
             out.iter_mut().for_each(|v| *v = 0.0);
@@ -455,5 +557,63 @@ mod tests {
         let info = nav.safe_command(&q, &close, &mut u).unwrap();
         assert_eq!(info.mode, Mode::Retreat);
         assert!(u[6] == 0.0 && u.iter().any(|v| *v != 0.0), "{u:?}");
+    }
+
+    #[test]
+    fn a_command_that_runs_ahead_of_the_estimate_is_not_driven_further_and_unwinds() {
+        let r = robot();
+        let goal = Vector3::new(0.05, 0.0, 0.26);
+        let q = vec![0.0; 9];
+        let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
+        let mut u0 = vec![0.0; 9];
+        nav.command(&q, &Obstacles::default(), &mut u0).unwrap();
+        // Lags within the band (1.5 mm): the command is bit-identical.
+        nav.set_command_lag(&[1e-3, -1e-3, 1.4e-3, 0.0, 0.0, 0.0, -1.4e-3, 0.0, 0.0]).unwrap();
+        let mut u = vec![0.0; 9];
+        nav.command(&q, &Obstacles::default(), &mut u).unwrap();
+        assert_eq!(u, u0);
+        // Tendon 0 commanded 5 mm ahead, tendon 4 5 mm behind: unwound at (5 - 1.5) mm / 0.5 s.
+        nav.set_command_lag(&[5e-3, 0.0, 0.0, 0.0, -5e-3, 0.0, 0.0, 0.0, 0.0]).unwrap();
+        nav.command(&q, &Obstacles::default(), &mut u).unwrap();
+        assert!(u[0] <= -3.5e-3 / UNWIND_TIME + 1e-12, "{}", u[0]);
+        assert!(u[4] >= 3.5e-3 / UNWIND_TIME - 1e-12, "{}", u[4]);
+        assert!(nav.set_command_lag(&[0.0; 3]).is_err() && nav.set_command_lag(&[f64::NAN; 9]).is_err());
+        // Off with windup_band = 0.
+        let mut off = Navigator::new(r, NavigatorConfig { windup_band: 0.0, ..Default::default() }, goal, 0.01).unwrap();
+        off.set_command_lag(&[5e-3, 0.0, 0.0, 0.0, -5e-3, 0.0, 0.0, 0.0, 0.0]).unwrap();
+        off.command(&q, &Obstacles::default(), &mut u).unwrap();
+        assert_eq!(u, u0);
+    }
+
+    #[test]
+    fn a_measured_approach_beyond_the_command_is_held_back_and_a_measured_retreat_changes_nothing() {
+        let r = robot();
+        let q = vec![0.0; 9];
+        let sphere = Sphere::new(Vector3::new(0.03, 0.0, 0.15), 0.01);
+        let obs = Obstacles { spheres: vec![sphere], points: Default::default() };
+        let goal = Vector3::new(0.04, 0.0, 0.27);
+        let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
+        let mut u0 = vec![0.0; 9];
+        nav.command(&q, &obs, &mut u0).unwrap();
+        // The rod bends toward +x (the sphere) by itself: tendon 0 of the first two segments
+        // shortens beyond the command.
+        let d = [-0.01, 0.005, 0.005, -0.01, 0.005, 0.005, 0.0, 0.0, 0.0];
+        let clearance_after = |u: &[f64], d: &[f64]| {
+            let q1: Vec<f64> = q.iter().zip(u).zip(d).map(|((q, u), d)| q + 0.05 * (u + d)).collect();
+            let f = r.frames(&q1, true);
+            closest_contacts(&r, &f, &obs, &r.backbone_sigmas(10), true)[0].clearance
+        };
+        nav.set_rate_mismatch(&d).unwrap();
+        let mut u1 = vec![0.0; 9];
+        nav.command(&q, &obs, &mut u1).unwrap();
+        assert!(clearance_after(&u1, &d) > clearance_after(&u0, &d) + 1e-5, "{} vs {}", clearance_after(&u1, &d), clearance_after(&u0, &d));
+        // Measured moving away: the rows are not loosened.
+        let away: Vec<f64> = d.iter().map(|v| -v).collect();
+        nav.set_rate_mismatch(&away).unwrap();
+        nav.command(&q, &obs, &mut u1).unwrap();
+        assert_eq!(u1, u0);
+        nav.set_rate_mismatch(&[]).unwrap();
+        nav.command(&q, &obs, &mut u1).unwrap();
+        assert_eq!(u1, u0);
     }
 }

@@ -19,7 +19,18 @@ pub struct Supervisor {
     q_dr: Vec<f64>,
     dt: f64,
     trusted_once: bool,
+    /// The commanded tendon deviations as the robot's tendon controllers integrate them: the
+    /// first trusted estimate plus every rate sent since, clamped to the limits as they clamp
+    /// (3N) \[m\]; empty before the first trusted tick.
+    q_cmd: Vec<f64>,
+    lag: Vec<f64>,
+    /// The estimate and the command of the last tick, and the smoothed rate mismatch.
+    last: Option<(Vec<f64>, Vec<f64>)>,
+    mismatch: Vec<f64>,
 }
+
+/// Weight of the previous value in the smoothed rate mismatch (about 5 ticks).
+const MISMATCH_SMOOTHING: f64 = 0.8;
 
 impl Supervisor {
     /// Starts dead reckoning from `q0` (3N,) \[m\] (usually the estimator's initial state) with the
@@ -29,12 +40,18 @@ impl Supervisor {
         if let Some((i, v)) = q0.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(invalid("q0", format!("finite tendon deviations [m] (index {i})"), v));
         }
-        Ok(Supervisor { q_dr: q0.to_vec(), dt, trusted_once: false })
+        Ok(Supervisor { q_dr: q0.to_vec(), dt, trusted_once: false, q_cmd: Vec::new(), lag: Vec::new(), last: None, mismatch: Vec::new() })
     }
 
     /// The dead-reckoned tendon state (3N,) \[m\]: the estimate while it is trusted.
     pub fn dead_reckoned(&self) -> &[f64] {
         &self.q_dr
+    }
+
+    /// The commanded tendon deviations as integrated from the first trusted estimate (3N) \[m\];
+    /// empty before it (see [`Navigator::set_command_lag`]).
+    pub fn commanded(&self) -> &[f64] {
+        &self.q_cmd
     }
 
     /// The command of this tick into `out` (3N,) \[m/s\], from the estimator's state after its
@@ -51,6 +68,25 @@ impl Supervisor {
             self.trusted_once = true;
             self.q_dr.copy_from_slice(ekf.state());
             nav.set_estimate_error(super::margin::estimate_error(nav.robot(), ekf.state(), ekf.covariance(), ESTIMATE_SIGMAS))?;
+            if self.q_cmd.is_empty() {
+                self.q_cmd = ekf.state().to_vec();
+            }
+            self.lag.clear();
+            self.lag.extend(self.q_cmd.iter().zip(ekf.state()).map(|(c, e)| c - e));
+            nav.set_command_lag(&self.lag)?;
+            // The measured approach, once the innovations have shown that the plant is not the
+            // model (estimation/health.rs scaled the process noise): on the model's own plant
+            // the rows stay the commanded ones.
+            let x = ekf.state();
+            if let Some((x0, u0)) = &self.last {
+                let d = x.iter().zip(x0).zip(u0).map(|((a, b), u)| (a - b) / self.dt - u);
+                if self.mismatch.len() == n3 {
+                    self.mismatch.iter_mut().zip(d).for_each(|(m, v)| *m = MISMATCH_SMOOTHING * *m + (1.0 - MISMATCH_SMOOTHING) * v);
+                } else {
+                    self.mismatch = d.collect();
+                }
+            }
+            nav.set_rate_mismatch(if ekf.health().adapted_ticks() > 0 { &self.mismatch } else { &[] })?;
             nav.command(ekf.state(), obstacles, out)?
         } else if !self.trusted_once {
             // The start: still, but for a retreat from what is sensed to approach.
@@ -63,6 +99,16 @@ impl Supervisor {
                 *q += self.dt * u;
             }
             nav.robot().clamp_to_limits(&mut self.q_dr);
+        }
+        self.last = ekf.trusted().then(|| (ekf.state().to_vec(), out.to_vec()));
+        if !ekf.trusted() {
+            self.mismatch.clear();
+        }
+        if !self.q_cmd.is_empty() {
+            for (q, u) in self.q_cmd.iter_mut().zip(out.iter()) {
+                *q += self.dt * u;
+            }
+            nav.robot().clamp_to_limits(&mut self.q_cmd);
         }
         Ok(info)
     }
@@ -110,6 +156,37 @@ mod tests {
         for (q, v) in sup.dead_reckoned().iter().zip(&u) {
             assert!((q - 0.01 * v).abs() < 1e-15);
         }
+    }
+
+    #[test]
+    fn the_commanded_deviations_integrate_every_rate_sent_from_the_first_trusted_estimate() {
+        let (r, mut ekf, mut nav) = setup();
+        let mut sup = Supervisor::new(ekf.state(), 0.01).unwrap();
+        let mut u = [0.0; 9];
+        sup.command(&ekf, &mut nav, &Obstacles::default(), &mut u).unwrap();
+        assert!(sup.commanded().is_empty(), "anchored before the estimate was trusted");
+        let tips = r.tips(&[0.0; 9]).unwrap();
+        let y: Vec<f64> = tips.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let mut sent = Vec::new();
+        for _ in 0..400 {
+            ekf.step(&u, &y).unwrap();
+            let anchored = sup.commanded().is_empty() && ekf.trusted();
+            let x = ekf.state().to_vec();
+            sup.command(&ekf, &mut nav, &Obstacles::default(), &mut u).unwrap();
+            if anchored {
+                sent.push(x);
+            }
+            if !sent.is_empty() {
+                sent.push(u.to_vec());
+            }
+        }
+        assert!(!sent.is_empty(), "never trusted");
+        let mut q = sent[0].clone();
+        for v in &sent[1..] {
+            q.iter_mut().zip(v).for_each(|(q, v)| *q += 0.01 * v);
+            r.clamp_to_limits(&mut q);
+        }
+        assert_eq!(sup.commanded(), &q[..]);
     }
 
     #[test]
