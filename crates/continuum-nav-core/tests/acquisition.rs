@@ -117,6 +117,9 @@ fn clamping_an_acquired_segment_widens_the_covariance_by_the_clamped_shift() {
     let inside = [0.013; 9];
     let past = [0.0158, 0.0158, 0.0158, 0.013, 0.013, 0.013, 0.013, 0.013, 0.013];
     let mut s = defaults(false);
+    // The truth's jump past the limits with no command is what a biased first sensor looks like
+    // to fault isolation, which would exclude that sensor: this test is about the clamp alone.
+    s.health.isolate = false;
     let mut clamped = MultistageEkf::new(tight.clone(), s.clone(), &[0.0; 9]).unwrap();
     s.clamp = false;
     let mut free = MultistageEkf::new(tight, s, &[0.0; 9]).unwrap();
