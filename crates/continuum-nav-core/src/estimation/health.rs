@@ -702,7 +702,7 @@ mod tests {
             for k in 0..ticks {
                 let m = offset / h.noise_scale();
                 let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { m } else { 0.0 });
-                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], true);
+                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], None, true);
                 raised |= h.flags().biased_sensor;
                 top = top.max(h.noise_scale());
             }
