@@ -14,8 +14,9 @@
 //!
 //! **Model error before a sensor fault.** A persistent mean with innovations that are small now
 //! (the NIS of the accepted readings, exponentially smoothed over about 10 ticks, below
-//! `nis_limit`; over the window below 3.5, 3 being consistent) and no reading rejected by the gate
-//! within the window is what a plant that does not move as `x += dt u` says leaves behind (the
+//! `nis_limit`; over the window below 3.5, 3 being consistent), no reading rejected by the gate
+//! within the window, and the estimate ready for two windows (its own convergence leaves a mean
+//! before that) is what a plant that does not move as `x += dt u` says leaves behind (the
 //! estimate lags a rod's real motion), not the jump a sensor's offset makes: then the monitor
 //! raises no flag but scales the process noise up ([`HealthMonitor::noise_scale`], doubled per
 //! such tick up to `noise_scale_max`; 1: off), so that the filter follows the readings; the
@@ -212,6 +213,8 @@ pub struct HealthMonitor {
     noise_scale: f64,
     /// Ticks on which the scale was above 1.
     adapted_ticks: usize,
+    /// Ticks the estimate has been ready in a row.
+    ready_ticks: usize,
 }
 
 impl HealthMonitor {
@@ -229,6 +232,7 @@ impl HealthMonitor {
             recent_nis: f64::NAN,
             noise_scale: 1.0,
             adapted_ticks: 0,
+            ready_ticks: 0,
         })
     }
 
@@ -300,6 +304,7 @@ impl HealthMonitor {
         let (mut tick_nis, mut tick_n) = (0.0, 0usize);
         let mut bias_over = false;
         let mut any_rejected = false;
+        self.ready_ticks = if ready { self.ready_ticks + 1 } else { 0 };
         for (i, s) in self.sensors.iter_mut().enumerate() {
             let yi = &y[3 * i..3 * i + 3];
             if yi.iter().all(|v| !v.is_nan()) {
@@ -367,8 +372,14 @@ impl HealthMonitor {
         }
         // A persistent mean under small innovations now: model error, answered by the process
         // noise; otherwise a sensor's bias (module documentation).
-        let model_error =
-            bias_over && !any_rejected && self.config.noise_scale_max > 1.0 && self.recent_nis < self.config.nis_limit && self.mean_nis < MODEL_ERROR_NIS;
+        // Not within two windows of readiness: the filter's own convergence leaves a mean there.
+        let settled = self.ready_ticks >= 2 * w;
+        let model_error = settled
+            && bias_over
+            && !any_rejected
+            && self.config.noise_scale_max > 1.0
+            && self.recent_nis < self.config.nis_limit
+            && self.mean_nis < MODEL_ERROR_NIS;
         if model_error {
             self.noise_scale = (2.0 * self.noise_scale).min(self.config.noise_scale_max);
         } else {
@@ -531,7 +542,8 @@ mod tests {
             let mut h = h.unwrap_or_else(|| HealthMonitor::new(cfg.clone(), 1).unwrap());
             let (mut raised, mut top) = (false, 1.0f64);
             for k in 0..ticks {
-                let m = offset / h.noise_scale();
+                // Settled first (two windows of white innovations after readiness).
+                let m = if k < 2 * cfg.window { 0.0 } else { offset / h.noise_scale() };
                 let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { m } else { 0.0 });
                 h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], true);
                 raised |= h.flags().biased_sensor;
@@ -540,7 +552,7 @@ mod tests {
             (raised, top, h)
         };
         let cfg = HealthConfig::default();
-        let (raised, top, h) = run(cfg.clone(), 0.45, 5 * cfg.window, None);
+        let (raised, top, h) = run(cfg.clone(), 0.45, 7 * cfg.window, None);
         assert!(!raised, "model error raised biased_sensor");
         assert_eq!(top, cfg.noise_scale_max);
         assert!(h.adapted_ticks() > 0);
