@@ -20,9 +20,9 @@
 //! estimate lags a rod's real motion), not the jump a sensor's offset makes: then the monitor
 //! raises no flag but scales the process noise up ([`HealthMonitor::noise_scale`], doubled per
 //! such tick up to `noise_scale_max`; 1: off), so that the filter follows the readings; the
-//! scale decays by 1 % per tick back to exactly 1 once the statistic is below the limit. On a
-//! plant that is the filter's own model the statistic stays below `bias_limit` (as the flag's
-//! false-alarm rate requires), so the scale stays 1 and the filter's numbers are those without.
+//! scale decays by 1 % per tick back to exactly 1 once the statistic is below the limit. Where
+//! the statistic stays below `bias_limit` (as the flag's false-alarm rate requires, the rule on
+//! the filter's own model) the scale stays 1 and the filter's numbers are those without.
 //! - `actuator` (held): over the last `window` ticks on which the readings were heard (some
 //!   accepted, none rejected: on the other ticks the estimate follows the command by
 //!   construction, and a rejected outlier is no evidence), some tendon was commanded to move at
