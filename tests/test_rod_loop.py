@@ -42,17 +42,18 @@ def test_chapter_scenarios_reach_their_goals_on_the_rod_as_shipped(name):
 def test_model_error_keeps_the_estimator_trusted_on_the_rod():
     """static-clutter-0-0001 on the rod: the innovations' persistent mean (the estimate lagging the
     rod) raised biased_sensor on 903 of 1301 ticks before, the loop then in safe mode 70 % of the
-    run; read as model error it scales the process noise and stays trusted."""
+    run (healthy on 31 % of the ticks); read as model error (once the estimate has been ready for
+    two windows) it scales the process noise and stays trusted on 60 %."""
     case = _case("static-clutter-0-0001")
     r = simulation.simulate(_on(case), method=None, seed=case["seed"], record=True)
     healthy = np.asarray(r.healthy, dtype=bool)
-    assert healthy.mean() > 0.75, healthy.mean()
+    assert healthy.mean() > 0.55, healthy.mean()
     assert r.metrics["tip_rmse"] < 1.5e-3
     assert r.metrics["reached"] and not r.metrics["collided"]
     # Off (noise_scale_max = 1): the flag is back and the loop mostly in safe mode.
     off = {**case, "plant": {"model": "cosserat-static"}, "estimator": {"health": {"noise_scale_max": 1.0}}}
     r0 = simulation.simulate(cn.Scenario.from_dict(off), method=None, seed=case["seed"], record=True)
-    assert np.asarray(r0.healthy, dtype=bool).mean() < 0.5
+    assert np.asarray(r0.healthy, dtype=bool).mean() < 0.4
 
 
 def _lag(r) -> float:
