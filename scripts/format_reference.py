@@ -150,7 +150,8 @@ DESCRIPTIONS: dict[str, str] = {
     "navigator.barrier_margin": "Clearance the safety filter keeps [m].",
     "navigator.barrier_rate": "Rate of the barrier's allowed approach [1/s].",
     "navigator.windup_band": "Anti-windup [m]: where the integral of the commanded rates runs ahead of the estimate by more than this, no rate "
-                             "widens the gap and the excess unwinds over 0.5 s, and the barrier rows do not count on that tendon; 0 disables.",
+                             "widens the gap and the excess unwinds over 0.5 s, and the barrier rows do not count on that tendon; 0 (default) disables "
+                             "(for a rod whose tendons go slack, docs/physics.md: on the model's own plant outlier-driven estimate jumps trip it).",
     "navigator.feedforward": "Feed a moving goal's velocity forward.",
     "navigator.safe_mode": "While the estimate is not trusted (not ready or unhealthy): hold, and back away from obstacles "
                            "approaching the dead-reckoned body (docs/safety.md \"Safe mode\"); false: zero rates.",

@@ -74,8 +74,9 @@ def _lag(r) -> float:
 
 
 def test_anti_windup_keeps_the_command_near_the_estimate_on_the_rod():
+    # Off by default (docs/physics.md): switched on at 1.5 mm here.
     case = _case("moving-0-0004")
-    on = simulation.simulate(_on(case), method=None, seed=case["seed"], record=True)
+    on = simulation.simulate(_on(case, windup_band=1.5e-3), method=None, seed=case["seed"], record=True)
     off = simulation.simulate(_on(case, windup_band=0.0), method=None, seed=case["seed"], record=True)
     assert _lag(on) < 0.8 * _lag(off), (_lag(on), _lag(off))
     assert _lag(on) < 0.015
@@ -85,7 +86,7 @@ def test_the_fixes_leave_the_constant_curvature_loop_alone():
     """On the model's own plant the innovations are consistent: no adaptation, no lag beyond the
     band, so switching the three off changes no number."""
     case = _case("trap-0-0002")
-    a = simulation.simulate(_on(case, "constant-curvature"), method=None, seed=case["seed"], record=True)
+    a = simulation.simulate(_on(case, "constant-curvature", windup_band=1.5e-3), method=None, seed=case["seed"], record=True)
     d = {**case, "plant": {"model": "constant-curvature"}, "navigator": {"windup_band": 0.0}, "estimator": {"health": {"noise_scale_max": 1.0}}}
     b = simulation.simulate(cn.Scenario.from_dict(d), method=None, seed=case["seed"], record=True)
     assert np.array_equal(np.asarray(a.q_est), np.asarray(b.q_est))

@@ -157,7 +157,8 @@ pub struct NavigatorConfig {
     pub barrier_rate: f64,
     /// Anti-windup: where the commanded tendon deviations (the integral of the rates sent) run
     /// ahead of the estimate by more than this \[m\], the rate may not drive them further apart
-    /// and unwinds the excess (see [`crate::navigation::Navigator::set_command_lag`]); 0 disables.
+    /// and unwinds the excess (see [`crate::navigation::Navigator::set_command_lag`]); 0 (the
+    /// default) disables.
     pub windup_band: f64,
     /// Feed the goal's velocity forward (for moving goals).
     pub feedforward: bool,
@@ -202,7 +203,9 @@ impl Default for NavigatorConfig {
             // 1.5x the largest lag of the command integral behind the estimate measured on the
             // constant-curvature plant (1.0 mm over 90 benchmark cases: the estimate's own
             // error), so it does not act there; the rod's lags reach centimetres.
-            windup_band: 0.0015,
+            // Off: on the model's own plant outlier-driven estimate jumps trip it (fault table:
+            // outliers-30 collided with it at 1.5 mm), and on the rod it bought 1 goal in 60.
+            windup_band: 0.0,
             feedforward: true,
             profile: Profile::Project,
             contact_points: ContactPoints::Chapter,

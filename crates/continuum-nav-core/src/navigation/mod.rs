@@ -564,7 +564,7 @@ mod tests {
         let r = robot();
         let goal = Vector3::new(0.05, 0.0, 0.26);
         let q = vec![0.0; 9];
-        let mut nav = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
+        let mut nav = Navigator::new(r.clone(), NavigatorConfig { windup_band: 0.0015, ..Default::default() }, goal, 0.01).unwrap();
         let mut u0 = vec![0.0; 9];
         nav.command(&q, &Obstacles::default(), &mut u0).unwrap();
         // Lags within the band (1.5 mm): the command is bit-identical.
