@@ -2,7 +2,7 @@
 runs: each switch, turned off, loses goals the default holds, and neither costs a collision.
 
 Cases come from generators at seed 4242, which the committed tables do not use (the chapter and
-hard benchmarks use seed 0, the independent table 777001).
+hard benchmarks use seed 0, the independent table its own, see docs/benchmark.md).
 """
 
 from __future__ import annotations

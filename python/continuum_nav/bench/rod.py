@@ -65,7 +65,7 @@ def rod_row(case: dict[str, Any], plant: str) -> dict[str, Any]:
             raise ValueError(f"plant: expected one of {', '.join(PLANTS)}, got {plant!r}")
         d = {**case, "plant": {**case.get("plant", {}), "model": plant}}
         sc = Scenario.from_dict(d)
-        m = dict(simulation.simulate(sc, method=None, seed=int(d.get("seed", 0)), record=False).metrics)
+        m: dict[str, Any] = dict(simulation.simulate(sc, method=None, seed=int(d.get("seed", 0)), record=False).metrics)
     except Exception as e:  # noqa: BLE001 - a failing case is a result
         return {**base, "error": f"{type(e).__name__}: {e}"}
 
