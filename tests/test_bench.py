@@ -199,19 +199,6 @@ def test_summary_and_outputs(tmp_path):
 # -------------------------------------------------------------------------------------- CLI
 
 
-@pytest.fixture()
-def bench_app():
-    typer = pytest.importorskip("typer")
-    from continuum_nav.bench.cli import bench_command
-
-    app = typer.Typer()
-    app.command("bench")(bench_command)
-
-    @app.callback()
-    def _root():
-        pass
-
-    return app
 
 
 def test_cli_bench_writes_summaries(bench_app, tmp_path):

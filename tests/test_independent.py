@@ -153,20 +153,11 @@ def test_a_few_cases_run_through_the_runner():
     assert long["ticks"] >= 6000  # the 60 s hold runs to its end (the run does not stop at the goal)
 
 
-def test_the_cli_runs_the_group(tmp_path):
-    typer = pytest.importorskip("typer")
-    from continuum_nav.bench.cli import bench_command
+def test_the_cli_runs_the_group(bench_app, tmp_path):
     from typer.testing import CliRunner
 
-    app = typer.Typer()
-    app.command("bench")(bench_command)
-
-    @app.callback()
-    def _root():
-        pass
-
     out = tmp_path / "b"
-    res = CliRunner().invoke(app, ["bench", "--family", "independent", "--n", "1", "--seed", str(SEEDS[0]), "--methods", "none",
+    res = CliRunner().invoke(bench_app, ["bench", "--family", "independent", "--n", "1", "--seed", str(SEEDS[0]), "--methods", "none",
                                    "--workers", "1", "--out", str(out)])
     assert res.exit_code == 0, res.output
     doc = json.loads((out / "summary.json").read_text())
