@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 
-@pytest.fixture()
+@pytest.fixture(scope="module")
 def bench_app():
     """A Typer app with the ``bench`` command alone (the CLI's, without the other commands)."""
     typer = pytest.importorskip("typer")

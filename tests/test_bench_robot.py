@@ -25,17 +25,8 @@ OPEN = [f for f in registry.names() if registry.family(f).fixed_robot is None]
 
 
 @pytest.fixture(scope="module")
-def app():
-    from continuum_nav.bench.cli import bench_command
-
-    a = typer.Typer()
-    a.command("bench")(bench_command)
-
-    @a.callback()
-    def _root():
-        pass
-
-    return a
+def app(bench_app):
+    return bench_app
 
 
 def _robot_file(tmp_path, table: dict, name: str = "arm.toml"):
