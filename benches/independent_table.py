@@ -41,26 +41,32 @@ VARIANTS: tuple[tuple[str, dict[str, Any]], ...] = (
 BAR = 0.98
 
 
-def judge(task: tuple[dict[str, Any], float]) -> tuple[str, Any, str]:
-    """(case name, verdict, reason) of one case (never raises: an error is a verdict of None)."""
+def judge(task: tuple[dict[str, Any], float]) -> tuple[str, Any, str, Any]:
+    """(case name, verdict, reason, verdict as sensed) of one case: the last judged against what
+    the obstacle sensor reports where it reports sampled points
+    (:func:`continuum_nav.bench.oracle.sensed_spheres`), else the verdict itself. Never raises: an
+    error is a verdict of None."""
     from continuum_nav.bench import oracle
 
     case, budget = task
     try:
         v = oracle.verdict(case, budget=budget)
-        return case["name"], v["feasible"], v["reason"]
+        sensed = oracle.verdict(case, budget=budget, world="sensed")["feasible"] if oracle.sensed_spheres(case) is not None else v["feasible"]
+        return case["name"], v["feasible"], v["reason"], sensed
     except Exception as e:  # noqa: BLE001 - a failed judgement is a row
-        return case["name"], None, f"error: {type(e).__name__}: {e}"
+        return case["name"], None, f"error: {type(e).__name__}: {e}", None
 
 
 def _frac(k: int, n: int) -> str:
     return f"{k}/{n}" if n else "-"
 
 
-def table(rows: list[dict[str, Any]], verdicts: dict[str, tuple[Any, str]], families: tuple[str, ...]) -> tuple[str, list[str]]:
-    """(the markdown table, the families on which the default navigator meets :data:`BAR`)."""
+def table(rows: list[dict[str, Any]], verdicts: dict[str, tuple[Any, str, Any]], families: tuple[str, ...]) -> tuple[str, list[str]]:
+    """(the markdown table, the families on which the default navigator meets :data:`BAR` among
+    the planner-feasible cases, judged with the true spheres). ``verdicts``: case name -> (verdict,
+    reason, verdict as sensed)."""
     head = ["family", "method", "cases", "oracle judged", "planner feasible (anchor)", "success, all", "success, feasible",
-            "collisions", "not reached", "reached, not held", "errors"]
+            "collisions", "not reached", "reached, not held", "errors", "feasible as sensed", "success, feasible as sensed"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     met: list[str] = []
     for fam in (*families, "all"):
@@ -68,6 +74,8 @@ def table(rows: list[dict[str, Any]], verdicts: dict[str, tuple[Any, str]], fami
             got = [r for r in rows if r["label"] == label and (fam == "all" or r["family"] == fam)]
             judged = [r for r in got if verdicts[r["case"]][0] is not None]
             feasible = [r for r in judged if verdicts[r["case"]][0]]
+            as_sensed = [r for r in judged if verdicts[r["case"]][2]]
+            ok_s = sum(bool(r["success"]) for r in as_sensed)
             ok = sum(bool(r["success"]) for r in got)
             ok_f = sum(bool(r["success"]) for r in feasible)
             coll = sum(bool(r["collided"]) for r in got)
@@ -79,7 +87,8 @@ def table(rows: list[dict[str, Any]], verdicts: dict[str, tuple[Any, str]], fami
             ok_f_cell = _frac(ok_f, len(feasible)) if judged else "not judged"
             name = "all" if fam == "all" else f"`{fam}`"
             lines.append(f"| {name} | {label} | {len(got)} | {judged_cell} | {feasible_cell} | {_frac(ok, len(got))} | {ok_f_cell} | "
-                         f"{_frac(coll, len(got))} | {_frac(missed, len(got))} | {_frac(unheld, len(got))} | {_frac(errors, len(got))} |")
+                         f"{_frac(coll, len(got))} | {_frac(missed, len(got))} | {_frac(unheld, len(got))} | {_frac(errors, len(got))} | "
+                         f"{_frac(len(as_sensed), len(judged)) if judged else 'not judged'} | {_frac(ok_s, len(as_sensed)) if judged else 'not judged'} |")
             if label == "guarded" and fam != "all" and judged and coll == 0 and ok_f >= BAR * len(feasible):
                 met.append(fam)
     return "\n".join(lines) + "\n", met
@@ -118,17 +127,19 @@ def main(argv: list[str] | None = None) -> int:
     t_runs = time.perf_counter() - t0
     t0 = time.perf_counter()
     with Pool(a.workers) as pool:
-        verdicts = {name: (v, why) for name, v, why in pool.imap(judge, [(c, a.budget) for c in cases], chunksize=4)}
+        verdicts = {name: (v, why, sensed) for name, v, why, sensed in pool.imap(judge, [(c, a.budget) for c in cases], chunksize=4)}
     t_oracle = time.perf_counter() - t0
     body, met = table(rows, verdicts, INDEPENDENT_FAMILIES)
     judged = [f for f in INDEPENDENT_FAMILIES if any(verdicts[c["name"]][0] is not None for c in cases if c["name"].startswith(f + "-"))]
-    not_found = sorted(name for name, (v, _) in verdicts.items() if v is False)
-    errors = sorted(name for name, (v, why) in verdicts.items() if v is None and why.startswith("error"))
+    not_found = sorted(name for name, (v, _, _) in verdicts.items() if v is False)
+    errors = sorted(name for name, (v, why, _) in verdicts.items() if v is None and why.startswith("error"))
     text = (
         f"{a.n} cases per family at seed {a.seed} ({len(cases)} cases, {len(rows)} runs), generated by "
         f"`python benches/independent_table.py --n {a.n} --seed {a.seed} --budget {a.budget:g} --workers {a.workers}` "
         f"(generation {t_gen:.0f} s, runs {t_runs:.0f} s, oracle {t_oracle:.0f} s on a shared 2-core VM). "
-        f"The oracle: {a.budget:g} s of RRT-Connect per goal, clearance >= 4 mm; moving worlds are not judged. "
+        f"The oracle: {a.budget:g} s of RRT-Connect per goal, clearance >= 4 mm; moving worlds are not judged; "
+        f"'as sensed': cases sensed as sampled points judged a second time against those points grown by the navigator's "
+        f"unseen-surface bound (`continuum_nav.bench.oracle.sensed_spheres`), other cases as with the true spheres. "
         f"The default navigator (`guarded`) reaches and holds >= {100 * BAR:.0f} % of the planner-feasible cases with 0 collisions on "
         f"{len(met)} of the {len(judged)} judged families{' (' + ', '.join(f'`{f}`' for f in met) + ')' if met else ''}. "
         f"Not found by the oracle: {len(not_found)} case(s){': ' + ', '.join(f'`{c}`' for c in not_found[:12]) if not_found else ''}"

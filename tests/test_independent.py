@@ -183,22 +183,22 @@ def test_the_table_counts_feasible_cases_apart():
     rows, verdicts = [], {}
     for i, (feasible, ok) in enumerate([(True, True), (True, False), (False, True)]):
         name = f"random-robots-1-{i:04d}"
-        verdicts[name] = (feasible, "")
+        verdicts[name] = (feasible, "", feasible and i != 0)
         for label, _ in mod.VARIANTS:
             rows.append(row(name, label, ok, reached=ok))
-    verdicts["long-hold-1-0000"] = (None, "moving obstacles or shapes")
+    verdicts["long-hold-1-0000"] = (None, "moving obstacles or shapes", None)
     for label, _ in mod.VARIANTS:
         rows.append(row("long-hold-1-0000", label, False, collided=True))
     body, met = mod.table(rows, verdicts, fams)
     lines = {tuple(c.strip() for c in ln.strip("|").split("|"))[:2]: [c.strip() for c in ln.strip("|").split("|")] for ln in body.splitlines()[2:]}
     g = lines[("`random-robots`", "guarded")]
-    assert g[2:] == ["3", "3", "2/3", "2/3", "1/2", "0/3", "1/3", "0/3", "0/3"]
+    assert g[2:] == ["3", "3", "2/3", "2/3", "1/2", "0/3", "1/3", "0/3", "0/3", "1/3", "0/1"]
     h = lines[("`long-hold`", "guarded")]
-    assert h[3] == "not judged" and h[6] == "not judged" and h[7] == "1/1"
+    assert h[3] == "not judged" and h[6] == "not judged" and h[7] == "1/1" and h[11:] == ["not judged", "not judged"]
     a = lines[("all", "guarded")]
     assert a[2:8] == ["4", "3", "2/3", "2/4", "1/2", "1/4"]
     assert met == []  # 1/2 of the feasible cases is below the bar
-    verdicts["random-robots-1-0001"] = (False, "")
+    verdicts["random-robots-1-0001"] = (False, "", False)
     assert mod.table(rows, verdicts, fams)[1] == ["random-robots"]
 
 

@@ -41,3 +41,24 @@ def test_a_goal_inside_an_obstacle_is_not_found_and_a_free_case_is() -> None:
 def test_moving_worlds_are_not_judged() -> None:
     case = generate("moving", 1, seed=5)[0]
     assert oracle.verdict(case)["feasible"] is None
+
+
+def test_a_cloud_case_is_judged_as_sensed_too() -> None:
+    from continuum_nav.bench.case_ids import case_scenario
+
+    # a committed point-cloud case whose goal keeps the margin from the true spheres but not from
+    # the sampled points grown by the navigator's unseen-surface bound
+    case = case_scenario("point-cloud-0-0082")
+    grown = oracle.sensed_spheres(case)
+    assert grown is not None and len(grown) == 64 * len(case["obstacles"])
+    spheres = oracle._static_spheres(case)
+    # every sample lies on its sphere; the bound is a third of a lattice spacing or so (> 0)
+    d = np.linalg.norm(grown[:, None, :3] - spheres[None, :, :3], axis=-1) - spheres[None, :, 3]
+    assert np.abs(d).min(axis=1).max() < 1e-9 and (grown[:, 3] > 1e-3).all()
+    assert oracle.verdict(case)["feasible"] is True
+    sensed = oracle.verdict(case, world="sensed")
+    assert sensed["feasible"] is False and "no valid goal state" in sensed["reason"]
+    whole = {**case, "sensor": {**case["sensor"], "obstacle_model": "spheres"}}
+    assert oracle.sensed_spheres(whole) is None and oracle.verdict(whole, world="sensed")["feasible"] is True
+    with pytest.raises(ValueError, match="world"):
+        oracle.verdict(case, world="seen")

@@ -17,6 +17,17 @@ planner cannot speak for them).
 
 Verdicts: ``True`` (a path found), ``False`` (no valid goal state, or none joined within the
 budget: *not found*, which is not a proof of infeasibility), ``None`` (not judged).
+
+*As sensed* (``world="sensed"``): a case whose obstacle sensor reports sampled surface points
+(``sensor.obstacle_model = "points"``) is judged a second time against what the navigator is
+given: every sample point the sensor makes of the spheres (taken from the sensor itself, with
+its range opened to the whole workspace so that every sphere is sampled), each grown by the
+navigator's unseen-surface bound at that point (``spacing / sqrt(3)``, ``spacing`` the mean
+nearest-neighbour distance among its 6 nearest points, as ``safety::hidden_surface`` computes it
+at a sample point). A state valid as sensed keeps the margin from that bound, as the navigator's
+barrier rows and escape planner must; a case feasible with the true spheres but not as sensed is
+one no navigator that keeps its guarantee with that sensor could finish. For spheres seen whole
+the two verdicts are the same case.
 """
 
 from __future__ import annotations
@@ -47,6 +58,34 @@ def _static_spheres(case: dict[str, Any]) -> np.ndarray | None:
             return None
         rows.append([*o["center"], o["radius"]])
     return np.array(rows, dtype=float).reshape(-1, 4)
+
+
+#: The sensor's range while sampling the sensed world [m]: every sphere of a case is sampled.
+OPEN_RANGE = 10.0
+
+
+def sensed_spheres(case: dict[str, Any]) -> np.ndarray | None:
+    """(M, 4) the sample points the case's obstacle sensor makes of its spheres, each with the
+    unseen-surface bound at it as radius [m]; None when the sensor sees whole spheres (or the world
+    is not a static sphere world)."""
+    from scipy.spatial import cKDTree
+
+    sensor = case.get("sensor") or {}
+    if sensor.get("obstacle_model") != "points" or _static_spheres(case) is None:
+        return None
+    opened = {**case, "sensor": {**sensor, "obstacle_range": OPEN_RANGE}}
+    points = np.asarray(cn.Session(cn.Scenario.from_dict(opened)).observe()["points"], dtype=float).reshape(-1, 3)
+    if len(points) < 2:
+        return np.column_stack([points, np.zeros(len(points))])
+    tree = cKDTree(points)
+    k = min(6, len(points))
+    _, near = tree.query(points, k=k)
+    # mean nearest-neighbour distance among the k points nearest to each sample (itself included)
+    group = points[near]  # (M, k, 3)
+    gaps = np.linalg.norm(group[:, :, None, :] - group[:, None, :, :], axis=-1)
+    gaps[:, np.arange(k), np.arange(k)] = np.inf
+    spacing = gaps.min(axis=2).mean(axis=1)
+    return np.column_stack([points, spacing / np.sqrt(3.0)])
 
 
 def _clearance(robot, q: np.ndarray, spheres: np.ndarray) -> float:
@@ -128,11 +167,18 @@ def plan_leg(robot, start: np.ndarray, goals: list[np.ndarray], spheres: np.ndar
     return np.array([last[k] for k in range(dim)])
 
 
-def verdict(case: dict[str, Any], budget: float = 1.0, seed: int = 0) -> dict[str, Any]:
-    """The oracle's verdict on a case dict: ``{"feasible": True | False | None, "reason": str}``."""
+def verdict(case: dict[str, Any], budget: float = 1.0, seed: int = 0, world: str = "true") -> dict[str, Any]:
+    """The oracle's verdict on a case dict: ``{"feasible": True | False | None, "reason": str}``,
+    judged against the true spheres (``world="true"``) or as the obstacle sensor reports them
+    (``world="sensed"``, see the module's docstring)."""
+    if world not in ("true", "sensed"):
+        raise ValueError(f"world: expected 'true' or 'sensed', got {world!r}")
     spheres = _static_spheres(case)
     if spheres is None:
         return {"feasible": None, "reason": "moving obstacles or shapes"}
+    if world == "sensed":
+        sensed = sensed_spheres(case)
+        spheres = spheres if sensed is None else sensed
     robot = _robot(case)
     limits = np.asarray(robot.tendon_limits, dtype=float).reshape(-1, 2)
     lo, hi = limits[:, 0] + BAND, limits[:, 1] - BAND
