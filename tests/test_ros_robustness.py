@@ -139,6 +139,97 @@ def test_issue_inputs_are_dropped_and_the_last_good_world_stays(nav: Any) -> Non
     assert np.abs(_last_rates(nav)).max() > 1e-3
 
 
+# ------------------------------------------------------------------------------- depth camera
+
+_CAM_W, _CAM_H, _CAM_F = 160, 120, 150.0
+
+
+def _camera_view(origin: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The optical frame (columns x right, y down, z forward) looking from ``origin`` at
+    ``target`` with world z up, and its quaternion [w, x, y, z]."""
+    from continuum_nav.ros.messages import _quaternions
+
+    f = (target - origin) / np.linalg.norm(target - origin)
+    r = np.cross(f, [0.0, 0.0, 1.0])
+    r /= np.linalg.norm(r)
+    m = np.column_stack([r, np.cross(f, r), f])
+    x, y, z, w = _quaternions(m[None])[0]
+    return m, np.array([w, x, y, z])
+
+
+def _render(origin: np.ndarray, m: np.ndarray, sphere: np.ndarray) -> np.ndarray:
+    """(H, W) z-depths [m] of one sphere (x, y, z, r) through a pinhole at ``origin`` with axes
+    ``m`` (ray-sphere intersection; +inf where the ray misses)."""
+    u, v = np.meshgrid(np.arange(_CAM_W, dtype=float), np.arange(_CAM_H, dtype=float))
+    cam = np.stack([(u - (_CAM_W / 2 - 0.5)) / _CAM_F, (v - (_CAM_H / 2 - 0.5)) / _CAM_F, np.ones_like(u)], axis=-1)
+    rays = cam @ m.T
+    rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+    o = origin - sphere[:3]
+    b = rays @ o
+    disc = b * b - (o @ o - sphere[3] ** 2)
+    t = -b - np.sqrt(np.where(disc > 0, disc, np.nan))
+    return np.where(np.isfinite(t), t * (rays @ m[:, 2]), np.inf)
+
+
+@pytest.mark.parametrize("camera", [True, False])
+def test_a_sphere_seen_only_by_the_depth_camera_is_avoided(nav: Any, camera: bool) -> None:
+    """The node's own plant driven to a goal past a sphere that no obstacle topic reports: with
+    depth images on camera/depth (its camera_info and pose beside them) the body keeps clear and
+    the goal is reached; without them (the control) the same run collides."""
+    from continuum_nav.ros.camera import camera_info, depth_image, pose_stamped
+    from continuum_nav.ros.messages import point_stamped, pose_array
+
+    sphere = np.array([0.06, 0.02, 0.25, 0.015])
+    goal = np.array([0.12, 0.03, 0.2])
+    origin = sphere[:3] + np.array([0.3, 0.0, 0.05])
+    m, quat = _camera_view(origin, sphere[:3])
+    depth = _render(origin, m, sphere)
+    robot, q, worst = nav.robot, np.zeros(3 * nav.n), np.inf
+    for k in range(600):
+        s = _stamp(k)
+        nav.callbacks["goal"](point_stamped(goal, s))
+        if camera:
+            nav.callbacks["camera/camera_info"](camera_info(_CAM_F, _CAM_F, _CAM_W / 2 - 0.5, _CAM_H / 2 - 0.5, _CAM_W, _CAM_H, s))
+            nav.callbacks["camera/pose"](pose_stamped(origin, quat, s))
+            nav.callbacks["camera/depth"](depth_image(depth, s))
+        nav.callbacks["tip_sensors"](pose_array(robot.tips(q), s))
+        q = np.clip(q + nav.dt * _last_rates(nav), robot.tendon_limits[:, 0], robot.tendon_limits[:, 1])
+        worst = min(worst, float(cn._core.clearance(robot, q, sphere[None])))
+    assert nav.malformed == 0 and nav.faults == 0
+    if camera:
+        assert nav.camera.frames == 600 and nav._camera_cloud is not None and nav._camera_cloud.motion is not None
+        assert worst > 0.0, worst
+        assert np.linalg.norm(robot.tips(q)[-1] - goal) < 0.005
+    else:
+        assert worst < 0.0, worst  # without the camera the sphere is not seen, and the body runs into it
+
+
+def test_camera_messages_that_cannot_be_used_are_dropped(nav: Any) -> None:
+    from continuum_nav.ros.camera import camera_info, depth_image, pose_stamped
+
+    s = _stamp(0)
+    nav.callbacks["camera/depth"](depth_image(np.ones((4, 4)), s))  # no camera_info or pose yet
+    info = camera_info(100.0, 100.0, 1.5, 1.5, 4, 4, s)
+    info.d = [0.1, 0.0, 0.0, 0.0, 0.0]
+    nav.callbacks["camera/camera_info"](info)  # distorted: the map takes rectified images only
+    nav.callbacks["camera/pose"](pose_stamped([0.0, 0.0, np.nan], [1.0, 0.0, 0.0, 0.0], s))
+    nav.callbacks["camera/pose"](pose_stamped([0.0, 0.0, 0.5], [1.0, 0.0, 0.0, 0.0], s, frame="map"))
+    assert nav.malformed == 4 and nav.faults == 0 and nav.camera.pose is None and nav.camera.intrinsics is None
+    nav.callbacks["camera/camera_info"](camera_info(100.0, 100.0, 1.5, 1.5, 4, 4, s))
+    nav.callbacks["camera/pose"](pose_stamped([0.0, 0.0, 0.5], [1.0, 0.0, 0.0, 0.0], s))
+    bad = depth_image(np.ones((4, 4)), s)
+    bad.encoding = "rgb8"
+    nav.callbacks["camera/depth"](bad)
+    nav.callbacks["camera/depth"](depth_image(np.ones((3, 4)), s))  # not the camera_info's size
+    short = depth_image(np.ones((4, 4)), s)
+    short.data = short.data[:10]
+    nav.callbacks["camera/depth"](short)
+    nav.callbacks["camera/depth"](depth_image(-np.ones((4, 4)), s))  # negative depths: the core's check
+    assert nav.malformed == 8 and nav.faults == 0 and nav.camera.frames == 0
+    nav.callbacks["camera/depth"](depth_image(np.ones((4, 4)), s))
+    assert nav.malformed == 8 and nav.camera.frames == 1
+
+
 # ------------------------------------------------------------------------------------ fuzzing
 
 _FLOATS = [0.0, -0.0, 1e-3, 0.02, 0.1, -0.25, 1e6, -1e6, 1.0000001e6, 2e6, 3e38, -3.4e38, 1e300, 5e-324,
@@ -147,7 +238,7 @@ _INTS = [0, 1, 2, 3, 4, 7, 8, 11, 12, 13, 16, 24, 255, 65535, 2**31 - 1, 2**32 -
 
 
 def _fuzz_message(rng: random.Random, k: int) -> tuple[str, Any]:
-    """A message for one of the four inputs, each field drawn from extremes or sane values."""
+    """A message for one of the seven inputs, each field drawn from extremes or sane values."""
     from continuum_nav.ros.messages import point_stamped, pose_array
     from geometry_msgs.msg import Pose
     from sensor_msgs.msg import PointCloud2, PointField
@@ -158,7 +249,9 @@ def _fuzz_message(rng: random.Random, k: int) -> tuple[str, Any]:
 
     stamp = _stamp(k) if rng.random() < 0.8 else _stamp(rng.randrange(0, 10**6))
     frame = "world" if rng.random() < 0.9 else rng.choice(["", "/world", "map", "w\u00f6rld"])
-    topic = rng.choice(["goal", "obstacles/spheres", "obstacles/points", "tip_sensors"])
+    topic = rng.choice(["goal", "obstacles/spheres", "obstacles/points", "tip_sensors", "camera/depth", "camera/camera_info", "camera/pose"])
+    if topic.startswith("camera/"):
+        return topic, _fuzz_camera(rng, topic, stamp, frame, f)
     if topic == "goal":
         msg = point_stamped([f(), f(), f()], stamp, frame)
     elif topic == "tip_sensors":
@@ -197,6 +290,30 @@ def _fuzz_message(rng: random.Random, k: int) -> tuple[str, Any]:
         data = pts.astype(np.float32).tobytes() if rng.random() < 0.7 else bytes(rng.randrange(256) for _ in range(rng.randrange(0, 40)))
         msg.data = data
     return topic, msg
+
+
+def _fuzz_camera(rng: random.Random, topic: str, stamp: Any, frame: str, f: Any) -> Any:
+    from continuum_nav.ros.camera import camera_info, depth_image, pose_stamped
+
+    if topic == "camera/pose":
+        return pose_stamped([f(), f(), f()], [f(), f(), f(), f()] if rng.random() < 0.3 else [1.0, 0.0, 0.0, 0.0], stamp, frame)
+    w, h = rng.choice([(8, 6), (8, 6), (8, 6), (0, 6), (1, 1), (7, 6)])
+    if topic == "camera/camera_info":
+        msg = camera_info(rng.choice([10.0, f()]), rng.choice([10.0, f()]), rng.choice([3.5, f()]), rng.choice([2.5, f()]), w, h, stamp)
+        if rng.random() < 0.2:
+            msg.d = [f() for _ in range(5)]
+        return msg
+    msg = depth_image(np.array([[rng.choice([0.3, f()]) for _ in range(8)] for _ in range(6)]), stamp)
+    if rng.random() < 0.3:
+        msg.height, msg.width = rng.choice([0, 1, 6, 2**32 - 1]), rng.choice([0, 1, 8, 2**32 - 1])
+    if rng.random() < 0.2:
+        msg.encoding = rng.choice(["16UC1", "rgb8", "", "32FC3"])
+    if rng.random() < 0.2:
+        msg.step = rng.choice([0, 1, 31, 32, 2**32 - 1])
+    if rng.random() < 0.1:
+        msg.data = bytes(rng.randrange(256) for _ in range(rng.randrange(0, 200)))
+    msg.is_bigendian = rng.random() < 0.1
+    return msg
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -26,6 +26,7 @@ from ._core import (
     SphereTracker,
     Supervisor,
     Spheres,
+    VoxelMap,
     __version__,
 )
 from .result import Result
@@ -43,6 +44,7 @@ __all__ = [
     "SphereTracker",
     "Supervisor",
     "Spheres",
+    "VoxelMap",
     "__version__",
     "fields",
     "scenarios",

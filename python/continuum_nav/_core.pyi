@@ -33,6 +33,7 @@ __all__ = [
     "SphereTracker",
     "Supervisor",
     "Spheres",
+    "VoxelMap",
     "clearance",
     "electric_velocity",
     "magnetic_force",
@@ -277,6 +278,41 @@ class SphereTracker:
     @property
     def noise(self) -> _F:
         """Estimated detection noise sigma_n of each track after the last update (M,) \\[m\\]."""
+
+@final
+class VoxelMap:
+    """A sparse log-odds voxel map fused from depth frames (`[sensor.map]`'s settings as a dict;
+    `enabled` is the scenario's switch and means nothing here). See docs/point-clouds.md.
+    """
+    def __new__(cls, config: dict[str, Any] | None = None) -> VoxelMap: ...
+    def integrate(self, frames: list[dict[str, Any]], body: ArrayLike, t: float) -> dict[str, int]:
+        """Fuses one frame per camera taken at time `t` \\[s\\] with the robot's `body`, (K, 4) balls
+        x, y, z, r \\[m\\] along the backbone a few mm apart (the estimated body grown by its
+        error), and returns what the integration did (counts). Each frame is a dict: `depth` (H,
+        W) depths along the optical axis \\[m\\] (REP 118: NaN, 0, -inf no reading; +inf nothing),
+        `position` (3,) \\[m\\] and `orientation` `[w, x, y, z]` of the optical frame (x right, y
+        down, z forward) in the world, `fx`, `fy`, `cx`, `cy` \\[px\\] as in a CameraInfo's `K`,
+        `max_range` \\[m\\], optional `grow` \\[m\\]: readings within that of the body are the robot's
+        own. The cameras come in the same order, with the same sizes, every call.
+        """
+    @property
+    def cloud(self) -> PointCloud:
+        """The obstacles of the last integration: occupied and unknown cell centres within `range`
+        of the body, with their motion (what the navigator takes).
+        """
+    def closest(self, p: ArrayLike) -> tuple[float, _F]:
+        """The closest occupied or unknown point of the last cloud to `p` (3,) \\[m\\]: (distance \\[m\\],
+        the point (3,)); (inf, zeros) when the cloud is empty.
+        """
+    @property
+    def counts(self) -> tuple[int, int]:
+        """(occupied, unknown) cells stored."""
+    @property
+    def memory_bytes(self) -> int:
+        """Bytes the cell table holds."""
+    @property
+    def config(self) -> dict[str, Any]:
+        """The map's settings as a dict (the `[sensor.map]` keys)."""
 
 @final
 class Spheres:

@@ -6,6 +6,7 @@
 mod controller;
 mod convert;
 mod estimation;
+mod map;
 mod navigation;
 mod obstacles;
 mod robot;
@@ -30,6 +31,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<session::PySession>()?;
     m.add_class::<controller::PyController>()?;
     m.add_class::<tracking::PySphereTracker>()?;
+    m.add_class::<map::PyVoxelMap>()?;
     m.add_function(wrap_pyfunction!(navigation::magnetic_force, m)?)?;
     m.add_function(wrap_pyfunction!(navigation::electric_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;

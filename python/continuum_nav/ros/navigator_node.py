@@ -32,9 +32,9 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PointStamped, PoseArray
+from geometry_msgs.msg import PointStamped, PoseArray, PoseStamped
 from rclpy.node import Node
-from sensor_msgs.msg import JointState, PointCloud2
+from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
@@ -53,6 +53,7 @@ from .messages import (
     stamp_from_seconds,
     stamp_or_none,
 )
+from .camera import CameraInput
 from .ratelog import RateLimitedLog
 
 from .builders import build_estimator, build_navigator, first_goal
@@ -129,6 +130,9 @@ class NavigatorNode:
         self.mode = "hold"
         self._spheres: Any = None
         self._cloud: Any = None
+        self._camera_cloud: Any = None
+        #: the depth camera's map (camera/depth, camera/camera_info, camera/pose; .camera)
+        self.camera = CameraInput(cn, self.robot, ((scenario.to_dict().get("sensor") or {}).get("map")))
         self._obstacles: Any = None
         self._goal_prev: tuple[np.ndarray, float] | None = None
         self._last_tip: float | None = None  # monotonic time of the last tip message
@@ -138,12 +142,16 @@ class NavigatorNode:
         self.callbacks: dict[str, Callable[[Any], None]] = {
             "obstacles/spheres": self._guard("obstacles/spheres", self._on_spheres),
             "obstacles/points": self._guard("obstacles/points", self._on_points),
+            "camera/camera_info": self._guard("camera/camera_info", self.camera.on_info),
+            "camera/pose": self._guard("camera/pose", lambda msg: self.camera.on_pose(msg, self.frame)),
+            "camera/depth": self._guard("camera/depth", self._on_depth),
             "goal": self._guard("goal", self._on_goal),
             "tip_sensors": self._on_tips,
         }
         self.subscriptions = [node.create_subscription(kind, topic, self.callbacks[topic], QOS_DEPTH)
                               for topic, kind in (("obstacles/spheres", MarkerArray), ("obstacles/points", PointCloud2),
-                                                  ("goal", PointStamped), ("tip_sensors", PoseArray))]
+                                                  ("camera/camera_info", CameraInfo), ("camera/pose", PoseStamped),
+                                                  ("camera/depth", Image), ("goal", PointStamped), ("tip_sensors", PoseArray))]
         self.pub_rates = node.create_publisher(JointState, "tendon_rates", QOS_DEPTH)
         self.pub_array = node.create_publisher(Float64MultiArray, "tendon_rates/array", QOS_DEPTH)
         self.pub_backbone = node.create_publisher(MarkerArray, "backbone", QOS_DEPTH)
@@ -197,7 +205,7 @@ class NavigatorNode:
             self.node.get_logger().info(f"{topic}: valid again")
 
     def _rebuild_obstacles(self) -> None:
-        parts = [o for o in (self._spheres, self._cloud) if o is not None]
+        parts = [o for o in (self._spheres, self._cloud, self._camera_cloud) if o is not None]
         self._obstacles = None if not parts else parts[0] if len(parts) == 1 else parts
 
     def _now(self) -> float:
@@ -239,7 +247,8 @@ class NavigatorNode:
             node.destroy_publisher(getattr(self, name))
 
     def reset_world(self) -> None:
-        """Forgets the tracked spheres and their identities (a new tracker of the same settings)."""
+        """Forgets the tracked spheres and their identities (a new tracker of the same settings);
+        the camera map keeps its cells (they decay by its own ``persistence``)."""
         self.tracker = self._cn.SphereTracker(**(self.scenario.to_dict().get("tracker") or {}))
         self._key_ids.clear()
         self._next_id = 0
@@ -307,6 +316,14 @@ class NavigatorNode:
         self._cloud = None if cloud is None else self.tracker.track_cloud(cloud, dt)
         self._cloud_t = t
         self._release("obstacles/points")
+        self._rebuild_obstacles()
+
+    def _on_depth(self, msg: Any) -> None:
+        stamp = stamp_or_none(msg.header.stamp)
+        t = self._now() if stamp is None else stamp
+        cloud = self.camera.on_depth(msg, np.asarray(self.ekf.state, dtype=np.float64), t)
+        self._camera_cloud = cloud if len(cloud) else None
+        self._release("camera/depth")
         self._rebuild_obstacles()
 
     def _on_goal(self, msg: PointStamped) -> None:

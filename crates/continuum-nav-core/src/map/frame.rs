@@ -4,8 +4,10 @@
 //! Convention: the camera's optical frame has x to the right of the image, y down, z along the
 //! optical axis (REP-103 optical frame); `rotation` is that frame's orientation in the world, as a
 //! unit quaternion `[w, x, y, z]` or as its three axes. Pixel (i, j) (column i, row j from the
-//! top-left) looks along `z + x (i + 0.5 - w/2) / f + y (j + 0.5 - h/2) / f`, f the focal length in
-//! pixels.
+//! top-left) looks along `z + x (i + 0.5 - cx) / fx + y (j + 0.5 - cy) / fy`, fx and fy the focal
+//! lengths in pixels and (cx, cy) the principal point measured from the image's top-left corner
+//! (the image centre unless set; a ROS `CameraInfo`'s `K` puts pixel centres at integers, so its
+//! `cx` is ours less 0.5: [`Pinhole::from_intrinsics`] takes it as ROS gives it).
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -20,8 +22,13 @@ pub struct Pinhole {
     pub right: Vector3<f64>,
     pub down: Vector3<f64>,
     pub forward: Vector3<f64>,
-    /// Focal length \[px\] (square pixels, principal point at the image centre).
+    /// Focal length along the image's x \[px\].
     pub focal: f64,
+    /// Focal length along the image's y \[px\] (`focal` for square pixels).
+    pub focal_y: f64,
+    /// Principal point from the image's top-left corner \[px\] (the centre unless set).
+    pub cx: f64,
+    pub cy: f64,
     pub width: usize,
     pub height: usize,
     /// Ranges beyond this are not measured \[m\].
@@ -59,7 +66,29 @@ impl Pinhole {
             return Err(invalid("orientation", "image axes that are finite and not parallel", format!("{right:?}, {down:?}")));
         }
         let d = d.normalize();
-        Ok(Pinhole { origin, right: r, down: d, forward: r.cross(&d), focal, width, height, max_range })
+        let (cx, cy) = (0.5 * width as f64, 0.5 * height as f64);
+        Ok(Pinhole { origin, right: r, down: d, forward: r.cross(&d), focal, focal_y: focal, cx, cy, width, height, max_range })
+    }
+
+    /// From a calibrated camera as ROS describes it (`sensor_msgs/CameraInfo`: `K = [fx 0 cx; 0
+    /// fy cy; 0 0 1]` with pixel centres at integer coordinates) and the optical frame's pose
+    /// (`origin` \[m\], `q = [w, x, y, z]`). Errors name `fx`, `fy`, `cx` or `cy`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_intrinsics(origin: Vector3<f64>, q: [f64; 4], fx: f64, fy: f64, cx: f64, cy: f64, width: usize, height: usize, max_range: f64) -> Result<Self> {
+        let mut cam = Self::from_quaternion(origin, q, fx, width, height, max_range)?;
+        if !(fy.is_finite() && fy > 0.0) {
+            return Err(invalid("fy", "a positive focal length [px]", num(fy)));
+        }
+        // A principal point outside the image is a calibration that does not belong to it.
+        for (name, c, n) in [("cx", cx, width), ("cy", cy, height)] {
+            if !(c.is_finite() && c > -0.5 && c < n as f64 - 0.5) {
+                return Err(invalid(name, format!("a principal point inside the image (-0.5, {}) [px]", n as f64 - 0.5), num(c)));
+            }
+        }
+        cam.focal_y = fy;
+        cam.cx = cx + 0.5;
+        cam.cy = cy + 0.5;
+        Ok(cam)
     }
 
     /// The optical frame's orientation as `[w, x, y, z]`.
@@ -72,8 +101,8 @@ impl Pinhole {
     /// Unit ray of pixel `k` (row-major).
     pub fn ray(&self, k: usize) -> Vector3<f64> {
         let (i, j) = (k % self.width, k / self.width);
-        let x = (i as f64 + 0.5 - 0.5 * self.width as f64) / self.focal;
-        let y = (j as f64 + 0.5 - 0.5 * self.height as f64) / self.focal;
+        let x = (i as f64 + 0.5 - self.cx) / self.focal;
+        let y = (j as f64 + 0.5 - self.cy) / self.focal_y;
         (self.forward + self.right * x + self.down * y).normalize()
     }
 
@@ -91,8 +120,8 @@ impl Pinhole {
         if z <= 1e-9 {
             return None;
         }
-        let u = c.dot(&self.right) / z * self.focal + 0.5 * self.width as f64;
-        let v = c.dot(&self.down) / z * self.focal + 0.5 * self.height as f64;
+        let u = c.dot(&self.right) / z * self.focal + self.cx;
+        let v = c.dot(&self.down) / z * self.focal_y + self.cy;
         if !(u >= 0.0 && v >= 0.0 && u < self.width as f64 && v < self.height as f64) {
             return None;
         }
@@ -133,6 +162,48 @@ impl DepthFrame {
         Ok(DepthFrame { camera, pixels })
     }
 
+    /// A frame from a depth image as cameras give it: `depth` (width x height, row-major) holds
+    /// each pixel's depth along the optical axis \[m\] (REP 118: NaN, 0 and -inf are no
+    /// reading, +inf nothing within range), converted to the range along the pixel's ray. A
+    /// reading whose point lies within `grow` \[m\] of a ball of `body` is the robot's own
+    /// (the self-filter: free up to it, unknown behind it); one beyond `max_range` is nothing.
+    /// Errors name `depth` (its size, a finite negative depth) or `grow`.
+    pub fn from_depth(camera: Pinhole, depth: &[f64], body: &[super::BodyBall], grow: f64) -> Result<Self> {
+        if depth.len() != camera.width * camera.height {
+            return Err(invalid("depth", format!("{} x {} depths", camera.height, camera.width), depth.len()));
+        }
+        if !(grow.is_finite() && grow >= 0.0) {
+            return Err(invalid("grow", "a non-negative distance [m]", num(grow)));
+        }
+        if let Some(k) = depth.iter().position(|z| z.is_finite() && *z < 0.0) {
+            return Err(invalid("depth", "depths >= 0 [m] (NaN, 0, -inf: no reading; +inf: nothing)", format!("pixel {k}: {}", num(depth[k]))));
+        }
+        let pixels = depth
+            .iter()
+            .enumerate()
+            .map(|(k, &z)| {
+                if z.is_nan() || z <= 0.0 {
+                    return Pixel::Missing;
+                }
+                if z == f64::INFINITY {
+                    return Pixel::Nothing;
+                }
+                let ray = camera.ray(k);
+                let r = z / ray.dot(&camera.forward);
+                if r > camera.max_range {
+                    return Pixel::Nothing;
+                }
+                let p = camera.origin + ray * r;
+                if body.iter().any(|b| (p - b.center).norm() <= b.radius + grow) {
+                    Pixel::Body(r)
+                } else {
+                    Pixel::Surface(r)
+                }
+            })
+            .collect();
+        DepthFrame::new(camera, pixels)
+    }
+
     /// Range up to which pixel `k`'s ray is known free \[m\] (0 for a missing reading).
     #[inline]
     pub fn free_to(&self, k: usize) -> f64 {
@@ -161,6 +232,43 @@ mod tests {
         let q = cam.quaternion();
         let back = Pinhole::from_quaternion(cam.origin, q, 117.0, 16, 12, 1.0).unwrap();
         assert!((back.forward - cam.forward).norm() < 1e-12 && (back.right - cam.right).norm() < 1e-12);
+    }
+
+    #[test]
+    fn intrinsics_as_ros_gives_them_project_back_and_depths_become_ranges() {
+        let origin = Vector3::new(0.3, 0.1, 0.2);
+        let cam = Pinhole::from_intrinsics(origin, [0.3, -0.6, 0.2, 0.7], 117.0, 121.0, 9.2, 5.1, 16, 12, 1.0).unwrap();
+        // pixel (i, j)'s centre sits at u = i, v = j in ROS's convention: a point on its ray
+        // projects with u = fx X/Z + cx there
+        for k in 0..16 * 12 {
+            let p = origin + cam.ray(k) * 0.25;
+            assert_eq!(cam.project(&p).unwrap().0, k);
+            let c = p - origin;
+            let (z, x, y) = (c.dot(&cam.forward), c.dot(&cam.right), c.dot(&cam.down));
+            assert!((117.0 * x / z + 9.2 - (k % 16) as f64).abs() < 1e-9 && (121.0 * y / z + 5.1 - (k / 16) as f64).abs() < 1e-9);
+        }
+        // a flat wall 0.4 m along the axis: every depth 0.4, every range reaches the wall
+        let mut depth = vec![0.4; 16 * 12];
+        depth[0] = f64::NAN;
+        depth[1] = f64::INFINITY;
+        depth[2] = 0.0;
+        depth[3] = 2.0;
+        let body = [crate::map::BodyBall { center: origin + cam.ray(5) * 0.4, radius: 0.001 }];
+        let f = DepthFrame::from_depth(cam.clone(), &depth, &body, 0.001).unwrap();
+        assert_eq!(&f.pixels[..4], &[Pixel::Missing, Pixel::Nothing, Pixel::Missing, Pixel::Nothing]);
+        assert!(matches!(f.pixels[5], Pixel::Body(_)));
+        for k in 6..16 * 12 {
+            let Pixel::Surface(r) = f.pixels[k] else { panic!("pixel {k}: {:?}", f.pixels[k]) };
+            assert!(((cam.ray(k) * r).dot(&cam.forward) - 0.4).abs() < 1e-12);
+        }
+        let e = DepthFrame::from_depth(cam.clone(), &[0.4; 5], &[], 0.0).unwrap_err();
+        assert!(e.to_string().starts_with("depth: expected"), "{e}");
+        let e = DepthFrame::from_depth(cam.clone(), &[-0.1; 192], &[], 0.0).unwrap_err();
+        assert!(e.to_string().starts_with("depth: expected"), "{e}");
+        let e = Pinhole::from_intrinsics(origin, [1.0, 0.0, 0.0, 0.0], 100.0, 100.0, 40.0, 5.0, 16, 12, 1.0).unwrap_err();
+        assert!(e.to_string().starts_with("cx: expected"), "{e}");
+        let e = Pinhole::from_intrinsics(origin, [1.0, 0.0, 0.0, 0.0], 100.0, f64::NAN, 4.0, 5.0, 16, 12, 1.0).unwrap_err();
+        assert!(e.to_string().starts_with("fy: expected"), "{e}");
     }
 
     #[test]

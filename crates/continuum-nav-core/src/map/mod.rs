@@ -361,7 +361,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 // middle plane (its nearest range plus half its width across the view, grown by a
                 // pixel's footprint and a voxel: the outermost pixel centres lie inside the
                 // silhouette), capped at unknown_depth. Exact for a sphere up to those margins.
-                let footprint = r / cam.focal;
+                let footprint = r / cam.focal.min(cam.focal_y);
                 let mid = c.near + 0.5 * c.width + footprint + h;
                 let depth = (2.0 * (mid - r)).clamp(h, cfg.unknown_depth);
                 let (i, j) = (k % w, k / w);
