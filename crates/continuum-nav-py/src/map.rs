@@ -53,7 +53,9 @@ fn real(d: &Bound<'_, PyDict>, key: &str, at: &str) -> PyResult<f64> {
     if v.is_instance_of::<pyo3::types::PyBool>() {
         return Err(PyTypeError::new_err(format!("{at}.{key}: expected a real number, got a bool")));
     }
-    v.extract::<f64>().map_err(|_| PyTypeError::new_err(format!("{at}.{key}: expected a real number, got {}", v.get_type().name().map(|n| n.to_string()).unwrap_or_default())))
+    v.extract::<f64>().map_err(|_| {
+        PyTypeError::new_err(format!("{at}.{key}: expected a real number, got {}", v.get_type().name().map(|n| n.to_string()).unwrap_or_default()))
+    })
 }
 
 /// One frame dict -> the core's frame (every error names `frames[i].key`).
