@@ -1,5 +1,6 @@
-"""The guarded navigator's escape planner and its null-space fit at the tendon limits, over whole
-runs: each switch, turned off, loses goals the default holds, and neither costs a collision.
+"""The guarded navigator's escape planner, its null-space fit at the tendon limits and the
+avoidance's rate scaling and fade near the goal, over whole runs: each switch, turned off, loses
+goals the default holds, and none costs a collision.
 
 Cases come from generators at seed 4242, which the committed tables do not use (the chapter and
 hard benchmarks use seed 0, the independent table its own, see docs/benchmark.md).
@@ -42,14 +43,30 @@ def test_the_escape_planner_reaches_goals_the_reactive_field_stalls_short_of() -
     assert not lost, f"escape lost {lost}"
 
 
+#: The avoidance as it was before the rate scaling and the fade near the goal: the fit's own job.
+UNSCALED = {"null_space_rate": 0.0, "null_space_goal_radius": 0.0}
+
+
 def test_the_null_space_fit_holds_goals_that_clipping_lets_the_tip_give_up() -> None:
-    # Spheres by the first segment of random robots: the avoidance runs tendons into their limits.
-    on = _rows("near-base", 10)
-    off = _rows("near-base", 10, fit_null_space=False)
+    # Spheres by the first segment of random robots: the unscaled avoidance runs tendons into
+    # their limits (the defaults scale it first, so there the fit seldom binds).
+    on = _rows("near-base", 10, **UNSCALED)
+    off = _rows("near-base", 10, fit_null_space=False, **UNSCALED)
     assert _count(on, "collided") == 0 and _count(off, "collided") == 0
     assert _count(on, "success") >= _count(off, "success") + 3, (_count(on, "success"), _count(off, "success"))
     lost = [a["case"] for a, b in zip(on, off) if b["success"] and not a["success"]]
     assert not lost, f"the fit lost {lost}"
+
+
+def test_the_scaled_avoidance_faded_near_the_goal_holds_goals_near_the_base() -> None:
+    # Near the base the pseudo-inverse asks rates far past the limits (scaled: the tip stays put),
+    # and near the goal the avoidance slides the body into the barrier, which drags the tip off.
+    on = _rows("near-base", 30)
+    off = _rows("near-base", 30, **UNSCALED)
+    assert _count(on, "collided") == 0 and _count(off, "collided") == 0
+    assert _count(on, "success") >= _count(off, "success") + 5, (_count(on, "success"), _count(off, "success"))
+    lost = [a["case"] for a, b in zip(on, off) if b["success"] and not a["success"]]
+    assert not lost, f"scaling and fading lost {lost}"
 
 
 def test_an_unknown_navigator_switch_value_is_refused() -> None:

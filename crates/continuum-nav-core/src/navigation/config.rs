@@ -180,6 +180,16 @@ pub struct NavigatorConfig {
     /// Guarded: keep the null-space avoidance a null-space motion at the tendon limits
     /// ([`super::guarded::fit_null_space`]); false: the rate box clips it and the tip may give way.
     pub fit_null_space: bool,
+    /// Guarded: the null-space avoidance is scaled (direction kept, so it stays a null-space
+    /// motion) until no tendon's share exceeds this fraction of its rate limit; 0: unscaled.
+    /// Why: near the base a body point barely moves with the tendons, so the damped
+    /// pseudo-inverse turns a small avoidance velocity into rates far past every limit, and
+    /// clipping or holding them all at the box edge leaves nothing to keep the tip still.
+    pub null_space_rate: f64,
+    /// Guarded: within this tip error of the goal \[m\] the null-space avoidance is off, fading
+    /// in linearly up to twice it ([`super::guarded::near_goal_weight`]); the safety filter
+    /// alone guards the body there. 0: on everywhere.
+    pub null_space_goal_radius: f64,
 }
 
 impl Default for NavigatorConfig {
@@ -213,6 +223,8 @@ impl Default for NavigatorConfig {
             safe_distance: 0.02,
             escape: true,
             fit_null_space: true,
+            null_space_rate: 1.0,
+            null_space_goal_radius: 0.01,
         }
     }
 }
@@ -237,6 +249,8 @@ impl NavigatorConfig {
         check_non_negative("barrier_rate", self.barrier_rate)?;
         check_non_negative("windup_band", self.windup_band)?;
         check_positive("safe_distance", self.safe_distance)?;
+        check_non_negative("null_space_rate", self.null_space_rate)?;
+        check_non_negative("null_space_goal_radius", self.null_space_goal_radius)?;
         if self.profile == Profile::Published && self.method == Method::Guarded {
             return Err(invalid("profile", "\"project\" for method = \"guarded\" (\"published\" runs a chapter method as published)", "\"published\""));
         }

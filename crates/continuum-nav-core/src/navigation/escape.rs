@@ -199,6 +199,16 @@ impl Escape {
         self.search.is_some()
     }
 
+    /// The phase of the plan being sought: "goal states" ([`IK_PER_TICK`] solves a tick),
+    /// "trees" (about [`CHECKS_PER_TICK`] state checks a tick), or `None` (not planning).
+    pub fn phase(&self) -> Option<&'static str> {
+        match self.search {
+            Some(Search::Goals { .. }) => Some("goal states"),
+            Some(Search::Trees { .. }) => Some("trees"),
+            None => None,
+        }
+    }
+
     /// The waypoint to follow this tick, if an escape path is under way. `tip_error` \[m\] is this
     /// tick's tip error; planned states keep `clear` \[m\] from every sensed obstacle.
     pub fn update(&mut self, robot: &Robot, q: &[f64], goal: &Vector3<f64>, tip_error: f64, obstacles: &Obstacles, clear: f64) -> Option<Target<'_>> {

@@ -46,7 +46,8 @@ pub fn avoid(
     let mut v_total = Vector3::zeros();
     let mut closest: Option<Contact> = None;
     let prefer = goal - task.tip.p;
-    for c in contacts.iter().filter(|c| c.clearance < cfg.rb) {
+    let weight = near_goal_weight(prefer.norm(), cfg.null_space_goal_radius);
+    for c in contacts.iter().filter(|c| c.clearance < cfg.rb && weight > 0.0) {
         let pose = robot.pose_jacobian_at(frames, c.sigma, &mut jac);
         super::attraction::remove_columns(&mut jac, n3, frozen);
         let dir = c.surface - c.body;
@@ -65,12 +66,49 @@ pub fn avoid(
             closest = Some(*c);
         }
     }
+    if weight < 1.0 {
+        sum.iter_mut().for_each(|s| *s *= weight);
+        v_total *= weight;
+    }
     super::repulsion::project_out_tip_task(&task.jac, n3, cfg.damping, &mut sum);
+    if cfg.null_space_rate > 0.0 {
+        scale_to_rates(robot, cfg.null_space_rate, &mut sum);
+    }
     if let Some(bx) = bx {
         fit_null_space(&task.jac, n3, cfg.damping, out, bx, &mut sum);
     }
     out.iter_mut().zip(&sum).for_each(|(o, s)| *o += s);
     (v_total, closest)
+}
+
+/// Weight of the null-space avoidance at tip error `error` \[m\]: 0 within `radius` \[m\] of the
+/// goal, rising linearly to 1 at twice it (continuous, so the command does not chatter at the
+/// edge); 1 everywhere when `radius` is 0. Why: near the goal the tip task is small and the
+/// avoidance, a curl field that slides the body sideways, drives the redundancy along the
+/// obstacle until the barrier rows bind and the filter takes the motion out of the tip: the tip
+/// drifts off a goal whose configuration is clear. There the safety filter alone guards the body.
+pub fn near_goal_weight(error: f64, radius: f64) -> f64 {
+    if radius > 0.0 {
+        ((error - radius) / radius).clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
+}
+
+/// Scales `null` (3N) uniformly so that no tendon's rate exceeds `fraction` of its segment's
+/// rate limit (a scaled null-space motion is still one; clipping each tendon is not).
+pub fn scale_to_rates(robot: &Robot, fraction: f64, null: &mut [f64]) {
+    let mut scale = 1.0f64;
+    for (i, seg) in robot.segments().iter().enumerate() {
+        for v in &null[3 * i..3 * i + 3] {
+            if v.abs() * scale > fraction * seg.rate_max {
+                scale = fraction * seg.rate_max / v.abs();
+            }
+        }
+    }
+    if scale < 1.0 {
+        null.iter_mut().for_each(|v| *v *= scale);
+    }
 }
 
 /// Makes the null-space term `null` (3N) fit the rate box `bx` beside the tip task's rates
@@ -151,5 +189,68 @@ mod tests {
         let mut after = before.clone();
         fit_null_space(&jac, 9, 0.002, &[0.0; 9], &[(-0.02, 0.02); 9], &mut after);
         assert_eq!(before, after);
+    }
+
+    /// A null-space term far past the rate limits (a body point near the base barely moves with
+    /// the tendons): scaled as a whole to the limit, its direction and so its null-space property
+    /// kept, where clipping each tendon moves the tip.
+    #[test]
+    fn an_avoidance_past_the_rate_limits_is_scaled_not_clipped() {
+        let r = Robot::default_robot();
+        let q = [0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0];
+        let frames = r.frames(&q, true);
+        let mut jac = vec![0.0; 27];
+        r.pose_jacobian_at(&frames, 3.0, &mut jac);
+        let mut null: Vec<f64> = (0..9).map(|k| 0.5 * ((k as f64 * 1.3).cos())).collect();
+        super::super::repulsion::project_out_tip_task(&jac, 9, 0.0, &mut null);
+        let tip = |u: &[f64]| (0..3).map(|row| (0..9).map(|k| jac[row * 9 + k] * u[k]).sum::<f64>().abs()).fold(0.0, f64::max);
+        let rate = r.segments()[0].rate_max;
+        assert!(null.iter().any(|v| v.abs() > 10.0 * rate), "the test term should be far past the limits");
+        let clipped: Vec<f64> = null.iter().map(|v| v.clamp(-rate, rate)).collect();
+        assert!(tip(&clipped) > 1e-3, "clipping should move the tip ({})", tip(&clipped));
+        let mut scaled = null.clone();
+        scale_to_rates(&r, 0.5, &mut scaled);
+        let largest = scaled.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!((largest - 0.5 * rate).abs() < 1e-12, "{largest}");
+        let ratio = scaled[0] / null[0];
+        assert!(scaled.iter().zip(&null).all(|(s, n)| (s - ratio * n).abs() < 1e-12), "the direction changed");
+        assert!(tip(&scaled) < 1e-9, "the scaled term moves the tip by {}", tip(&scaled));
+        // Within the limits: unchanged.
+        let big = null.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let small: Vec<f64> = null.iter().map(|v| v * 0.1 * rate / big).collect();
+        let mut kept = small.clone();
+        scale_to_rates(&r, 0.5, &mut kept);
+        assert_eq!(kept, small);
+    }
+
+    #[test]
+    fn the_avoidance_fades_out_near_the_goal() {
+        assert_eq!(near_goal_weight(0.004, 0.01), 0.0);
+        assert_eq!(near_goal_weight(0.01, 0.01), 0.0);
+        assert!((near_goal_weight(0.015, 0.01) - 0.5).abs() < 1e-12);
+        assert_eq!(near_goal_weight(0.03, 0.01), 1.0);
+        assert_eq!(near_goal_weight(0.001, 0.0), 1.0);
+        // Over a whole command: a sphere within the influence distance adds nothing 2 mm from
+        // the goal, and adds avoidance 30 mm from it (and with the radius 0, 2 mm from it).
+        let r = Robot::default_robot();
+        let q = [0.003, -0.001, -0.002, 0.001, 0.002, -0.003, 0.002, -0.001, -0.001];
+        let frames = r.frames(&q, true);
+        let tip = r.pose(&q, 3.0).unwrap().p;
+        let body = r.pose(&q, 1.5).unwrap().p;
+        let sphere = crate::obstacles::Sphere::new(body + Vector3::new(0.02, 0.0, 0.0), 0.005);
+        let obs = crate::obstacles::Obstacles { spheres: vec![sphere], points: Default::default() };
+        let contacts = crate::obstacles::closest_contacts(&r, &frames, &obs, &r.backbone_sigmas(10), true);
+        let added = |offset: f64, radius: f64| {
+            let cfg = NavigatorConfig { null_space_goal_radius: radius, ..NavigatorConfig::default() };
+            let goal = tip + Vector3::new(0.0, offset, 0.0);
+            let mut out = vec![0.0; 9];
+            let task = super::super::attraction::attract(&r, &frames, &cfg, &goal, &Vector3::zeros(), &[], &mut out);
+            let before = out.clone();
+            let (v, _) = avoid(&r, &frames, &cfg, &task, &goal, &contacts, None, &[], &mut out);
+            (v.norm(), out.iter().zip(&before).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
+        };
+        assert_eq!(added(0.002, 0.01), (0.0, 0.0));
+        assert!(added(0.03, 0.01).1 > 0.0 && added(0.03, 0.01).0 > 0.0);
+        assert!(added(0.002, 0.0).1 > 0.0);
     }
 }
