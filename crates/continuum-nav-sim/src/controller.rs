@@ -12,6 +12,7 @@ use continuum_nav_core::navigation::{CommandInfo, Mode};
 use continuum_nav_core::obstacles::Obstacles;
 use continuum_nav_core::{MultistageEkf, Navigator, Result, Robot, SphereTracker, Supervisor};
 
+use crate::plant::PlantModel;
 use crate::scenario::Scenario;
 
 /// What one controller tick did, besides the command.
@@ -32,8 +33,16 @@ pub struct Controller {
     pub tracker: SphereTracker,
     pub supervisor: Supervisor,
     dt: f64,
+    /// Whether the plant is the navigator's own model (constant curvature): resolves the
+    /// navigator's `measured_approach = "auto"`.
+    plant_is_model: bool,
     /// The command of the last tick (3N) \[m/s\]: the input of the next prediction.
     u: Vec<f64>,
+}
+
+/// The navigator's settings with `measured_approach = "auto"` resolved for the plant.
+fn resolve(config: NavigatorConfig, plant_is_model: bool) -> NavigatorConfig {
+    NavigatorConfig { measured_approach: config.measured_approach.resolved(plant_is_model), ..config }
 }
 
 /// Builds the estimator of a scenario.
@@ -48,10 +57,11 @@ impl Controller {
     /// The controller of a validated scenario, aiming at `goal` \[m\] first.
     pub fn from_scenario(sc: &Scenario, robot: &Robot, goal: Vector3<f64>) -> Result<Self> {
         let ekf = build_estimator(sc, robot)?;
-        let nav = Navigator::new(robot.clone(), sc.navigator.clone(), goal, sc.dt)?;
+        let plant_is_model = sc.plant.model == PlantModel::ConstantCurvature;
+        let nav = Navigator::new(robot.clone(), resolve(sc.navigator.clone(), plant_is_model), goal, sc.dt)?;
         let tracker = SphereTracker::new(sc.tracker.clone())?;
         let supervisor = Supervisor::new(ekf.state(), sc.dt)?;
-        Ok(Controller { ekf, nav, tracker, supervisor, dt: sc.dt, u: vec![0.0; robot.n_tendons()] })
+        Ok(Controller { ekf, nav, tracker, supervisor, dt: sc.dt, plant_is_model, u: vec![0.0; robot.n_tendons()] })
     }
 
     /// Control period \[s\].
@@ -67,7 +77,7 @@ impl Controller {
     /// Replaces the navigator's settings (validated; the old navigator stays on an error). Its
     /// goal and goal velocity carry over.
     pub fn set_navigator(&mut self, config: NavigatorConfig) -> Result<()> {
-        let mut nav = Navigator::new(self.nav.robot().clone(), config, self.nav.goal, self.dt)?;
+        let mut nav = Navigator::new(self.nav.robot().clone(), resolve(config, self.plant_is_model), self.nav.goal, self.dt)?;
         nav.goal_velocity = self.nav.goal_velocity;
         self.nav = nav;
         Ok(())

@@ -84,6 +84,52 @@ pub enum ContactPoints {
     Psp,
 }
 
+/// Which approach of the body the safety filter's rows bound: the commanded one (`a . u`, the
+/// model's) or, besides, the measured one (`a . (u + d)`, `d` the estimate's rate minus the
+/// command, [`crate::navigation::Navigator::set_rate_mismatch`]). On the model's own plant `d` is
+/// only the estimator's noise; on a plant that does not move as the model (a Cosserat rod, a
+/// physical robot) it is the motion the command does not account for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+pub enum MeasuredApproach {
+    /// "always" where the scenario's plant is not the constant-curvature model (`[plant] model`),
+    /// "adapted" on it and wherever no plant is named (the ROS node, a bare supervisor).
+    #[default]
+    Auto,
+    /// Once the innovations have shown model error (the estimator's process noise adapted).
+    Adapted,
+    /// From the first trusted estimate on.
+    Always,
+}
+
+impl MeasuredApproach {
+    pub const ALL: [MeasuredApproach; 3] = [MeasuredApproach::Auto, MeasuredApproach::Adapted, MeasuredApproach::Always];
+
+    pub fn parse(s: &str) -> Result<MeasuredApproach> {
+        MeasuredApproach::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| invalid("measured_approach", "one of \"auto\", \"adapted\", \"always\"", format!("{s:?}")))
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            MeasuredApproach::Auto => "auto",
+            MeasuredApproach::Adapted => "adapted",
+            MeasuredApproach::Always => "always",
+        }
+    }
+
+    /// `Auto` resolved for a plant that is (`true`) or is not the navigator's own model.
+    pub fn resolved(self, plant_is_model: bool) -> MeasuredApproach {
+        match self {
+            MeasuredApproach::Auto if plant_is_model => MeasuredApproach::Adapted,
+            MeasuredApproach::Auto => MeasuredApproach::Always,
+            m => m,
+        }
+    }
+}
+
 impl Profile {
     pub const ALL: [Profile; 2] = [Profile::Project, Profile::Published];
 
@@ -160,6 +206,9 @@ pub struct NavigatorConfig {
     /// and unwinds the excess (see [`crate::navigation::Navigator::set_command_lag`]); 0 (the
     /// default) disables.
     pub windup_band: f64,
+    /// Which approach the barrier rows bound: "auto" (default), "adapted" or "always"
+    /// ([`MeasuredApproach`]).
+    pub measured_approach: MeasuredApproach,
     /// Feed the goal's velocity forward (for moving goals).
     pub feedforward: bool,
     /// "project" (default): with the safety filter and the repulsive speed cap; "published": the
@@ -206,6 +255,7 @@ impl Default for NavigatorConfig {
             // Off: on the model's own plant outlier-driven estimate jumps trip it (fault table:
             // outliers-30 collided with it at 1.5 mm), and on the rod it bought 1 goal in 60.
             windup_band: 0.0,
+            measured_approach: MeasuredApproach::Auto,
             feedforward: true,
             profile: Profile::Project,
             contact_points: ContactPoints::Chapter,

@@ -17,7 +17,7 @@ pub mod supervisor;
 
 use nalgebra::Vector3;
 
-pub use config::{ContactPoints, Method, NavigatorConfig, Priority, Profile, MAX_PSP_PER_SEGMENT};
+pub use config::{ContactPoints, MeasuredApproach, Method, NavigatorConfig, Priority, Profile, MAX_PSP_PER_SEGMENT};
 pub use supervisor::Supervisor;
 
 use crate::control::{limit_rates, rate_box_within};

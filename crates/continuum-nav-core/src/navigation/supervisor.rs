@@ -4,7 +4,7 @@
 //! ([`super::safe`]) on a dead-reckoned state: the last trusted estimate integrated with the
 //! rates commanded since, kept within the tendon limits.
 
-use super::{CommandInfo, Mode, Navigator};
+use super::{CommandInfo, MeasuredApproach, Mode, Navigator};
 use crate::error::{check_positive, invalid, Result};
 use crate::estimation::MultistageEkf;
 use crate::obstacles::Obstacles;
@@ -86,7 +86,14 @@ impl Supervisor {
                     self.mismatch = d.collect();
                 }
             }
-            nav.set_rate_mismatch(if ekf.health().adapted_ticks() > 0 { &self.mismatch } else { &[] })?;
+            // "always" (a plant other than the model, config.rs MeasuredApproach): from the first
+            // trusted tick, since the rod approaches faster than commanded long before the
+            // innovations' test has settled (two windows).
+            let measured = match nav.config().measured_approach {
+                MeasuredApproach::Always => true,
+                MeasuredApproach::Auto | MeasuredApproach::Adapted => ekf.health().adapted_ticks() > 0,
+            };
+            nav.set_rate_mismatch(if measured { &self.mismatch } else { &[] })?;
             nav.command(ekf.state(), obstacles, out)?
         } else if !self.trusted_once {
             // The start: still, but for a retreat from what is sensed to approach.
