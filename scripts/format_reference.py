@@ -130,6 +130,8 @@ DESCRIPTIONS: dict[str, str] = {
     "estimator.health.identify_ticks": "Ticks in a row the same column must be named stuck before it is held fixed (latched until reset_health).",
     "estimator.health.noise_scale_max": "Largest factor on `process_noise` while the innovations show model error (a persistent mean under consistent innovations, "
                                         "docs/estimation.md): then no `biased_sensor` flag but a filter that follows; 1 disables.",
+    "estimator.health.model_error_from": "From when on the model-error test may act: \"auto\" (\"ready\" on a plant other than the constant-curvature model, "
+                                         "\"settled\" on it), \"settled\" (two windows after the estimate is ready; a mean before is flagged `biased_sensor`) or \"ready\".",
     # [navigator]
     "navigator.method": f"Repulsion method, one of {_METHODS}.",
     "navigator.priority": '`"sum"`: eq. 11.14; `"nullspace"`: the repulsion in the null space of the tip task.',
@@ -152,6 +154,7 @@ DESCRIPTIONS: dict[str, str] = {
     "navigator.windup_band": "Anti-windup [m]: where the integral of the commanded rates runs ahead of the estimate by more than this, no rate "
                              "widens the gap and the excess unwinds over 0.5 s, and the barrier rows do not count on that tendon; 0 (default) disables "
                              "(for a rod whose tendons go slack, docs/physics.md: on the model's own plant outlier-driven estimate jumps trip it).",
+    "navigator.measured_approach": "Which approach of the body the safety filter bounds: \"auto\" (\"always\" on a plant other than the constant-curvature model, \"adapted\" on it), \"adapted\" (the commanded approach until the innovations show model error, then the measured one too) or \"always\" (the measured approach from the first trusted estimate).",
     "navigator.feedforward": "Feed a moving goal's velocity forward.",
     "navigator.safe_mode": "While the estimate is not trusted (not ready or unhealthy): hold, and back away from obstacles "
                            "approaching the dead-reckoned body (docs/safety.md \"Safe mode\"); false: zero rates.",

@@ -48,7 +48,9 @@ fn resolve(config: NavigatorConfig, plant_is_model: bool) -> NavigatorConfig {
 /// Builds the estimator of a scenario.
 pub fn build_estimator(sc: &Scenario, robot: &Robot) -> Result<MultistageEkf> {
     let n3 = robot.n_tendons();
-    let settings = sc.estimator.settings(n3, sc.dt, sc.measurement_variance());
+    let mut settings = sc.estimator.settings(n3, sc.dt, sc.measurement_variance());
+    let plant_is_model = sc.plant.model == PlantModel::ConstantCurvature;
+    settings.health.model_error_from = settings.health.model_error_from.resolved(plant_is_model);
     let x0 = if sc.initial.q_estimate.is_empty() { vec![0.0; n3] } else { sc.initial.q_estimate.clone() };
     MultistageEkf::new(robot.clone(), settings, &x0)
 }

@@ -90,6 +90,36 @@ pub struct HealthConfig {
     /// Largest factor on the process noise while the innovations show model error (module
     /// documentation); 1 disables the adaptation.
     pub noise_scale_max: f64,
+    /// From when on a persistent mean under consistent innovations counts as model error
+    /// ([`ModelErrorFrom`]): "auto" (default), "settled" or "ready".
+    pub model_error_from: ModelErrorFrom,
+}
+
+/// From when on the model-error test (module documentation) may act.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+pub enum ModelErrorFrom {
+    /// "ready" where the scenario's plant is not the constant-curvature model (`[plant] model`),
+    /// "settled" on it and wherever no plant is named (the ROS node, a bare estimator).
+    #[default]
+    Auto,
+    /// Two windows after the estimate is ready: on the model's own plant its convergence leaves
+    /// a mean before that, which is no model error (it is flagged `biased_sensor`).
+    Settled,
+    /// As soon as the estimate is ready: on a rod the lag shows within the first window (the
+    /// trap family: from about 1 s after the start), long before two windows have passed.
+    Ready,
+}
+
+impl ModelErrorFrom {
+    /// `Auto` resolved for a plant that is (`true`) or is not the estimator's own model.
+    pub fn resolved(self, plant_is_model: bool) -> ModelErrorFrom {
+        match self {
+            ModelErrorFrom::Auto if plant_is_model => ModelErrorFrom::Settled,
+            ModelErrorFrom::Auto => ModelErrorFrom::Ready,
+            m => m,
+        }
+    }
 }
 
 impl Default for HealthConfig {
@@ -118,6 +148,7 @@ impl Default for HealthConfig {
             // 1e-8 m^2 per tick over the default 1e-10: what the PyElastica rod needed held by
             // hand (docs/physics.md), now reached only while the innovations ask for it.
             noise_scale_max: 100.0,
+            model_error_from: ModelErrorFrom::Auto,
         }
     }
 }
@@ -476,7 +507,10 @@ impl HealthMonitor {
         // A persistent mean under small innovations now: model error, answered by the process
         // noise; otherwise a sensor's bias (module documentation).
         // Not within two windows of readiness: the filter's own convergence leaves a mean there.
-        let settled = self.ready_ticks >= 2 * w;
+        let settled = match self.config.model_error_from {
+            ModelErrorFrom::Ready => true,
+            ModelErrorFrom::Auto | ModelErrorFrom::Settled => self.ready_ticks >= 2 * w,
+        };
         let model_error = settled
             && bias_over
             && !any_rejected

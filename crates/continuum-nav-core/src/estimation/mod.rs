@@ -20,7 +20,7 @@ pub mod health;
 pub mod isolation;
 
 pub use config::{Acquisition, EkfSettings, EstimatorConfig, InitState, DEFAULT_MEASUREMENT_NOISE};
-pub use health::{HealthConfig, HealthFlags, HealthMonitor, Reading};
+pub use health::{HealthConfig, HealthFlags, HealthMonitor, ModelErrorFrom, Reading};
 use isolation::Innovation;
 
 use crate::error::{check_finite, check_len, invalid, Error, Result};
