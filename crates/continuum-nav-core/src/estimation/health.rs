@@ -777,6 +777,42 @@ mod tests {
     }
 
     #[test]
+    fn a_mean_from_readiness_on_is_model_error_with_ready_and_a_biased_sensor_with_settled() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let z = [0.0; 3];
+        // The same 0.45-sigma mean as above, but from the first ready tick on (a rod the filter
+        // lags from the start): within the first two windows.
+        let run = |from: ModelErrorFrom| {
+            let cfg = HealthConfig { model_error_from: from, ..Default::default() };
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+            let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
+            let (mut raised, mut first_adapted) = (false, None);
+            // Short of two windows of readiness (the settled test's first tick).
+            for k in 0..2 * cfg.window - 2 {
+                let m = 0.45 / h.noise_scale();
+                let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { m } else { 0.0 });
+                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], None, true);
+                raised |= h.flags().biased_sensor;
+                if first_adapted.is_none() && h.noise_scale() > 1.0 {
+                    first_adapted = Some(k);
+                }
+            }
+            (raised, first_adapted)
+        };
+        let (raised, adapted) = run(ModelErrorFrom::Ready);
+        assert!(!raised, "ready: model error raised biased_sensor");
+        assert!(adapted.is_some_and(|k| k < 2 * HealthConfig::default().window), "{adapted:?}");
+        // Settled (and auto, unresolved: no plant named) keep the old rule: flagged, not adapted.
+        for from in [ModelErrorFrom::Settled, ModelErrorFrom::Auto] {
+            assert_eq!(run(from), (true, None), "{from:?}");
+        }
+        assert_eq!(ModelErrorFrom::Auto.resolved(true), ModelErrorFrom::Settled);
+        assert_eq!(ModelErrorFrom::Auto.resolved(false), ModelErrorFrom::Ready);
+        assert_eq!(ModelErrorFrom::Settled.resolved(false), ModelErrorFrom::Settled);
+    }
+
+    #[test]
     fn a_stuck_flag_drops_once_the_reading_lives_again() {
         let cfg = HealthConfig::default();
         let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();

@@ -229,6 +229,12 @@ impl Navigator {
         Ok(())
     }
 
+    /// The rate mismatch the barrier rows allow for (3N) \[m/s\]; empty: the commanded approach
+    /// alone ([`Navigator::set_rate_mismatch`]).
+    pub fn rate_mismatch(&self) -> &[f64] {
+        &self.mismatch
+    }
+
     /// The rate box of a command on `q`: the tendon limits' (within `LIMIT_BAND`) narrowed by
     /// the anti-windup ([`Navigator::set_command_lag`]), and 0 for a frozen tendon.
     fn rate_box(&self, q: &[f64]) -> Vec<(f64, f64)> {

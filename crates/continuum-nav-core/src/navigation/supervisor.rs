@@ -197,6 +197,36 @@ mod tests {
     }
 
     #[test]
+    fn the_measured_approach_acts_from_the_first_trusted_tick_with_always_and_after_adaptation_otherwise() {
+        use crate::navigation::MeasuredApproach;
+        let r = Robot::default_robot();
+        let tips = r.tips(&[0.0; 9]).unwrap();
+        let y: Vec<f64> = tips.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let run = |mode: MeasuredApproach| {
+            let mut ekf = MultistageEkf::new(r.clone(), EkfSettings::new(9, 0.01, 1e-10, 1e-6, 2e-3), &[0.0; 9]).unwrap();
+            let cfg = NavigatorConfig { measured_approach: mode, ..Default::default() };
+            let mut nav = Navigator::new(r.clone(), cfg, Vector3::new(0.05, 0.0, 0.2), 0.01).unwrap();
+            let mut sup = Supervisor::new(ekf.state(), 0.01).unwrap();
+            let mut u = [0.0; 9];
+            let mut trusted = 0;
+            while trusted < 5 {
+                ekf.step(&u, &y).unwrap();
+                trusted += usize::from(ekf.trusted());
+                sup.command(&ekf, &mut nav, &Obstacles::default(), &mut u).unwrap();
+            }
+            assert_eq!(ekf.health().adapted_ticks(), 0);
+            nav.rate_mismatch().len()
+        };
+        assert_eq!(run(MeasuredApproach::Always), 9);
+        // Unresolved auto (no plant named) is adapted: nothing before the innovations' test.
+        assert_eq!(run(MeasuredApproach::Adapted), 0);
+        assert_eq!(run(MeasuredApproach::Auto), 0);
+        assert_eq!(MeasuredApproach::Auto.resolved(true), MeasuredApproach::Adapted);
+        assert_eq!(MeasuredApproach::Auto.resolved(false), MeasuredApproach::Always);
+        assert!(MeasuredApproach::parse("sometimes").unwrap_err().to_string().starts_with("measured_approach:"));
+    }
+
+    #[test]
     fn bad_construction_names_the_argument() {
         assert!(Supervisor::new(&[0.0; 9], 0.0).unwrap_err().to_string().starts_with("dt:"));
         assert!(Supervisor::new(&[f64::NAN; 9], 0.01).unwrap_err().to_string().starts_with("q0:"));
