@@ -63,6 +63,26 @@ def test_model_error_keeps_the_estimator_trusted_on_the_rod():
     assert healthy_off < 0.4 and healthy > 1.5 * healthy_off, (healthy, healthy_off)
 
 
+#: The switches of the loop before the measured approach and the early model-error test acted on
+#: the rod (docs/physics.md): the barrier rows on the commanded approach until the innovations'
+#: adaptation, which waited two windows after readiness.
+OLD = {"navigator": {"measured_approach": "adapted"}, "estimator": {"health": {"model_error_from": "settled"}}}
+
+
+def test_the_measured_approach_keeps_the_rod_clear_where_the_commanded_one_did_not():
+    """trap-11-0012 on the rod: the tip approaches the sphere at about 30 mm/s while the filtered
+    command says it retreats (the rod does not move as q += dt u); with the rows on the commanded
+    approach it collided (least clearance -3.9 mm) about 1.2 s in, before the innovations' test had
+    settled; as shipped ("auto": the measured approach from the first trusted tick on a plant that
+    is not the model) it stays clear and reaches and holds its goal."""
+    case = _case("trap-11-0012")
+    new = rod_row(case, "cosserat-static")
+    old = rod_row({**case, **OLD}, "cosserat-static")
+    assert old["error"] is None and new["error"] is None
+    assert old["collided"] and old["min_clearance"] < -1e-3, old
+    assert not new["collided"] and new["success"], new
+
+
 def _lag(r) -> float:
     """Largest |integral of the commanded rates - estimate| [m] from the first trusted tick."""
     u = np.asarray(r.commands)
@@ -92,3 +112,11 @@ def test_the_fixes_leave_the_constant_curvature_loop_alone():
     assert np.array_equal(np.asarray(a.q_est), np.asarray(b.q_est))
     assert np.array_equal(np.asarray(a.commands), np.asarray(b.commands))
     assert _lag(a) < 1.5e-3
+    # "auto" resolves to the old switches on the model's own plant: the same numbers.
+    c = simulation.simulate(cn.Scenario.from_dict({**case, "plant": {"model": "constant-curvature"}, **OLD}), method=None, seed=case["seed"], record=True)
+    assert np.array_equal(np.asarray(a.q_est), np.asarray(c.q_est))
+    assert np.array_equal(np.asarray(a.commands), np.asarray(c.commands))
+    # and "always" acts there too (the estimator's noise in the rows): not the same numbers.
+    d = {**case, "plant": {"model": "constant-curvature"}, "navigator": {"measured_approach": "always"}}
+    e = simulation.simulate(cn.Scenario.from_dict(d), method=None, seed=case["seed"], record=True)
+    assert not np.array_equal(np.asarray(a.commands), np.asarray(e.commands))
