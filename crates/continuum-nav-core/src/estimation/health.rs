@@ -90,6 +90,36 @@ pub struct HealthConfig {
     /// Largest factor on the process noise while the innovations show model error (module
     /// documentation); 1 disables the adaptation.
     pub noise_scale_max: f64,
+    /// From when on a persistent mean under consistent innovations counts as model error
+    /// ([`ModelErrorFrom`]): "auto" (default), "settled" or "ready".
+    pub model_error_from: ModelErrorFrom,
+}
+
+/// From when on the model-error test (module documentation) may act.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+pub enum ModelErrorFrom {
+    /// "ready" where the scenario's plant is not the constant-curvature model (`[plant] model`),
+    /// "settled" on it and wherever no plant is named (the ROS node, a bare estimator).
+    #[default]
+    Auto,
+    /// Two windows after the estimate is ready: on the model's own plant its convergence leaves
+    /// a mean before that, which is no model error (it is flagged `biased_sensor`).
+    Settled,
+    /// As soon as the estimate is ready: on a rod the lag shows within the first window (the
+    /// trap family: from about 1 s after the start), long before two windows have passed.
+    Ready,
+}
+
+impl ModelErrorFrom {
+    /// `Auto` resolved for a plant that is (`true`) or is not the estimator's own model.
+    pub fn resolved(self, plant_is_model: bool) -> ModelErrorFrom {
+        match self {
+            ModelErrorFrom::Auto if plant_is_model => ModelErrorFrom::Settled,
+            ModelErrorFrom::Auto => ModelErrorFrom::Ready,
+            m => m,
+        }
+    }
 }
 
 impl Default for HealthConfig {
@@ -118,6 +148,7 @@ impl Default for HealthConfig {
             // 1e-8 m^2 per tick over the default 1e-10: what the PyElastica rod needed held by
             // hand (docs/physics.md), now reached only while the innovations ask for it.
             noise_scale_max: 100.0,
+            model_error_from: ModelErrorFrom::Auto,
         }
     }
 }
@@ -476,7 +507,10 @@ impl HealthMonitor {
         // A persistent mean under small innovations now: model error, answered by the process
         // noise; otherwise a sensor's bias (module documentation).
         // Not within two windows of readiness: the filter's own convergence leaves a mean there.
-        let settled = self.ready_ticks >= 2 * w;
+        let settled = match self.config.model_error_from {
+            ModelErrorFrom::Ready => true,
+            ModelErrorFrom::Auto | ModelErrorFrom::Settled => self.ready_ticks >= 2 * w,
+        };
         let model_error = settled
             && bias_over
             && !any_rejected
@@ -740,6 +774,42 @@ mod tests {
         assert!(raised && top == 1.0);
         let e = HealthConfig { noise_scale_max: 0.5, ..Default::default() }.validate().unwrap_err().to_string();
         assert!(e.starts_with("health.noise_scale_max: expected"), "{e}");
+    }
+
+    #[test]
+    fn a_mean_from_readiness_on_is_model_error_with_ready_and_a_biased_sensor_with_settled() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let z = [0.0; 3];
+        // The same 0.45-sigma mean as above, but from the first ready tick on (a rod the filter
+        // lags from the start): within the first two windows.
+        let run = |from: ModelErrorFrom| {
+            let cfg = HealthConfig { model_error_from: from, ..Default::default() };
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+            let mut h = HealthMonitor::new(cfg.clone(), 1).unwrap();
+            let (mut raised, mut first_adapted) = (false, None);
+            // Short of two windows of readiness (the settled test's first tick).
+            for k in 0..2 * cfg.window - 2 {
+                let m = 0.45 / h.noise_scale();
+                let w: [f64; 3] = std::array::from_fn(|j| { let e: f64 = StandardNormal.sample(&mut rng); e } + if j == 0 { m } else { 0.0 });
+                h.update(&[k as f64, 0.0, 0.0], &[Reading::Accepted { nis: w.iter().map(|v| v * v).sum(), white: w }], &z, &z, &[], None, true);
+                raised |= h.flags().biased_sensor;
+                if first_adapted.is_none() && h.noise_scale() > 1.0 {
+                    first_adapted = Some(k);
+                }
+            }
+            (raised, first_adapted)
+        };
+        let (raised, adapted) = run(ModelErrorFrom::Ready);
+        assert!(!raised, "ready: model error raised biased_sensor");
+        assert!(adapted.is_some_and(|k| k < 2 * HealthConfig::default().window), "{adapted:?}");
+        // Settled (and auto, unresolved: no plant named) keep the old rule: flagged, not adapted.
+        for from in [ModelErrorFrom::Settled, ModelErrorFrom::Auto] {
+            assert_eq!(run(from), (true, None), "{from:?}");
+        }
+        assert_eq!(ModelErrorFrom::Auto.resolved(true), ModelErrorFrom::Settled);
+        assert_eq!(ModelErrorFrom::Auto.resolved(false), ModelErrorFrom::Ready);
+        assert_eq!(ModelErrorFrom::Settled.resolved(false), ModelErrorFrom::Settled);
     }
 
     #[test]

@@ -17,7 +17,7 @@ pub mod supervisor;
 
 use nalgebra::Vector3;
 
-pub use config::{ContactPoints, Method, NavigatorConfig, Priority, Profile, MAX_PSP_PER_SEGMENT};
+pub use config::{ContactPoints, MeasuredApproach, Method, NavigatorConfig, Priority, Profile, MAX_PSP_PER_SEGMENT};
 pub use supervisor::Supervisor;
 
 use crate::control::{limit_rates, rate_box_within};
@@ -227,6 +227,12 @@ impl Navigator {
         self.mismatch.clear();
         self.mismatch.extend_from_slice(mismatch);
         Ok(())
+    }
+
+    /// The rate mismatch the barrier rows allow for (3N) \[m/s\]; empty: the commanded approach
+    /// alone ([`Navigator::set_rate_mismatch`]).
+    pub fn rate_mismatch(&self) -> &[f64] {
+        &self.mismatch
     }
 
     /// The rate box of a command on `q`: the tendon limits' (within `LIMIT_BAND`) narrowed by
