@@ -95,6 +95,13 @@ const MISS: f32 = 0.4;
 const OCC_MAX: f32 = 3.5;
 /// Low-pass gain of the cluster velocities (per frame).
 const VELOCITY_GAIN: f64 = 0.2;
+/// Static test: a cluster whose hits land, for at least [`STATIC_FRACTION`] of them, in cells
+/// occupied since [`STATIC_WINDOW`] s or longer has not moved by a voxel in that window: its
+/// velocity is zero, and the speed it may be off by is half a voxel over the window. (Its visible
+/// centroid is no estimate: the body passing in front of a static sphere moves it by centimetres
+/// per second.) A surface slower than that is followed by the map itself, a voxel at a time.
+const STATIC_WINDOW: f64 = 0.25;
+const STATIC_FRACTION: f64 = 0.75;
 /// Voxel keys are 21 bits per axis around the origin: +-2^20 voxels (+-2 km at 2 mm).
 const KEY_BITS: u32 = 21;
 
@@ -163,13 +170,15 @@ pub enum CellKind {
     Unknown,
 }
 
-/// One stored cell (28 bytes).
+/// One stored cell (32 bytes).
 #[derive(Debug, Clone, Copy)]
 pub struct Cell {
     /// Log-odds of occupancy (occupied cells).
     occ: f32,
     /// Time it was last confirmed \[s\].
     stamp: f32,
+    /// Time it became occupied \[s\] (the static test; unknown cells: when written).
+    born: f32,
     velocity: [f32; 3],
     uncertainty: f32,
     kind: CellKind,
@@ -323,6 +332,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             } else {
                 clusters.iter_mut().for_each(|c| c.uncertainty = cfg.speed_bound);
             }
+            self.static_test(frame, &labels, &mut clusters, t, bc, keep_r);
             stats.clusters += clusters.len();
             let cam = &frame.camera;
             let w = cam.width;
@@ -340,12 +350,15 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                     let mut fresh = false;
                     let cell = self.cells.entry(key).or_insert_with(|| {
                         fresh = true;
-                        Cell { occ: 0.0, stamp: t as f32, velocity: v, uncertainty: u, kind: CellKind::Occupied }
+                        Cell { occ: 0.0, stamp: t as f32, born: t as f32, velocity: v, uncertainty: u, kind: CellKind::Occupied }
                     });
                     // A surface measured again in a cell it occupied before has not moved by a
                     // voxel: a cluster that is new this frame (split off, or re-labelled) does not
                     // make it unknown again.
                     let kept = !fresh && cell.kind == CellKind::Occupied && c.age == 0;
+                    if cell.kind != CellKind::Occupied {
+                        cell.born = t as f32;
+                    }
                     cell.occ = if cell.kind == CellKind::Occupied { (cell.occ + HIT).min(OCC_MAX) } else { HIT };
                     cell.kind = CellKind::Occupied;
                     cell.stamp = t as f32;
@@ -370,7 +383,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 let mut s = if edge { h } else { depth };
                 while s <= depth + 1e-12 {
                     if let Some(key) = self.key(&(p + ray * s)) {
-                        let cell = self.cells.entry(key).or_insert(Cell { occ: 0.0, stamp: t as f32, velocity: v, uncertainty: u, kind: CellKind::Unknown });
+                        let cell = self.cells.entry(key).or_insert(Cell { occ: 0.0, stamp: t as f32, born: t as f32, velocity: v, uncertainty: u, kind: CellKind::Unknown });
                         if cell.kind == CellKind::Unknown {
                             cell.stamp = t as f32;
                             if c.age > 0 || cell.uncertainty >= u {
@@ -456,6 +469,39 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
         stats.exported = points.len();
         self.cloud = PointCloud::with_motion(points, 0.5 * 3f64.sqrt() * h, motion)?;
         Ok(stats)
+    }
+}
+
+impl<S: BuildHasher + Default> VoxelMap<S> {
+    /// The static test ([`STATIC_WINDOW`]): per cluster of this frame, the share of its surface
+    /// pixels (within `keep_r` of `bc`) that fall in cells occupied since `t - STATIC_WINDOW` or
+    /// earlier; a cluster at or above [`STATIC_FRACTION`] gets velocity zero and a small
+    /// uncertainty (and keeps them as its track for the next frame).
+    fn static_test(&self, frame: &DepthFrame, labels: &[usize], clusters: &mut [Cluster], t: f64, bc: Vector3<f64>, keep_r: f64) {
+        let mut old = vec![0usize; clusters.len()];
+        let mut all = vec![0usize; clusters.len()];
+        let cam = &frame.camera;
+        let before = (t - STATIC_WINDOW) as f32;
+        for (k, px) in frame.pixels.iter().enumerate() {
+            let Pixel::Surface(r) = *px else { continue };
+            let p = cam.origin + cam.ray(k) * r;
+            if (p - bc).norm() > keep_r {
+                continue;
+            }
+            all[labels[k]] += 1;
+            if let Some(c) = self.key(&p).and_then(|key| self.cells.get(&key)) {
+                if c.kind == CellKind::Occupied && c.born <= before {
+                    old[labels[k]] += 1;
+                }
+            }
+        }
+        let still = (0.5 * self.config.voxel / STATIC_WINDOW).min(self.config.speed_bound);
+        for (c, (o, a)) in clusters.iter_mut().zip(old.iter().zip(&all)) {
+            if *a > 0 && *o as f64 >= STATIC_FRACTION * *a as f64 {
+                c.velocity = Vector3::zeros();
+                c.uncertainty = still;
+            }
+        }
     }
 }
 
