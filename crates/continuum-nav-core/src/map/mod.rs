@@ -194,6 +194,8 @@ pub struct VoxelMap<S = rustc_hash::FxBuildHasher> {
     labels: Vec<usize>,
     min_free: Vec<Vec<f64>>,
     last_t: Option<f64>,
+    /// Time of the first frame \[s\].
+    first_t: Option<f64>,
     cloud: PointCloud,
 }
 
@@ -241,6 +243,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             labels: Vec::new(),
             min_free: Vec::new(),
             last_t: None,
+            first_t: None,
             cloud: PointCloud::default(),
         })
     }
@@ -315,6 +318,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             _ => 0.0,
         };
         self.last_t = Some(t);
+        self.first_t.get_or_insert(t);
         let cfg = self.config.clone();
         let h = cfg.voxel;
         let mut stats = IntegrateStats::default();
@@ -331,6 +335,14 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 clusters::follow(&self.tracks[ci], &mut clusters, dt, gate, 2.0 * h, cfg.speed_bound, cfg.settle, VELOCITY_GAIN);
             } else {
                 clusters.iter_mut().for_each(|c| c.uncertainty = cfg.speed_bound);
+            }
+            // Before a whole static window has passed nothing tells motion from stillness, and a
+            // centroid step is no evidence (the body hides and uncovers parts): unknown velocity.
+            if self.first_t.is_some_and(|t0| t - t0 < STATIC_WINDOW) {
+                clusters.iter_mut().for_each(|c| {
+                    c.velocity = Vector3::zeros();
+                    c.uncertainty = cfg.speed_bound;
+                });
             }
             self.static_test(frame, &labels, &mut clusters, t, bc, keep_r);
             stats.clusters += clusters.len();
@@ -405,6 +417,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             min_filter(frame, mf);
         }
         let tau = 3f64.sqrt() * h + 3.0 * cfg.range_noise;
+        let still = static_uncertainty(&cfg) as f32;
         let export_r = br + cfg.range;
         let mut points = Vec::new();
         let mut motion = Vec::new();
@@ -460,9 +473,13 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             }
             if gap <= cfg.range {
                 points.push(p);
-                let v = cell.velocity;
-                motion
-                    .push(PointMotion { velocity: Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])), uncertainty: f64::from(cell.uncertainty) });
+                // A cell hit (or shadowed) over a whole static window holds a surface (or the
+                // shadow of one) that has stayed in it: static, with the static test's
+                // uncertainty, whatever its cluster's visible centroid did meanwhile (the body
+                // passing in front of a static sphere moves that by centimetres per second).
+                let stood = f64::from(cell.stamp - cell.born) >= STATIC_WINDOW;
+                let (v, u) = if stood { ([0.0; 3], still) } else { (cell.velocity, cell.uncertainty) };
+                motion.push(PointMotion { velocity: Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])), uncertainty: f64::from(u) });
             }
             true
         });
@@ -495,7 +512,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 }
             }
         }
-        let still = (0.5 * self.config.voxel / STATIC_WINDOW).min(self.config.speed_bound);
+        let still = static_uncertainty(&self.config);
         for (c, (o, a)) in clusters.iter_mut().zip(old.iter().zip(&all)) {
             if *a > 0 && *o as f64 >= STATIC_FRACTION * *a as f64 {
                 c.velocity = Vector3::zeros();
@@ -503,6 +520,11 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             }
         }
     }
+}
+
+/// The speed a surface judged static may have \[m/s\]: half a voxel over the static window.
+fn static_uncertainty(cfg: &MapConfig) -> f64 {
+    (0.5 * cfg.voxel / STATIC_WINDOW).min(cfg.speed_bound)
 }
 
 /// Centre and radius of a ball holding every body ball.

@@ -220,3 +220,48 @@ fn every_hasher_gives_the_same_map() {
     assert_eq!(ka, kb);
     assert_eq!(ka, kc);
 }
+
+#[test]
+fn a_static_sphere_the_body_sweeps_across_is_static_once_its_cells_have_stood() {
+    // The body moves across the front of a static sphere at 0.1 m/s: the visible part (and its
+    // centroid) slides, the surface does not. After the static window nearly every cloud point of
+    // the sphere has velocity zero and an uncertainty of half a voxel over the window (the rest:
+    // shadow cells written during the first window and hidden by the body since, which keep the
+    // speed bound they were written with).
+    let c = Vector3::new(0.0, 0.0, 0.15);
+    let cam = camera(Vector3::new(0.3, 0.0, 0.15), c);
+    let mut map = VoxelMap::new(MapConfig { range: 0.3, ..config() }).unwrap();
+    let dt = 0.01;
+    let still = 0.5 * config().voxel / STATIC_WINDOW;
+    let mut shares = Vec::new();
+    for i in 0..60 {
+        let t = i as f64 * dt;
+        let y = -0.04 + 0.1 * t;
+        let body = body_line(Vector3::new(0.04, y, 0.0), Vector3::new(0.04, y, 0.3), 0.008);
+        map.integrate(&[render(&cam, &[(c, 0.02)], &body)], &body, t).unwrap();
+        let m = map.cloud().motion();
+        assert!(!m.is_empty());
+        assert!(m.iter().all(|m| m.velocity.norm() + m.uncertainty <= 0.05 + 1e-6));
+        if t >= STATIC_WINDOW + 2.0 * dt {
+            shares.push(m.iter().filter(|m| m.velocity.norm() + m.uncertainty <= still + 1e-6).count() as f64 / m.len() as f64);
+        }
+    }
+    let least = shares.iter().copied().fold(1.0, f64::min);
+    assert!(least >= 0.9, "least share of static points {least}");
+}
+
+#[test]
+fn a_sphere_moving_slowly_in_is_not_static() {
+    // 20 mm/s toward the camera: its hits keep landing in cells it did not occupy a window ago.
+    let cam = camera(Vector3::new(0.3, 0.0, 0.15), Vector3::new(0.0, 0.0, 0.15));
+    let body = body_line(Vector3::new(-0.05, -0.05, 0.05), Vector3::new(-0.05, -0.05, 0.25), 0.006);
+    let mut map = VoxelMap::new(MapConfig { range: 0.3, ..config() }).unwrap();
+    let v = Vector3::new(0.02, 0.0, 0.0);
+    for i in 0..80 {
+        let t = i as f64 * 0.01;
+        map.integrate(&[render(&cam, &[(Vector3::new(0.0, 0.0, 0.15) + v * t, 0.02)], &body)], &body, t).unwrap();
+    }
+    let m = map.cloud().motion();
+    let closing = m.iter().map(|m| m.velocity.dot(&v.normalize()) + m.uncertainty).fold(0.0, f64::max);
+    assert!(closing >= 0.015, "closing speed bound {closing} m/s");
+}
