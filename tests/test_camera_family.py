@@ -36,7 +36,7 @@ ct = _load()
 
 
 def test_family_is_registered_reproducible_and_camera_only():
-    assert "depth-camera" in ALL_FAMILIES and CAMERA_FAMILIES == ("depth-camera",)
+    assert "depth-camera" in ALL_FAMILIES and CAMERA_FAMILIES == ("depth-camera", "camera-hidden", "camera-moving", "camera-two")
     a = generate("depth-camera", 6, 3)
     assert a == generate("depth-camera", 6, 3)
     assert a[:2] == generate("depth-camera", 2, 3)
@@ -96,3 +96,50 @@ def test_table_of_a_small_run_has_one_line_per_variant():
     text = ct.block(rows, 1, 0, 1, 0.5)
     assert len(_blocks(f"{ct.BEGIN}\n{text}{ct.END}")) == 1
     assert text.count("/1 |") == 3 * len(ct.VARIANTS)
+
+
+def test_the_new_camera_families_are_reproducible_and_sensed_as_stated():
+    from continuum_nav.bench.camera import with_map
+
+    for fam in CAMERA_FAMILIES[1:]:
+        assert fam in ALL_FAMILIES
+        a = generate(fam, 3, 1)
+        assert a == generate(fam, 3, 1)
+        for c in a:
+            assert case_scenario(c["name"]) == c
+            cam = c["sensor"]["camera"]
+            assert cam["width"] == 160 and cam["noise"] == 5e-4
+            assert ("cameras" in c["sensor"]) == (fam == "camera-two")
+            assert not {"camera", "cameras", "map"} & set(without_camera(c)["sensor"])
+            assert "cameras" not in with_map(c, False)["sensor"] and with_map(c, False)["sensor"]["map"]["enabled"] is False
+            assert with_map(c)["sensor"]["map"]["enabled"] is True
+            cn.Scenario.from_dict(with_map(c))
+    moving = [o for c in generate("camera-moving", 6, 0) for o in c["obstacles"]]
+    assert moving and all(0.005 <= o["speed"] <= 0.05 and len(o["waypoints"]) == 1 for o in moving)
+    assert all(c["sensor"]["map"] == {"enabled": True} for c in generate("camera-two", 2, 0))
+
+
+# camera-hidden, seed 7 (a tuning seed), cases 11 and 19: the raw frame collides (the sphere the
+# body hides, or the side of one facing away from the camera, is not in the frame), the map
+# remembers it and neither collides nor misses the goal.
+@pytest.mark.parametrize("i", [11, 19])
+def test_the_map_remembers_what_the_body_hides(i):
+    from continuum_nav.bench.camera import with_map
+
+    case = generate("camera-hidden", i + 1, 7)[i]
+    raw = run_case(with_map(case, False), "guarded")
+    mapped = run_case(with_map(case), "guarded")
+    assert raw["error"] is None and mapped["error"] is None
+    assert raw["collided"], raw
+    assert not mapped["collided"] and mapped["success"], mapped
+    assert run_case(without_camera(case), "guarded")["success"]
+
+
+def test_a_small_run_with_the_map_has_its_line():
+    cases = generate("camera-two", 1, 0)
+    variants = (ct.MAP_VARIANT, *ct.VARIANTS)
+    rows = [ct.run_one((c, s, m)) for _l, s, m in variants for c in cases]
+    text = ct.block(rows, 1, 0, 1, 0.5, "camera-two", variants)
+    assert "`camera-two` family" in text and "--family camera-two --with-map`" in text
+    assert text.count("/1 |") == 3 * len(variants)
+    assert "| depth camera + map | guarded |" in text

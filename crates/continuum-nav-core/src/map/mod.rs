@@ -395,7 +395,14 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 let mut s = if edge { h } else { depth };
                 while s <= depth + 1e-12 {
                     if let Some(key) = self.key(&(p + ray * s)) {
-                        let cell = self.cells.entry(key).or_insert(Cell { occ: 0.0, stamp: t as f32, born: t as f32, velocity: v, uncertainty: u, kind: CellKind::Unknown });
+                        let cell = self.cells.entry(key).or_insert(Cell {
+                            occ: 0.0,
+                            stamp: t as f32,
+                            born: t as f32,
+                            velocity: v,
+                            uncertainty: u,
+                            kind: CellKind::Unknown,
+                        });
                         if cell.kind == CellKind::Unknown {
                             cell.stamp = t as f32;
                             if c.age > 0 || cell.uncertainty >= u {
