@@ -95,6 +95,13 @@ const MISS: f32 = 0.4;
 const OCC_MAX: f32 = 3.5;
 /// Low-pass gain of the cluster velocities (per frame).
 const VELOCITY_GAIN: f64 = 0.2;
+/// Static test: a cluster whose hits land, for at least [`STATIC_FRACTION`] of them, in cells
+/// occupied since [`STATIC_WINDOW`] s or longer has not moved by a voxel in that window: its
+/// velocity is zero, and the speed it may be off by is half a voxel over the window. (Its visible
+/// centroid is no estimate: the body passing in front of a static sphere moves it by centimetres
+/// per second.) A surface slower than that is followed by the map itself, a voxel at a time.
+const STATIC_WINDOW: f64 = 0.25;
+const STATIC_FRACTION: f64 = 0.75;
 /// Voxel keys are 21 bits per axis around the origin: +-2^20 voxels (+-2 km at 2 mm).
 const KEY_BITS: u32 = 21;
 
@@ -163,13 +170,15 @@ pub enum CellKind {
     Unknown,
 }
 
-/// One stored cell (28 bytes).
+/// One stored cell (32 bytes).
 #[derive(Debug, Clone, Copy)]
 pub struct Cell {
     /// Log-odds of occupancy (occupied cells).
     occ: f32,
     /// Time it was last confirmed \[s\].
     stamp: f32,
+    /// Time it became occupied \[s\] (the static test; unknown cells: when written).
+    born: f32,
     velocity: [f32; 3],
     uncertainty: f32,
     kind: CellKind,
@@ -185,6 +194,8 @@ pub struct VoxelMap<S = rustc_hash::FxBuildHasher> {
     labels: Vec<usize>,
     min_free: Vec<Vec<f64>>,
     last_t: Option<f64>,
+    /// Time of the first frame \[s\].
+    first_t: Option<f64>,
     cloud: PointCloud,
 }
 
@@ -232,6 +243,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             labels: Vec::new(),
             min_free: Vec::new(),
             last_t: None,
+            first_t: None,
             cloud: PointCloud::default(),
         })
     }
@@ -306,6 +318,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             _ => 0.0,
         };
         self.last_t = Some(t);
+        self.first_t.get_or_insert(t);
         let cfg = self.config.clone();
         let h = cfg.voxel;
         let mut stats = IntegrateStats::default();
@@ -323,6 +336,15 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             } else {
                 clusters.iter_mut().for_each(|c| c.uncertainty = cfg.speed_bound);
             }
+            // Before a whole static window has passed nothing tells motion from stillness, and a
+            // centroid step is no evidence (the body hides and uncovers parts): unknown velocity.
+            if self.first_t.is_some_and(|t0| t - t0 < STATIC_WINDOW) {
+                clusters.iter_mut().for_each(|c| {
+                    c.velocity = Vector3::zeros();
+                    c.uncertainty = cfg.speed_bound;
+                });
+            }
+            self.static_test(frame, &labels, &mut clusters, t, bc, keep_r);
             stats.clusters += clusters.len();
             let cam = &frame.camera;
             let w = cam.width;
@@ -340,12 +362,15 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                     let mut fresh = false;
                     let cell = self.cells.entry(key).or_insert_with(|| {
                         fresh = true;
-                        Cell { occ: 0.0, stamp: t as f32, velocity: v, uncertainty: u, kind: CellKind::Occupied }
+                        Cell { occ: 0.0, stamp: t as f32, born: t as f32, velocity: v, uncertainty: u, kind: CellKind::Occupied }
                     });
                     // A surface measured again in a cell it occupied before has not moved by a
                     // voxel: a cluster that is new this frame (split off, or re-labelled) does not
                     // make it unknown again.
                     let kept = !fresh && cell.kind == CellKind::Occupied && c.age == 0;
+                    if cell.kind != CellKind::Occupied {
+                        cell.born = t as f32;
+                    }
                     cell.occ = if cell.kind == CellKind::Occupied { (cell.occ + HIT).min(OCC_MAX) } else { HIT };
                     cell.kind = CellKind::Occupied;
                     cell.stamp = t as f32;
@@ -370,7 +395,14 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 let mut s = if edge { h } else { depth };
                 while s <= depth + 1e-12 {
                     if let Some(key) = self.key(&(p + ray * s)) {
-                        let cell = self.cells.entry(key).or_insert(Cell { occ: 0.0, stamp: t as f32, velocity: v, uncertainty: u, kind: CellKind::Unknown });
+                        let cell = self.cells.entry(key).or_insert(Cell {
+                            occ: 0.0,
+                            stamp: t as f32,
+                            born: t as f32,
+                            velocity: v,
+                            uncertainty: u,
+                            kind: CellKind::Unknown,
+                        });
                         if cell.kind == CellKind::Unknown {
                             cell.stamp = t as f32;
                             if c.age > 0 || cell.uncertainty >= u {
@@ -392,6 +424,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             min_filter(frame, mf);
         }
         let tau = 3f64.sqrt() * h + 3.0 * cfg.range_noise;
+        let still = static_uncertainty(&cfg) as f32;
         let export_r = br + cfg.range;
         let mut points = Vec::new();
         let mut motion = Vec::new();
@@ -447,9 +480,13 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             }
             if gap <= cfg.range {
                 points.push(p);
-                let v = cell.velocity;
-                motion
-                    .push(PointMotion { velocity: Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])), uncertainty: f64::from(cell.uncertainty) });
+                // A cell hit (or shadowed) over a whole static window holds a surface (or the
+                // shadow of one) that has stayed in it: static, with the static test's
+                // uncertainty, whatever its cluster's visible centroid did meanwhile (the body
+                // passing in front of a static sphere moves that by centimetres per second).
+                let stood = f64::from(cell.stamp - cell.born) >= STATIC_WINDOW;
+                let (v, u) = if stood { ([0.0; 3], still) } else { (cell.velocity, cell.uncertainty) };
+                motion.push(PointMotion { velocity: Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])), uncertainty: f64::from(u) });
             }
             true
         });
@@ -457,6 +494,44 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
         self.cloud = PointCloud::with_motion(points, 0.5 * 3f64.sqrt() * h, motion)?;
         Ok(stats)
     }
+}
+
+impl<S: BuildHasher + Default> VoxelMap<S> {
+    /// The static test ([`STATIC_WINDOW`]): per cluster of this frame, the share of its surface
+    /// pixels (within `keep_r` of `bc`) that fall in cells occupied since `t - STATIC_WINDOW` or
+    /// earlier; a cluster at or above [`STATIC_FRACTION`] gets velocity zero and a small
+    /// uncertainty (and keeps them as its track for the next frame).
+    fn static_test(&self, frame: &DepthFrame, labels: &[usize], clusters: &mut [Cluster], t: f64, bc: Vector3<f64>, keep_r: f64) {
+        let mut old = vec![0usize; clusters.len()];
+        let mut all = vec![0usize; clusters.len()];
+        let cam = &frame.camera;
+        let before = (t - STATIC_WINDOW) as f32;
+        for (k, px) in frame.pixels.iter().enumerate() {
+            let Pixel::Surface(r) = *px else { continue };
+            let p = cam.origin + cam.ray(k) * r;
+            if (p - bc).norm() > keep_r {
+                continue;
+            }
+            all[labels[k]] += 1;
+            if let Some(c) = self.key(&p).and_then(|key| self.cells.get(&key)) {
+                if c.kind == CellKind::Occupied && c.born <= before {
+                    old[labels[k]] += 1;
+                }
+            }
+        }
+        let still = static_uncertainty(&self.config);
+        for (c, (o, a)) in clusters.iter_mut().zip(old.iter().zip(&all)) {
+            if *a > 0 && *o as f64 >= STATIC_FRACTION * *a as f64 {
+                c.velocity = Vector3::zeros();
+                c.uncertainty = still;
+            }
+        }
+    }
+}
+
+/// The speed a surface judged static may have \[m/s\]: half a voxel over the static window.
+fn static_uncertainty(cfg: &MapConfig) -> f64 {
+    (0.5 * cfg.voxel / STATIC_WINDOW).min(cfg.speed_bound)
 }
 
 /// Centre and radius of a ball holding every body ball.
