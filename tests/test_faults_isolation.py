@@ -51,3 +51,28 @@ def test_the_health_report_names_the_stuck_tendon_and_isolation_can_be_switched_
     assert off.health["config"]["isolate"] is False and off.health["stuck_tendons"] == [False] * 9
     ekf.reset_health()
     assert not any(ekf.health["stuck_tendons"])
+
+
+def test_navigator_set_frozen_holds_the_tendons_and_names_bad_input():
+    """`Navigator.set_frozen` from Python: the frozen tendons are commanded exactly 0 while the
+    others still move the tip towards the goal; an empty list frees them; bad input is named."""
+    robot = cn.Robot.uniform()
+    nav = cn.Navigator(robot, goal=[0.03, 0.01, 0.24])
+    q = np.zeros(9)
+    free = np.asarray(nav.command(q))
+    assert np.abs(free).max() > 0
+    frozen = [False] * 9
+    frozen[int(np.argmax(np.abs(free)))] = True
+    nav.set_frozen(frozen)
+    assert nav.frozen == frozen
+    u = np.asarray(nav.command(q))
+    assert u[np.asarray(frozen)].tolist() == [0.0] and np.abs(u).max() > 0
+    nav.set_frozen([])
+    assert nav.frozen == [False] * 9
+    for bad, key in (("abcdefghi", "frozen: expected"), ([True] * 8, "frozen: expected 9 flags")):
+        try:
+            nav.set_frozen(bad)
+        except ValueError as e:
+            assert str(e).startswith(key), e
+        else:
+            raise AssertionError(f"{bad!r} accepted")

@@ -367,6 +367,17 @@ class Navigator:
         since). Zero rates while nothing is near ("hold"); else the body backs away through the
         safety filter, tip task off ("retreat"). Returns (rates (3N,), info) as `command_info`.
         """
+    @property
+    def frozen(self) -> list[bool]:
+        """The tendons held fixed (3N flags; all false: none): the navigator plans without their
+        columns and commands them exactly 0 (the supervisor sets them from the estimator's stuck
+        tendons).
+        """
+    def set_frozen(self, frozen: Sequence[bool]) -> None:
+        """Holds the `frozen` tendons (a sequence of 3N booleans, or empty: none) fixed from the next
+        command on: their columns leave every Jacobian the command is planned with (tip task,
+        avoidance, retreat, escape plans), their rates are 0.
+        """
 
 @final
 class Scenario:

@@ -164,6 +164,32 @@ impl PyNavigator {
         self.tick(py, q, obstacles, true)
     }
 
+    /// The tendons held fixed (3N flags; all false: none): the navigator plans without their
+    /// columns and commands them exactly 0 (the supervisor sets them from the estimator's stuck
+    /// tendons).
+    #[getter]
+    fn frozen(&self) -> Vec<bool> {
+        let f = self.inner.frozen();
+        if f.is_empty() {
+            vec![false; self.inner.robot().n_tendons()]
+        } else {
+            f.to_vec()
+        }
+    }
+
+    /// Holds the `frozen` tendons (a sequence of 3N booleans, or empty: none) fixed from the next
+    /// command on: their columns leave every Jacobian the command is planned with (tip task,
+    /// avoidance, retreat, escape plans), their rates are 0.
+    fn set_frozen(&mut self, frozen: &Bound<'_, PyAny>) -> PyResult<()> {
+        let n3 = self.inner.robot().n_tendons();
+        let bad = || PyValueError::new_err(format!("frozen: expected a sequence of {n3} booleans (one per tendon) or none"));
+        if frozen.is_instance_of::<pyo3::types::PyString>() {
+            return Err(bad());
+        }
+        let flags: Vec<bool> = frozen.extract().map_err(|_| bad())?;
+        self.inner.set_frozen(&flags).map_err(err)
+    }
+
     fn __repr__(&self) -> String {
         let g = self.inner.goal;
         format!("Navigator(method={:?}, goal=({}, {}, {}))", self.inner.config().method.name(), g[0], g[1], g[2])

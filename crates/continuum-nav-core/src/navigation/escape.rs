@@ -156,6 +156,16 @@ impl<'a> Validity<'a> {
         Validity { robot, obstacles, sigmas: robot.backbone_sigmas(10), lo, hi, clear, start: None }
     }
 
+    /// Holds the `frozen` tendons (3N flags, or empty) at their values in `q`: the planner samples,
+    /// solves and checks with them fixed, as the navigator commands them.
+    fn holding(mut self, q: &[f64], frozen: &[bool]) -> Self {
+        for (k, _) in frozen.iter().enumerate().filter(|(_, f)| **f) {
+            self.lo[k] = q[k];
+            self.hi[k] = q[k];
+        }
+        self
+    }
+
     /// Lets states within `reach` \[m\] of `start` be as close as the start less [`START_SLACK`].
     fn leaving(mut self, start: &[f64], reach: f64) -> Self {
         let floor = self.slack(start).min(self.clear) - START_SLACK;
@@ -201,7 +211,18 @@ impl Escape {
 
     /// The waypoint to follow this tick, if an escape path is under way. `tip_error` \[m\] is this
     /// tick's tip error; planned states keep `clear` \[m\] from every sensed obstacle.
-    pub fn update(&mut self, robot: &Robot, q: &[f64], goal: &Vector3<f64>, tip_error: f64, obstacles: &Obstacles, clear: f64) -> Option<Target<'_>> {
+    /// `frozen` (3N flags or empty): tendons held fixed (stuck), planned at their current values.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update(
+        &mut self,
+        robot: &Robot,
+        q: &[f64],
+        goal: &Vector3<f64>,
+        tip_error: f64,
+        obstacles: &Obstacles,
+        clear: f64,
+        frozen: &[bool],
+    ) -> Option<Target<'_>> {
         if tip_error < self.hand_back {
             // The field converges from here.
             self.path.clear();
@@ -228,7 +249,7 @@ impl Escape {
             self.since_best += 1;
         }
         if self.search.is_some() {
-            self.advance_search(robot, q, goal, obstacles, clear);
+            self.advance_search(robot, q, goal, obstacles, clear, frozen);
         } else if self.since_best >= STALL_TICKS && tip_error > NEAR_GOAL {
             self.since_best = 0;
             self.best_error = tip_error;
@@ -236,15 +257,15 @@ impl Escape {
             self.hand_back = HAND_BACK.min(0.5 * tip_error);
             self.path.clear();
             self.search = Some(Search::Goals { found: Vec::new(), tried: 0 });
-            self.advance_search(robot, q, goal, obstacles, clear);
+            self.advance_search(robot, q, goal, obstacles, clear, frozen);
         }
         let last = self.path.len() == 1;
         self.path.front().map(|state| Target { state, last })
     }
 
     /// One tick's work on the plan under way.
-    fn advance_search(&mut self, robot: &Robot, q: &[f64], goal: &Vector3<f64>, obstacles: &Obstacles, clear: f64) {
-        let validity = Validity::new(robot, obstacles, clear);
+    fn advance_search(&mut self, robot: &Robot, q: &[f64], goal: &Vector3<f64>, obstacles: &Obstacles, clear: f64, frozen: &[bool]) {
+        let validity = Validity::new(robot, obstacles, clear).holding(q, frozen);
         let search = self.search.take();
         self.search = match search {
             Some(Search::Goals { mut found, tried }) => {
@@ -273,7 +294,7 @@ impl Escape {
             }
             Some(Search::Trees { mut planner, from }) => {
                 let reach = START_REACH * STEP_FRACTION * distance(&validity.lo, &validity.hi);
-                let near_start = Validity::new(robot, obstacles, clear).leaving(&from, reach);
+                let near_start = Validity::new(robot, obstacles, clear).holding(&from, frozen).leaving(&from, reach);
                 let progress = planner.advance(CHECKS_PER_TICK, &mut |x: &[f64]| near_start.check(x));
                 self.after_search(progress, planner, from)
             }
@@ -374,7 +395,7 @@ mod tests {
         // Stalled: no progress for the stall window, then the plan's ticks.
         let mut path = None;
         for tick in 0..STALL_TICKS + 2000 {
-            if let Some(t) = esc.update(&r, &q, &g, tip_error, &obs, clear) {
+            if let Some(t) = esc.update(&r, &q, &g, tip_error, &obs, clear, &[]) {
                 path = Some((t.state.to_vec(), tick));
                 break;
             }

@@ -347,7 +347,7 @@ impl Navigator {
             self.last_goal = self.goal;
             let tip_error = (task.tip.p - self.goal).norm();
             let clear = cfg.barrier_margin + escape::PATH_SLACK;
-            let target = if cfg.escape { self.escape.update(&self.robot, q, &self.goal, tip_error, obstacles, clear) } else { None };
+            let target = if cfg.escape { self.escape.update(&self.robot, q, &self.goal, tip_error, obstacles, clear, &self.frozen) } else { None };
             if let Some(target) = target {
                 escape::track(&self.robot, q, target, out);
                 info.escaping = true;
