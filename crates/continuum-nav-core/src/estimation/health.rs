@@ -44,6 +44,7 @@
 
 use std::collections::VecDeque;
 
+use super::actuator_model::{ActuatorFit, ActuatorModel};
 use super::isolation::{BiasSignatures, Innovation, Signatures};
 use crate::error::{check_non_negative, check_positive, invalid, Result};
 
@@ -90,6 +91,11 @@ pub struct HealthConfig {
     /// Largest factor on the process noise while the innovations show model error (module
     /// documentation); 1 disables the adaptation.
     pub noise_scale_max: f64,
+    /// With `isolate`: identify an actuator model (lag time constant, rate cap; see
+    /// [`super::actuator_model`]) from the innovations and predict with its rates once
+    /// identified. Without a model identified the prediction is the commanded rates, as with
+    /// false.
+    pub identify_actuator: bool,
 }
 
 impl Default for HealthConfig {
@@ -118,6 +124,7 @@ impl Default for HealthConfig {
             // 1e-8 m^2 per tick over the default 1e-10: what the PyElastica rod needed held by
             // hand (docs/physics.md), now reached only while the innovations ask for it.
             noise_scale_max: 100.0,
+            identify_actuator: true,
         }
     }
 }
@@ -252,6 +259,9 @@ pub struct HealthMonitor {
     mean_nis: f64,
     /// The stuck-column regression and the columns found stuck (latched until [`HealthMonitor::reset`]).
     fit: Signatures,
+    /// The same regression with the health window's memory: a stuck tendon the goal needs little
+    /// of (a few mm commanded) shows over the window, not within `identify_window`.
+    fit_long: Signatures,
     stuck: Vec<bool>,
     /// The column the stuck test names and for how many ticks in a row.
     streak: Option<(usize, usize)>,
@@ -267,6 +277,10 @@ pub struct HealthMonitor {
     adapted_ticks: usize,
     /// Ticks the estimate has been ready in a row.
     ready_ticks: usize,
+    /// The actuator model's regression and the model identified.
+    actuator: ActuatorFit,
+    /// Control period of the last command \[s\].
+    dt: f64,
 }
 
 impl HealthMonitor {
@@ -283,6 +297,7 @@ impl HealthMonitor {
             reinits: 0,
             mean_nis: f64::NAN,
             fit: Signatures::new(3 * n_segments),
+            fit_long: Signatures::new(3 * n_segments),
             bias: BiasSignatures::new(n_segments, 3 * n_segments, window),
             stuck: vec![false; 3 * n_segments],
             streak: None,
@@ -291,12 +306,39 @@ impl HealthMonitor {
             noise_scale: 1.0,
             adapted_ticks: 0,
             ready_ticks: 0,
+            actuator: ActuatorFit::new(3 * n_segments),
+            dt: 0.0,
         })
     }
 
     /// Per tendon: found stuck (the estimator predicts it still, the navigator holds it fixed).
     pub fn stuck_tendons(&self) -> &[bool] {
         &self.stuck
+    }
+
+    /// The actuator model the prediction uses (None: the commanded rates).
+    pub fn actuator_model(&self) -> Option<&ActuatorModel> {
+        self.actuator.model()
+    }
+
+    /// The rates the prediction is to use for the commanded `u` (3N) over a tick of `dt` \[s\]:
+    /// the identified actuator model's (stuck columns 0), None without one (then `u`). Changes
+    /// nothing ([`HealthMonitor::actuate`] steps the model).
+    pub fn predicted_rates(&self, u: &[f64], dt: f64) -> Option<Vec<f64>> {
+        if self.config.isolate && self.config.identify_actuator {
+            self.actuator.peek(u, &self.stuck, dt)
+        } else {
+            None
+        }
+    }
+
+    /// Steps the actuator model's candidates with the commanded `u` (3N) of this tick; call once
+    /// per tick before [`HealthMonitor::update`].
+    pub fn actuate(&mut self, u: &[f64], dt: f64) {
+        self.dt = dt;
+        if self.config.isolate && self.config.identify_actuator {
+            self.actuator.command(u, &self.stuck, dt);
+        }
     }
 
     /// Per tip sensor: excluded from the update as biased.
@@ -369,7 +411,9 @@ impl HealthMonitor {
             s.bias_quiet = None;
         }
         self.fit.clear();
+        self.fit_long.clear();
         self.bias.clear();
+        self.actuator.clear();
         self.stuck.iter_mut().for_each(|s| *s = false);
         self.excluded.iter_mut().for_each(|s| *s = false);
     }
@@ -506,7 +550,9 @@ impl HealthMonitor {
         }
         // A frozen or rejected reading explains innovations that do not follow the command.
         let explained = flags.stuck_sensor || self.quiet[0].is_some() || flags.rejecting;
-        if self.config.isolate && self.isolate(commanded, innovation, ready && !explained) {
+        // A bias flag about to be raised (not held yet): a stuck column may explain it better.
+        let bias_onset = flags.biased_sensor && self.quiet[1].is_none();
+        if self.config.isolate && self.isolate(commanded, innovation, ready && !explained, bias_onset) {
             // Explained by the stuck column.
             flags.biased_sensor = false;
             flags.inconsistent = false;
@@ -532,6 +578,7 @@ impl HealthMonitor {
             // The re-initialised estimate jumps: that is no evidence about the actuators.
             self.motion.clear();
             self.fit.clear();
+            self.fit_long.clear();
             self.bias.clear();
             for s in &mut self.sensors {
                 s.window.clear();
@@ -559,31 +606,64 @@ impl HealthMonitor {
     /// latched; the statistics it spoiled are forgotten) and the biased sensors to exclude.
     /// `ready`: the estimate ready and no other flag explaining the innovations. Returns whether
     /// a column was found stuck this tick.
-    fn isolate(&mut self, commanded: &[f64], innovation: Option<&Innovation>, ready: bool) -> bool {
+    fn isolate(&mut self, commanded: &[f64], innovation: Option<&Innovation>, ready: bool, bias_onset: bool) -> bool {
         let cfg = self.config.clone();
         // A column held fixed is commanded nothing: its motion says nothing more.
         let held: Vec<f64> = commanded.iter().zip(&self.stuck).map(|(c, s)| if *s { 0.0 } else { *c }).collect();
         if ready {
             self.fit.step(&held, innovation, cfg.identify_window);
+            self.fit_long.step(&held, innovation, cfg.window);
             self.bias.step(innovation);
         } else {
             self.fit.clear();
+            self.fit_long.clear();
             self.bias.clear();
+            self.actuator.forget();
         }
-        let candidate = if ready { self.fit.stuck(cfg.identify_sigmas, cfg.stuck_fraction) } else { None };
+        // The short memory first (a stuck tendon the goal needs shows within it), else the window's.
+        let candidate = if ready {
+            self.fit.stuck(cfg.identify_sigmas, cfg.stuck_fraction).or_else(|| self.fit_long.stuck(cfg.identify_sigmas, cfg.stuck_fraction))
+        } else {
+            None
+        };
         // The same column named `identify_ticks` ticks in a row.
         self.streak = match (candidate, self.streak) {
             (Some(j), Some((k, n))) if j == k => Some((j, n + 1)),
             (Some(j), _) => Some((j, 1)),
             (None, _) => None,
         };
-        let found = self.streak.filter(|(_, n)| *n >= cfg.identify_ticks).map(|(j, _)| j);
+        let mut found = self.streak.filter(|(_, n)| *n >= cfg.identify_ticks).map(|(j, _)| j);
+        if found.is_none() && ready && bias_onset {
+            // The bias statistic is about to flag: a stuck column whose signature explains the
+            // window's innovations better than any sensor's offset does (its statistic above
+            // `bias_limit` and above every bias bank's) is the fault, named now.
+            let floor = cfg.bias_limit.max(self.bias.best());
+            found = self.fit_long.strongest(cfg.stuck_fraction).filter(|(_, e)| e.statistic > floor).map(|(j, _)| j);
+        }
+        // The actuator model: identified (or replaced) from the same innovations.
+        let modelled = ready && cfg.identify_actuator && {
+            let (dt, w, sig, frac, ticks) = (self.dt, cfg.window, cfg.identify_sigmas, cfg.stuck_fraction, cfg.identify_ticks);
+            self.actuator.step(innovation, dt, w, sig, frac, ticks)
+        };
+        if modelled && found.is_none() {
+            // The statistics of the time before were those of the old prediction.
+            self.fit.clear();
+            self.fit_long.clear();
+            self.bias.clear();
+            self.motion.clear();
+            for s in &mut self.sensors {
+                s.window.clear();
+                s.bias_quiet = None;
+            }
+            self.quiet[1] = None;
+        }
         if let Some(j) = found {
             self.streak = None;
             self.stuck[j] = true;
             // The innovations, the estimate's motion and the bias statistics of the time before
             // were those of a wrong prediction; a sensor excluded on them is trusted again.
             self.fit.clear();
+            self.fit_long.clear();
             self.bias.clear();
             self.motion.clear();
             for s in &mut self.sensors {
@@ -606,7 +686,7 @@ impl HealthMonitor {
                 }
             }
         }
-        found.is_some()
+        found.is_some() || modelled
     }
 }
 

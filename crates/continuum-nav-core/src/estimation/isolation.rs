@@ -110,11 +110,16 @@ impl Signatures {
 
     /// The stuck column with the strongest evidence (see the module documentation).
     pub fn stuck(&self, sigmas: f64, fraction: f64) -> Option<usize> {
+        self.strongest(fraction).filter(|(_, e)| e.statistic > sigmas * sigmas).map(|(j, _)| j)
+    }
+
+    /// The column whose missing fraction lies within `[fraction, 1 / fraction]` with the largest
+    /// statistic, and its evidence.
+    pub fn strongest(&self, fraction: f64) -> Option<(usize, Evidence)> {
         (0..self.a.len())
             .filter_map(|j| self.evidence(j).map(|e| (j, e)))
-            .filter(|(_, e)| e.statistic > sigmas * sigmas && e.theta >= fraction && e.theta <= 1.0 / fraction)
+            .filter(|(_, e)| e.theta >= fraction && e.theta <= 1.0 / fraction)
             .max_by(|x, y| x.1.statistic.total_cmp(&y.1.statistic))
-            .map(|(j, _)| j)
     }
 }
 
@@ -194,6 +199,11 @@ impl BiasSignatures {
         self.banks.get(i).map_or(0.0, |banks| {
             banks.iter().filter(|b| 2 * b.age >= self.window).filter_map(|b| b.b.try_inverse().map(|inv| b.a.dot(&(inv * b.a)))).fold(0.0, f64::max)
         })
+    }
+
+    /// The largest statistic of any sensor.
+    pub fn best(&self) -> f64 {
+        (0..self.banks.len()).map(|i| self.statistic(i)).fold(0.0, f64::max)
     }
 
     /// The sensor whose statistic exceeds `limit` and [`BIAS_DOMINANCE`] times every other

@@ -15,6 +15,7 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
+pub mod actuator_model;
 mod config;
 pub mod health;
 pub mod isolation;
@@ -179,9 +180,12 @@ impl MultistageEkf {
         let na = 3 * self.n_active;
         let mut readings = vec![Reading::Missing; self.robot.n_segments()];
 
-        // Predict: A = I, B = dt I; a tendon found stuck does not move, whatever it is told.
+        // Predict: A = I, B = dt I; a tendon found stuck does not move, whatever it is told. With
+        // an actuator model identified (health.identify_actuator) the rates are the model's.
+        let modelled = self.health.predicted_rates(u, dt);
+        let rates: &[f64] = modelled.as_deref().unwrap_or(u);
         let stuck = self.health.stuck_tendons();
-        let mut x: Vec<f64> = self.x.iter().zip(u).zip(stuck).map(|((x, u), s)| if *s { *x } else { x + dt * u }).collect();
+        let mut x: Vec<f64> = self.x.iter().zip(rates).zip(stuck).map(|((x, u), s)| if *s { *x } else { x + dt * u }).collect();
         if self.robot.check_q("state", &x).is_err() {
             return Err(invalid("u", "rates that keep every arc length positive", "rates that do not"));
         }
@@ -269,7 +273,7 @@ impl MultistageEkf {
                     for (k, &i) in measured.iter().enumerate() {
                         readings[i] = stats[k];
                     }
-                    return self.finish(x, p, y, u, &readings, innovation);
+                    return self.finish(x, p, y, (u, modelled.as_deref()), &readings, innovation);
                 }
             }
             let pa = p.view((0, 0), (na, na)).into_owned();
@@ -326,13 +330,15 @@ impl MultistageEkf {
                 p.view_mut((0, 0), (na, na)).copy_from(&pn);
             }
         }
-        self.finish(x, p, y, u, &readings, innovation)
+        self.finish(x, p, y, (u, modelled.as_deref()), &readings, innovation)
     }
 
     /// Clamps, checks and stores the posterior, then DetermineError (on the accepted readings
     /// only: a rejected outlier says nothing about the estimate), the health monitor (a lockout
     /// re-initialises the covariance) and the stage switch.
-    fn finish(&mut self, mut x: Vec<f64>, mut p: DMatrix<f64>, y: &[f64], u: &[f64], readings: &[Reading], innovation: Option<Innovation>) -> Result<&[f64]> {
+    /// `u`: the commanded rates and the actuator model's rates the prediction used (None: `u`).
+    fn finish(&mut self, mut x: Vec<f64>, mut p: DMatrix<f64>, y: &[f64], u: (&[f64], Option<&[f64]>), readings: &[Reading], innovation: Option<Innovation>) -> Result<&[f64]> {
+        let (u, modelled) = u;
         if self.settings.clamp {
             let free = x.clone();
             self.robot.clamp_to_limits(&mut x);
@@ -377,7 +383,9 @@ impl MultistageEkf {
         }
         self.error = (0..self.n_active).map(|i| self.smoothed[i].map_or(f64::INFINITY, |s| s.norm())).fold(0.0, f64::max);
         let dt = self.settings.dt;
-        let commanded: Vec<f64> = u.iter().map(|v| dt * v).collect();
+        // What the prediction moved the tendons by (the model's rates where identified).
+        let commanded: Vec<f64> = modelled.unwrap_or(u).iter().map(|v| dt * v).collect();
+        self.health.actuate(u, dt);
         let moved: Vec<f64> = x.iter().zip(&self.x).map(|(a, b)| a - b).collect();
         let spread: Vec<f64> = (0..x.len()).map(|j| p[(j, j)].max(0.0).sqrt()).collect();
         let stuck_before = self.health.stuck_tendons().to_vec();

@@ -86,7 +86,10 @@ impl Supervisor {
                     self.mismatch = d.collect();
                 }
             }
-            nav.set_rate_mismatch(if ekf.health().adapted_ticks() > 0 { &self.mismatch } else { &[] })?;
+            // So also once an actuator model (lag, rate cap) is identified: the plant moves by the
+            // model's rates, not the commanded ones.
+            let measured = ekf.health().adapted_ticks() > 0 || ekf.health().actuator_model().is_some();
+            nav.set_rate_mismatch(if measured { &self.mismatch } else { &[] })?;
             nav.command(ekf.state(), obstacles, out)?
         } else if !self.trusted_once {
             // The start: still, but for a retreat from what is sensed to approach.
