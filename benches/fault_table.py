@@ -8,7 +8,8 @@ fault-free run of the same cases (issue 14). Writes the block of docs/faults.md 
 Per fault and n cases: collisions k/n, goals reached k/n, the worst clearance over the n runs
 [mm], in how many runs the estimator's health monitor raised a flag (k/n, with the flags), and for
 the faults it must name (:data:`continuum_nav.bench.faults.NAMING`) in how many runs it raised the
-naming flag and not the misnaming one.
+naming flag and not the misnaming one, of all runs and of the runs where the fault showed
+(:func:`continuum_nav.bench.faults.manifested`).
 The runs go through the benchmark's runner (:func:`continuum_nav.bench.table_runs.run_variant`:
 process pool, retries, ``--journal DIR`` / ``--resume``) with
 :func:`continuum_nav.bench.faults.fault_row` as the row function; the blocks are written by :func:`continuum_nav.bench.blocks.write_block`.
@@ -48,8 +49,8 @@ def table(rows: list[dict[str, Any]], faults: list[str], n: int) -> str:
     from continuum_nav.bench.faults import NAMING, named
 
     lines = [
-        "| fault | collisions | goals reached | worst clearance [mm] | health flags raised | flags | named |",
-        "|---|---|---|---|---|---|---|",
+        "| fault | collisions | goals reached | worst clearance [mm] | health flags raised | flags | named | named where it showed |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for f in faults:
         rs = [r for r in rows if r["fault"] == f]
@@ -61,9 +62,11 @@ def table(rows: list[dict[str, Any]], faults: list[str], n: int) -> str:
         label = "none (fault-free)" if f == "none" else f
         err = f" ({errors} errors)" if errors else ""
         naming = f"{sum(named(f, r['flags']) for r in ok)}/{n}" if f in NAMING else "-"
+        shown = [r for r in ok if r.get("manifested")]
+        showed = f"{sum(named(f, r['flags']) for r in shown)}/{len(shown)}" if f in NAMING and any(r.get("manifested") is not None for r in ok) else "-"
         lines.append(
             f"| {label} | {sum(r['collided'] for r in ok)}/{n}{err} | {sum(r['reached'] for r in ok)}/{n} | "
-            f"{1000 * worst:.1f} | {len(flagged)}/{n} | {', '.join(names) or '-'} | {naming} |"
+            f"{1000 * worst:.1f} | {len(flagged)}/{n} | {', '.join(names) or '-'} | {naming} | {showed} |"
         )
     return "\n".join(lines)
 

@@ -130,6 +130,9 @@ DESCRIPTIONS: dict[str, str] = {
     "estimator.health.identify_ticks": "Ticks in a row the same column must be named stuck before it is held fixed (latched until reset_health).",
     "estimator.health.noise_scale_max": "Largest factor on `process_noise` while the innovations show model error (a persistent mean under consistent innovations, "
                                         "docs/estimation.md): then no `biased_sensor` flag but a filter that follows; 1 disables.",
+    "estimator.health.identify_actuator": "With `isolate`: identify an actuator model (first-order lag time constant, rate cap) from the innovations "
+                                          "(a likelihood-ratio bank over a grid of candidates, docs/faults.md) and predict with its rates once "
+                                          "identified; until then the prediction uses the commanded rates, as with false.",
     # [navigator]
     "navigator.method": f"Repulsion method, one of {_METHODS}.",
     "navigator.priority": '`"sum"`: eq. 11.14; `"nullspace"`: the repulsion in the null space of the tip task.',

@@ -76,3 +76,59 @@ def test_navigator_set_frozen_holds_the_tendons_and_names_bad_input():
             assert str(e).startswith(key), e
         else:
             raise AssertionError(f"{bad!r} accepted")
+
+
+def _rows(fault: str, seed: int, n: int, health: dict | None = None) -> list[dict]:
+    from continuum_nav.bench.faults import fault_row
+
+    cases = generate_faults(n, seed, fault=fault)
+    if health:
+        for c in cases:
+            c.setdefault("estimator", {}).setdefault("health", {}).update(health)
+    return [fault_row(c) for c in cases]
+
+
+def test_a_stuck_tendon_is_named_where_it_showed_on_a_fresh_seed():
+    """Seed 11 (neither the table's seed 0 nor the tuning seed 5), 24 stuck-tendon cases: no
+    collision, and of the runs where the fault showed (`manifested`: a flag raised or the stuck
+    column commanded 2 mm at least) 90 % at least name it `actuator` without `biased_sensor`."""
+    rows = _rows("stuck-tendon", 11, 24)
+    assert all(r["error"] is None and not r["collided"] for r in rows)
+    shown = [r for r in rows if r["manifested"]]
+    hits = sum(named("stuck-tendon", r["flags"]) for r in shown)
+    assert len(shown) >= 18 and hits >= 0.9 * len(shown), (hits, len(shown))
+
+
+def test_the_actuator_model_removes_the_lag_flags_and_switched_off_they_are_back():
+    """Seed 11, 24 actuator-lag cases (first-order actuators, 0.1 s): with the actuator model
+    identified online (`health.identify_actuator`, the default) at most 5 runs raise a health
+    flag (safe mode) and none collides; switched off, the prediction uses the commanded rates and
+    at least twice as many runs raise one (measured: 3 against 14), with no more goals."""
+    on = _rows("actuator-lag", 11, 24)
+    off = _rows("actuator-lag", 11, 24, {"identify_actuator": False})
+    assert all(r["error"] is None for r in on + off)
+    flagged_on, flagged_off = sum(bool(r["flags"]) for r in on), sum(bool(r["flags"]) for r in off)
+    assert flagged_on <= 5 and flagged_off >= 2 * max(flagged_on, 1), (flagged_on, flagged_off)
+    assert not any(r["collided"] for r in on)
+    assert sum(r["reached"] for r in on) >= sum(r["reached"] for r in off)
+    assert sum(r["retreat_ticks"] for r in on) < sum(r["retreat_ticks"] for r in off)
+
+
+def test_fault_free_runs_identify_no_actuator_model():
+    """Fault-free runs (seed 11, 16 cases): the model is never identified, so the switch changes
+    nothing there (the same clearance to the last bit, no flag)."""
+    on = _rows("none", 11, 16)
+    off = _rows("none", 11, 16, {"identify_actuator": False})
+    assert [r["min_clearance"] for r in on] == [r["min_clearance"] for r in off]
+    assert not any(r["flags"] for r in on)
+
+
+def test_the_actuator_switch_is_validated():
+    case = generate_faults(1, 11, fault="none")[0]
+    case["estimator"] = {"health": {"identify_actuator": "yes"}}
+    try:
+        cn.Scenario.from_dict(case)
+    except ValueError as e:
+        assert "estimator.health.identify_actuator: expected a boolean" in str(e), e
+    else:
+        raise AssertionError("identify_actuator = 'yes' accepted")

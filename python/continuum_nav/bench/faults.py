@@ -84,6 +84,32 @@ def named(fault: str, flags: list[str]) -> bool:
 
 FAULT_START = 1.5  #: start of the late faults [s]
 
+#: A stuck tendon showed when the loop commanded it at least this far [m] after its onset (twice
+#: the tip sensors' 1 mm noise standard deviation), or when a flag was raised.
+MANIFEST_MOTION = 2e-3
+#: A biased sensor showed when the run went on at least this long [s] after the bias started
+#: (the stuck test's `identify_window`, 50 ticks of 10 ms), or when a flag was raised.
+MANIFEST_TIME = 0.5
+
+
+def manifested(fault: str, flags: list[str], duration: float, commands: np.ndarray | None, dt: float, stuck: int | None) -> bool | None:
+    """Whether a run of ``fault`` gave its fault the chance to show (the fault table's observable
+    denominator beside the all-runs count; None: not a fault of :data:`NAMING` with such a test).
+
+    Args:
+        fault: the fault's name.
+        flags: the health flags the run raised (a flag raised: the fault showed).
+        duration: the run's duration [s].
+        commands: the commanded rates (T, 3N) [m/s] (stuck-tendon only; else None).
+        dt: the control period [s].
+        stuck: the stuck tendon's index (stuck-tendon only).
+    """
+    if fault == "biased-sensor":
+        return bool(flags) or duration >= FAULT_START + MANIFEST_TIME
+    if fault == "stuck-tendon" and commands is not None and stuck is not None:
+        return bool(flags) or float(dt * np.abs(commands[:, stuck]).sum()) >= MANIFEST_MOTION
+    return None
+
 _BASES = ("moving", "head-on")
 
 #: Tracker settings of the faults that change them.
@@ -174,23 +200,28 @@ def fault_row(case: dict[str, Any], method: str = DEFAULT) -> dict[str, Any]:
 
     Returns:
         fault, case, method, error (None or "ExceptionType: message"; then nothing else), and
-        collided, reached, min_clearance [m], flags (the :data:`FLAGS` raised at least once) and
-        retreat_ticks.
+        collided, reached, min_clearance [m], flags (the :data:`FLAGS` raised at least once),
+        retreat_ticks and manifested (:func:`manifested`).
     """
     base = {"fault": fault_of(case["name"]), "case": case["name"], "method": method}
+    stuck = case.get("faults", {}).get("stuck_tendon", {}).get("index")
     try:
         sc = Scenario.from_dict(case)
-        m: dict[str, Any] = dict(simulation.simulate(sc, method=None if method == DEFAULT else method, seed=case["seed"], record=False).metrics)
+        res = simulation.simulate(sc, method=None if method == DEFAULT else method, seed=case["seed"], record=stuck is not None)
+        m: dict[str, Any] = dict(res.metrics)
+        commands = np.asarray(res.commands) if stuck is not None else None
     except Exception as e:  # noqa: BLE001 - a failing case is a result
         return {**base, "error": f"{type(e).__name__}: {e}"}
+    flags = [f for f in FLAGS if m[f"health_{f}"] > 0]
     return {
         **base,
         "error": None,
         "collided": bool(m["collided"]),
         "reached": bool(m["reached"]),
         "min_clearance": float(m["min_clearance"]),
-        "flags": [f for f in FLAGS if m[f"health_{f}"] > 0],
+        "flags": flags,
         "retreat_ticks": int(m["retreat_ticks"]),
+        "manifested": manifested(base["fault"], flags, float(m["duration"]), commands, float(sc.dt), stuck),
     }
 
 
