@@ -337,7 +337,15 @@ impl MultistageEkf {
     /// only: a rejected outlier says nothing about the estimate), the health monitor (a lockout
     /// re-initialises the covariance) and the stage switch.
     /// `u`: the commanded rates and the actuator model's rates the prediction used (None: `u`).
-    fn finish(&mut self, mut x: Vec<f64>, mut p: DMatrix<f64>, y: &[f64], u: (&[f64], Option<&[f64]>), readings: &[Reading], innovation: Option<Innovation>) -> Result<&[f64]> {
+    fn finish(
+        &mut self,
+        mut x: Vec<f64>,
+        mut p: DMatrix<f64>,
+        y: &[f64],
+        u: (&[f64], Option<&[f64]>),
+        readings: &[Reading],
+        innovation: Option<Innovation>,
+    ) -> Result<&[f64]> {
         let (u, modelled) = u;
         if self.settings.clamp {
             let free = x.clone();
