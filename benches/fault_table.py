@@ -88,9 +88,13 @@ def main(argv: list[str] | None = None) -> int:
     from continuum_nav.bench.table_runs import table_arguments
 
     ap = table_arguments(__doc__.split("\n\n")[0], 8, "cases per fault", workers=2)
+    ap.add_argument("--actuator-model", action="store_true", help="[estimator.health] identify_actuator = true on every case (print with --dry)")
     a = ap.parse_args(argv)
     faults = ["none", *FAULTS]
     cases = [c for f in faults for c in generate_faults(a.n, a.seed, fault=f)]
+    if a.actuator_model:
+        for c in cases:
+            c.setdefault("estimator", {}).setdefault("health", {})["identify_actuator"] = True
     t0 = time.perf_counter()
     rows = run_all(cases, a.workers, a.journal, a.resume)
     seconds = time.perf_counter() - t0

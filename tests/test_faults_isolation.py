@@ -101,11 +101,11 @@ def test_a_stuck_tendon_is_named_where_it_showed_on_a_fresh_seed():
 
 def test_the_actuator_model_removes_the_lag_flags_and_switched_off_they_are_back():
     """Seed 11, 24 actuator-lag cases (first-order actuators, 0.1 s): with the actuator model
-    identified online (`health.identify_actuator`, the default) at most 5 runs raise a health
+    identified online (`health.identify_actuator = true`; off by default) at most 5 runs raise a health
     flag (safe mode) and none collides; switched off, the prediction uses the commanded rates and
     at least twice as many runs raise one (measured: 3 against 14), with no more goals."""
-    on = _rows("actuator-lag", 11, 24)
-    off = _rows("actuator-lag", 11, 24, {"identify_actuator": False})
+    on = _rows("actuator-lag", 11, 24, {"identify_actuator": True})
+    off = _rows("actuator-lag", 11, 24)
     assert all(r["error"] is None for r in on + off)
     flagged_on, flagged_off = sum(bool(r["flags"]) for r in on), sum(bool(r["flags"]) for r in off)
     assert flagged_on <= 5 and flagged_off >= 2 * max(flagged_on, 1), (flagged_on, flagged_off)
@@ -117,8 +117,8 @@ def test_the_actuator_model_removes_the_lag_flags_and_switched_off_they_are_back
 def test_fault_free_runs_identify_no_actuator_model():
     """Fault-free runs (seed 11, 16 cases): the model is never identified, so the switch changes
     nothing there (the same clearance to the last bit, no flag)."""
-    on = _rows("none", 11, 16)
-    off = _rows("none", 11, 16, {"identify_actuator": False})
+    on = _rows("none", 11, 16, {"identify_actuator": True})
+    off = _rows("none", 11, 16)
     assert [r["min_clearance"] for r in on] == [r["min_clearance"] for r in off]
     assert not any(r["flags"] for r in on)
 
@@ -132,3 +132,27 @@ def test_the_actuator_switch_is_validated():
         assert "estimator.health.identify_actuator: expected a boolean" in str(e), e
     else:
         raise AssertionError("identify_actuator = 'yes' accepted")
+
+
+def test_the_health_report_gives_the_identified_lag():
+    """A first-order actuator (0.1 s) under the EKF: the health report's `actuator_model` gives a
+    lag within one grid step of it (0.07-0.14 s) and no cap; the commanded rates alone: None."""
+    robot = cn.Robot.uniform()
+
+    def run(tau: float) -> dict:
+        rng = np.random.default_rng(8)
+        ekf = cn.MultistageEKF(robot, measurement_noise=1e-6, health={"identify_actuator": True})
+        truth, applied, u = np.zeros(9), np.zeros(9), np.zeros(9)
+        alpha = 1.0 - np.exp(-0.01 / tau) if tau > 0 else 1.0
+        for t in range(1500):
+            ekf.step(u, np.asarray(robot.tips(truth)) + rng.normal(0, 1e-3, (3, 3)))
+            # Rates that change every 0.3 s once ready (sums zero per segment), up to 10 mm/s.
+            u = 1e-2 * np.array([1.0, -0.5, -0.5] * 3) * np.sin(1.7 * (t // 30) + np.arange(9)) if ekf.ready else np.zeros(9)
+            applied += alpha * (u - applied)
+            truth += 0.01 * applied
+        return ekf.health
+
+    h = run(0.1)
+    assert h["actuator_model"] is not None and 0.07 <= h["actuator_model"]["tau"] <= 0.14, h["actuator_model"]
+    assert h["actuator_model"]["cap"] == float("inf")
+    assert run(0.0)["actuator_model"] is None

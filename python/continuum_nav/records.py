@@ -98,6 +98,8 @@ class Health(TypedDict):
         stuck_tendons (list[bool]): per tendon (3N): found stuck, held fixed (docs/faults.md "Isolation")
         excluded_sensors (list[bool]): per tip sensor (N): excluded from the update as biased
         unhandled (bool): a flag is raised that isolation has not dealt with (the navigator is in safe mode)
+        actuator_model (dict[str, float] | None): the actuator model the prediction uses: ``tau`` [s] (first-order lag, 0: none)
+            and ``cap`` [m/s] (rate cap, inf: none); None: the commanded rates (docs/faults.md)
     """
 
     healthy: bool
@@ -111,6 +113,7 @@ class Health(TypedDict):
     stuck_tendons: list[bool]
     excluded_sensors: list[bool]
     unhandled: bool
+    actuator_model: dict[str, float] | None
 
 
 class Metrics(TypedDict):

@@ -191,7 +191,8 @@ impl PyEkf {
     /// the accepted readings over the window, NaN without any), `healthy`, `config`, and the
     /// isolation: `stuck_tendons` (3N flags: found stuck, held fixed), `excluded_sensors` (N
     /// flags: excluded from the update as biased), `unhandled` (a flag raised that isolation has
-    /// not dealt with: safe mode).
+    /// not dealt with: safe mode), `actuator_model` (None, or the identified lag `tau` \[s\] and
+    /// rate `cap` \[m/s\], inf: none; docs/faults.md).
     #[getter]
     fn health<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         health_dict(py, &self.inner)
@@ -269,6 +270,15 @@ pub(crate) fn health_dict<'py>(py: Python<'py>, ekf: &continuum_nav_core::Multis
     d.set_item("stuck_tendons", h.stuck_tendons().to_vec())?;
     d.set_item("excluded_sensors", h.excluded_sensors().to_vec())?;
     d.set_item("unhandled", h.unhandled())?;
+    match h.actuator_model() {
+        Some(m) => {
+            let am = PyDict::new(py);
+            am.set_item("tau", m.tau)?;
+            am.set_item("cap", m.cap)?;
+            d.set_item("actuator_model", am)?;
+        }
+        None => d.set_item("actuator_model", py.None())?,
+    }
     d.set_item("noise_scale", h.noise_scale())?;
     d.set_item("adapted_ticks", h.adapted_ticks())?;
     d.set_item("config", to_py(py, h.config())?)?;

@@ -124,7 +124,9 @@ impl Default for HealthConfig {
             // 1e-8 m^2 per tick over the default 1e-10: what the PyElastica rod needed held by
             // hand (docs/physics.md), now reached only while the innovations ask for it.
             noise_scale_max: 100.0,
-            identify_actuator: true,
+            // Off by default: a Cosserat rod lags its commands too and the model identified there
+            // changes the rod loop (tests/test_rod_loop.py's anti-windup case); docs/faults.md.
+            identify_actuator: false,
         }
     }
 }
