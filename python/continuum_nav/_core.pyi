@@ -199,7 +199,8 @@ class MultistageEKF:
         the accepted readings over the window, NaN without any), `healthy`, `config`, and the
         isolation: `stuck_tendons` (3N flags: found stuck, held fixed), `excluded_sensors` (N
         flags: excluded from the update as biased), `unhandled` (a flag raised that isolation has
-        not dealt with: safe mode).
+        not dealt with: safe mode), `actuator_model` (None, or the identified lag `tau` \\[s\\] and
+        rate `cap` \\[m/s\\], inf: none; docs/faults.md).
         """
     def reset_health(self) -> None:
         """Drops the held health flags (stuck_sensor, biased_sensor, actuator) at once and forgets
