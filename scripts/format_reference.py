@@ -132,6 +132,9 @@ DESCRIPTIONS: dict[str, str] = {
                                         "docs/estimation.md): then no `biased_sensor` flag but a filter that follows; 1 disables.",
     "estimator.health.model_error_from": "From when on the model-error test may act: \"auto\" (\"ready\" on a plant other than the constant-curvature model, "
                                          "\"settled\" on it), \"settled\" (two windows after the estimate is ready; a mean before is flagged `biased_sensor`) or \"ready\".",
+    "estimator.health.identify_actuator": "With `isolate`: identify an actuator model (first-order lag time constant, rate cap) from the innovations "
+                                          "(a likelihood-ratio bank over a grid of candidates, docs/faults.md) and predict with its rates once "
+                                          "identified; until then the prediction uses the commanded rates, as with false.",
     # [navigator]
     "navigator.method": f"Repulsion method, one of {_METHODS}.",
     "navigator.priority": '`"sum"`: eq. 11.14; `"nullspace"`: the repulsion in the null space of the tip task.',

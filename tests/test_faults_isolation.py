@@ -51,3 +51,108 @@ def test_the_health_report_names_the_stuck_tendon_and_isolation_can_be_switched_
     assert off.health["config"]["isolate"] is False and off.health["stuck_tendons"] == [False] * 9
     ekf.reset_health()
     assert not any(ekf.health["stuck_tendons"])
+
+
+def test_navigator_set_frozen_holds_the_tendons_and_names_bad_input():
+    """`Navigator.set_frozen` from Python: the frozen tendons are commanded exactly 0 while the
+    others still move the tip towards the goal; an empty list frees them; bad input is named."""
+    robot = cn.Robot.uniform()
+    nav = cn.Navigator(robot, goal=[0.03, 0.01, 0.24])
+    q = np.zeros(9)
+    free = np.asarray(nav.command(q))
+    assert np.abs(free).max() > 0
+    frozen = [False] * 9
+    frozen[int(np.argmax(np.abs(free)))] = True
+    nav.set_frozen(frozen)
+    assert nav.frozen == frozen
+    u = np.asarray(nav.command(q))
+    assert u[np.asarray(frozen)].tolist() == [0.0] and np.abs(u).max() > 0
+    nav.set_frozen([])
+    assert nav.frozen == [False] * 9
+    for bad, key in (("abcdefghi", "frozen: expected"), ([True] * 8, "frozen: expected 9 flags")):
+        try:
+            nav.set_frozen(bad)
+        except ValueError as e:
+            assert str(e).startswith(key), e
+        else:
+            raise AssertionError(f"{bad!r} accepted")
+
+
+def _rows(fault: str, seed: int, n: int, health: dict | None = None) -> list[dict]:
+    from continuum_nav.bench.faults import fault_row
+
+    cases = generate_faults(n, seed, fault=fault)
+    if health:
+        for c in cases:
+            c.setdefault("estimator", {}).setdefault("health", {}).update(health)
+    return [fault_row(c) for c in cases]
+
+
+def test_a_stuck_tendon_is_named_where_it_showed_on_a_fresh_seed():
+    """Seed 11 (neither the table's seed 0 nor the tuning seed 5), 24 stuck-tendon cases: no
+    collision, and of the runs where the fault showed (`manifested`: a flag raised or the stuck
+    column commanded 2 mm at least) 90 % at least name it `actuator` without `biased_sensor`."""
+    rows = _rows("stuck-tendon", 11, 24)
+    assert all(r["error"] is None and not r["collided"] for r in rows)
+    shown = [r for r in rows if r["manifested"]]
+    hits = sum(named("stuck-tendon", r["flags"]) for r in shown)
+    assert len(shown) >= 18 and hits >= 0.9 * len(shown), (hits, len(shown))
+
+
+def test_the_actuator_model_removes_the_lag_flags_and_switched_off_they_are_back():
+    """Seed 11, 24 actuator-lag cases (first-order actuators, 0.1 s): with the actuator model
+    identified online (`health.identify_actuator = true`; off by default) at most 5 runs raise a health
+    flag (safe mode) and none collides; switched off, the prediction uses the commanded rates and
+    at least twice as many runs raise one (measured: 3 against 14), with no more goals."""
+    on = _rows("actuator-lag", 11, 24, {"identify_actuator": True})
+    off = _rows("actuator-lag", 11, 24)
+    assert all(r["error"] is None for r in on + off)
+    flagged_on, flagged_off = sum(bool(r["flags"]) for r in on), sum(bool(r["flags"]) for r in off)
+    assert flagged_on <= 5 and flagged_off >= 2 * max(flagged_on, 1), (flagged_on, flagged_off)
+    assert not any(r["collided"] for r in on)
+    assert sum(r["reached"] for r in on) >= sum(r["reached"] for r in off)
+    assert sum(r["retreat_ticks"] for r in on) < sum(r["retreat_ticks"] for r in off)
+
+
+def test_fault_free_runs_identify_no_actuator_model():
+    """Fault-free runs (seed 11, 16 cases): the model is never identified, so the switch changes
+    nothing there (the same clearance to the last bit, no flag)."""
+    on = _rows("none", 11, 16, {"identify_actuator": True})
+    off = _rows("none", 11, 16)
+    assert [r["min_clearance"] for r in on] == [r["min_clearance"] for r in off]
+    assert not any(r["flags"] for r in on)
+
+
+def test_the_actuator_switch_is_validated():
+    case = generate_faults(1, 11, fault="none")[0]
+    case["estimator"] = {"health": {"identify_actuator": "yes"}}
+    try:
+        cn.Scenario.from_dict(case)
+    except ValueError as e:
+        assert "estimator.health.identify_actuator: expected a boolean" in str(e), e
+    else:
+        raise AssertionError("identify_actuator = 'yes' accepted")
+
+
+def test_the_health_report_gives_the_identified_lag():
+    """A first-order actuator (0.1 s) under the EKF: the health report's `actuator_model` gives a
+    lag within one grid step of it (0.07-0.14 s) and no cap; the commanded rates alone: None."""
+    robot = cn.Robot.uniform()
+
+    def run(tau: float) -> dict:
+        rng = np.random.default_rng(8)
+        ekf = cn.MultistageEKF(robot, measurement_noise=1e-6, health={"identify_actuator": True})
+        truth, applied, u = np.zeros(9), np.zeros(9), np.zeros(9)
+        alpha = 1.0 - np.exp(-0.01 / tau) if tau > 0 else 1.0
+        for t in range(1500):
+            ekf.step(u, np.asarray(robot.tips(truth)) + rng.normal(0, 1e-3, (3, 3)))
+            # Rates that change every 0.3 s once ready (sums zero per segment), up to 10 mm/s.
+            u = 1e-2 * np.array([1.0, -0.5, -0.5] * 3) * np.sin(1.7 * (t // 30) + np.arange(9)) if ekf.ready else np.zeros(9)
+            applied += alpha * (u - applied)
+            truth += 0.01 * applied
+        return ekf.health
+
+    h = run(0.1)
+    assert h["actuator_model"] is not None and 0.07 <= h["actuator_model"]["tau"] <= 0.14, h["actuator_model"]
+    assert h["actuator_model"]["cap"] == float("inf")
+    assert run(0.0)["actuator_model"] is None

@@ -200,7 +200,8 @@ class MultistageEKF:
         the accepted readings over the window, NaN without any), `healthy`, `config`, and the
         isolation: `stuck_tendons` (3N flags: found stuck, held fixed), `excluded_sensors` (N
         flags: excluded from the update as biased), `unhandled` (a flag raised that isolation has
-        not dealt with: safe mode).
+        not dealt with: safe mode), `actuator_model` (None, or the identified lag `tau` \\[s\\] and
+        rate `cap` \\[m/s\\], inf: none; docs/faults.md).
         """
     def reset_health(self) -> None:
         """Drops the held health flags (stuck_sensor, biased_sensor, actuator) at once and forgets
@@ -402,6 +403,17 @@ class Navigator:
         `q` the dead-reckoned state (the last trusted estimate integrated with the commands
         since). Zero rates while nothing is near ("hold"); else the body backs away through the
         safety filter, tip task off ("retreat"). Returns (rates (3N,), info) as `command_info`.
+        """
+    @property
+    def frozen(self) -> list[bool]:
+        """The tendons held fixed (3N flags; all false: none): the navigator plans without their
+        columns and commands them exactly 0 (the supervisor sets them from the estimator's stuck
+        tendons).
+        """
+    def set_frozen(self, frozen: Sequence[bool]) -> None:
+        """Holds the `frozen` tendons (a sequence of 3N booleans, or empty: none) fixed from the next
+        command on: their columns leave every Jacobian the command is planned with (tip task,
+        avoidance, retreat, escape plans), their rates are 0.
         """
 
 @final

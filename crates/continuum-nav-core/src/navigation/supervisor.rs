@@ -88,10 +88,11 @@ impl Supervisor {
             }
             // "always" (a plant other than the model, config.rs MeasuredApproach): from the first
             // trusted tick, since the rod approaches faster than commanded long before the
-            // innovations' test has settled (two windows).
+            // innovations' test has settled (two windows). So also once an actuator model (lag,
+            // rate cap) is identified: the plant moves by the model's rates, not the commanded ones.
             let measured = match nav.config().measured_approach {
                 MeasuredApproach::Always => true,
-                MeasuredApproach::Auto | MeasuredApproach::Adapted => ekf.health().adapted_ticks() > 0,
+                MeasuredApproach::Auto | MeasuredApproach::Adapted => ekf.health().adapted_ticks() > 0 || ekf.health().actuator_model().is_some(),
             };
             nav.set_rate_mismatch(if measured { &self.mismatch } else { &[] })?;
             nav.command(ekf.state(), obstacles, out)?
