@@ -64,6 +64,14 @@ def test_every_driver_runs_the_same_loop(name: str, sc: cn.Scenario) -> None:
     _same(stepped.metrics, ref.metrics, "Session.step")
     np.testing.assert_array_equal(stepped.q_true, ref.q_true)
     np.testing.assert_array_equal(stepped.commands, ref.commands)
+    if (sc.to_dict().get("sensor") or {}).get("map", {}).get("enabled"):
+        # refused with one line, not run differently (the map's motion has no ROS topic)
+        from continuum_nav.ros.world import MAP_REFUSED
+
+        with pytest.raises(ValueError, match="^sensor.map: the camera map is not carried over ROS") as e:
+            World(sc)
+        assert str(e.value) == MAP_REFUSED and "\n" not in MAP_REFUSED
+        return
     _same(_split(sc), ref.metrics, "ROS world + Controller", PLANT_KEYS)
 
 

@@ -20,6 +20,12 @@ from ..world import spheres_at as obstacle_centers
 __all__ = ["GoalSequence", "World", "obstacle_centers"]
 
 
+#: Why the ROS sim world refuses a scenario with the camera map on (one line).
+MAP_REFUSED = ("sensor.map: the camera map is not carried over ROS by the sim world (obstacles/points has no per-point "
+               "motion); on ROS the map runs in the navigator node on camera/depth, camera/camera_info and camera/pose: "
+               "run this scenario with `continuum-nav run`, or set sensor.map.enabled = false")
+
+
 class World:
     """Plant, sensors, obstacles, goals and the run's metrics; one :meth:`observe` and one
     :meth:`apply` per tick.
@@ -37,6 +43,10 @@ class World:
         self.n = self.robot.n_segments
         self.dt = float(scenario.dt)
         self.seed = int(self.d.get("seed", 0) if seed is None else seed)
+        if (self.d.get("sensor") or {}).get("map", {}).get("enabled"):
+            # The map hands the navigator per-point motion that obstacles/points cannot carry; on
+            # ROS the map runs in the navigator node, on camera/depth images.
+            raise ValueError(MAP_REFUSED)
         plant = None
         if scenario.plant == "cosserat":
             from ..physics import RodPlant
