@@ -43,13 +43,15 @@ def test_the_escape_planner_reaches_goals_the_reactive_field_stalls_short_of() -
     assert not lost, f"escape lost {lost}"
 
 
-#: The avoidance as it was before the rate scaling and the fade near the goal: the fit's own job.
+#: The avoidance without the rate scaling and the fade near the goal (the defaults): the fit's own job.
 UNSCALED = {"null_space_rate": 0.0, "null_space_goal_radius": 0.0}
+#: The opt-in rate scaling and fade near the goal (docs/navigator.md).
+SCALED = {"null_space_rate": 1.0, "null_space_goal_radius": 0.01}
 
 
 def test_the_null_space_fit_holds_goals_that_clipping_lets_the_tip_give_up() -> None:
     # Spheres by the first segment of random robots: the unscaled avoidance runs tendons into
-    # their limits (the defaults scale it first, so there the fit seldom binds).
+    # their limits (scaled first, as SCALED does, the fit seldom binds).
     on = _rows("near-base", 10, **UNSCALED)
     off = _rows("near-base", 10, fit_null_space=False, **UNSCALED)
     assert _count(on, "collided") == 0 and _count(off, "collided") == 0
@@ -61,7 +63,7 @@ def test_the_null_space_fit_holds_goals_that_clipping_lets_the_tip_give_up() -> 
 def test_the_scaled_avoidance_faded_near_the_goal_holds_goals_near_the_base() -> None:
     # Near the base the pseudo-inverse asks rates far past the limits (scaled: the tip stays put),
     # and near the goal the avoidance slides the body into the barrier, which drags the tip off.
-    on = _rows("near-base", 30)
+    on = _rows("near-base", 30, **SCALED)
     off = _rows("near-base", 30, **UNSCALED)
     assert _count(on, "collided") == 0 and _count(off, "collided") == 0
     assert _count(on, "success") >= _count(off, "success") + 5, (_count(on, "success"), _count(off, "success"))

@@ -230,14 +230,14 @@ pub struct NavigatorConfig {
     /// ([`super::guarded::fit_null_space`]); false: the rate box clips it and the tip may give way.
     pub fit_null_space: bool,
     /// Guarded: the null-space avoidance is scaled (direction kept, so it stays a null-space
-    /// motion) until no tendon's share exceeds this fraction of its rate limit; 0: unscaled.
+    /// motion) until no tendon's share exceeds this fraction of its rate limit; 0 (default): unscaled.
     /// Why: near the base a body point barely moves with the tendons, so the damped
     /// pseudo-inverse turns a small avoidance velocity into rates far past every limit, and
     /// clipping or holding them all at the box edge leaves nothing to keep the tip still.
     pub null_space_rate: f64,
     /// Guarded: within this tip error of the goal \[m\] the null-space avoidance is off, fading
     /// in linearly up to twice it ([`super::guarded::near_goal_weight`]); the safety filter
-    /// alone guards the body there. 0: on everywhere.
+    /// alone guards the body there. 0 (default): on everywhere.
     pub null_space_goal_radius: f64,
 }
 
@@ -273,8 +273,10 @@ impl Default for NavigatorConfig {
             safe_distance: 0.02,
             escape: true,
             fit_null_space: true,
-            null_space_rate: 1.0,
-            null_space_goal_radius: 0.01,
+            // Off by default (opt-in): 1.0 and 0.01 held every near-base goal on fresh seeds but
+            // lost 28 sweep-in and 12 pocket goals of 1112 each on the hard bench (docs/navigator.md).
+            null_space_rate: 0.0,
+            null_space_goal_radius: 0.0,
         }
     }
 }
