@@ -274,7 +274,8 @@ impl Default for NavigatorConfig {
             escape: true,
             fit_null_space: true,
             // Off by default (opt-in): 1.0 and 0.01 held every near-base goal on fresh seeds but
-            // lost 28 sweep-in and 12 pocket goals of 1112 each on the hard bench (docs/navigator.md).
+            // lost 28 sweep-in and 12 pocket goals of 1112 each on the hard bench (docs/navigator.md;
+            // the fade, not the scaling, loses them).
             null_space_rate: 0.0,
             null_space_goal_radius: 0.0,
         }
