@@ -638,6 +638,21 @@ impl HealthMonitor {
         reinit
     }
 
+    /// Drops the statistics gathered under the prediction before (the innovations' fits, the
+    /// bias and motion statistics, every sensor's window and quiet time): they were those of a
+    /// prediction that has just changed (a stuck column held, an actuator model identified).
+    fn forget_prediction_statistics(&mut self) {
+        self.fit.clear();
+        self.fit_long.clear();
+        self.bias.clear();
+        self.motion.clear();
+        for s in &mut self.sensors {
+            s.window.clear();
+            s.bias_quiet = None;
+        }
+        self.quiet[1] = None;
+    }
+
     /// The isolation part of a tick: the stuck-column regression (a column found stuck is
     /// latched; the statistics it spoiled are forgotten) and the biased sensors to exclude.
     /// `ready`: the estimate ready and no other flag explaining the innovations. Returns whether
@@ -683,30 +698,14 @@ impl HealthMonitor {
         };
         if modelled && found.is_none() {
             // The statistics of the time before were those of the old prediction.
-            self.fit.clear();
-            self.fit_long.clear();
-            self.bias.clear();
-            self.motion.clear();
-            for s in &mut self.sensors {
-                s.window.clear();
-                s.bias_quiet = None;
-            }
-            self.quiet[1] = None;
+            self.forget_prediction_statistics();
         }
         if let Some(j) = found {
             self.streak = None;
             self.stuck[j] = true;
             // The innovations, the estimate's motion and the bias statistics of the time before
             // were those of a wrong prediction; a sensor excluded on them is trusted again.
-            self.fit.clear();
-            self.fit_long.clear();
-            self.bias.clear();
-            self.motion.clear();
-            for s in &mut self.sensors {
-                s.window.clear();
-                s.bias_quiet = None;
-            }
-            self.quiet[1] = None;
+            self.forget_prediction_statistics();
         }
         // While some sensor's bias evidence lasts, exclude one sensor: the one the bias banks name
         // (the filter spreads a bias over the segments: the flagged sensor may be a neighbour).
