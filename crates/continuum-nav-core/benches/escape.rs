@@ -42,7 +42,7 @@ fn snapshots(r: &Robot, q: &[f64], goal: &Vector3<f64>, tip_error: f64, obs: &Ob
             }
             _ => {}
         }
-        if esc.update(r, q, goal, tip_error, obs, CLEAR).is_some() {
+        if esc.update(r, q, goal, tip_error, obs, CLEAR, &[]).is_some() {
             break;
         }
     }
@@ -60,10 +60,10 @@ fn planning_tick(c: &mut Criterion) {
     println!("escape plan: {tree_ticks} tree tick(s) to a path");
     let mut g = c.benchmark_group("escape planning tick, 3 segments, 3 spheres");
     g.bench_function("goal-state search (2 IK solves)", |b| {
-        b.iter_batched(|| goals.clone(), |mut e| e.update(&r, black_box(&q), &goal, tip_error, &obs, CLEAR).is_some(), BatchSize::SmallInput)
+        b.iter_batched(|| goals.clone(), |mut e| e.update(&r, black_box(&q), &goal, tip_error, &obs, CLEAR, &[]).is_some(), BatchSize::SmallInput)
     });
     g.bench_function("tree growth (128 state checks)", |b| {
-        b.iter_batched(|| trees.clone(), |mut e| e.update(&r, black_box(&q), &goal, tip_error, &obs, CLEAR).is_some(), BatchSize::SmallInput)
+        b.iter_batched(|| trees.clone(), |mut e| e.update(&r, black_box(&q), &goal, tip_error, &obs, CLEAR, &[]).is_some(), BatchSize::SmallInput)
     });
     g.finish();
 }
