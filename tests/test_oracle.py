@@ -55,6 +55,13 @@ def test_a_cloud_case_is_judged_as_sensed_too() -> None:
     # every sample lies on its sphere; the bound is a third of a lattice spacing or so (> 0)
     d = np.linalg.norm(grown[:, None, :3] - spheres[None, :, :3], axis=-1) - spheres[None, :, 3]
     assert np.abs(d).min(axis=1).max() < 1e-9 and (grown[:, 3] > 1e-3).all()
+    # the bound is the core's: a third of sqrt(3) times the mean nearest-neighbour distance among
+    # the 6 points nearest to each sample (itself included), computed here apart
+    pts = grown[:, :3]
+    near = np.argsort(np.linalg.norm(pts[:, None] - pts[None], axis=-1), axis=1)[:, :6]
+    group = pts[near]
+    gaps = np.linalg.norm(group[:, :, None] - group[:, None], axis=-1) + np.diag([np.inf] * 6)
+    np.testing.assert_allclose(grown[:, 3], gaps.min(axis=2).mean(axis=1) / np.sqrt(3), rtol=1e-12)
     assert oracle.verdict(case)["feasible"] is True
     sensed = oracle.verdict(case, world="sensed")
     assert sensed["feasible"] is False and "no valid goal state" in sensed["reason"]

@@ -354,6 +354,11 @@ class PointCloud:
         """Bound \\[m\\] on how much closer the sensed surface may be than the kept points (0 unless
         down-sampled).
         """
+    def unseen_surface(self, at: ArrayLike) -> _F:
+        """How much closer than the nearest kept point the sampled surface may be at each of `at`
+        (M, 3) points \\[m\\] ((M,) array): a third of the local spacing times sqrt(3) plus
+        `clearance_error`, the bound the navigator keeps beside its margin.
+        """
     def __len__(self) -> int: ...
 
 _Obstacles = Spheres | PointCloud | Sequence[Spheres | PointCloud] | None

@@ -232,6 +232,15 @@ impl PointCloud {
             .sum();
         total / near.len() as f64
     }
+
+    /// How much closer than the sample nearest to `x` the sampled surface may be \[m\]: between
+    /// samples of spacing h the unseen surface can be up to h/sqrt(3) closer (the circumcentre of
+    /// a lattice triangle), plus a down-sampled cloud's own bound (half a voxel diagonal). The
+    /// barrier rows and the escape planner keep the margin plus this
+    /// ([`crate::navigation::safety::hidden_surface`]).
+    pub fn unseen_surface(&self, x: &Vector3<f64>) -> f64 {
+        self.spacing(x) / 3f64.sqrt() + self.distance_error()
+    }
 }
 
 /// A k-d tree over points with the tight bounding box of every node.

@@ -99,12 +99,6 @@ impl Obstacles {
         self.points.nearest_k(x, k)
     }
 
-    /// Typical spacing of the point cloud near `x` \[m\]: the mean nearest-neighbour distance of the
-    /// 6 points closest to `x` (0 without points).
-    pub fn point_spacing(&self, x: &Vector3<f64>) -> f64 {
-        self.points.spacing(x)
-    }
-
     /// Number of separate obstacles (each sphere, and the point cloud as one).
     pub fn groups(&self) -> usize {
         self.spheres.len() + usize::from(!self.points.is_empty())

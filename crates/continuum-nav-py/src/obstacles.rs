@@ -128,6 +128,23 @@ impl PyPointCloud {
     fn clearance_error(&self) -> f64 {
         self.cloud.distance_error()
     }
+    /// How much closer than the nearest kept point the sampled surface may be at each of `at`
+    /// (M, 3) points \[m\] ((M,) array): a third of the local spacing times sqrt(3) plus
+    /// `clearance_error`, the bound the navigator keeps beside its margin.
+    fn unseen_surface<'py>(&self, py: Python<'py>, at: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let a = arr(at, "at")?;
+        let data = match a.shape.as_slice() {
+            [_, 3] => a.data,
+            [0] => Vec::new(),
+            s => return Err(bad_shape("at", "(M, 3)", s)),
+        };
+        if data.iter().any(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err("at: expected finite coordinates [m]"));
+        }
+        let bound: Vec<f64> = data.chunks(3).map(|p| self.cloud.unseen_surface(&Vector3::new(p[0], p[1], p[2]))).collect();
+        let m = bound.len();
+        out(py, bound, &[m])
+    }
     /// (M, 3) velocity of each point \[m/s\] and (M,) the bound on its error \[m/s\], or None
     /// for a cloud without motion (see `SphereTracker.track_cloud`).
     #[getter]

@@ -22,9 +22,9 @@ budget: *not found*, which is not a proof of infeasibility), ``None`` (not judge
 (``sensor.obstacle_model = "points"``) is judged a second time against what the navigator is
 given: every sample point the sensor makes of the spheres (taken from the sensor itself, with
 its range opened to the whole workspace so that every sphere is sampled), each grown by the
-navigator's unseen-surface bound at that point (``spacing / sqrt(3)``, ``spacing`` the mean
-nearest-neighbour distance among its 6 nearest points, as ``safety::hidden_surface`` computes it
-at a sample point). A state valid as sensed keeps the margin from that bound, as the navigator's
+navigator's unseen-surface bound at that point (``PointCloud.unseen_surface``, the core's
+``safety::hidden_surface`` term: ``spacing / sqrt(3)``, ``spacing`` the mean nearest-neighbour
+distance among the 6 points nearest to it). A state valid as sensed keeps the margin from that bound, as the navigator's
 barrier rows and escape planner must; a case feasible with the true spheres but not as sensed is
 one no navigator that keeps its guarantee with that sensor could finish. For spheres seen whole
 the two verdicts are the same case.
@@ -68,24 +68,13 @@ def sensed_spheres(case: dict[str, Any]) -> np.ndarray | None:
     """(M, 4) the sample points the case's obstacle sensor makes of its spheres, each with the
     unseen-surface bound at it as radius [m]; None when the sensor sees whole spheres (or the world
     is not a static sphere world)."""
-    from scipy.spatial import cKDTree
-
     sensor = case.get("sensor") or {}
     if sensor.get("obstacle_model") != "points" or _static_spheres(case) is None:
         return None
     opened = {**case, "sensor": {**sensor, "obstacle_range": OPEN_RANGE}}
     points = np.asarray(cn.Session(cn.Scenario.from_dict(opened)).observe()["points"], dtype=float).reshape(-1, 3)
-    if len(points) < 2:
-        return np.column_stack([points, np.zeros(len(points))])
-    tree = cKDTree(points)
-    k = min(6, len(points))
-    _, near = tree.query(points, k=k)
-    # mean nearest-neighbour distance among the k points nearest to each sample (itself included)
-    group = points[near]  # (M, k, 3)
-    gaps = np.linalg.norm(group[:, :, None, :] - group[:, None, :, :], axis=-1)
-    gaps[:, np.arange(k), np.arange(k)] = np.inf
-    spacing = gaps.min(axis=2).mean(axis=1)
-    return np.column_stack([points, spacing / np.sqrt(3.0)])
+    # the navigator's own bound at each sample (the core's PointCloud.unseen_surface)
+    return np.column_stack([points, cn.PointCloud(points).unseen_surface(points)])
 
 
 def _clearance(robot, q: np.ndarray, spheres: np.ndarray) -> float:

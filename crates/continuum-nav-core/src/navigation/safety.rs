@@ -74,15 +74,13 @@ pub fn barriers(robot: &Robot, frames: &Frames, obstacles: &Obstacles, cfg: &Nav
 }
 
 /// How much closer than the contact `c` with obstacle group `g` the unseen surface may be \[m\]:
-/// 0 for a sphere; for a point cloud, between samples of spacing h the unseen surface can be up
-/// to h/sqrt(3) closer to the body than the nearest sample (the circumcentre of a lattice
-/// triangle), and a down-sampled cloud adds its own bound (half a voxel diagonal). The rows keep
-/// the margin plus this; so do the escape planner's states.
+/// 0 for a sphere; for the point cloud, [`crate::cloud::PointCloud::unseen_surface`] at the
+/// contact. The rows keep the margin plus this; so do the escape planner's states.
 pub fn hidden_surface(obstacles: &Obstacles, g: usize, c: &Contact) -> f64 {
     if g < obstacles.spheres.len() {
         return 0.0;
     }
-    obstacles.point_spacing(&c.surface) / 3f64.sqrt() + obstacles.points.distance_error()
+    obstacles.points.unseen_surface(&c.surface)
 }
 
 /// [`barriers`], and the number of rows that could not be written because the body point cannot
