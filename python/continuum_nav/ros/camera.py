@@ -130,6 +130,8 @@ class CameraInput:
     def __init__(self, cn: Any, robot: Any, map_config: dict[str, Any] | None = None, max_range: float = 2.0):
         self._new_map = lambda: cn.VoxelMap(map_config)
         self.map = self._new_map()
+        # readings this close to the estimated body are its own (read once: the config getter builds a dict)
+        self.grow = BODY_GROW + float(self.map.config["voxel"])
         self.robot = robot
         self.sigmas = np.asarray(robot.backbone_sigmas(20), dtype=np.float64)
         n = robot.n_segments
@@ -166,7 +168,7 @@ class CameraInput:
         body = np.column_stack([points, self.radii])
         position, orientation = self.pose
         frame = {"depth": depth, "position": position, "orientation": orientation, "fx": cam["fx"], "fy": cam["fy"],
-                 "cx": cam["cx"], "cy": cam["cy"], "max_range": self.max_range, "grow": BODY_GROW + self.map.config["voxel"]}
+                 "cx": cam["cx"], "cy": cam["cy"], "max_range": self.max_range, "grow": self.grow}
         try:
             self.map.integrate([frame], body, t)
         except ValueError as e:
