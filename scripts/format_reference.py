@@ -165,7 +165,7 @@ DESCRIPTIONS: dict[str, str] = {
     "navigator.escape": "Guarded: when the tip stalls away from the goal, plan a tendon-space path (anytime RRT-Connect to inverse-kinematics goal states, a bounded number of state checks per tick) and follow it through the safety filter; false: the reactive command alone.",
     "navigator.fit_null_space": "Guarded: keep the null-space avoidance a null-space motion at the tendon limits (a tendon it would drive past its limit is held there and the rest re-projected on the free tendons); false: the rate box clips it and the tip may give way.",
     "navigator.null_space_rate": "Guarded: the null-space avoidance is scaled as a whole (its direction kept, so it stays a null-space motion) until no tendon's share exceeds this fraction of its rate limit "
-                                 "(near the base a body point barely moves with the tendons, and the pseudo-inverse asks rates far past every limit); 0: unscaled (default; opt-in, docs/navigator.md).",
+                                 "(near the base a body point barely moves with the tendons, and the pseudo-inverse asks rates far past every limit); 0: unscaled (the navigator before it, docs/navigator.md).",
     "navigator.null_space_goal_radius": "Guarded: within this tip error of the goal [m] the null-space avoidance is off, fading in linearly up to twice it, and the safety filter alone guards the body "
                                         "(near the goal the avoidance slides the body along an obstacle until the barrier takes the motion out of the tip); 0: on everywhere (default; opt-in, docs/navigator.md).",
     # [tracker]

@@ -138,3 +138,26 @@ def test_the_readme_holds_no_generated_block_and_every_block_lives_where_the_wri
         marker = f"<!-- {name}:begin -->" if name in ("chapter-table", "bench-table", "hard-table", "estimator-table") else f"<!-- {name} -->"
         holders = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").rglob("*.md") if marker in p.read_text())
         assert holders == sorted(pages), (name, holders)
+
+
+def test_rerun_replaces_one_methods_rows_and_keeps_the_others(tmp_path: Path) -> None:
+    pq = pytest.importorskip("pyarrow.parquet")
+    out = tmp_path / "hard"
+    bench_tables.main(["--suite", "hard", "--n", "1", "--workers", "1", "--out", str(out), "--no-page"])
+    before = pq.read_table(out / "cases.parquet").to_pylist()
+    # A row of another method altered on disk must come back as it is (it is kept, not rerun).
+    rows = [dict(r, final_tip_error=-1.0) if r["method"] == "electric" else r for r in before]
+    pq.write_table(pq.read_table(out / "cases.parquet").from_pylist(rows), out / "cases.parquet")
+    bench_tables.main(["--suite", "hard", "--n", "1", "--workers", "1", "--out", str(out), "--no-page", "--rerun", "guarded"])
+    after = pq.read_table(out / "cases.parquet").to_pylist()
+    key = lambda r: (r["case"], r["method"], r["profile"])  # noqa: E731
+    assert sorted(map(key, after)) == sorted(map(key, before))
+    assert all(r["final_tip_error"] == -1.0 for r in after if r["method"] == "electric")
+    guarded = {r["case"]: r for r in before if r["method"] == "guarded"}
+    assert all(r["success"] == guarded[r["case"]]["success"] and r["final_tip_error"] >= 0 for r in after if r["method"] == "guarded")
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["meta"]["rerun"].startswith("guarded") and doc["throughput"]["runs"] == len(guarded)
+    with pytest.raises(SystemExit, match="n = 1, this one 2"):
+        bench_tables.main(["--suite", "hard", "--n", "2", "--workers", "1", "--out", str(out), "--no-page", "--rerun", "guarded"])
+    with pytest.raises(SystemExit):
+        bench_tables.main(["--suite", "hard", "--n", "1", "--out", str(out), "--no-page", "--rerun", "nosuch"])

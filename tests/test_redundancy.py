@@ -1,6 +1,6 @@
-"""The guarded navigator's escape planner, its null-space fit at the tendon limits and the
-avoidance's rate scaling and fade near the goal, over whole runs: each switch, turned off, loses
-goals the default holds, and none costs a collision.
+"""The guarded navigator's escape planner, its null-space fit at the tendon limits, the
+avoidance's rate scaling (default) and its fade near the goal (opt-in), over whole runs: each
+switch, turned off, loses goals the default holds, and none costs a collision.
 
 Cases come from generators at seed 4242, which the committed tables do not use (the chapter and
 hard benchmarks use seed 0, the independent table its own, see docs/benchmark.md).
@@ -43,9 +43,9 @@ def test_the_escape_planner_reaches_goals_the_reactive_field_stalls_short_of() -
     assert not lost, f"escape lost {lost}"
 
 
-#: The avoidance without the rate scaling and the fade near the goal (the defaults): the fit's own job.
+#: The avoidance without the rate scaling (on by default) and the fade near the goal: the fit's own job.
 UNSCALED = {"null_space_rate": 0.0, "null_space_goal_radius": 0.0}
-#: The opt-in rate scaling and fade near the goal (docs/navigator.md).
+#: The rate scaling with the opt-in fade near the goal (docs/navigator.md).
 SCALED = {"null_space_rate": 1.0, "null_space_goal_radius": 0.01}
 
 
@@ -58,6 +58,17 @@ def test_the_null_space_fit_holds_goals_that_clipping_lets_the_tip_give_up() -> 
     assert _count(on, "success") >= _count(off, "success") + 3, (_count(on, "success"), _count(off, "success"))
     lost = [a["case"] for a, b in zip(on, off) if b["success"] and not a["success"]]
     assert not lost, f"the fit lost {lost}"
+
+
+def test_the_default_rate_scaling_holds_goals_near_the_base() -> None:
+    # Near the base the pseudo-inverse asks rates far past the limits: scaled as a whole to the
+    # rate box (the default), the avoidance stays a null-space motion and the tip stays put.
+    on = _rows("near-base", 30)
+    off = _rows("near-base", 30, **UNSCALED)
+    assert _count(on, "collided") == 0 and _count(off, "collided") == 0
+    assert _count(on, "success") >= _count(off, "success") + 5, (_count(on, "success"), _count(off, "success"))
+    lost = [a["case"] for a, b in zip(on, off) if b["success"] and not a["success"]]
+    assert not lost, f"the rate scaling lost {lost}"
 
 
 def test_the_scaled_avoidance_faded_near_the_goal_holds_goals_near_the_base() -> None:

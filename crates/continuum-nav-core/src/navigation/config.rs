@@ -230,7 +230,7 @@ pub struct NavigatorConfig {
     /// ([`super::guarded::fit_null_space`]); false: the rate box clips it and the tip may give way.
     pub fit_null_space: bool,
     /// Guarded: the null-space avoidance is scaled (direction kept, so it stays a null-space
-    /// motion) until no tendon's share exceeds this fraction of its rate limit; 0 (default): unscaled.
+    /// motion) until no tendon's share exceeds this fraction of its rate limit (default 1); 0: unscaled.
     /// Why: near the base a body point barely moves with the tendons, so the damped
     /// pseudo-inverse turns a small avoidance velocity into rates far past every limit, and
     /// clipping or holding them all at the box edge leaves nothing to keep the tip still.
@@ -273,10 +273,9 @@ impl Default for NavigatorConfig {
             safe_distance: 0.02,
             escape: true,
             fit_null_space: true,
-            // Off by default (opt-in): 1.0 and 0.01 held every near-base goal on fresh seeds but
-            // lost 28 sweep-in and 12 pocket goals of 1112 each on the hard bench (docs/navigator.md;
-            // the fade, not the scaling, loses them).
-            null_space_rate: 0.0,
+            // The scaling alone: with the fade too (0.01) near-base goals held as well, but the hard
+            // bench lost 28 sweep-in and 12 pocket goals of 1112 each (docs/navigator.md).
+            null_space_rate: 1.0,
             null_space_goal_radius: 0.0,
         }
     }
