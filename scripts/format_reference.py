@@ -164,6 +164,7 @@ DESCRIPTIONS: dict[str, str] = {
     "navigator.safe_distance": "Safe mode backs away from obstacles closer than this to the body [m].",
     "navigator.escape": "Guarded: when the tip stalls away from the goal, plan a tendon-space path (anytime RRT-Connect to inverse-kinematics goal states, a bounded number of state checks per tick) and follow it through the safety filter; false: the reactive command alone.",
     "navigator.fit_null_space": "Guarded: keep the null-space avoidance a null-space motion at the tendon limits (a tendon it would drive past its limit is held there and the rest re-projected on the free tendons); false: the rate box clips it and the tip may give way.",
+    "navigator.fit_task": "Guarded: keep the tip task inside the tendon limits (a tendon its rates would drive past its deviation limit is held there and its share of the tip velocity asked of the others); false: the limit clips it and the tip gives way.",
     "navigator.null_space_rate": "Guarded: the null-space avoidance is scaled as a whole (its direction kept, so it stays a null-space motion) until no tendon's share exceeds this fraction of its rate limit "
                                  "(near the base a body point barely moves with the tendons, and the pseudo-inverse asks rates far past every limit); 0: unscaled (the navigator before it, docs/navigator.md).",
     "navigator.null_space_goal_radius": "Guarded: within this tip error of the goal [m] the null-space avoidance is off, fading in linearly up to twice it, and the safety filter alone guards the body "

@@ -45,3 +45,92 @@ pub fn remove_columns(jac: &mut [f64], n3: usize, frozen: &[bool]) {
         }
     }
 }
+
+/// Makes the tip task's rates `out` (3N) respect the deviation limits without giving up the tip
+/// velocity `v_goal`: each tendon whose rate leaves its bound in `bx` (3N, rates \[m/s\]) is held
+/// at the bound and the tip velocity it no longer gives is asked of the tendons still free (the
+/// damped pseudo-inverse of `jac` (3 x 3N, row-major) restricted to them); repeated while that
+/// drives more out (at most 3N rounds). Saturation in the null space (Flacco, De Luca and Khatib
+/// 2012) for the task itself: clipping a tendon at its limit alone turns the tip off its goal.
+pub fn fit_task(jac: &[f64], n3: usize, damping: f64, v_goal: &Vector3<f64>, bx: &[(f64, f64)], out: &mut [f64]) {
+    let mut held = vec![false; n3];
+    let mut free = jac.to_vec();
+    let mut step = vec![0.0; n3];
+    for _ in 0..n3 {
+        let mut changed = false;
+        for k in 0..n3 {
+            let (lo, hi) = bx[k];
+            if !held[k] && (out[k] > hi || out[k] < lo) {
+                held[k] = true;
+                changed = true;
+                (0..3).for_each(|r| free[r * n3 + k] = 0.0);
+            }
+            if held[k] {
+                out[k] = out[k].clamp(lo, hi);
+            }
+        }
+        if !changed {
+            return;
+        }
+        let mut miss = *v_goal;
+        for r in 0..3 {
+            miss[r] -= (0..n3).map(|k| jac[r * n3 + k] * out[k]).sum::<f64>();
+        }
+        damped_pinv_apply(&free, n3, &miss, damping, &mut step);
+        out.iter_mut().zip(&step).for_each(|(o, s)| *o += s);
+    }
+}
+
+/// Bounds on the tip task's rates from the deviation limits alone (3N, \[m/s\]), pulled in by
+/// `band` \[m\], over one tick `dt` \[s\]: the rate limits are left to the uniform scaling
+/// after, which keeps the command's direction.
+pub fn deviation_box(robot: &Robot, q: &[f64], dt: f64, band: f64) -> Vec<(f64, f64)> {
+    let mut b = Vec::with_capacity(robot.n_tendons());
+    for (i, seg) in robot.segments().iter().enumerate() {
+        for j in 3 * i..3 * i + 3 {
+            b.push((((seg.tendon_min + band - q[j]) / dt).min(0.0), ((seg.tendon_max - band - q[j]) / dt).max(0.0)));
+        }
+    }
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tip task that drives tendon 0 into its limit: held there, the others take over, and the
+    /// tip still moves as asked, where clipping alone turns it.
+    #[test]
+    fn the_tip_task_fits_the_limits_and_keeps_its_tip_velocity() {
+        let r = Robot::default_robot();
+        let q = [0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0];
+        let frames = r.frames(&q, true);
+        let n3 = 9;
+        let mut jac = vec![0.0; 27];
+        r.pose_jacobian_at(&frames, 3.0, &mut jac);
+        let v_goal = Vector3::new(0.01, -0.004, 0.002);
+        let mut out = vec![0.0; n3];
+        damped_pinv_apply(&jac, n3, &v_goal, 0.0, &mut out);
+        let mut bx = vec![(-1.0, 1.0); n3];
+        let k = (0..n3).max_by(|a, b| out[*a].abs().total_cmp(&out[*b].abs())).unwrap();
+        bx[k] = if out[k] > 0.0 { (-1.0, 0.2 * out[k]) } else { (0.2 * out[k], 1.0) };
+        let tip = |u: &[f64]| Vector3::from_fn(|row, _| (0..n3).map(|c| jac[row * n3 + c] * u[c]).sum::<f64>());
+        let clipped: Vec<f64> = out.iter().zip(&bx).map(|(v, (lo, hi))| v.clamp(*lo, *hi)).collect();
+        assert!((tip(&clipped) - v_goal).norm() > 1e-3 * v_goal.norm(), "clipping alone should turn the tip");
+        fit_task(&jac, n3, 0.0, &v_goal, &bx, &mut out);
+        assert!(out.iter().zip(&bx).all(|(v, (lo, hi))| *lo - 1e-12 <= *v && *v <= *hi + 1e-12), "{out:?}");
+        assert!((tip(&out) - v_goal).norm() < 1e-9, "the fitted task misses by {}", (tip(&out) - v_goal).norm());
+    }
+
+    #[test]
+    fn a_task_inside_the_limits_is_left_as_it_is() {
+        let r = Robot::default_robot();
+        let frames = r.frames(&[0.0; 9], true);
+        let mut jac = vec![0.0; 27];
+        r.pose_jacobian_at(&frames, 3.0, &mut jac);
+        let before: Vec<f64> = (0..9).map(|k| 1e-3 * k as f64).collect();
+        let mut after = before.clone();
+        fit_task(&jac, 9, 0.002, &Vector3::new(0.01, 0.0, 0.0), &[(-0.02, 0.02); 9], &mut after);
+        assert_eq!(before, after);
+    }
+}

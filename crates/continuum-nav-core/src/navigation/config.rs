@@ -229,6 +229,10 @@ pub struct NavigatorConfig {
     /// Guarded: keep the null-space avoidance a null-space motion at the tendon limits
     /// ([`super::guarded::fit_null_space`]); false: the rate box clips it and the tip may give way.
     pub fit_null_space: bool,
+    /// Guarded: keep the tip task inside the tendon limits ([`super::attraction::fit_task`]): a
+    /// tendon it would drive past its deviation limit is held there and its share of the tip
+    /// velocity taken over by the others; false: the limit clips it and the tip gives way.
+    pub fit_task: bool,
     /// Guarded: the null-space avoidance is scaled (direction kept, so it stays a null-space
     /// motion) until no tendon's share exceeds this fraction of its rate limit (default 1); 0: unscaled.
     /// Why: near the base a body point barely moves with the tendons, so the damped
@@ -273,6 +277,7 @@ impl Default for NavigatorConfig {
             safe_distance: 0.02,
             escape: true,
             fit_null_space: true,
+            fit_task: true,
             // The scaling alone: with the fade too (0.01) near-base goals held as well, but the hard
             // bench lost 28 sweep-in and 12 pocket goals of 1112 each (docs/navigator.md).
             null_space_rate: 1.0,

@@ -340,6 +340,10 @@ impl Navigator {
         let cfg = &self.tick_config();
         let frames = self.robot.frames(q, true);
         let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, &self.frozen, out);
+        if cfg.method == Method::Guarded && cfg.fit_task {
+            let bx = attraction::deviation_box(&self.robot, q, self.dt, LIMIT_BAND);
+            attraction::fit_task(&task.jac, n3, cfg.damping, &task.v_goal, &bx, out);
+        }
 
         // The closest point of the continuous backbone to each obstacle: the magnetic method's
         // contributing point and what the safety filter guards.
