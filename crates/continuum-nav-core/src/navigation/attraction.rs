@@ -46,6 +46,11 @@ pub fn remove_columns(jac: &mut [f64], n3: usize, frozen: &[bool]) {
     }
 }
 
+/// The tip velocity `J u` of the rates `u` (3N) through `jac` (3 x 3N, row-major).
+pub fn tip_velocity(jac: &[f64], n3: usize, u: &[f64]) -> Vector3<f64> {
+    Vector3::from_fn(|r, _| (0..n3).map(|k| jac[r * n3 + k] * u[k]).sum::<f64>())
+}
+
 /// Makes the tip task's rates `out` (3N) respect the deviation limits without giving up the tip
 /// velocity `v_goal`: each tendon whose rate leaves its bound in `bx` (3N, rates \[m/s\]) is held
 /// at the bound and the tip velocity it no longer gives is asked of the tendons still free (the
@@ -72,10 +77,7 @@ pub fn fit_task(jac: &[f64], n3: usize, damping: f64, v_goal: &Vector3<f64>, bx:
         if !changed {
             return;
         }
-        let mut miss = *v_goal;
-        for r in 0..3 {
-            miss[r] -= (0..n3).map(|k| jac[r * n3 + k] * out[k]).sum::<f64>();
-        }
+        let miss = v_goal - tip_velocity(jac, n3, out);
         damped_pinv_apply(&free, n3, &miss, damping, &mut step);
         out.iter_mut().zip(&step).for_each(|(o, s)| *o += s);
     }
@@ -94,6 +96,17 @@ pub fn deviation_box(robot: &Robot, q: &[f64], dt: f64, band: f64) -> Vec<(f64, 
     b
 }
 
+/// The default robot's tip Jacobian (3 x 9, row-major) at `q`, for the tests here and in
+/// [`super::guarded`].
+#[cfg(test)]
+pub(super) fn default_tip_jacobian(q: &[f64; 9]) -> (Robot, Vec<f64>) {
+    let r = Robot::default_robot();
+    let frames = r.frames(q, true);
+    let mut jac = vec![0.0; 27];
+    r.pose_jacobian_at(&frames, 3.0, &mut jac);
+    (r, jac)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -102,19 +115,15 @@ mod tests {
     /// tip still moves as asked, where clipping alone turns it.
     #[test]
     fn the_tip_task_fits_the_limits_and_keeps_its_tip_velocity() {
-        let r = Robot::default_robot();
-        let q = [0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0];
-        let frames = r.frames(&q, true);
+        let (_, jac) = default_tip_jacobian(&[0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0]);
         let n3 = 9;
-        let mut jac = vec![0.0; 27];
-        r.pose_jacobian_at(&frames, 3.0, &mut jac);
         let v_goal = Vector3::new(0.01, -0.004, 0.002);
         let mut out = vec![0.0; n3];
         damped_pinv_apply(&jac, n3, &v_goal, 0.0, &mut out);
         let mut bx = vec![(-1.0, 1.0); n3];
         let k = (0..n3).max_by(|a, b| out[*a].abs().total_cmp(&out[*b].abs())).unwrap();
         bx[k] = if out[k] > 0.0 { (-1.0, 0.2 * out[k]) } else { (0.2 * out[k], 1.0) };
-        let tip = |u: &[f64]| Vector3::from_fn(|row, _| (0..n3).map(|c| jac[row * n3 + c] * u[c]).sum::<f64>());
+        let tip = |u: &[f64]| tip_velocity(&jac, n3, u);
         let clipped: Vec<f64> = out.iter().zip(&bx).map(|(v, (lo, hi))| v.clamp(*lo, *hi)).collect();
         assert!((tip(&clipped) - v_goal).norm() > 1e-3 * v_goal.norm(), "clipping alone should turn the tip");
         fit_task(&jac, n3, 0.0, &v_goal, &bx, &mut out);
@@ -124,10 +133,7 @@ mod tests {
 
     #[test]
     fn a_task_inside_the_limits_is_left_as_it_is() {
-        let r = Robot::default_robot();
-        let frames = r.frames(&[0.0; 9], true);
-        let mut jac = vec![0.0; 27];
-        r.pose_jacobian_at(&frames, 3.0, &mut jac);
+        let (_, jac) = default_tip_jacobian(&[0.0; 9]);
         let before: Vec<f64> = (0..9).map(|k| 1e-3 * k as f64).collect();
         let mut after = before.clone();
         fit_task(&jac, 9, 0.002, &Vector3::new(0.01, 0.0, 0.0), &[(-0.02, 0.02); 9], &mut after);

@@ -139,10 +139,7 @@ pub fn fit_null_space(jac: &[f64], n3: usize, damping: f64, task: &[f64], bx: &[
         if !changed {
             return;
         }
-        let mut tip = Vector3::zeros();
-        for r in 0..3 {
-            tip[r] = (0..n3).map(|k| jac[r * n3 + k] * null[k]).sum();
-        }
+        let tip = super::attraction::tip_velocity(jac, n3, null);
         damped_pinv_apply(&free_jac, n3, &tip, damping, &mut back);
         null.iter_mut().zip(&back).for_each(|(n, b)| *n -= b);
     }
@@ -157,12 +154,8 @@ mod tests {
     /// and the tip does not move (J null = 0), while without the fit, clipping moves it.
     #[test]
     fn the_null_space_term_fits_the_box_without_moving_the_tip() {
-        let r = Robot::default_robot();
-        let q = [0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0];
-        let frames = r.frames(&q, true);
+        let (_, jac) = super::super::attraction::default_tip_jacobian(&[0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0]);
         let n3 = 9;
-        let mut jac = vec![0.0; 27];
-        r.pose_jacobian_at(&frames, 3.0, &mut jac);
         let mut null: Vec<f64> = (0..n3).map(|k| 0.01 * ((k as f64 * 1.7).sin())).collect();
         null[0] = 0.015;
         super::super::repulsion::project_out_tip_task(&jac, n3, 0.0, &mut null);
@@ -181,10 +174,7 @@ mod tests {
 
     #[test]
     fn a_term_inside_the_box_is_left_as_it_is() {
-        let r = Robot::default_robot();
-        let frames = r.frames(&[0.0; 9], true);
-        let mut jac = vec![0.0; 27];
-        r.pose_jacobian_at(&frames, 3.0, &mut jac);
+        let (_, jac) = super::super::attraction::default_tip_jacobian(&[0.0; 9]);
         let before: Vec<f64> = (0..9).map(|k| 1e-3 * k as f64).collect();
         let mut after = before.clone();
         fit_null_space(&jac, 9, 0.002, &[0.0; 9], &[(-0.02, 0.02); 9], &mut after);
@@ -196,11 +186,7 @@ mod tests {
     /// kept, where clipping each tendon moves the tip.
     #[test]
     fn an_avoidance_past_the_rate_limits_is_scaled_not_clipped() {
-        let r = Robot::default_robot();
-        let q = [0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0];
-        let frames = r.frames(&q, true);
-        let mut jac = vec![0.0; 27];
-        r.pose_jacobian_at(&frames, 3.0, &mut jac);
+        let (r, jac) = super::super::attraction::default_tip_jacobian(&[0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0]);
         let mut null: Vec<f64> = (0..9).map(|k| 0.5 * ((k as f64 * 1.3).cos())).collect();
         super::super::repulsion::project_out_tip_task(&jac, 9, 0.0, &mut null);
         let tip = |u: &[f64]| (0..3).map(|row| (0..9).map(|k| jac[row * 9 + k] * u[k]).sum::<f64>().abs()).fold(0.0, f64::max);
