@@ -120,6 +120,7 @@ def main(argv: list[str] | None = None) -> None:
                     help="comma-separated methods: run only their variants, keep the other rows of OUT/cases.parquet (same families, n, seed)")
     a = ap.parse_args(argv)
     families, variants, folder, (begin, end) = SUITES[a.suite]
+    order = {(label, m): k for k, (label, _, ms) in enumerate(variants) for m in ms}
     a.out = a.out if a.out is not None else ROOT / "docs" / folder
     meta = {"families": ",".join(families), "n": a.n, "seed": a.seed, "script": f"benches/bench_tables.py --suite {a.suite}"}
     kept: list[dict[str, Any]] = []
@@ -133,7 +134,8 @@ def main(argv: list[str] | None = None) -> None:
         meta["rerun"] = f"{','.join(sorted(methods))} (the other methods' rows from the run of {earlier})"
     if not a.from_json:
         rows, throughput = run(a.n, a.workers, a.seed, families=families, variants=variants, journal_dir=a.journal, resume=a.resume)
-        rows = kept + rows
+        # The variants' order of a whole run (the tables list them in first-seen order).
+        rows = sorted(kept + rows, key=lambda r: order[(r["profile"], r["method"])])
         write_outputs(rows, a.out, throughput=throughput, meta=meta)
         print(f"{throughput['runs']} runs in {throughput['wall_s']:.1f} s; wrote {a.out}", file=sys.stderr)
     doc = json.loads((a.out / "summary.json").read_text())

@@ -157,6 +157,9 @@ def test_rerun_replaces_one_methods_rows_and_keeps_the_others(tmp_path: Path) ->
     assert all(r["success"] == guarded[r["case"]]["success"] and r["final_tip_error"] >= 0 for r in after if r["method"] == "guarded")
     doc = json.loads((out / "summary.json").read_text())
     assert doc["meta"]["rerun"].startswith("guarded") and doc["throughput"]["runs"] == len(guarded)
+    # The variants in the order of a whole run, and the block says which rows were rerun.
+    assert [key(r)[1:] for r in after] == [key(r)[1:] for r in before]
+    assert "Rerun: guarded" in bench_tables.readme_block(doc)
     with pytest.raises(SystemExit, match="n = 1, this one 2"):
         bench_tables.main(["--suite", "hard", "--n", "2", "--workers", "1", "--out", str(out), "--no-page", "--rerun", "guarded"])
     with pytest.raises(SystemExit):

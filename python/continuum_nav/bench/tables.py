@@ -243,7 +243,12 @@ def findings(summary: Sequence[dict[str, Any]]) -> list[str]:
 def readme_block(doc: dict[str, Any]) -> str:
     """The README's benchmark block from a summary.json document: the table and the findings."""
     summary = doc["summary"]
-    return markdown_table(summary) + "\n" + "\n".join(f"- {s}" for s in findings(summary)) + "\n"
+    notes = findings(summary)
+    rerun = doc.get("meta", {}).get("rerun")
+    if rerun:
+        # Timings come from two runs under different loads: comparable within a method only.
+        notes.append(f"Rerun: {rerun}; the us/tick of the rerun rows was measured in that run, the others' in the earlier one: compare timings within a method.")
+    return markdown_table(summary) + "\n" + "\n".join(f"- {s}" for s in notes) + "\n"
 
 
 # ------------------------------------------------------------------------------------ outputs
