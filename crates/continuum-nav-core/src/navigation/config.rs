@@ -231,7 +231,7 @@ pub struct NavigatorConfig {
     pub fit_null_space: bool,
     /// Guarded: keep the tip task inside the tendon limits ([`super::attraction::fit_task`]): a
     /// tendon it would drive past its deviation limit is held there and its share of the tip
-    /// velocity taken over by the others; false: the limit clips it and the tip gives way.
+    /// velocity taken over by the others; false (default): the limit clips it.
     pub fit_task: bool,
     /// Guarded: the null-space avoidance is scaled (direction kept, so it stays a null-space
     /// motion) until no tendon's share exceeds this fraction of its rate limit (default 1); 0: unscaled.
@@ -277,7 +277,9 @@ impl Default for NavigatorConfig {
             safe_distance: 0.02,
             escape: true,
             fit_null_space: true,
-            fit_task: true,
+            // Off by default (opt-in): on the committed chapter and hard cases it gained no goal
+            // and lost two (docs/navigator.md).
+            fit_task: false,
             // The scaling alone: with the fade too (0.01) near-base goals held as well, but the hard
             // bench lost 28 sweep-in and 12 pocket goals of 1112 each (docs/navigator.md).
             null_space_rate: 1.0,
