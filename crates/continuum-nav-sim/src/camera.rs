@@ -22,6 +22,7 @@ use continuum_nav_core::{Result, Robot};
 use crate::body::Backbone;
 use crate::scenario::checks::{check_nonneg, check_pos, check_prob, check_vec, scenario_err};
 use crate::shapes::Shape;
+use crate::tiles::{TileLists, Tiles};
 
 /// Most pixels of a camera (bounds the per-tick work and allocation).
 pub const MAX_PIXELS: usize = 1 << 22;
@@ -249,6 +250,8 @@ pub struct DepthCamera {
     origin: Vector3<f64>,
     /// Unit ray per pixel, row-major (row 0 at the top of the image).
     dirs: Vec<Vector3<f64>>,
+    /// Cones of the pixel tiles (culling the spheres and capsules per tile).
+    tiles: Tiles,
     sigmas: Vec<f64>,
 }
 
@@ -284,7 +287,8 @@ impl DepthCamera {
             }
         }
         let pinhole = Pinhole::from_axes(origin, right, -up, focal, w, h, spec.max_range)?;
-        Ok(DepthCamera { spec: spec.clone(), pinhole, origin, dirs, sigmas: robot.backbone_sigmas(spec.body_samples) })
+        let tiles = Tiles::new(&dirs, w, h);
+        Ok(DepthCamera { spec: spec.clone(), pinhole, origin, dirs, tiles, sigmas: robot.backbone_sigmas(spec.body_samples) })
     }
 
     /// The camera's pose and intrinsics as the map takes them.
@@ -348,14 +352,22 @@ impl DepthCamera {
         let body_bound = capsules.iter().map(|c| (c.center - body_center).norm() + c.bound).fold(0.0, f64::max);
         let body_oc = o - body_center;
         let body_c = body_oc.norm_squared() - body_bound * body_bound;
+        // Per tile, the spheres and capsules its rays may meet (the body's only where its
+        // bounding ball may be met): the others miss every ray of the tile.
+        let tiles = &self.tiles;
+        let near_spheres = TileLists::build(tiles, &spheres.iter().map(|s| (s.center - o, s.radius)).collect::<Vec<_>>(), |_| true);
+        let near_caps = TileLists::build(tiles, &capsules.iter().map(|c| (c.center - o, c.bound)).collect::<Vec<_>>(), |t| {
+            tiles.may_meet(t, &(body_center - o), body_bound)
+        });
         let (lo, hi) = (self.spec.min_range, self.spec.max_range);
         // Nearest range at which ray d meets the body, when nearer than t.
-        let body_at = |d: &Vector3<f64>, t: f64| -> Option<f64> {
-            if !enter_sphere(d, &body_oc, body_c).is_some_and(|tb| tb <= t) {
+        let body_at = |d: &Vector3<f64>, t: f64, caps: &[u32]| -> Option<f64> {
+            // No capsule of the tile: no ray of it meets the body.
+            if caps.is_empty() || !enter_sphere(d, &body_oc, body_c).is_some_and(|tb| tb <= t) {
                 return None;
             }
             let mut best = f64::INFINITY;
-            for cap in &capsules {
+            for cap in caps.iter().map(|&c| &capsules[c as usize]) {
                 let oc = o - cap.center;
                 if let Some(tb) = enter_sphere(d, &oc, oc.norm_squared() - cap.bound * cap.bound) {
                     if tb <= t.min(best) {
@@ -367,9 +379,12 @@ impl DepthCamera {
             }
             (best <= t).then_some(best)
         };
+        let width = self.spec.width;
         for (k, d) in self.dirs.iter().enumerate() {
+            let tile = tiles.at(k % width, k / width);
+            let caps = near_caps.get(tile);
             let mut t = f64::INFINITY;
-            for (oc, c) in &pre {
+            for (oc, c) in near_spheres.get(tile).iter().map(|&i| &pre[i as usize]) {
                 if let Some(ts) = hit_sphere(d, oc, *c) {
                     t = t.min(ts);
                 }
@@ -383,7 +398,7 @@ impl DepthCamera {
                 if all {
                     px(
                         k,
-                        match body_at(d, t.min(hi)) {
+                        match body_at(d, t.min(hi), caps) {
                             Some(tb) if tb >= lo => Pixel::Body(tb),
                             Some(_) => Pixel::Missing,
                             None if t < lo => Pixel::Missing,
@@ -394,7 +409,7 @@ impl DepthCamera {
                 continue;
             }
             // The body in front of the sphere hides it.
-            match body_at(d, t) {
+            match body_at(d, t, caps) {
                 None => px(k, Pixel::Surface(t)),
                 Some(tb) if all => px(k, if tb >= lo { Pixel::Body(tb) } else { Pixel::Missing }),
                 Some(_) => {}

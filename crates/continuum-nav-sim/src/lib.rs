@@ -34,6 +34,7 @@ pub mod sensor;
 pub mod session;
 pub mod shapes;
 pub mod simulate;
+pub mod tiles;
 pub mod world;
 pub mod world_loop;
 

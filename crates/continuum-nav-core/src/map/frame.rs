@@ -204,14 +204,47 @@ impl DepthFrame {
         DepthFrame::new(camera, pixels)
     }
 
-    /// Range up to which pixel `k`'s ray is known free \[m\] (0 for a missing reading).
+    /// `out[k]`: the least [`DepthFrame::free_to`] over pixel k's 3x3 neighbourhood (`rows`:
+    /// scratch, kept by the caller so that no frame allocates).
+    pub fn min_free(&self, rows: &mut Vec<f64>, out: &mut Vec<f64>) {
+        let (w, h) = (self.camera.width, self.camera.height);
+        // Rows, then columns (separable).
+        rows.clear();
+        rows.resize(w * h, 0.0);
+        for (row, px) in rows.chunks_exact_mut(w).zip(self.pixels.chunks_exact(w)) {
+            let free = |i: usize| self.free_of(px[i]);
+            let mut a = free(0);
+            let mut b = a;
+            for i in 0..w {
+                let c = if i + 1 < w { free(i + 1) } else { b };
+                row[i] = a.min(b).min(c);
+                (a, b) = (b, c);
+            }
+        }
+        out.clear();
+        out.resize(w * h, 0.0);
+        for j in 0..h {
+            let (up, down) = (j.saturating_sub(1), (j + 1).min(h - 1));
+            let (ru, rm, rd) = (&rows[up * w..][..w], &rows[j * w..][..w], &rows[down * w..][..w]);
+            for (o, ((u, m), d)) in out[j * w..][..w].iter_mut().zip(ru.iter().zip(rm).zip(rd)) {
+                *o = u.min(*m).min(*d);
+            }
+        }
+    }
+
     #[inline]
-    pub fn free_to(&self, k: usize) -> f64 {
-        match self.pixels[k] {
+    fn free_of(&self, px: Pixel) -> f64 {
+        match px {
             Pixel::Missing => 0.0,
             Pixel::Nothing => self.camera.max_range,
             Pixel::Surface(r) | Pixel::Body(r) => r,
         }
+    }
+
+    /// Range up to which pixel `k`'s ray is known free \[m\] (0 for a missing reading).
+    #[inline]
+    pub fn free_to(&self, k: usize) -> f64 {
+        self.free_of(self.pixels[k])
     }
 }
 
@@ -269,6 +302,35 @@ mod tests {
         assert!(e.to_string().starts_with("cx: expected"), "{e}");
         let e = Pinhole::from_intrinsics(origin, [1.0, 0.0, 0.0, 0.0], 100.0, f64::NAN, 4.0, 5.0, 16, 12, 1.0).unwrap_err();
         assert!(e.to_string().starts_with("fy: expected"), "{e}");
+    }
+
+    #[test]
+    fn the_3x3_minimum_is_that_of_each_neighbourhood() {
+        for (w, h) in [(7, 5), (1, 4), (5, 1), (1, 1)] {
+            let cam = Pinhole::from_quaternion(Vector3::zeros(), [1.0, 0.0, 0.0, 0.0], 10.0, w, h, 1.0).unwrap();
+            let pixels = (0..w * h)
+                .map(|k| match (k * 7) % 5 {
+                    0 => Pixel::Missing,
+                    1 => Pixel::Nothing,
+                    2 => Pixel::Body(0.1 + 0.01 * k as f64),
+                    _ => Pixel::Surface(0.9 - 0.02 * k as f64),
+                })
+                .collect();
+            let f = DepthFrame::new(cam, pixels).unwrap();
+            let (mut rows, mut out) = (vec![7.0; 3], Vec::new());
+            f.min_free(&mut rows, &mut out);
+            for j in 0..h {
+                for i in 0..w {
+                    let mut m = f64::INFINITY;
+                    for jj in j.saturating_sub(1)..=(j + 1).min(h - 1) {
+                        for ii in i.saturating_sub(1)..=(i + 1).min(w - 1) {
+                            m = m.min(f.free_to(jj * w + ii));
+                        }
+                    }
+                    assert_eq!(out[j * w + i], m, "{w} x {h}, pixel ({i}, {j})");
+                }
+            }
+        }
     }
 
     #[test]

@@ -32,6 +32,7 @@
 //! by (the stated `speed_bound` while the cluster is new), which the safety rows take as the
 //! point's worst closing speed ([`crate::cloud::PointMotion`]).
 
+mod body;
 pub mod clusters;
 pub mod frame;
 
@@ -42,6 +43,8 @@ use nalgebra::Vector3;
 
 use crate::cloud::{PointCloud, PointMotion};
 use crate::error::{invalid, num, Result};
+pub use body::BodyBall;
+use body::{bounding_ball, BodyRuns, BodyTrack, Reach};
 pub use clusters::Cluster;
 pub use frame::{DepthFrame, Pinhole, Pixel};
 
@@ -182,6 +185,10 @@ pub struct Cell {
     velocity: [f32; 3],
     uncertainty: f32,
     kind: CellKind,
+    /// Lower bound of its distance to the body, quantised, and the epoch it was computed at (0:
+    /// none): see [`body::BodyTrack`]. In what was padding: the cell stays 32 bytes.
+    gap: u16,
+    gap_at: u8,
 }
 
 /// The voxel map, generic over the hasher of its table (rustc-hash's Fx by default).
@@ -193,6 +200,10 @@ pub struct VoxelMap<S = rustc_hash::FxBuildHasher> {
     tracks: Vec<Vec<Cluster>>,
     labels: Vec<usize>,
     min_free: Vec<Vec<f64>>,
+    /// Scratch of the 3x3 minimum (its row pass).
+    rows: Vec<f64>,
+    /// The body's motion since each cell's distance bound was stored.
+    track: BodyTrack,
     last_t: Option<f64>,
     /// Time of the first frame \[s\].
     first_t: Option<f64>,
@@ -203,13 +214,6 @@ impl<S> std::fmt::Debug for VoxelMap<S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("VoxelMap").field("config", &self.config).field("cells", &self.cells.len()).finish()
     }
-}
-
-/// Body samples for masking and range: backbone points \[m\] and body radii \[m\].
-#[derive(Debug, Clone, Copy)]
-pub struct BodyBall {
-    pub center: Vector3<f64>,
-    pub radius: f64,
 }
 
 /// What one integration did (for tests and benches).
@@ -242,6 +246,8 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             tracks: Vec::new(),
             labels: Vec::new(),
             min_free: Vec::new(),
+            rows: Vec::new(),
+            track: BodyTrack::default(),
             last_t: None,
             first_t: None,
             cloud: PointCloud::default(),
@@ -362,7 +368,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                     let mut fresh = false;
                     let cell = self.cells.entry(key).or_insert_with(|| {
                         fresh = true;
-                        Cell { occ: 0.0, stamp: t as f32, born: t as f32, velocity: v, uncertainty: u, kind: CellKind::Occupied }
+                        Cell { occ: 0.0, stamp: t as f32, born: t as f32, velocity: v, uncertainty: u, kind: CellKind::Occupied, gap: 0, gap_at: 0 }
                     });
                     // A surface measured again in a cell it occupied before has not moved by a
                     // voxel: a cluster that is new this frame (split off, or re-labelled) does not
@@ -402,6 +408,8 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                             velocity: v,
                             uncertainty: u,
                             kind: CellKind::Unknown,
+                            gap: 0,
+                            gap_at: 0,
                         });
                         if cell.kind == CellKind::Unknown {
                             cell.stamp = t as f32;
@@ -421,13 +429,17 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
         // Per frame, the least free range over each pixel's 3x3 neighbourhood.
         self.min_free.resize(frames.len(), Vec::new());
         for (mf, frame) in self.min_free.iter_mut().zip(frames) {
-            min_filter(frame, mf);
+            frame.min_free(&mut self.rows, mf);
         }
         let tau = 3f64.sqrt() * h + 3.0 * cfg.range_noise;
         let still = static_uncertainty(&cfg) as f32;
         let export_r = br + cfg.range;
-        let mut points = Vec::new();
-        let mut motion = Vec::new();
+        let runs = BodyRuns::new(body, BodyTrack::runs_reach(cfg.range));
+        self.track.advance(body, h);
+        let track = &self.track;
+        // About as many points as the last cloud: no regrowth per frame.
+        let mut points = Vec::with_capacity(self.cloud.points().len() + 64);
+        let mut motion = Vec::with_capacity(self.cloud.points().len() + 64);
         let min_free = &self.min_free;
         let half = 1i64 << (KEY_BITS - 1);
         let mask = (1u64 << KEY_BITS) - 1;
@@ -470,15 +482,17 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             }
             let dc = (p - bc).norm();
             if dc > export_r {
+                // Not asked this frame: its bound would not be kept up to date.
+                cell.gap_at = 0;
                 return true;
             }
             // Distance to the body surface: inside the tube the robot is there, so it is free.
-            let gap = body.iter().map(|b| (p - b.center).norm() - b.radius).fold(f64::INFINITY, f64::min);
-            if gap < 0.0 {
+            let reach = track.reach(&runs, body, &p, cfg.range, &mut cell.gap, &mut cell.gap_at);
+            if reach == Reach::Inside {
                 stats.body_freed += 1;
                 return false;
             }
-            if gap <= cfg.range {
+            if reach == Reach::Within {
                 points.push(p);
                 // A cell hit (or shadowed) over a whole static window holds a surface (or the
                 // shadow of one) that has stayed in it: static, with the static test's
@@ -532,40 +546,6 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
 /// The speed a surface judged static may have \[m/s\]: half a voxel over the static window.
 fn static_uncertainty(cfg: &MapConfig) -> f64 {
     (0.5 * cfg.voxel / STATIC_WINDOW).min(cfg.speed_bound)
-}
-
-/// Centre and radius of a ball holding every body ball.
-fn bounding_ball(body: &[BodyBall]) -> (Vector3<f64>, f64) {
-    if body.is_empty() {
-        return (Vector3::zeros(), f64::INFINITY);
-    }
-    let c = body.iter().map(|b| b.center).sum::<Vector3<f64>>() / body.len() as f64;
-    let r = body.iter().map(|b| (b.center - c).norm() + b.radius).fold(0.0, f64::max);
-    (c, r)
-}
-
-/// `out[k]`: the least [`DepthFrame::free_to`] over pixel k's 3x3 neighbourhood.
-fn min_filter(frame: &DepthFrame, out: &mut Vec<f64>) {
-    let (w, h) = (frame.camera.width, frame.camera.height);
-    let free: Vec<f64> = (0..w * h).map(|k| frame.free_to(k)).collect();
-    // Rows, then columns (separable).
-    let mut rows = vec![0.0; w * h];
-    for j in 0..h {
-        for i in 0..w {
-            let lo = i.saturating_sub(1);
-            let hi = (i + 1).min(w - 1);
-            rows[j * w + i] = free[j * w + lo..=j * w + hi].iter().copied().fold(f64::INFINITY, f64::min);
-        }
-    }
-    out.clear();
-    out.resize(w * h, 0.0);
-    for j in 0..h {
-        let lo = j.saturating_sub(1);
-        let hi = (j + 1).min(h - 1);
-        for i in 0..w {
-            out[j * w + i] = (lo..=hi).map(|jj| rows[jj * w + i]).fold(f64::INFINITY, f64::min);
-        }
-    }
 }
 
 #[cfg(test)]

@@ -266,3 +266,45 @@ fn a_sphere_moving_slowly_in_is_not_static() {
     let closing = m.iter().map(|m| m.velocity.dot(&v.normalize()) + m.uncertainty).fold(0.0, f64::max);
     assert!(closing >= 0.015, "closing speed bound {closing} m/s");
 }
+
+#[test]
+fn a_cell_is_32_bytes() {
+    // The distance bound lives in what was padding: memory per stored cell is unchanged.
+    assert_eq!(std::mem::size_of::<Cell>(), 32);
+    assert_eq!(VoxelMap::<rustc_hash::FxBuildHasher>::CELL_BYTES, 41);
+}
+
+#[test]
+fn the_cloud_is_every_stored_cell_within_range_of_the_body_as_it_moves() {
+    // The body sweeps past two spheres, slowly in some frames (the cells' stored distance bounds
+    // decide), by centimetres in others, and once with fewer balls; the map stores more than it
+    // exports. Every frame, the cloud holds exactly the stored cells whose distance to the body,
+    // over every ball, is within range (and nearer than range + the body's bounding radius to
+    // its centre, what the map considers at all), and no stored cell lies inside the body.
+    let cam = camera(Vector3::new(0.3, 0.05, 0.18), Vector3::new(0.0, 0.0, 0.15));
+    let spheres = [(Vector3::new(0.0, 0.0, 0.15), 0.02), (Vector3::new(-0.02, 0.045, 0.2), 0.025)];
+    let cfg = MapConfig { range: 0.03, ..config() };
+    let mut map = VoxelMap::new(cfg.clone()).unwrap();
+    let (mut exported, mut left_out) = (0, 0);
+    for f in 0..60 {
+        let x = -0.06 + 0.0005 * f as f64 + if f % 20 == 10 { 0.02 } else { 0.0 };
+        let mut body = body_line(Vector3::new(x, -0.04, 0.05), Vector3::new(x + 0.01, 0.05, 0.25), 0.008);
+        if f == 30 {
+            body.truncate(15);
+        }
+        map.integrate(&[render(&cam, &spheres, &body)], &body, 0.01 * f as f64).unwrap();
+        let (bc, br) = bounding_ball(&body);
+        let gap = |p: &Vector3<f64>| body.iter().map(|b| (p - b.center).norm() - b.radius).fold(f64::INFINITY, f64::min);
+        let key = |p: &Vector3<f64>| [(p.x * 1e6).round() as i64, (p.y * 1e6).round() as i64, (p.z * 1e6).round() as i64];
+        let mut want: Vec<[i64; 3]> =
+            map.cells().map(|(p, _)| p).filter(|p| (p - bc).norm() <= br + cfg.range && gap(p) <= cfg.range).map(|p| key(&p)).collect();
+        let mut got: Vec<[i64; 3]> = map.cloud().points().iter().map(key).collect();
+        want.sort();
+        got.sort();
+        assert_eq!(got, want, "frame {f}");
+        assert!(map.cells().all(|(p, _)| (p - bc).norm() > br + cfg.range || gap(&p) >= 0.0), "frame {f}");
+        exported += got.len();
+        left_out += map.cells().count() - got.len();
+    }
+    assert!(exported > 10_000 && left_out > 10_000, "{exported} {left_out}");
+}
