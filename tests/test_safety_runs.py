@@ -94,3 +94,15 @@ def test_retreat_capacity_block_is_current_and_matches_a_finite_difference_jacob
     assert abs(cap / fd - 1.0) < 1e-5, (cap, fd)
     committed = read_block((root / "docs" / "safety.md").read_text(), mod.BEGIN, mod.END)
     assert "least retreat capacity" in committed and f"{1e3 * cap:.1f} |" in committed
+
+
+@pytest.mark.xfail(strict=True, reason="known gap (issue 23 note, stop 24): for a point cloud the rows guard only the local minima of the "
+                   "sampled clearance, so a second body point inside the margin goes unguarded on the ticks another is the minimum "
+                   "and chatters into the surface; strict: this fails loudly once the rows guard it")
+def test_a_cloud_with_two_body_points_inside_the_margin_keeps_both_clear() -> None:
+    from continuum_nav.bench import generate
+
+    case = generate("random-clouds", 8, 4242)[7]
+    case.setdefault("navigator", {})["escape"] = False
+    m = _run(case)
+    assert m["min_clearance"] >= 0.0 and not m["collided"], m["min_clearance"]
