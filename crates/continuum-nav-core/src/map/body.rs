@@ -276,6 +276,17 @@ mod tests {
         }
     }
 
+    /// What a scan at clearance `s` \[m\] says of a point for the cut `cut` \[m\].
+    fn expected(s: f64, cut: f64) -> Reach {
+        if s < 0.0 {
+            Reach::Inside
+        } else if s <= cut {
+            Reach::Within
+        } else {
+            Reach::Beyond
+        }
+    }
+
     #[test]
     fn stored_bounds_answer_as_the_scan_while_the_body_moves() {
         // The body bends and slides frame by frame (faster in some frames than the horizon), is
@@ -296,13 +307,7 @@ mod tests {
             let runs = BodyRuns::new(&body, BodyTrack::runs_reach(cut));
             for (p, (g, at)) in pts.iter().zip(bounds.iter_mut()) {
                 let s = scan(&body, p);
-                let want = if s < 0.0 {
-                    Reach::Inside
-                } else if s <= cut {
-                    Reach::Within
-                } else {
-                    Reach::Beyond
-                };
+                let want = expected(s, cut);
                 let before = *at;
                 let got = track.reach(&runs, &body, p, cut, g, at);
                 assert_eq!(got, want, "frame {f}, {p:?}: scan {s}");
@@ -330,13 +335,7 @@ mod tests {
             let runs = BodyRuns::new(&body, BodyTrack::runs_reach(cut));
             for (p, (g, at)) in pts.iter().zip(bounds.iter_mut()) {
                 let s = scan(&body, p);
-                let want = if s < 0.0 {
-                    Reach::Inside
-                } else if s <= cut {
-                    Reach::Within
-                } else {
-                    Reach::Beyond
-                };
+                let want = expected(s, cut);
                 assert_eq!(track.reach(&runs, &body, p, cut, g, at), want, "frame {f}, {p:?}: scan {s}");
             }
         }
