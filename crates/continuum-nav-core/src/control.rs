@@ -44,15 +44,67 @@ pub fn rate_box(robot: &Robot, q: &[f64], dt: f64) -> Vec<(f64, f64)> {
 /// estimate, so that a tendon the estimate puts just short of its limit (and the true robot at
 /// it) is not counted on to move further.
 pub fn rate_box_within(robot: &Robot, q: &[f64], dt: f64, band: f64) -> Vec<(f64, f64)> {
+    box_within(robot, q, dt, band, true)
+}
+
+/// [`rate_box_within`] without the rate limits: the rates that keep `q + dt*u` within the
+/// deviation limits pulled in by `band` \[m\] (always containing 0). For a command whose rates a
+/// uniform scaling brings within the rate limits afterwards, keeping its direction.
+pub fn deviation_box_within(robot: &Robot, q: &[f64], dt: f64, band: f64) -> Vec<(f64, f64)> {
+    box_within(robot, q, dt, band, false)
+}
+
+fn box_within(robot: &Robot, q: &[f64], dt: f64, band: f64, rates: bool) -> Vec<(f64, f64)> {
     let mut b = Vec::with_capacity(robot.n_tendons());
     for (i, seg) in robot.segments().iter().enumerate() {
+        let rate_max = if rates { seg.rate_max } else { f64::INFINITY };
         for j in 3 * i..3 * i + 3 {
-            let lo = ((seg.tendon_min + band - q[j]) / dt).max(-seg.rate_max).min(0.0);
-            let hi = ((seg.tendon_max - band - q[j]) / dt).min(seg.rate_max).max(0.0);
+            let lo = ((seg.tendon_min + band - q[j]) / dt).max(-rate_max).min(0.0);
+            let hi = ((seg.tendon_max - band - q[j]) / dt).min(rate_max).max(0.0);
             b.push((lo, hi));
         }
     }
     b
+}
+
+/// The velocity `J u` (3) of the rates `u` (n) through `jac` (row-major 3 x n).
+pub fn jacobian_apply(jac: &[f64], n: usize, u: &[f64]) -> Vector3<f64> {
+    Vector3::from_fn(|r, _| (0..n).map(|k| jac[r * n + k] * u[k]).sum::<f64>())
+}
+
+/// Saturation in the null space (after Flacco, De Luca and Khatib 2012): makes `base + u` (n each;
+/// `base` None: zero) fit the box `bx` while `J u` stays as close to `target` as the free rates
+/// allow. Each rate whose sum leaves its box is held at the edge (or, where `base` alone is
+/// outside, adds nothing outward) and `target - J u` is asked of the rates still free (the damped
+/// pseudo-inverse of `jac`, row-major 3 x n, restricted to them); repeated while that saturates
+/// more (at most n rounds). `base` itself is left as it is.
+pub fn fit_in_box(jac: &[f64], n: usize, damping: f64, base: Option<&[f64]>, bx: &[(f64, f64)], target: &Vector3<f64>, u: &mut [f64]) {
+    let base_at = |k: usize| base.map_or(0.0, |b| b[k]);
+    let mut held = vec![false; n];
+    let mut free = jac.to_vec();
+    let mut step = vec![0.0; n];
+    for _ in 0..n {
+        let mut changed = false;
+        for k in 0..n {
+            let (lo, hi) = bx[k];
+            let total = base_at(k) + u[k];
+            if !held[k] && (total > hi || total < lo) {
+                held[k] = true;
+                changed = true;
+                (0..3).for_each(|r| free[r * n + k] = 0.0);
+            }
+            if held[k] {
+                let edge = total.clamp(lo.min(base_at(k)), hi.max(base_at(k)));
+                u[k] = edge - base_at(k);
+            }
+        }
+        if !changed {
+            return;
+        }
+        let miss = target - jacobian_apply(jac, n, u);
+        damped_pinv_apply(&free, n, &miss, damping, &mut step);
+        u.iter_mut().zip(&step).for_each(|(v, s)| *v += s);
+    }
 }
 
 /// The largest factor in (0, 1] that brings every rate of `u` within its segment's `rate_max`

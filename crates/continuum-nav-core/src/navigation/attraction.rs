@@ -46,54 +46,14 @@ pub fn remove_columns(jac: &mut [f64], n3: usize, frozen: &[bool]) {
     }
 }
 
-/// The tip velocity `J u` of the rates `u` (3N) through `jac` (3 x 3N, row-major).
-pub fn tip_velocity(jac: &[f64], n3: usize, u: &[f64]) -> Vector3<f64> {
-    Vector3::from_fn(|r, _| (0..n3).map(|k| jac[r * n3 + k] * u[k]).sum::<f64>())
-}
-
 /// Makes the tip task's rates `out` (3N) respect the deviation limits without giving up the tip
-/// velocity `v_goal`: each tendon whose rate leaves its bound in `bx` (3N, rates \[m/s\]) is held
-/// at the bound and the tip velocity it no longer gives is asked of the tendons still free (the
-/// damped pseudo-inverse of `jac` (3 x 3N, row-major) restricted to them); repeated while that
-/// drives more out (at most 3N rounds). Saturation in the null space (Flacco, De Luca and Khatib
-/// 2012) for the task itself: clipping a tendon at its limit alone turns the tip off its goal.
+/// velocity `v_goal`: each tendon whose rate leaves its bound in `bx` (3N, rates \[m/s\], each
+/// holding 0, as [`crate::control::deviation_box_within`] gives) is held at the bound and the tip
+/// velocity it no longer gives is asked of the tendons still free
+/// ([`crate::control::fit_in_box`] with the tip Jacobian `jac`, 3 x 3N). Clipping a tendon at its
+/// limit alone turns the tip off its goal.
 pub fn fit_task(jac: &[f64], n3: usize, damping: f64, v_goal: &Vector3<f64>, bx: &[(f64, f64)], out: &mut [f64]) {
-    let mut held = vec![false; n3];
-    let mut free = jac.to_vec();
-    let mut step = vec![0.0; n3];
-    for _ in 0..n3 {
-        let mut changed = false;
-        for k in 0..n3 {
-            let (lo, hi) = bx[k];
-            if !held[k] && (out[k] > hi || out[k] < lo) {
-                held[k] = true;
-                changed = true;
-                (0..3).for_each(|r| free[r * n3 + k] = 0.0);
-            }
-            if held[k] {
-                out[k] = out[k].clamp(lo, hi);
-            }
-        }
-        if !changed {
-            return;
-        }
-        let miss = v_goal - tip_velocity(jac, n3, out);
-        damped_pinv_apply(&free, n3, &miss, damping, &mut step);
-        out.iter_mut().zip(&step).for_each(|(o, s)| *o += s);
-    }
-}
-
-/// Bounds on the tip task's rates from the deviation limits alone (3N, \[m/s\]), pulled in by
-/// `band` \[m\], over one tick `dt` \[s\]: the rate limits are left to the uniform scaling
-/// after, which keeps the command's direction.
-pub fn deviation_box(robot: &Robot, q: &[f64], dt: f64, band: f64) -> Vec<(f64, f64)> {
-    let mut b = Vec::with_capacity(robot.n_tendons());
-    for (i, seg) in robot.segments().iter().enumerate() {
-        for j in 3 * i..3 * i + 3 {
-            b.push((((seg.tendon_min + band - q[j]) / dt).min(0.0), ((seg.tendon_max - band - q[j]) / dt).max(0.0)));
-        }
-    }
-    b
+    crate::control::fit_in_box(jac, n3, damping, None, bx, v_goal, out);
 }
 
 /// The default robot's tip Jacobian (3 x 9, row-major) at `q`, for the tests here and in
@@ -123,7 +83,7 @@ mod tests {
         let mut bx = vec![(-1.0, 1.0); n3];
         let k = (0..n3).max_by(|a, b| out[*a].abs().total_cmp(&out[*b].abs())).unwrap();
         bx[k] = if out[k] > 0.0 { (-1.0, 0.2 * out[k]) } else { (0.2 * out[k], 1.0) };
-        let tip = |u: &[f64]| tip_velocity(&jac, n3, u);
+        let tip = |u: &[f64]| crate::control::jacobian_apply(&jac, n3, u);
         let clipped: Vec<f64> = out.iter().zip(&bx).map(|(v, (lo, hi))| v.clamp(*lo, *hi)).collect();
         assert!((tip(&clipped) - v_goal).norm() > 1e-3 * v_goal.norm(), "clipping alone should turn the tip");
         fit_task(&jac, n3, 0.0, &v_goal, &bx, &mut out);

@@ -117,32 +117,7 @@ pub fn scale_to_rates(robot: &Robot, fraction: f64, null: &mut [f64]) {
 /// damped pseudo-inverse of the tip Jacobian `jac` (3 x 3N) restricted to them); repeated while
 /// that saturates more (at most 3N rounds). The tip task itself is left as it is.
 pub fn fit_null_space(jac: &[f64], n3: usize, damping: f64, task: &[f64], bx: &[(f64, f64)], null: &mut [f64]) {
-    let mut held = vec![false; n3];
-    let mut free_jac = jac.to_vec();
-    let mut back = vec![0.0; n3];
-    for _ in 0..n3 {
-        let mut changed = false;
-        for k in 0..n3 {
-            let (lo, hi) = bx[k];
-            let total = task[k] + null[k];
-            if !held[k] && (total > hi || total < lo) {
-                held[k] = true;
-                changed = true;
-                (0..3).for_each(|r| free_jac[r * n3 + k] = 0.0);
-            }
-            if held[k] {
-                // At the edge, or (the task alone outside the box) adding nothing outward.
-                let edge = total.clamp(lo.min(task[k]), hi.max(task[k]));
-                null[k] = edge - task[k];
-            }
-        }
-        if !changed {
-            return;
-        }
-        let tip = super::attraction::tip_velocity(jac, n3, null);
-        damped_pinv_apply(&free_jac, n3, &tip, damping, &mut back);
-        null.iter_mut().zip(&back).for_each(|(n, b)| *n -= b);
-    }
+    crate::control::fit_in_box(jac, n3, damping, Some(task), bx, &Vector3::zeros(), null);
 }
 
 #[cfg(test)]
@@ -162,7 +137,7 @@ mod tests {
         let task = vec![0.0; n3];
         let mut bx = vec![(-0.02, 0.02); n3];
         bx[0] = (-0.02, 0.0);
-        let tip = |u: &[f64]| (0..3).map(|row| (0..n3).map(|k| jac[row * n3 + k] * u[k]).sum::<f64>().abs()).fold(0.0, f64::max);
+        let tip = |u: &[f64]| crate::control::jacobian_apply(&jac, n3, u).amax();
         let clipped: Vec<f64> = null.iter().zip(&bx).map(|(n, (lo, hi))| n.clamp(*lo, *hi)).collect();
         assert!(tip(&clipped) > 1e-4, "clipping alone should move the tip ({})", tip(&clipped));
         let mut fitted = null.clone();
@@ -189,7 +164,7 @@ mod tests {
         let (r, jac) = super::super::attraction::default_tip_jacobian(&[0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0]);
         let mut null: Vec<f64> = (0..9).map(|k| 0.5 * ((k as f64 * 1.3).cos())).collect();
         super::super::repulsion::project_out_tip_task(&jac, 9, 0.0, &mut null);
-        let tip = |u: &[f64]| (0..3).map(|row| (0..9).map(|k| jac[row * 9 + k] * u[k]).sum::<f64>().abs()).fold(0.0, f64::max);
+        let tip = |u: &[f64]| crate::control::jacobian_apply(&jac, 9, u).amax();
         let rate = r.segments()[0].rate_max;
         assert!(null.iter().any(|v| v.abs() > 10.0 * rate), "the test term should be far past the limits");
         let clipped: Vec<f64> = null.iter().map(|v| v.clamp(-rate, rate)).collect();

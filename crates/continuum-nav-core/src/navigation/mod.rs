@@ -20,7 +20,7 @@ use nalgebra::Vector3;
 pub use config::{ContactPoints, MeasuredApproach, Method, NavigatorConfig, Priority, Profile, MAX_PSP_PER_SEGMENT};
 pub use supervisor::Supervisor;
 
-use crate::control::{limit_rates, rate_box_within};
+use crate::control::{deviation_box_within, limit_rates, rate_box_within};
 use crate::error::{check_coordinates, check_finite, check_len, invalid, Error, Result};
 use crate::kinematics::Robot;
 use crate::obstacles::{closest_contacts, Contact, Obstacles};
@@ -341,7 +341,7 @@ impl Navigator {
         let frames = self.robot.frames(q, true);
         let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, &self.frozen, out);
         if cfg.method == Method::Guarded && cfg.fit_task {
-            let bx = attraction::deviation_box(&self.robot, q, self.dt, LIMIT_BAND);
+            let bx = deviation_box_within(&self.robot, q, self.dt, LIMIT_BAND);
             attraction::fit_task(&task.jac, n3, cfg.damping, &task.v_goal, &bx, out);
         }
 
