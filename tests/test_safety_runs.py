@@ -96,10 +96,10 @@ def test_retreat_capacity_block_is_current_and_matches_a_finite_difference_jacob
     assert "least retreat capacity" in committed and f"{1e3 * cap:.1f} |" in committed
 
 
-@pytest.mark.xfail(strict=True, reason="known gap (issue 23 note, stop 24): for a point cloud the rows guard only the local minima of the "
-                   "sampled clearance, so a second body point inside the margin goes unguarded on the ticks another is the minimum "
-                   "and chatters into the surface; strict: this fails loudly once the rows guard it")
 def test_a_cloud_with_two_body_points_inside_the_margin_keeps_both_clear() -> None:
+    """Without the escape planner this case has two body points inside one sampled sphere's margin
+    that take turns being the minimum; guarding only the minima (before stop 25) let the other one
+    chatter in to -0.40 mm, so it fails if the cloud's in-margin samples lose their rows."""
     from continuum_nav.bench import generate
 
     case = generate("random-clouds", 8, 4242)[7]

@@ -90,7 +90,7 @@ fn qp_filter(c: &mut Criterion) {
     let dense = r.backbone_sigmas(10);
     let frames = r.frames(&Q, true);
     let contacts = closest_contacts(&r, &frames, &obs, &dense, true);
-    let rows = barriers(&r, &frames, &obs, &cfg, &guarded_pairs_with(&r, &frames, &obs, &dense, &contacts, true));
+    let rows = barriers(&r, &frames, &obs, &cfg, &guarded_pairs_with(&r, &frames, &obs, &dense, &contacts, true, cfg.barrier_margin));
     let bx = rate_box_within(&r, &Q, 0.01, LIMIT_BAND);
     // A nominal command toward every guarded sphere at the rate limit, so that every row cuts it.
     let mut u0 = vec![0.0; 9];
@@ -124,7 +124,7 @@ fn safety_filter(c: &mut Criterion) {
         b.iter(|| {
             let frames = r.frames(black_box(&Q), true);
             let contacts = closest_contacts(&r, &frames, &obs, &dense, true);
-            let guarded = guarded_pairs(&r, &frames, &obs, &dense, &contacts);
+            let guarded = guarded_pairs(&r, &frames, &obs, &dense, &contacts, cfg.barrier_margin);
             let rows = barriers(&r, &frames, &obs, &cfg, &guarded);
             let mut u = u0.clone();
             enforce(&r, &Q, 0.01, &rows, &mut u);

@@ -65,8 +65,8 @@ proptest! {
         let cs = closest_contacts(&robot, &frames, &scanned, &dense, true);
         prop_assert_eq!(&ci, &cs);
         let cfg = NavigatorConfig::default();
-        let ri = barriers(&robot, &frames, &indexed, &cfg, &guarded_pairs(&robot, &frames, &indexed, &dense, &ci));
-        let rs = barriers(&robot, &frames, &scanned, &cfg, &guarded_pairs(&robot, &frames, &scanned, &dense, &cs));
+        let ri = barriers(&robot, &frames, &indexed, &cfg, &guarded_pairs(&robot, &frames, &indexed, &dense, &ci, cfg.barrier_margin));
+        let rs = barriers(&robot, &frames, &scanned, &cfg, &guarded_pairs(&robot, &frames, &scanned, &dense, &cs, cfg.barrier_margin));
         prop_assert_eq!(ri, rs);
         let goal = robot.pose(&[0.004, -0.002, -0.002, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], 3.0).unwrap().p;
         let mut a = Navigator::new(robot.clone(), cfg.clone(), goal, 0.01).unwrap();
@@ -118,7 +118,7 @@ fn the_safety_rows_widen_their_margin_by_the_downsampling_bound() {
     let cfg = NavigatorConfig::default();
     let rows = |o: &Obstacles| {
         let c = closest_contacts(&robot, &frames, o, &dense, true);
-        barriers(&robot, &frames, o, &cfg, &guarded_pairs(&robot, &frames, o, &dense, &c))
+        barriers(&robot, &frames, o, &cfg, &guarded_pairs(&robot, &frames, o, &dense, &c, cfg.barrier_margin))
     };
     let (a, b) = (rows(&plain), rows(&coarse));
     assert!(!a.is_empty() && a.len() <= b.len());

@@ -47,7 +47,7 @@ proptest! {
 
         let dense = robot.backbone_sigmas(10);
         let contacts = closest_contacts(&robot, &frames, &obs, &dense, true);
-        let rows = barriers(&robot, &frames, &obs, &cfg, &guarded_pairs(&robot, &frames, &obs, &dense, &contacts));
+        let rows = barriers(&robot, &frames, &obs, &cfg, &guarded_pairs(&robot, &frames, &obs, &dense, &contacts, cfg.barrier_margin));
         let bx = rate_box(&robot, &q, DT);
         let mut u = u_nom.clone();
         let out = qp::filter(&mut u, &rows, &bx);

@@ -374,7 +374,7 @@ impl Navigator {
 
         if cfg.safety_filter_on() {
             let every_minimum = cfg.method == Method::Guarded;
-            let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, every_minimum);
+            let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, every_minimum, cfg.barrier_margin);
             let (mut rows, unmet) = safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded);
             self.discount_lagging(&mut rows);
             info.barriers = rows.len();
@@ -432,7 +432,7 @@ impl Navigator {
         let cfg = &self.tick_config();
         let frames = self.robot.frames(q, true);
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
-        let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, true);
+        let guarded = safety::guarded_pairs_with(&self.robot, &frames, obstacles, &self.dense, &contacts, true, cfg.barrier_margin);
         let (rows, unmet) = if cfg.barrier_distance > 0.0 { safety::barriers_counted(&self.robot, &frames, obstacles, cfg, &guarded) } else { (Vec::new(), 0) };
         // What the body retreats from: every obstacle, or at the start only the approaching ones
         // (every obstacle's rows still guard the retreat itself).

@@ -22,14 +22,20 @@ pub struct Barrier {
 
 /// The body/obstacle pairs the filter guards: the closest backbone point to each sphere, and for
 /// a point cloud (one group that may hold several objects) every local minimum of its clearance
-/// along the backbone, not only the global one.
-pub fn guarded_pairs(robot: &Robot, frames: &Frames, obstacles: &Obstacles, dense: &[f64], contacts: &[Contact]) -> Vec<(usize, Contact)> {
-    guarded_pairs_with(robot, frames, obstacles, dense, contacts, false)
+/// along the backbone, not only the global one, and every sampled body point inside `margin` \[m\]
+/// plus the unseen-surface bound there.
+pub fn guarded_pairs(robot: &Robot, frames: &Frames, obstacles: &Obstacles, dense: &[f64], contacts: &[Contact], margin: f64) -> Vec<(usize, Contact)> {
+    guarded_pairs_with(robot, frames, obstacles, dense, contacts, false, margin)
 }
 
 /// [`guarded_pairs`], and with `every_minimum` also every further local minimum of each sphere's
 /// clearance along the backbone (a body curled round a large sphere approaches it at two places;
 /// guarding only the closest lets the other one close in while the rows swap between them).
+///
+/// Why a cloud's in-margin samples are guarded, not only its minima: two body points inside the
+/// margin of one sampled surface take turns being the minimum; the one that is not gets no row
+/// on that tick and the unfiltered command drives it back in, so it chatters into the surface
+/// (random-clouds-4242-0007 without the escape planner ended 0.40 mm inside before this).
 pub fn guarded_pairs_with(
     robot: &Robot,
     frames: &Frames,
@@ -37,15 +43,19 @@ pub fn guarded_pairs_with(
     dense: &[f64],
     contacts: &[Contact],
     every_minimum: bool,
+    margin: f64,
 ) -> Vec<(usize, Contact)> {
     let mut guarded: Vec<(usize, Contact)> = contacts.iter().copied().enumerate().collect();
-    let local_minima = |g: usize| -> Vec<Contact> {
+    // The local minima of group g's sampled clearance, and with `within` also every sample whose
+    // clearance is below it plus the unseen-surface bound there.
+    let local_minima = |g: usize, within: Option<f64>| -> Vec<Contact> {
         let samples: Vec<Contact> = dense.iter().map(|&sg| contact_at(robot, frames, obstacles, g, sg)).collect();
         (0..samples.len())
             .filter(|&k| {
                 let left = k == 0 || samples[k - 1].clearance >= samples[k].clearance;
                 let right = k + 1 == samples.len() || samples[k + 1].clearance > samples[k].clearance;
-                left && right
+                let inside = within.is_some_and(|m| samples[k].clearance < m + hidden_surface(obstacles, g, &samples[k]));
+                left && right || inside
             })
             .map(|k| samples[k])
             .collect()
@@ -53,7 +63,7 @@ pub fn guarded_pairs_with(
     if every_minimum {
         for (g, closest) in contacts.iter().enumerate().take(obstacles.spheres.len()) {
             // The global minimum is guarded already (refined); add the others, away from it.
-            for c in local_minima(g) {
+            for c in local_minima(g, None) {
                 if (c.sigma - closest.sigma).abs() > 1.5 * (dense[1] - dense[0]) {
                     guarded.push((g, c));
                 }
@@ -63,7 +73,7 @@ pub fn guarded_pairs_with(
     if !obstacles.points.is_empty() {
         let g = obstacles.spheres.len();
         guarded.retain(|(k, _)| *k != g);
-        guarded.extend(local_minima(g).into_iter().map(|c| (g, c)));
+        guarded.extend(local_minima(g, Some(margin)).into_iter().map(|c| (g, c)));
     }
     guarded
 }
@@ -209,7 +219,7 @@ mod tests {
         let frames = robot.frames(&q, true);
         let dense = robot.backbone_sigmas(10);
         let contacts = vec![closest_contact(&robot, &frames, &obs, 0, &dense, true)];
-        let guarded = guarded_pairs(&robot, &frames, &obs, &dense, &contacts);
+        let guarded = guarded_pairs(&robot, &frames, &obs, &dense, &contacts, cfg.barrier_margin);
         let rows = barriers(&robot, &frames, &obs, &cfg, &guarded);
         assert!(!rows.is_empty(), "the sphere is within the barrier distance");
         // A command that drives the closest body point straight at the sphere.
@@ -235,7 +245,7 @@ mod tests {
         let frames = robot.frames(&q, true);
         let dense = robot.backbone_sigmas(10);
         let contacts = vec![closest_contact(&robot, &frames, &obs, 0, &dense, true)];
-        let rows = barriers(&robot, &frames, &obs, &cfg, &guarded_pairs(&robot, &frames, &obs, &dense, &contacts));
+        let rows = barriers(&robot, &frames, &obs, &cfg, &guarded_pairs(&robot, &frames, &obs, &dense, &contacts, cfg.barrier_margin));
         assert!(!rows.is_empty());
         // Bending away from the sphere (toward -x: lengthen tendon 0 of segment 1) must be allowed
         // by every row, bending toward it (+x) must not.
@@ -252,10 +262,46 @@ mod tests {
         let frames = robot.frames(&q, true);
         let dense = robot.backbone_sigmas(10);
         let contacts = vec![closest_contact(&robot, &frames, &obs, 0, &dense, true)];
-        let rows = barriers(&robot, &frames, &obs, &cfg, &guarded_pairs(&robot, &frames, &obs, &dense, &contacts));
+        let rows = barriers(&robot, &frames, &obs, &cfg, &guarded_pairs(&robot, &frames, &obs, &dense, &contacts, cfg.barrier_margin));
         assert!(rows.is_empty());
         let mut u = vec![0.001; 9];
         assert!(!enforce(&robot, &q, 0.01, &rows, &mut u));
         assert_eq!(u, vec![0.001; 9]);
+    }
+
+    #[test]
+    fn every_cloud_sample_inside_the_margin_is_guarded_not_only_the_minimum() {
+        // A straight robot beside a line of points whose gap to the body grows from 0.5 to 3 mm
+        // along z in [0.15, 0.25] m: the sampled clearance is monotone there, so it has one local
+        // minimum, while several samples are inside the margin plus the unseen bound.
+        let robot = Robot::uniform(3, 0.1, 0.01, 0.012).unwrap();
+        let q = vec![0.0; 9];
+        let frames = robot.frames(&q, true);
+        let dense = robot.backbone_sigmas(10);
+        let pts: Vec<Vector3<f64>> = (0..=100)
+            .map(|k| {
+                let z = 0.15 + 0.001 * k as f64;
+                Vector3::new(0.012 + 0.0005 + 0.025 * (z - 0.15), 0.0, z)
+            })
+            .collect();
+        let obs = Obstacles { spheres: vec![], points: crate::cloud::PointCloud::new(pts) };
+        let cfg = NavigatorConfig::default();
+        let contacts = crate::obstacles::closest_contacts(&robot, &frames, &obs, &dense, true);
+        let minima_only = guarded_pairs(&robot, &frames, &obs, &dense, &contacts, f64::NEG_INFINITY);
+        assert_eq!(minima_only.len(), 1, "one local minimum of a monotone clearance");
+        let guarded = guarded_pairs(&robot, &frames, &obs, &dense, &contacts, cfg.barrier_margin);
+        let inside: Vec<f64> = dense
+            .iter()
+            .map(|&sg| contact_at(&robot, &frames, &obs, 0, sg))
+            .filter(|c| c.clearance < cfg.barrier_margin + hidden_surface(&obs, 0, c))
+            .map(|c| c.sigma)
+            .collect();
+        assert!(inside.len() >= 3, "the scene puts several samples inside the margin: {inside:?}");
+        for sg in &inside {
+            assert!(guarded.iter().any(|(_, c)| (c.sigma - sg).abs() < 1e-12), "sample at sigma {sg} has no row");
+        }
+        // And they all get rows pushing them out (a bound below zero: inside the margin).
+        let rows = barriers(&robot, &frames, &obs, &cfg, &guarded);
+        assert!(rows.len() >= 4 * inside.len(), "{} rows for {} samples", rows.len(), inside.len());
     }
 }
