@@ -28,7 +28,8 @@ BEGIN, END = "<!-- camera-table -->", "<!-- /camera-table -->"
 #: (label, sensor, method); the sensor "camera" is the case as generated, "bounded" the camera
 #: with its unseen side bounded (``depth_bound`` the largest sphere's diameter, docs/safety.md
 #: item 7), "spheres" the case with the camera removed, "map" the case with the camera map on
-#: (``--with-map``; :data:`MAP_VARIANT`).
+#: (``--with-map``; :data:`MAP_VARIANT`), "nomap" the case with the map off (a family that
+#: generates its cases with the map on, ``camera-two``, then uses its first camera only).
 VARIANTS: tuple[tuple[str, str, str], ...] = (
     ("depth camera", "camera", "guarded"),
     ("depth camera, unseen side bounded", "bounded", "guarded"),
@@ -48,6 +49,8 @@ def variant_case(case: dict[str, Any], sensor: str) -> dict[str, Any]:
         return without_camera(case)
     if sensor == "map":
         return with_map(case, True)
+    if sensor == "nomap":
+        return with_map(case, False)
     if sensor == "bounded":
         sensor_table = case["sensor"]
         return {**case, "sensor": {**sensor_table, "camera": {**sensor_table["camera"], "depth_bound": 2 * RADIUS_RANGE[1]}}}

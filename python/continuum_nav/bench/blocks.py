@@ -23,6 +23,7 @@ PAGES: dict[str, tuple[str, ...]] = {
     "hard-table": ("docs/benchmark.md",),
     "cloud-table": ("docs/point-clouds.md",),
     "camera-table": ("docs/point-clouds.md",),
+    "camera-map-table": ("docs/point-clouds.md",),
     "fault-table": ("docs/faults.md",),
     "fuzz-table": ("docs/bad-input.md",),
     "estimator-table": ("docs/estimation.md",),
