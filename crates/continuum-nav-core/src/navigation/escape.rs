@@ -32,7 +32,8 @@ pub const PROGRESS_FRACTION: f64 = 0.2;
 pub const SAMPLES: usize = 24;
 /// Inverse-kinematics solves per tick while goal states are sought.
 pub const IK_PER_TICK: usize = 2;
-/// State checks (one clearance evaluation each) per tick while the trees grow.
+/// State checks (one clearance evaluation each) per tick while the trees grow, at most: an edge
+/// cut short goes on from where it stopped next tick ([`Planner::advance`]).
 pub const CHECKS_PER_TICK: usize = 128;
 /// State checks per plan before the search gives up (at [`CHECKS_PER_TICK`], 2.5 s of ticks).
 pub const MAX_CHECKS: usize = 40_000;
@@ -210,7 +211,7 @@ impl Escape {
     }
 
     /// The phase of the plan being sought: "goal states" ([`IK_PER_TICK`] solves a tick),
-    /// "trees" (about [`CHECKS_PER_TICK`] state checks a tick), or `None` (not planning).
+    /// "trees" (at most [`CHECKS_PER_TICK`] state checks a tick), or `None` (not planning).
     pub fn phase(&self) -> Option<&'static str> {
         match self.search {
             Some(Search::Goals { .. }) => Some("goal states"),

@@ -93,18 +93,70 @@ pub enum Progress {
     Failed,
 }
 
-/// The search's phase.
+/// An edge being checked state by state, so that a tick's budget can stop it anywhere and the
+/// next tick go on from the state it stopped at: `next` (1..=`steps`) is the next to check.
+#[derive(Debug, Clone)]
+struct Edge {
+    from: Vec<f64>,
+    to: Vec<f64>,
+    steps: usize,
+    next: usize,
+}
+
+impl Edge {
+    fn new(from: Vec<f64>, to: Vec<f64>, resolution: f64) -> Self {
+        let steps = (distance(&from, &to) / resolution).ceil().max(1.0) as usize;
+        Edge { from, to, steps, next: 1 }
+    }
+}
+
+/// An extension of one tree from its node `near` along `edge`; `reached`: the edge ends at the
+/// state it was aimed at.
+#[derive(Debug, Clone)]
+struct Step {
+    near: usize,
+    reached: bool,
+    edge: Edge,
+}
+
+/// How far [`Planner::walk`] got along an edge.
+enum Walk {
+    Free,
+    Blocked,
+    /// The checks allowed are spent; the edge goes on from where it stopped.
+    Paused,
+}
+
+/// The search's phase. Every phase that checks an edge keeps the edge in progress, so a search
+/// cut by a tick's budget goes on next tick exactly where it stopped: the states checked, and so
+/// the plan, do not depend on the budget per tick.
 #[derive(Debug, Clone)]
 enum Phase {
     /// Trying the straight edge to the `next` nearest goal state (of the first [`DIRECT_TRIES`]).
     Direct {
         next: usize,
+        edge: Option<Edge>,
     },
+    /// About to sample the next state to grow toward.
     Growing,
-    /// Shortening the joined path: `tries` random shortcuts left.
+    /// Extending tree `a` toward a sampled state.
+    Extending {
+        a: usize,
+        step: Step,
+    },
+    /// Connecting the other tree toward node `new` of tree `a`, extension by extension (`step`:
+    /// the one in progress).
+    Connecting {
+        a: usize,
+        new: usize,
+        step: Option<Step>,
+    },
+    /// Shortening the joined path: `tries` random shortcuts left, `cut` the one in progress
+    /// (path indices and edge).
     Shortening {
         path: Vec<Vec<f64>>,
         tries: usize,
+        cut: Option<(usize, usize, Edge)>,
     },
     Done,
 }
@@ -158,7 +210,7 @@ impl Planner {
         for g in sorted {
             trees[1].push(g, None);
         }
-        let phase = if goals.is_empty() { Phase::Done } else { Phase::Direct { next: 0 } };
+        let phase = if goals.is_empty() { Phase::Done } else { Phase::Direct { next: 0, edge: None } };
         Planner { dim, lo, hi, trees, step, resolution, rng: XorShift::new(seed), spent: 0, max_checks, grow: 0, phase }
     }
 
@@ -172,101 +224,126 @@ impl Planner {
         self.trees[0].len() + self.trees[1].len()
     }
 
-    /// Whether the edge `a -> b` is valid, every `resolution` (and `b`), spending checks.
-    fn edge_free(&mut self, a: &[f64], b: &[f64], valid: &mut dyn FnMut(&[f64]) -> bool) -> bool {
-        let steps = (distance(a, b) / self.resolution).ceil().max(1.0) as usize;
+    /// Checks `edge` on from its next state, every `resolution` up to its end, until a state is
+    /// invalid or `stop` checks are spent in all.
+    fn walk(&mut self, edge: &mut Edge, stop: usize, valid: &mut dyn FnMut(&[f64]) -> bool) -> Walk {
         let mut x = vec![0.0; self.dim];
-        for i in 1..=steps {
-            let s = i as f64 / steps as f64;
-            x.iter_mut().zip(a.iter().zip(b)).for_each(|(x, (a, b))| *x = a + s * (b - a));
+        while edge.next <= edge.steps {
+            if self.spent >= stop {
+                return Walk::Paused;
+            }
+            let s = edge.next as f64 / edge.steps as f64;
+            x.iter_mut().zip(edge.from.iter().zip(&edge.to)).for_each(|(x, (a, b))| *x = a + s * (b - a));
             self.spent += 1;
+            edge.next += 1;
             if !valid(&x) {
-                return false;
+                return Walk::Blocked;
             }
         }
-        true
+        Walk::Free
     }
 
-    /// Extends tree `t` from its node nearest `target` by at most `step`; the new node's index
-    /// and whether it is `target` itself.
-    fn extend(&mut self, t: usize, target: &[f64], valid: &mut dyn FnMut(&[f64]) -> bool) -> Option<(usize, bool)> {
+    /// The extension of tree `t` from its node nearest `target` by at most `step`.
+    fn extension(&self, t: usize, target: &[f64]) -> Step {
         let near = self.trees[t].nearest(target, self.dim);
         let from = self.trees[t].state(near, self.dim).to_vec();
         let d = distance(&from, target);
         let reached = d <= self.step;
         let to: Vec<f64> = if reached { target.to_vec() } else { from.iter().zip(target).map(|(f, g)| f + (g - f) * self.step / d).collect() };
-        self.edge_free(&from, &to, valid).then(|| (self.trees[t].push(&to, Some(near)), reached))
+        Step { near, reached, edge: Edge::new(from, to, self.resolution) }
     }
 
-    /// Advances the search by about `budget` state checks (an edge in progress completes).
+    /// The path from the start to a goal state through node `a_node` of tree `a` and `b_node` of
+    /// the other tree, which hold the same state.
+    fn join(&self, a: usize, a_node: usize, b_node: usize) -> Vec<Vec<f64>> {
+        let (start_node, goal_node) = if a == 0 { (a_node, b_node) } else { (b_node, a_node) };
+        let mut path = self.trees[0].to_root(start_node, self.dim);
+        path.reverse();
+        // The meeting state is in both trees: once in the path.
+        path.extend(self.trees[1].to_root(goal_node, self.dim).into_iter().skip(1));
+        path
+    }
+
+    /// Advances the search by at most `budget` state checks; an edge cut short goes on at the
+    /// next call. RRT-Connect: extend one tree toward a random state, then connect the other tree
+    /// toward the new node until blocked or joined, the trees taking turns.
     pub fn advance(&mut self, budget: usize, valid: &mut dyn FnMut(&[f64]) -> bool) -> Progress {
-        let stop = self.spent + budget;
+        let stop = self.spent.saturating_add(budget);
+        // The trees grow within the total budget too.
+        let grow_stop = stop.min(self.max_checks);
         while self.spent < stop {
-            match std::mem::replace(&mut self.phase, Phase::Done) {
+            let phase = std::mem::replace(&mut self.phase, Phase::Done);
+            let growing = matches!(phase, Phase::Growing | Phase::Extending { .. } | Phase::Connecting { .. });
+            if growing && self.spent >= self.max_checks {
+                return Progress::Failed;
+            }
+            self.phase = match phase {
                 Phase::Done => return Progress::Failed,
-                Phase::Direct { next } => {
+                Phase::Direct { next, edge } => {
                     if next >= DIRECT_TRIES.min(self.trees[1].len()) {
-                        self.phase = Phase::Growing;
-                        continue;
-                    }
-                    let (start, goal) = (self.trees[0].state(0, self.dim).to_vec(), self.trees[1].state(next, self.dim).to_vec());
-                    self.phase = if self.edge_free(&start, &goal, valid) {
-                        Phase::Shortening { path: vec![start, goal], tries: 0 }
+                        Phase::Growing
                     } else {
-                        Phase::Direct { next: next + 1 }
-                    };
+                        let mut edge = edge.unwrap_or_else(|| {
+                            let (start, goal) = (self.trees[0].state(0, self.dim), self.trees[1].state(next, self.dim));
+                            Edge::new(start.to_vec(), goal.to_vec(), self.resolution)
+                        });
+                        match self.walk(&mut edge, stop, valid) {
+                            Walk::Free => Phase::Shortening { path: vec![edge.from, edge.to], tries: 0, cut: None },
+                            Walk::Blocked => Phase::Direct { next: next + 1, edge: None },
+                            Walk::Paused => Phase::Direct { next, edge: Some(edge) },
+                        }
+                    }
                 }
                 Phase::Growing => {
-                    if self.spent >= self.max_checks {
-                        return Progress::Failed;
-                    }
-                    self.phase = Phase::Growing;
-                    if let Some(path) = self.grow_once(stop, valid) {
-                        self.phase = Phase::Shortening { path, tries: SHORTCUT_TRIES };
+                    let a = self.grow % 2;
+                    self.grow += 1;
+                    let x: Vec<f64> = (0..self.dim).map(|k| self.lo[k] + (self.hi[k] - self.lo[k]) * self.rng.uniform()).collect();
+                    Phase::Extending { a, step: self.extension(a, &x) }
+                }
+                Phase::Extending { a, mut step } => match self.walk(&mut step.edge, grow_stop, valid) {
+                    Walk::Free => Phase::Connecting { a, new: self.trees[a].push(&step.edge.to, Some(step.near)), step: None },
+                    Walk::Blocked => Phase::Growing,
+                    Walk::Paused => Phase::Extending { a, step },
+                },
+                Phase::Connecting { a, new, step } => {
+                    let b = 1 - a;
+                    let mut step = step.unwrap_or_else(|| self.extension(b, self.trees[a].state(new, self.dim)));
+                    match self.walk(&mut step.edge, grow_stop, valid) {
+                        Walk::Free => {
+                            let node = self.trees[b].push(&step.edge.to, Some(step.near));
+                            if step.reached {
+                                Phase::Shortening { path: self.join(a, new, node), tries: SHORTCUT_TRIES, cut: None }
+                            } else {
+                                Phase::Connecting { a, new, step: None }
+                            }
+                        }
+                        Walk::Blocked => Phase::Growing,
+                        Walk::Paused => Phase::Connecting { a, new, step: Some(step) },
                     }
                 }
-                Phase::Shortening { mut path, tries } => {
-                    if tries == 0 || path.len() < 3 {
-                        return Progress::Found(path);
+                Phase::Shortening { mut path, tries, cut } => {
+                    let (i, j, mut edge) = match cut {
+                        Some(cut) => cut,
+                        None if tries == 0 || path.len() < 3 => return Progress::Found(path),
+                        None => {
+                            let i = (self.rng.uniform() * (path.len() - 2) as f64) as usize;
+                            let j = i + 2 + (self.rng.uniform() * (path.len() - i - 2) as f64) as usize;
+                            let j = j.min(path.len() - 1);
+                            (i, j, Edge::new(path[i].clone(), path[j].clone(), self.resolution))
+                        }
+                    };
+                    match self.walk(&mut edge, stop, valid) {
+                        Walk::Free => {
+                            path.drain(i + 1..j);
+                            Phase::Shortening { path, tries: tries - 1, cut: None }
+                        }
+                        Walk::Blocked => Phase::Shortening { path, tries: tries - 1, cut: None },
+                        Walk::Paused => Phase::Shortening { path, tries, cut: Some((i, j, edge)) },
                     }
-                    let i = (self.rng.uniform() * (path.len() - 2) as f64) as usize;
-                    let j = i + 2 + (self.rng.uniform() * (path.len() - i - 2) as f64) as usize;
-                    let j = j.min(path.len() - 1);
-                    let (a, b) = (path[i].clone(), path[j].clone());
-                    if self.edge_free(&a, &b, valid) {
-                        path.drain(i + 1..j);
-                    }
-                    self.phase = Phase::Shortening { path, tries: tries - 1 };
                 }
-            }
+            };
         }
         Progress::Searching
-    }
-
-    /// One RRT-Connect iteration: extend the growing tree toward a random state, then connect
-    /// the other tree toward the new node (until blocked, or the tick's checks up to `stop` are
-    /// spent); the joined path (start first) when they meet.
-    fn grow_once(&mut self, stop: usize, valid: &mut dyn FnMut(&[f64]) -> bool) -> Option<Vec<Vec<f64>>> {
-        let a = self.grow % 2;
-        let b = 1 - a;
-        self.grow += 1;
-        let x: Vec<f64> = (0..self.dim).map(|k| self.lo[k] + (self.hi[k] - self.lo[k]) * self.rng.uniform()).collect();
-        let (new, _) = self.extend(a, &x, valid)?;
-        let target = self.trees[a].state(new, self.dim).to_vec();
-        loop {
-            if self.spent >= self.max_checks.min(stop) {
-                return None;
-            }
-            let (node, reached) = self.extend(b, &target, valid)?;
-            if reached {
-                let (start_node, goal_node) = if a == 0 { (new, node) } else { (node, new) };
-                let mut path = self.trees[0].to_root(start_node, self.dim);
-                path.reverse();
-                // The meeting state is in both trees: once in the path.
-                path.extend(self.trees[1].to_root(goal_node, self.dim).into_iter().skip(1));
-                return Some(path);
-            }
-        }
     }
 }
 
@@ -285,23 +362,30 @@ mod tests {
     }
 
     fn run(planner: &mut Planner, valid: &mut dyn FnMut(&[f64]) -> bool) -> (Progress, usize) {
-        for tick in 0..100_000 {
-            match planner.advance(16, valid) {
-                Progress::Searching => {}
-                other => return (other, tick),
-            }
-        }
-        (Progress::Searching, 100_000)
+        let (progress, ticks, _) = run_with(planner, 16, valid);
+        (progress, ticks)
     }
 
-    #[test]
-    fn finds_the_gap_in_a_wall_and_every_edge_of_its_path_is_valid() {
-        let mut p = Planner::new(&[-0.5, -0.8], &[vec![0.5, -0.8]], square(2, 0.1), 7, 200_000);
-        let (progress, ticks) = run(&mut p, &mut wall);
-        let Progress::Found(path) = progress else { panic!("no path: {progress:?}") };
-        assert!(ticks > 1, "the search should take more than one tick's budget");
-        assert_eq!(path.first().unwrap(), &vec![-0.5, -0.8]);
-        assert_eq!(path.last().unwrap(), &vec![0.5, -0.8]);
+    /// Advances `budget` checks a tick until the search ends: the outcome, the index of the tick
+    /// that ended it and the most checks any one tick spent.
+    fn run_with(planner: &mut Planner, budget: usize, valid: &mut dyn FnMut(&[f64]) -> bool) -> (Progress, usize, usize) {
+        let mut most = 0;
+        for tick in 0..2_000_000 {
+            let before = planner.spent();
+            let progress = planner.advance(budget, valid);
+            most = most.max(planner.spent() - before);
+            if progress != Progress::Searching {
+                return (progress, tick, most);
+            }
+        }
+        (Progress::Searching, 2_000_000, most)
+    }
+
+    /// Every edge of `path` clears the wall (sampled 200 times per edge), and the path passes
+    /// the gap from `start` to `goal`.
+    fn assert_through_the_gap(path: &[Vec<f64>], start: &[f64], goal: &[f64]) {
+        assert_eq!(path.first().unwrap(), start);
+        assert_eq!(path.last().unwrap(), goal);
         for w in path.windows(2) {
             for i in 0..=200 {
                 let s = i as f64 / 200.0;
@@ -312,6 +396,42 @@ mod tests {
             }
         }
         assert!(path.iter().any(|x| x[1] > 0.7), "the path must pass the gap");
+    }
+
+    #[test]
+    fn finds_the_gap_in_a_wall_and_every_edge_of_its_path_is_valid() {
+        let mut p = Planner::new(&[-0.5, -0.8], &[vec![0.5, -0.8]], square(2, 0.1), 7, 200_000);
+        let (progress, ticks) = run(&mut p, &mut wall);
+        let Progress::Found(path) = progress else { panic!("no path: {progress:?}") };
+        assert!(ticks > 1, "the search should take more than one tick's budget");
+        assert_through_the_gap(&path, &[-0.5, -0.8], &[0.5, -0.8]);
+    }
+
+    #[test]
+    fn a_budget_below_one_extension_still_finds_the_gap_and_no_tick_overspends() {
+        // An extension of 0.1 at 0.01 spacing is 10 checks: every extension, connection and
+        // shortcut is cut by these budgets and must go on from where it stopped.
+        for budget in [1, 4] {
+            let mut p = Planner::new(&[-0.5, -0.8], &[vec![0.5, -0.8]], square(2, 0.1), 7, 200_000);
+            let (progress, _, most) = run_with(&mut p, budget, &mut wall);
+            let Progress::Found(path) = progress else { panic!("budget {budget}: no path: {progress:?}") };
+            assert!(most <= budget, "budget {budget}: a tick spent {most} checks");
+            assert_through_the_gap(&path, &[-0.5, -0.8], &[0.5, -0.8]);
+        }
+    }
+
+    #[test]
+    fn the_plan_does_not_depend_on_the_budget_per_tick() {
+        let plan = |budget: usize| {
+            let mut p = Planner::new(&[-0.5, -0.8], &[vec![0.5, -0.8]], square(2, 0.1), 7, 200_000);
+            let (progress, _, _) = run_with(&mut p, budget, &mut wall);
+            (progress, p.spent(), p.nodes())
+        };
+        let whole = plan(1_000_000);
+        assert!(matches!(whole.0, Progress::Found(_)), "{:?}", whole.0);
+        for budget in [1, 3, 16, 128] {
+            assert_eq!(plan(budget), whole, "budget {budget}");
+        }
     }
 
     #[test]
