@@ -1,12 +1,12 @@
 //! Criterion benchmark of the guarded navigator's escape planner per control tick while it plans
 //! ([`continuum_nav_core::navigation::escape`]): a tick of the goal-state search
 //! (`IK_PER_TICK` = 2 inverse-kinematics solves, each kept state checked for clearance) and a tick
-//! of the tree growth (`CHECKS_PER_TICK` = 128 state checks, one clearance evaluation of every
-//! sensed obstacle each), on the default robot stalled behind a sphere (the escape unit test's
+//! of the tree growth (`CHECKS_PER_TICK` state checks, one clearance evaluation of every sensed
+//! obstacle each), on the default robot stalled behind a sphere (the escape unit test's
 //! world) plus two more spheres, so that the trees take several ticks to join. Each measured tick
 //! starts from a copy of the planner's state at that phase (the copy is not timed).
 
-use continuum_nav_core::navigation::escape::{Escape, STALL_TICKS};
+use continuum_nav_core::navigation::escape::{Escape, CHECKS_PER_TICK, STALL_TICKS};
 use continuum_nav_core::obstacles::{Obstacles, Sphere};
 use continuum_nav_core::Robot;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
@@ -62,7 +62,7 @@ fn planning_tick(c: &mut Criterion) {
     g.bench_function("goal-state search (2 IK solves)", |b| {
         b.iter_batched(|| goals.clone(), |mut e| e.update(&r, black_box(&q), &goal, tip_error, &obs, CLEAR, &[]).is_some(), BatchSize::SmallInput)
     });
-    g.bench_function("tree growth (128 state checks)", |b| {
+    g.bench_function(format!("tree growth ({CHECKS_PER_TICK} state checks)"), |b| {
         b.iter_batched(|| trees.clone(), |mut e| e.update(&r, black_box(&q), &goal, tip_error, &obs, CLEAR, &[]).is_some(), BatchSize::SmallInput)
     });
     g.finish();

@@ -33,9 +33,12 @@ pub const SAMPLES: usize = 24;
 /// Inverse-kinematics solves per tick while goal states are sought.
 pub const IK_PER_TICK: usize = 2;
 /// State checks (one clearance evaluation each) per tick while the trees grow, at most: an edge
-/// cut short goes on from where it stopped next tick ([`Planner::advance`]).
-pub const CHECKS_PER_TICK: usize = 128;
-/// State checks per plan before the search gives up (at [`CHECKS_PER_TICK`], 2.5 s of ticks).
+/// cut short goes on from where it stopped next tick ([`Planner::advance`]), so among the same
+/// sensed obstacles the plan does not depend on this, only the ticks it takes: a small budget keeps a planning tick near the
+/// command's own cost (the criterion bench `escape`) and delays a plan, which a stalled tip can
+/// afford; below about 8 the delay starts to lose goals.
+pub const CHECKS_PER_TICK: usize = 8;
+/// State checks per plan before the search gives up (at [`CHECKS_PER_TICK`], 50 s of ticks).
 pub const MAX_CHECKS: usize = 40_000;
 /// Extension length of the trees and edge-check spacing, as fractions of the diagonal of the
 /// tendon box (the feasibility oracle's motion-checking resolution).
