@@ -156,3 +156,50 @@ def test_the_health_report_gives_the_identified_lag():
     assert h["actuator_model"] is not None and 0.07 <= h["actuator_model"]["tau"] <= 0.14, h["actuator_model"]
     assert h["actuator_model"]["cap"] == float("inf")
     assert run(0.0)["actuator_model"] is None
+
+
+def _biased_ekf_run(bias_tick: int = 300, ticks: int = 420) -> tuple[dict, np.ndarray, np.ndarray]:
+    """The default EKF on a robot sweeping its tendons slowly once ready, 1 mm tip noise, the end
+    tip sensor 5 mm off along x from `bias_tick` on. Returns the health report, the true and the
+    estimated end tip at the end."""
+    robot = cn.Robot.uniform()
+    rng = np.random.default_rng(12)
+    ekf = cn.MultistageEKF(robot, measurement_noise=1e-6)
+    truth, u = np.zeros(9), np.zeros(9)
+    for t in range(ticks):
+        y = np.asarray(robot.tips(truth)) + rng.normal(0, 1e-3, (3, 3))
+        if t >= bias_tick:
+            y[2, 0] += 5e-3
+        ekf.step(u, y)
+        u = 3e-3 * np.array([1.0, -0.5, -0.5] * 3) * np.cos(0.01 * t + np.arange(9)) if ekf.ready else np.zeros(9)
+        truth += 0.01 * u
+    return ekf.health, np.asarray(robot.tips(truth))[2], np.asarray(robot.tips(ekf.state))[2]
+
+
+def test_a_bias_the_filter_absorbs_is_excluded_within_a_second_and_taken_back():
+    """A 5 mm bias on the end tip sensor: the filter (as many states as readings) absorbs most
+    of it within a few ticks, so the window's mean innovation stays small; the banks per onset
+    tick name the sensor within 1.2 s, it is excluded (the others still fused) and the
+    estimate gets back what the bias pulled it off by: the end tip within 2 mm of the truth,
+    where the biased reading is 5 mm off."""
+    h, true_tip, est_tip = _biased_ekf_run()
+    assert h["flags"]["biased_sensor"] and not h["flags"]["actuator"], h["flags"]
+    assert h["excluded_sensors"] == [False, False, True], h["excluded_sensors"]
+    assert not h["unhandled"]
+    assert np.linalg.norm(est_tip - true_tip) < 2e-3, 1e3 * (est_tip - true_tip)
+
+
+def test_a_biased_sensor_is_named_where_it_showed_on_a_fresh_seed():
+    """Seed 11 (neither the table's seed 0 nor the check seed 9191), 24 biased-sensor cases: no
+    collision, 22 goals at least, of the runs where the fault showed (`manifested`: a flag
+    raised or the run went on 0.5 s after the bias started) 90 % at least name it
+    `biased_sensor` without `actuator`, and 20 runs at least of all 24 (measured: 20, all
+    where it showed; 17 before the banks per onset tick, the others ending before the window's
+    mean innovation flagged)."""
+    rows = _rows("biased-sensor", 11, 24)
+    assert all(r["error"] is None and not r["collided"] for r in rows)
+    assert sum(r["reached"] for r in rows) >= 22
+    shown = [r for r in rows if r["manifested"]]
+    hits = sum(named("biased-sensor", r["flags"]) for r in shown)
+    assert len(shown) >= 18 and hits >= 0.9 * len(shown), (hits, len(shown))
+    assert sum(named("biased-sensor", r["flags"]) for r in rows) >= 20

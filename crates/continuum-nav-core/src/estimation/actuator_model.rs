@@ -143,6 +143,39 @@ impl ActuatorFit {
     /// The update's part of a tick (None: no reading fused), forgetting over `window` ticks;
     /// identifies a model per the module documentation. Returns whether the model changed.
     pub fn step(&mut self, update: Option<&Innovation>, dt: f64, window: usize, sigmas: f64, fraction: f64, ticks: usize) -> bool {
+        self.observe(update, dt, window);
+        let best = (0..self.candidates.len())
+            .filter_map(|k| {
+                let c = &self.candidates[k];
+                (c.b > 0.0).then(|| (k, c.a / c.b, c.a * c.a / c.b))
+            })
+            .filter(|(_, theta, stat)| *stat > sigmas * sigmas && *theta >= fraction && *theta <= 1.0 / fraction)
+            .reduce(|x, y| if y.2 > x.2 { y } else { x })
+            .map(|(k, ..)| k);
+        self.streak = match (best, self.streak) {
+            (Some(k), Some((j, n))) if k == j => Some((k, n + 1)),
+            (Some(k), _) => Some((k, 1)),
+            (None, _) => None,
+        };
+        match self.streak {
+            Some((k, n)) if n >= ticks => {
+                self.model = Some(self.candidates[k].model.clone());
+                self.forget();
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// The largest statistic of a candidate whose fraction lies within `[fraction, 1 /
+    /// fraction]` (0: none): how well the best actuator model explains the innovations.
+    pub fn best_statistic(&self, fraction: f64) -> f64 {
+        self.candidates.iter().filter(|c| c.b > 0.0 && c.a / c.b >= fraction && c.a / c.b <= 1.0 / fraction).map(|c| c.a * c.a / c.b).fold(0.0, f64::max)
+    }
+
+    /// One tick of the candidates' regressions (what [`ActuatorFit::step`] does before naming a
+    /// model): the innovations regressed on each candidate's signature, memory `window`.
+    pub fn observe(&mut self, update: Option<&Innovation>, dt: f64, window: usize) {
         let keep = 1.0 - 1.0 / window as f64;
         let chol = update.and_then(|u| u.s.clone().cholesky());
         let s_inv_nu = match (update, &chol) {
@@ -165,28 +198,6 @@ impl ActuatorFit {
                     c.f[r] -= corr[r];
                 }
             }
-        }
-        let best = (0..self.candidates.len())
-            .filter_map(|k| {
-                let c = &self.candidates[k];
-                (c.b > 0.0).then(|| (k, c.a / c.b, c.a * c.a / c.b))
-            })
-            .filter(|(_, theta, stat)| *stat > sigmas * sigmas && *theta >= fraction && *theta <= 1.0 / fraction)
-            // Ties (a cap no command reaches changes nothing) go to the simpler model, listed first.
-            .reduce(|x, y| if y.2 > x.2 { y } else { x })
-            .map(|(k, ..)| k);
-        self.streak = match (best, self.streak) {
-            (Some(k), Some((j, n))) if k == j => Some((k, n + 1)),
-            (Some(k), _) => Some((k, 1)),
-            (None, _) => None,
-        };
-        match self.streak {
-            Some((k, n)) if n >= ticks => {
-                self.model = Some(self.candidates[k].model.clone());
-                self.forget();
-                true
-            }
-            _ => false,
         }
     }
 }

@@ -11,6 +11,16 @@
 //! - `biased_sensor` (held): the whitened innovations of one sensor have a persistent mean:
 //!   `|sum w|^2 / k` over the window's k accepted readings (chi-square with 3 dof for a white,
 //!   unbiased sensor) above `bias_limit`, while the recent readings are not consistent (below).
+//!   With `isolate`, also (and then the sensor is excluded at once) when the filter absorbed the
+//!   bias before that mean grew ([`super::isolation::BiasOnsets`]): one sensor's bank for an
+//!   onset at least [`ONSET_MIN_AGE`] ticks back has a statistic above [`BIAS_EVIDENCE`]
+//!   `bias_limit`, above every other sensor's by `bias_limit` (the likelihood ratio of the two
+//!   hypotheses), above every stuck column's and every actuator model's (a stuck tendon, a lag
+//!   or a rate cap leave innovations an offset fits too), its residual within 3 standard
+//!   deviations of its chi-square mean and no reading rejected since the onset (outliers the
+//!   gate let through fit an offset as well); the estimator then takes back what the bias
+//!   pulled the estimate off by (its covariance added), so the excluded sensor's innovations
+//!   show the whole offset and keep the flag raised.
 //!
 //! **Model error before a sensor fault.** A persistent mean with innovations that are small now
 //! (the NIS of the accepted readings, exponentially smoothed over about 10 ticks, below
@@ -44,8 +54,10 @@
 
 use std::collections::VecDeque;
 
+use nalgebra::{DMatrix, DVector};
+
 use super::actuator_model::{ActuatorFit, ActuatorModel};
-use super::isolation::{BiasSignatures, Innovation, Signatures};
+use super::isolation::{BiasFit, BiasOnsets, BiasSignatures, Innovation, Signatures};
 use crate::error::{check_non_negative, check_positive, invalid, Result};
 
 /// Settings of the health monitor (the `[estimator.health]` table of a scenario file).
@@ -165,6 +177,10 @@ impl Default for HealthConfig {
 /// The sensor-bias banks' statistic must exceed this many times `bias_limit` to name a sensor
 /// (their chi-square has 3 dof, as the bias statistic's).
 pub const BIAS_EVIDENCE: f64 = 4.0;
+
+/// Least age \[ticks\] of an onset bank that may name a bias: a lone outlier fits an onset at
+/// its tick as well as a bias does, and only the ticks after it tell them apart.
+pub const ONSET_MIN_AGE: usize = 10;
 
 /// Longest window \[ticks\] (bounds the allocation).
 pub const MAX_HEALTH_WINDOW: usize = 100_000;
@@ -300,6 +316,18 @@ pub struct HealthMonitor {
     streak: Option<(usize, usize)>,
     /// Which sensor a bias is on.
     bias: BiasSignatures,
+    /// The same per onset tick within `identify_window`: a bias the filter absorbs at once.
+    onsets: BiasOnsets,
+    /// Without `identify_actuator`: the same actuator models' regressions, observed only (the
+    /// prediction keeps the commanded rates), as the alternative a bias must beat.
+    lag_alt: ActuatorFit,
+    /// A bias the onset banks named this tick (raises `biased_sensor`).
+    onset_named: bool,
+    /// Ticks since the gate last rejected a reading.
+    since_rejected: usize,
+    /// The state offset (3N) the named bias left in the estimate and its covariance, for the
+    /// estimator to take back ([`HealthMonitor::take_correction`]).
+    correction: Option<(DVector<f64>, DMatrix<f64>)>,
     /// Per sensor: excluded from the update as biased.
     excluded: Vec<bool>,
     /// NIS of the accepted readings, exponentially smoothed over the ticks that had any.
@@ -320,6 +348,7 @@ impl HealthMonitor {
     pub fn new(config: HealthConfig, n_segments: usize) -> Result<Self> {
         config.validate()?;
         let window = config.window;
+        let span = config.identify_window;
         Ok(HealthMonitor {
             config,
             sensors: vec![SensorStats::default(); n_segments],
@@ -332,6 +361,11 @@ impl HealthMonitor {
             fit: Signatures::new(3 * n_segments),
             fit_long: Signatures::new(3 * n_segments),
             bias: BiasSignatures::new(n_segments, 3 * n_segments, window),
+            onsets: BiasOnsets::new(n_segments, 3 * n_segments, span),
+            lag_alt: ActuatorFit::new(3 * n_segments),
+            onset_named: false,
+            since_rejected: 0,
+            correction: None,
             stuck: vec![false; 3 * n_segments],
             streak: None,
             excluded: vec![false; n_segments],
@@ -371,7 +405,15 @@ impl HealthMonitor {
         self.dt = dt;
         if self.config.isolate && self.config.identify_actuator {
             self.actuator.command(u, &self.stuck, dt);
+        } else if self.config.isolate {
+            self.lag_alt.command(u, &self.stuck, dt);
         }
+    }
+
+    /// The state offset (3N) a bias named by the onset banks left in the estimate and its
+    /// covariance (3N x 3N), once: the estimator subtracts the offset and adds the covariance.
+    pub fn take_correction(&mut self) -> Option<(DVector<f64>, DMatrix<f64>)> {
+        self.correction.take()
     }
 
     /// Per tip sensor: excluded from the update as biased.
@@ -446,9 +488,13 @@ impl HealthMonitor {
         self.fit.clear();
         self.fit_long.clear();
         self.bias.clear();
+        self.onsets.clear();
+        self.lag_alt.forget();
         self.actuator.clear();
         self.stuck.iter_mut().for_each(|s| *s = false);
         self.excluded.iter_mut().for_each(|s| *s = false);
+        self.onset_named = false;
+        self.correction = None;
     }
 
     /// One tick: the raw readings `y` (3N, NaN rows missing), what became of each sensor's
@@ -578,6 +624,7 @@ impl HealthMonitor {
         // Only ticks on which the readings were heard (some accepted, none rejected) say how
         // the tendons moved: on the others the estimate follows the command by construction.
         let heard = readings.iter().any(|r| matches!(r, Reading::Accepted { .. })) && !readings.iter().any(|r| matches!(r, Reading::Rejected));
+        self.since_rejected = if readings.iter().any(|r| matches!(r, Reading::Rejected)) { 0 } else { self.since_rejected + 1 };
         if heard {
             self.motion.push_back((commanded.to_vec(), moved.to_vec()));
             if self.motion.len() > w {
@@ -592,6 +639,9 @@ impl HealthMonitor {
             // Explained by the stuck column.
             flags.biased_sensor = false;
             flags.inconsistent = false;
+        }
+        if std::mem::take(&mut self.onset_named) {
+            flags.biased_sensor = true;
         }
         if self.stuck.iter().any(|s| *s) {
             flags.actuator = true;
@@ -616,6 +666,8 @@ impl HealthMonitor {
             self.fit.clear();
             self.fit_long.clear();
             self.bias.clear();
+            self.onsets.clear();
+            self.lag_alt.forget();
             for s in &mut self.sensors {
                 s.window.clear();
                 s.streak = 0;
@@ -645,12 +697,40 @@ impl HealthMonitor {
         self.fit.clear();
         self.fit_long.clear();
         self.bias.clear();
+        self.onsets.clear();
+        self.lag_alt.forget();
         self.motion.clear();
         for s in &mut self.sensors {
             s.window.clear();
             s.bias_quiet = None;
         }
         self.quiet[1] = None;
+    }
+
+    /// The sensor whose onset banks name a bias (module documentation), and its fit: a bank at
+    /// least [`ONSET_MIN_AGE`] ticks old whose statistic exceeds [`BIAS_EVIDENCE`] `bias_limit`,
+    /// every other sensor's best by `bias_limit` (the likelihood ratio between the two
+    /// hypotheses) and every stuck column's statistic.
+    fn onset_bias(&self) -> Option<(usize, BiasFit)> {
+        let limit = self.config.bias_limit;
+        let fits: Vec<Option<BiasFit>> = (0..self.excluded.len()).map(|i| self.onsets.best(i, ONSET_MIN_AGE)).collect();
+        let stat = |f: &Option<BiasFit>| f.as_ref().map_or(0.0, |f| f.statistic);
+        let i = (0..fits.len()).max_by(|a, b| stat(&fits[*a]).total_cmp(&stat(&fits[*b])))?;
+        let best = stat(&fits[i]);
+        let others = (0..fits.len()).filter(|k| *k != i).map(|k| stat(&fits[k])).fold(0.0, f64::max);
+        let frac = self.config.stuck_fraction;
+        let stuck = [&self.fit, &self.fit_long].iter().filter_map(|f| f.strongest(frac)).map(|(_, e)| e.statistic).fold(0.0, f64::max);
+        // An actuator that lags or saturates also leaves innovations a sensor's offset fits.
+        let lag = if self.config.identify_actuator { &self.actuator } else { &self.lag_alt }.best_statistic(frac);
+        // The bias must leave nothing but noise: its residual within 3 standard deviations of
+        // its chi-square mean (outliers or a plant that does not follow the command leave more).
+        // No reading rejected since the onset: outliers the gate let through fit an offset too.
+        let explains = fits[i].as_ref().is_some_and(|f| f.residual <= 1.0 + 3.0 * (2.0 / f.dof as f64).sqrt() && self.since_rejected >= f.age);
+        if best > BIAS_EVIDENCE * limit && best - others > limit && best > stuck.max(lag) && explains {
+            fits[i].clone().map(|f| (i, f))
+        } else {
+            None
+        }
     }
 
     /// The isolation part of a tick: the stuck-column regression (a column found stuck is
@@ -665,10 +745,16 @@ impl HealthMonitor {
             self.fit.step(&held, innovation, cfg.identify_window);
             self.fit_long.step(&held, innovation, cfg.window);
             self.bias.step(innovation);
+            self.onsets.step(innovation);
+            if !cfg.identify_actuator {
+                self.lag_alt.observe(innovation, self.dt, cfg.window);
+            }
         } else {
             self.fit.clear();
             self.fit_long.clear();
             self.bias.clear();
+            self.onsets.clear();
+            self.lag_alt.forget();
             self.actuator.forget();
         }
         // The short memory first (a stuck tendon the goal needs shows within it), else the window's.
@@ -706,6 +792,22 @@ impl HealthMonitor {
             // The innovations, the estimate's motion and the bias statistics of the time before
             // were those of a wrong prediction; a sensor excluded on them is trusted again.
             self.forget_prediction_statistics();
+        }
+        if found.is_none() && ready && self.excluded.len() >= 2 && !self.excluded.iter().any(|e| *e) {
+            if let Some((i, fit)) = self.onset_bias() {
+                self.excluded[i] = true;
+                self.sensors[i].bias_quiet = Some(0);
+                self.onset_named = true;
+                self.correction = Some((fit.offset, fit.covariance));
+                // The innovations and the motion of the time before were the bias's.
+                self.fit.clear();
+                self.fit_long.clear();
+                self.bias.clear();
+                self.onsets.clear();
+                self.lag_alt.forget();
+                self.motion.clear();
+                self.streak = None;
+            }
         }
         // While some sensor's bias evidence lasts, exclude one sensor: the one the bias banks name
         // (the filter spreads a bias over the segments: the flagged sensor may be a neighbour).

@@ -399,6 +399,9 @@ impl MultistageEkf {
         let stuck_before = self.health.stuck_tendons().to_vec();
         let reinit = self.health.update(y, readings, &commanded, &moved, &spread, innovation.as_ref(), self.ready);
         self.isolated(&mut p, &stuck_before);
+        if let Some((offset, cov)) = self.health.take_correction() {
+            self.take_back(&mut x, &mut p, &offset, &cov);
+        }
         if reinit {
             // The gate has rejected one sensor's readings for too long. The estimate is not
             // trusted again until it has re-converged (the ready latch and the smoothed errors
@@ -447,6 +450,29 @@ impl MultistageEkf {
         if self.health.stuck_tendons().iter().zip(stuck_before).any(|(now, before)| *now && !*before) {
             for j in 0..3 * self.n_active {
                 p[(j, j)] += self.settings.initial_covariance;
+            }
+        }
+    }
+
+    /// Takes back the offset a named sensor bias left in the estimate (health.rs): the state less
+    /// `offset`, the covariance plus that of the bias estimate. Not where the result would leave
+    /// the model's domain (the estimate is then kept).
+    fn take_back(&self, x: &mut [f64], p: &mut DMatrix<f64>, offset: &DVector<f64>, cov: &DMatrix<f64>) {
+        let na = (3 * self.n_active).min(offset.len()).min(cov.nrows());
+        let mut next: Vec<f64> = x.to_vec();
+        for j in 0..na {
+            next[j] -= offset[j];
+        }
+        if self.settings.clamp {
+            self.robot.clamp_to_limits(&mut next);
+        }
+        if next.iter().any(|v| !v.is_finite()) || cov.iter().any(|v| !v.is_finite()) || self.robot.check_q("state", &next).is_err() {
+            return;
+        }
+        x.copy_from_slice(&next);
+        for r in 0..na {
+            for c in 0..na {
+                p[(r, c)] += cov[(r, c)];
             }
         }
     }
