@@ -150,6 +150,7 @@ impl ActuatorFit {
                 (c.b > 0.0).then(|| (k, c.a / c.b, c.a * c.a / c.b))
             })
             .filter(|(_, theta, stat)| *stat > sigmas * sigmas && *theta >= fraction && *theta <= 1.0 / fraction)
+            // Ties (a cap no command reaches changes nothing) go to the simpler model, listed first.
             .reduce(|x, y| if y.2 > x.2 { y } else { x })
             .map(|(k, ..)| k);
         self.streak = match (best, self.streak) {

@@ -17,8 +17,9 @@
 //!   `bias_limit`, above every other sensor's by `bias_limit` (the likelihood ratio of the two
 //!   hypotheses), above every stuck column's and every actuator model's (a stuck tendon, a lag
 //!   or a rate cap leave innovations an offset fits too), its residual within 3 standard
-//!   deviations of its chi-square mean and no reading rejected since the onset (outliers the
-//!   gate let through fit an offset as well); the estimator then takes back what the bias
+//!   deviations of its chi-square mean, no reading rejected since the onset (outliers the
+//!   gate let through fit an offset as well) and some tendon commanded since (held still, an
+//!   offset and a state the readings moved to read the same); the estimator then takes back what the bias
 //!   pulled the estimate off by (its covariance added), so the excluded sensor's innovations
 //!   show the whole offset and keep the flag raised.
 //!
@@ -325,6 +326,9 @@ pub struct HealthMonitor {
     onset_named: bool,
     /// Ticks since the gate last rejected a reading.
     since_rejected: usize,
+    /// Per recent tick (the onset banks' span): the largest commanded tendon displacement \[m\]
+    /// (an onset bank names a bias only where some tendon was commanded since its onset).
+    recent_motion: VecDeque<f64>,
     /// The state offset (3N) the named bias left in the estimate and its covariance, for the
     /// estimator to take back ([`HealthMonitor::take_correction`]).
     correction: Option<(DVector<f64>, DMatrix<f64>)>,
@@ -365,6 +369,7 @@ impl HealthMonitor {
             lag_alt: ActuatorFit::new(3 * n_segments),
             onset_named: false,
             since_rejected: 0,
+            recent_motion: VecDeque::new(),
             correction: None,
             stuck: vec![false; 3 * n_segments],
             streak: None,
@@ -624,6 +629,10 @@ impl HealthMonitor {
         // Only ticks on which the readings were heard (some accepted, none rejected) say how
         // the tendons moved: on the others the estimate follows the command by construction.
         let heard = readings.iter().any(|r| matches!(r, Reading::Accepted { .. })) && !readings.iter().any(|r| matches!(r, Reading::Rejected));
+        self.recent_motion.push_back(commanded.iter().fold(0.0, |m: f64, c| m.max(c.abs())));
+        if self.recent_motion.len() > self.config.identify_window {
+            self.recent_motion.pop_front();
+        }
         self.since_rejected = if readings.iter().any(|r| matches!(r, Reading::Rejected)) { 0 } else { self.since_rejected + 1 };
         if heard {
             self.motion.push_back((commanded.to_vec(), moved.to_vec()));
@@ -725,7 +734,14 @@ impl HealthMonitor {
         // The bias must leave nothing but noise: its residual within 3 standard deviations of
         // its chi-square mean (outliers or a plant that does not follow the command leave more).
         // No reading rejected since the onset: outliers the gate let through fit an offset too.
-        let explains = fits[i].as_ref().is_some_and(|f| f.residual <= 1.0 + 3.0 * (2.0 / f.dof as f64).sqrt() && self.since_rejected >= f.age);
+        // Some tendon commanded since the onset: held still, an offset on a sensor and a state the
+        // readings moved the estimate to read the same (a filter still converging on a still
+        // robot looks like an absorbed bias); only motion tells them apart.
+        let explains = fits[i].as_ref().is_some_and(|f| {
+            f.residual <= 1.0 + 3.0 * (2.0 / f.dof as f64).sqrt()
+                && self.since_rejected >= f.age
+                && self.recent_motion.iter().rev().take(f.age).any(|m| *m > 0.0)
+        });
         if best > BIAS_EVIDENCE * limit && best - others > limit && best > stuck.max(lag) && explains {
             fits[i].clone().map(|f| (i, f))
         } else {
