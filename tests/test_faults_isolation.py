@@ -203,3 +203,35 @@ def test_a_biased_sensor_is_named_where_it_showed_on_a_fresh_seed():
     hits = sum(named("biased-sensor", r["flags"]) for r in shown)
     assert len(shown) >= 18 and hits >= 0.9 * len(shown), (hits, len(shown))
     assert sum(named("biased-sensor", r["flags"]) for r in rows) >= 20
+
+
+def _moving_plain_ekf(center: np.ndarray, seed: int, steps: int = 1000) -> tuple[dict, float]:
+    """The estimator table's moving trial in Python (benches/estimator_table.py): the plain EKF
+    (every segment from the first tick) from a straight estimate, the truth swinging every
+    tendon by +-3 mm (period 4 s) about `center`, 1 mm tip noise, fault-free. Returns the health
+    report and the worst tip error at the end [m]."""
+    robot = cn.Robot.uniform()
+    ekf = cn.MultistageEKF(robot, dt=0.01, measurement_noise=1e-6, all_segments=True)
+    rng = np.random.default_rng(seed)
+    phase = 2 * np.pi * np.arange(9) / 9
+    prev = center + 3e-3 * np.sin(phase)
+    for k in range(steps):
+        q = center + 3e-3 * np.sin(2 * np.pi * 0.01 * k / 4.0 + phase)
+        ekf.step((q - prev) / 0.01, np.asarray(robot.tips(q)) + rng.normal(0, 1e-3, (3, 3)))
+        prev = q
+    err = np.linalg.norm(np.asarray(robot.tips(ekf.state)) - np.asarray(robot.tips(prev)), axis=1).max()
+    return ekf.health, float(err)
+
+
+def test_a_plain_ekf_still_converging_on_a_moving_robot_is_no_absorbed_bias():
+    """Fault-free moving trials of the plain EKF (the estimator table's first moving poses):
+    right after it is ready the filter is still converging, its innovations carry a mean the
+    onset banks fit from their earliest onset on. That is no bias starting at an onset: no
+    sensor is excluded and nothing is taken back, so the estimate ends within 1 mm of the truth
+    (measured: 0.46 and 0.33 mm; the banks without the located-onset test named a bias in both,
+    excluded a sensor and ended 3.5 and 3.7 mm off)."""
+    centers = np.random.default_rng([0, 1]).uniform(-0.011, 0.011, (250, 9))
+    for i in (0, 5):
+        h, err = _moving_plain_ekf(centers[i], i)
+        assert h["excluded_sensors"] == [False, False, False], (i, h["excluded_sensors"])
+        assert err < 1e-3, (i, err)

@@ -17,7 +17,7 @@
 //! Without a model identified the filter predicts with `u` itself, exactly as before: the bank
 //! only watches.
 
-use nalgebra::DVector;
+use nalgebra::DMatrix;
 
 use super::isolation::Innovation;
 
@@ -58,7 +58,6 @@ impl ActuatorModel {
 #[derive(Debug, Clone)]
 struct Candidate {
     model: ActuatorModel,
-    f: DVector<f64>,
     a: f64,
     b: f64,
 }
@@ -67,6 +66,9 @@ struct Candidate {
 #[derive(Debug, Clone, Default)]
 pub struct ActuatorFit {
     candidates: Vec<Candidate>,
+    /// The candidates' signatures side by side (3N x candidates): one product per tick covers
+    /// them all.
+    f: DMatrix<f64>,
     /// The model the filter predicts with (None: the commanded rates).
     model: Option<ActuatorModel>,
     /// The candidate named and for how many ticks in a row.
@@ -81,11 +83,12 @@ impl ActuatorFit {
         for &tau in &LAG_GRID {
             for &cap in &CAP_GRID {
                 if tau > 0.0 || cap.is_finite() {
-                    candidates.push(Candidate { model: ActuatorModel::new(tau, cap, n3), f: DVector::zeros(n3), a: 0.0, b: 0.0 });
+                    candidates.push(Candidate { model: ActuatorModel::new(tau, cap, n3), a: 0.0, b: 0.0 });
                 }
             }
         }
-        ActuatorFit { candidates, model: None, streak: None, predicted: vec![0.0; n3] }
+        let f = DMatrix::zeros(n3, candidates.len());
+        ActuatorFit { candidates, f, model: None, streak: None, predicted: vec![0.0; n3] }
     }
 
     /// The model identified (None: none, the filter predicts with the commanded rates).
@@ -101,8 +104,8 @@ impl ActuatorFit {
 
     /// Forgets the evidence (the model stays).
     pub fn forget(&mut self) {
+        self.f.fill(0.0);
         for c in &mut self.candidates {
-            c.f.fill(0.0);
             c.a = 0.0;
             c.b = 0.0;
         }
@@ -178,35 +181,33 @@ impl ActuatorFit {
     /// model): the innovations regressed on each candidate's signature, memory `window`.
     pub fn observe(&mut self, update: Option<&Innovation>, dt: f64, window: usize) {
         let keep = 1.0 - 1.0 / window as f64;
-        let chol = update.and_then(|u| u.s.clone().cholesky());
-        let s_inv_nu = match (update, &chol) {
-            (Some(u), Some(ch)) => Some(ch.solve(&u.nu)),
-            _ => None,
-        };
-        for c in &mut self.candidates {
-            for (j, f) in c.f.iter_mut().enumerate() {
+        for (k, c) in self.candidates.iter_mut().enumerate() {
+            for (j, f) in self.f.column_mut(k).iter_mut().enumerate() {
                 *f -= dt * (self.predicted[j] - c.model.rate[j]);
             }
             c.a *= keep;
             c.b *= keep;
-            if let (Some(u), Some(ch), Some(w)) = (update, &chol, &s_inv_nu) {
-                let na = u.c.ncols();
-                let g = &u.c * c.f.rows(0, na);
-                c.a += g.dot(w);
-                c.b += g.dot(&ch.solve(&g));
-                let corr = &u.k * g;
-                for r in 0..na {
-                    c.f[r] -= corr[r];
-                }
-            }
         }
+        let Some(w) = update.and_then(Innovation::whitened) else { return };
+        let na = w.q.ncols();
+        if na > self.f.nrows() {
+            return;
+        }
+        // Every candidate at once: Z = Q F, a += Z^T v, b += |Z|^2 per column, F -= T Z.
+        let z = &w.q * self.f.rows(0, na);
+        let zv = z.tr_mul(&w.v);
+        for (k, c) in self.candidates.iter_mut().enumerate() {
+            c.a += zv[k];
+            c.b += z.column(k).norm_squared();
+        }
+        self.f.rows_mut(0, na).gemm(-1.0, &w.t, &z, 1.0);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::DMatrix;
+    use nalgebra::DVector;
 
     /// A toy filter: x (3), y = x + noise, fixed gain; the truth applies the rates of a lagging
     /// (time constant `tau`) actuator capped at `cap`; the filter predicts with the fit's model.

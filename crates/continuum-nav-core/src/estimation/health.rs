@@ -12,16 +12,19 @@
 //!   `|sum w|^2 / k` over the window's k accepted readings (chi-square with 3 dof for a white,
 //!   unbiased sensor) above `bias_limit`, while the recent readings are not consistent (below).
 //!   With `isolate`, also (and then the sensor is excluded at once) when the filter absorbed the
-//!   bias before that mean grew ([`super::isolation::BiasOnsets`]): one sensor's bank for an
+//!   bias before that mean grew ([`super::onsets::BiasOnsets`]): one sensor's bank for an
 //!   onset at least [`ONSET_MIN_AGE`] ticks back has a statistic above [`BIAS_EVIDENCE`]
 //!   `bias_limit`, above every other sensor's by `bias_limit` (the likelihood ratio of the two
 //!   hypotheses), above every stuck column's and every actuator model's (a stuck tendon, a lag
-//!   or a rate cap leave innovations an offset fits too), its residual within 3 standard
-//!   deviations of its chi-square mean, no reading rejected since the onset (outliers the
-//!   gate let through fit an offset as well) and some tendon commanded since (held still, an
-//!   offset and a state the readings moved to read the same); the estimator then takes back what the bias
-//!   pulled the estimate off by (its covariance added), so the excluded sensor's innovations
-//!   show the whole offset and keep the flag raised.
+//!   or a rate cap leave innovations an offset fits too) and above every onset at least
+//!   [`ONSET_LEAD`] ticks earlier by `bias_limit` (the onset located, the filter watched before
+//!   it), its residual within 3 standard deviations of its chi-square mean, no reading
+//!   rejected since the onset (outliers the gate let through fit an offset as well), some
+//!   tendon commanded since (held still, an offset and a state the readings moved to read the
+//!   same) and the sensor's reading not repeated (a frozen sensor is `stuck_sensor`'s); the
+//!   estimator then takes back what the bias pulled the estimate off by (its covariance
+//!   added), so the excluded sensor's innovations show the whole offset and keep the flag
+//!   raised.
 //!
 //! **Model error before a sensor fault.** A persistent mean with innovations that are small now
 //! (the NIS of the accepted readings, exponentially smoothed over about 10 ticks, below
@@ -58,7 +61,8 @@ use std::collections::VecDeque;
 use nalgebra::{DMatrix, DVector};
 
 use super::actuator_model::{ActuatorFit, ActuatorModel};
-use super::isolation::{BiasFit, BiasOnsets, BiasSignatures, Innovation, Signatures};
+use super::isolation::{BiasSignatures, Innovation, Signatures};
+use super::onsets::{BiasFit, BiasOnsets};
 use crate::error::{check_non_negative, check_positive, invalid, Result};
 
 /// Settings of the health monitor (the `[estimator.health]` table of a scenario file).
@@ -182,6 +186,16 @@ pub const BIAS_EVIDENCE: f64 = 4.0;
 /// Least age \[ticks\] of an onset bank that may name a bias: a lone outlier fits an onset at
 /// its tick as well as a bias does, and only the ticks after it tell them apart.
 pub const ONSET_MIN_AGE: usize = 10;
+
+/// Ticks of watch an onset needs before it \[ticks\]: an onset bank names a bias only where its
+/// statistic exceeds by `bias_limit` every onset at least this many ticks earlier (the banks,
+/// kept only while the estimate is ready, must reach that far back). A bias that starts at its
+/// onset fits the earlier onsets badly (their signature has the filter absorb it before it was
+/// there), while a mean the innovations had all along fits the earliest onsets best: a plain
+/// EKF still converging on a moving robot (the estimator table's moving trials) gave
+/// statistics that grew with the onset's age, the best at the oldest onsets, and was named a
+/// bias without this test (tests/test_faults_isolation.py).
+pub const ONSET_LEAD: usize = 10;
 
 /// Longest window \[ticks\] (bounds the allocation).
 pub const MAX_HEALTH_WINDOW: usize = 100_000;
@@ -719,10 +733,11 @@ impl HealthMonitor {
     /// The sensor whose onset banks name a bias (module documentation), and its fit: a bank at
     /// least [`ONSET_MIN_AGE`] ticks old whose statistic exceeds [`BIAS_EVIDENCE`] `bias_limit`,
     /// every other sensor's best by `bias_limit` (the likelihood ratio between the two
-    /// hypotheses) and every stuck column's statistic.
+    /// hypotheses), every stuck column's and actuator model's statistic and every onset
+    /// [`ONSET_LEAD`] ticks or more earlier by `bias_limit`.
     fn onset_bias(&self) -> Option<(usize, BiasFit)> {
         let limit = self.config.bias_limit;
-        let fits: Vec<Option<BiasFit>> = (0..self.excluded.len()).map(|i| self.onsets.best(i, ONSET_MIN_AGE)).collect();
+        let fits: Vec<Option<BiasFit>> = (0..self.excluded.len()).map(|i| self.onsets.best(i, ONSET_MIN_AGE, ONSET_LEAD)).collect();
         let stat = |f: &Option<BiasFit>| f.as_ref().map_or(0.0, |f| f.statistic);
         let i = (0..fits.len()).max_by(|a, b| stat(&fits[*a]).total_cmp(&stat(&fits[*b])))?;
         let best = stat(&fits[i]);
@@ -742,7 +757,13 @@ impl HealthMonitor {
                 && self.since_rejected >= f.age
                 && self.recent_motion.iter().rev().take(f.age).any(|m| *m > 0.0)
         });
-        if best > BIAS_EVIDENCE * limit && best - others > limit && best > stuck.max(lag) && explains {
+        // The onset located: the filter trusted for a while before it, and the bias fitting
+        // from there on better than from any earlier tick (ONSET_LEAD).
+        let located = fits[i].as_ref().is_some_and(|f| f.earlier.is_some_and(|e| f.statistic - e > limit));
+        // A reading repeated while the tendons move is a frozen sensor's (stuck_sensor follows
+        // within stuck_ticks), whose innovations grow as the robot moves away: no offset.
+        let live = self.sensors[i].same == 0;
+        if best > BIAS_EVIDENCE * limit && best - others > limit && best > stuck.max(lag) && explains && located && live {
             fits[i].clone().map(|f| (i, f))
         } else {
             None
@@ -814,7 +835,7 @@ impl HealthMonitor {
                 self.excluded[i] = true;
                 self.sensors[i].bias_quiet = Some(0);
                 self.onset_named = true;
-                self.correction = Some((fit.offset, fit.covariance));
+                self.correction = self.onsets.correction(&fit);
                 // The innovations and the motion of the time before were the bias's.
                 self.fit.clear();
                 self.fit_long.clear();

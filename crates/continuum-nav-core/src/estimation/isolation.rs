@@ -20,16 +20,6 @@
 //! `F - K G`; the statistic `a^T B^-1 a` (`a = sum G^T S^-1 nu`, `B = sum G^T S^-1 G`, chi-square
 //! with 3 dof without the bias) of the best of `BIAS_BANKS` staggered onsets within the last
 //! `window` ticks names the sensor.
-//!
-//! A bias the filter absorbs: with as many states as readings (3 tendons per segment, one tip
-//! sensor per segment) a constant offset on one sensor is a state the filter can move to, and
-//! it does within a few ticks, so the window's mean innovation stays small and the staggered
-//! onsets miss the transient. [`BiasOnsets`] keeps the same bank for every onset tick within the
-//! last `identify_window` ticks; the bank whose onset is the bias's gathers the transient and
-//! what the motion shows after it, gives the bias estimate `B^-1 a` and what it left in the
-//! estimate (`-F b`, for the estimator to take back), and the residual (the innovations' NIS
-//! less the statistic, per degree of freedom) that says whether the offset explains everything
-//! but the noise.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -49,6 +39,37 @@ pub struct Innovation {
     pub s: DMatrix<f64>,
     pub nu: DVector<f64>,
     pub k: DMatrix<f64>,
+}
+
+/// An update in whitened terms (`S = L L^T`), for banks of many signatures at once: a signature
+/// F (3N x r) shows in the innovations as `G = C F`, whitened `Z = L^-1 G = Q F`; its
+/// regression is `a = Z^T v`, `b = Z^T Z`, and the update leaves `F - K G = F - T Z` of it.
+#[derive(Debug, Clone)]
+pub struct Whitened {
+    /// `L^-1` (m x m).
+    pub linv: DMatrix<f64>,
+    /// `Q = L^-1 C` (m x na).
+    pub q: DMatrix<f64>,
+    /// `v = L^-1 nu` (m).
+    pub v: DVector<f64>,
+    /// `T = K L` (na x m).
+    pub t: DMatrix<f64>,
+    /// The NIS `v^T v`.
+    pub nis: f64,
+}
+
+impl Innovation {
+    /// The whitened terms (None: S not positive definite, or the shapes disagree).
+    pub fn whitened(&self) -> Option<Whitened> {
+        let (m, na) = self.c.shape();
+        if self.s.shape() != (m, m) || self.nu.len() != m || self.k.shape() != (na, m) {
+            return None;
+        }
+        let l = self.s.clone().cholesky()?.unpack();
+        let linv = l.solve_lower_triangular(&DMatrix::identity(m, m))?;
+        let v = &linv * &self.nu;
+        Some(Whitened { q: &linv * &self.c, nis: v.norm_squared(), v, t: &self.k * l, linv })
+    }
 }
 
 /// The signature bank, one column per tendon.
@@ -139,138 +160,6 @@ struct BiasBank {
     f: DMatrix<f64>,
     a: Vector3<f64>,
     b: Matrix3<f64>,
-    /// Sum of the innovations' NIS since the onset and of their degrees of freedom.
-    nis: f64,
-    dof: usize,
-}
-
-/// One tick's update with the factor of S and `S^-1 nu` computed once for every bank.
-struct Solved<'a> {
-    update: Option<(&'a Innovation, nalgebra::Cholesky<f64, nalgebra::Dyn>, DVector<f64>)>,
-}
-
-impl<'a> Solved<'a> {
-    fn new(update: Option<&'a Innovation>) -> Self {
-        let update = update.and_then(|u| {
-            let ch = u.s.clone().cholesky()?;
-            let w = ch.solve(&u.nu);
-            Some((u, ch, w))
-        });
-        Solved { update }
-    }
-}
-
-impl BiasBank {
-    fn new(n3: usize, age: usize) -> Self {
-        BiasBank { age, f: DMatrix::zeros(n3, 3), a: Vector3::zeros(), b: Matrix3::zeros(), nis: 0.0, dof: 0 }
-    }
-
-    /// One tick of the bank of sensor `i`: a bias on it from the bank's onset on shows in the
-    /// innovations as `G b`, `G = C F + E_i`; the update leaves `F - K G` of it in the estimate.
-    fn step(&mut self, i: usize, solved: &Solved) {
-        self.age += 1;
-        let Some((u, ch, w)) = &solved.update else { return };
-        let na = u.c.ncols();
-        if self.f.nrows() < na {
-            return;
-        }
-        let mut g = &u.c * self.f.rows(0, na);
-        if let Some(k) = u.tips.iter().position(|t| *t == i) {
-            for r in 0..3 {
-                g[(3 * k + r, r)] += 1.0;
-            }
-        }
-        let sg = ch.solve(&g);
-        let a = g.transpose() * w;
-        let b = g.transpose() * &sg;
-        self.a += Vector3::new(a[0], a[1], a[2]);
-        self.b += Matrix3::from_fn(|r, c| b[(r, c)]);
-        self.nis += u.nu.dot(w);
-        self.dof += u.nu.len();
-        let corr = &u.k * &g;
-        for r in 0..na {
-            for c in 0..3 {
-                self.f[(r, c)] -= corr[(r, c)];
-            }
-        }
-    }
-
-    /// The statistic `a^T B^-1 a`, the bias estimate `B^-1 a` and its covariance `B^-1` (None:
-    /// B singular).
-    fn fit(&self) -> Option<(f64, Vector3<f64>, Matrix3<f64>)> {
-        let inv = self.b.try_inverse()?;
-        let bias = inv * self.a;
-        Some((self.a.dot(&bias), bias, inv))
-    }
-}
-
-/// The fit of a bias on one sensor from one onset on.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BiasFit {
-    /// The likelihood-ratio statistic (chi-square, 3 dof, without a bias).
-    pub statistic: f64,
-    /// The bias estimate b (3) \[m\].
-    pub bias: Vector3<f64>,
-    /// What the bias left in the estimate: the state the readings pulled it off by, `-F b` (3N).
-    pub offset: DVector<f64>,
-    /// The covariance of that offset, `F B^-1 F^T` (3N x 3N).
-    pub covariance: DMatrix<f64>,
-    /// Ticks since the onset.
-    pub age: usize,
-    /// What the bias leaves unexplained: the innovations' NIS since the onset less the
-    /// statistic, per degree of freedom left (chi-square over its dof, mean 1, when the bias
-    /// explains everything but the noise).
-    pub residual: f64,
-    /// Those degrees of freedom.
-    pub dof: usize,
-}
-
-/// A bank per sensor and per onset within the last `span` ticks (one onset per tick): a bias
-/// the filter soon absorbs into the state (a sensor's offset is a state change to a filter with
-/// as many states as readings) shows only in the innovations of the ticks after its onset, and
-/// only a bank whose onset is that tick gathers them all.
-#[derive(Debug, Clone, Default)]
-pub struct BiasOnsets {
-    banks: Vec<std::collections::VecDeque<BiasBank>>,
-    n3: usize,
-    span: usize,
-}
-
-impl BiasOnsets {
-    pub fn new(n_sensors: usize, n3: usize, span: usize) -> Self {
-        BiasOnsets { banks: vec![std::collections::VecDeque::new(); n_sensors], n3, span: span.max(1) }
-    }
-
-    /// Forgets every bank.
-    pub fn clear(&mut self) {
-        self.banks.iter_mut().for_each(|b| b.clear());
-    }
-
-    /// One tick with the update (None: no reading fused): a bank with this tick as its onset
-    /// joins, the one older than the span leaves.
-    pub fn step(&mut self, update: Option<&Innovation>) {
-        let solved = Solved::new(update);
-        for (i, banks) in self.banks.iter_mut().enumerate() {
-            banks.push_back(BiasBank::new(self.n3, 0));
-            while banks.len() > self.span {
-                banks.pop_front();
-            }
-            for bank in banks.iter_mut() {
-                bank.step(i, &solved);
-            }
-        }
-    }
-
-    /// Sensor `i`'s best fit over the onsets at least `min_age` ticks old.
-    pub fn best(&self, i: usize, min_age: usize) -> Option<BiasFit> {
-        let banks = self.banks.get(i)?;
-        let (bank, (statistic, bias, inv)) =
-            banks.iter().filter(|b| b.age >= min_age).filter_map(|b| b.fit().map(|f| (b, f))).max_by(|x, y| x.1 .0.total_cmp(&y.1 .0))?;
-        let covariance = &bank.f * inv * bank.f.transpose();
-        let dof = bank.dof.saturating_sub(3).max(1);
-        let residual = (bank.nis - statistic) / dof as f64;
-        Some(BiasFit { statistic, bias, offset: -(&bank.f * bias), covariance, age: bank.age, residual, dof })
-    }
 }
 
 /// The sensor-bias banks (see the module documentation).
@@ -284,7 +173,7 @@ pub struct BiasSignatures {
 impl BiasSignatures {
     pub fn new(n_sensors: usize, n3: usize, window: usize) -> Self {
         let window = window.max(BIAS_BANKS);
-        let bank = |m: usize| BiasBank::new(n3, m * window / BIAS_BANKS);
+        let bank = |m: usize| BiasBank { age: m * window / BIAS_BANKS, f: DMatrix::zeros(n3, 3), a: Vector3::zeros(), b: Matrix3::zeros() };
         BiasSignatures { banks: (0..n_sensors).map(|_| (0..BIAS_BANKS).map(bank).collect()).collect(), window }
     }
 
@@ -296,7 +185,11 @@ impl BiasSignatures {
 
     /// One tick with the update (None: no reading fused).
     pub fn step(&mut self, update: Option<&Innovation>) {
-        let solved = Solved::new(update);
+        let chol = update.and_then(|u| u.s.clone().cholesky());
+        let s_inv_nu = match (update, &chol) {
+            (Some(u), Some(ch)) => Some(ch.solve(&u.nu)),
+            _ => None,
+        };
         for (i, banks) in self.banks.iter_mut().enumerate() {
             for bank in banks.iter_mut() {
                 if bank.age >= self.window {
@@ -305,7 +198,29 @@ impl BiasSignatures {
                     bank.a = Vector3::zeros();
                     bank.b = Matrix3::zeros();
                 }
-                bank.step(i, &solved);
+                bank.age += 1;
+                let (Some(u), Some(ch), Some(w)) = (update, &chol, &s_inv_nu) else { continue };
+                let na = u.c.ncols();
+                if bank.f.nrows() < na {
+                    continue;
+                }
+                let mut g = &u.c * bank.f.rows(0, na);
+                if let Some(k) = u.tips.iter().position(|t| *t == i) {
+                    for r in 0..3 {
+                        g[(3 * k + r, r)] += 1.0;
+                    }
+                }
+                let sg = ch.solve(&g);
+                let a = g.transpose() * w;
+                let b = g.transpose() * &sg;
+                bank.a += Vector3::new(a[0], a[1], a[2]);
+                bank.b += Matrix3::from_fn(|r, c| b[(r, c)]);
+                let corr = &u.k * &g;
+                for r in 0..na {
+                    for c in 0..3 {
+                        bank.f[(r, c)] -= corr[(r, c)];
+                    }
+                }
             }
         }
     }

@@ -19,6 +19,7 @@ pub mod actuator_model;
 mod config;
 pub mod health;
 pub mod isolation;
+pub mod onsets;
 
 pub use config::{Acquisition, EkfSettings, EstimatorConfig, InitState, DEFAULT_MEASUREMENT_NOISE};
 pub use health::{HealthConfig, HealthFlags, HealthMonitor, ModelErrorFrom, Reading};
