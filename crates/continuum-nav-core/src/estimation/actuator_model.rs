@@ -178,8 +178,40 @@ impl ActuatorFit {
     }
 
     /// One tick of the candidates' regressions (what [`ActuatorFit::step`] does before naming a
-    /// model): the innovations regressed on each candidate's signature, memory `window`.
+    /// model): the innovations regressed on each candidate's signature, memory `window`. One
+    /// candidate at a time, as the model the filter predicts with was always identified.
     pub fn observe(&mut self, update: Option<&Innovation>, dt: f64, window: usize) {
+        let keep = 1.0 - 1.0 / window as f64;
+        let chol = update.and_then(|u| u.s.clone().cholesky());
+        let s_inv_nu = match (update, &chol) {
+            (Some(u), Some(ch)) => Some(ch.solve(&u.nu)),
+            _ => None,
+        };
+        for (k, c) in self.candidates.iter_mut().enumerate() {
+            let mut f = self.f.column_mut(k);
+            for (j, f) in f.iter_mut().enumerate() {
+                *f -= dt * (self.predicted[j] - c.model.rate[j]);
+            }
+            c.a *= keep;
+            c.b *= keep;
+            if let (Some(u), Some(ch), Some(w)) = (update, &chol, &s_inv_nu) {
+                let na = u.c.ncols();
+                let g = &u.c * f.rows(0, na);
+                c.a += g.dot(w);
+                c.b += g.dot(&ch.solve(&g));
+                let corr = &u.k * g;
+                for r in 0..na {
+                    f[r] -= corr[r];
+                }
+            }
+        }
+    }
+
+    /// The same regressions for every candidate at once in the update's whitened terms (`Z = Q
+    /// F`, `a += Z^T v`, `b += |Z|^2` per column, `F -= T Z`): the same algebra to rounding, at
+    /// a fraction of the cost, for the models only watched as the alternative to a sensor bias
+    /// (health.rs); the model the filter predicts with keeps [`ActuatorFit::observe`]'s sums.
+    pub fn observe_all(&mut self, update: Option<&Innovation>, dt: f64, window: usize) {
         let keep = 1.0 - 1.0 / window as f64;
         for (k, c) in self.candidates.iter_mut().enumerate() {
             for (j, f) in self.f.column_mut(k).iter_mut().enumerate() {
@@ -193,7 +225,6 @@ impl ActuatorFit {
         if na > self.f.nrows() {
             return;
         }
-        // Every candidate at once: Z = Q F, a += Z^T v, b += |Z|^2 per column, F -= T Z.
         let z = &w.q * self.f.rows(0, na);
         let zv = z.tr_mul(&w.v);
         for (k, c) in self.candidates.iter_mut().enumerate() {

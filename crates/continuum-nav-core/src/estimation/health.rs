@@ -784,7 +784,7 @@ impl HealthMonitor {
             self.bias.step(innovation);
             self.onsets.step(innovation);
             if !cfg.identify_actuator {
-                self.lag_alt.observe(innovation, self.dt, cfg.window);
+                self.lag_alt.observe_all(innovation, self.dt, cfg.window);
             }
         } else {
             self.fit.clear();
