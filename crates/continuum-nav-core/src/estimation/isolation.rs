@@ -41,6 +41,37 @@ pub struct Innovation {
     pub k: DMatrix<f64>,
 }
 
+/// An update in whitened terms (`S = L L^T`), for banks of many signatures at once: a signature
+/// F (3N x r) shows in the innovations as `G = C F`, whitened `Z = L^-1 G = Q F`; its
+/// regression is `a = Z^T v`, `b = Z^T Z`, and the update leaves `F - K G = F - T Z` of it.
+#[derive(Debug, Clone)]
+pub struct Whitened {
+    /// `L^-1` (m x m).
+    pub linv: DMatrix<f64>,
+    /// `Q = L^-1 C` (m x na).
+    pub q: DMatrix<f64>,
+    /// `v = L^-1 nu` (m).
+    pub v: DVector<f64>,
+    /// `T = K L` (na x m).
+    pub t: DMatrix<f64>,
+    /// The NIS `v^T v`.
+    pub nis: f64,
+}
+
+impl Innovation {
+    /// The whitened terms (None: S not positive definite, or the shapes disagree).
+    pub fn whitened(&self) -> Option<Whitened> {
+        let (m, na) = self.c.shape();
+        if self.s.shape() != (m, m) || self.nu.len() != m || self.k.shape() != (na, m) {
+            return None;
+        }
+        let l = self.s.clone().cholesky()?.unpack();
+        let linv = l.solve_lower_triangular(&DMatrix::identity(m, m))?;
+        let v = &linv * &self.nu;
+        Some(Whitened { q: &linv * &self.c, nis: v.norm_squared(), v, t: &self.k * l, linv })
+    }
+}
+
 /// The signature bank, one column per tendon.
 #[derive(Debug, Clone, Default)]
 pub struct Signatures {
