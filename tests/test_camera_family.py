@@ -119,12 +119,12 @@ def test_the_new_camera_families_are_reproducible_and_sensed_as_stated():
     assert all(c["sensor"]["map"] == {"enabled": True} for c in generate("camera-two", 2, 0))
 
 
-# camera-hidden, seed 7 (a tuning seed), cases 26 and 29: the raw frame collides (the sphere the
+# camera-hidden, seed 7 (a tuning seed), cases 11 and 19: the raw frame collides (the sphere the
 # body hides, or the side of one facing away from the camera, is not in the frame), the map
-# remembers it and neither collides nor misses the goal. (Cases 11 and 19 showed it until the
-# escape planner went to 8 checks a tick: 11's raw run no longer collides, 19's mapped run plans
-# its escape over 2.1 s instead of 0.15 s of a 12 s run and misses.)
-@pytest.mark.parametrize("i", [26, 29])
+# remembers it and neither collides nor misses the goal (with the escape planner at 64 checks a
+# tick; at 8, 11's raw run did not collide and 19's mapped run planned its escape over 2.1 s of
+# its 12 s and missed).
+@pytest.mark.parametrize("i", [11, 19])
 def test_the_map_remembers_what_the_body_hides(i):
     from continuum_nav.bench.camera import with_map
 

@@ -34,11 +34,13 @@ pub const SAMPLES: usize = 24;
 pub const IK_PER_TICK: usize = 2;
 /// State checks (one clearance evaluation each) per tick while the trees grow, at most: an edge
 /// cut short goes on from where it stopped next tick ([`Planner::advance`]), so among the same
-/// sensed obstacles the plan does not depend on this, only the ticks it takes: a small budget keeps a planning tick near the
-/// command's own cost (the criterion bench `escape`) and delays a plan, which a stalled tip can
-/// afford; below about 8 the delay starts to lose goals.
-pub const CHECKS_PER_TICK: usize = 8;
-/// State checks per plan before the search gives up (at [`CHECKS_PER_TICK`], 50 s of ticks).
+/// sensed obstacles the plan does not depend on this, only the ticks it takes. The robot moves on
+/// the reactive command while the plan grows, so the delay is not free: on the chapter families
+/// (seed 0, 200 cases each) 8 checks a tick lost 6 goals that the earlier planner (128, a cut
+/// connect dropped) held; this planner holds 4 of the 6 at 64 and at 128, 2 at 32, none at 8.
+/// 64 costs about half of 128 per planning tick (the criterion bench `escape`).
+pub const CHECKS_PER_TICK: usize = 64;
+/// State checks per plan before the search gives up (at [`CHECKS_PER_TICK`], 625 ticks: 6.25 s).
 pub const MAX_CHECKS: usize = 40_000;
 /// Extension length of the trees and edge-check spacing, as fractions of the diagonal of the
 /// tendon box (the feasibility oracle's motion-checking resolution).
