@@ -504,11 +504,7 @@ impl HealthMonitor {
             s.streak = 0;
             s.bias_quiet = None;
         }
-        self.fit.clear();
-        self.fit_long.clear();
-        self.bias.clear();
-        self.onsets.clear();
-        self.lag_alt.forget();
+        self.clear_banks();
         self.actuator.clear();
         self.stuck.iter_mut().for_each(|s| *s = false);
         self.excluded.iter_mut().for_each(|s| *s = false);
@@ -686,11 +682,7 @@ impl HealthMonitor {
             self.reinits += 1;
             // The re-initialised estimate jumps: that is no evidence about the actuators.
             self.motion.clear();
-            self.fit.clear();
-            self.fit_long.clear();
-            self.bias.clear();
-            self.onsets.clear();
-            self.lag_alt.forget();
+            self.clear_banks();
             for s in &mut self.sensors {
                 s.window.clear();
                 s.streak = 0;
@@ -716,12 +708,18 @@ impl HealthMonitor {
     /// Drops the statistics gathered under the prediction before (the innovations' fits, the
     /// bias and motion statistics, every sensor's window and quiet time): they were those of a
     /// prediction that has just changed (a stuck column held, an actuator model identified).
-    fn forget_prediction_statistics(&mut self) {
+    /// Drops the fault banks' evidence (the stuck-column fits, the bias banks, the onset banks,
+    /// the actuator grid): what they held was about a prediction or a state that no longer holds.
+    fn clear_banks(&mut self) {
         self.fit.clear();
         self.fit_long.clear();
         self.bias.clear();
         self.onsets.clear();
         self.lag_alt.forget();
+    }
+
+    fn forget_prediction_statistics(&mut self) {
+        self.clear_banks();
         self.motion.clear();
         for s in &mut self.sensors {
             s.window.clear();
@@ -787,11 +785,7 @@ impl HealthMonitor {
                 self.lag_alt.observe_all(innovation, self.dt, cfg.window);
             }
         } else {
-            self.fit.clear();
-            self.fit_long.clear();
-            self.bias.clear();
-            self.onsets.clear();
-            self.lag_alt.forget();
+            self.clear_banks();
             self.actuator.forget();
         }
         // The short memory first (a stuck tendon the goal needs shows within it), else the window's.
@@ -837,11 +831,7 @@ impl HealthMonitor {
                 self.onset_named = true;
                 self.correction = self.onsets.correction(&fit);
                 // The innovations and the motion of the time before were the bias's.
-                self.fit.clear();
-                self.fit_long.clear();
-                self.bias.clear();
-                self.onsets.clear();
-                self.lag_alt.forget();
+                self.clear_banks();
                 self.motion.clear();
                 self.streak = None;
             }
