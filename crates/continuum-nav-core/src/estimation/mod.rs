@@ -18,6 +18,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 pub mod actuator_model;
 mod config;
 pub mod health;
+mod health_config;
 pub mod isolation;
 pub mod onsets;
 
