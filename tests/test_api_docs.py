@@ -16,20 +16,13 @@ import continuum_nav as cn
 import numpy as np
 import pytest
 from continuum_nav import _core, records
+from _scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 STUB = ROOT / "python" / "continuum_nav" / "_core.pyi"
 
 
-def _script():
-    spec = importlib.util.spec_from_file_location("stub_docstrings", ROOT / "scripts" / "stub_docstrings.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-sd = _script()
+sd = load_script("scripts/stub_docstrings.py")
 STUB_DOCS = sd.stub_docs(STUB.read_text())
 
 

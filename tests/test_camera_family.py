@@ -4,9 +4,7 @@ only by the camera; the camera's cloud is what the navigator avoids; the committ
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,20 +17,12 @@ from continuum_nav.bench.blocks import PAGES
 from continuum_nav.bench.hard import LINE_MARGIN
 from continuum_nav.bench.case_ids import case_scenario
 from continuum_nav.bench.runner import run_case
+from _scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load():
-    spec = importlib.util.spec_from_file_location("camera_table", ROOT / "benches" / "camera_table.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-ct = _load()
+ct = load_script("benches/camera_table.py")
 
 
 def test_family_is_registered_reproducible_and_camera_only():

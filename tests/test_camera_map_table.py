@@ -3,30 +3,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import sys
 from pathlib import Path
 
 import pytest
 
 from continuum_nav.bench.blocks import PAGES, read_block
 from continuum_nav.bench.camera import CAMERA_FAMILIES
+from _scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load():
-    sys.path.insert(0, str(ROOT / "benches"))
-    spec = importlib.util.spec_from_file_location("camera_map_table", ROOT / "benches" / "camera_map_table.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-mt = _load()
+mt = load_script("benches/camera_map_table.py")
 
 
 def _rows(sensor: str, successes: int, collisions: int, n: int) -> list[dict]:

@@ -3,30 +3,17 @@ its committed JSON, and a fresh run of the first trials of every cell gives the 
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
 from continuum_nav.bench.blocks import read_block
+from _scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _script():
-    name = "_estimator_table_script"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benches" / "estimator_table.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-et = _script()
+et = load_script("benches/estimator_table.py")
 DATA = json.loads(et.JSON.read_text())
 
 

@@ -4,7 +4,6 @@ ids, the table's seed kept out of the tests, and a few runs through the runner."
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -17,6 +16,7 @@ from continuum_nav.bench.case_ids import case_scenario, parse_case_id
 from continuum_nav.bench.cli import parse_families
 from continuum_nav.bench.independent import CLEAR_MARGIN, TABLE_SEED, draw_robot, independent_case
 from continuum_nav.bench.sampling import case_rng
+from _scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The seeds of these tests; none is the table's (checked below).
@@ -45,7 +45,7 @@ def test_the_group_is_registered_and_the_cli_selects_it():
 
 def test_the_tests_and_the_table_use_different_seeds():
     assert TABLE_SEED not in SEEDS
-    assert _table_module().arguments().parse_args([]).seed == TABLE_SEED
+    assert load_script("benches/independent_table.py").arguments().parse_args([]).seed == TABLE_SEED
     # no other test names the table's seed
     named = [p.name for p in (ROOT / "tests").glob("test_*.py") if p.name != Path(__file__).name and str(TABLE_SEED) in p.read_text()]
     assert named == []
@@ -164,16 +164,8 @@ def test_the_cli_runs_the_group(bench_app, tmp_path):
     assert {s["family"] for s in doc["summary"]} == {*INDEPENDENT_FAMILIES, "all"}
 
 
-def _table_module():
-    spec = importlib.util.spec_from_file_location("independent_table", ROOT / "benches" / "independent_table.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_the_table_counts_feasible_cases_apart():
-    mod = _table_module()
+    mod = load_script("benches/independent_table.py")
     fams = ("random-robots", "long-hold")
 
     def row(case, label, success, reached=True, collided=False):
@@ -205,7 +197,7 @@ def test_the_table_counts_feasible_cases_apart():
 def test_the_committed_block_has_every_family_and_method_at_the_tables_seed():
     from continuum_nav.bench.blocks import PAGES, read_block
 
-    mod = _table_module()
+    mod = load_script("benches/independent_table.py")
     (page,) = PAGES["independent-table"]
     body = read_block((ROOT / page).read_text(), mod.BEGIN, mod.END, where=page)
     assert f"at seed {TABLE_SEED} " in body

@@ -14,6 +14,7 @@ import pytest
 from continuum_nav.bench.intruders import WITHIN_ASSUMPTIONS, intruder_case
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from _scripts import ROOT, load_script
 
 
 
@@ -68,17 +69,10 @@ def test_outside_the_retreat_capacity_a_collision_is_flagged_never_silent() -> N
 def test_retreat_capacity_block_is_current_and_matches_a_finite_difference_jacobian() -> None:
     """docs/safety.md's retreat table is what benches/retreat_capacity.py writes now, and its
     capacity at the tip equals one from a finite-difference Jacobian of the tip position."""
-    import importlib.util
-    from pathlib import Path
-
     import numpy as np
     from continuum_nav.bench.blocks import read_block
 
-    root = Path(__file__).resolve().parents[1]
-    spec = importlib.util.spec_from_file_location("_retreat", root / "benches" / "retreat_capacity.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("benches/retreat_capacity.py")
     robot = cn.Robot.uniform()
     q = np.zeros(robot.n_tendons)
     cap = mod.capacity(robot, q, np.array([3.0]))[0]
@@ -92,7 +86,7 @@ def test_retreat_capacity_block_is_current_and_matches_a_finite_difference_jacob
     n = np.outer(np.cos(ang), a) + np.outer(np.sin(ang), b)
     fd = float(np.min(np.abs(n @ jac) @ np.asarray(robot.rate_limits)))
     assert abs(cap / fd - 1.0) < 1e-5, (cap, fd)
-    committed = read_block((root / "docs" / "safety.md").read_text(), mod.BEGIN, mod.END)
+    committed = read_block((ROOT / "docs" / "safety.md").read_text(), mod.BEGIN, mod.END)
     assert "least retreat capacity" in committed and f"{1e3 * cap:.1f} |" in committed
 
 

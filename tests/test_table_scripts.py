@@ -4,9 +4,7 @@ benchmark's runner (continuum_nav.bench.table_runs: process pool, retries, journ
 from __future__ import annotations
 
 import ast
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
@@ -21,26 +19,13 @@ from continuum_nav.bench.faults import generate_faults
 from continuum_nav.bench.journal import read_journal
 from continuum_nav.bench.runner import without_timing
 from continuum_nav.bench.table_runs import journal_path, run_variant
+from _scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Every script that writes a block into README.md or the docs.
 SCRIPTS = ["benches/bench_tables.py", "benches/chapter_table.py", "benches/camera_table.py", "benches/fault_table.py", "benches/estimator_table.py",
            "benches/bench_cloud.py", "scripts/fuzz.py", "benches/safety_table.py", "benches/retreat_capacity.py", "benches/oracle_table.py",
            "benches/rod_table.py", "benches/camera_map_table.py"]
-
-
-def _load(rel: str):
-    path = ROOT / rel
-    name = f"_table_script_{path.stem}"
-    if name in sys.modules:
-        return sys.modules[name]
-    sys.path.insert(0, str(path.parent))  # bench_cloud and bench_tables import their neighbours
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
 
 
 # ---------------------------------------------------------------------------------- the writer
@@ -85,7 +70,7 @@ def test_every_table_script_writes_through_the_shared_writer(rel):
 def _markers():
     out = []
     for rel in SCRIPTS:
-        mod = _load(rel)
+        mod = load_script(rel)
         pairs = [tuple(v[3]) for v in mod.SUITES.values()] if hasattr(mod, "SUITES") else [(mod.BEGIN, mod.END)]
         out += [(rel, b, e) for b, e in pairs]
     return out
@@ -111,7 +96,7 @@ def test_rewriting_the_committed_blocks_leaves_the_files_byte_identical(rel, beg
 
 
 def test_fault_table_rows_on_the_pool_equal_the_in_process_rows(tmp_path):
-    ft = _load("benches/fault_table.py")
+    ft = load_script("benches/fault_table.py")
     cases = generate_faults(2, 0, fault="none") + generate_faults(2, 0, fault="latency-5")
     local = sorted((ft.run_one(c) for c in cases), key=lambda r: r["case"])
     pooled = ft.run_all(cases, workers=2, journal_dir=tmp_path)
@@ -127,7 +112,7 @@ def test_fault_table_rows_on_the_pool_equal_the_in_process_rows(tmp_path):
 
 
 def test_camera_table_rows_on_the_pool_equal_the_in_process_rows():
-    ct = _load("benches/camera_table.py")
+    ct = load_script("benches/camera_table.py")
     cases = generate("depth-camera", 1, 0)
     local = [ct.run_one((c, s, m)) for _l, s, m in ct.VARIANTS for c in cases]
     pooled = ct.run_all(cases, workers=2)
