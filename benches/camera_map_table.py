@@ -42,11 +42,8 @@ def family_lines(family: str, rows: list[dict[str, Any]], n: int) -> list[str]:
 
 def gap_line(family: str, rows: list[dict[str, Any]], n: int) -> str:
     """One sentence on the map against whole spheres for ``family``, from the counts."""
-    def count(sensor: str, key: str) -> int:
-        return sum(bool(r[key]) for r in rows if r["sensor"] == sensor and r["method"] == "guarded")
-
-    m, s = count("map", "success"), count("spheres", "success")
-    mc, sc = count("map", "collided"), count("spheres", "collided")
+    cm, cs = ct.counts(rows, "map", "guarded"), ct.counts(rows, "spheres", "guarded")
+    m, s, mc, sc = cm["successes"], cs["successes"], cm["collisions"], cs["collisions"]
     gap = 100.0 * (s - m) / n
     verdict = "within" if gap <= WITHIN_POINTS else "not within"
     return (f"- `{family}`: with the map {m}/{n} goals against {s}/{n} with whole spheres ({gap:+.1f} points behind, "

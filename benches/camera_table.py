@@ -84,19 +84,25 @@ def run_all(cases: list[dict[str, Any]], workers: int, journal_dir: Path | None 
     return rows
 
 
+def counts(rows: list[dict[str, Any]], sensor: str, method: str) -> dict[str, Any]:
+    """The counts of one variant's rows (``sensor`` and ``method``): successes, collisions,
+    errors, and the runs' least clearances sorted [mm] (runs that gave one)."""
+    got = [r for r in rows if r["sensor"] == sensor and r["method"] == method]
+    return {"successes": sum(bool(r["success"]) for r in got), "collisions": sum(bool(r["collided"]) for r in got),
+            "errors": sum(r["error"] is not None for r in got),
+            "clearances_mm": sorted(1e3 * r["min_clearance"] for r in got if r["min_clearance"] is not None)}
+
+
 def table(rows: list[dict[str, Any]], n: int, variants: tuple[tuple[str, str, str], ...] = VARIANTS) -> str:
     """The markdown table, one line per variant in ``variants`` order."""
     lines = ["| obstacle sensor | navigator | successes | collisions | worst clearance [mm] | median clearance [mm] | errors |",
              "|---|---|---|---|---|---|---|"]
     for label, sensor, method in variants:
-        got = [r for r in rows if r["sensor"] == sensor and r["method"] == method]
-        clear = sorted(1e3 * r["min_clearance"] for r in got if r["min_clearance"] is not None)
+        c = counts(rows, sensor, method)
+        clear = c["clearances_mm"]
         worst = f"{clear[0]:.1f}" if clear else "-"
         median = f"{clear[len(clear) // 2] if len(clear) % 2 else 0.5 * (clear[len(clear) // 2 - 1] + clear[len(clear) // 2]):.1f}" if clear else "-"
-        ok = sum(r["success"] for r in got)
-        coll = sum(r["collided"] for r in got)
-        errs = sum(r["error"] is not None for r in got)
-        lines.append(f"| {label} | {method} | {ok}/{n} | {coll}/{n} | {worst} | {median} | {errs}/{n} |")
+        lines.append(f"| {label} | {method} | {c['successes']}/{n} | {c['collisions']}/{n} | {worst} | {median} | {c['errors']}/{n} |")
     return "\n".join(lines) + "\n"
 
 
