@@ -210,7 +210,8 @@ impl BodyTrack {
             return Reach::Inside;
         }
         let clipped = if g >= cut + HORIZON { CLIPPED } else { 0 };
-        *gap = ((g / QUANTUM).floor().min(f64::from(!CLIPPED)) as u16) | clipped;
+        // g >= 0 here: the cast truncates as floor does (no libm call).
+        *gap = ((g / QUANTUM).min(f64::from(!CLIPPED)) as u16) | clipped;
         *gap_at = self.epoch;
         if g <= cut {
             Reach::Within

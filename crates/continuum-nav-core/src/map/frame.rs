@@ -208,21 +208,25 @@ impl DepthFrame {
     /// scratch, kept by the caller so that no frame allocates).
     pub fn min_free(&self, rows: &mut Vec<f64>, out: &mut Vec<f64>) {
         let (w, h) = (self.camera.width, self.camera.height);
-        // Rows, then columns (separable).
+        // Rows, then columns (separable). Each pixel's free range once into `out` (then the row
+        // pass into `rows`, the column pass back into `out`): both are plain minima over slices.
+        out.clear();
+        if w == 0 || h == 0 {
+            return;
+        }
+        out.extend(self.pixels.iter().map(|&px| self.free_of(px)));
         rows.clear();
         rows.resize(w * h, 0.0);
-        for (row, px) in rows.chunks_exact_mut(w).zip(self.pixels.chunks_exact(w)) {
-            let free = |i: usize| self.free_of(px[i]);
-            let mut a = free(0);
-            let mut b = a;
-            for i in 0..w {
-                let c = if i + 1 < w { free(i + 1) } else { b };
-                row[i] = a.min(b).min(c);
-                (a, b) = (b, c);
+        for (row, free) in rows.chunks_exact_mut(w).zip(out.chunks_exact(w)) {
+            let last = w - 1;
+            row[0] = free[0].min(free[if w > 1 { 1 } else { 0 }]);
+            for i in 1..last {
+                row[i] = free[i - 1].min(free[i]).min(free[i + 1]);
+            }
+            if last > 0 {
+                row[last] = free[last - 1].min(free[last]);
             }
         }
-        out.clear();
-        out.resize(w * h, 0.0);
         for j in 0..h {
             let (up, down) = (j.saturating_sub(1), (j + 1).min(h - 1));
             let (ru, rm, rd) = (&rows[up * w..][..w], &rows[j * w..][..w], &rows[down * w..][..w]);

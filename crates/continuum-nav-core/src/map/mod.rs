@@ -199,6 +199,8 @@ pub struct VoxelMap<S = rustc_hash::FxBuildHasher> {
     /// Last frame's clusters, per camera.
     tracks: Vec<Vec<Cluster>>,
     labels: Vec<usize>,
+    /// Scratch: the frame's surface pixels within reach of the body.
+    surfaces: Vec<Surface>,
     min_free: Vec<Vec<f64>>,
     /// Scratch of the 3x3 minimum (its row pass).
     rows: Vec<f64>,
@@ -245,6 +247,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             cells: HashMap::default(),
             tracks: Vec::new(),
             labels: Vec::new(),
+            surfaces: Vec::new(),
             min_free: Vec::new(),
             rows: Vec::new(),
             track: BodyTrack::default(),
@@ -259,11 +262,15 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
         let half = 1i64 << (KEY_BITS - 1);
         let mut k = 0u64;
         for a in 0..3 {
-            let i = (p[a] / h).floor();
-            if !(i.is_finite() && (i as i64) > -half && (i as i64) < half) {
+            // floor(x) within (-half, half), NaN refused; the floor by a cast (exact at these
+            // magnitudes) rather than libm's floor, a call on the baseline x86-64 target.
+            let x = p[a] / h;
+            if !(x >= (1 - half) as f64 && x < half as f64) {
                 return None;
             }
-            k = (k << KEY_BITS) | ((i as i64 + half) as u64);
+            let t = x as i64;
+            let i = if t as f64 > x { t - 1 } else { t };
+            k = (k << KEY_BITS) | ((i + half) as u64);
         }
         Some(k)
     }
@@ -350,21 +357,16 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                     c.uncertainty = cfg.speed_bound;
                 });
             }
-            self.static_test(frame, &labels, &mut clusters, t, bc, keep_r);
+            let mut surfaces = std::mem::take(&mut self.surfaces);
+            self.static_test(frame, &labels, &mut clusters, t, bc, keep_r, &mut surfaces);
             stats.clusters += clusters.len();
             let cam = &frame.camera;
             let w = cam.width;
-            for (k, px) in frame.pixels.iter().enumerate() {
-                let Pixel::Surface(r) = *px else { continue };
+            for &Surface { k, r, p, ray, key } in &surfaces {
                 let c = &clusters[labels[k]];
-                let ray = cam.ray(k);
-                let p = cam.origin + ray * r;
-                if (p - bc).norm() > keep_r {
-                    continue;
-                }
                 let v = [c.velocity.x as f32, c.velocity.y as f32, c.velocity.z as f32];
                 let u = c.uncertainty as f32;
-                if let Some(key) = self.key(&p) {
+                if let Some(key) = key {
                     let mut fresh = false;
                     let cell = self.cells.entry(key).or_insert_with(|| {
                         fresh = true;
@@ -424,6 +426,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 }
             }
             self.labels = labels;
+            self.surfaces = surfaces;
             self.tracks[ci] = clusters;
         }
         // Per frame, the least free range over each pixel's 3x3 neighbourhood.
@@ -514,20 +517,26 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
     /// The static test ([`STATIC_WINDOW`]): per cluster of this frame, the share of its surface
     /// pixels (within `keep_r` of `bc`) that fall in cells occupied since `t - STATIC_WINDOW` or
     /// earlier; a cluster at or above [`STATIC_FRACTION`] gets velocity zero and a small
-    /// uncertainty (and keeps them as its track for the next frame).
-    fn static_test(&self, frame: &DepthFrame, labels: &[usize], clusters: &mut [Cluster], t: f64, bc: Vector3<f64>, keep_r: f64) {
+    /// uncertainty (and keeps them as its track for the next frame). Those pixels, in order, go
+    /// into `surfaces` (what the integration then writes).
+    #[allow(clippy::too_many_arguments)]
+    fn static_test(&self, frame: &DepthFrame, labels: &[usize], clusters: &mut [Cluster], t: f64, bc: Vector3<f64>, keep_r: f64, surfaces: &mut Vec<Surface>) {
         let mut old = vec![0usize; clusters.len()];
         let mut all = vec![0usize; clusters.len()];
         let cam = &frame.camera;
         let before = (t - STATIC_WINDOW) as f32;
+        surfaces.clear();
         for (k, px) in frame.pixels.iter().enumerate() {
             let Pixel::Surface(r) = *px else { continue };
-            let p = cam.origin + cam.ray(k) * r;
+            let ray = cam.ray(k);
+            let p = cam.origin + ray * r;
             if (p - bc).norm() > keep_r {
                 continue;
             }
             all[labels[k]] += 1;
-            if let Some(c) = self.key(&p).and_then(|key| self.cells.get(&key)) {
+            let key = self.key(&p);
+            surfaces.push(Surface { k, r, p, ray, key });
+            if let Some(c) = key.and_then(|key| self.cells.get(&key)) {
                 if c.kind == CellKind::Occupied && c.born <= before {
                     old[labels[k]] += 1;
                 }
@@ -541,6 +550,18 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             }
         }
     }
+}
+
+/// A surface pixel of a frame within reach of the body: its index, range \[m\], the point it
+/// measured, its unit ray and its cell's key (None: outside the key range). Found once per frame
+/// by the static test and written from there.
+#[derive(Debug, Clone, Copy)]
+struct Surface {
+    k: usize,
+    r: f64,
+    p: Vector3<f64>,
+    ray: Vector3<f64>,
+    key: Option<u64>,
 }
 
 /// The speed a surface judged static may have \[m/s\]: half a voxel over the static window.
