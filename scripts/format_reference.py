@@ -108,6 +108,9 @@ DESCRIPTIONS: dict[str, str] = {
     "estimator.error_smoothing": "Weight of the previous value in the exponentially smoothed tip error.",
     "estimator.all_segments": "Every segment active from the first step (the plain EKF).",
     # [estimator.health]
+    "estimator.health.enabled": "Run the health monitor. false: no statistic, flag, isolation, lockout, model-error adaptation or actuator "
+                                "model; the estimate is trusted once ready, as the chapter's estimator has it (docs/reproduction.md, "
+                                "\"What stays on under published\").",
     "estimator.health.window": "Window of the health statistics [ticks].",
     "estimator.health.rejected_rate": "Flag `rejecting` when a tip sensor's rejected fraction over the window exceeds this.",
     "estimator.health.nis_limit": "Flag `inconsistent` when the mean NIS of the accepted readings over the window exceeds this (3 when consistent).",

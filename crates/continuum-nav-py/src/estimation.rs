@@ -79,12 +79,15 @@ impl PyEkf {
         s.all_segments = all_segments;
         s.clamp = clamp;
         if let Some(h) = health {
+            crate::convert::reject_complex(h.as_any(), "health")?;
             let mut de = pythonize::Depythonizer::from_object(h.as_any());
             s.health = serde_path_to_error::deserialize::<_, HealthConfig>(&mut de).map_err(|e| {
                 let path = e.path().to_string();
                 let at = if path.is_empty() || path == "." { String::new() } else { format!(".{path}") };
                 PyValueError::new_err(format!("health{at}: {}", e.inner().to_string().replace('`', "'")))
             })?;
+            // pythonize reads any truthy value as a bool ("no" as true): only a bool is one.
+            crate::convert::reject_coerced_bools(h.as_any(), &to_py(h.py(), &s.health)?, "health")?;
         }
         let x0 = match x0 {
             Some(x) => {

@@ -246,6 +246,9 @@ impl HealthMonitor {
     /// per tick before [`HealthMonitor::update`].
     pub fn actuate(&mut self, u: &[f64], dt: f64) {
         self.dt = dt;
+        if !self.config.enabled {
+            return;
+        }
         if self.config.isolate && self.config.identify_actuator {
             self.actuator.command(u, &self.stuck, dt);
         } else if self.config.isolate {
@@ -353,6 +356,10 @@ impl HealthMonitor {
         innovation: Option<&Innovation>,
         ready: bool,
     ) -> bool {
+        if !self.config.enabled {
+            // Nothing watched: every flag, bank and adaptation stays as constructed.
+            return false;
+        }
         let w = self.config.window;
         let mut flags = HealthFlags::default();
         let mut locked = false;

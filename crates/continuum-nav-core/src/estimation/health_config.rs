@@ -7,6 +7,10 @@ use crate::error::{check_non_negative, check_positive, invalid, Result};
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(deny_unknown_fields, default))]
 pub struct HealthConfig {
+    /// Run the monitor (the default). false: no statistic, flag, isolation, lockout,
+    /// model-error adaptation or actuator model; the estimate is trusted once ready, as the
+    /// chapter's estimator (Algorithm 1) has it.
+    pub enabled: bool,
     /// Window of the statistics \[ticks\].
     pub window: usize,
     /// Largest rejected fraction of a sensor's readings over the window.
@@ -86,6 +90,7 @@ impl ModelErrorFrom {
 impl Default for HealthConfig {
     fn default() -> Self {
         HealthConfig {
+            enabled: true,
             window: 200,
             rejected_rate: 0.5,
             nis_limit: 12.0,
