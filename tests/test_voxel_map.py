@@ -98,8 +98,9 @@ def test_bad_frames_and_settings_name_what_is_wrong() -> None:
     with pytest.raises(ValueError, match=r"body: expected at least one ball"):
         m.integrate([ok], np.array([[0.0, 0.0, np.nan, 0.01]]), 0.0)
     m.integrate([ok], body, 0.0)
-    with pytest.raises(ValueError, match=r"frames: expected the cameras of the first call"):
-        m.integrate([{**ok, "depth": np.ones((H // 2, W)), "cy": 10.0}], body, 0.1)
+    with pytest.raises(ValueError, match=r"frames: expected 1 \(one frame per camera of the first call\), got 2"):
+        m.integrate([ok, ok], body, 0.1)
+    m.integrate([{**ok, "depth": np.ones((H // 2, W)), "cy": 10.0}], body, 0.1)  # a camera's size may change
     with pytest.raises(ValueError, match=r"map\.voxel: expected a positive value"):
         cn.VoxelMap({"voxel": 0.0})
     with pytest.raises(ValueError, match=r"map\.voxl: unknown field"):

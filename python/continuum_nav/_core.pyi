@@ -294,7 +294,8 @@ class VoxelMap:
         `position` (3,) \\[m\\] and `orientation` `[w, x, y, z]` of the optical frame (x right, y
         down, z forward) in the world, `fx`, `fy`, `cx`, `cy` \\[px\\] as in a CameraInfo's `K`,
         `max_range` \\[m\\], optional `grow` \\[m\\]: readings within that of the body are the robot's
-        own. The cameras come in the same order, with the same sizes, every call.
+        own. The same cameras come in the same order every call (a camera's image size may
+        change).
         """
     @property
     def cloud(self) -> PointCloud:

@@ -21,9 +21,11 @@ const FRAME_KEYS: [&str; 9] = ["depth", "position", "orientation", "fx", "fy", "
 #[pyclass(name = "VoxelMap", module = "continuum_nav._core")]
 pub struct PyVoxelMap {
     map: VoxelMap,
-    /// Frame size of each camera in the order of the first call (the map follows clusters per
-    /// camera, so the cameras must come in the same order every call).
-    sizes: Vec<(usize, usize)>,
+    /// Cameras of the first call (0 before it): the map follows clusters per camera by its index,
+    /// so every call brings the same cameras in the same order. A camera's image size may change
+    /// (a ROS camera's placeholder frame until its CameraInfo comes, a new resolution): clusters
+    /// are followed in the world, not in the image.
+    cameras: usize,
 }
 
 fn config_from(py: Python<'_>, config: Option<&Bound<'_, PyDict>>) -> PyResult<MapConfig> {
@@ -104,7 +106,7 @@ impl PyVoxelMap {
     #[new]
     #[pyo3(signature = (config=None))]
     fn new(py: Python<'_>, config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        Ok(PyVoxelMap { map: VoxelMap::new(config_from(py, config)?).map_err(err)?, sizes: Vec::new() })
+        Ok(PyVoxelMap { map: VoxelMap::new(config_from(py, config)?).map_err(err)?, cameras: 0 })
     }
 
     /// Fuses one frame per camera taken at time `t` \[s\] with the robot's `body`, (K, 4) balls
@@ -114,7 +116,8 @@ impl PyVoxelMap {
     /// `position` (3,) \[m\] and `orientation` `[w, x, y, z]` of the optical frame (x right, y
     /// down, z forward) in the world, `fx`, `fy`, `cx`, `cy` \[px\] as in a CameraInfo's `K`,
     /// `max_range` \[m\], optional `grow` \[m\]: readings within that of the body are the robot's
-    /// own. The cameras come in the same order, with the same sizes, every call.
+    /// own. The same cameras come in the same order every call (a camera's image size may
+    /// change).
     #[pyo3(signature = (frames, body, t))]
     fn integrate<'py>(&mut self, py: Python<'py>, frames: &Bound<'py, PyAny>, body: &Bound<'py, PyAny>, t: f64) -> PyResult<Bound<'py, PyDict>> {
         let b = arr(body, "body")?;
@@ -129,14 +132,13 @@ impl PyVoxelMap {
         if list.is_empty() {
             return Err(PyValueError::new_err("frames: expected at least one frame"));
         }
-        let got = list.iter().enumerate().map(|(i, f)| frame_from(&f, i, &balls)).collect::<PyResult<Vec<_>>>()?;
-        let sizes: Vec<(usize, usize)> = got.iter().map(|f| (f.camera.width, f.camera.height)).collect();
-        if !self.sizes.is_empty() && sizes != self.sizes {
-            return Err(PyValueError::new_err(format!("frames: expected the cameras of the first call {:?} (width, height), got {sizes:?}", self.sizes)));
+        if self.cameras != 0 && list.len() != self.cameras {
+            return Err(PyValueError::new_err(format!("frames: expected {} (one frame per camera of the first call), got {}", self.cameras, list.len())));
         }
+        let got = list.iter().enumerate().map(|(i, f)| frame_from(&f, i, &balls)).collect::<PyResult<Vec<_>>>()?;
         let map = &mut self.map;
         let stats = py.detach(|| map.integrate(&got, &balls, t)).map_err(err)?;
-        self.sizes = sizes;
+        self.cameras = got.len();
         let d = PyDict::new(py);
         for (k, v) in [
             ("hits", stats.hits),
