@@ -294,12 +294,36 @@ def test_parameters_override_scenario_keys(ros_env: dict[str, str]) -> None:
         _stop(nav)
 
 
+def test_each_camera_namespace_is_subscribed(ros_env: dict[str, str]) -> None:
+    """-p cameras:=[...] reaches the node through the CLI: depth, camera_info and pose under each
+    namespace, none under the default ``camera``."""
+    nav = _start_navigator(ros_env, "paper-fig11-8", "--ros-args", "-p", "cameras:=[front,/rig/side]")
+    client = _Client()
+    try:
+        want = {f"{ns}/{t}" for ns in ("/front", "/rig/side") for t in ("depth", "camera_info", "pose")}
+        got: set[str] = set()
+        end = time.monotonic() + 20
+        while not want <= got and time.monotonic() < end:
+            client.ex.spin_once(timeout_sec=0.1)
+            try:
+                got = {name for name, _ in client.node.get_subscriber_names_and_types_by_node("continuum_nav", "/")}
+            except Exception:  # noqa: BLE001 - the node is not in the graph yet
+                got = set()
+        assert want <= got, sorted(got)
+        assert not any(name.startswith("/camera/") for name in got), sorted(got)
+    finally:
+        client.close()
+        _stop(nav)
+
+
 @pytest.mark.parametrize("param, expect", [
     ("navigator.gain:=-1.0", "parameter navigator.gain:=-1.0: navigator.gain: expected a non-negative finite number, got -1"),
     ("navigator.gian:=1.0", "parameter navigator.gian:=1.0: navigator.gian: unknown field 'gian', expected one of"),
     ("sensor.noise:=loud", "parameter sensor.noise:='loud': sensor.noise: "),
     ("dt.x:=1", "parameter dt.x: dt is not a table of the scenario"),
     ("publish_every:=-3", "parameter publish_every: expected a tick count >= 0"),
+    ("cameras:=[front,front]", "parameter cameras: expected a list of distinct topic namespaces, one per depth camera"),
+    ("camera_sync_timeout:=0.0", "parameter camera_sync_timeout: expected seconds > 0, got 0.0"),
 ])
 def test_bad_parameters_are_one_line_errors(ros_env: dict[str, str], param: str, expect: str) -> None:
     r = subprocess.run(_cmd("navigator", "paper-fig11-8", "--ros-args", "-p", param), env=ros_env,
@@ -675,7 +699,8 @@ def test_overrides_reach_the_scenario() -> None:
     sc = cn.scenarios.get("paper-fig11-8")
     node, over = split_parameters({"navigator.gain": 2, "use_sim_time": False, "frame_id": "/base",
                                    "goals": '[{"position": [0.01, 0.02, 0.25]}]', "sensor.noise": 0.002})
-    assert node == {"frame_id": "base", "publish_every": 5, "goal": None, "watchdog_timeout": None}
+    assert node == {"frame_id": "base", "publish_every": 5, "goal": None, "watchdog_timeout": None,
+                    "cameras": ["camera"], "camera_sync_timeout": 0.1}
     d = apply_overrides(sc, over).to_dict()
     assert d["navigator"]["gain"] == 2.0 and d["sensor"]["noise"] == 0.002
     assert d["goals"] == [{"position": [0.01, 0.02, 0.25]}]

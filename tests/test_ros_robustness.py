@@ -214,7 +214,7 @@ def test_camera_messages_that_cannot_be_used_are_dropped(nav: Any) -> None:
     nav.callbacks["camera/camera_info"](info)  # distorted: the map takes rectified images only
     nav.callbacks["camera/pose"](pose_stamped([0.0, 0.0, np.nan], [1.0, 0.0, 0.0, 0.0], s))
     nav.callbacks["camera/pose"](pose_stamped([0.0, 0.0, 0.5], [1.0, 0.0, 0.0, 0.0], s, frame="map"))
-    assert nav.malformed == 4 and nav.faults == 0 and nav.camera.pose is None and nav.camera.intrinsics is None
+    assert nav.malformed == 4 and nav.faults == 0 and nav.camera.cameras[0].pose is None and nav.camera.cameras[0].intrinsics is None
     nav.callbacks["camera/camera_info"](camera_info(100.0, 100.0, 1.5, 1.5, 4, 4, s))
     nav.callbacks["camera/pose"](pose_stamped([0.0, 0.0, 0.5], [1.0, 0.0, 0.0, 0.0], s))
     bad = depth_image(np.ones((4, 4)), s)

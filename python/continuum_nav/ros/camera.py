@@ -1,21 +1,37 @@
-"""A depth camera on ROS 2 into the core's camera map (``cn.VoxelMap``, docs/point-clouds.md
-"Camera map"): ``camera/depth`` (``sensor_msgs/Image``, ``32FC1`` metres or ``16UC1``
-millimetres, REP 118), ``camera/camera_info`` (``sensor_msgs/CameraInfo``: the rectified image's
-``K``) and ``camera/pose`` (``geometry_msgs/PoseStamped``: the optical frame, x right, y down, z
-forward, in the node's frame). Every depth image is fused, with the robot's estimated body
-masked out, into the map; the navigator then takes the map's cloud (occupied and unknown cells
-near the body, each with its motion) beside the other obstacle inputs.
+"""Depth cameras on ROS 2 into the core's camera map (``cn.VoxelMap``, docs/point-clouds.md
+"Camera map"). Each camera is a topic namespace N (the node's ``cameras`` parameter, default
+``camera``): ``N/depth`` (``sensor_msgs/Image``, ``32FC1`` metres or ``16UC1`` millimetres, REP
+118), ``N/camera_info`` (``sensor_msgs/CameraInfo``: the rectified image's ``K``) and ``N/pose``
+(``geometry_msgs/PoseStamped``: the optical frame, x right, y down, z forward, in the node's
+frame). All cameras feed one map, each in its fixed slot of ``integrate``'s frame list (the map
+follows each camera's clusters by that index); the robot's estimated body is masked out, and the
+navigator takes the map's cloud (occupied and unknown cells near the body, each with its motion)
+beside the other obstacle inputs.
+
+Synchronisation (:class:`CameraInput`): each camera's latest image is held, and the map
+integrates once every camera has a new one (t = the newest stamp of the set), so no image is
+fused twice. A camera that does not deliver must not stop the map for the others: once the
+first image held since the last integration has waited ``sync_timeout`` seconds (the node's
+monotonic clock, on arrival: a silent camera sends no stamps, and a bad stamp must not cut or
+stretch the wait), the map integrates what is held, with an empty frame (one NaN pixel: no
+reading, which carves and hits nothing) in each slot without a new image. A camera that missed
+a set is not waited for again until it delivers.
 
 The pose comes on a topic, not from TF: the ``tf2_ros`` Python packages are not among the pip
 wheels this project installs; a static transform is one ``PoseStamped`` publisher away
 (``ros2 topic pub`` with the camera's mount).
 
 Pure conversions (messages in, arrays out, :class:`~.messages.Malformed` with a short kind on bad
-input) and :class:`CameraInput`, which holds the map and the last intrinsics and pose.
+input; ``name`` is the camera's namespace, which the message names) and :class:`CameraInput`,
+which holds the map, each camera's last intrinsics and pose, and the images held for the next
+integration.
 """
 
 from __future__ import annotations
 
+import re
+import time
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -25,7 +41,7 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from .messages import Malformed, _check_frame
 
-__all__ = ["CameraInput", "camera_info", "depth_from_image", "depth_image", "intrinsics_from_info", "pose_from_stamped", "pose_stamped"]
+__all__ = ["CameraInput", "camera_info", "depth_from_image", "depth_image", "empty_frame", "intrinsics_from_info", "pose_from_stamped", "pose_stamped"]
 
 #: Largest image side accepted [px] (a bound on the memory a message may make the node allocate).
 MAX_SIDE = 4096
@@ -33,7 +49,7 @@ MAX_SIDE = 4096
 BODY_GROW = 0.003
 
 
-def depth_from_image(msg: Image) -> np.ndarray:
+def depth_from_image(msg: Image, name: str = "camera") -> np.ndarray:
     """A depth ``Image`` -> (H, W) float64 depths along the optical axis [m] (NaN: no reading,
     +inf: nothing in range, as REP 118; 16UC1's 0 is no reading). Decoded with one
     ``numpy.frombuffer`` (row padding and endianness honoured).
@@ -43,15 +59,15 @@ def depth_from_image(msg: Image) -> np.ndarray:
     """
     h, w = int(msg.height), int(msg.width)
     if not (0 < h <= MAX_SIDE and 0 < w <= MAX_SIDE):
-        raise Malformed("depth", f"camera/depth: expected 1-{MAX_SIDE} rows and columns, got {h}x{w}")
+        raise Malformed("depth", f"{name}/depth: expected 1-{MAX_SIDE} rows and columns, got {h}x{w}")
     kinds = {"32FC1": "f4", "16UC1": "u2"}
     if msg.encoding not in kinds:
-        raise Malformed("depth", f"camera/depth: expected encoding 32FC1 (m) or 16UC1 (mm), got {msg.encoding!r}")
+        raise Malformed("depth", f"{name}/depth: expected encoding 32FC1 (m) or 16UC1 (mm), got {msg.encoding!r}")
     size = int(kinds[msg.encoding][1])
     step = int(msg.step)
     buf = memoryview(msg.data).cast("B")
     if step < w * size or len(buf) < step * (h - 1) + w * size:
-        raise Malformed("depth", f"camera/depth: {len(buf)} bytes for {h} rows of {w} {msg.encoding} pixels (step {step})")
+        raise Malformed("depth", f"{name}/depth: {len(buf)} bytes for {h} rows of {w} {msg.encoding} pixels (step {step})")
     dtype = np.dtype((">" if msg.is_bigendian else "<") + kinds[msg.encoding])
     raw = np.frombuffer(buf, dtype=np.uint8, count=step * (h - 1) + w * size)
     rows = np.lib.stride_tricks.as_strided(raw, shape=(h, w * size), strides=(step, 1), writeable=False)
@@ -61,28 +77,28 @@ def depth_from_image(msg: Image) -> np.ndarray:
     return depth
 
 
-def intrinsics_from_info(msg: CameraInfo) -> dict[str, float | int]:
+def intrinsics_from_info(msg: CameraInfo, name: str = "camera") -> dict[str, float | int]:
     """A ``CameraInfo`` -> ``{"fx", "fy", "cx", "cy", "width", "height"}`` from ``K`` (pixel
     centres at integers, as ROS gives them). The image must be rectified: a non-zero distortion
     is refused (the map does not undistort)."""
     k = np.asarray(msg.k, dtype=np.float64)
     if k.shape != (9,) or not np.isfinite(k).all():
-        raise Malformed("camera_info", "camera/camera_info: expected a finite 3x3 K")
+        raise Malformed("camera_info", f"{name}/camera_info: expected a finite 3x3 K")
     d = np.asarray(msg.d, dtype=np.float64)
     if d.size and not (np.isfinite(d).all() and (d == 0).all()):
-        raise Malformed("camera_info", "camera/camera_info: expected a rectified camera (all of D zero), got a distortion")
+        raise Malformed("camera_info", f"{name}/camera_info: expected a rectified camera (all of D zero), got a distortion")
     return {"fx": float(k[0]), "fy": float(k[4]), "cx": float(k[2]), "cy": float(k[5]), "width": int(msg.width), "height": int(msg.height)}
 
 
-def pose_from_stamped(msg: PoseStamped, frame: str = "world") -> tuple[np.ndarray, np.ndarray]:
+def pose_from_stamped(msg: PoseStamped, frame: str = "world", name: str = "camera") -> tuple[np.ndarray, np.ndarray]:
     """A ``PoseStamped`` of the optical frame -> (position (3,) [m], orientation [w, x, y, z])."""
-    _check_frame(msg.header.frame_id, frame, "camera/pose")
+    _check_frame(msg.header.frame_id, frame, f"{name}/pose")
     p, q = msg.pose.position, msg.pose.orientation
     pos = np.array([p.x, p.y, p.z], dtype=np.float64)
     quat = np.array([q.w, q.x, q.y, q.z], dtype=np.float64)
     scale = float(np.abs(quat).max()) if np.isfinite(quat).all() else 0.0
     if not (np.isfinite(pos).all() and scale > 0.0):
-        raise Malformed("camera pose", "camera/pose: expected a finite position and a non-zero finite quaternion")
+        raise Malformed("camera pose", f"{name}/pose: expected a finite position and a non-zero finite quaternion")
     return pos, quat / scale  # scaled, not normalised: a norm of 1e300-sized entries would overflow
 
 
@@ -116,18 +132,47 @@ def pose_stamped(position: Any, orientation: Any, stamp: Time, frame: str = "wor
     return msg
 
 
+def empty_frame(max_range: float) -> dict[str, Any]:
+    """The frame of a slot without a new image: one NaN pixel (no reading) with unit intrinsics
+    at the origin, looking along z. A missing reading frees nothing (its ray is known free up to
+    range 0) and hits nothing, so every cell stays as it was (docs/point-clouds.md: cells no
+    camera sees keep their state); the slot's clusters start afresh."""
+    return {"depth": np.full((1, 1), np.nan), "position": np.zeros(3), "orientation": np.array([1.0, 0.0, 0.0, 0.0]),
+            "fx": 1.0, "fy": 1.0, "cx": 0.0, "cy": 0.0, "max_range": float(max_range)}
+
+
+class _Camera:
+    """One camera's slot: its namespace, latest intrinsics and pose, and the frame held for the
+    next integration (with its stamp)."""
+
+    __slots__ = ("name", "intrinsics", "pose", "held", "stamp", "fused", "silent")
+
+    def __init__(self, name: str):
+        self.name = name
+        self.intrinsics: dict[str, float | int] | None = None
+        self.pose: tuple[np.ndarray, np.ndarray] | None = None
+        self.held: dict[str, Any] | None = None
+        self.stamp = 0.0
+        self.fused = 0  # images of this camera integrated
+        self.silent = False  # missed the last set: not waited for until it delivers again
+
+
 class CameraInput:
-    """The camera map of one depth camera on the node: the latest intrinsics and pose, and the map
-    each depth image is fused into.
+    """The camera map of the node's depth cameras: per camera the latest intrinsics and pose and
+    the image held for the next integration; one map they are all fused into (module docstring).
 
     Args:
         cn: the ``continuum_nav`` package.
         robot: the robot (its body is masked out of the frames and freed in the map).
         map_config: ``[sensor.map]`` settings (the scenario's; ``enabled`` plays no part here).
         max_range: readings beyond this are nothing [m].
+        names: the cameras' topic namespaces, in slot order.
+        sync_timeout: seconds the first held image waits for the other cameras' images.
+        clock: monotonic seconds (injectable for tests).
     """
 
-    def __init__(self, cn: Any, robot: Any, map_config: dict[str, Any] | None = None, max_range: float = 2.0):
+    def __init__(self, cn: Any, robot: Any, map_config: dict[str, Any] | None = None, max_range: float = 2.0,
+                 names: Sequence[str] = ("camera",), sync_timeout: float = 0.1, clock: Callable[[], float] = time.monotonic):
         self._new_map = lambda: cn.VoxelMap(map_config)
         self.map = self._new_map()
         # readings this close to the estimated body are its own (read once: the config getter builds a dict)
@@ -139,39 +184,89 @@ class CameraInput:
         # each sample's radius: that of the segment it lies on
         self.radii = radii[np.minimum(np.floor(self.sigmas).astype(int), n - 1)]
         self.max_range = float(max_range)
-        self.intrinsics: dict[str, float | int] | None = None
-        self.pose: tuple[np.ndarray, np.ndarray] | None = None
-        self.frames = 0
+        self.cameras = [_Camera(str(name)) for name in names]
+        if not self.cameras:
+            raise ValueError("names: expected at least one camera namespace")
+        self.sync_timeout = float(sync_timeout)
+        self.clock = clock
+        self._empty = empty_frame(self.max_range)
+        self._since: float | None = None  # clock time of the first image held since the last integration
+        self.frames = 0  # integrations of the map
 
     def reset(self) -> None:
-        """Forgets the map (the intrinsics and the pose stay)."""
+        """Forgets the map and the held images (the intrinsics and the poses stay)."""
         self.map = self._new_map()
         self.frames = 0
+        for cam in self.cameras:
+            cam.held, cam.silent = None, False
+        self._since = None
 
-    def on_info(self, msg: CameraInfo) -> None:
-        self.intrinsics = intrinsics_from_info(msg)
+    def on_info(self, index: int, msg: CameraInfo) -> None:
+        cam = self.cameras[index]
+        cam.intrinsics = intrinsics_from_info(msg, cam.name)
 
-    def on_pose(self, msg: PoseStamped, frame: str) -> None:
-        self.pose = pose_from_stamped(msg, frame)
+    def on_pose(self, index: int, msg: PoseStamped, frame: str) -> None:
+        cam = self.cameras[index]
+        cam.pose = pose_from_stamped(msg, frame, cam.name)
 
-    def on_depth(self, msg: Image, q: np.ndarray, t: float) -> Any:
-        """Fuses one depth image taken at ``t`` [s] with the body of the estimated state ``q``;
-        returns the map's cloud (a ``PointCloud`` with motion) for the navigator."""
-        if self.intrinsics is None or self.pose is None:
-            missing = " and ".join(k for k, v in (("camera/camera_info", self.intrinsics), ("camera/pose", self.pose)) if v is None)
-            raise Malformed("camera setup", f"camera/depth: no {missing} yet")
-        depth = depth_from_image(msg)
-        cam = self.intrinsics
-        if depth.shape != (cam["height"], cam["width"]):
-            raise Malformed("depth", f"camera/depth: {depth.shape[0]}x{depth.shape[1]} pixels, camera_info says {cam['height']}x{cam['width']}")
-        points = np.asarray(self.robot.position(q, self.sigmas), dtype=np.float64)
-        body = np.column_stack([points, self.radii])
-        position, orientation = self.pose
-        frame = {"depth": depth, "position": position, "orientation": orientation, "fx": cam["fx"], "fy": cam["fy"],
-                 "cx": cam["cx"], "cy": cam["cy"], "max_range": self.max_range, "grow": self.grow}
-        try:
-            self.map.integrate([frame], body, t)
-        except ValueError as e:
-            raise Malformed("camera frame", f"camera: {' '.join(str(e).split())}") from None
+    def hold(self, index: int, msg: Image, t: float) -> None:
+        """Checks camera ``index``'s depth image taken at ``t`` [s] and holds it (with the
+        camera's intrinsics and pose of now) for the next integration, in place of an older one."""
+        cam = self.cameras[index]
+        if cam.intrinsics is None or cam.pose is None:
+            missing = " and ".join(f"{cam.name}/{k}" for k, v in (("camera_info", cam.intrinsics), ("pose", cam.pose)) if v is None)
+            raise Malformed("camera setup", f"{cam.name}/depth: no {missing} yet")
+        depth = depth_from_image(msg, cam.name)
+        k = cam.intrinsics
+        if depth.shape != (k["height"], k["width"]):
+            raise Malformed("depth", f"{cam.name}/depth: {depth.shape[0]}x{depth.shape[1]} pixels, "
+                                     f"camera_info says {k['height']}x{k['width']}")
+        position, orientation = cam.pose
+        cam.held = {"depth": depth, "position": position, "orientation": orientation, "fx": k["fx"], "fy": k["fy"],
+                    "cx": k["cx"], "cy": k["cy"], "max_range": self.max_range, "grow": self.grow}
+        cam.stamp = float(t)
+        cam.silent = False
+        if self._since is None:
+            self._since = self.clock()
+
+    def due(self) -> bool:
+        """Whether the held images make a set: every camera not silent has a new image, or the
+        first of them has waited ``sync_timeout``."""
+        if self._since is None:
+            return False
+        return all(c.held is not None or c.silent for c in self.cameras) or self.clock() - self._since >= self.sync_timeout
+
+    def fuse(self, q: np.ndarray) -> tuple[Any, list[tuple[str, Malformed]]]:
+        """Integrates the held images (each in its camera's slot, an empty frame in the others)
+        with the body of the estimated state ``q`` -> (the map's cloud for the navigator, or None
+        when nothing was fused; the images the map refused, as (topic, Malformed), to report).
+        A refused image's slot gets an empty frame and the others are integrated all the same."""
+        cams = self.cameras
+        held = [c for c in cams if c.held is not None]
+        if not held:
+            return None, []
+        t = max(c.stamp for c in held)
+        frames = [self._empty if c.held is None else c.held for c in cams]
+        for c in cams:
+            c.silent, c.held = c.held is None, None
+        self._since = None
+        body = np.column_stack([np.asarray(self.robot.position(q, self.sigmas), dtype=np.float64), self.radii])
+        dropped: list[tuple[str, Malformed]] = []
+        while True:  # each pass empties one more slot, or raises
+            try:
+                self.map.integrate(frames, body, t)
+                break
+            except ValueError as e:
+                text = " ".join(str(e).split())
+                m = re.match(r"frames\[(\d+)\]", text)
+                k = int(m[1]) if m else -1
+                if not 0 <= k < len(cams) or frames[k] is self._empty:
+                    raise Malformed("camera frame", f"cameras: {text}") from None
+                dropped.append((f"{cams[k].name}/depth", Malformed("camera frame", f"{cams[k].name}: {text}")))
+                frames[k] = self._empty
+                if all(f is self._empty for f in frames):
+                    return None, dropped
         self.frames += 1
-        return self.map.cloud
+        for c, f in zip(cams, frames):
+            c.fused += f is not self._empty
+        return self.map.cloud, dropped

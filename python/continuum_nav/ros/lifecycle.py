@@ -63,7 +63,8 @@ class NavigatorLifecycle(LifecycleNode):
             settings, overrides = split_parameters(params)
             scenario = apply_overrides(self.base_scenario, overrides)
             self.nav = NavigatorNode(self, scenario, frame_id=settings["frame_id"], publish_every=settings["publish_every"],
-                                     watchdog_timeout=settings["watchdog_timeout"], goal=settings["goal"], active=False)
+                                     watchdog_timeout=settings["watchdog_timeout"], goal=settings["goal"], active=False,
+                                     cameras=settings["cameras"], camera_sync_timeout=settings["camera_sync_timeout"])
         except (OverrideError, ValueError) as e:
             self.error = " ".join(str(e).split())
             self.get_logger().error(f"configure: {self.error}")

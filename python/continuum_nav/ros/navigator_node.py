@@ -25,9 +25,10 @@ The answer never holds a NaN or a rate beyond ``Robot.rate_limits``.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -79,6 +80,9 @@ class NavigatorNode:
         watchdog_timeout: seconds without a tip reading after which zero rates are published
             (every that many seconds while it lasts); None: 10 ticks; 0: no watchdog.
         goal: (3,) initial goal [m] instead of the scenario's first.
+        cameras: the depth cameras' topic namespaces (N/depth, N/camera_info, N/pose each), in
+            the order of their slots in the one camera map (:mod:`.camera`).
+        camera_sync_timeout: seconds a held depth image waits for the other cameras' images.
         services: offer the reset, pause and parameter services (docs/ros.md).
         active: answer tip readings with commands; False (a lifecycle node that is configured
             but not active): the estimator keeps tracking the readings (with zero rates, what
@@ -88,7 +92,7 @@ class NavigatorNode:
 
     def __init__(self, node: Node, scenario: Any, frame_id: str = "world", publish_every: int = 5,
                  watchdog_timeout: float | None = None, goal: Any = None, services: bool = True,
-                 active: bool = True):
+                 active: bool = True, cameras: Sequence[str] = ("camera",), camera_sync_timeout: float = 0.1):
         import continuum_nav as cn
 
         self._cn = cn
@@ -131,27 +135,30 @@ class NavigatorNode:
         self._spheres: Any = None
         self._cloud: Any = None
         self._camera_cloud: Any = None
-        #: the depth camera's map (camera/depth, camera/camera_info, camera/pose; .camera)
-        self.camera = CameraInput(cn, self.robot, ((scenario.to_dict().get("sensor") or {}).get("map")))
+        #: the depth cameras and their one map (N/depth, N/camera_info, N/pose per namespace N)
+        self.camera = CameraInput(cn, self.robot, ((scenario.to_dict().get("sensor") or {}).get("map")),
+                                  names=cameras, sync_timeout=camera_sync_timeout)
         self._obstacles: Any = None
         self._goal_prev: tuple[np.ndarray, float] | None = None
         self._last_tip: float | None = None  # monotonic time of the last tip message
         # Obstacle and goal subscriptions first: when a tick's messages are ready together the
         # executor serves them in creation order, so the tick uses this tick's obstacles.
         #: topic -> the callback its subscription runs (each catches everything it can raise)
+        kinds: dict[str, Any] = {"obstacles/spheres": MarkerArray, "obstacles/points": PointCloud2}
         self.callbacks: dict[str, Callable[[Any], None]] = {
             "obstacles/spheres": self._guard("obstacles/spheres", self._on_spheres),
             "obstacles/points": self._guard("obstacles/points", self._on_points),
-            "camera/camera_info": self._guard("camera/camera_info", self.camera.on_info),
-            "camera/pose": self._guard("camera/pose", lambda msg: self.camera.on_pose(msg, self.frame)),
-            "camera/depth": self._guard("camera/depth", self._on_depth),
-            "goal": self._guard("goal", self._on_goal),
-            "tip_sensors": self._on_tips,
         }
-        self.subscriptions = [node.create_subscription(kind, topic, self.callbacks[topic], QOS_DEPTH)
-                              for topic, kind in (("obstacles/spheres", MarkerArray), ("obstacles/points", PointCloud2),
-                                                  ("camera/camera_info", CameraInfo), ("camera/pose", PoseStamped),
-                                                  ("camera/depth", Image), ("goal", PointStamped), ("tip_sensors", PoseArray))]
+        for i, cam in enumerate(self.camera.cameras):
+            for topic, kind, fn in ((f"{cam.name}/camera_info", CameraInfo, functools.partial(self.camera.on_info, i)),
+                                    (f"{cam.name}/pose", PoseStamped, functools.partial(self._on_camera_pose, i)),
+                                    (f"{cam.name}/depth", Image, functools.partial(self._on_depth, i))):
+                self.callbacks[topic], kinds[topic] = self._guard(topic, fn), kind
+        self.callbacks.update(goal=self._guard("goal", self._on_goal), tip_sensors=self._on_tips)
+        kinds.update(goal=PointStamped, tip_sensors=PoseArray)
+        #: fuses the held depth images once their wait is over (each tick, after the answer)
+        self._poll_cameras = self._guard("cameras", self._fuse_cameras)
+        self.subscriptions = [node.create_subscription(kinds[topic], topic, fn, QOS_DEPTH) for topic, fn in self.callbacks.items()]
         self.pub_rates = node.create_publisher(JointState, "tendon_rates", QOS_DEPTH)
         self.pub_array = node.create_publisher(Float64MultiArray, "tendon_rates/array", QOS_DEPTH)
         self.pub_backbone = node.create_publisher(MarkerArray, "backbone", QOS_DEPTH)
@@ -318,13 +325,26 @@ class NavigatorNode:
         self._release("obstacles/points")
         self._rebuild_obstacles()
 
-    def _on_depth(self, msg: Any) -> None:
+    def _on_camera_pose(self, index: int, msg: PoseStamped) -> None:
+        self.camera.on_pose(index, msg, self.frame)
+
+    def _on_depth(self, index: int, msg: Image) -> None:
         stamp = stamp_or_none(msg.header.stamp)
-        t = self._now() if stamp is None else stamp
-        cloud = self.camera.on_depth(msg, np.asarray(self.ekf.state, dtype=np.float64), t)
-        self._camera_cloud = cloud if len(cloud) else None
-        self._release("camera/depth")
-        self._rebuild_obstacles()
+        self.camera.hold(index, msg, self._now() if stamp is None else stamp)
+        self._release(f"{self.camera.cameras[index].name}/depth")
+        self._fuse_cameras()
+
+    def _fuse_cameras(self, _msg: Any = None) -> None:
+        """Integrates the held depth images into the map once they make a set (:mod:`.camera`)."""
+        if not self.camera.due():
+            return
+        cloud, refused = self.camera.fuse(np.asarray(self.ekf.state, dtype=np.float64))
+        for topic, e in refused:
+            self._drop(topic, e)
+        if cloud is not None:
+            self._camera_cloud = cloud if len(cloud) else None
+            self._rebuild_obstacles()
+        self._release("cameras")
 
     def _on_goal(self, msg: PointStamped) -> None:
         g, stamp = goal_from_point(msg, self.frame)
@@ -370,6 +390,7 @@ class NavigatorNode:
             self.pub_array.publish(float64_array(u))
         if self.publish_every and self.ticks % self.publish_every == 0:
             self._guard("views", lambda m: self._publish_views(q, m))(msg)
+        self._poll_cameras()  # after the answer: a set whose wait is over, when no camera image comes to close it
 
     def tick(self, msg: PoseArray) -> tuple[np.ndarray, np.ndarray]:
         """One control tick on a tip message -> (rates (3N,) [m/s], estimate (3N,) [m]), both

@@ -15,7 +15,7 @@ import math
 import re
 from typing import Any, Mapping
 
-__all__ = ["NODE_PARAMETERS", "OverrideError", "apply_overrides", "check_goal", "split_parameters"]
+__all__ = ["NODE_PARAMETERS", "OverrideError", "apply_overrides", "check_cameras", "check_goal", "split_parameters"]
 
 #: Parameters of the node itself, with their defaults; everything else is a scenario key.
 NODE_PARAMETERS: dict[str, Any] = {
@@ -23,7 +23,11 @@ NODE_PARAMETERS: dict[str, Any] = {
     "publish_every": 5,       # backbone, shape and status every this many ticks (the reply is every tick)
     "goal": None,             # [x, y, z] tip goal [m] (the navigator; default: the scenario's first)
     "watchdog_timeout": None,  # seconds without tip readings before zero rates (navigator; default 10 dt; 0: off)
+    "cameras": ("camera",),   # depth cameras' topic namespaces, one map slot each (navigator)
+    "camera_sync_timeout": 0.1,  # seconds a held depth image waits for the other cameras' (navigator)
 }
+#: A camera's topic namespace: ROS name tokens joined by "/", absolute or relative.
+_NAMESPACE = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
 #: Parameters that rclpy declares by itself.
 _RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
 _RCLPY_PREFIXES = ("qos_overrides.",)
@@ -62,7 +66,25 @@ def split_parameters(params: Mapping[str, Any], defaults: Mapping[str, Any] | No
     wd = node["watchdog_timeout"]
     if wd is not None and (isinstance(wd, bool) or not isinstance(wd, (int, float)) or not math.isfinite(wd) or wd < 0):
         raise OverrideError(f"parameter watchdog_timeout: expected seconds >= 0 (0: off), got {wd!r}")
+    node["cameras"] = check_cameras(node["cameras"])
+    st = node["camera_sync_timeout"]
+    if isinstance(st, bool) or not isinstance(st, (int, float)) or not (math.isfinite(st) and st > 0):
+        raise OverrideError(f"parameter camera_sync_timeout: expected seconds > 0, got {st!r}")
+    node["camera_sync_timeout"] = float(st)
     return node, overrides
+
+
+def check_cameras(value: Any) -> list[str]:
+    """The ``cameras`` parameter -> the cameras' topic namespaces, in slot order.
+
+    Raises:
+        OverrideError: not a non-empty list of distinct namespaces.
+    """
+    names = list(value) if isinstance(value, (list, tuple)) else None
+    if not names or not all(isinstance(n, str) and _NAMESPACE.fullmatch(n) for n in names) or len(set(names)) != len(names):
+        raise OverrideError("parameter cameras: expected a list of distinct topic namespaces, one per depth camera "
+                            f"(cameras:=\"[front, side]\"), got {value!r}")
+    return names
 
 
 def check_goal(value: Any) -> list[float]:

@@ -14,8 +14,8 @@ three floats [m]). Parameters set at run time go through the same validation as 
 core's, via ``Scenario.from_dict`` and the navigator's setters); a rejected one changes nothing
 and its reason is the one-line error. Live: ``navigator.*`` (a new navigator of the new gains,
 same goal), ``tracker.*`` (a new tracker), ``goals`` (the first becomes the goal), ``goal``,
-``frame_id``, ``publish_every``. The rest (robot, estimator, sensor, dt, ``watchdog_timeout``)
-are read at start: restart the node to change them.
+``frame_id``, ``publish_every``. The rest (robot, estimator, sensor, dt, ``watchdog_timeout``,
+``cameras``, ``camera_sync_timeout``) are read at start: restart the node to change them.
 """
 
 from __future__ import annotations
@@ -121,8 +121,9 @@ class NavigatorServices:
 
         nav = self.nav
         settings, overrides = split_parameters(values, defaults={"frame_id": nav.frame, "publish_every": nav.publish_every})
-        if "watchdog_timeout" in values:
-            raise OverrideError("parameter watchdog_timeout: read at start (restart the node to change it)")
+        for name in ("watchdog_timeout", "cameras", "camera_sync_timeout"):
+            if name in values:
+                raise OverrideError(f"parameter {name}: read at start (restart the node to change it)")
         for name in overrides:
             if not (name.startswith(LIVE_PREFIXES) or name in LIVE_KEYS):
                 raise OverrideError(f"parameter {name}: read at start (restart the node to change it); "
