@@ -390,7 +390,7 @@ class NavigatorNode:
             self.pub_array.publish(float64_array(u))
         if self.publish_every and self.ticks % self.publish_every == 0:
             self._guard("views", lambda m: self._publish_views(q, m))(msg)
-        self._poll_cameras()  # after the answer: a set whose wait is over, when no camera image comes to close it
+        self._poll_cameras(None)  # after the answer: a set whose wait is over, when no camera image comes to close it
 
     def tick(self, msg: PoseArray) -> tuple[np.ndarray, np.ndarray]:
         """One control tick on a tip message -> (rates (3N,) [m/s], estimate (3N,) [m]), both
