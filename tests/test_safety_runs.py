@@ -100,3 +100,21 @@ def test_a_cloud_with_two_body_points_inside_the_margin_keeps_both_clear() -> No
     case.setdefault("navigator", {})["escape"] = False
     m = _run(case)
     assert m["min_clearance"] >= 0.0 and not m["collided"], m["min_clearance"]
+
+
+def test_the_start_holds_still_for_spheres_whose_velocity_is_not_yet_known() -> None:
+    """near-base-4242-0081: four still spheres, one 7 mm from the body at the start. Before, the
+    start retreated from every sphere whose velocity the tracker did not know yet (its first
+    ticks) and drove the body into the sphere beside it (-6.9 mm within 6 ticks). Now the body
+    does not move until the estimate is ready, and the run stays clear."""
+    import numpy as np
+    from continuum_nav import simulation
+    from continuum_nav.bench.registry import generate
+
+    case = generate("near-base", 82, 4242)[81]
+    r = simulation.simulate(cn.Scenario.from_dict(case), method="guarded", seed=case["seed"], record=True)
+    k0 = int(np.argmax(np.asarray(r.ready)))
+    q = np.asarray(r.q_true)
+    assert k0 > 0 and (np.asarray(r.mode)[:k0] == 1).all(), "held (mode 1) until ready"
+    assert np.abs(q[:k0] - q[0]).max() == 0.0
+    assert not r.metrics["collided"] and r.metrics["min_clearance"] > 0.0, r

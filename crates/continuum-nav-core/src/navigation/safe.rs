@@ -21,8 +21,10 @@ use crate::obstacles::{Contact, Obstacles};
 /// start \[m/s\].
 pub const APPROACH_SPEED: f64 = 0.001;
 
-/// Whether obstacle group `g` closes in on the body point of `c` faster than [`APPROACH_SPEED`]:
-/// a sphere by its velocity, the cloud by the motion of its point nearest to that body point.
+/// Whether obstacle group `g` is sensed to close in on the body point of `c` faster than
+/// [`APPROACH_SPEED`] beyond the uncertainty of its velocity: a sphere by its velocity, the cloud
+/// by the motion of its point nearest to that body point. An obstacle whose velocity is not yet
+/// known (uncertainty at the speed bound) is not sensed to approach.
 pub fn approaching(obstacles: &Obstacles, g: usize, c: &Contact) -> bool {
     let dir = c.body - c.surface;
     let dn = dir.norm();
@@ -34,9 +36,11 @@ pub fn approaching(obstacles: &Obstacles, g: usize, c: &Contact) -> bool {
     } else {
         obstacles.points.nearest_k_moving(&c.body, 1).first().map_or((Vector3::zeros(), 0.0), |(_, _, m)| (m.velocity, m.uncertainty))
     };
-    // The worst case: an obstacle just seen (its velocity unknown, at the speed bound) counts as
-    // approaching until the tracker knows better.
-    v.dot(&(dir / dn)) + error > APPROACH_SPEED
+    // The closing speed that is certain: the robot at rest on an estimate never trusted moves
+    // for an approach its sensors show, not for one they cannot yet rule out (a sphere just seen,
+    // a map cluster's first frames). Moving on that worst case at the start swung the body into
+    // the obstacles beside it (near-base-4242-0081: -6.9 mm within 6 ticks of the start).
+    v.dot(&(dir / dn)) - error > APPROACH_SPEED
 }
 
 /// Adds the retreat rates of every contact closer than `safe_distance` to `out`; returns the

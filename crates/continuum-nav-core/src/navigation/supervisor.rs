@@ -155,8 +155,19 @@ mod tests {
         let info = sup.command(&ekf, &mut nav, &Obstacles { spheres: vec![sphere], ..Default::default() }, &mut u).unwrap();
         assert_eq!(info.mode, Mode::Hold);
         assert_eq!(u, [0.0; 9]);
-        // One sensed to approach is retreated from.
+        // So is one just seen, whose velocity is unknown (0, uncertain by the speed bound): its
+        // approach is not sensed, only not yet ruled out.
+        sphere.speed_uncertainty = 0.05;
+        let info = sup.command(&ekf, &mut nav, &Obstacles { spheres: vec![sphere], ..Default::default() }, &mut u).unwrap();
+        assert_eq!(info.mode, Mode::Hold);
+        assert_eq!(u, [0.0; 9]);
+        // Approaching at 20 mm/s, but no faster than its uncertainty: still held for.
         sphere.velocity = Vector3::new(-0.02, 0.0, 0.0);
+        sphere.speed_uncertainty = 0.0195;
+        let info = sup.command(&ekf, &mut nav, &Obstacles { spheres: vec![sphere], ..Default::default() }, &mut u).unwrap();
+        assert_eq!(info.mode, Mode::Hold);
+        // One sensed to approach (its closing speed beyond its uncertainty) is retreated from.
+        sphere.speed_uncertainty = 0.005;
         let obs = Obstacles { spheres: vec![sphere], ..Default::default() };
         let info = sup.command(&ekf, &mut nav, &obs, &mut u).unwrap();
         assert_eq!(info.mode, Mode::Retreat);
