@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Every script that writes a block into README.md or the docs.
 SCRIPTS = ["benches/bench_tables.py", "benches/chapter_table.py", "benches/camera_table.py", "benches/fault_table.py", "benches/estimator_table.py",
            "benches/bench_cloud.py", "scripts/fuzz.py", "benches/safety_table.py", "benches/retreat_capacity.py", "benches/oracle_table.py",
-           "benches/rod_table.py", "benches/camera_map_table.py"]
+           "benches/rod_table.py", "benches/camera_map_table.py", "benches/readme_summary.py"]
 
 
 # ---------------------------------------------------------------------------------- the writer

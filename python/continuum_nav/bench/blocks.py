@@ -16,7 +16,7 @@ __all__ = ["PAGES", "BlockError", "page_paths", "publish", "read_block", "replac
 
 #: The pages that hold each generated block (paths relative to the repository root), by the name
 #: in its markers (``<!-- bench-table:begin -->``, ``<!-- fault-table -->``, ...). The README holds
-#: none: it is a front page pointing into the documentation site.
+#: one, its headline counts, copied from the others (benches/readme_summary.py).
 PAGES: dict[str, tuple[str, ...]] = {
     "chapter-table": ("docs/reproduction.md",),
     "bench-table": ("docs/benchmark.md",),
@@ -32,6 +32,7 @@ PAGES: dict[str, tuple[str, ...]] = {
     "oracle-table": ("docs/benchmark.md",),
     "independent-table": ("docs/benchmark.md",),
     "rod-table": ("docs/physics.md",),
+    "readme-summary": ("README.md",),
 }
 
 
