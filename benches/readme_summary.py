@@ -81,7 +81,7 @@ def summary(root: Path = ROOT) -> str:
         f"- Goals, default navigator ([docs/benchmark.md](docs/benchmark.md)): the chapter's six families {g['successes']} reached and held, "
         f"{g['collisions']} collisions; the nine hard families {gh['successes']}, {gh['collisions']}; among the cases an "
         f"offline planner (OMPL RRT-Connect, 1 s) finds feasible {o['guarded: all / feasible'].split(' / ')[1]}; estimator and "
-        f"navigator {g['us/tick']} us per tick (mean, chapter families)."
+        f"navigator {g['us/tick']} us per tick (mean over the chapter families' runs, on that loaded VM)."
     )
     ind = block_of("independent-table", root)
     it = tables(ind)[0]
@@ -135,7 +135,7 @@ def summary(root: Path = ROOT) -> str:
     rt = tables(rod)[0]
     rs, rc = row(rt, "rod-table", family="all", plant="cosserat-static"), row(rt, "rod-table", family="all", plant="constant-curvature")
     lines.append(
-        f"- On the quasi-static Cosserat rod, settings as shipped ([docs/physics.md](docs/physics.md)): {rs['collisions']} collisions, "
+        f"- On the quasi-static Cosserat rod, settings as shipped ([docs/physics.md](docs/physics.md)): {rs['n']} runs, {rs['collisions']} collisions, "
         f"{rs['reached and held']} reached and held (constant-curvature plant on the same cases: {rc['collisions']}, {rc['reached and held']}); "
         f"tip RMSE median / p90 / worst {rs['tip RMSE median / p90 / worst [mm]']} mm; plant {rs['plant [us/tick]']} us per tick "
         f"beside the controller's {rs['controller [us/tick]']}."

@@ -131,10 +131,15 @@ def test_no_typed_collision_claims_outside_the_generated_blocks():
     assert _without_generated_blocks(sample) == "a  b "
 
 
-def test_the_readme_holds_no_generated_block_and_every_block_lives_where_the_writer_says():
+def test_the_readme_holds_only_its_summary_and_every_block_lives_where_the_writer_says():
+    """The README's one block is the summary copied from the docs' blocks
+    (benches/readme_summary.py); every table lives in the docs, where PAGES says."""
     readme = (ROOT / "README.md").read_text()
-    assert ":begin -->" not in readme and not re.search(r"<!-- [\w-]+-table -->", readme)
+    assert re.findall(r"<!-- ([\w-]+):begin -->", readme) == ["readme-summary"] and not re.search(r"<!-- [\w-]+-table -->", readme)
+    assert PAGES["readme-summary"] == ("README.md",)
     for name, pages in PAGES.items():
+        if name == "readme-summary":
+            continue
         marker = f"<!-- {name}:begin -->" if name in ("chapter-table", "bench-table", "hard-table", "estimator-table") else f"<!-- {name} -->"
         holders = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").rglob("*.md") if marker in p.read_text())
         assert holders == sorted(pages), (name, holders)
