@@ -16,9 +16,9 @@ use crate::control::damped_pinv_apply;
 use crate::kinematics::{Frames, Robot};
 use crate::obstacles::{Contact, Obstacles};
 
-/// Worst-case closing speed (the sensed velocity along the line to the body plus its
-/// uncertainty) above which an obstacle counts as approaching its closest body point at the
-/// start \[m/s\].
+/// Closing speed beyond its uncertainty (the sensed velocity along the line to the body minus
+/// the velocity's uncertainty) above which an obstacle is sensed to approach its closest body
+/// point at the start \[m/s\].
 pub const APPROACH_SPEED: f64 = 0.001;
 
 /// Whether obstacle group `g` is sensed to close in on the body point of `c` faster than
