@@ -109,12 +109,11 @@ def test_the_new_camera_families_are_reproducible_and_sensed_as_stated():
     assert all(c["sensor"]["map"] == {"enabled": True} for c in generate("camera-two", 2, 0))
 
 
-# camera-hidden, seed 7 (a tuning seed), cases 11 and 19: the raw frame collides (the sphere the
-# body hides, or the side of one facing away from the camera, is not in the frame), the map
-# remembers it and neither collides nor misses the goal (with the escape planner at 64 checks a
-# tick; at 8, 11's raw run did not collide and 19's mapped run planned its escape over 2.1 s of
-# its 12 s and missed).
-@pytest.mark.parametrize("i", [11, 19])
+# camera-hidden, seed 7 (a tuning seed), cases 34 and 49: with the raw frame the run collides, with
+# the map it neither collides nor misses the goal. (Cases 11 and 19 served here until the start
+# held still for obstacles whose approach is not sensed: their raw runs collided through the
+# start's retreat from spheres whose velocity was not yet known, and no longer collide.)
+@pytest.mark.parametrize("i", [34, 49])
 def test_the_map_remembers_what_the_body_hides(i):
     from continuum_nav.bench.camera import with_map
 

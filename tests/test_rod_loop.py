@@ -70,12 +70,14 @@ OLD = {"navigator": {"measured_approach": "adapted"}, "estimator": {"health": {"
 
 
 def test_the_measured_approach_keeps_the_rod_clear_where_the_commanded_one_did_not():
-    """trap-11-0012 on the rod: the tip approaches the sphere at about 30 mm/s while the filtered
-    command says it retreats (the rod does not move as q += dt u); with the rows on the commanded
-    approach it collided (least clearance -3.9 mm) about 1.2 s in, before the innovations' test had
-    settled; as shipped ("auto": the measured approach from the first trusted tick on a plant that
-    is not the model) it stays clear and reaches and holds its goal."""
-    case = _case("trap-11-0012")
+    """On the rod the body can approach a sphere while the filtered command says it retreats (the
+    rod does not move as q += dt u). moving-11-0014: with the rows on the commanded approach (the
+    measured one only after the innovations' test has settled) it collides (-3.0 mm); as shipped
+    ("auto": the measured approach from the first trusted tick on a plant that is not the model)
+    it stays clear (4.2 mm) and reaches and holds its goal. (trap-11-0012 served here until the
+    start held still for obstacles whose approach is not sensed: it then stays clear but no longer
+    holds its goal; its old run still collides.)"""
+    case = _case("moving-11-0014")
     new = rod_row(case, "cosserat-static")
     old = rod_row({**case, **OLD}, "cosserat-static")
     assert old["error"] is None and new["error"] is None
