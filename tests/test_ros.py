@@ -311,6 +311,13 @@ def test_each_camera_namespace_is_subscribed(ros_env: dict[str, str]) -> None:
                 got = set()
         assert want <= got, sorted(got)
         assert not any(name.startswith("/camera/") for name in got), sorted(got)
+        # Answered once before the SIGINT: the subscriptions exist before the node spins, and a
+        # SIGINT during its start-up exits 130 (Python's default), not the clean stop checked here.
+        from continuum_nav.ros.messages import pose_array, stamp_from_seconds
+
+        client.wait_connected()
+        robot = cn.Robot.uniform()
+        assert len(client.ask(pose_array(robot.tips(np.zeros(9)), stamp_from_seconds(1.0)), timeout=20.0).velocity) == 9
     finally:
         client.close()
         _stop(nav)

@@ -385,11 +385,16 @@ def test_page_draws_robot_and_obstacle_and_stops_on_ctrl_c(tmp_path):
 
     served = _Served("paper-fig11-10", "--paused")
     try:
-        shot = screenshot(served.url, tmp_path / "live.png", size=(1000, 700))
-        png = shot.read_bytes()
-        region = _canvas(png)
-        body = _hue_mask(png, BODY, region)
-        obstacle = _hue_mask(png, OBSTACLE, region)
+        # On a loaded machine the scene can still be arriving over the websocket when the
+        # screenshot's virtual-time budget ends: take it again (at most 3 times) before judging.
+        for _attempt in range(3):
+            shot = screenshot(served.url, tmp_path / "live.png", size=(1000, 700))
+            png = shot.read_bytes()
+            region = _canvas(png)
+            body = _hue_mask(png, BODY, region)
+            obstacle = _hue_mask(png, OBSTACLE, region)
+            if body.sum() > 500 and obstacle.sum() > 500:
+                break
         assert body.sum() > 500, f"robot pixels: {body.sum()}"
         assert obstacle.sum() > 500, f"obstacle pixels: {obstacle.sum()}"
         # two objects, side by side in the picture (not one blob of both colours)
