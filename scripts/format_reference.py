@@ -96,6 +96,23 @@ DESCRIPTIONS: dict[str, str] = {
                                  "view ray [m], in [0, 1] (at least the largest obstacle's depth); points behind every second "
                                  "pixel's surface stand for the unseen side (docs/safety.md item 7); 0: off, the unseen side "
                                  "counts as free.",
+    "sensor.camera.orientation": "The optical frame's orientation (x right, y down, z along the optical axis) as a unit quaternion "
+                                 "`[w, x, y, z]`; when given it replaces `look_at` and `up`.",
+    "sensor.cameras": "Further depth cameras, one `[[sensor.cameras]]` table each with `[sensor.camera]`'s keys, fused with "
+                      "`[sensor.camera]` (if any) by the map (`[sensor.map] enabled = true` is then required).",
+    "sensor.map": "The camera map (table below): the depth frames fused into a voxel map whose occupied and "
+                  "unknown-near-surface cells the navigator gets (docs/point-clouds.md, \"Camera map\").",
+    # [sensor.map]
+    "sensor.map.enabled": "Fuse the camera frames into the map (else the navigator gets each frame's points); required with several cameras.",
+    "sensor.map.voxel": "Voxel edge [m], in (0, 0.1]; the cloud's distance error is half its diagonal.",
+    "sensor.map.range": "Cells within this distance of the body surface go to the navigator [m], in (0, 1].",
+    "sensor.map.unknown_depth": "Cap on the unseen depth behind a seen surface that counts as occupied [m], in (0, 1] (the shadow's "
+                                "own bound: the visible front mirrored about its cluster's middle plane).",
+    "sensor.map.persistence": "A cell not confirmed for this long is dropped [s], in (0, 3600].",
+    "sensor.map.speed_bound": "Speed bound of any surface [m/s], in (0, 10]: the uncertainty of a velocity not yet estimated.",
+    "sensor.map.range_noise": "Standard deviation of the camera's range noise [m], in [0, 0.1] (widens the carving tolerance and the shadow's bound).",
+    "sensor.map.cluster_jump": "Range jump between neighbouring pixels that separates two surface clusters [m], in (0, 1].",
+    "sensor.map.settle": "Frames a cluster is followed before its velocity counts as known, in [1, 1000].",
     # [estimator]
     "estimator.process_noise": "Process noise variance per tendon per tick [m^2].",
     "estimator.measurement_noise": "Measurement noise variance per coordinate [m^2]; when absent `sensor.noise` squared.",
@@ -259,6 +276,9 @@ OPTIONAL_SAMPLES: dict[str, Any] = {
     "initial.q_estimate": [0.0] * 9,
     "estimator.measurement_noise": 1e-6,
     "sensor.camera": {},
+    "sensor.camera.orientation": [0.5, -0.5, 0.5, -0.5],
+    "sensor.cameras": [{"position": [0.0, 0.4, 0.15]}],
+    "sensor.map": {"enabled": True},
     "faults.stuck_sensor": {"tip": 2, "start": 1.0},
     "faults.biased_sensor": {"tip": 2, "vector": [0.005, 0.0, 0.0], "start": 1.0},
     "faults.stuck_tendon": {"index": 0, "start": 1.0},
@@ -298,6 +318,7 @@ TABLES: tuple[Table, ...] = (
     Table("`[initial]`", "initial", MINIMAL, ("initial",)),
     Table("`[sensor]`", "sensor", MINIMAL, ("sensor",)),
     Table("`[sensor.camera]`", "sensor.camera", {**MINIMAL, "sensor": {"camera": {}}}, ("sensor", "camera")),
+    Table("`[sensor.map]`", "sensor.map", {**MINIMAL, "sensor": {"camera": {}, "map": {"enabled": True}}}, ("sensor", "map")),
     Table("`[estimator]`", "estimator", MINIMAL, ("estimator",)),
     Table("`[navigator]`", "navigator", MINIMAL, ("navigator",)),
     Table("`[estimator.health]`", "estimator.health", MINIMAL, ("estimator", "health")),
@@ -388,7 +409,14 @@ def table_rows(table: Table) -> list[Row]:
                             default = f"one of `{name}`, `{alt_name}`"
                             break
             else:
-                inner = _get(back, table.path)
+                try:
+                    inner = _get(back, table.path)
+                except (KeyError, IndexError):
+                    # The parser leaves the table out at its defaults (`[sensor.map]` without
+                    # `enabled`): this switch's default is the one that leaves it out.
+                    if not isinstance(value, bool):
+                        raise
+                    inner = {name: not value}
                 default = _show(inner[name]) if name in inner else "(none)"
         else:
             default = _show(value)

@@ -1,8 +1,8 @@
 //! Criterion benchmark of the camera map (`[sensor.map]`): one 160 x 120 frame integrated
 //! (clusters, hits, shadow, carving, the cloud for the navigator), with the cell table hashed by
 //! rustc-hash's Fx (the default), the hand-written [`KeyHash`] and std's SipHash; a closest-point
-//! query on the map's cloud; and the whole camera tick (frame rendered + integrated). Prints the
-//! memory of the scene's map and of a fully stored 1 m^3 workspace at 2 mm.
+//! query on the map's cloud; one frame at the previous default voxel (2 mm) too; and the whole camera tick (frame rendered + integrated). Prints the
+//! memory of the scene's map and of a fully stored 1 m^3 workspace at the map's voxel and at 2 mm.
 
 use std::hash::{BuildHasher, RandomState};
 
@@ -30,15 +30,15 @@ fn scene() -> (Robot, Vec<f64>, Vec<Sphere>, CameraSpec) {
     (robot, q, spheres, spec)
 }
 
-fn integrate<S: BuildHasher + Default>(c: &mut Criterion, name: &str, frames: &[Vec<DepthFrame>], balls: &[BodyBall]) {
-    let cfg = MapConfig { enabled: true, ..Default::default() };
+fn integrate<S: BuildHasher + Default>(c: &mut Criterion, name: &str, frames: &[Vec<DepthFrame>], balls: &[BodyBall], voxel: f64) {
+    let cfg = MapConfig { enabled: true, voxel, ..Default::default() };
     let mut map = VoxelMap::<S>::with_hasher(cfg).unwrap();
     // Warm: the map of a few frames, as in a run.
     for (i, f) in frames.iter().enumerate() {
         map.integrate(f, balls, 0.01 * i as f64).unwrap();
     }
     let mut i = frames.len();
-    c.bench_function(&format!("camera map: integrate one 160x120 frame ({name})"), |b| {
+    c.bench_function(&format!("camera map: integrate one 160x120 frame ({name}, {} mm voxels)", voxel * 1e3), |b| {
         b.iter(|| {
             i += 1;
             map.integrate(&frames[i % frames.len()], balls, 0.01 * i as f64).unwrap().exported
@@ -55,9 +55,12 @@ fn camera_map(c: &mut Criterion) {
     let balls = cm.body_balls(&robot, &frames_t);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let frames: Vec<Vec<DepthFrame>> = (0..8).map(|_| vec![cam.frame(&robot, &frames_t, &spheres, &[], &mut rng).unwrap()]).collect();
-    integrate::<rustc_hash::FxBuildHasher>(c, "rustc-hash Fx", &frames, &balls);
-    integrate::<KeyHash>(c, "hand-written KeyHash", &frames, &balls);
-    integrate::<RandomState>(c, "std SipHash", &frames, &balls);
+    let voxel = MapConfig::default().voxel;
+    integrate::<rustc_hash::FxBuildHasher>(c, "rustc-hash Fx", &frames, &balls, voxel);
+    // The previous default voxel, beside it in the same run.
+    integrate::<rustc_hash::FxBuildHasher>(c, "rustc-hash Fx", &frames, &balls, 0.002);
+    integrate::<KeyHash>(c, "hand-written KeyHash", &frames, &balls, voxel);
+    integrate::<RandomState>(c, "std SipHash", &frames, &balls, voxel);
     for i in 0..8 {
         cm.sense(&robot, &frames_t, &spheres, &[], 0.01 * i as f64, &mut rng).unwrap();
     }
@@ -73,10 +76,14 @@ fn camera_map(c: &mut Criterion) {
         })
     });
     let per_cell = VoxelMap::<rustc_hash::FxBuildHasher>::CELL_BYTES;
+    // A fully stored 1 m^3 at the map's voxel and at 2 mm (the figure).
+    let full = |h: f64| (1.0 / h).powi(3) * per_cell as f64 / 1e9;
     println!(
-        "camera map memory: scene {occ} occupied + {unk} unknown cells, table {} KiB; {per_cell} B per stored cell, so a 1 m^3 workspace at 2 mm with every one of its 1.25e8 cells stored: {:.2} GB",
+        "camera map memory: scene {occ} occupied + {unk} unknown cells, table {} KiB; {per_cell} B per stored cell, so a 1 m^3 workspace with every cell stored: {:.2} GB at the map's {} mm, {:.2} GB at 2 mm",
         cm.map.memory_bytes() / 1024,
-        1.25e8 * per_cell as f64 / 1e9
+        full(cm.map.config.voxel),
+        cm.map.config.voxel * 1e3,
+        full(0.002)
     );
 }
 

@@ -9,7 +9,8 @@
 //! - **unknown**: it lies in the shadow of a seen surface (behind it along the camera's ray),
 //!   no deeper than the stated bound on how thick an obstacle is behind its visible surface: the
 //!   visible front of its cluster mirrored about the cluster's middle plane (nearest range plus
-//!   half the cluster's width across the view, plus a pixel's footprint and a voxel), and never
+//!   half the cluster's width across the view, plus a pixel's footprint and three range-noise
+//!   deviations), and never
 //!   deeper than `unknown_depth`. That is "an object is no deeper than it is wide": exact for
 //!   spheres, true for boxes and capsules seen across; a rod seen end-on breaks it. Unknown space within that bound is treated as
 //!   occupied; the map stores only the boundary of that shadow (the cap at the bound and the side
@@ -79,7 +80,7 @@ impl Default for MapConfig {
     fn default() -> Self {
         MapConfig {
             enabled: false,
-            voxel: 0.002,
+            voxel: 0.001,
             range: 0.04,
             unknown_depth: 0.08,
             persistence: 10.0,
@@ -105,7 +106,7 @@ const VELOCITY_GAIN: f64 = 0.2;
 /// per second.) A surface slower than that is followed by the map itself, a voxel at a time.
 const STATIC_WINDOW: f64 = 0.25;
 const STATIC_FRACTION: f64 = 0.75;
-/// Voxel keys are 21 bits per axis around the origin: +-2^20 voxels (+-2 km at 2 mm).
+/// Voxel keys are 21 bits per axis around the origin: +-2^20 voxels (+-1 km at 1 mm).
 const KEY_BITS: u32 = 21;
 
 impl MapConfig {
@@ -391,11 +392,14 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 // The shadow's boundary: the cap at the bound, and the side walls along the rays
                 // of the cluster's edge pixels.
                 // Hidden depth behind this pixel: the visible front mirrored about the cluster's
-                // middle plane (its nearest range plus half its width across the view, grown by a
-                // pixel's footprint and a voxel: the outermost pixel centres lie inside the
-                // silhouette), capped at unknown_depth. Exact for a sphere up to those margins.
+                // middle plane, capped at unknown_depth. The plane lies at the nearest range plus
+                // half the width across the view, grown by a pixel's footprint (the outermost
+                // pixel centres lie up to a pixel inside the silhouette) and by three range-noise
+                // deviations (the least range of noisy pixels may lie that far in front of the
+                // surface): a bound on a sphere's centre. No voxel is added: a cell centre stands
+                // for its cell within the cloud's distance_error (half a voxel diagonal).
                 let footprint = r / cam.focal.min(cam.focal_y);
-                let mid = c.near + 0.5 * c.width + footprint + h;
+                let mid = c.near + 0.5 * c.width + footprint + 3.0 * cfg.range_noise;
                 let depth = (2.0 * (mid - r)).clamp(h, cfg.unknown_depth);
                 let (i, j) = (k % w, k / w);
                 let id = labels[k];

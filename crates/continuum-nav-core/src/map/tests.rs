@@ -52,7 +52,8 @@ fn the_far_side_of_a_sphere_is_unknown_and_no_farther_than_the_truth() {
     let body = body_line(Vector3::new(-0.04, -0.05, 0.10), Vector3::new(-0.04, 0.05, 0.20), 0.006);
     let mut map = VoxelMap::new(config()).unwrap();
     let stats = map.integrate(&[render(&cam, &[(c, r)], &body)], &body, 0.0).unwrap();
-    assert!(stats.hits > 50 && stats.unknown_written > 300, "{stats:?}");
+    // Every surface pixel writes its shadow's cap, the silhouette's pixels their walls too.
+    assert!(stats.hits > 50 && stats.unknown_written > stats.hits, "{stats:?}");
     let cloud = map.cloud();
     assert!(cloud.len() > 300);
     // Points just outside the sphere's far side (facing away from the camera): the map's
@@ -87,15 +88,18 @@ fn a_second_camera_carves_the_first_ones_shadow() {
     let a = camera(Vector3::new(0.3, 0.0, 0.15), c);
     let b = camera(Vector3::new(0.0, 0.3, 0.15), c);
     let body = body_line(Vector3::new(-0.06, -0.06, 0.05), Vector3::new(-0.06, -0.06, 0.25), 0.006);
-    let mut one = VoxelMap::new(config()).unwrap();
+    // A camera stated noisier than this rendering (3 mm): its shadow's bound lies deeper.
+    let noisy = MapConfig { range_noise: 0.003, ..config() };
+    let mut one = VoxelMap::new(noisy.clone()).unwrap();
     one.integrate(&[render(&a, &[(c, r)], &body)], &body, 0.0).unwrap();
-    let mut two = VoxelMap::new(config()).unwrap();
+    let mut two = VoxelMap::new(noisy).unwrap();
     two.integrate(&[render(&a, &[(c, r)], &body), render(&b, &[(c, r)], &body)], &body, 0.0).unwrap();
-    // Camera a's shadow reaches past the sphere's far side (its bound is conservative by a pixel
-    // and a voxel); camera b sees most of that space free.
-    let outside = |m: &VoxelMap| m.cells().filter(|(p, k)| *k == CellKind::Unknown && (p - c).norm() > r + 0.004).count();
+    // Camera a's shadow reaches past the sphere's far side (its bound is conservative by two
+    // pixel footprints and six noise deviations at the middle); camera b sees most of the part
+    // on b's side (+y) free.
+    let outside = |m: &VoxelMap| m.cells().filter(|(p, k)| *k == CellKind::Unknown && (p - c).norm() > r + 0.004 && p.x < c.x && p.y > c.y).count();
     let (o1, o2) = (outside(&one), outside(&two));
-    assert!(o1 > 50 && o2 < o1, "{o1} {o2}");
+    assert!(o1 > 50 && 2 * o2 < o1, "{o1} {o2}");
     // Still no farther than the truth anywhere on the sphere's far side.
     for k in 0..100 {
         let t = k as f64 * 0.9;
