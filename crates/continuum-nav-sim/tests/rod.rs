@@ -2,12 +2,14 @@
 //! tip moment gives an exact arc, a light cantilever sags as Euler-Bernoulli (plus Timoshenko
 //! shear), straight tendons without gravity give the constant-curvature arcs of the tendon
 //! lengths measured on the rod, those lengths are the lengths of the tendon paths, the tension
-//! law holds on the solved shape, a warm tick takes few steps, and the plant runs in a Session.
+//! law holds on the solved shape, a warm tick takes few steps, a tick that slackens taut tendons
+//! reaches the equilibrium of a cold ramp, the two forms of the tendon unknowns agree, and the
+//! plant runs in a Session.
 
 use nalgebra::Vector3;
 
 use continuum_nav_core::Robot;
-use continuum_nav_sim::rod::{commanded_lengths, CosseratStaticPlant, Material, RodModel, Shooting, TensionLaw, KINK_BAND};
+use continuum_nav_sim::rod::{commanded_lengths, CosseratStaticPlant, Material, RodModel, Shooting, TendonUnknowns, TensionLaw, KINK_BAND};
 use continuum_nav_sim::{Plant, PlantModel, PlantSpec, RunOptions, Scenario, Session};
 
 fn material(e: f64, gravity: Vector3<f64>) -> Material {
@@ -208,4 +210,95 @@ fn a_session_runs_on_the_cosserat_static_plant_and_names_bad_keys() {
     assert!(e.contains("plant.tension_gain"), "{e}");
     let bad = Scenario::from_toml(&format!("{toml}youngs_modulus = -1.0\n"));
     assert!(bad.is_err_and(|e| e.to_string().contains("plant.youngs_modulus")));
+}
+
+/// Ticks 103-105 of `static-clutter-0-0026` (seed 0, as shipped) on this plant: at 105 the
+/// commands (2e-4 m per tendon and tick, 10 N of the law at 5e4 N/m) slacken tendons 1, 4 and 7
+/// at the shape of 104 already at 1/64 of the step, while the relaxed rod keeps 1 and 4 taut.
+const SLACKENING_TICKS: [[f64; 9]; 3] = [
+    [
+        -0.000657453275892697,
+        -0.0003984674501341037,
+        0.0009985193640086143,
+        -0.00024412257968790138,
+        -0.0003056343746607674,
+        0.0005156359300263305,
+        -8.416694166624928e-5,
+        -0.00010671508205887606,
+        0.00015720871737440995,
+    ],
+    [
+        -0.0006645237619390197,
+        -0.00040164840332491524,
+        0.0010270750288381106,
+        -0.00024192541951006933,
+        -0.0003053427497385425,
+        0.0005322263372830351,
+        -7.923196384140366e-5,
+        -0.00010204181354585816,
+        0.0001666934911397132,
+    ],
+    [
+        -0.0008645237265361633,
+        -0.00020164840349264649,
+        0.0010270750288381106,
+        -0.00025663876136271474,
+        -0.0001053427499461064,
+        0.0003322263374801978,
+        -0.0002145178495926748,
+        9.795817582305356e-5,
+        -3.3306507839482444e-5,
+    ],
+];
+
+#[test]
+fn a_command_that_slackens_taut_tendons_at_the_current_shape_reaches_the_equilibrium_of_a_cold_ramp() {
+    let robot = Robot::default_robot();
+    let [q103, q104, q105] = SLACKENING_TICKS;
+    let mut plant = CosseratStaticPlant::new(&robot, &spec(true), &q103).unwrap();
+    plant.command(&robot, &q104).unwrap();
+    // With the tensions as the only unknowns every try of this tick (warm, fresh Jacobian, 2-64
+    // pieces) stalled and the plant returned an error.
+    plant.command(&robot, &q105).unwrap();
+    let tau = plant.tensions().to_vec();
+    // The same command reached by the ramp from the straight rod.
+    let cold = CosseratStaticPlant::new(&robot, &spec(true), &q105).unwrap();
+    let gap = plant.tips().iter().zip(cold.tips()).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+    let dtau = tau.iter().zip(cold.tensions()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    eprintln!("tick 105: tensions {tau:.4?}; against the cold ramp: tips {gap:.1e} m, tensions {dtau:.1e} N");
+    // Measured: below 1e-11 m and 1e-9 N (both solves to 1e-6 N of residual).
+    assert!(gap < 1e-9, "{gap:e} m");
+    assert!(dtau < 1e-6, "{dtau:e} N");
+    // Tendons 3 and 7 go slack at zero tension, 1 and 4 stay taut.
+    assert!(tau.iter().all(|t| t.is_finite() && *t >= 0.0), "{tau:?}");
+    assert!(tau[3] < 1e-9 && tau[7] < 1e-9, "{tau:?}");
+    assert!(tau[1] > 0.1 && tau[4] > 0.1, "{tau:?}");
+}
+
+#[test]
+fn the_unclipped_unknowns_solve_the_same_equilibria_as_the_tensions() {
+    let robot = Robot::default_robot();
+    let sp = spec(true);
+    let mut plant = CosseratStaticPlant::new(&robot, &sp, &[0.0; 9]).unwrap();
+    let u = [-0.02, 0.01, 0.01, 0.0, -0.01, 0.01, 0.01, 0.0, -0.01];
+    let mut worst: f64 = 0.0;
+    for tick in 0..30 {
+        // The last tick's solution, with a fresh Jacobian: a solve of one tick's change.
+        let mut s = plant.solver().clone();
+        s.reset_jacobian();
+        plant.advance(&robot, &u, 0.01).unwrap();
+        if tick % 10 != 9 {
+            continue;
+        }
+        let cmd = commanded_lengths(&robot, plant.commanded());
+        let law = TensionLaw::Controller { commanded: &cmd, gain: sp.tension_gain, pretension: 0.0, max: sp.max_tension };
+        let eq = s.solve_with(plant.model(), law, TendonUnknowns::Unclipped).unwrap();
+        assert!(eq.iterations >= 1, "tick {tick}: a solve from the last tick");
+        let gap = eq.integration.tip.p - plant.integration().tip.p;
+        let dtau = eq.tensions.iter().zip(plant.tensions()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        worst = worst.max(gap.norm());
+        assert!(dtau < 1e-6, "tick {tick}: {dtau:e} N");
+    }
+    eprintln!("unclipped against tension unknowns: tips within {worst:.1e} m");
+    assert!(worst < 1e-9, "{worst:e} m");
 }

@@ -12,4 +12,4 @@ pub mod solve;
 
 pub use model::{Integration, Material, Node, RodModel, RodState, GRAVITY};
 pub use plant::{commanded_lengths, CosseratStaticPlant, RodSettings};
-pub use solve::{Equilibrium, Shooting, SolveStats, TensionLaw, KINK_BAND};
+pub use solve::{Equilibrium, Shooting, SolveStats, TendonUnknowns, TensionLaw, KINK_BAND};

@@ -14,7 +14,7 @@ use nalgebra::Vector3;
 use continuum_nav_core::{Error, Result, Robot};
 
 use super::model::{Integration, Material, Node, RodModel, GRAVITY};
-use super::solve::{Shooting, SolveStats, TensionLaw};
+use super::solve::{Shooting, SolveStats, TendonUnknowns, TensionLaw};
 use crate::body::{SampledBody, TrueBody};
 use crate::plant::{Plant, PlantModel, PlantSpec};
 
@@ -162,8 +162,14 @@ impl CosseratStaticPlant {
     }
 
     /// Sets the commanded tendon deviations (3N) \[m\] (clamped to the tendon limits) and moves
-    /// the rod to their equilibrium: warm-started; on failure with a fresh Jacobian, then by
-    /// halving the command step (up to 64 sub-steps). On an error the plant keeps its state.
+    /// the rod to their equilibrium: warm-started with the tensions as the shooting's unknowns;
+    /// on failure with the unclipped tensions ([`TendonUnknowns::Unclipped`]: the tensions'
+    /// form stalls where a command slackens a taut tendon at the current shape that the relaxing
+    /// rod keeps taut) and a fresh Jacobian, in one step and then halving the command step (up to
+    /// 64 sub-steps); then halving with the tensions. A command beyond the rod's reach is no
+    /// error: the law slackens a tendon commanded beyond slack (zero tension, its length then
+    /// follows the rod) and holds one commanded beyond the largest tension at it; an error is the
+    /// solver's failure to find the equilibrium, and then the plant keeps its state.
     pub fn command(&mut self, robot: &Robot, q_cmd: &[f64]) -> Result<()> {
         robot.check_q("plant.q_cmd", q_cmd)?;
         let mut target = q_cmd.to_vec();
@@ -171,10 +177,13 @@ impl CosseratStaticPlant {
         let from = self.q_cmd.clone();
         let backup = self.solver.clone();
         let mut last = None;
-        for depth in 0..7 {
+        let attempts = std::iter::once((TendonUnknowns::Tensions, 0))
+            .chain((0..7).map(|depth| (TendonUnknowns::Unclipped, depth)))
+            .chain((1..7).map(|depth| (TendonUnknowns::Tensions, depth)));
+        for (form, depth) in attempts {
             let pieces = 1usize << depth;
             self.solver = backup.clone();
-            if depth > 0 {
+            if depth > 0 || form != TendonUnknowns::Tensions {
                 self.solver.reset_jacobian();
             }
             let mut ok = true;
@@ -182,7 +191,7 @@ impl CosseratStaticPlant {
                 let f = p as f64 / pieces as f64;
                 let q: Vec<f64> = from.iter().zip(&target).map(|(a, b)| a + f * (b - a)).collect();
                 let cmd = commanded_lengths(robot, &q);
-                match self.solver.solve(&self.model, self.law(&cmd)) {
+                match self.solver.solve_with(&self.model, self.law(&cmd), form) {
                     Ok(eq) => {
                         if p == pieces {
                             self.tensions = eq.tensions;

@@ -2,7 +2,8 @@
 //! Levenberg-Marquardt on the tip's boundary conditions and the tension law.
 //!
 //! Unknowns `x = [F(0) (3) [N], M(0)/l (3) [N], tau (3N) [N]]` (l: the rod's length, so that
-//! every unknown and residual is in newtons). Residuals: the tip wrench against the tip load
+//! every unknown and residual is in newtons), or with the tensions before the law's clip in
+//! place of `tau` ([`TendonUnknowns`]). Residuals: the tip wrench against the tip load
 //! (`F(L) - F_tip`, `(M(L) - M_tip)/l`, zero for a free tip) and per tendon
 //! `tau_k - clip(pretension + gain (l_k - l_cmd_k), 0, max)` at the tendon's measured path
 //! length `l_k` (or `tau_k - tau_fixed_k`). The integration is the smooth map `G(F(0), M(0)/l, tau) = [F(L), M(L)/l, l_k]`;
@@ -32,8 +33,42 @@ pub enum TensionLaw<'a> {
     Controller { commanded: &'a [f64], gain: f64, pretension: f64, max: f64 },
 }
 
+/// What stands for a tendon among the shooting's unknowns.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum TendonUnknowns {
+    /// Its tension (the default: converged best from a cold start). The law's slope in the
+    /// residual's Jacobian is taken at the current shape, so a command that would slacken a
+    /// taut tendon at that shape linearises it as slack and the step drops its tension to zero,
+    /// even where the rod, relaxing, keeps it taut.
+    #[default]
+    Tensions,
+    /// Its tension before the law's clip, `y`, with `tau = clip(y, 0, max)` (rounded as the law
+    /// is) and the residual `y - (pretension + gain (l - commanded))`: a step is linearised in the
+    /// regime (taut, slack, at the limit) each tendon is in, and the clip is applied where the
+    /// step lands, so a tension never goes negative. The plant's fallback when the tension
+    /// unknowns fail (the same equilibrium; with [`TensionLaw::Fixed`] the same as `Tensions`).
+    Unclipped,
+}
+
 /// Width \[N\] of the rounding of the tension law's corners (at 0 and at the largest tension).
 pub const KINK_BAND: f64 = 1e-3;
+
+/// The least `raw` that [`soft_clip`] maps to `tau` (0 and `max` are reached on whole rays:
+/// their rays' inner ends).
+fn soft_clip_inverse(tau: f64, max: f64) -> f64 {
+    let b = KINK_BAND.min(0.25 * max);
+    if tau <= 0.0 {
+        -b
+    } else if tau < b {
+        2.0 * (b * tau).sqrt() - b
+    } else if tau <= max - b {
+        tau
+    } else if tau < max {
+        max + b - 2.0 * (b * (max - tau)).sqrt()
+    } else {
+        max + b
+    }
+}
 
 /// `clip(raw, 0, max)` with its corners rounded quadratically over `[-b, b]` around 0 and
 /// around `max`, and its slope d/d(raw).
@@ -66,14 +101,26 @@ impl TensionLaw<'_> {
     /// Tension \[N\] of the unknown `y` of a tendon, and d tau / d y (the unknowns are the
     /// tensions themselves; measured: taking the unclipped tension as the unknown instead
     /// converged worse from a cold start).
-    fn tension(&self, y: f64) -> (f64, f64) {
-        (y, 1.0)
+    fn tension(&self, y: f64, form: TendonUnknowns) -> (f64, f64) {
+        match (self, form) {
+            (TensionLaw::Controller { max, .. }, TendonUnknowns::Unclipped) => soft_clip(y, *max),
+            _ => (y, 1.0),
+        }
     }
 
-    /// What the tension of tendon k must equal at path length `l` \[m\], and its slope \[N/m\].
-    fn target(&self, k: usize, l: f64) -> (f64, f64) {
+    /// The unknown that stands for tension `tau` (the inverse of [`TensionLaw::tension`]).
+    fn unknown(&self, tau: f64, form: TendonUnknowns) -> f64 {
+        match (self, form) {
+            (TensionLaw::Controller { max, .. }, TendonUnknowns::Unclipped) => soft_clip_inverse(tau, *max),
+            _ => tau,
+        }
+    }
+
+    /// What the unknown of tendon k must equal at path length `l` \[m\], and its slope \[N/m\].
+    fn target(&self, k: usize, l: f64, form: TendonUnknowns) -> (f64, f64) {
         match self {
             TensionLaw::Fixed(t) => (t[k], 0.0),
+            TensionLaw::Controller { commanded, gain, pretension, .. } if form == TendonUnknowns::Unclipped => (pretension + gain * (l - commanded[k]), *gain),
             TensionLaw::Controller { commanded, gain, pretension, max } => {
                 let (t, s) = soft_clip(pretension + gain * (l - commanded[k]), *max);
                 (t, s * gain)
@@ -179,13 +226,22 @@ impl Shooting {
     }
 
     /// The physical point `(F(0), M(0)/l, tau)` of the unknowns `x`, and d tau / d y.
-    fn physical(x: &DVector<f64>, law: &TensionLaw<'_>) -> (DVector<f64>, Vec<f64>) {
+    fn physical(x: &DVector<f64>, law: &TensionLaw<'_>, form: TendonUnknowns) -> (DVector<f64>, Vec<f64>) {
         let mut p = x.clone();
         let mut d = vec![1.0; x.len() - 6];
         for k in 0..x.len() - 6 {
-            (p[6 + k], d[k]) = law.tension(x[6 + k]);
+            (p[6 + k], d[k]) = law.tension(x[6 + k], form);
         }
         (p, d)
+    }
+
+    /// The unknowns in `form` of the physical point `p`.
+    fn unknowns_of(p: &DVector<f64>, law: &TensionLaw<'_>, form: TendonUnknowns) -> DVector<f64> {
+        let mut x = p.clone();
+        for k in 0..p.len() - 6 {
+            x[6 + k] = law.unknown(p[6 + k], form);
+        }
+        x
     }
 
     /// `G` at the physical point `x`.
@@ -225,20 +281,27 @@ impl Shooting {
     }
 
     /// Residual at the unknowns `x` with `g = G(physical(x))`, and the targets' slopes.
-    fn residual(x: &DVector<f64>, g: &DVector<f64>, law: &TensionLaw<'_>) -> (DVector<f64>, Vec<f64>) {
+    fn residual(x: &DVector<f64>, g: &DVector<f64>, law: &TensionLaw<'_>, form: TendonUnknowns) -> (DVector<f64>, Vec<f64>) {
         let n = x.len();
         let mut r = g.clone();
         let mut slope = vec![0.0; n - 6];
         for k in 0..n - 6 {
-            let (t, s) = law.target(k, g[6 + k]);
+            let (t, s) = law.target(k, g[6 + k], form);
             r[6 + k] = x[6 + k] - t;
             slope[k] = s;
         }
         (r, slope)
     }
 
-    /// Solves the equilibrium of `model` under `law`, from the last solution.
+    /// Solves the equilibrium of `model` under `law`, from the last solution (the tensions as
+    /// unknowns).
     pub fn solve(&mut self, model: &RodModel, law: TensionLaw<'_>) -> Result<Equilibrium> {
+        self.solve_with(model, law, TendonUnknowns::Tensions)
+    }
+
+    /// As [`Shooting::solve`] with the tendons' unknowns `form`. The solver keeps the physical
+    /// point (base wrench and tensions) between solves, so the forms can follow one another.
+    pub fn solve_with(&mut self, model: &RodModel, law: TensionLaw<'_>, form: TendonUnknowns) -> Result<Equilibrium> {
         let n = 6 + model.n_tendons();
         if self.x.len() != n {
             return Err(Error::InvalidArgument { name: "plant".into(), expected: format!("a solver of {n} unknowns"), got: self.x.len().to_string() });
@@ -259,30 +322,31 @@ impl Shooting {
             }
             _ => 0.0,
         };
+        let last = Self::unknowns_of(&self.x, &law, form);
         let mut x = match &self.x_prev {
-            Some(p) if alpha != 0.0 => &self.x + (&self.x - p) * alpha,
-            _ => self.x.clone(),
+            Some(p) if alpha != 0.0 => &last + (&last - Self::unknowns_of(p, &law, form)) * alpha,
+            _ => last.clone(),
         };
-        let (mut p, mut dtau) = Self::physical(&x, &law);
+        let (mut p, mut dtau) = Self::physical(&x, &law, form);
         let (mut g, mut integ) = match self.eval(model, &p, true) {
             Ok(v) => v,
             Err(_) => {
-                x = self.x.clone();
-                (p, dtau) = Self::physical(&x, &law);
+                x = last;
+                (p, dtau) = Self::physical(&x, &law, form);
                 self.eval(model, &p, true)?
             }
         };
         if self.jac.is_none() {
             self.jac = Some(self.fd_jacobian(model, &p, &g)?);
         }
-        let (mut r, mut slope) = Self::residual(&x, &g, &law);
+        let (mut r, mut slope) = Self::residual(&x, &g, &law, form);
         let mut lambda = 0.0;
         let mut missed = 0;
         let mut iterations = 0;
         while r.amax() >= self.tol {
             if iterations >= self.max_iterations {
                 return Err(Error::Numerical(format!(
-                    "plant: the rod's shooting did not converge in {} steps (residual {:.3e} N): tendon commands beyond what the rod can reach",
+                    "plant: the rod's shooting did not converge in {} steps (residual {:.3e} N)",
                     self.max_iterations,
                     r.amax()
                 )));
@@ -319,7 +383,7 @@ impl Shooting {
                     continue;
                 }
             };
-            let (pn, dn) = Self::physical(&xn, &law);
+            let (pn, dn) = Self::physical(&xn, &law, form);
             let Ok((gn, integ_n)) = self.eval(model, &pn, true) else {
                 lambda = if lambda == 0.0 { 1e-3 } else { lambda * 10.0 };
                 missed += 1;
@@ -337,7 +401,7 @@ impl Shooting {
                 let corr = (&gn - &g - &*jac * &dp) / dd;
                 *jac += &corr * dp.transpose();
             }
-            let (rn, sn) = Self::residual(&xn, &gn, &law);
+            let (rn, sn) = Self::residual(&xn, &gn, &law, form);
             if rn.norm() < r.norm() {
                 // Progress slower than halving the residual means the Broyden Jacobian has gone
                 // stale: count it as a miss.
@@ -364,8 +428,27 @@ impl Shooting {
         // The base strains of the solution start the next solve's integrations.
         self.guess = integ.base_strains;
         let tau: Vec<f64> = p.as_slice()[6..].to_vec();
-        self.x_prev = Some(std::mem::replace(&mut self.x, x));
+        // The physical point (with the tensions as unknowns, the same as x).
+        self.x_prev = Some(std::mem::replace(&mut self.x, p));
         self.drive_prev = self.drive.replace(now);
         Ok(Equilibrium { integration: integ, tensions: tau, residual: r.amax(), iterations })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_unclipped_unknown_of_a_tension_maps_back_to_it_in_every_part_of_the_clip() {
+        let max = 50.0;
+        for tau in [0.0, 1e-5, 0.5 * KINK_BAND, 0.999 * KINK_BAND, KINK_BAND, 0.3, 10.0, max - KINK_BAND, max - 1e-5, max] {
+            let y = soft_clip_inverse(tau, max);
+            let (back, _) = soft_clip(y, max);
+            assert!((back - tau).abs() < 1e-12, "tau {tau}: y {y}, back {back}");
+        }
+        // Slack and saturated: the inner ends of the flat rays, where the slope is zero.
+        assert_eq!(soft_clip(soft_clip_inverse(-1.0, max), max), (0.0, 0.0));
+        assert_eq!(soft_clip(soft_clip_inverse(60.0, max), max), (max, 0.0));
     }
 }
