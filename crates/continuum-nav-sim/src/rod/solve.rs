@@ -98,9 +98,9 @@ impl TensionLaw<'_> {
         }
     }
 
-    /// Tension \[N\] of the unknown `y` of a tendon, and d tau / d y (the unknowns are the
-    /// tensions themselves; measured: taking the unclipped tension as the unknown instead
-    /// converged worse from a cold start).
+    /// Tension \[N\] of the unknown `y` of a tendon in `form`, and d tau / d y (the tensions
+    /// themselves by default; measured: the unclipped tensions converged worse from a cold
+    /// start, and solve the ticks where the tensions stall).
     fn tension(&self, y: f64, form: TendonUnknowns) -> (f64, f64) {
         match (self, form) {
             (TensionLaw::Controller { max, .. }, TendonUnknowns::Unclipped) => soft_clip(y, *max),
