@@ -120,16 +120,15 @@ def summary(root: Path = ROOT) -> str:
         + f"; by the base, outside the retreat capacity, {base['collisions']} (flagged infeasible on {base['runs with infeasible rows']})."
     )
     cmap = tables(block_of("camera-map-table", root))[0]
+
+    def camera_family(f: str) -> str:
+        with_map = row(cmap, "camera-map-table", family=f, **{"obstacle sensor": "depth camera + map"})
+        spheres = row(cmap, "camera-map-table", family=f, **{"obstacle sensor": "whole spheres"})
+        return f"{f} {with_map['successes']} goals, {with_map['collisions']} collisions (whole spheres {spheres['successes']})"
+
     fams = list(dict.fromkeys(r["family"] for r in cmap))
     lines.append(
-        "- Depth camera with the camera map ([docs/point-clouds.md](docs/point-clouds.md)): "
-        + "; ".join(
-            f"{f} {row(cmap, 'camera-map-table', family=f, **{'obstacle sensor': 'depth camera + map'})['successes']} goals, "
-            f"{row(cmap, 'camera-map-table', family=f, **{'obstacle sensor': 'depth camera + map'})['collisions']} collisions "
-            f"(whole spheres {row(cmap, 'camera-map-table', family=f, **{'obstacle sensor': 'whole spheres'})['successes']})"
-            for f in fams
-        )
-        + "."
+        "- Depth camera with the camera map ([docs/point-clouds.md](docs/point-clouds.md)): " + "; ".join(camera_family(f) for f in fams) + "."
     )
     rod = block_of("rod-table", root)
     rt = tables(rod)[0]
