@@ -177,6 +177,9 @@ DESCRIPTIONS: dict[str, str] = {
     "navigator.windup_band": "Anti-windup [m]: where the integral of the commanded rates runs ahead of the estimate by more than this, no rate "
                              "widens the gap and the excess unwinds over 0.5 s, and the barrier rows do not count on that tendon; 0 (default) disables "
                              "(for a rod whose tendons go slack, docs/physics.md: on the model's own plant outlier-driven estimate jumps trip it).",
+    "navigator.slack_band": "Slack bound [m]: no command lets a tendon's commanded length (the commanded deviations summed over the segments "
+                            "it runs through) exceed its estimated path length by more than this, and an excess unwinds over 0.5 s (rows of the "
+                            "safety filter, dropped where they and the obstacle rows cannot hold together); 0 (default) disables.",
     "navigator.measured_approach": "Which approach of the body the safety filter bounds: \"auto\" (\"always\" on a plant other than the constant-curvature model, \"adapted\" on it), \"adapted\" (the commanded approach until the innovations show model error, then the measured one too) or \"always\" (the measured approach from the first trusted estimate).",
     "navigator.feedforward": "Feed a moving goal's velocity forward.",
     "navigator.safe_mode": "While the estimate is not trusted (not ready or unhealthy): hold, and back away from obstacles "

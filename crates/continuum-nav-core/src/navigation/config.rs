@@ -206,6 +206,14 @@ pub struct NavigatorConfig {
     /// and unwinds the excess (see [`crate::navigation::Navigator::set_command_lag`]); 0 (the
     /// default) disables.
     pub windup_band: f64,
+    /// Slack bound \[m\]: no command lets a tendon's commanded length (the commanded deviations
+    /// summed over the segments it runs through) exceed its estimated path length by more than
+    /// this, and an excess unwinds over [`crate::navigation::UNWIND_TIME`] (rows of the safety
+    /// filter's QP, dropped where they and the barrier rows cannot hold together). A tendon
+    /// commanded longer than its path carries no tension: lengthening it further moves nothing
+    /// and leaves dead time before it pulls again (the rod's slack tendons). 0 (the default)
+    /// disables.
+    pub slack_band: f64,
     /// Which approach the barrier rows bound: "auto" (default), "adapted" or "always"
     /// ([`MeasuredApproach`]).
     pub measured_approach: MeasuredApproach,
@@ -269,6 +277,7 @@ impl Default for NavigatorConfig {
             // Off: on the model's own plant outlier-driven estimate jumps trip it (fault table:
             // outliers-30 collided with it at 1.5 mm), and on the rod it bought 1 goal in 60.
             windup_band: 0.0,
+            slack_band: 0.0,
             measured_approach: MeasuredApproach::Auto,
             feedforward: true,
             profile: Profile::Project,
@@ -307,6 +316,7 @@ impl NavigatorConfig {
         check_non_negative("barrier_margin", self.barrier_margin)?;
         check_non_negative("barrier_rate", self.barrier_rate)?;
         check_non_negative("windup_band", self.windup_band)?;
+        check_non_negative("slack_band", self.slack_band)?;
         check_positive("safe_distance", self.safe_distance)?;
         check_non_negative("null_space_rate", self.null_space_rate)?;
         check_non_negative("null_space_goal_radius", self.null_space_goal_radius)?;

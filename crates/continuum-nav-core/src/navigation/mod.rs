@@ -287,6 +287,49 @@ impl Navigator {
         }
     }
 
+    /// The slack rows (`slack_band`, [`NavigatorConfig::slack_band`]): per tendon, its commanded
+    /// length minus its estimated path length after this tick, `c + dt * sum u`, kept within the
+    /// band, or brought back toward it over [`UNWIND_TIME`] when already beyond. Tendon j of
+    /// segment i runs through segments 0..=i, where the model's length change of each is that
+    /// segment's deviation j (same offsets; the rod plant's tension law uses the same sum), so
+    /// `c` is the lag summed over those segments. Empty when off or no lag is known.
+    fn slack_rows(&self) -> Vec<safety::Barrier> {
+        let band = self.config.slack_band;
+        let n3 = self.robot.n_tendons();
+        if band <= 0.0 || self.lag.len() != n3 {
+            return Vec::new();
+        }
+        let mut rows = Vec::with_capacity(n3);
+        for i in 0..n3 / 3 {
+            for j in 0..3 {
+                let c: f64 = (0..=i).map(|k| self.lag[3 * k + j]).sum();
+                let bound = if c <= band { (band - c) / self.dt } else { -(c - band) / UNWIND_TIME };
+                let mut a = vec![0.0; n3];
+                (0..=i).for_each(|k| a[3 * k + j] = 1.0);
+                rows.push(safety::Barrier { a, bound, aa: (i + 1) as f64 });
+            }
+        }
+        rows
+    }
+
+    /// The safety filter's QP with the slack rows beside the barrier rows; where they cannot
+    /// all hold together, the barrier rows alone (the obstacles come first, slack costs only
+    /// dead time).
+    fn filter_with_slack(&self, out: &mut [f64], rows: &[safety::Barrier], bx: &[(f64, f64)]) -> qp::QpOutcome {
+        let slack = self.slack_rows();
+        if slack.is_empty() {
+            return qp::filter_with(out, rows, bx, self.qp_solver);
+        }
+        let nominal = out.to_vec();
+        let all: Vec<safety::Barrier> = rows.iter().cloned().chain(slack).collect();
+        let outcome = qp::filter_with(out, &all, bx, self.qp_solver);
+        if !(outcome.infeasible || outcome.failed) {
+            return qp::QpOutcome { rows: rows.len(), ..outcome };
+        }
+        out.copy_from_slice(&nominal);
+        qp::filter_with(out, rows, bx, self.qp_solver)
+    }
+
     /// Brings every rate whose tendon's lag exceeds `windup_band` within its anti-windup bound
     /// (the part of [`Navigator::rate_box`] that is not the limits'); whether any changed.
     fn unwind(&self, out: &mut [f64]) -> bool {
@@ -381,7 +424,7 @@ impl Navigator {
             if cfg.method == Method::Guarded {
                 limit_rates(&self.robot, q, self.dt, out);
                 // The box leaves a band at the tendon limits: the command is planned on the estimate.
-                let outcome = qp::filter_with(out, &rows, &self.rate_box(q), self.qp_solver);
+                let outcome = self.filter_with_slack(out, &rows, &self.rate_box(q));
                 info.filtered = outcome.filtered;
                 info.infeasible = outcome.infeasible || outcome.failed || unmet > 0;
             } else {
@@ -593,6 +636,43 @@ mod tests {
         off.set_command_lag(&[5e-3, 0.0, 0.0, 0.0, -5e-3, 0.0, 0.0, 0.0, 0.0]).unwrap();
         off.command(&q, &Obstacles::default(), &mut u).unwrap();
         assert_eq!(u, u0);
+    }
+
+    #[test]
+    fn no_tendon_is_commanded_slacker_than_the_band_and_an_excess_unwinds() {
+        let r = robot();
+        let q = vec![0.0; 9];
+        // The goal (toward -x) lengthens tendon 0 of every segment and shortens tendons 1 and 2.
+        let goal = r.pose(&q, 3.0).unwrap().p + Vector3::new(-0.05, 0.0, 0.0);
+        let cfg = NavigatorConfig { slack_band: 1e-3, ..Default::default() };
+        let mut nav = Navigator::new(r.clone(), cfg, goal, 0.01).unwrap();
+        let mut u0 = vec![0.0; 9];
+        nav.command(&q, &Obstacles::default(), &mut u0).unwrap();
+        assert!(u0[0] > 0.0 && u0[3] > 0.0, "the test goal should lengthen tendon 0: {u0:?}");
+        // No lag known: the rows are absent and the command is that of slack_band = 0.
+        let mut off = Navigator::new(r.clone(), NavigatorConfig::default(), goal, 0.01).unwrap();
+        let mut u_off = vec![0.0; 9];
+        off.command(&q, &Obstacles::default(), &mut u_off).unwrap();
+        assert_eq!(u0, u_off);
+        // Tendon 0 of segment 0 is 0.9 mm slack: its commanded length may grow by 0.1 mm this
+        // tick; tendon 0 of segment 1 (through segments 0 and 1) is 3 mm slack: it unwinds.
+        let mut lag = vec![0.0; 9];
+        lag[0] = 0.9e-3;
+        lag[3] = 2.1e-3;
+        nav.set_command_lag(&lag).unwrap();
+        let mut u = vec![0.0; 9];
+        nav.command(&q, &Obstacles::default(), &mut u).unwrap();
+        assert!(0.9e-3 + 0.01 * u[0] <= 1e-3 + 1e-12, "{}", u[0]);
+        assert!(u[0] + u[3] <= -(3e-3 - 1e-3) / UNWIND_TIME + 1e-9, "{} {}", u[0], u[3]);
+        assert!(u[0] + u[3] + u[6] <= -(3e-3 - 1e-3) / UNWIND_TIME + 1e-9, "{u:?}");
+        // Off (0): the lag changes nothing.
+        off.set_command_lag(&lag).unwrap();
+        off.command(&q, &Obstacles::default(), &mut u_off).unwrap();
+        assert_eq!(u_off, u0);
+        assert!(Navigator::new(r, NavigatorConfig { slack_band: -1.0, ..Default::default() }, goal, 0.01)
+            .unwrap_err()
+            .to_string()
+            .starts_with("slack_band: expected"));
     }
 
     #[test]
