@@ -122,3 +122,17 @@ def test_the_fixes_leave_the_constant_curvature_loop_alone():
     d = {**case, "plant": {"model": "constant-curvature"}, "navigator": {"measured_approach": "always"}}
     e = simulation.simulate(cn.Scenario.from_dict(d), method=None, seed=case["seed"], record=True)
     assert not np.array_equal(np.asarray(a.commands), np.asarray(e.commands))
+
+
+def test_the_slack_bound_keeps_the_rod_clear_where_wound_up_slack_made_it_snap():
+    """trap-11-0000 on the rod (benches/rod_diagnose.py): as shipped the commands wind up 5-12 mm
+    of slack on three tendons; at 10.35 s a slack tendon takes up, the rod jumps (its segment tips
+    10 mm from the estimate's, the clearance falling at 79 mm/s) and the body goes 10.6 mm into
+    the sphere. With navigator.slack_band = 0.3 mm no tendon runs slack beyond the band: no
+    collision, and the goal is reached and held."""
+    case = _case("trap-11-0000")
+    off = rod_row(case, "cosserat-static")
+    on = rod_row({**case, "navigator": {"slack_band": 3e-4}}, "cosserat-static")
+    assert off["error"] is None and on["error"] is None, (off["error"], on["error"])
+    assert off["collided"] and off["min_clearance"] < -5e-3, off
+    assert not on["collided"] and on["min_clearance"] > 2e-3 and on["success"], on
