@@ -179,7 +179,8 @@ DESCRIPTIONS: dict[str, str] = {
                              "(for a rod whose tendons go slack, docs/physics.md: on the model's own plant outlier-driven estimate jumps trip it).",
     "navigator.slack_band": "Slack bound [m]: no command lets a tendon's commanded length (the commanded deviations summed over the segments "
                             "it runs through) exceed its estimated path length by more than this, and an excess unwinds over 0.5 s (rows of the "
-                            "safety filter, dropped where they and the obstacle rows cannot hold together); 0 (default) disables.",
+                            "safety filter, dropped where they and the obstacle rows cannot hold together); 0 disables; absent: 0.3 mm where "
+                            "`[plant] model` is not the constant-curvature model (a rod's tendons go slack), off on it and in the ROS node.",
     "navigator.measured_approach": "Which approach of the body the safety filter bounds: \"auto\" (\"always\" on a plant other than the constant-curvature model, \"adapted\" on it), \"adapted\" (the commanded approach until the innovations show model error, then the measured one too) or \"always\" (the measured approach from the first trusted estimate).",
     "navigator.feedforward": "Feed a moving goal's velocity forward.",
     "navigator.safe_mode": "While the estimate is not trusted (not ready or unhealthy): hold, and back away from obstacles "
@@ -282,6 +283,7 @@ OPTIONAL_SAMPLES: dict[str, Any] = {
     "sensor.camera.orientation": [0.5, -0.5, 0.5, -0.5],
     "sensor.cameras": [{"position": [0.0, 0.4, 0.15]}],
     "sensor.map": {"enabled": True},
+    "navigator.slack_band": 3e-4,
     "faults.stuck_sensor": {"tip": 2, "start": 1.0},
     "faults.biased_sensor": {"tip": 2, "vector": [0.005, 0.0, 0.0], "start": 1.0},
     "faults.stuck_tendon": {"index": 0, "start": 1.0},

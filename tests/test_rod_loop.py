@@ -50,8 +50,9 @@ def test_model_error_keeps_the_estimator_trusted_on_the_rod():
     run (healthy on 31 % of the ticks); read as model error (once the estimate has been ready for
     two windows) it scales the process noise and stays trusted half as long again (43 % of the
     ticks against 27 % off, with the defaults of this commit: anti-windup off). Fault isolation is off
-    here (on, it names the same lag a stuck tendon in this case: docs/physics.md)."""
-    case = {**_case("static-clutter-0-0001"), "estimator": {"health": {"isolate": False}}}
+    here (on, it names the same lag a stuck tendon in this case: docs/physics.md), and so is the
+    slack bound (with it this case no longer reaches its goal: the rod table counts such runs)."""
+    case = {**_case("static-clutter-0-0001"), "estimator": {"health": {"isolate": False}}, "navigator": {"slack_band": 0.0}}
     r = simulation.simulate(_on(case), method=None, seed=case["seed"], record=True)
     healthy = np.asarray(r.healthy, dtype=bool).mean()
     assert r.metrics["tip_rmse"] < 1.5e-3
@@ -65,8 +66,8 @@ def test_model_error_keeps_the_estimator_trusted_on_the_rod():
 
 #: The switches of the loop before the measured approach and the early model-error test acted on
 #: the rod (docs/physics.md): the barrier rows on the commanded approach until the innovations'
-#: adaptation, which waited two windows after readiness.
-OLD = {"navigator": {"measured_approach": "adapted"}, "estimator": {"health": {"model_error_from": "settled"}}}
+#: adaptation, which waited two windows after readiness; and no slack bound.
+OLD = {"navigator": {"measured_approach": "adapted", "slack_band": 0.0}, "estimator": {"health": {"model_error_from": "settled"}}}
 
 
 def test_the_measured_approach_keeps_the_rod_clear_where_the_commanded_one_did_not():
@@ -76,8 +77,9 @@ def test_the_measured_approach_keeps_the_rod_clear_where_the_commanded_one_did_n
     ("auto": the measured approach from the first trusted tick on a plant that is not the model)
     it stays clear (4.2 mm) and reaches and holds its goal. (trap-11-0012 served here until the
     start held still for obstacles whose approach is not sensed: it then stays clear but no longer
-    holds its goal; its old run still collides.)"""
-    case = _case("moving-11-0014")
+    holds its goal; its old run still collides.) The slack bound is off in both runs, to compare
+    the approaches alone: as shipped, with it, the run stays clear too but misses its goal."""
+    case = {**_case("moving-11-0014"), "navigator": {"slack_band": 0.0}}
     new = rod_row(case, "cosserat-static")
     old = rod_row({**case, **OLD}, "cosserat-static")
     assert old["error"] is None and new["error"] is None
@@ -125,14 +127,15 @@ def test_the_fixes_leave_the_constant_curvature_loop_alone():
 
 
 def test_the_slack_bound_keeps_the_rod_clear_where_wound_up_slack_made_it_snap():
-    """trap-11-0000 on the rod (benches/rod_diagnose.py): as shipped the commands wind up 5-12 mm
-    of slack on three tendons; at 10.35 s a slack tendon takes up, the rod jumps (its segment tips
-    10 mm from the estimate's, the clearance falling at 79 mm/s) and the body goes 10.6 mm into
-    the sphere. With navigator.slack_band = 0.3 mm no tendon runs slack beyond the band: no
+    """trap-11-0000 on the rod (benches/rod_diagnose.py): with the slack bound off
+    (navigator.slack_band = 0) the commands wind up 5-12 mm of slack on three tendons; at 10.35 s
+    a slack tendon takes up, the rod jumps (its segment tips 10 mm from the estimate's, the
+    clearance falling at 79 mm/s) and the body goes 10.6 mm into the sphere. As shipped (the band
+    absent: 0.3 mm on a plant other than the model) no tendon runs slack beyond the band: no
     collision, and the goal is reached and held."""
     case = _case("trap-11-0000")
-    off = rod_row(case, "cosserat-static")
-    on = rod_row({**case, "navigator": {"slack_band": 3e-4}}, "cosserat-static")
+    off = rod_row({**case, "navigator": {"slack_band": 0.0}}, "cosserat-static")
+    on = rod_row(case, "cosserat-static")
     assert off["error"] is None and on["error"] is None, (off["error"], on["error"])
     assert off["collided"] and off["min_clearance"] < -5e-3, off
     assert not on["collided"] and on["min_clearance"] > 2e-3 and on["success"], on

@@ -167,6 +167,12 @@ impl ContactPoints {
 /// Largest number of points subjected to potentials per segment (bounds the allocation).
 pub const MAX_PSP_PER_SEGMENT: usize = 1000;
 
+/// The slack bound where the plant is not the navigator's own model \[m\] (`slack_band`
+/// absent): on the cosserat-static rod (seed 11, 180 cases) it took the collisions from 13 to 0
+/// at one goal held fewer; on the model's own plant the same rows cost goals (90 -> 78 held of
+/// 90), so it is off there.
+pub const PHYSICAL_SLACK_BAND: f64 = 3e-4;
+
 /// The gains of section 11.3, tuned for the default robot at dt = 0.01 s (the `[navigator]`
 /// table of a scenario file).
 #[derive(Debug, Clone, PartialEq)]
@@ -211,9 +217,12 @@ pub struct NavigatorConfig {
     /// this, and an excess unwinds over [`crate::navigation::UNWIND_TIME`] (rows of the safety
     /// filter's QP, dropped where they and the barrier rows cannot hold together). A tendon
     /// commanded longer than its path carries no tension: lengthening it further moves nothing
-    /// and leaves dead time before it pulls again (the rod's slack tendons). 0 (the default)
-    /// disables.
-    pub slack_band: f64,
+    /// and leaves dead time before it pulls again (the rod's slack tendons). 0 disables; absent
+    /// (None, the default): resolved for the plant, [`PHYSICAL_SLACK_BAND`] where the scenario's
+    /// plant is not the constant-curvature model and off on it and wherever no plant is named
+    /// (the ROS node, a bare navigator), as `measured_approach = "auto"` is.
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
+    pub slack_band: Option<f64>,
     /// Which approach the barrier rows bound: "auto" (default), "adapted" or "always"
     /// ([`MeasuredApproach`]).
     pub measured_approach: MeasuredApproach,
@@ -277,7 +286,7 @@ impl Default for NavigatorConfig {
             // Off: on the model's own plant outlier-driven estimate jumps trip it (fault table:
             // outliers-30 collided with it at 1.5 mm), and on the rod it bought 1 goal in 60.
             windup_band: 0.0,
-            slack_band: 0.0,
+            slack_band: None,
             measured_approach: MeasuredApproach::Auto,
             feedforward: true,
             profile: Profile::Project,
@@ -316,7 +325,9 @@ impl NavigatorConfig {
         check_non_negative("barrier_margin", self.barrier_margin)?;
         check_non_negative("barrier_rate", self.barrier_rate)?;
         check_non_negative("windup_band", self.windup_band)?;
-        check_non_negative("slack_band", self.slack_band)?;
+        if let Some(band) = self.slack_band {
+            check_non_negative("slack_band", band)?;
+        }
         check_positive("safe_distance", self.safe_distance)?;
         check_non_negative("null_space_rate", self.null_space_rate)?;
         check_non_negative("null_space_goal_radius", self.null_space_goal_radius)?;

@@ -294,7 +294,7 @@ impl Navigator {
     /// segment's deviation j (same offsets; the rod plant's tension law uses the same sum), so
     /// `c` is the lag summed over those segments. Empty when off or no lag is known.
     fn slack_rows(&self) -> Vec<safety::Barrier> {
-        let band = self.config.slack_band;
+        let band = self.config.slack_band.unwrap_or(0.0);
         let n3 = self.robot.n_tendons();
         if band <= 0.0 || self.lag.len() != n3 {
             return Vec::new();
@@ -644,7 +644,7 @@ mod tests {
         let q = vec![0.0; 9];
         // The goal (toward -x) lengthens tendon 0 of every segment and shortens tendons 1 and 2.
         let goal = r.pose(&q, 3.0).unwrap().p + Vector3::new(-0.05, 0.0, 0.0);
-        let cfg = NavigatorConfig { slack_band: 1e-3, ..Default::default() };
+        let cfg = NavigatorConfig { slack_band: Some(1e-3), ..Default::default() };
         let mut nav = Navigator::new(r.clone(), cfg, goal, 0.01).unwrap();
         let mut u0 = vec![0.0; 9];
         nav.command(&q, &Obstacles::default(), &mut u0).unwrap();
@@ -669,7 +669,7 @@ mod tests {
         off.set_command_lag(&lag).unwrap();
         off.command(&q, &Obstacles::default(), &mut u_off).unwrap();
         assert_eq!(u_off, u0);
-        assert!(Navigator::new(r, NavigatorConfig { slack_band: -1.0, ..Default::default() }, goal, 0.01)
+        assert!(Navigator::new(r, NavigatorConfig { slack_band: Some(-1.0), ..Default::default() }, goal, 0.01)
             .unwrap_err()
             .to_string()
             .starts_with("slack_band: expected"));
