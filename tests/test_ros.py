@@ -379,16 +379,23 @@ def test_environment_is_repaired_without_the_wheels_bootstrap(ros_env: dict[str,
 # ----------------------------------------------------------------- managed node, real time, MCAP
 
 
-def _call(client: _Client, srv: Any, req: Any, timeout: float = 10.0) -> Any:
+def _call(client: _Client, srv: Any, req: Any, timeout: float = 10.0, resend: float | None = None) -> Any:
+    """The service's answer to ``req`` within ``timeout`` s. ``resend``: send the request again
+    after that many seconds without an answer, for a request whose repetition changes nothing
+    (a query): ``service_is_ready`` matches the request topic only, and a first request sent
+    before the server's reply writer has matched this client's reader gets no answer."""
     end = time.monotonic() + timeout
     while not srv.service_is_ready():
         if time.monotonic() > end:
             raise AssertionError(f"service {srv.srv_name} not available")
         client.ex.spin_once(timeout_sec=0.05)
     fut = srv.call_async(req)
+    sent = time.monotonic()
     while not fut.done():
         if time.monotonic() > end:
             raise AssertionError(f"no answer from {srv.srv_name}")
+        if resend is not None and time.monotonic() - sent > resend:
+            fut, sent = srv.call_async(req), time.monotonic()
         client.ex.spin_once(timeout_sec=0.05)
     return fut.result()
 
@@ -424,7 +431,7 @@ def test_managed_navigator_follows_its_lifecycle_over_dds(ros_env: dict[str, str
     k = 0
 
     def state() -> tuple[int, str]:
-        s = _call(client, get, GetState.Request()).current_state
+        s = _call(client, get, GetState.Request(), resend=2.0).current_state
         return s.id, s.label
 
     def transition(tid: int) -> bool:
