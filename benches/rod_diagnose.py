@@ -33,19 +33,10 @@ import numpy as np
 LIMIT_BAND = 3e-4
 
 
-def _clearance(robot: Any, q: np.ndarray, spheres: np.ndarray, sigmas: np.ndarray, radii: np.ndarray) -> float:
-    """Least clearance [m] of the constant-curvature body of ``q`` to the spheres (K, 4)."""
-    if len(spheres) == 0:
-        return float("inf")
-    pts = np.asarray(robot.position(q, sigmas))
-    r = radii[np.minimum(np.floor(sigmas - 1e-12).astype(int), len(radii) - 1).clip(0)]
-    d = np.linalg.norm(pts[:, None, :] - spheres[None, :, :3], axis=2) - spheres[None, :, 3] - r[:, None]
-    return float(d.min())
-
-
 def diagnose(case: dict[str, Any], plant: str = "cosserat-static", overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     import continuum_nav as cn
     from continuum_nav._core import Session
+    from continuum_nav.bench.families import clearance
 
     d = {**case, "plant": {**case.get("plant", {}), "model": plant}}
     if overrides:
@@ -54,7 +45,6 @@ def diagnose(case: dict[str, Any], plant: str = "cosserat-static", overrides: di
     sc = cn.Scenario.from_dict(d)
     robot = sc.robot()
     sigmas = np.asarray(robot.backbone_sigmas(20))
-    radii = np.asarray(robot.radii)
     lim = np.asarray(robot.tendon_limits)
     s = Session(sc, seed=int(d.get("seed", 0)), record=False)
     dt = s.dt
@@ -76,7 +66,7 @@ def diagnose(case: dict[str, Any], plant: str = "cosserat-static", overrides: di
         tip_est = np.asarray(robot.tips(q_est))[-1]
         tip_true = np.asarray(st["tips_true"])[-1]
         ticks.append({
-            "t": st["t"], "clear": st["clearance"], "clear_est": _clearance(robot, q_est, spheres, sigmas, radii),
+            "t": st["t"], "clear": st["clearance"], "clear_est": clearance(robot, q_est, spheres) if len(spheres) else float("inf"),
             "tip_err": st["tip_error"], "tip_est_err": float(np.linalg.norm(tip_est - st["goal"])),
             "tip_gap": float(np.linalg.norm(tip_est - tip_true)),
             "seg_gap": float(np.max(np.linalg.norm(np.asarray(robot.tips(q_est)) - np.asarray(st["tips_true"]), axis=1))),
