@@ -179,14 +179,15 @@ DESCRIPTIONS: dict[str, str] = {
                              "(for a rod whose tendons go slack, docs/physics.md: on the model's own plant outlier-driven estimate jumps trip it).",
     "navigator.slack_band": "Slack bound [m]: no command lets a tendon's commanded length (the commanded deviations summed over the segments "
                             "it runs through) exceed its estimated path length by more than this, and an excess unwinds over 0.5 s (rows of the "
-                            "safety filter, dropped where they and the obstacle rows cannot hold together); 0 disables; absent: 0.3 mm where "
+                            "safety filter, dropped where they and the obstacle rows cannot hold together), and the tip task is fitted to it (a "
+                            "tendon it holds gives its share of the tip velocity to the others); 0 disables; absent: 0.3 mm where "
                             "`[plant] model` is not the constant-curvature model (a rod's tendons go slack), off on it and in the ROS node.",
     "navigator.measured_approach": "Which approach of the body the safety filter bounds: \"auto\" (\"always\" on a plant other than the constant-curvature model, \"adapted\" on it), \"adapted\" (the commanded approach until the innovations show model error, then the measured one too) or \"always\" (the measured approach from the first trusted estimate).",
     "navigator.feedforward": "Feed a moving goal's velocity forward.",
     "navigator.safe_mode": "While the estimate is not trusted (not ready or unhealthy): hold, and back away from obstacles "
                            "approaching the dead-reckoned body (docs/safety.md \"Safe mode\"); false: zero rates.",
     "navigator.safe_distance": "Safe mode backs away from obstacles closer than this to the body [m].",
-    "navigator.escape": "Guarded: when the tip stalls away from the goal, plan a tendon-space path (anytime RRT-Connect to inverse-kinematics goal states, a bounded number of state checks per tick) and follow it through the safety filter; false: the reactive command alone.",
+    "navigator.escape": "Guarded: when the tip stalls away from the goal, plan a tendon-space path (anytime RRT-Connect to inverse-kinematics goal states, a bounded number of state checks per tick) and follow it through the safety filter; false: the reactive command alone; absent: on where `[plant] model` is the constant-curvature model and in the ROS node, off on other plants (the rod does not follow the model's tendon-space paths: docs/physics.md).",
     "navigator.fit_null_space": "Guarded: keep the null-space avoidance a null-space motion at the tendon limits (a tendon it would drive past its limit is held there and the rest re-projected on the free tendons); false: the rate box clips it and the tip may give way.",
     "navigator.fit_task": "Guarded: keep the tip task inside the tendon limits (a tendon its rates would drive past its deviation limit is held there and its share of the tip velocity asked of the others); false: the limit clips it (default; opt-in, docs/navigator.md).",
     "navigator.null_space_rate": "Guarded: the null-space avoidance is scaled as a whole (its direction kept, so it stays a null-space motion) until no tendon's share exceeds this fraction of its rate limit "
@@ -284,6 +285,7 @@ OPTIONAL_SAMPLES: dict[str, Any] = {
     "sensor.cameras": [{"position": [0.0, 0.4, 0.15]}],
     "sensor.map": {"enabled": True},
     "navigator.slack_band": 3e-4,
+    "navigator.escape": True,
     "faults.stuck_sensor": {"tip": 2, "start": 1.0},
     "faults.biased_sensor": {"tip": 2, "vector": [0.005, 0.0, 0.0], "start": 1.0},
     "faults.stuck_tendon": {"index": 0, "start": 1.0},

@@ -132,10 +132,14 @@ def test_the_slack_bound_keeps_the_rod_clear_where_wound_up_slack_made_it_snap()
     a slack tendon takes up, the rod jumps (its segment tips 10 mm from the estimate's, the
     clearance falling at 79 mm/s) and the body goes 10.6 mm into the sphere. As shipped (the band
     absent: 0.3 mm on a plant other than the model) no tendon runs slack beyond the band: no
-    collision, and the goal is reached and held."""
+    collision (and the goal was reached and held, before the tip task was fitted to the band).
+    Both with the escape planner on, as it was on the rod when this was found; as shipped (the
+    planner off on the rod, the task fitted) the case is clear and its goal held."""
     case = _case("trap-11-0000")
-    off = rod_row({**case, "navigator": {"slack_band": 0.0}}, "cosserat-static")
-    on = rod_row(case, "cosserat-static")
+    off = rod_row({**case, "navigator": {"slack_band": 0.0, "escape": True}}, "cosserat-static")
+    on = rod_row({**case, "navigator": {"escape": True}}, "cosserat-static")
+    shipped = rod_row(case, "cosserat-static")
     assert off["error"] is None and on["error"] is None, (off["error"], on["error"])
     assert off["collided"] and off["min_clearance"] < -5e-3, off
-    assert not on["collided"] and on["min_clearance"] > 2e-3 and on["success"], on
+    assert not on["collided"] and on["min_clearance"] > 2e-3, on
+    assert not shipped["collided"] and shipped["success"], shipped

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 
-use continuum_nav_core::navigation::config::{NavigatorConfig, PHYSICAL_SLACK_BAND};
+use continuum_nav_core::navigation::config::{NavigatorConfig, PHYSICAL_ESCAPE, PHYSICAL_SLACK_BAND};
 use continuum_nav_core::navigation::{CommandInfo, Mode};
 use continuum_nav_core::obstacles::Obstacles;
 use continuum_nav_core::{MultistageEkf, Navigator, Result, Robot, SphereTracker, Supervisor};
@@ -40,11 +40,12 @@ pub struct Controller {
     u: Vec<f64>,
 }
 
-/// The navigator's settings with `measured_approach = "auto"` and an absent `slack_band`
-/// resolved for the plant.
+/// The navigator's settings with `measured_approach = "auto"` and an absent `slack_band` and
+/// `escape` resolved for the plant.
 fn resolve(config: NavigatorConfig, plant_is_model: bool) -> NavigatorConfig {
     let slack_band = Some(config.slack_band.unwrap_or(if plant_is_model { 0.0 } else { PHYSICAL_SLACK_BAND }));
-    NavigatorConfig { measured_approach: config.measured_approach.resolved(plant_is_model), slack_band, ..config }
+    let escape = Some(config.escape.unwrap_or(plant_is_model || PHYSICAL_ESCAPE));
+    NavigatorConfig { measured_approach: config.measured_approach.resolved(plant_is_model), slack_band, escape, ..config }
 }
 
 /// Builds the estimator of a scenario.

@@ -173,6 +173,13 @@ pub const MAX_PSP_PER_SEGMENT: usize = 1000;
 /// 90), so it is off there.
 pub const PHYSICAL_SLACK_BAND: f64 = 3e-4;
 
+/// The escape planner where the plant is not the navigator's own model (`escape` absent): off.
+/// Its plans are tendon-space paths of the model, which the rod does not follow (the estimate
+/// stalls short of a waypoint, the planner plans again and the tip wanders); on the
+/// cosserat-static rod (seed 11, 180 cases, the slack bound on) it held 105 goals against 136
+/// without, 0 collisions either way.
+pub const PHYSICAL_ESCAPE: bool = false;
+
 /// The gains of section 11.3, tuned for the default robot at dt = 0.01 s (the `[navigator]`
 /// table of a scenario file).
 #[derive(Debug, Clone, PartialEq)]
@@ -215,7 +222,9 @@ pub struct NavigatorConfig {
     /// Slack bound \[m\]: no command lets a tendon's commanded length (the commanded deviations
     /// summed over the segments it runs through) exceed its estimated path length by more than
     /// this, and an excess unwinds over [`crate::navigation::UNWIND_TIME`] (rows of the safety
-    /// filter's QP, dropped where they and the barrier rows cannot hold together). A tendon
+    /// filter's QP, dropped where they and the barrier rows cannot hold together; the guarded tip
+    /// task is fitted to their caps, [`crate::navigation::slack::caps`], so that the tip velocity
+    /// a held tendon no longer gives is asked of the others). A tendon
     /// commanded longer than its path carries no tension: lengthening it further moves nothing
     /// and leaves dead time before it pulls again (the rod's slack tendons). 0 disables; absent
     /// (None, the default): resolved for the plant, [`PHYSICAL_SLACK_BAND`] where the scenario's
@@ -241,8 +250,11 @@ pub struct NavigatorConfig {
     pub safe_distance: f64,
     /// Guarded: when the tip stalls away from the goal, plan a tendon-space path (anytime
     /// RRT-Connect, [`super::escape`]) and follow it through the safety filter; false: the
-    /// reactive command alone.
-    pub escape: bool,
+    /// reactive command alone. Absent (None, the default): resolved for the plant, on where the
+    /// plant is the constant-curvature model or none is named (the ROS node, a bare navigator)
+    /// and off on other plants ([`PHYSICAL_ESCAPE`]).
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
+    pub escape: Option<bool>,
     /// Guarded: keep the null-space avoidance a null-space motion at the tendon limits
     /// ([`super::guarded::fit_null_space`]); false: the rate box clips it and the tip may give way.
     pub fit_null_space: bool,
@@ -293,7 +305,7 @@ impl Default for NavigatorConfig {
             contact_points: ContactPoints::Chapter,
             safe_mode: true,
             safe_distance: 0.02,
-            escape: true,
+            escape: None,
             fit_null_space: true,
             // Off by default (opt-in): on the committed chapter and hard cases it gained no goal
             // and lost two (docs/navigator.md).

@@ -13,6 +13,7 @@ pub mod repulsion;
 pub mod rrt;
 pub mod safe;
 pub mod safety;
+pub mod slack;
 pub mod supervisor;
 
 use nalgebra::Vector3;
@@ -287,29 +288,10 @@ impl Navigator {
         }
     }
 
-    /// The slack rows (`slack_band`, [`NavigatorConfig::slack_band`]): per tendon, its commanded
-    /// length minus its estimated path length after this tick, `c + dt * sum u`, kept within the
-    /// band, or brought back toward it over [`UNWIND_TIME`] when already beyond. Tendon j of
-    /// segment i runs through segments 0..=i, where the model's length change of each is that
-    /// segment's deviation j (same offsets; the rod plant's tension law uses the same sum), so
-    /// `c` is the lag summed over those segments. Empty when off or no lag is known.
+    /// The slack rows of this tick ([`slack::rows`]); empty when `slack_band` is off or no lag is
+    /// known.
     fn slack_rows(&self) -> Vec<safety::Barrier> {
-        let band = self.config.slack_band.unwrap_or(0.0);
-        let n3 = self.robot.n_tendons();
-        if band <= 0.0 || self.lag.len() != n3 {
-            return Vec::new();
-        }
-        let mut rows = Vec::with_capacity(n3);
-        for i in 0..n3 / 3 {
-            for j in 0..3 {
-                let c: f64 = (0..=i).map(|k| self.lag[3 * k + j]).sum();
-                let bound = if c <= band { (band - c) / self.dt } else { -(c - band) / UNWIND_TIME };
-                let mut a = vec![0.0; n3];
-                (0..=i).for_each(|k| a[3 * k + j] = 1.0);
-                rows.push(safety::Barrier { a, bound, aa: (i + 1) as f64 });
-            }
-        }
-        rows
+        slack::rows(&self.lag, self.config.slack_band.unwrap_or(0.0), self.dt, self.robot.n_tendons())
     }
 
     /// The safety filter's QP with the slack rows beside the barrier rows; where they cannot
@@ -386,6 +368,17 @@ impl Navigator {
         if cfg.method == Method::Guarded && cfg.fit_task {
             let bx = deviation_box_within(&self.robot, q, self.dt, LIMIT_BAND);
             attraction::fit_task(&task.jac, n3, cfg.damping, &task.v_goal, &bx, out);
+        } else if cfg.method == Method::Guarded {
+            // The slack rows alone would take a slack tendon's lengthening out of the task and
+            // leave the tip stalled (the rod does not bend by slackening); fitted, the tip
+            // velocity it no longer gives is asked of the tendons that pull.
+            if let Some(caps) = slack::caps(&self.slack_rows(), n3) {
+                let mut bx = deviation_box_within(&self.robot, q, self.dt, LIMIT_BAND);
+                for ((lo, hi), cap) in bx.iter_mut().zip(&caps) {
+                    *hi = hi.min(*cap).max(*lo);
+                }
+                attraction::fit_task(&task.jac, n3, cfg.damping, &task.v_goal, &bx, out);
+            }
         }
 
         // The closest point of the continuous backbone to each obstacle: the magnetic method's
@@ -400,7 +393,8 @@ impl Navigator {
             self.last_goal = self.goal;
             let tip_error = (task.tip.p - self.goal).norm();
             let clear = cfg.barrier_margin + escape::PATH_SLACK;
-            let target = if cfg.escape { self.escape.update(&self.robot, q, &self.goal, tip_error, obstacles, clear, &self.frozen) } else { None };
+            let target =
+                if cfg.escape.unwrap_or(true) { self.escape.update(&self.robot, q, &self.goal, tip_error, obstacles, clear, &self.frozen) } else { None };
             if let Some(target) = target {
                 escape::track(&self.robot, q, target, out);
                 info.escaping = true;
