@@ -371,11 +371,17 @@ impl Navigator {
         } else if cfg.method == Method::Guarded {
             // The slack rows alone would take a slack tendon's lengthening out of the task and
             // leave the tip stalled (the rod does not bend by slackening); fitted, the tip
-            // velocity it no longer gives is asked of the tendons that pull.
+            // velocity it no longer gives is asked of the tendons that pull, except those already
+            // pulled far past their paths (more pull there only compresses the rod).
             if let Some(caps) = slack::caps(&self.slack_rows(), n3) {
                 let mut bx = deviation_box_within(&self.robot, q, self.dt, LIMIT_BAND);
                 for ((lo, hi), cap) in bx.iter_mut().zip(&caps) {
                     *hi = hi.min(*cap).max(*lo);
+                }
+                for (b, held) in bx.iter_mut().zip(slack::pulled(&self.lag, slack::PULL_LIMIT, n3)) {
+                    if held {
+                        b.0 = 0.0;
+                    }
                 }
                 attraction::fit_task(&task.jac, n3, cfg.damping, &task.v_goal, &bx, out);
             }

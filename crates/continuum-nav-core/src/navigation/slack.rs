@@ -51,6 +51,34 @@ pub fn caps(rows: &[Barrier], n3: usize) -> Option<Vec<f64>> {
     Some(caps)
 }
 
+/// How far a tendon's commanded length may run short of its estimated path before the fitted
+/// tip task no longer asks it to pull \[m\]: the rod plant's tendons saturate at 1 mm (50 N at
+/// 5e4 N/m), and pulling on past that only compresses the rod (co-contraction). 4 mm: on
+/// paper-fig11-11 on the rod the fit without this floor collided (-15 mm, the rod's tip jumping
+/// 20 mm from the estimate's as the pulled segment buckled); 1, 2 and 4 mm all kept it clear,
+/// and on the tuning seed 11 (180 rod cases) 4 mm held as many goals as no floor (136) where
+/// 1 mm held 129 with a collision.
+pub const PULL_LIMIT: f64 = 4e-3;
+
+/// Per coordinate (`n3`): whether a tendon it drives (tendon j of segment i runs through
+/// segments 0..=i) is commanded more than `limit` \[m\] shorter than its estimated path (the
+/// summed `lag`, as in [`rows`]). Empty `lag`: none.
+pub fn pulled(lag: &[f64], limit: f64, n3: usize) -> Vec<bool> {
+    let mut out = vec![false; n3];
+    if lag.len() != n3 {
+        return out;
+    }
+    for i in 0..n3 / 3 {
+        for j in 0..3 {
+            let c: f64 = (0..=i).map(|k| lag[3 * k + j]).sum();
+            if c < -limit {
+                (0..=i).for_each(|k| out[3 * k + j] = true);
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,6 +142,20 @@ mod tests {
         fit_task(&jac, 9, 0.0, &v_goal, &bx, &mut fitted);
         assert!(fitted.iter().zip(&bx).all(|(v, (lo, hi))| *lo - 1e-12 <= *v && *v <= *hi + 1e-12), "{fitted:?}");
         assert!((jacobian_apply(&jac, 9, &fitted) - v_goal).norm() < 1e-9);
+    }
+
+    /// A tendon pulled past the limit marks every coordinate it runs through (its column in the
+    /// segments up to its own), and nothing else.
+    #[test]
+    fn pulled_marks_the_column_of_an_overpulled_tendon() {
+        let mut lag = vec![0.0; 9];
+        lag[3 + 2] = -3e-3;
+        lag[2] = -2e-3;
+        // Tendon 2 of segment 1 runs -5 mm short; of segment 2, -5 mm too; of segment 0, -2 mm.
+        let p = pulled(&lag, 4e-3, 9);
+        assert_eq!(p, vec![false, false, true, false, false, true, false, false, true]);
+        assert!(pulled(&lag, 6e-3, 9).iter().all(|v| !v));
+        assert!(pulled(&[], 4e-3, 9).iter().all(|v| !v));
     }
 
     #[test]
