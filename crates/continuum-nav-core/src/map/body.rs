@@ -67,7 +67,8 @@ fn bound2(r: f64) -> f64 {
 }
 
 /// The body's balls in runs, each with its bounding ball (laid out by coordinate, so that the
-/// test of every run against a point is one branch-free pass).
+/// test of every run against a point is one branch-free pass), and each run's balls by coordinate
+/// too (padded to [`RUN`] with balls at infinity, which never come nearest).
 #[derive(Debug, Default)]
 pub(super) struct BodyRuns {
     x: Vec<f64>,
@@ -76,70 +77,105 @@ pub(super) struct BodyRuns {
     r: Vec<f64>,
     /// Squared distance from the run's centre within which a ball of it may lie within `reach`.
     reach2: Vec<f64>,
+    balls: Vec<RunBalls>,
     reach: f64,
+}
+
+/// One run's balls: centres by coordinate and radii.
+#[derive(Debug, Clone, Copy)]
+struct RunBalls {
+    x: [f64; RUN],
+    y: [f64; RUN],
+    z: [f64; RUN],
+    r: [f64; RUN],
 }
 
 impl BodyRuns {
     /// The runs of `body` for distances up to `reach` \[m\].
     pub(super) fn new(body: &[BodyBall], reach: f64) -> Self {
         let mut runs = BodyRuns { reach, ..Default::default() };
-        for (c, r) in body.chunks(RUN).map(bounding_ball) {
+        for chunk in body.chunks(RUN) {
+            let (c, r) = bounding_ball(chunk);
             runs.x.push(c.x);
             runs.y.push(c.y);
             runs.z.push(c.z);
             runs.r.push(r);
             // Every ball of the run is at least |p - c| - r outside.
             runs.reach2.push(bound2(r + reach + SLACK));
+            let mut balls = RunBalls { x: [f64::INFINITY; RUN], y: [0.0; RUN], z: [0.0; RUN], r: [0.0; RUN] };
+            for (i, b) in chunk.iter().enumerate() {
+                (balls.x[i], balls.y[i], balls.z[i], balls.r[i]) = (b.center.x, b.center.y, b.center.z, b.radius);
+            }
+            runs.balls.push(balls);
         }
         runs
     }
 
-    /// The least `(p - center).norm() - radius` over `body` (the balls these runs were built of)
-    /// when it is at most the runs' reach (that value exactly, as the scan over every ball
-    /// computes it); otherwise some value above the reach, at most the least distance.
-    pub(super) fn gap(&self, body: &[BodyBall], p: &Vector3<f64>) -> f64 {
+    /// The least `(p - center).norm() - radius` over the balls these runs were built of when it
+    /// is at most the runs' reach (that value exactly, as the scan over every ball computes it);
+    /// otherwise some value above the reach, at most the least distance.
+    pub(super) fn gap(&self, p: &Vector3<f64>) -> f64 {
         // Balls farther than this are left out.
         let mut best = self.reach + SLACK;
-        let mut d2 = [0.0f64; 64];
-        for base in (0..self.x.len()).step_by(64) {
-            let end = (base + 64).min(self.x.len());
+        let n = self.x.len();
+        // A run's squared distance is recomputed where it is needed rather than kept in an array
+        // per pass: zeroing such an array cost more than the few products (this is asked of every
+        // new cell near the body, thousands per frame). The same expression gives the same value.
+        let d2 = |run: usize| {
+            let (dx, dy, dz) = (p.x - self.x[run], p.y - self.y[run], p.z - self.z[run]);
+            dx * dx + dy * dy + dz * dz
+        };
+        let mut base = 0;
+        while base < n {
+            let end = (base + 64).min(n);
             let mut near = 0u64;
-            for (i, run) in (base..end).enumerate() {
-                let (dx, dy, dz) = (p.x - self.x[run], p.y - self.y[run], p.z - self.z[run]);
-                d2[i] = dx * dx + dy * dy + dz * dz;
-                near |= u64::from(d2[i] <= self.reach2[run]) << i;
-            }
-            // The nearest run first: its balls bound the others', which are then mostly skipped
-            // whole, and the square roots are taken only of balls that may beat the best so far.
-            if near == 0 {
-                continue;
-            }
-            let (mut first, mut m) = (near.trailing_zeros() as usize, near & (near - 1));
-            while m != 0 {
-                let i = m.trailing_zeros() as usize;
-                m &= m - 1;
-                if d2[i] < d2[first] {
-                    first = i;
-                }
-            }
-            let mut next = Some(first);
-            near &= !(1u64 << first);
-            while let Some(i) = next {
-                let run = base + i;
-                if d2[i] <= bound2(best + self.r[run] + SLACK) {
-                    for b in &body[run * RUN..((run + 1) * RUN).min(body.len())] {
-                        let e2 = (p - b.center).norm_squared();
-                        if e2 <= bound2(best + b.radius + SLACK) {
-                            // nalgebra's norm is norm_squared's square root: the scan's value.
-                            best = best.min(e2.sqrt() - b.radius);
-                        }
+            // The nearest run first (the lowest index among equals): its balls bound the others',
+            // which are then mostly skipped whole.
+            let (mut first, mut first_d2) = (0, f64::INFINITY);
+            for run in base..end {
+                let e = d2(run);
+                let i = run - base;
+                if e <= self.reach2[run] {
+                    near |= 1u64 << i;
+                    if e < first_d2 {
+                        (first, first_d2) = (i, e);
                     }
                 }
-                next = (near != 0).then(|| near.trailing_zeros() as usize);
-                near &= near.wrapping_sub(1);
             }
+            if near != 0 {
+                near &= !(1u64 << first);
+                let mut next = Some((first, first_d2));
+                while let Some((i, e)) = next {
+                    let run = base + i;
+                    if e <= bound2(best + self.r[run] + SLACK) {
+                        best = best.min(self.balls[run].gap(p));
+                    }
+                    next = (near != 0).then(|| {
+                        let i = near.trailing_zeros() as usize;
+                        (i, d2(base + i))
+                    });
+                    near &= near.wrapping_sub(1);
+                }
+            }
+            base = end;
         }
         best
+    }
+}
+
+impl RunBalls {
+    /// The least `(p - center).norm() - radius` over the run's balls, every ball computed (no
+    /// branch per ball; a ball the scan would have skipped is farther than the best so far, so
+    /// the least is the same). `x*x + y*y + z*z` and its square root: nalgebra's norm, the scan's
+    /// value.
+    #[inline]
+    fn gap(&self, p: &Vector3<f64>) -> f64 {
+        let mut g = [0.0; RUN];
+        for i in 0..RUN {
+            let (dx, dy, dz) = (p.x - self.x[i], p.y - self.y[i], p.z - self.z[i]);
+            g[i] = (dx * dx + dy * dy + dz * dz).sqrt() - self.r[i];
+        }
+        g.iter().fold(f64::INFINITY, |a, &b| a.min(b))
     }
 }
 
@@ -185,10 +221,10 @@ impl BodyTrack {
         self.voxel = voxel;
     }
 
-    /// Where `p` (a cell's centre, its bound `gap` stored at epoch `gap_at`) lies against `body`
-    /// with `cut` \[m\] (`runs` built of `body` with reach `cut + HORIZON`): from the bound when it
-    /// decides, else from the balls, storing the new bound.
-    pub(super) fn reach(&self, runs: &BodyRuns, body: &[BodyBall], p: &Vector3<f64>, cut: f64, gap: &mut u16, gap_at: &mut u8) -> Reach {
+    /// Where `p` (a cell's centre, its bound `gap` stored at epoch `gap_at`) lies against the body
+    /// with `cut` \[m\] (`runs` built of the body with reach `cut + HORIZON`): from the bound when
+    /// it decides, else from the balls, storing the new bound.
+    pub(super) fn reach(&self, runs: &BodyRuns, p: &Vector3<f64>, cut: f64, gap: &mut u16, gap_at: &mut u8) -> Reach {
         // The epoch reused next frame is voided now (its entry is about to be overwritten).
         let next = if self.epoch == 255 { 1 } else { self.epoch + 1 };
         if *gap_at != 0 && *gap_at != next {
@@ -203,7 +239,7 @@ impl BodyTrack {
                 return Reach::Within;
             }
         }
-        let g = runs.gap(body, p);
+        let g = runs.gap(p);
         if g < 0.0 {
             // No bound kept: an epoch left behind would read as a fresh one once reused.
             *gap_at = 0;
@@ -257,7 +293,7 @@ mod tests {
         let runs = BodyRuns::new(&body, reach);
         let (mut near, mut far) = (0, 0);
         for p in grid() {
-            let (g, s) = (runs.gap(&body, &p), scan(&body, &p));
+            let (g, s) = (runs.gap(&p), scan(&body, &p));
             if s <= reach {
                 assert_eq!(g, s, "{p:?}");
                 near += 1;
@@ -267,12 +303,12 @@ mod tests {
             }
         }
         assert!(near > 1000 && far > 1000, "{near} {far}");
-        assert_eq!(BodyRuns::new(&[], reach).gap(&[], &Vector3::zeros()), reach + SLACK);
+        assert_eq!(BodyRuns::new(&[], reach).gap(&Vector3::zeros()), reach + SLACK);
         // More runs than one pass of 64 takes.
         let long: Vec<BodyBall> = (0..500).map(|i| BodyBall { center: Vector3::new(0.0, 0.0, 0.002 * i as f64), radius: 0.01 }).collect();
         let runs = BodyRuns::new(&long, reach);
         for p in grid().step_by(5) {
-            let (g, s) = (runs.gap(&long, &p), scan(&long, &p));
+            let (g, s) = (runs.gap(&p), scan(&long, &p));
             assert!(if s <= reach { g == s } else { g > reach && g <= s + SLACK }, "{p:?}: {g} against {s}");
         }
     }
@@ -310,7 +346,7 @@ mod tests {
                 let s = scan(&body, p);
                 let want = expected(s, cut);
                 let before = *at;
-                let got = track.reach(&runs, &body, p, cut, g, at);
+                let got = track.reach(&runs, p, cut, g, at);
                 assert_eq!(got, want, "frame {f}, {p:?}: scan {s}");
                 asked += 1;
                 if *at != before || got == Reach::Inside {
@@ -337,7 +373,7 @@ mod tests {
             for (p, (g, at)) in pts.iter().zip(bounds.iter_mut()) {
                 let s = scan(&body, p);
                 let want = expected(s, cut);
-                assert_eq!(track.reach(&runs, &body, p, cut, g, at), want, "frame {f}, {p:?}: scan {s}");
+                assert_eq!(track.reach(&runs, p, cut, g, at), want, "frame {f}, {p:?}: scan {s}");
             }
         }
     }

@@ -494,7 +494,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 return true;
             }
             // Distance to the body surface: inside the tube the robot is there, so it is free.
-            let reach = track.reach(&runs, body, &p, cfg.range, &mut cell.gap, &mut cell.gap_at);
+            let reach = track.reach(&runs, &p, cfg.range, &mut cell.gap, &mut cell.gap_at);
             if reach == Reach::Inside {
                 stats.body_freed += 1;
                 return false;
