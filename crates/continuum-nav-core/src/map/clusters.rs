@@ -27,8 +27,9 @@ pub struct Cluster {
     pub age: usize,
 }
 
-/// Labels the surface pixels of `frame` (`usize::MAX` for the others) and returns the clusters.
-pub fn label(frame: &DepthFrame, jump: f64, labels: &mut Vec<usize>) -> Vec<Cluster> {
+/// Labels the surface pixels of `frame` (`usize::MAX` for the others) and returns the clusters;
+/// `rays`: every pixel's unit ray ([`super::Pinhole::rays`]).
+pub fn label(frame: &DepthFrame, rays: &[Vector3<f64>], jump: f64, labels: &mut Vec<usize>) -> Vec<Cluster> {
     let (w, h) = (frame.camera.width, frame.camera.height);
     let n = w * h;
     labels.clear();
@@ -56,7 +57,7 @@ pub fn label(frame: &DepthFrame, jump: f64, labels: &mut Vec<usize>) -> Vec<Clus
         // Flood fill: a neighbour joins when its range is within `jump` of this pixel's.
         while let Some(k) = stack.pop() {
             let r = range(k).unwrap_or(0.0);
-            let p = cam.origin + cam.ray(k) * r;
+            let p = cam.origin + rays[k] * r;
             sum += p;
             count += 1;
             near = near.min(r);

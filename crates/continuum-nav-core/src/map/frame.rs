@@ -129,6 +129,28 @@ impl Pinhole {
     }
 }
 
+/// Every pixel's unit ray of one camera, kept while the camera stays the same: a fixed camera's
+/// rays are the same every frame, and each costs a square root and three divisions, asked for
+/// every surface pixel twice a frame (clusters, then the points written). The same
+/// [`Pinhole::ray`], so the same values.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct RayCache {
+    camera: Option<Pinhole>,
+    rays: Vec<Vector3<f64>>,
+}
+
+impl RayCache {
+    /// The rays of `camera`, row-major (recomputed when it differs from the last one's).
+    pub(crate) fn rays(&mut self, camera: &Pinhole) -> &[Vector3<f64>] {
+        if self.camera.as_ref() != Some(camera) {
+            self.rays.clear();
+            self.rays.extend((0..camera.width * camera.height).map(|k| camera.ray(k)));
+            self.camera = Some(camera.clone());
+        }
+        &self.rays
+    }
+}
+
 /// What one pixel measured.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Pixel {

@@ -47,6 +47,7 @@ use crate::error::{invalid, num, Result};
 pub use body::BodyBall;
 use body::{bounding_ball, BodyRuns, BodyTrack, Reach};
 pub use clusters::Cluster;
+use frame::RayCache;
 pub use frame::{DepthFrame, Pinhole, Pixel};
 
 /// `[sensor.map]`: the camera map's settings.
@@ -200,6 +201,8 @@ pub struct VoxelMap<S = rustc_hash::FxBuildHasher> {
     /// Last frame's clusters, per camera.
     tracks: Vec<Vec<Cluster>>,
     labels: Vec<usize>,
+    /// Per camera, its pixels' rays.
+    rays: Vec<RayCache>,
     /// Scratch: the frame's surface pixels within reach of the body.
     surfaces: Vec<Surface>,
     min_free: Vec<Vec<f64>>,
@@ -248,6 +251,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
             cells: HashMap::default(),
             tracks: Vec::new(),
             labels: Vec::new(),
+            rays: Vec::new(),
             surfaces: Vec::new(),
             min_free: Vec::new(),
             rows: Vec::new(),
@@ -337,13 +341,16 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
         let h = cfg.voxel;
         let mut stats = IntegrateStats::default();
         self.tracks.resize(frames.len(), Vec::new());
+        self.rays.resize(frames.len(), RayCache::default());
         // The body's bounding ball: what lies farther than range + unknown_depth from it is
         // never handed to the navigator, so is not stored either.
         let (bc, br) = bounding_ball(body);
         let keep_r = br + cfg.range + cfg.unknown_depth;
         for (ci, frame) in frames.iter().enumerate() {
             let mut labels = std::mem::take(&mut self.labels);
-            let mut clusters = clusters::label(frame, cfg.cluster_jump, &mut labels);
+            let mut ray_cache = std::mem::take(&mut self.rays[ci]);
+            let rays = ray_cache.rays(&frame.camera);
+            let mut clusters = clusters::label(frame, rays, cfg.cluster_jump, &mut labels);
             if dt > 0.0 {
                 let gate = cfg.speed_bound * dt * 3.0 + 2.0 * h;
                 clusters::follow(&self.tracks[ci], &mut clusters, dt, gate, 2.0 * h, cfg.speed_bound, cfg.settle, VELOCITY_GAIN);
@@ -359,7 +366,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 });
             }
             let mut surfaces = std::mem::take(&mut self.surfaces);
-            self.static_test(frame, &labels, &mut clusters, t, bc, keep_r, &mut surfaces);
+            self.static_test(frame, rays, &labels, &mut clusters, t, bc, keep_r, &mut surfaces);
             stats.clusters += clusters.len();
             let cam = &frame.camera;
             let w = cam.width;
@@ -430,6 +437,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
                 }
             }
             self.labels = labels;
+            self.rays[ci] = ray_cache;
             self.surfaces = surfaces;
             self.tracks[ci] = clusters;
         }
@@ -524,7 +532,17 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
     /// uncertainty (and keeps them as its track for the next frame). Those pixels, in order, go
     /// into `surfaces` (what the integration then writes).
     #[allow(clippy::too_many_arguments)]
-    fn static_test(&self, frame: &DepthFrame, labels: &[usize], clusters: &mut [Cluster], t: f64, bc: Vector3<f64>, keep_r: f64, surfaces: &mut Vec<Surface>) {
+    fn static_test(
+        &self,
+        frame: &DepthFrame,
+        rays: &[Vector3<f64>],
+        labels: &[usize],
+        clusters: &mut [Cluster],
+        t: f64,
+        bc: Vector3<f64>,
+        keep_r: f64,
+        surfaces: &mut Vec<Surface>,
+    ) {
         let mut old = vec![0usize; clusters.len()];
         let mut all = vec![0usize; clusters.len()];
         let cam = &frame.camera;
@@ -532,7 +550,7 @@ impl<S: BuildHasher + Default> VoxelMap<S> {
         surfaces.clear();
         for (k, px) in frame.pixels.iter().enumerate() {
             let Pixel::Surface(r) = *px else { continue };
-            let ray = cam.ray(k);
+            let ray = rays[k];
             let p = cam.origin + ray * r;
             if (p - bc).norm() > keep_r {
                 continue;
