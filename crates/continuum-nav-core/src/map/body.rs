@@ -88,6 +88,9 @@ struct RunBalls {
     y: [f64; RUN],
     z: [f64; RUN],
     r: [f64; RUN],
+    /// The radius of every ball of the run, when they are all the same (a segment's body is one
+    /// tube): the least clearance is then that of the least squared distance.
+    same_r: Option<f64>,
 }
 
 impl BodyRuns {
@@ -102,7 +105,8 @@ impl BodyRuns {
             runs.r.push(r);
             // Every ball of the run is at least |p - c| - r outside.
             runs.reach2.push(bound2(r + reach + SLACK));
-            let mut balls = RunBalls { x: [f64::INFINITY; RUN], y: [0.0; RUN], z: [0.0; RUN], r: [0.0; RUN] };
+            let same_r = chunk.iter().all(|b| b.radius == chunk[0].radius).then_some(chunk[0].radius);
+            let mut balls = RunBalls { x: [f64::INFINITY; RUN], y: [0.0; RUN], z: [0.0; RUN], r: [0.0; RUN], same_r };
             for (i, b) in chunk.iter().enumerate() {
                 (balls.x[i], balls.y[i], balls.z[i], balls.r[i]) = (b.center.x, b.center.y, b.center.z, b.radius);
             }
@@ -167,15 +171,20 @@ impl RunBalls {
     /// The least `(p - center).norm() - radius` over the run's balls, every ball computed (no
     /// branch per ball; a ball the scan would have skipped is farther than the best so far, so
     /// the least is the same). `x*x + y*y + z*z` and its square root: nalgebra's norm, the scan's
-    /// value.
+    /// value. With one radius, one square root: the rounded square root and the subtraction of
+    /// the same radius are both monotonic, so the least of the results is the result of the
+    /// least squared distance, bit for bit.
     #[inline]
     fn gap(&self, p: &Vector3<f64>) -> f64 {
-        let mut g = [0.0; RUN];
+        let mut e2 = [0.0; RUN];
         for i in 0..RUN {
             let (dx, dy, dz) = (p.x - self.x[i], p.y - self.y[i], p.z - self.z[i]);
-            g[i] = (dx * dx + dy * dy + dz * dz).sqrt() - self.r[i];
+            e2[i] = dx * dx + dy * dy + dz * dz;
         }
-        g.iter().fold(f64::INFINITY, |a, &b| a.min(b))
+        match self.same_r {
+            Some(r) => e2.iter().fold(f64::INFINITY, |a, &b| a.min(b)).sqrt() - r,
+            None => e2.iter().zip(&self.r).fold(f64::INFINITY, |a, (&e, &r)| a.min(e.sqrt() - r)),
+        }
     }
 }
 
@@ -288,21 +297,26 @@ mod tests {
 
     #[test]
     fn the_runs_give_what_the_scan_over_every_ball_gives() {
-        let body = backbone(0.05, 0.0);
         let reach = 0.056;
-        let runs = BodyRuns::new(&body, reach);
-        let (mut near, mut far) = (0, 0);
-        for p in grid() {
-            let (g, s) = (runs.gap(&p), scan(&body, &p));
-            if s <= reach {
-                assert_eq!(g, s, "{p:?}");
-                near += 1;
-            } else {
-                assert!(g > reach && g <= s + SLACK, "{p:?}: {g} against {s}");
-                far += 1;
+        // A tapered body (runs of several radii) and one tube of segments of their own radii
+        // (a run straddles two): both ways of taking a run's least.
+        let tapered = backbone(0.05, 0.0);
+        let stepped: Vec<BodyBall> = tapered.iter().enumerate().map(|(i, b)| BodyBall { radius: 0.012 - 0.002 * (i / 20) as f64, ..*b }).collect();
+        for body in [tapered, stepped] {
+            let runs = BodyRuns::new(&body, reach);
+            let (mut near, mut far) = (0, 0);
+            for p in grid() {
+                let (g, s) = (runs.gap(&p), scan(&body, &p));
+                if s <= reach {
+                    assert_eq!(g, s, "{p:?}");
+                    near += 1;
+                } else {
+                    assert!(g > reach && g <= s + SLACK, "{p:?}: {g} against {s}");
+                    far += 1;
+                }
             }
+            assert!(near > 1000 && far > 1000, "{near} {far}");
         }
-        assert!(near > 1000 && far > 1000, "{near} {far}");
         assert_eq!(BodyRuns::new(&[], reach).gap(&Vector3::zeros()), reach + SLACK);
         // More runs than one pass of 64 takes.
         let long: Vec<BodyBall> = (0..500).map(|i| BodyBall { center: Vector3::new(0.0, 0.0, 0.002 * i as f64), radius: 0.01 }).collect();
