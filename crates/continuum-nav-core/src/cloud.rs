@@ -279,34 +279,39 @@ impl Node {
 impl BoxTree {
     /// Builds the tree over `points` (finite coordinates): O(M log M).
     pub fn new(points: &[Vector3<f64>]) -> Self {
-        // Points and indices move together (contiguous, for the median selections).
-        let mut entries: Vec<(Vector3<f64>, usize)> = points.iter().copied().zip(0..).collect();
+        // The selections move (coordinate on the node's split axis, original index) pairs, 16
+        // bytes, not the points with their indices (32): the camera map rebuilds this tree every
+        // frame, and the moves were most of its cost. The keys are the points' coordinates and
+        // the selection sees only the outcomes of its comparisons, so it moves the pairs as it
+        // moved the points: the same tree (checked against that build in the tests).
+        let mut entries: Vec<(f64, usize)> = (0..points.len()).map(|i| (0.0, i)).collect();
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 2);
         if !entries.is_empty() {
             let mut region = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-            for (p, _) in &entries {
+            for p in points {
                 for a in 0..3 {
                     region.0[a] = region.0[a].min(p[a]);
                     region.1[a] = region.1[a].max(p[a]);
                 }
             }
             let n = entries.len();
-            Self::build(&mut entries, 0, n, region, &mut nodes);
+            Self::build(points, &mut entries, 0, n, region, &mut nodes);
         }
-        let (points, index) = entries.into_iter().unzip();
-        BoxTree { points, index, nodes }
+        let index: Vec<usize> = entries.into_iter().map(|(_, i)| i).collect();
+        BoxTree { points: index.iter().map(|&i| points[i]).collect(), index, nodes }
     }
 
-    /// Builds the subtree of `entries[start..end]` inside the region `lo..hi` (the box the
-    /// splits above leave it); returns its node. The split axis is the region's longest side
-    /// (no pass over the points per level); every node's tight box is the union of its
-    /// children's, the leaves' from their points.
-    fn build(entries: &mut [(Vector3<f64>, usize)], start: usize, end: usize, region: ([f64; 3], [f64; 3]), nodes: &mut Vec<Node>) -> usize {
+    /// Builds the subtree of `entries[start..end]` (indices into `points`) inside the region
+    /// `lo..hi` (the box the splits above leave it); returns its node. The split axis is the
+    /// region's longest side (no pass over the points per level); every node's tight box is the
+    /// union of its children's, the leaves' from their points.
+    fn build(points: &[Vector3<f64>], entries: &mut [(f64, usize)], start: usize, end: usize, region: ([f64; 3], [f64; 3]), nodes: &mut Vec<Node>) -> usize {
         let id = nodes.len();
         nodes.push(Node { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], start, end, left: 0, right: 0 });
         if end - start <= LEAF {
             let n = &mut nodes[id];
-            for (p, _) in &entries[start..end] {
+            for &(_, i) in &entries[start..end] {
+                let p = &points[i];
                 for a in 0..3 {
                     n.lo[a] = n.lo[a].min(p[a]);
                     n.hi[a] = n.hi[a].max(p[a]);
@@ -317,13 +322,17 @@ impl BoxTree {
         let (lo, hi) = region;
         let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
         let mid = (end - start) / 2;
-        entries[start..end].select_nth_unstable_by(mid, |p, q| p.0[axis].total_cmp(&q.0[axis]));
-        let split = entries[start + mid].0[axis];
+        let range = &mut entries[start..end];
+        for e in range.iter_mut() {
+            e.0 = points[e.1][axis];
+        }
+        range.select_nth_unstable_by(mid, |p, q| p.0.total_cmp(&q.0));
+        let split = range[mid].0;
         let (mut left_hi, mut right_lo) = (hi, lo);
         left_hi[axis] = split;
         right_lo[axis] = split;
-        let left = Self::build(entries, start, start + mid, (lo, left_hi), nodes);
-        let right = Self::build(entries, start + mid, end, (right_lo, hi), nodes);
+        let left = Self::build(points, entries, start, start + mid, (lo, left_hi), nodes);
+        let right = Self::build(points, entries, start + mid, end, (right_lo, hi), nodes);
         let (l, r) = (nodes[left], nodes[right]);
         let n = &mut nodes[id];
         for a in 0..3 {
@@ -434,6 +443,79 @@ mod tests {
         for q in [Vector3::new(4.5, 4.5, 4.5), Vector3::new(0.5, 0.0, 0.0), Vector3::new(2.0, 3.5, 9.5)] {
             assert_eq!(c.nearest(&q), brute_nearest(&pts, &q));
             assert_eq!(c.nearest_k(&q, 6), brute_nearest_k(&pts, &q, 6));
+        }
+    }
+
+    /// The build as it was, moving the points with their indices: the reference of the layout.
+    fn reference_build(entries: &mut [(Vector3<f64>, usize)], start: usize, end: usize, region: ([f64; 3], [f64; 3]), nodes: &mut Vec<Node>) -> usize {
+        let id = nodes.len();
+        nodes.push(Node { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], start, end, left: 0, right: 0 });
+        if end - start <= LEAF {
+            for (p, _) in &entries[start..end] {
+                for a in 0..3 {
+                    nodes[id].lo[a] = nodes[id].lo[a].min(p[a]);
+                    nodes[id].hi[a] = nodes[id].hi[a].max(p[a]);
+                }
+            }
+            return id;
+        }
+        let (lo, hi) = region;
+        let axis = (0..3).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b]))).unwrap_or(0);
+        let mid = (end - start) / 2;
+        entries[start..end].select_nth_unstable_by(mid, |p, q| p.0[axis].total_cmp(&q.0[axis]));
+        let split = entries[start + mid].0[axis];
+        let (mut left_hi, mut right_lo) = (hi, lo);
+        left_hi[axis] = split;
+        right_lo[axis] = split;
+        let left = reference_build(entries, start, start + mid, (lo, left_hi), nodes);
+        let right = reference_build(entries, start + mid, end, (right_lo, hi), nodes);
+        let (l, r) = (nodes[left], nodes[right]);
+        for a in 0..3 {
+            nodes[id].lo[a] = l.lo[a].min(r.lo[a]);
+            nodes[id].hi[a] = l.hi[a].max(r.hi[a]);
+        }
+        (nodes[id].left, nodes[id].right) = (left, right);
+        id
+    }
+
+    #[test]
+    fn the_tree_is_laid_out_as_the_build_moving_points_laid_it_out() {
+        // Voxel centres in a shuffled order (many equal coordinates, as a map's cloud has), a
+        // plain lattice, random points, and sizes around the leaf and the scan threshold.
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            rng
+        };
+        let mut clouds: Vec<Vec<Vector3<f64>>> = Vec::new();
+        let mut voxels: Vec<Vector3<f64>> =
+            (0..6000).map(|i| Vector3::new((i % 23) as f64 * 1e-3, ((i / 23) % 17) as f64 * 1e-3, (i / 391) as f64 * 1e-3 + 5e-4)).collect();
+        for i in (1..voxels.len()).rev() {
+            voxels.swap(i, (next() % (i as u64 + 1)) as usize);
+        }
+        clouds.push(voxels);
+        clouds.push((0..1000).map(|i| Vector3::new((i % 10) as f64, ((i / 10) % 10) as f64, (i / 100) as f64)).collect());
+        for n in [17, 33, 64, 65, 257, 3001] {
+            clouds.push((0..n).map(|_| Vector3::new((next() % 1000) as f64 * 1e-3, (next() % 7) as f64, -((next() % 100) as f64))).collect());
+        }
+        for pts in &clouds {
+            let tree = BoxTree::new(pts);
+            let mut entries: Vec<(Vector3<f64>, usize)> = pts.iter().copied().zip(0..).collect();
+            let mut nodes = Vec::new();
+            let mut region = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for p in pts {
+                for a in 0..3 {
+                    region.0[a] = region.0[a].min(p[a]);
+                    region.1[a] = region.1[a].max(p[a]);
+                }
+            }
+            let n = entries.len();
+            reference_build(&mut entries, 0, n, region, &mut nodes);
+            assert_eq!(tree.index, entries.iter().map(|e| e.1).collect::<Vec<_>>(), "{} points", pts.len());
+            assert_eq!(tree.points, entries.iter().map(|e| e.0).collect::<Vec<_>>());
+            assert_eq!(format!("{:?}", tree.nodes), format!("{nodes:?}"));
         }
     }
 
