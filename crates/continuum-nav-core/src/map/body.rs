@@ -233,6 +233,7 @@ impl BodyTrack {
     /// Where `p` (a cell's centre, its bound `gap` stored at epoch `gap_at`) lies against the body
     /// with `cut` \[m\] (`runs` built of the body with reach `cut + HORIZON`): from the bound when
     /// it decides, else from the balls, storing the new bound.
+    #[inline]
     pub(super) fn reach(&self, runs: &BodyRuns, p: &Vector3<f64>, cut: f64, gap: &mut u16, gap_at: &mut u8) -> Reach {
         // The epoch reused next frame is voided now (its entry is about to be overwritten).
         let next = if self.epoch == 255 { 1 } else { self.epoch + 1 };
@@ -248,6 +249,13 @@ impl BodyTrack {
                 return Reach::Within;
             }
         }
+        self.measure(runs, p, cut, gap, gap_at)
+    }
+
+    /// [`BodyTrack::reach`] from the balls, storing the new bound. Kept out of line: the stored
+    /// bound decides for most cells, and that test is inlined into the map's pass over its cells.
+    #[inline(never)]
+    fn measure(&self, runs: &BodyRuns, p: &Vector3<f64>, cut: f64, gap: &mut u16, gap_at: &mut u8) -> Reach {
         let g = runs.gap(p);
         if g < 0.0 {
             // No bound kept: an epoch left behind would read as a fresh one once reused.
