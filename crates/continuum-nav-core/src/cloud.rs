@@ -276,6 +276,19 @@ impl Node {
     }
 }
 
+/// The axis-aligned bounds (least and greatest coordinate per axis) of `points`; infinite
+/// (inverted) for none.
+fn bounds(points: &[Vector3<f64>]) -> ([f64; 3], [f64; 3]) {
+    let mut region = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in points {
+        for a in 0..3 {
+            region.0[a] = region.0[a].min(p[a]);
+            region.1[a] = region.1[a].max(p[a]);
+        }
+    }
+    region
+}
+
 impl BoxTree {
     /// Builds the tree over `points` (finite coordinates): O(M log M).
     pub fn new(points: &[Vector3<f64>]) -> Self {
@@ -287,15 +300,8 @@ impl BoxTree {
         let mut entries: Vec<(f64, usize)> = (0..points.len()).map(|i| (0.0, i)).collect();
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 2);
         if !entries.is_empty() {
-            let mut region = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-            for p in points {
-                for a in 0..3 {
-                    region.0[a] = region.0[a].min(p[a]);
-                    region.1[a] = region.1[a].max(p[a]);
-                }
-            }
             let n = entries.len();
-            Self::build(points, &mut entries, 0, n, region, &mut nodes);
+            Self::build(points, &mut entries, 0, n, bounds(points), &mut nodes);
         }
         let index: Vec<usize> = entries.into_iter().map(|(_, i)| i).collect();
         BoxTree { points: index.iter().map(|&i| points[i]).collect(), index, nodes }
@@ -504,15 +510,8 @@ mod tests {
             let tree = BoxTree::new(pts);
             let mut entries: Vec<(Vector3<f64>, usize)> = pts.iter().copied().zip(0..).collect();
             let mut nodes = Vec::new();
-            let mut region = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-            for p in pts {
-                for a in 0..3 {
-                    region.0[a] = region.0[a].min(p[a]);
-                    region.1[a] = region.1[a].max(p[a]);
-                }
-            }
             let n = entries.len();
-            reference_build(&mut entries, 0, n, region, &mut nodes);
+            reference_build(&mut entries, 0, n, bounds(pts), &mut nodes);
             assert_eq!(tree.index, entries.iter().map(|e| e.1).collect::<Vec<_>>(), "{} points", pts.len());
             assert_eq!(tree.points, entries.iter().map(|e| e.0).collect::<Vec<_>>());
             assert_eq!(format!("{:?}", tree.nodes), format!("{nodes:?}"));
