@@ -194,6 +194,8 @@ DESCRIPTIONS: dict[str, str] = {
                                  "(near the base a body point barely moves with the tendons, and the pseudo-inverse asks rates far past every limit); 0: unscaled (the navigator before it, docs/navigator.md).",
     "navigator.null_space_goal_radius": "Guarded: within this tip error of the goal [m] the null-space avoidance is off, fading in linearly up to twice it, and the safety filter alone guards the body "
                                         "(near the goal the avoidance slides the body along an obstacle until the barrier takes the motion out of the tip); 0: on everywhere (default; opt-in, docs/navigator.md).",
+    "navigator.yield_avoidance": "Guarded: where the safety filter takes back the null-space avoidance by rates that move the tip off the task's velocity by more than the task's own speed beyond "
+                                 "what the filtered tip task alone does, the tick's command is the filtered tip task alone (the filter still guards the body); false: the filtered sum always.",
     # [tracker]
     "tracker.memory": "How long a sphere the obstacle sensor stopped reporting is kept, extrapolated with its velocity [s]; 0: no memory.",
     "tracker.margin_rate": "Growth of a remembered sphere's radius per second since it was last seen [m/s].",

@@ -272,6 +272,11 @@ pub struct NavigatorConfig {
     /// in linearly up to twice it ([`super::guarded::near_goal_weight`]); the safety filter
     /// alone guards the body there. 0 (default): on everywhere.
     pub null_space_goal_radius: f64,
+    /// Guarded: where the safety filter takes back the null-space avoidance by rates that move
+    /// the tip off the task's velocity by more than the task's own speed beyond what the filtered
+    /// tip task alone does, the tick's command is the filtered tip task alone
+    /// ([`super::guarded::avoidance_costs_tip`]); false: the filtered sum always.
+    pub yield_avoidance: bool,
 }
 
 impl Default for NavigatorConfig {
@@ -314,6 +319,9 @@ impl Default for NavigatorConfig {
             // bench lost 28 sweep-in and 12 pocket goals of 1112 each (docs/navigator.md).
             null_space_rate: 1.0,
             null_space_goal_radius: 0.0,
+            // Independent families, tuning seeds 4242 and 5151 (100 cases each of random-robots,
+            // near-base, random-clouds): 12 more goals held (600 runs), none lost, 0 collisions either way.
+            yield_avoidance: true,
         }
     }
 }

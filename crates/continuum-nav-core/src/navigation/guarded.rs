@@ -111,6 +111,21 @@ pub fn scale_to_rates(robot: &Robot, fraction: f64, null: &mut [f64]) {
     }
 }
 
+/// Whether the filtered command `with` (tip task plus null-space avoidance, 3N) should give way
+/// to `without`, the filtered tip task alone (3N): its tip velocity (`jac`, 3 x 3N) misses the
+/// task's `v_goal` by more than `|v_goal|` beyond what `without` misses by. Why: the avoidance
+/// is a null-space motion only until the filter takes part of it back; the QP's answer is the
+/// command closest to the nominal one in tendon space, so an avoidance that runs into a barrier
+/// row is cut by rates that move the tip, and one scaled to the rate limits near the base, far
+/// larger than the tip task's, swings the tip off by more than the task asks (near-base cases:
+/// 190 mm/s away from a goal 10 mm off, 17 mm in one tick from one 0.7 mm off). The filter alone
+/// guards the clearance either way; the margin of `|v_goal|` keeps the avoidance wherever it
+/// only slows the tip (it keeps a body that slides along a sphere off the barrier).
+pub fn avoidance_costs_tip(jac: &[f64], n3: usize, v_goal: &Vector3<f64>, with: &[f64], without: &[f64]) -> bool {
+    let miss = |u: &[f64]| (crate::control::jacobian_apply(jac, n3, u) - v_goal).norm();
+    miss(without) < miss(with) - v_goal.norm()
+}
+
 /// Makes the null-space term `null` (3N) fit the rate box `bx` beside the tip task's rates
 /// `task` (3N) without moving the tip: each tendon the sum would drive out of its box is held at
 /// the box edge, and what that does to the tip is taken back by the tendons still free (the
@@ -145,6 +160,30 @@ mod tests {
         assert!(fitted.iter().zip(&bx).all(|(n, (lo, hi))| *lo - 1e-12 <= *n && *n <= *hi + 1e-12), "{fitted:?}");
         assert!(tip(&fitted) < 1e-9, "the fitted term moves the tip by {}", tip(&fitted));
         assert!(fitted.iter().map(|v| v.abs()).sum::<f64>() > 1e-3, "the fit should keep some avoidance");
+    }
+
+    #[test]
+    fn the_avoidance_gives_way_only_where_filtered_it_moves_the_tip_more_than_the_task_asks() {
+        let (_, jac) = super::super::attraction::default_tip_jacobian(&[0.003, -0.001, 0.002, 0.001, 0.0, -0.002, 0.002, -0.001, 0.0]);
+        let n3 = 9;
+        let v_goal = Vector3::new(0.01, 0.0, 0.0);
+        let mut task = vec![0.0; n3];
+        damped_pinv_apply(&jac, n3, &v_goal, 0.0, &mut task);
+        // Tendon rates that move the tip by `v` [m/s].
+        let moving = |v: Vector3<f64>| {
+            let mut u = vec![0.0; n3];
+            damped_pinv_apply(&jac, n3, &v, 0.0, &mut u);
+            u.iter().zip(&task).map(|(a, b)| a + b).collect::<Vec<f64>>()
+        };
+        // Filtered, the sum drives the tip 30 mm/s backwards: it gives way to the task alone.
+        assert!(avoidance_costs_tip(&jac, n3, &v_goal, &moving(Vector3::new(-0.03, 0.0, 0.0)), &task));
+        // Sideways by half the task's speed: kept.
+        assert!(!avoidance_costs_tip(&jac, n3, &v_goal, &moving(Vector3::new(0.0, 0.005, 0.0)), &task));
+        // The task alone is held back too (blocked at the barrier): the sum is judged against it.
+        let blocked = moving(Vector3::new(-0.01, 0.0, 0.0));
+        assert!(!avoidance_costs_tip(&jac, n3, &v_goal, &moving(Vector3::new(-0.01, 0.008, 0.0)), &blocked));
+        // A null-space sum moves the tip as the task does: kept.
+        assert!(!avoidance_costs_tip(&jac, n3, &v_goal, &task, &task));
     }
 
     #[test]

@@ -391,6 +391,9 @@ impl Navigator {
         // contributing point and what the safety filter guards.
         let contacts: Vec<Contact> = closest_contacts(&self.robot, &frames, obstacles, &self.dense, true);
         let mut info = CommandInfo::start(Mode::Navigate, task.v_goal, cfg.barrier_margin);
+        // The tip task's rates before the avoidance was added (where it added any): what the
+        // command gives way to where the filter turns the avoidance into tip motion.
+        let mut task_only: Option<Vec<f64>> = None;
         if cfg.method == Method::Guarded {
             // A new goal (not one moving along a trajectory) restarts the progress monitor.
             if (self.goal - self.last_goal).norm() > escape::GOAL_JUMP {
@@ -406,9 +409,11 @@ impl Navigator {
                 info.escaping = true;
             } else {
                 let bx = cfg.fit_null_space.then(|| self.rate_box(q));
+                let before = cfg.yield_avoidance.then(|| out.to_vec());
                 let (v, c) = guarded::avoid(&self.robot, &frames, cfg, &task, &self.goal, &contacts, bx.as_deref(), &self.frozen, out);
                 info.v_obs = v;
                 info.contact = c;
+                task_only = before.filter(|b| b.as_slice() != &out[..]);
             }
         } else if let Some(c) = repulsion::contributing_pair(&self.robot, &frames, obstacles, cfg, &self.psp, &contacts) {
             info.v_obs = repulsion::repel(&self.robot, &frames, cfg, &task, &self.goal, &c, out);
@@ -424,7 +429,17 @@ impl Navigator {
             if cfg.method == Method::Guarded {
                 limit_rates(&self.robot, q, self.dt, out);
                 // The box leaves a band at the tendon limits: the command is planned on the estimate.
-                let outcome = self.filter_with_slack(out, &rows, &self.rate_box(q));
+                let bx = self.rate_box(q);
+                let mut outcome = self.filter_with_slack(out, &rows, &bx);
+                if let Some(mut alone) = task_only.filter(|_| outcome.filtered) {
+                    limit_rates(&self.robot, q, self.dt, &mut alone);
+                    let alone_outcome = self.filter_with_slack(&mut alone, &rows, &bx);
+                    let sound = !(alone_outcome.infeasible || alone_outcome.failed);
+                    if sound && guarded::avoidance_costs_tip(&task.jac, n3, &task.v_goal, out, &alone) {
+                        out.copy_from_slice(&alone);
+                        outcome = alone_outcome;
+                    }
+                }
                 info.filtered = outcome.filtered;
                 info.infeasible = outcome.infeasible || outcome.failed || unmet > 0;
             } else {
