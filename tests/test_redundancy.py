@@ -1,6 +1,6 @@
 """The guarded navigator's escape planner, its null-space fit at the tendon limits, the
 avoidance's rate scaling (default), its yielding to the tip task where the filter turns it into
-tip motion (default) and its fade near the goal (opt-in), over whole runs: each
+tip motion (opt-in, for now) and its fade near the goal (opt-in), over whole runs: each
 switch, turned off, loses goals the default holds, and none costs a collision.
 
 Cases come from generators at seed 4242, which the committed tables do not use (the chapter and
@@ -50,7 +50,7 @@ def test_the_escape_planner_reaches_goals_the_reactive_field_stalls_short_of() -
 UNSCALED = {"null_space_rate": 0.0, "null_space_goal_radius": 0.0, "yield_avoidance": False}
 #: The rate scaling with the opt-in fade near the goal (docs/navigator.md), without the yielding.
 SCALED = {"null_space_rate": 1.0, "null_space_goal_radius": 0.01, "yield_avoidance": False}
-#: The default before the yielding.
+#: Without the yielding (the default for now).
 NO_YIELD = {"yield_avoidance": False}
 
 
@@ -90,8 +90,8 @@ def test_the_scaled_avoidance_faded_near_the_goal_holds_goals_near_the_base() ->
 def test_the_avoidance_gives_way_where_the_filter_turns_it_into_tip_motion() -> None:
     # Spheres by the first segment: the rate-scaled avoidance runs into a barrier row, and the
     # filter's closest command swings the tip off a goal 10 mm away (the escape planner brings it
-    # back, the field drives it off again, until the run ends). Yielding (the default) holds them.
-    on = _rows("near-base", 64)
+    # back, the field drives it off again, until the run ends). Yielding holds them.
+    on = _rows("near-base", 64, yield_avoidance=True)
     off = _rows("near-base", 64, **NO_YIELD)
     assert _count(on, "collided") == 0 and _count(off, "collided") == 0
     assert _count(on, "success") >= _count(off, "success") + 4, (_count(on, "success"), _count(off, "success"))

@@ -87,7 +87,10 @@ proptest! {
         // R = Rz(phi) Ry(theta) Rz(-phi), written out with trigonometry.
         let a = arc_pose(theta * phi.cos(), theta * phi.sin(), s, false).pose;
         let k = s / theta;
-        let p = Vector3::new(k * phi.cos() * (1.0 - theta.cos()), k * phi.sin() * (1.0 - theta.cos()), k * theta.sin());
+        // 1 - cos(theta) as 2 sin^2(theta/2): the difference loses ~1e-8 of its value at theta =
+        // 1e-4 (cancellation), which is 5e-14 m of the reference here, beyond the tolerance.
+        let one_minus_cos = 2.0 * (0.5 * theta).sin().powi(2);
+        let p = Vector3::new(k * phi.cos() * one_minus_cos, k * phi.sin() * one_minus_cos, k * theta.sin());
         prop_assert!((a.p - p).norm() < 1e-14);
         let rz = |a: f64| Matrix3::new(a.cos(), -a.sin(), 0.0, a.sin(), a.cos(), 0.0, 0.0, 0.0, 1.0);
         let ry = Matrix3::new(theta.cos(), 0.0, theta.sin(), 0.0, 1.0, 0.0, -theta.sin(), 0.0, theta.cos());

@@ -320,8 +320,9 @@ impl Default for NavigatorConfig {
             null_space_rate: 1.0,
             null_space_goal_radius: 0.0,
             // Independent families, tuning seeds 4242 and 5151 (100 cases each of random-robots,
-            // near-base, random-clouds): 12 more goals held (600 runs), none lost, 0 collisions either way.
-            yield_avoidance: true,
+            // near-base, random-clouds): 12 more goals held (600 runs), none lost, 0 collisions
+            // either way. Opt-in until the committed tables are regenerated with it.
+            yield_avoidance: false,
         }
     }
 }
