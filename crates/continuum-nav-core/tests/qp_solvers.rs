@@ -126,7 +126,8 @@ struct Agreement {
     /// To Clarabel at tight tolerances; None where it did not converge or stopped farther from
     /// the optimum than the active set's duality certificate allows.
     exact: Option<f64>,
-    /// To the filter's Clarabel path; None where that path wrongly called the program infeasible.
+    /// To the filter's Clarabel path; None where that path wrongly called the program infeasible,
+    /// or stopped short of the certified optimum (a feasible command of a higher objective).
     path: Option<f64>,
 }
 
@@ -173,6 +174,16 @@ fn compare(inst: &Instance) -> Result<Agreement, String> {
             }
             let path = gap(&u_as, &u_cl);
             let widest = inst.rows.iter().map(|r| r.aa.sqrt()).fold(0.0, f64::max);
+            let objective = |u: &[f64]| u.iter().zip(&inst.nominal).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+            let holds = |u: &[f64]| inst.rows.iter().all(|r| (dot(&r.a, u) - r.bound) / (r.aa.sqrt() * scale) <= 1e-9);
+            if path > CLARABEL_DEFAULT && !out_cl.infeasible && holds(&u_cl) && objective(&u_cl) > objective(&u_as) {
+                // Clarabel's default tolerances stopped short along a flat direction of the
+                // objective: its command holds every row and costs more than the certified
+                // active-set answer, so it is the one off (seed 14470807360251538271, found by a
+                // CI run: 2.65e-3 box scales away, its objective 1.3e-8 above; tight Clarabel
+                // does not converge there). Counted by the caller.
+                return Ok(Agreement { verdict, exact, path: None });
+            }
             if path > CLARABEL_DEFAULT
                 || out_as.filtered != out_cl.filtered
                 || out_as.rows != out_cl.rows
@@ -271,10 +282,21 @@ fn random_programs_cover_every_kind_of_answer() {
     eprintln!(
         "3000 programs: {box_only} box only, {one} one active row, {several} several, {infeasible} infeasible; largest difference / box scale: \
          {exact:e} to tight Clarabel ({unconverged} where it did not converge or stopped short), {path:e} to the Clarabel path ({path_wrong} feasible \
-         programs it called infeasible)"
+         programs it called infeasible or stopped short on)"
     );
     assert!(box_only > 20 && one > 100 && several > 300 && infeasible > 50, "{box_only} / {one} / {several} / {infeasible}");
     assert!(unconverged <= 30, "tight Clarabel did not converge on {unconverged} of 3000: the comparison is too thin");
+    assert!(path_wrong <= 30, "the Clarabel path was wrong on {path_wrong} of 3000: the comparison is too thin");
+}
+
+/// The program a CI run found: the active-set answer is certified and the better one, the
+/// Clarabel path's command 2.65e-3 box scales from it, feasible and costlier.
+#[test]
+fn a_clarabel_path_that_stops_short_is_told_from_a_wrong_active_set() {
+    let inst = random_instance(14470807360251538271);
+    let found = compare(&inst).unwrap_or_else(|e| panic!("{e}"));
+    assert!(matches!(found.verdict, Projection::Solved(_)));
+    assert!(found.path.is_none(), "the Clarabel path is within its tolerance here: {:?}", found.path);
 }
 
 /// Three spheres around the bench state's body, all within the barrier distance.

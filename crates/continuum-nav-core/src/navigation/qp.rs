@@ -115,7 +115,9 @@ enum Accuracy {
 
 /// The hard program's answer from Clarabel at tight tolerances (1e-12 on the scaled residuals,
 /// up to 200 iterations), for comparing solvers: the filter's Clarabel path stops at 1e-8, where
-/// an ill-conditioned vertex leaves its command up to about 1e-4 of the box scale off the optimum.
+/// an ill-conditioned vertex leaves its command up to about 1e-4 of the box scale off the optimum
+/// (and, along a flat direction of the objective, more: 2.65e-3 on one program of a CI run's
+/// random 2000, its objective 1.3e-8 above the active set's certified answer; tests/qp_solvers.rs).
 /// `None` when Clarabel does not solve it (infeasible included).
 pub fn clarabel_reference(nominal: &[f64], rows: &[Barrier], bx: &[(f64, f64)]) -> Option<Vec<f64>> {
     let scale = bx.iter().map(|(lo, hi)| lo.abs().max(hi.abs())).fold(0.0, f64::max).max(1e-12);
