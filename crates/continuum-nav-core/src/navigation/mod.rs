@@ -294,16 +294,16 @@ impl Navigator {
         slack::rows(&self.lag, self.config.slack_band.unwrap_or(0.0), self.dt, self.robot.n_tendons())
     }
 
-    /// The safety filter's QP with the slack rows beside the barrier rows; where they cannot
+    /// The safety filter's QP with the slack rows `slack` ([`Navigator::slack_rows`]) beside the
+    /// barrier rows; where they cannot
     /// all hold together, the barrier rows alone (the obstacles come first, slack costs only
     /// dead time).
-    fn filter_with_slack(&self, out: &mut [f64], rows: &[safety::Barrier], bx: &[(f64, f64)]) -> qp::QpOutcome {
-        let slack = self.slack_rows();
+    fn filter_with_slack(&self, out: &mut [f64], rows: &[safety::Barrier], slack: &[safety::Barrier], bx: &[(f64, f64)]) -> qp::QpOutcome {
         if slack.is_empty() {
             return qp::filter_with(out, rows, bx, self.qp_solver);
         }
         let nominal = out.to_vec();
-        let all: Vec<safety::Barrier> = rows.iter().cloned().chain(slack).collect();
+        let all: Vec<safety::Barrier> = rows.iter().chain(slack).cloned().collect();
         let outcome = qp::filter_with(out, &all, bx, self.qp_solver);
         if !(outcome.infeasible || outcome.failed) {
             return qp::QpOutcome { rows: rows.len(), ..outcome };
@@ -365,6 +365,8 @@ impl Navigator {
         let cfg = &self.tick_config();
         let frames = self.robot.frames(q, true);
         let task = attraction::attract(&self.robot, &frames, cfg, &self.goal, &self.goal_velocity, &self.frozen, out);
+        // This tick's slack rows, for the tip task's fit and the filter (empty off the rod).
+        let slack_rows = self.slack_rows();
         if cfg.method == Method::Guarded && cfg.fit_task {
             let bx = deviation_box_within(&self.robot, q, self.dt, LIMIT_BAND);
             attraction::fit_task(&task.jac, n3, cfg.damping, &task.v_goal, &bx, out);
@@ -373,7 +375,7 @@ impl Navigator {
             // leave the tip stalled (the rod does not bend by slackening); fitted, the tip
             // velocity it no longer gives is asked of the tendons that pull, except those already
             // pulled far past their paths (more pull there only compresses the rod).
-            if let Some(caps) = slack::caps(&self.slack_rows(), n3) {
+            if let Some(caps) = slack::caps(&slack_rows, n3) {
                 let mut bx = deviation_box_within(&self.robot, q, self.dt, LIMIT_BAND);
                 for ((lo, hi), cap) in bx.iter_mut().zip(&caps) {
                     *hi = hi.min(*cap).max(*lo);
@@ -430,10 +432,10 @@ impl Navigator {
                 limit_rates(&self.robot, q, self.dt, out);
                 // The box leaves a band at the tendon limits: the command is planned on the estimate.
                 let bx = self.rate_box(q);
-                let mut outcome = self.filter_with_slack(out, &rows, &bx);
+                let mut outcome = self.filter_with_slack(out, &rows, &slack_rows, &bx);
                 if let Some(mut alone) = task_only.filter(|_| outcome.filtered) {
                     limit_rates(&self.robot, q, self.dt, &mut alone);
-                    let alone_outcome = self.filter_with_slack(&mut alone, &rows, &bx);
+                    let alone_outcome = self.filter_with_slack(&mut alone, &rows, &slack_rows, &bx);
                     let sound = !(alone_outcome.infeasible || alone_outcome.failed);
                     if sound && guarded::avoidance_costs_tip(&task.jac, n3, &task.v_goal, out, &alone) {
                         out.copy_from_slice(&alone);

@@ -90,8 +90,8 @@ mod tests {
         row.a.iter().zip(u).map(|(a, v)| a * v).sum()
     }
 
-    /// Rates within the caps keep every row whose bound is not negative, for lags on either side
-    /// of the band; and the caps are the largest equal shares (some row binds at its cap).
+    /// Rates within the caps, and the caps themselves, keep every row whose bound is not
+    /// negative, for lags on either side of the band.
     #[test]
     fn rates_within_the_caps_keep_every_row() {
         let dt = 0.01;
@@ -112,9 +112,7 @@ mod tests {
             let u: Vec<f64> = c.iter().map(|cap| cap * uniform() - 0.05 * uniform()).collect();
             for row in rs.iter().filter(|r| r.bound >= 0.0) {
                 assert!(row_value(row, &u) <= row.bound + 1e-12, "{} > {}", row_value(row, &u), row.bound);
-                let at_cap: Vec<f64> = c.clone();
-                // The caps themselves keep the row; some row is met with equality.
-                assert!(row_value(row, &at_cap) <= row.bound + 1e-12);
+                assert!(row_value(row, &c) <= row.bound + 1e-12);
             }
         }
     }
