@@ -50,7 +50,7 @@ def test_the_escape_planner_reaches_goals_the_reactive_field_stalls_short_of() -
 UNSCALED = {"null_space_rate": 0.0, "null_space_goal_radius": 0.0, "yield_avoidance": False}
 #: The rate scaling with the opt-in fade near the goal (docs/navigator.md), without the yielding.
 SCALED = {"null_space_rate": 1.0, "null_space_goal_radius": 0.01, "yield_avoidance": False}
-#: Without the yielding (the default for now).
+#: Without the yielding (on by default).
 NO_YIELD = {"yield_avoidance": False}
 
 
@@ -91,7 +91,7 @@ def test_the_avoidance_gives_way_where_the_filter_turns_it_into_tip_motion() -> 
     # Spheres by the first segment: the rate-scaled avoidance runs into a barrier row, and the
     # filter's closest command swings the tip off a goal 10 mm away (the escape planner brings it
     # back, the field drives it off again, until the run ends). Yielding holds them.
-    on = _rows("near-base", 64, yield_avoidance=True)
+    on = _rows("near-base", 64)
     off = _rows("near-base", 64, **NO_YIELD)
     assert _count(on, "collided") == 0 and _count(off, "collided") == 0
     assert _count(on, "success") >= _count(off, "success") + 4, (_count(on, "success"), _count(off, "success"))

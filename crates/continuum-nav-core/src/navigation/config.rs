@@ -275,7 +275,7 @@ pub struct NavigatorConfig {
     /// Guarded: where the safety filter takes back the null-space avoidance by rates that move
     /// the tip off the task's velocity by more than the task's own speed beyond what the filtered
     /// tip task alone does, the tick's command is the filtered tip task alone
-    /// ([`super::guarded::avoidance_costs_tip`]); false: the filtered sum always.
+    /// ([`super::guarded::avoidance_costs_tip`]); true by default; false: the filtered sum always.
     pub yield_avoidance: bool,
 }
 
@@ -321,8 +321,8 @@ impl Default for NavigatorConfig {
             null_space_goal_radius: 0.0,
             // Independent families, tuning seeds 4242 and 5151 (100 cases each of random-robots,
             // near-base, random-clouds): 12 more goals held (600 runs), none lost, 0 collisions
-            // either way. Opt-in until the committed tables are regenerated with it.
-            yield_avoidance: false,
+            // either way. The committed tables are measured with it (docs/benchmark.md).
+            yield_avoidance: true,
         }
     }
 }
