@@ -7,8 +7,8 @@ per-tick state. Prints one line per case and the counts; ``--json FILE`` keeps t
 
 Per miss (a goal not reached, or the last not held) the flags at the end of the run:
 
-- ``limit``: a tendon's commanded deviation (the rates integrated from the start and clamped, as
-  the plant's tendon controllers do) within 0.3 mm of its limit;
+- ``limit``: a tendon's commanded deviation (the rates integrated from ``initial.q`` and
+  clamped, as the plant's tendon controllers do) within 0.3 mm of its limit;
 - ``filter``: the safety filter changed the command on more than half of the last second's
   ticks (with the estimated and the true clearance at the end);
 - ``estimate``: the estimated tip is within the goal tolerance and the true tip is not (the
@@ -48,7 +48,10 @@ def diagnose(case: dict[str, Any], plant: str = "cosserat-static", overrides: di
     lim = np.asarray(robot.tendon_limits)
     s = Session(sc, seed=int(d.get("seed", 0)), record=False)
     dt = s.dt
-    q_cmd = np.asarray(s.state()["q_true"], dtype=float).copy()
+    # The plant's tendon controllers integrate from the initial command (clamped), not from the
+    # deviations the rod measures: on the rod a tendon commanded longer than the bend makes it
+    # starts slack (paper-fig11-11: 3 mm commanded, 0.92 mm measured).
+    q_cmd = np.clip(np.asarray(sc.to_dict()["initial"]["q"], dtype=float), lim[:, 0], lim[:, 1])
     ticks: list[dict[str, Any]] = []
     err = None
     while not s.done:

@@ -13,6 +13,7 @@ import continuum_nav as cn
 from continuum_nav import simulation
 from continuum_nav.bench.registry import generate
 from continuum_nav.bench.rod import as_shipped, chapter_cases, rod_row
+from _scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -143,3 +144,20 @@ def test_the_slack_bound_keeps_the_rod_clear_where_wound_up_slack_made_it_snap()
     assert off["collided"] and off["min_clearance"] < -5e-3, off
     assert not on["collided"] and on["min_clearance"] > 2e-3, on
     assert not shipped["collided"] and shipped["success"], shipped
+
+
+def test_the_diagnosis_integrates_the_commands_from_the_initial_command_as_the_plant_does():
+    """benches/rod_diagnose.py's ``limit`` flag reads the commanded deviations as the plant's
+    tendon controllers integrate them. In paper-fig11-11 the initial command leaves tendon 0 slack
+    (3 mm commanded, 0.92 mm measured on the rod); started from the measured deviations, the
+    integral reached the -15 mm limit and flagged ``limit`` where the plant's command is -13.14 mm
+    (benches/rod_reach.py replays the session's commands through the plant and reproduces its
+    measured deviations exactly). Sphere and second goal dropped and safe mode off, as in
+    docs/physics.md ("paper-fig11-11 on the rod"), cut at 3 s."""
+    diagnose = load_script("benches/rod_diagnose.py").diagnose
+    (case,) = [c for c in chapter_cases(ROOT) if c["name"] == "paper-fig11-11"]
+    free = {**case, "obstacles": [], "goals": case["goals"][:1], "estimator": {"health": {"enabled": False}}, "duration": 3.0}
+    row = diagnose(free)
+    assert row["error"] is None, row["error"]
+    assert abs(row["limit_gap_min"] - 1.86e-3) < 0.05e-3, row["limit_gap_min"]
+    assert "limit" not in row["flags"] and "estimate" in row["flags"], row["flags"]
