@@ -232,12 +232,18 @@ def trace(sc: cn.Scenario, ticks_after: int) -> None:
 
     taut = {**d, "initial": {"q": [float(v) for v in r0["q"]]}}
     bare = {**d, "obstacles": []}
-    for name, case in (("as shipped", d), ("started taut", taut), ("without the spheres", bare)):
+    # The health monitor's safe mode off, the first goal alone: what the estimate does when
+    # nothing holds the loop.
+    free = {**bare, "goals": d["goals"][:1], "estimator": {"health": {"enabled": False}}}
+    variants = (("as shipped", d), ("started taut", taut), ("without the spheres", bare),
+                ("without the spheres, the first goal alone, the health monitor off", free))
+    for name, case in variants:
         r = rod_row(case, "cosserat-static")
         g = diagnose(case)
         print(f"{name}: goals {r['goals_reached']}/{r['position_goals']}, collided {r['collided']}, least clearance {1e3 * r['min_clearance']:.2f} mm, "
-              f"final tip error {1e3 * r['final_tip_error']:.1f} mm, peak tension {r['max_tension']:.1f} N, rejected readings {r['rejected_readings']}, "
-              f"closest commanded deviation to its limit at the end {1e3 * g['limit_gap_min']:.2f} mm, misses flagged {g.get('flags')}")
+              f"final tip error {1e3 * r['final_tip_error']:.1f} mm (the estimate's {1e3 * g['final_tip_est_err']:.1f}), peak tension {r['max_tension']:.1f} N, rejected readings {r['rejected_readings']}, "
+              f"closest commanded deviation to its limit at the end {1e3 * g['limit_gap_min']:.2f} mm, misses flagged {g.get('flags')}, "
+              f"safe mode hold / retreat {g['hold_ticks']} / {g['retreat_ticks']} of {g['ticks']} ticks, actuator flag on {g['actuator_flags']}")
 
 
 def main(argv: list[str] | None = None) -> int:
