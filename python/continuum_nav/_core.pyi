@@ -649,7 +649,8 @@ class Session:
         (NaN rows missing), tips_true (N, 3) of the last tick, spheres (K, 4) true, seen_spheres
         (K', 4) and cloud (M, 3) as the controller saw them, goal (3,), command (3N,) [m/s],
         info (the navigator's command info, None before the first tick), ready, active_segments,
-        healthy, clearance [m] and tip_error [m] of the last tick.
+        healthy, actuator (the health monitor's flag), stuck_tendons (3N bools: the columns found
+        stuck, latched), clearance [m] and tip_error [m] of the last tick.
         """
     def place_obstacle(self, k: int, center: ArrayLike | None = None) -> None:
         """Puts sphere `k` at `center` (3,) [m] from the next tick on (its scripted motion stops);

@@ -299,7 +299,8 @@ impl PySession {
     /// (NaN rows missing), tips_true (N, 3) of the last tick, spheres (K, 4) true, seen_spheres
     /// (K', 4) and cloud (M, 3) as the controller saw them, goal (3,), command (3N,) [m/s],
     /// info (the navigator's command info, None before the first tick), ready, active_segments,
-    /// healthy, clearance [m] and tip_error [m] of the last tick.
+    /// healthy, actuator (the health monitor's flag), stuck_tendons (3N bools: the columns found
+    /// stuck, latched), clearance [m] and tip_error [m] of the last tick.
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let w = self.inner.world();
         let c = self.inner.controller();
@@ -326,6 +327,8 @@ impl PySession {
         d.set_item("ready", c.ekf.ready())?;
         d.set_item("active_segments", c.ekf.active_segments())?;
         d.set_item("healthy", c.ekf.healthy())?;
+        d.set_item("actuator", c.ekf.health().flags().actuator)?;
+        d.set_item("stuck_tendons", c.ekf.stuck_tendons().to_vec())?;
         d.set_item("clearance", w.clearance())?;
         d.set_item("tip_error", w.tip_error())?;
         Ok(d)
