@@ -161,3 +161,21 @@ def test_the_diagnosis_integrates_the_commands_from_the_initial_command_as_the_p
     assert row["error"] is None, row["error"]
     assert abs(row["limit_gap_min"] - 1.86e-3) < 0.05e-3, row["limit_gap_min"]
     assert "limit" not in row["flags"] and "estimate" in row["flags"], row["flags"]
+
+
+def test_the_actuator_flag_on_the_rod_is_the_stuck_column_latch_on_a_slack_tendon():
+    """issue 24 (benches/rod_actuator.py): paper-fig11-11 on the rod as shipped raises the
+    estimator's ``actuator`` flag because the health monitor's stuck-column test names tendon 0
+    stuck at tick 73, while that tendon takes up its initial slack (2.08 mm): the rod's measured
+    deviation moves 0.24 mm of the 2.37 mm commanded. No fault is injected on this plant, so the
+    flag is a false alarm; the session's state exposes the flag and the latched columns."""
+    trace = load_script("benches/rod_actuator.py").trace
+    (case,) = [c for c in chapter_cases(ROOT) if c["name"] == "paper-fig11-11"]
+    r = trace({**case, "duration": 1.0})
+    (first, *_) = sorted(r["named"], key=lambda e: e["tick"])
+    assert (first["tendon"], first["tick"]) == (0, 73), r["named"]
+    assert abs(first["slack_start"] - 2.08e-3) < 0.01e-3, first
+    assert first["slack_ticks"] > first["window_ticks"] // 2, first
+    assert abs(first["measured"]) < 0.2 * abs(first["commanded"]), first
+    # Latched from its naming on: the flag is up on every tick after tick 73.
+    assert r["actuator_ticks"] == r["ticks"] - 73, r
