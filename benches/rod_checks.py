@@ -43,7 +43,7 @@ STATES = {
 
 def rust_states(robot, plant: dict, states: list[list[float]], gravity: bool) -> list[dict]:
     """Equilibria of the Rust plant (runs the rod_states example through cargo)."""
-    payload = {"segments": [{k: s[k] for k in ("length", "tendon_offset", "radius")} for s in robot.segments],
+    payload = {"robot": {"segment": robot.segments},
                "plant": {**{k: v for k, v in plant.items() if k != "damping"}, "model": "cosserat-static", "gravity": gravity},
                "states": states}
     cmd = ["cargo", "run", "--release", "-q", "-p", "continuum-nav-sim", "--example", "rod_states"]

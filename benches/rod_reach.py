@@ -53,7 +53,7 @@ class Rod:
     def __init__(self, robot: cn.Robot, plant: dict[str, Any], q0: Any) -> None:
         cmd = ["cargo", "run", "--release", "-q", "-p", "continuum-nav-sim", "--example", "rod_serve"]
         self.proc = subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1, env=os.environ)
-        init = {"segments": [{k: s[k] for k in ("length", "tendon_offset", "radius")} for s in robot.segments],
+        init = {"robot": {"segment": robot.segments},
                 "plant": {**{k: v for k, v in plant.items() if k != "damping"}, "model": "cosserat-static"},
                 "q0": [float(v) for v in q0]}
         self.warm_failures = 0

@@ -2,30 +2,23 @@
 //! Python (benches/rod_reach.py): one plant kept warm across requests, so that each request is a
 //! warm-started tick, as in the closed loop, or a cold start from the straight rod.
 //!
-//! First stdin line: `{"segments": [{"length", "tendon_offset", "radius"}...], "plant": {[plant]
-//! keys}, "q0": [3N]}`; every further line `{"q": [3N], "cold": bool}` (cold: a new plant built
-//! at q, ramped from the straight rod, which then serves the next requests). Every reply is one
+//! First stdin line: `{"robot": {[robot] keys}, "plant": {[plant] keys}, "q0": [3N]}` (the
+//! scenario format's tables, e.g. `"robot": {"segment": [{"length", "tendon_offset", ...}...]}`);
+//! every further line `{"q": [3N], "cold": bool}` (cold: a new plant built at q, ramped from the
+//! straight rod, which then serves the next requests). Every reply is one
 //! stdout line `{"ok", "error", "q_cmd", "q", "tips", "points", "tensions"}` (points at 50 per
 //! segment); on an error the plant keeps its last equilibrium.
 
 use std::io::{BufRead, Write};
 
-use continuum_nav_core::kinematics::Segment;
-use continuum_nav_core::Robot;
 use continuum_nav_sim::rod::CosseratStaticPlant;
+use continuum_nav_sim::scenario::RobotSpec;
 use continuum_nav_sim::{Plant, PlantSpec};
 use serde::Deserialize;
 
 #[derive(Deserialize)]
-struct Seg {
-    length: f64,
-    tendon_offset: f64,
-    radius: f64,
-}
-
-#[derive(Deserialize)]
 struct Init {
-    segments: Vec<Seg>,
+    robot: RobotSpec,
     plant: PlantSpec,
     q0: Vec<f64>,
 }
@@ -51,10 +44,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let stdin = std::io::stdin();
     let mut lines = stdin.lock().lines();
     let Some(first) = lines.next() else {
-        return Err("stdin: expected the init line {segments, plant, q0}".into());
+        return Err("stdin: expected the init line {robot, plant, q0}".into());
     };
     let init: Init = serde_json::from_str(&first?)?;
-    let robot = Robot::new(init.segments.iter().map(|s| Segment::new(s.length, s.tendon_offset, s.radius)).collect())?;
+    let robot = init.robot.build()?;
     let n = robot.n_segments();
     let mut plant = CosseratStaticPlant::new(&robot, &init.plant, &init.q0)?;
     let mut out = std::io::stdout().lock();

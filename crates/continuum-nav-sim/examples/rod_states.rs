@@ -1,28 +1,20 @@
 //! Equilibria of the quasi-static Cosserat plant for given tendon commands, as JSON (used by
 //! benches/rod_checks.py to compare against the PyElastica rod).
 //!
-//! stdin: `{"segments": [{"length", "tendon_offset", "radius"}...], "plant": {[plant] keys},
-//! "states": [[q (3N)]...]}`; stdout: per state `{"q", "tips", "points", "sigmas", "tensions"}`
+//! stdin: `{"robot": {[robot] keys}, "plant": {[plant] keys}, "states": [[q (3N)]...]}`
+//! (the scenario format's tables); stdout: per state `{"q", "tips", "points", "sigmas", "tensions"}`
 //! (points at 20 per segment).
 
 use std::io::Read;
 
-use continuum_nav_core::kinematics::Segment;
-use continuum_nav_core::Robot;
 use continuum_nav_sim::rod::CosseratStaticPlant;
+use continuum_nav_sim::scenario::RobotSpec;
 use continuum_nav_sim::{Backbone, Plant, PlantSpec};
 use serde::Deserialize;
 
 #[derive(Deserialize)]
-struct Seg {
-    length: f64,
-    tendon_offset: f64,
-    radius: f64,
-}
-
-#[derive(Deserialize)]
 struct Input {
-    segments: Vec<Seg>,
+    robot: RobotSpec,
     plant: PlantSpec,
     states: Vec<Vec<f64>>,
 }
@@ -31,7 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut text = String::new();
     std::io::stdin().read_to_string(&mut text)?;
     let input: Input = serde_json::from_str(&text)?;
-    let robot = Robot::new(input.segments.iter().map(|s| Segment::new(s.length, s.tendon_offset, s.radius)).collect())?;
+    let robot = input.robot.build()?;
     let sigmas = robot.backbone_sigmas(20);
     let mut out = Vec::new();
     for q in &input.states {

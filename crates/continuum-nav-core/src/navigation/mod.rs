@@ -295,9 +295,8 @@ impl Navigator {
     }
 
     /// The safety filter's QP with the slack rows `slack` ([`Navigator::slack_rows`]) beside the
-    /// barrier rows; where they cannot
-    /// all hold together, the barrier rows alone (the obstacles come first, slack costs only
-    /// dead time).
+    /// barrier rows; where they cannot all hold together, the barrier rows alone (the obstacles
+    /// come first, slack costs only dead time).
     fn filter_with_slack(&self, out: &mut [f64], rows: &[safety::Barrier], slack: &[safety::Barrier], bx: &[(f64, f64)]) -> qp::QpOutcome {
         if slack.is_empty() {
             return qp::filter_with(out, rows, bx, self.qp_solver);
